@@ -1,0 +1,1 @@
+"""Benchmark scripts: they print their figures and the command that made them (not tests)."""
