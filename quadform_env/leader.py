@@ -1,0 +1,249 @@
+r"""The leader: law (21) for altitude and heading, and references for its x/y motion.
+
+The leader is a quadrotor with the same inner loop, so it too obeys p_L'''' = r̄_L,
+ψ_L'' = r_L⁴. Law (21), with ``z_L^k`` the z component of ``S_L^k``:
+
+.. math::
+
+    r_L^3 = −λ_z^1 (z_L − h_d) − λ_z^2 ż_L − λ_z^3 z̈_L − λ_z^4 z_L''',\qquad
+    r_L^4 = −λ_ψ^1 (ψ_L − ψ_d) − λ_ψ^2 ψ̇_L.
+
+The paper's z axis points down, so h_d = 12 drives z_L to +12 m, as (21) literally says.
+For x and y the paper uses a function of time, r_L¹(t) = 0.0002 m/s⁴, r_L²(t) = 0
+(:class:`ConstantSnap`); trajectory references (:class:`Circle`, :class:`Waypoints`) are
+tracked with ``r = p_ref'''' − Σ_k λ_track^k (S^k − p_ref^{(k−1)})``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ._validation import check_positive
+from .gains import LeaderGains
+
+
+class LeaderReference(ABC):
+    """How the leader moves in the horizontal plane: its x/y snap command."""
+
+    name: str = "reference"
+
+    @abstractmethod
+    def xy_command(self, t: np.ndarray, S_xy: np.ndarray, gains: LeaderGains) -> np.ndarray:
+        """Snap command for x and y.
+
+        Args:
+            t: time since the episode start [s], shape (...,).
+            S_xy: the leader's flat x/y state, shape (..., 4, 2) (position, velocity,
+                acceleration, jerk).
+            gains: the leader's gains (``track`` is used by trajectory references).
+
+        Returns:
+            (..., 2) snap [m/s⁴].
+        """
+
+    def describe(self) -> str:
+        return self.name
+
+
+class ConstantSnap(LeaderReference):
+    """Open-loop constant snap, the paper's choice r_L¹ = 0.0002, r_L² = 0 [m/s⁴].
+
+    From rest the leader then travels ``snap · t⁴ / 24`` (833 m in x after 100 s).
+    ``ConstantSnap((0, 0))`` holds the leader still in x and y ("hover").
+    """
+
+    def __init__(self, snap=(0.0002, 0.0)) -> None:
+        snap = np.asarray(snap, dtype=np.float64)
+        if snap.shape != (2,) or not np.all(np.isfinite(snap)):
+            raise ValueError(f"snap must be two finite numbers [m/s^4], got {snap!r}")
+        self.snap = snap
+        self.name = "hover" if not np.any(snap) else "constant_snap"
+
+    def xy_command(self, t, S_xy, gains):
+        return np.broadcast_to(self.snap, np.shape(S_xy)[:-2] + (2,)).copy()
+
+    def describe(self) -> str:
+        return f"constant snap {self.snap.tolist()} m/s^4"
+
+    def __repr__(self) -> str:
+        return f"ConstantSnap(snap={self.snap.tolist()})"
+
+
+class TrajectoryReference(LeaderReference):
+    """A smooth x/y path, tracked with the feed-forward of its snap plus state feedback."""
+
+    @abstractmethod
+    def derivatives(self, t: np.ndarray) -> np.ndarray:
+        """Reference position and its first four derivatives, shape (..., 5, 2)."""
+
+    def xy_command(self, t, S_xy, gains):
+        ref = self.derivatives(np.asarray(t, dtype=np.float64))
+        error = S_xy - ref[..., :4, :]
+        lam = np.asarray(gains.track)
+        return ref[..., 4, :] - np.einsum("k,...kj->...j", lam, error)
+
+
+class Circle(TrajectoryReference):
+    """Circle of ``radius`` [m] flown with ``period`` [s], starting at the origin heading +y.
+
+    p_ref(t) = c + R (cos ωt, sin ωt) with c = (−R, 0), ω = 2π / period. The reference starts
+    with speed R ω while the leader starts at rest, so the tracking law has a transient.
+    """
+
+    def __init__(self, radius: float = 5.0, period: float = 60.0) -> None:
+        self.radius = check_positive(radius, "radius")
+        self.period = check_positive(period, "period")
+        self.name = "circle"
+
+    def derivatives(self, t):
+        omega = 2.0 * math.pi / self.period
+        phase = omega * np.asarray(t)[..., None]
+        out = np.empty(np.shape(t) + (5, 2))
+        for k in range(5):
+            # d^k/dt^k of (cos, sin)(ωt) = ω^k (cos, sin)(ωt + kπ/2)
+            out[..., k, 0] = self.radius * omega**k * np.cos(phase[..., 0] + k * math.pi / 2)
+            out[..., k, 1] = self.radius * omega**k * np.sin(phase[..., 0] + k * math.pi / 2)
+        out[..., 0, 0] -= self.radius
+        return out
+
+    def describe(self) -> str:
+        return f"circle of radius {self.radius} m, period {self.period} s"
+
+    def __repr__(self) -> str:
+        return f"Circle(radius={self.radius}, period={self.period})"
+
+
+def _smoothstep9(tau: np.ndarray) -> np.ndarray:
+    """σ(τ) = 126τ⁵ − 420τ⁶ + 540τ⁷ − 315τ⁸ + 70τ⁹ and its first four derivatives, (..., 5).
+
+    σ rises from 0 to 1 with its first four derivatives zero at both ends, so a path made of
+    such segments has a continuous snap.
+    """
+    tau = np.clip(tau, 0.0, 1.0)
+    coefficients = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], dtype=np.float64)
+    out = np.empty(np.shape(tau) + (5,))
+    poly = np.polynomial.Polynomial(coefficients)
+    for k in range(5):
+        out[..., k] = poly.deriv(k)(tau) if k else poly(tau)
+    return out
+
+
+class Waypoints(TrajectoryReference):
+    """Rest-to-rest segments through ``points`` (K, 2) [m], ``segment_time`` [s] each.
+
+    Each segment follows ``p_a + (p_b − p_a) σ(τ)`` with the 9th-order smoothstep σ, so
+    velocity to snap vanish at every waypoint. After the last point the reference holds it;
+    with ``loop=True`` it returns to the first point and repeats.
+    """
+
+    def __init__(self, points, segment_time: float = 20.0, loop: bool = False) -> None:
+        points = np.array(points, dtype=np.float64)
+        if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
+            raise ValueError(f"waypoints must have shape (K, 2) with K >= 2, got {points.shape}")
+        if not np.all(np.isfinite(points)):
+            raise ValueError("waypoints must be finite")
+        self.segment_time = check_positive(segment_time, "segment_time")
+        self.loop = bool(loop)
+        self.points = np.vstack([points, points[:1]]) if self.loop else points
+        self.name = "waypoints"
+
+    def derivatives(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        segments = self.points.shape[0] - 1
+        position = t / self.segment_time
+        if self.loop:
+            position = np.mod(position, segments)
+        index = np.clip(np.floor(position).astype(np.int64), 0, segments - 1)
+        tau = np.clip(position - index, 0.0, 1.0)
+        tau = np.where(position >= segments, 1.0, tau)
+        sigma = _smoothstep9(tau)  # (..., 5)
+        scale = self.segment_time ** -np.arange(5.0)
+        start, stop = self.points[index], self.points[index + 1]  # (..., 2)
+        out = (sigma * scale)[..., :, None] * (stop - start)[..., None, :]
+        out[..., 0, :] += start
+        return out
+
+    def describe(self) -> str:
+        return f"{self.points.shape[0]} waypoints, {self.segment_time} s per segment"
+
+    def __repr__(self) -> str:
+        return f"Waypoints(points={self.points.tolist()}, segment_time={self.segment_time}, loop={self.loop})"
+
+
+class Leader:
+    """The leader's controller: law (21) for z and ψ plus a reference for x and y.
+
+    Args:
+        reference: x/y motion (default: the paper's constant snap).
+        altitude: desired height h_d [m] (paper: 12; z points down).
+        heading: desired heading ψ_d [rad] (paper: π/4).
+        gains: λ_z, λ_ψ and the tracking gains.
+    """
+
+    def __init__(
+        self,
+        reference: LeaderReference | None = None,
+        altitude: float = 12.0,
+        heading: float = math.pi / 4,
+        gains: LeaderGains | None = None,
+    ) -> None:
+        self.reference = ConstantSnap() if reference is None else reference
+        if not isinstance(self.reference, LeaderReference):
+            raise TypeError(f"reference must be a LeaderReference, got {type(self.reference).__name__}")
+        self.altitude = float(altitude)
+        self.heading = float(heading)
+        if not (math.isfinite(self.altitude) and math.isfinite(self.heading)):
+            raise ValueError("altitude and heading must be finite")
+        self.gains = LeaderGains() if gains is None else gains
+
+    def command(self, t, flat: np.ndarray) -> np.ndarray:
+        """r_L of law (21).
+
+        Args:
+            t: time [s], shape broadcastable to the leading shape of ``flat``.
+            flat: the leader's flat vector (..., 14) (see :func:`quadform_env.consensus.flat_vector`).
+
+        Returns:
+            (..., 4) virtual input: snap [m/s⁴] and yaw acceleration [rad/s²].
+        """
+        S = flat[..., :12].reshape(flat.shape[:-1] + (4, 3))
+        r = np.empty(flat.shape[:-1] + (4,))
+        r[..., :2] = self.reference.xy_command(np.broadcast_to(t, flat.shape[:-1]), S[..., :, :2], self.gains)
+        z = S[..., :, 2].copy()
+        z[..., 0] -= self.altitude
+        r[..., 2] = -z @ np.asarray(self.gains.altitude)
+        r[..., 3] = -(self.gains.yaw[0] * (flat[..., 12] - self.heading) + self.gains.yaw[1] * flat[..., 13])
+        return r
+
+    def __repr__(self) -> str:
+        return f"Leader(reference={self.reference!r}, altitude={self.altitude}, heading={self.heading:.6g})"
+
+
+def leader_reference(name: str, **kwargs) -> LeaderReference:
+    """Build a reference by name: ``constant_snap`` (paper), ``hover``, ``circle`` or ``waypoints``."""
+    if name == "constant_snap":
+        return ConstantSnap(**kwargs)
+    if name == "hover":
+        if kwargs:
+            raise TypeError(f"the hover reference takes no options, got {sorted(kwargs)}")
+        return ConstantSnap((0.0, 0.0))
+    if name == "circle":
+        return Circle(**kwargs)
+    if name == "waypoints":
+        kwargs.setdefault("points", [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+        return Waypoints(**kwargs)
+    raise ValueError(f"unknown leader reference {name!r}; choose constant_snap, hover, circle or waypoints")
+
+
+__all__ = [
+    "Circle",
+    "ConstantSnap",
+    "Leader",
+    "LeaderReference",
+    "TrajectoryReference",
+    "Waypoints",
+    "leader_reference",
+]
