@@ -1,0 +1,210 @@
+r"""Stability certificate of a consensus law on a topology: its closed-loop error modes.
+
+Let e_i = p_i − d_iL − p_L be follower i's slot error and u_i = r_i − r_L its command
+relative to the leader's. With P = K⁻¹(L + H̄) (eigenvalues λ) and K⁻¹A = I − P, every law is
+a polynomial in P, so the team's error dynamics split into one small system per λ
+(exactly, also for a non-diagonalisable P, through a Schur form):
+
+==============  ============================================================================
+law             error mode for an eigenvalue λ of P (continuous time)
+==============  ============================================================================
+joint           χ_α(s) = s⁴ + α⁴s³ + α³s² + α²s + α¹ (any admissible graph)
+printed (9)     s⁴ + λ(α⁴s³ + α³s² + α²s + α¹)
+printed (10)    s² + ((α_ψ² + 1)λ − 1) s + α_ψ¹ λ
+feedforward     χ_α(s), plus the mismatch of the delayed neighbour commands (below)
+==============  ============================================================================
+
+The environments hold r over each control period dt (zero-order hold), so the certificate
+uses the exact sampled-data closed loop. For the chain x = (e, ė, …) with
+x⁺ = A_d x + B_d u:
+
+- printed: u = −λ αᵀx;  joint: u = −αᵀx;
+- feedforward: u[n] = −λ αᵀx[n] + (1 − λ) u[n−1], a state of its own.
+
+A discrete eigenvalue μ is reported as the continuous-equivalent rate ln(μ)/dt [s⁻¹] and the
+verdict is "stable" iff every |μ| < 1. (The leader's own command enters only as a forcing
+term: it causes the constant offset of the printed law and no instability.)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .consensus import check_variant
+from .gains import FollowerGains
+from .graph import Topology
+
+DENSE_SPECTRUM_LIMIT = 4000
+
+
+def consensus_spectrum(topology: Topology) -> np.ndarray:
+    """Eigenvalues λ of P = K⁻¹(L + H̄), sorted by real part (real for undirected graphs)."""
+    n = topology.num_followers
+    if n > DENSE_SPECTRUM_LIMIT:
+        raise ValueError(
+            f"the certificate needs the whole spectrum of K^-1 (L + H): N = {n} exceeds {DENSE_SPECTRUM_LIMIT}"
+        )
+    k = topology.normaliser
+    matrix = topology.grounded_laplacian().toarray()
+    if not topology.directed:
+        scale = 1.0 / np.sqrt(k)  # similar to the symmetric K^-1/2 (L + H) K^-1/2
+        return np.sort(np.linalg.eigvalsh(scale[:, None] * matrix * scale[None, :])).astype(np.complex128)
+    values = np.linalg.eigvals(matrix / k[:, None])
+    return values[np.argsort(values.real)]
+
+
+def chain_discretisation(order: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold model of the integrator chain x^{(order)} = u over dt."""
+    A = np.zeros((order, order))
+    B = np.zeros(order)
+    for row in range(order):
+        for col in range(row, order):
+            A[row, col] = dt ** (col - row) / math.factorial(col - row)
+        B[row] = dt ** (order - row) / math.factorial(order - row)
+    return A, B
+
+
+def _closed_loop(law: str, lam: complex, alpha: np.ndarray, dt: float, channel: str) -> np.ndarray:
+    """Discrete closed-loop matrix of one error mode (eigenvalue ``lam``)."""
+    order = alpha.size
+    A, B = chain_discretisation(order, dt)
+    if law == "joint":
+        return A - np.outer(B, alpha)
+    if law == "printed":
+        gain = lam * alpha
+        if channel == "yaw":  # eq. (10): the rate term adds (1 − λ) ψ̇ feedback
+            gain = gain.astype(np.complex128)
+            gain[1] -= 1.0 - lam
+        return A - np.outer(B, gain)
+    # feedforward: state (x, u_prev)
+    M = np.zeros((order + 1, order + 1), dtype=np.complex128)
+    M[:order, :order] = A - lam * np.outer(B, alpha)
+    M[:order, order] = (1.0 - lam) * B
+    M[order, :order] = -lam * alpha
+    M[order, order] = 1.0 - lam
+    return M
+
+
+def continuous_modes(law: str, lam: complex, alpha: np.ndarray, channel: str) -> np.ndarray:
+    """Roots of the continuous-time error polynomial of one mode (dt → 0; for ``feedforward``
+    the delay vanishes and the modes are those of ``joint``)."""
+    coefficients = np.concatenate([[1.0], alpha[::-1]]).astype(np.complex128)
+    if law == "printed":
+        coefficients[1:] *= lam
+        if channel == "yaw":  # s² + ((α_ψ² + 1)λ − 1)s + α_ψ¹λ
+            coefficients[1] += lam - 1.0
+    return np.roots(coefficients)
+
+
+@dataclass(frozen=True)
+class ChannelCertificate:
+    """Error modes of one channel (position or yaw)."""
+
+    law: str
+    modes: np.ndarray  #: continuous-equivalent rates ln(μ)/dt [1/s], complex
+    max_real_part: float  #: largest real part [1/s]
+    continuous_max_real_part: float  #: the same for the continuous-time law (dt → 0)
+    stable: bool
+
+    def to_dict(self) -> dict:
+        return {
+            "law": self.law,
+            "max_real_part": self.max_real_part,
+            "continuous_max_real_part": self.continuous_max_real_part,
+            "stable": self.stable,
+        }
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Closed-loop error modes of a topology, gains and law, with a verdict."""
+
+    topology: str
+    dt: float
+    spectrum: np.ndarray  #: eigenvalues λ of K⁻¹(L + H̄)
+    position: ChannelCertificate
+    yaw: ChannelCertificate
+
+    @property
+    def stable(self) -> bool:
+        return self.position.stable and self.yaw.stable
+
+    @property
+    def verdict(self) -> str:
+        parts = []
+        for name, channel in (("position", self.position), ("yaw", self.yaw)):
+            word = "stable" if channel.stable else "UNSTABLE"
+            parts.append(f"{name} ({channel.law}): {word}, max Re = {channel.max_real_part:+.4f} 1/s")
+        return "; ".join(parts)
+
+    def to_dict(self) -> dict:
+        return {
+            "topology": self.topology,
+            "dt": self.dt,
+            "lambda_min": float(self.spectrum.real.min()),
+            "lambda_max": float(self.spectrum.real.max()),
+            "position": self.position.to_dict(),
+            "yaw": self.yaw.to_dict(),
+            "stable": self.stable,
+            "verdict": self.verdict,
+        }
+
+
+def _channel(law: str, spectrum: np.ndarray, alpha: np.ndarray, dt: float, channel: str) -> ChannelCertificate:
+    rates = []
+    continuous = []
+    for lam in np.unique(np.round(spectrum, 12)):
+        mu = np.linalg.eigvals(_closed_loop(law, lam, alpha, dt, channel))
+        rate = np.empty(mu.shape, dtype=np.complex128)
+        with np.errstate(divide="ignore"):  # μ = 0 (a deadbeat mode) maps to −inf
+            rate.real = np.log(np.abs(mu)) / dt
+        rate.imag = np.angle(mu) / dt
+        rates.append(rate)
+        continuous.append(continuous_modes(law, lam, alpha, channel))
+    modes = np.concatenate(rates)
+    finite = modes[np.isfinite(modes.real)]
+    max_real = float(finite.real.max()) if finite.size else -math.inf
+    return ChannelCertificate(
+        law=law,
+        modes=modes,
+        max_real_part=max_real,
+        continuous_max_real_part=float(np.concatenate(continuous).real.max()),
+        stable=max_real < 0.0,
+    )
+
+
+def stability_certificate(
+    topology: Topology,
+    gains: FollowerGains = FollowerGains(),
+    variant: str = "feedforward",
+    yaw_variant: str | None = None,
+    dt: float = 0.01,
+) -> Certificate:
+    """Closed-loop error modes of the position and yaw channels and a verdict.
+
+    Args:
+        topology: the follower graph and leader access.
+        gains: α_p, α_ψ.
+        variant: position law (``feedforward``, ``joint`` or ``printed``).
+        yaw_variant: yaw law (defaults to ``variant``).
+        dt: control period [s] of the zero-order hold.
+
+    Returns:
+        A :class:`Certificate`. On the paper's ring (λ_min = 0.121), ``printed`` gives
+        max Re ≈ +0.043 s⁻¹ (position) and ≈ +0.65 s⁻¹ (yaw).
+    """
+    variant = check_variant(variant)
+    yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
+    spectrum = consensus_spectrum(topology)
+    return Certificate(
+        topology=topology.name,
+        dt=float(dt),
+        spectrum=spectrum,
+        position=_channel(variant, spectrum, np.asarray(gains.position), dt, "position"),
+        yaw=_channel(yaw_variant, spectrum, np.asarray(gains.yaw), dt, "yaw"),
+    )
