@@ -1,0 +1,243 @@
+r"""Scenarios: who flies, how they start, how long, and the safety limits that end an episode.
+
+A team is stored as one array ``(..., N + 1, 14)``: followers ``0 … N−1`` first, the leader
+last (index ``N``, :data:`LEADER`).
+
+The paper's scenario (section V) leaves the topology, the initial state and the horizon
+open; :func:`paper_scenario` fixes them as DESIGN §5 documents:
+
+- ring 1−2−3−4−5−6−1, leader heard by followers 1 and 4 (H_a = [1, 0, 0, 1, 0, 0]);
+- everyone hovering at t = 0 (v = 0, ζ = M g, ξ = 0, angles and rates 0), the leader at the
+  origin with ψ = 0, the followers at [2, 3, −0.5], [3.5, −1, −1.5], [1, −3, −2],
+  [−2.5, −1.5, −1], [−1.5, 2, 0], [0.5, 0.5, −2] with ψ = 0 (initial formation error 3.08 m);
+- horizon 100 s, control period 0.01 s, one RK4 substep.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import check_count, check_nonnegative, check_positive
+from .formation import Formation
+from .gains import FollowerGains
+from .graph import Topology
+from .leader import Leader
+from .physics import QuadrotorParams, hover_state
+
+#: Index of the leader in a team array (..., N + 1, 14): the last row.
+LEADER = -1
+
+PAPER_FOLLOWER_POSITIONS = (
+    (2.0, 3.0, -0.5),
+    (3.5, -1.0, -1.5),
+    (1.0, -3.0, -2.0),
+    (-2.5, -1.5, -1.0),
+    (-1.5, 2.0, 0.0),
+    (0.5, 0.5, -2.0),
+)
+
+
+class InitialState(ABC):
+    """How a team starts: returns team states of shape (*batch, N + 1, 14)."""
+
+    @abstractmethod
+    def sample(
+        self,
+        rng: np.random.Generator,
+        formation: Formation,
+        params: QuadrotorParams,
+        batch: tuple[int, ...] = (),
+    ) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class FixedStart(InitialState):
+    """Everyone hovering at given positions [m] and yaws [rad] (deterministic).
+
+    Attributes:
+        follower_positions: (N, 3).
+        follower_yaws: (N,) or a scalar.
+        leader_position: (3,).
+        leader_yaw: scalar.
+    """
+
+    follower_positions: tuple = PAPER_FOLLOWER_POSITIONS
+    follower_yaws: tuple | float = 0.0
+    leader_position: tuple = (0.0, 0.0, 0.0)
+    leader_yaw: float = 0.0
+
+    def sample(self, rng, formation, params, batch=()):
+        positions = np.asarray(self.follower_positions, dtype=np.float64)
+        n = formation.num_followers
+        if positions.shape != (n, 3):
+            raise ValueError(f"FixedStart.follower_positions must have shape ({n}, 3), got {positions.shape}")
+        yaws = np.broadcast_to(np.asarray(self.follower_yaws, dtype=np.float64), (n,))
+        team = np.empty((n + 1, 14))
+        team[:n] = hover_state(positions, yaws, params)
+        team[n] = hover_state(np.asarray(self.leader_position, dtype=np.float64), self.leader_yaw, params)
+        return np.broadcast_to(team, batch + team.shape).copy()
+
+
+@dataclass(frozen=True)
+class RandomScatter(InitialState):
+    """Followers scattered around their slots, everyone hovering; for training.
+
+    Each follower starts at ``leader_position + d_iL + δ`` with δ uniform in a ball of radius
+    ``spread`` [m], redrawn until every pair (leader included) is at least
+    ``min_separation`` [m] apart; yaws are uniform in ±``yaw_spread`` [rad] around
+    ``leader_yaw``.
+    """
+
+    spread: float = 1.5
+    yaw_spread: float = 0.5
+    min_separation: float = 0.5
+    leader_position: tuple = (0.0, 0.0, 0.0)
+    leader_yaw: float = 0.0
+    max_tries: int = 100
+
+    def __post_init__(self) -> None:
+        check_nonnegative(self.spread, "RandomScatter.spread")
+        check_nonnegative(self.yaw_spread, "RandomScatter.yaw_spread")
+        check_nonnegative(self.min_separation, "RandomScatter.min_separation")
+
+    def sample(self, rng, formation, params, batch=()):
+        n = formation.num_followers
+        leader = np.asarray(self.leader_position, dtype=np.float64)
+        slots = leader + formation.offsets
+        count = math.prod(batch)
+        points = np.empty((count, n + 1, 3))
+        points[:, n] = leader
+        todo = np.arange(count)
+        off_diagonal = ~np.eye(n + 1, dtype=bool)
+        for _ in range(self.max_tries):
+            if todo.size == 0:
+                break
+            direction = rng.normal(size=(todo.size, n, 3))
+            direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+            radius = self.spread * rng.random((todo.size, n, 1)) ** (1.0 / 3.0)
+            points[todo, :n] = slots + radius * direction
+            candidate = points[todo]
+            gaps = np.linalg.norm(candidate[:, :, None, :] - candidate[:, None, :, :], axis=-1)
+            ok = np.all((gaps >= self.min_separation) | ~off_diagonal, axis=(1, 2))
+            todo = todo[~ok]
+        if todo.size:
+            raise ValueError(
+                f"RandomScatter could not place the followers {self.min_separation} m apart in {self.max_tries} "
+                f"tries; lower min_separation or raise the formation spacing"
+            )
+        yaws = np.full((count, n + 1), float(self.leader_yaw))
+        yaws[:, :n] += rng.uniform(-self.yaw_spread, self.yaw_spread, (count, n))
+        return hover_state(points, yaws, params).reshape(batch + (n + 1, 14))
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """Bounds that end an episode (every agent, leader included, is checked).
+
+    Attributes:
+        max_tilt: largest tilt arccos(cos φ cos θ) [rad] (default 60°).
+        thrust_range: allowed thrust ζ as fractions of M g (default 0.1 … 3).
+        max_rate: largest |Euler rate| [rad/s] (default 10).
+        max_formation_error: divergence bound on ‖p_i − p_L − d_iL‖ [m] (default 100).
+        collision_distance: two agents closer than this collide [m] (0 disables; default 0).
+    """
+
+    max_tilt: float = math.radians(60.0)
+    thrust_range: tuple[float, float] = (0.1, 3.0)
+    max_rate: float = 10.0
+    max_formation_error: float = 100.0
+    collision_distance: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_positive(self.max_tilt, "SafetyLimits.max_tilt")
+        low, high = (float(v) for v in self.thrust_range)
+        if not (0.0 < low < 1.0 < high and math.isfinite(high)):
+            raise ValueError(f"SafetyLimits.thrust_range must satisfy 0 < low < 1 < high, got {self.thrust_range}")
+        object.__setattr__(self, "thrust_range", (low, high))
+        check_positive(self.max_rate, "SafetyLimits.max_rate")
+        check_positive(self.max_formation_error, "SafetyLimits.max_formation_error")
+        check_nonnegative(self.collision_distance, "SafetyLimits.collision_distance")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines a formation task, all overridable.
+
+    Attributes:
+        topology: follower graph and leader access.
+        formation: slots d_iL.
+        leader: law (21) with its reference, altitude h_d and heading ψ_d.
+        gains: follower gains α_p, α_ψ.
+        params: quadrotor parameters (the same for every agent).
+        initial_state: a :class:`FixedStart` or :class:`RandomScatter`.
+        control_period: time between commands [s] (r is held over it).
+        substeps: RK4 substeps per control period.
+        horizon: episode length [s].
+        limits: :class:`SafetyLimits`.
+        name: label.
+    """
+
+    topology: Topology = field(default_factory=Topology.paper)
+    formation: Formation = field(default_factory=Formation.paper)
+    leader: Leader = field(default_factory=Leader)
+    gains: FollowerGains = field(default_factory=FollowerGains)
+    params: QuadrotorParams = field(default_factory=QuadrotorParams)
+    initial_state: InitialState = field(default_factory=FixedStart)
+    control_period: float = 0.01
+    substeps: int = 1
+    horizon: float = 100.0
+    limits: SafetyLimits = field(default_factory=SafetyLimits)
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        if self.topology.num_followers != self.formation.num_followers:
+            raise ValueError(
+                f"the topology has {self.topology.num_followers} followers but the formation has "
+                f"{self.formation.num_followers}"
+            )
+        check_positive(self.control_period, "control_period")
+        check_count(self.substeps, "substeps")
+        check_positive(self.horizon, "horizon")
+        for name, kind in (
+            ("topology", Topology),
+            ("formation", Formation),
+            ("leader", Leader),
+            ("gains", FollowerGains),
+            ("params", QuadrotorParams),
+            ("initial_state", InitialState),
+            ("limits", SafetyLimits),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        if self.limits.collision_distance and self.formation.min_separation() <= self.limits.collision_distance:
+            raise ValueError(
+                f"formation slots are {self.formation.min_separation():.3g} m apart, within the collision distance "
+                f"{self.limits.collision_distance} m: the team would collide in formation"
+            )
+
+    @property
+    def num_followers(self) -> int:
+        return self.topology.num_followers
+
+    @property
+    def num_steps(self) -> int:
+        """Control steps in the horizon."""
+        return max(1, round(self.horizon / self.control_period))
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with fields changed; unknown names raise ``TypeError`` listing the valid ones."""
+        valid = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - valid)
+        if unknown:
+            raise TypeError(f"unknown scenario option(s) {unknown}; valid: {sorted(valid)}")
+        return dataclasses.replace(self, **changes)
+
+
+def paper_scenario(**overrides) -> Scenario:
+    """The paper's section V with DESIGN §5's defaults; any field can be overridden."""
+    return Scenario(name="paper").replace(**overrides)
