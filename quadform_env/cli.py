@@ -1,0 +1,75 @@
+"""The ``quadform`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _demo(args) -> int:
+    from .demo import run_demo
+
+    run_demo(
+        out_dir=args.out,
+        topology=args.topology,
+        variants=tuple(args.variants),
+        horizon=args.horizon,
+        figures=not args.no_figures,
+        progress=not args.no_progress,
+    )
+    return 0
+
+
+def _certificate(args) -> int:
+    from .certificate import stability_certificate
+    from .consensus import VARIANTS
+    from .graph import Topology
+
+    topology = Topology.named(args.topology, args.followers, seed=args.seed)
+    lam = None
+    print(f"{topology!r}, dt = {args.dt} s")
+    for variant in VARIANTS:
+        certificate = stability_certificate(topology, variant=variant, dt=args.dt)
+        lam = certificate.spectrum.real
+        print(f"  {variant:<12} {certificate.verdict}")
+    print(f"  eigenvalues of K^-1 (L + H): min {lam.min():.4f}, max {lam.max():.4f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .consensus import VARIANTS
+
+    topologies = ["paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric"]
+    parser = argparse.ArgumentParser(prog="quadform", description="Formation control of quadrotors.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    demo = commands.add_parser("demo", help="the paper's scenario under the three consensus laws")
+    demo.add_argument("--out", default="quadform_out/demo", help="output folder (default: %(default)s)")
+    demo.add_argument("--topology", default="paper", choices=topologies, help="follower graph (six followers)")
+    demo.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    demo.add_argument("--horizon", type=float, default=None, help="episode length [s] (default 100)")
+    demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    demo.add_argument("--no-progress", action="store_true", help="no progress bar")
+    demo.set_defaults(func=_demo)
+
+    cert = commands.add_parser("certificate", help="closed-loop error modes of the laws on a topology")
+    cert.add_argument("--topology", default="paper", choices=topologies)
+    cert.add_argument("--followers", type=int, default=6)
+    cert.add_argument("--seed", type=int, default=0, help="seed of random topologies")
+    cert.add_argument("--dt", type=float, default=0.01, help="control period [s]")
+    cert.set_defaults(func=_certificate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, TypeError) as error:
+        print(f"quadform {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
