@@ -135,7 +135,8 @@ class Team:
         commands[:, :-1] = follower_commands
         commands[:, -1] = self.leader_command
         previous = self.state
-        self.state = step(previous, commands, sc.control_period, sc.params, sc.substeps)
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught just below
+            self.state = step(previous, commands, sc.control_period, sc.params, sc.substeps)
         finite = np.isfinite(self.state).all(axis=(1, 2))
         if not finite.all():  # keep the last finite state of a team that blew up
             self.state[~finite] = previous[~finite]

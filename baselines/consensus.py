@@ -1,0 +1,124 @@
+"""The paper's consensus laws as a policy that reads only observations and speaks SB3's
+``predict`` protocol, so the analytic law and a learned model go through the same scorer."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadform_env.consensus import VARIANTS, JointSolver, check_variant, consensus_command
+from quadform_env.gains import FollowerGains
+from quadform_env.graph import Topology
+from quadform_env.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
+
+
+class ConsensusPolicy:
+    """Consensus law ``variant`` acting from per-follower observations.
+
+    Args:
+        variant: ``feedforward`` (the reference), ``joint`` or ``printed``
+            (see :mod:`quadform_env.consensus`).
+        yaw_variant: yaw law (default: ``variant``).
+        gains: α_p and α_ψ (the paper's by default).
+        command_limits: (s_max, s_max, s_max, ψ̈_max) that the env scales actions by.
+        action_mode: the env's ``snap`` or ``residual`` mode; in ``residual`` mode the
+            policy outputs the difference to the env's own feed-forward baseline.
+        topology: required by ``joint``, which needs each team's observations stacked in
+            follower order (a centralised oracle).
+
+    ``predict(obs)`` takes an observation (D,), a batch (K, D) or a PettingZoo dict
+    ``{agent: obs}`` and returns the normalised actions in the same form (float64, clipped
+    to [−1, 1]) and ``None`` as the recurrent state.
+    """
+
+    def __init__(
+        self,
+        variant: str = "feedforward",
+        yaw_variant: str | None = None,
+        gains: FollowerGains | None = None,
+        command_limits=(1.0, 1.0, 1.0, 1.0),
+        action_mode: str = "snap",
+        topology: Topology | None = None,
+    ) -> None:
+        self.variant = check_variant(variant)
+        self.yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
+        self.gains = FollowerGains() if gains is None else gains
+        self.command_limits = np.asarray(command_limits, dtype=np.float64)
+        if self.command_limits.shape != (4,) or np.any(self.command_limits <= 0):
+            raise ValueError(f"command_limits must be 4 positive numbers, got {command_limits!r}")
+        if action_mode not in ("snap", "residual"):
+            raise ValueError(f"unknown action_mode {action_mode!r}")
+        self.action_mode = action_mode
+        self.topology = topology
+        self._solver = None
+        if "joint" in (self.variant, self.yaw_variant):
+            if topology is None:
+                raise ValueError("the joint variant is a centralised oracle: pass the team's topology")
+            self._solver = JointSolver(topology)
+
+    @classmethod
+    def from_env(cls, env, variant: str = "feedforward", yaw_variant: str | None = None) -> ConsensusPolicy:
+        """The policy matched to an environment's limits, mode, gains and topology."""
+        task = _task_of(env)
+        return cls(
+            variant,
+            yaw_variant,
+            gains=task.scenario.gains,
+            command_limits=task.command_limits,
+            action_mode=task.action_mode,
+            topology=task.scenario.topology,
+        )
+
+    def commands(self, obs: np.ndarray) -> np.ndarray:
+        """Virtual inputs (..., 4) [m/s⁴, rad/s²] of the law for observations (..., D)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        layout = _layout_for(obs.shape[-1])
+        view, _ = layout.unpack(obs)
+        if self._solver is not None:
+            n = self._solver.num_followers
+            if obs.ndim < 2 or obs.shape[-2] % n:
+                raise ValueError(
+                    f"the joint variant needs whole teams of {n} followers stacked in order, got shape {obs.shape}"
+                )
+            teams = obs.reshape(obs.shape[:-2] + (-1, n, obs.shape[-1]))
+            view, _ = layout.unpack(teams)
+            r = consensus_command(view, self.gains, self.variant, self.yaw_variant, self._solver)
+            return r.reshape(obs.shape[:-1] + (4,))
+        return consensus_command(view, self.gains, self.variant, self.yaw_variant)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3's protocol: ``(actions, state)``; see the class docstring for the forms."""
+        if isinstance(observation, dict):
+            agents = list(observation)
+            actions, _ = self.predict(np.stack([observation[a] for a in agents]))
+            return dict(zip(agents, actions, strict=True)), state
+        obs = np.asarray(observation, dtype=np.float64)
+        r = self.commands(obs)
+        if self.action_mode == "residual":
+            base = consensus_command(_layout_for(obs.shape[-1]).unpack(obs)[0], self.gains, "feedforward")
+            r = r - base
+        return np.clip(r / self.command_limits, -1.0, 1.0), state
+
+    def __repr__(self) -> str:
+        return f"ConsensusPolicy(variant={self.variant!r}, yaw_variant={self.yaw_variant!r})"
+
+
+def _layout_for(size: int) -> ObservationLayout:
+    degree, rest = divmod(size - OWN_SIZE - LINK_SIZE, LINK_SIZE)
+    if rest or degree < 0:
+        raise ValueError(f"{size} is not a formation observation size (18 + 20 (M + 1))")
+    return ObservationLayout(degree)
+
+
+def _task_of(env):
+    """The FormationTask behind a PettingZoo, Gymnasium or SB3 environment."""
+    for candidate in (env, getattr(env, "unwrapped", None)):
+        task = getattr(candidate, "task", None)
+        if task is not None:
+            return task
+    get_attr = getattr(env, "get_attr", None)
+    if get_attr is not None:
+        return get_attr("task", [0])[0]
+    raise TypeError(f"cannot find a formation task behind {type(env).__name__}")
+
+
+__all__ = ["VARIANTS", "ConsensusPolicy"]

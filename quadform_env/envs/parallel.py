@@ -1,0 +1,247 @@
+"""PettingZoo parallel environment of the formation task (one team)."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from pettingzoo import ParallelEnv
+
+from ..render import RENDER_MODES, TeamRenderer, save_video
+from .config import build_task
+
+
+def agent_names(num_followers: int) -> list[str]:
+    return [f"follower_{i}" for i in range(num_followers)]
+
+
+class FormationParallelEnv(ParallelEnv):
+    r"""Formation flight of nonlinear quadrotors behind a leader.
+
+    ## Description
+
+    A team of N followers and one leader, each the 14-state quadrotor of Soltanpour &
+    Hooshmand with the feedback-linearisation inner loop built in: an agent's action is a
+    *virtual input*, the snap of its position and the acceleration of its yaw (p'''' = r̄,
+    ψ'' = r⁴ to RK4 accuracy). The leader belongs to the environment and flies law (21) with
+    the chosen x/y reference. Each follower must reach and hold its slot ``p_L + d_iL`` while
+    seeing only what its communication links carry. Frame: the paper's, z pointing down.
+
+    ## Agents
+
+    ``follower_0 … follower_{N−1}``; all act at once every control period.
+
+    ## Action Space
+
+    ``Box(-1, 1, (4,), float32)`` per follower: (snap x, snap y, snap z, yaw acceleration),
+    clipped elementwise to [−1, 1] and scaled by ``snap_limit`` [m/s⁴] and
+    ``yaw_accel_limit`` [rad/s²] (default 1 and 1). ``action_mode="snap"`` commands the
+    virtual input itself; ``"residual"`` adds it to the reference consensus law's command and
+    saturates the sum at the limits. float64 actions are used at full precision. NaN or inf
+    entries, a wrong shape, an unknown or a missing agent raise ``ValueError``.
+
+    ## Observation Space
+
+    ``Box(-inf, inf, (18 + 20 (M + 1),), float64)`` with M the largest degree of the graph
+    (78 on the paper's ring). Slot 0 of the link blocks is the leader, filled only for
+    followers that hear it; slots 1 … M are the neighbours, zero-padded with mask 0.
+
+    ====================  =====  =================================================  ============
+    entries               size   content                                            unit
+    ====================  =====  =================================================  ============
+    0-13                  14     own flat state [p, ṗ, p̈, p''', ψ, ψ̇]              m … rad/s
+    14-17                 4      own last command                                   m/s⁴, rad/s²
+    per link: +0          1      mask (1 = link present)                            —
+    per link: +1          1      weight (H_a^i for the leader, a_ij otherwise)      —
+    per link: +2 … +15    14     other − own flat state, slot offsets removed       m … rad/s
+    per link: +16 … +19   4      leader: current command; neighbour: last command   m/s⁴, rad/s²
+    ====================  =====  =================================================  ============
+
+    :meth:`state` gives the global state (all 14-states, all commands) for centralised
+    critics. The names of all entries: ``env.unwrapped.task.layout.names()``.
+
+    ## Rewards
+
+    Per follower and step: ``−dt (w_p ‖e_i‖ + w_v ‖ė_i‖ + w_ψ |ψ_i − ψ_L| + w_u ‖r_i/ℓ‖²)``
+    with ``e_i = p_i − p_L − d_iL``, minus ``w_T`` when the episode terminates; defaults
+    w_p = 1, w_v = 0.1, w_ψ = 0.1, w_u = 0.01, w_T = 50 (:class:`~quadform_env.task.RewardWeights`).
+
+    ## Starting State
+
+    ``scenario="train"``: everyone hovering, the leader at the origin, followers uniformly
+    within 1 m of their slots (pairwise ≥ 0.5 m apart), yaws within ±0.5 rad.
+    ``scenario="paper"``: the paper's fixed initial state (formation error 3.08 m).
+
+    ## Episode End
+
+    Termination (all agents at once, reason in ``infos[agent]["termination"]``): inner-loop
+    singularity (thrust near zero or roll near ±90°), non-finite state, tilt above 60°,
+    thrust outside 0.1 … 3 M g, an Euler rate above 10 rad/s, a slot error above 100 m, or two
+    agents closer than ``collision_distance`` (0.2 m in training). Truncation after
+    ``max_cycles`` control steps (600 in training, 10 000 in the paper scenario).
+
+    ## Arguments
+
+    ``scenario`` ("train", "paper" or a Scenario), ``num_followers``, ``topology`` (name or
+    Topology), ``formation`` (name or Formation), ``leader_reference``, ``control_period``,
+    ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
+    ``action_mode``, ``snap_limit``, ``yaw_accel_limit``, ``reward_weights``,
+    ``baseline_variant``, ``limits``, ``collision_distance``, ``render_mode``
+    ("human" or "rgb_array"). Unknown arguments raise ``TypeError``.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "name": "formation_v0", "is_parallelizable": True}
+
+    def __init__(self, render_mode: str | None = None, **options) -> None:
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
+        self.options = dict(options)
+        self.task = build_task(batch_size=1, **options)
+        self.render_mode = render_mode
+        self.possible_agents = agent_names(self.task.num_followers)
+        self.agents: list[str] = []
+        self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
+        self._rng = np.random.default_rng()
+        self._observations: np.ndarray | None = None
+        self._renderer: TeamRenderer | None = None
+        self._frames: list[np.ndarray] = []
+        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
+        obs_size = self.task.layout.size
+        self.observation_spaces = {
+            agent: gymnasium.spaces.Box(-np.inf, np.inf, (obs_size,), np.float64) for agent in self.possible_agents
+        }
+        self.action_spaces = {
+            agent: gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32) for agent in self.possible_agents
+        }
+        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (self.task.state_size,), np.float64)
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: str) -> gymnasium.spaces.Box:
+        """The same space object on every call (PettingZoo seeds spaces per agent)."""
+        self._check_agent(agent)
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Box:
+        self._check_agent(agent)
+        return self.action_spaces[agent]
+
+    @property
+    def max_cycles(self) -> int:
+        return self.task.max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        if int(value) < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {value}")
+        self.task.max_cycles = int(value)
+
+    # ---------------------------------------------------------------- dynamics
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._observations = self.task.reset(self._rng)[0]
+        self.agents = self.possible_agents[:]
+        if self._renderer is not None:
+            self._renderer.reset()
+        self._frames = []
+        observations = dict(zip(self.agents, self._observations, strict=True))
+        infos = self._infos(np.zeros((self.task.num_followers, 4)), "")
+        return observations, infos
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("the episode is over (or reset() was not called): call reset() first")
+        array = self._action_array(actions)
+        result = self.task.step(array[None])
+        self._observations = result.observations[0]
+        terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
+        agents = self.agents
+        observations = dict(zip(agents, self._observations, strict=True))
+        rewards = dict(zip(agents, result.rewards[0].tolist(), strict=True))
+        terminations = dict.fromkeys(agents, terminated)
+        truncations = dict.fromkeys(agents, truncated)
+        infos = self._infos(result.commands[0], self.task.describe_termination())
+        if terminated or truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """Global state (S,) for centralised critics; see ``FormationTask.global_state``."""
+        return self.task.global_state()[0]
+
+    # --------------------------------------------------------------- rendering
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            self._renderer = TeamRenderer(self.task.scenario, self.render_mode)
+        frame = self._renderer.render(self.task.team.state[0], float(self.task.team.time[0]))
+        if frame is not None:
+            self._frames.append(frame)
+        return frame
+
+    def save_video(self, path, fps: float | None = None):
+        """Write the frames rendered since the last reset (``rgb_array`` mode) as GIF or MP4."""
+        if not self._frames:
+            raise RuntimeError("no frames recorded: create the env with render_mode='rgb_array' and call render()")
+        return save_video(self._frames, path, fps or self.metadata["render_fps"])
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a matplotlib figure does not pickle; it is rebuilt on demand
+        return state
+
+    # ----------------------------------------------------------------- helpers
+    def _check_agent(self, agent: str) -> None:
+        if agent not in self._index:
+            raise ValueError(
+                f"unknown agent {agent!r}; agents are {self.possible_agents[0]} … {self.possible_agents[-1]}"
+            )
+
+    def _action_array(self, actions: dict) -> np.ndarray:
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        unknown = [a for a in actions if a not in self._index]
+        if unknown:
+            raise ValueError(f"unknown agent(s) {unknown}; agents are {self.possible_agents}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"missing actions for agent(s) {missing}")
+        array = np.empty((self.task.num_followers, 4))
+        for agent, action in actions.items():
+            value = np.asarray(action, dtype=np.float64)
+            if value.shape != (4,):
+                raise ValueError(f"action of {agent} must have shape (4,), got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise ValueError(f"action of {agent} has NaN or inf entries: {value.tolist()}")
+            array[self._index[agent]] = value
+        return array
+
+    def _infos(self, commands: np.ndarray, reason: str) -> dict:
+        metrics = self.task.step_infos()
+        slot, velocity = metrics["slot_error_m"][0], metrics["velocity_error_mps"][0]
+        yaw, tilt = metrics["yaw_error_rad"][0], metrics["tilt_rad"][0]
+        time = float(metrics["time_s"][0])
+        return {
+            agent: {
+                "slot_error_m": float(slot[i]),
+                "velocity_error_mps": float(velocity[i]),
+                "yaw_error_rad": float(yaw[i]),
+                "tilt_rad": float(tilt[i]),
+                "command": commands[i].copy(),
+                "time_s": time,
+                "termination": reason,
+            }
+            for i, agent in enumerate(self.agents)
+        }

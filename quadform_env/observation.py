@@ -1,0 +1,105 @@
+r"""Layout of a follower's observation: what its communication links carry, flattened.
+
+An observation is a float64 vector made of the follower's own block followed by ``M + 1``
+link blocks: slot 0 is the leader, slots 1 … M the neighbours (M = the topology's largest
+degree; unused slots are zero with mask 0). A block is empty (all zeros) when there is no
+link, so nothing a follower cannot hear ever reaches its observation.
+
+===========  =====  ===========================================================  ===========
+field        size   content                                                      unit
+===========  =====  ===========================================================  ===========
+own.flat     14     own flat vector [p, ṗ, p̈, p''', ψ, ψ̇]                       m, m/s, m/s², m/s³, rad, rad/s
+own.command  4      own last applied command (r̄, r⁴)                            m/s⁴, rad/s²
+link.mask    1      1 if the slot holds a link, else 0                           —
+link.weight  1      H_a^i (leader slot) or a_ij (neighbour slot)                 —
+link.rel     14     other's flat vector minus own, formation offsets removed     as own.flat
+                    on positions: (p_j − d_jL) − (p_i − d_iL), resp.
+                    p_L − (p_i − d_iL); yaw difference not wrapped
+link.command 4      leader: its current command; neighbour: its last command     m/s⁴, rad/s²
+===========  =====  ===========================================================  ===========
+
+Sizes: ``18 + 20 (M + 1)``; the paper's ring (M = 2) gives 78.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .consensus import FLAT_SIZE, Neighbourhood
+
+OWN_FLAT = slice(0, FLAT_SIZE)
+OWN_COMMAND = slice(FLAT_SIZE, FLAT_SIZE + 4)
+OWN_SIZE = FLAT_SIZE + 4
+
+LINK_MASK = 0
+LINK_WEIGHT = 1
+LINK_RELATIVE = slice(2, 2 + FLAT_SIZE)
+LINK_COMMAND = slice(2 + FLAT_SIZE, 6 + FLAT_SIZE)
+LINK_SIZE = 6 + FLAT_SIZE
+
+FLAT_NAMES = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw", "yaw_rate")
+COMMAND_NAMES = ("snap_x", "snap_y", "snap_z", "yaw_accel")
+
+
+class ObservationLayout:
+    """Named slices of the observation for a given number of neighbour slots ``max_degree``."""
+
+    def __init__(self, max_degree: int) -> None:
+        self.max_degree = int(max_degree)
+        self.num_links = self.max_degree + 1
+        self.size = OWN_SIZE + LINK_SIZE * self.num_links
+
+    def links(self, obs: np.ndarray) -> np.ndarray:
+        """The link blocks as a view of shape (..., M + 1, 20); slot 0 is the leader."""
+        return obs[..., OWN_SIZE:].reshape(obs.shape[:-1] + (self.num_links, LINK_SIZE))
+
+    def pack(self, view: Neighbourhood, own_command: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Flatten neighbourhoods (batch shape (...)) and own commands (..., 4) to (..., size)."""
+        batch = view.own.shape[:-1]
+        if view.neighbour_weight.shape[-1] != self.max_degree:
+            raise ValueError(
+                f"the layout has {self.max_degree} neighbour slots, the view has {view.neighbour_weight.shape[-1]}"
+            )
+        obs = np.empty(batch + (self.size,)) if out is None else out
+        obs[..., OWN_FLAT] = view.own
+        obs[..., OWN_COMMAND] = own_command
+        links = self.links(obs)
+        links[..., 0, LINK_MASK] = view.leader_weight > 0.0
+        links[..., 0, LINK_WEIGHT] = view.leader_weight
+        links[..., 0, LINK_RELATIVE] = view.leader_relative
+        links[..., 0, LINK_COMMAND] = view.leader_command
+        present = view.neighbour_weight > 0.0
+        links[..., 1:, LINK_MASK] = present
+        links[..., 1:, LINK_WEIGHT] = view.neighbour_weight
+        links[..., 1:, LINK_RELATIVE] = np.where(present[..., None], view.neighbour_relative, 0.0)
+        links[..., 1:, LINK_COMMAND] = np.where(present[..., None], view.neighbour_command, 0.0)
+        return obs
+
+    def unpack(self, obs: np.ndarray) -> tuple[Neighbourhood, np.ndarray]:
+        """Inverse of :meth:`pack`: (Neighbourhood with batch shape (...), own command (..., 4))."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if obs.shape[-1] != self.size:
+            raise ValueError(f"observations must have shape (..., {self.size}), got {obs.shape}")
+        links = self.links(obs)
+        view = Neighbourhood(
+            own=obs[..., OWN_FLAT],
+            neighbour_weight=links[..., 1:, LINK_WEIGHT],
+            neighbour_relative=links[..., 1:, LINK_RELATIVE],
+            neighbour_command=links[..., 1:, LINK_COMMAND],
+            leader_weight=links[..., 0, LINK_WEIGHT],
+            leader_relative=links[..., 0, LINK_RELATIVE],
+            leader_command=links[..., 0, LINK_COMMAND],
+        )
+        return view, obs[..., OWN_COMMAND]
+
+    def names(self) -> list[str]:
+        """One name per observation entry, e.g. ``own.x`` or ``link1.rel.vy`` (link0 = leader)."""
+        names = [f"own.{n}" for n in FLAT_NAMES] + [f"own.{n}" for n in COMMAND_NAMES]
+        for k in range(self.num_links):
+            prefix = "leader" if k == 0 else f"neighbour{k}"
+            names += [f"{prefix}.mask", f"{prefix}.weight"]
+            names += [f"{prefix}.rel.{n}" for n in FLAT_NAMES] + [f"{prefix}.{n}" for n in COMMAND_NAMES]
+        return names
+
+    def __repr__(self) -> str:
+        return f"ObservationLayout(max_degree={self.max_degree}, size={self.size})"

@@ -1,0 +1,213 @@
+r"""The formation task for learning agents: actions, observations and rewards of B teams.
+
+Every environment adapter (PettingZoo, Gymnasium, SB3) is a thin layer over
+:class:`FormationTask`; it steps all B teams in one call.
+
+**Actions.** Each follower sends a ∈ [−1, 1]⁴, clipped elementwise to that box, then scaled
+by the limits ℓ = (s_max, s_max, s_max, ψ̈_max):
+
+- ``snap`` mode: r = ℓ ⊙ a (the virtual input itself);
+- ``residual`` mode: r = sat_ℓ(r_base + ℓ ⊙ a), where r_base is the reference baseline's
+  command (the ``feedforward`` consensus law computed from the same observation) and sat_ℓ
+  clips each component to ±ℓ.
+
+**Rewards** (per follower, per control step of length dt; weights in :class:`RewardWeights`):
+
+.. math::
+
+    R_i = −dt\,\big(w_p ‖e_i‖ + w_v ‖ė_i‖ + w_ψ |ψ_i − ψ_L| + w_u ‖r_i ⊘ ℓ‖²\big)
+          − w_T\,[\text{the episode terminated this step}],
+
+with e_i = p_i − p_L − d_iL. The sum over an episode approximates an integral, so returns do
+not depend on the control period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import check_nonnegative, check_positive
+from .consensus import consensus_command
+from .observation import ObservationLayout
+from .physics import layout as L
+from .scenario import Scenario
+from .team import Team, Termination
+
+ACTION_MODES = ("snap", "residual")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the per-follower reward (see the module docstring).
+
+    Attributes:
+        position: w_p per metre of slot error.
+        velocity: w_v per m/s of velocity mismatch with the leader.
+        yaw: w_ψ per radian of heading mismatch with the leader.
+        effort: w_u per unit of squared normalised command.
+        termination: w_T, paid once by every follower when the episode ends early.
+    """
+
+    position: float = 1.0
+    velocity: float = 0.1
+    yaw: float = 0.1
+    effort: float = 0.01
+    termination: float = 50.0
+
+    def __post_init__(self) -> None:
+        for name in ("position", "velocity", "yaw", "effort", "termination"):
+            check_nonnegative(getattr(self, name), f"RewardWeights.{name}")
+
+
+@dataclass
+class TaskStep:
+    """Result of one step of B teams (arrays; the adapters turn them into dicts).
+
+    Attributes:
+        observations: (B, N, obs_size) float64.
+        rewards: (B, N).
+        terminated: (B,) the team hit a termination event.
+        truncated: (B,) the team reached ``max_cycles`` (and did not terminate).
+        commands: (B, N, 4) the applied virtual inputs [m/s⁴, rad/s²].
+    """
+
+    observations: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    commands: np.ndarray
+
+
+class FormationTask:
+    """B teams of ``scenario`` seen by learning agents.
+
+    Args:
+        scenario: the task's physics, graph, formation, leader and limits.
+        batch_size: number of teams B.
+        max_cycles: control steps before truncation (default: the scenario's horizon).
+        action_mode: ``snap`` or ``residual``.
+        snap_limit: s_max [m/s⁴], the snap that a = ±1 commands.
+        yaw_accel_limit: ψ̈_max [rad/s²].
+        reward_weights: :class:`RewardWeights`.
+        baseline_variant: law behind ``residual`` mode (``feedforward``; ``printed`` also
+            allowed; ``joint`` needs the whole team and is not offered here).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        batch_size: int = 1,
+        max_cycles: int | None = None,
+        action_mode: str = "snap",
+        snap_limit: float = 1.0,
+        yaw_accel_limit: float = 1.0,
+        reward_weights: RewardWeights | None = None,
+        baseline_variant: str = "feedforward",
+    ) -> None:
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {list(ACTION_MODES)}")
+        if baseline_variant not in ("feedforward", "printed"):
+            raise ValueError(f"baseline_variant must be 'feedforward' or 'printed', got {baseline_variant!r}")
+        self.scenario = scenario
+        self.team = Team(scenario, batch_size)
+        self.batch_size = self.team.batch_size
+        self.num_followers = scenario.num_followers
+        self.max_cycles = scenario.num_steps if max_cycles is None else int(max_cycles)
+        if self.max_cycles < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        self.action_mode = action_mode
+        self.baseline_variant = baseline_variant
+        self.command_limits = np.array(
+            [check_positive(snap_limit, "snap_limit")] * 3 + [check_positive(yaw_accel_limit, "yaw_accel_limit")]
+        )
+        self.reward_weights = RewardWeights() if reward_weights is None else reward_weights
+        if not isinstance(self.reward_weights, RewardWeights):
+            raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
+        self.layout = ObservationLayout(scenario.topology.max_degree)
+
+    # ------------------------------------------------------------------ lifecycle
+    def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
+        """New initial states for ``teams`` (default all); returns all observations (B, N, D)."""
+        self.team.reset(rng, teams)
+        return self.observations()
+
+    def step(self, actions: np.ndarray) -> TaskStep:
+        """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams."""
+        commands = self.commands(actions)
+        quantities = self.team.advance(commands)
+        terminated = quantities.termination != 0
+        truncated = (self.team.steps >= self.max_cycles) & ~terminated
+        return TaskStep(
+            observations=self.observations(),
+            rewards=self.rewards(commands, terminated),
+            terminated=terminated,
+            truncated=truncated,
+            commands=commands,
+        )
+
+    # ------------------------------------------------------------------- pieces
+    def commands(self, actions: np.ndarray) -> np.ndarray:
+        """Virtual inputs (B, N, 4) from normalised actions, per the action mode."""
+        scaled = np.clip(actions, -1.0, 1.0) * self.command_limits
+        if self.action_mode == "snap":
+            return scaled
+        base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
+        return np.clip(base + scaled, -self.command_limits, self.command_limits)
+
+    def baseline_actions(self) -> np.ndarray:
+        """Normalised actions (B, N, 4) that make the applied command the reference law's
+        (zero in ``residual`` mode)."""
+        if self.action_mode == "residual":
+            return np.zeros((self.batch_size, self.num_followers, 4))
+        base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
+        return base / self.command_limits
+
+    def observations(self) -> np.ndarray:
+        """(B, N, D) observations built from what each follower's links carry."""
+        return self.layout.pack(self.team.neighbourhood(), self.team.follower_commands)
+
+    def rewards(self, commands: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+        """(B, N) rewards of the step that produced the current state."""
+        q, w = self.team.quantities, self.reward_weights
+        cost = (
+            w.position * q.slot_distance
+            + w.velocity * np.linalg.norm(q.velocity_error, axis=-1)
+            + w.yaw * np.abs(q.yaw_error)
+            + w.effort * np.sum((commands / self.command_limits) ** 2, axis=-1)
+        )
+        return -self.scenario.control_period * cost - w.termination * terminated[:, None]
+
+    def global_state(self) -> np.ndarray:
+        """(B, S) state for centralised critics: every agent's 14 states (leader last), the
+        followers' last commands and the leader's command; S = 14 (N + 1) + 4 N + 4."""
+        b = self.batch_size
+        return np.concatenate(
+            [self.team.state.reshape(b, -1), self.team.follower_commands.reshape(b, -1), self.team.leader_command],
+            axis=1,
+        )
+
+    @property
+    def state_size(self) -> int:
+        return L.STATE_DIM * (self.num_followers + 1) + 4 * self.num_followers + 4
+
+    def step_infos(self) -> dict[str, np.ndarray]:
+        """Per-follower metrics of the current state, arrays of shape (B, N) (or (B,))."""
+        q = self.team.quantities
+        return {
+            "slot_error_m": q.slot_distance,
+            "velocity_error_mps": np.linalg.norm(q.velocity_error, axis=-1),
+            "yaw_error_rad": np.abs(q.yaw_error),
+            "tilt_rad": q.tilt[:, :-1],
+            "time_s": self.team.time,
+            "termination": q.termination,
+        }
+
+    def describe_termination(self, team: int = 0) -> str:
+        """Reason the team ended early (``""`` if it did not)."""
+        flags = Termination(int(self.team.quantities.termination[team]))
+        return "" if flags == Termination.NONE else flags.describe()
+
+
+__all__ = ["ACTION_MODES", "FormationTask", "RewardWeights", "TaskStep"]
