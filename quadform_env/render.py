@@ -129,7 +129,7 @@ def save_video(frames, path: str | Path, fps: float = 20.0) -> Path:
         from PIL import Image
 
         images = [Image.fromarray(f) for f in frames]
-        images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000.0 / fps)), loop=0)
+        images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000.0 / fps), loop=0)
         return path
     if suffix == ".mp4":
         try:
