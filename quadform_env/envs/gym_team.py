@@ -1,0 +1,89 @@
+"""Gymnasium environment over the whole team (joint observation, joint action), for
+single-agent algorithms."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+
+from ..render import RENDER_MODES, TeamRenderer
+from .config import build_task
+
+
+def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.ndarray:
+    """``actions`` as float64 of ``shape``; wrong shapes and NaN/inf raise ``ValueError``."""
+    array = np.asarray(actions, dtype=np.float64)
+    if array.shape != shape:
+        if array.size == int(np.prod(shape)):
+            array = array.reshape(shape)
+        else:
+            raise ValueError(f"{what} must have shape {shape}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))[:5].tolist()
+        raise ValueError(f"{what} has NaN or inf entries at {bad}")
+    return array
+
+
+class FormationTeamEnv(gymnasium.Env):
+    """The formation task as one Gymnasium environment: the team is the agent.
+
+    Observation: the N followers' observations (see
+    :class:`~quadform_env.envs.FormationParallelEnv`) concatenated, ``Box(-inf, inf,
+    (N D,), float64)``. Action: the N followers' actions concatenated, ``Box(-1, 1, (4 N,),
+    float32)``. Reward: the mean of the followers' rewards. ``info`` holds the per-follower
+    metrics as arrays and ``termination`` (the reason, ``""`` if none). Keyword options as
+    for the PettingZoo environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES)}
+
+    def __init__(self, render_mode: str | None = None, **options) -> None:
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
+        self.task = build_task(batch_size=1, **options)
+        self.render_mode = render_mode
+        n, size = self.task.num_followers, self.task.layout.size
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n * size,), np.float64)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
+        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
+        self._renderer: TeamRenderer | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        obs = self.task.reset(self.np_random)[0].reshape(-1)
+        if self._renderer is not None:
+            self._renderer.reset()
+        return obs, self._info()
+
+    def step(self, action):
+        array = check_actions(action, (self.task.num_followers, 4))
+        result = self.task.step(array[None])
+        obs = result.observations[0].reshape(-1)
+        reward = float(result.rewards[0].mean())
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, bool(result.terminated[0]), bool(result.truncated[0]), self._info()
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode")
+            return None
+        if self._renderer is None:
+            self._renderer = TeamRenderer(self.task.scenario, self.render_mode)
+        return self._renderer.render(self.task.team.state[0], float(self.task.team.time[0]))
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+    def _info(self) -> dict:
+        metrics = self.task.step_infos()
+        info = {key: value[0] for key, value in metrics.items() if key != "termination"}
+        info["termination"] = self.task.describe_termination()
+        return info

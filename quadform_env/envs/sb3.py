@@ -1,0 +1,99 @@
+"""Stable-Baselines3 VecEnv in which every follower of B teams is one sub-environment, so one
+policy is shared by all followers (parameter sharing)."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from .config import build_task
+from .gym_team import check_actions
+
+
+class FormationVecEnv(VecEnv):
+    """B teams × N followers = B N sub-environments, stepped in one batched call.
+
+    Each sub-environment is one follower: its observation (D,) and its action (4,) as in the
+    PettingZoo environment, its own reward. Sub-environment ``b N + i`` is follower ``i`` of
+    team ``b``. A team's followers end their episodes together; the team is then reset at
+    once (SB3's auto-reset): ``infos[k]["terminal_observation"]`` holds the last observation,
+    ``infos[k]["TimeLimit.truncated"]`` tells truncation from termination, and
+    ``infos[k]["termination"]`` the reason. Works under ``VecNormalize`` and ``VecMonitor``.
+
+    Args:
+        num_teams: B.
+        seed: seed of the initial-state sampler (``VecEnv.seed`` also works).
+        **options: as for :class:`~quadform_env.envs.FormationParallelEnv`.
+    """
+
+    def __init__(self, num_teams: int = 8, seed: int | None = None, **options) -> None:
+        self.task = build_task(batch_size=num_teams, **options)
+        self.num_teams = self.task.batch_size
+        self.num_followers = self.task.num_followers
+        self.render_mode = None
+        observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (self.task.layout.size,), np.float64)
+        action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
+        super().__init__(self.num_teams * self.num_followers, observation_space, action_space)
+        self._rng = np.random.default_rng(seed)
+        self._actions: np.ndarray | None = None
+
+    def reset(self):
+        if self._seeds[0] is not None:
+            self._rng = np.random.default_rng(self._seeds[0])
+        self._reset_seeds()
+        self._reset_options()
+        obs = self.task.reset(self._rng)
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return obs.reshape(self.num_envs, -1)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = check_actions(actions, (self.num_teams, self.num_followers, 4), "actions")
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait() without step_async()")
+        result = self.task.step(self._actions)
+        self._actions = None
+        b, n = self.num_teams, self.num_followers
+        done_teams = result.terminated | result.truncated
+        obs = result.observations
+        infos = [{} for _ in range(self.num_envs)]
+        if done_teams.any():
+            final = obs.copy()
+            reasons = {int(t): self.task.describe_termination(int(t)) for t in np.flatnonzero(done_teams)}
+            obs = self.task.reset(self._rng, teams=done_teams)
+            for team, reason in reasons.items():
+                truncated = bool(result.truncated[team])
+                for i in range(n):
+                    infos[team * n + i] = {
+                        "terminal_observation": final[team, i],
+                        "TimeLimit.truncated": truncated,
+                        "termination": reason,
+                    }
+        dones = np.repeat(done_teams, n)
+        return obs.reshape(b * n, -1), result.rewards.reshape(-1).astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        pass
+
+    # SB3 calls these on sub-environments; every follower shares this object's attributes.
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        return [getattr(self, attr_name) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        method = getattr(self, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def _indices(self, indices) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)

@@ -1,0 +1,71 @@
+"""Gymnasium vector environment: B teams stepped in one batched call (``gymnasium.make_vec``)."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..team import Termination
+from .config import build_task
+from .gym_team import check_actions
+
+
+class FormationVectorEnv(VectorEnv):
+    """``num_envs`` teams of :class:`~quadform_env.envs.gym_team.FormationTeamEnv`, stepped
+    together (one physics call for all B (N + 1) quadrotors).
+
+    Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the step after a team's episode ends
+    resets it (its action is ignored) and returns its first observation with reward 0.
+    ``infos`` holds arrays: the per-follower metrics (B, N) and ``termination`` (B,), the
+    :class:`~quadform_env.team.Termination` bits.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, **options) -> None:
+        self.task = build_task(batch_size=num_envs, **options)
+        self.num_envs = self.task.batch_size
+        n, size = self.task.num_followers, self.task.layout.size
+        self.single_observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n * size,), np.float64)
+        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._np_random = None
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if isinstance(seed, (list, tuple)):
+            seed = seed[0]
+        if seed is not None or self._np_random is None:
+            self._np_random, self._np_random_seed = gymnasium.utils.seeding.np_random(seed)
+        obs = self.task.reset(self._np_random)
+        self._autoreset[:] = False
+        return obs.reshape(self.num_envs, -1), self._infos()
+
+    def step(self, actions):
+        b, n = self.num_envs, self.task.num_followers
+        array = check_actions(actions, (b, n, 4), "actions")
+        result = self.task.step(array)
+        rewards = result.rewards.mean(axis=1)
+        terminated, truncated = result.terminated.copy(), result.truncated.copy()
+        obs = result.observations
+        if self._autoreset.any():
+            obs = self.task.reset(self._np_random, teams=self._autoreset)
+            rewards[self._autoreset] = 0.0
+            terminated[self._autoreset] = False
+            truncated[self._autoreset] = False
+        self._autoreset = terminated | truncated
+        return obs.reshape(b, -1), rewards, terminated, truncated, self._infos()
+
+    def _infos(self) -> dict:
+        infos = dict(self.task.step_infos())
+        infos["termination"] = infos["termination"].astype(np.int64)
+        return infos
+
+    @staticmethod
+    def describe(termination_bits: int) -> str:
+        """Reason text for an entry of ``infos["termination"]``."""
+        return Termination(int(termination_bits)).describe()
