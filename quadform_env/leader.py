@@ -26,11 +26,22 @@ from .gains import LeaderGains
 
 
 class LeaderReference(ABC):
-    """How the leader moves in the horizontal plane: its x/y snap command."""
+    """How the leader moves in the horizontal plane.
+
+    Every reference is a feed-forward snap plus, optionally, state feedback towards a
+    reference path: ``r_xy = ff(t) − Σ_k λ_k (S^k_xy − ref^k(t))`` for k = 1 … 4
+    (position, velocity, acceleration, jerk).
+    """
 
     name: str = "reference"
+    #: True when ``xy_terms`` does not depend on time (callers may cache it).
+    time_invariant: bool = False
 
     @abstractmethod
+    def xy_terms(self, t: np.ndarray, gains: LeaderGains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(ff, ref, lam)``: feed-forward snap (..., 2) [m/s⁴], reference flat x/y state
+        (..., 4, 2) and feedback gains (4,), for times ``t`` of shape (...,)."""
+
     def xy_command(self, t: np.ndarray, S_xy: np.ndarray, gains: LeaderGains) -> np.ndarray:
         """Snap command for x and y.
 
@@ -43,6 +54,8 @@ class LeaderReference(ABC):
         Returns:
             (..., 2) snap [m/s⁴].
         """
+        ff, ref, lam = self.xy_terms(np.broadcast_to(t, np.shape(S_xy)[:-2]), gains)
+        return ff - np.einsum("k,...kj->...j", lam, S_xy - ref)
 
     def describe(self) -> str:
         return self.name
@@ -61,9 +74,11 @@ class ConstantSnap(LeaderReference):
             raise ValueError(f"snap must be two finite numbers [m/s^4], got {snap!r}")
         self.snap = snap
         self.name = "hover" if not np.any(snap) else "constant_snap"
+        self.time_invariant = True
 
-    def xy_command(self, t, S_xy, gains):
-        return np.broadcast_to(self.snap, np.shape(S_xy)[:-2] + (2,)).copy()
+    def xy_terms(self, t, gains):
+        shape = np.shape(t)
+        return np.broadcast_to(self.snap, shape + (2,)), np.zeros(shape + (4, 2)), np.zeros(4)
 
     def describe(self) -> str:
         return f"constant snap {self.snap.tolist()} m/s^4"
@@ -79,11 +94,9 @@ class TrajectoryReference(LeaderReference):
     def derivatives(self, t: np.ndarray) -> np.ndarray:
         """Reference position and its first four derivatives, shape (..., 5, 2)."""
 
-    def xy_command(self, t, S_xy, gains):
+    def xy_terms(self, t, gains):
         ref = self.derivatives(np.asarray(t, dtype=np.float64))
-        error = S_xy - ref[..., :4, :]
-        lam = np.asarray(gains.track)
-        return ref[..., 4, :] - np.einsum("k,...kj->...j", lam, error)
+        return ref[..., 4, :], ref[..., :4, :], np.asarray(gains.track)
 
 
 class Circle(TrajectoryReference):

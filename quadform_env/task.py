@@ -24,11 +24,14 @@ not depend on the control period.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from ._validation import check_nonnegative, check_positive
+from .certificate import stability_certificate
 from .consensus import consensus_command
 from .observation import ObservationLayout
 from .physics import layout as L
@@ -93,6 +96,7 @@ class FormationTask:
         reward_weights: :class:`RewardWeights`.
         baseline_variant: law behind ``residual`` mode (``feedforward``; ``printed`` also
             allowed; ``joint`` needs the whole team and is not offered here).
+        backend: ``auto`` (fused numba kernels when installed), ``numba`` or ``numpy``.
     """
 
     def __init__(
@@ -105,13 +109,15 @@ class FormationTask:
         yaw_accel_limit: float = 1.0,
         reward_weights: RewardWeights | None = None,
         baseline_variant: str = "feedforward",
+        backend: str = "auto",
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {list(ACTION_MODES)}")
         if baseline_variant not in ("feedforward", "printed"):
             raise ValueError(f"baseline_variant must be 'feedforward' or 'printed', got {baseline_variant!r}")
         self.scenario = scenario
-        self.team = Team(scenario, batch_size)
+        self.team = Team(scenario, batch_size, backend=backend)
+        self._baseline: np.ndarray | None = None  # fused path: the law's command on the current observations
         self.batch_size = self.team.batch_size
         self.num_followers = scenario.num_followers
         self.max_cycles = scenario.num_steps if max_cycles is None else int(max_cycles)
@@ -126,6 +132,24 @@ class FormationTask:
         if not isinstance(self.reward_weights, RewardWeights):
             raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
         self.layout = ObservationLayout(scenario.topology.max_degree)
+        if action_mode == "residual":
+            self._warn_if_baseline_unstable()
+        if self.team.backend == "numba":
+            self.team.enable_rewards(self.reward_weights, self.command_limits)
+
+    def _warn_if_baseline_unstable(self) -> None:
+        """The decentralised law uses its neighbours' commands of the previous step; at long
+        control periods that delay can destabilise it on some graphs (see the certificate)."""
+        sc = self.scenario
+        if sc.num_followers > 500:
+            return
+        certificate = stability_certificate(sc.topology, sc.gains, self.baseline_variant, dt=sc.control_period)
+        if not certificate.stable:
+            warnings.warn(
+                f"the {self.baseline_variant} baseline behind residual actions is unstable on this topology at "
+                f"control_period={sc.control_period} s ({certificate.verdict}); shorten the control period",
+                stacklevel=3,
+            )
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
@@ -150,11 +174,13 @@ class FormationTask:
     # ------------------------------------------------------------------- pieces
     def commands(self, actions: np.ndarray) -> np.ndarray:
         """Virtual inputs (B, N, 4) from normalised actions, per the action mode."""
-        scaled = np.clip(actions, -1.0, 1.0) * self.command_limits
+        scaled = np.minimum(np.maximum(actions, -1.0), 1.0) * self.command_limits
         if self.action_mode == "snap":
             return scaled
-        base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
-        return np.clip(base + scaled, -self.command_limits, self.command_limits)
+        base = self._baseline
+        if base is None:
+            base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
+        return np.minimum(np.maximum(base + scaled, -self.command_limits), self.command_limits)
 
     def baseline_actions(self) -> np.ndarray:
         """Normalised actions (B, N, 4) that make the applied command the reference law's
@@ -166,14 +192,26 @@ class FormationTask:
 
     def observations(self) -> np.ndarray:
         """(B, N, D) observations built from what each follower's links carry."""
-        return self.layout.pack(self.team.neighbourhood(), self.team.follower_commands)
+        team = self.team
+        if team.backend == "numba":
+            law = kernels.NO_BASELINE
+            if self.action_mode == "residual":
+                law = kernels.FEEDFORWARD if self.baseline_variant == "feedforward" else kernels.PRINTED
+            obs, self._baseline = kernels.observe_teams(
+                team.flat, team.follower_commands, team.leader_command, self.scenario.topology,
+                team._offsets, self.scenario.gains, law,
+            )  # fmt: skip
+            return obs
+        return self.layout.pack(team.neighbourhood(), team.follower_commands)
 
     def rewards(self, commands: np.ndarray, terminated: np.ndarray) -> np.ndarray:
         """(B, N) rewards of the step that produced the current state."""
+        if self.team.backend == "numba":
+            return self.team.rewards
         q, w = self.team.quantities, self.reward_weights
         cost = (
             w.position * q.slot_distance
-            + w.velocity * np.linalg.norm(q.velocity_error, axis=-1)
+            + w.velocity * q.velocity_distance
             + w.yaw * np.abs(q.yaw_error)
             + w.effort * np.sum((commands / self.command_limits) ** 2, axis=-1)
         )
@@ -197,7 +235,7 @@ class FormationTask:
         q = self.team.quantities
         return {
             "slot_error_m": q.slot_distance,
-            "velocity_error_mps": np.linalg.norm(q.velocity_error, axis=-1),
+            "velocity_error_mps": q.velocity_distance,
             "yaw_error_rad": np.abs(q.yaw_error),
             "tilt_rad": q.tilt[:, :-1],
             "time_s": self.team.time,

@@ -19,10 +19,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from .consensus import Neighbourhood, flat_vector, team_neighbourhood
+from .physics import kernel as physics_kernel
 from .physics import layout as L
 from .physics import singularity_flags, step
 from .scenario import Scenario
+
+BACKENDS = ("auto", "numba", "numpy")
+
+
+def resolve_backend(backend: str) -> str:
+    """``numba`` or ``numpy`` for a requested backend (``auto`` takes numba when installed)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {list(BACKENDS)}")
+    if backend == "auto":
+        return "numba" if physics_kernel.AVAILABLE else "numpy"
+    if backend == "numba" and not physics_kernel.AVAILABLE:
+        raise RuntimeError("backend='numba' needs numba: pip install numba")
+    return backend
 
 
 class Termination(enum.IntFlag):
@@ -65,7 +80,7 @@ class StepQuantities:
     Attributes:
         slot_error: (B, N, 3) p_i − p_L − d_iL [m].
         slot_distance: (B, N) ‖slot_error‖ [m].
-        velocity_error: (B, N, 3) ṗ_i − ṗ_L [m/s].
+        velocity_distance: (B, N) ‖ṗ_i − ṗ_L‖ [m/s].
         yaw_error: (B, N) ψ_i − ψ_L wrapped to [−π, π) [rad].
         tilt: (B, N + 1) arccos(cos φ cos θ) [rad].
         agent_termination: (B, N + 1) :class:`Termination` bits per agent.
@@ -74,7 +89,7 @@ class StepQuantities:
 
     slot_error: np.ndarray
     slot_distance: np.ndarray
-    velocity_error: np.ndarray
+    velocity_distance: np.ndarray
     yaw_error: np.ndarray
     tilt: np.ndarray
     agent_termination: np.ndarray
@@ -83,6 +98,10 @@ class StepQuantities:
 
 class Team:
     """``batch_size`` independent teams of ``scenario``.
+
+    ``backend="auto"`` runs each step as three fused compiled calls (physics, derived
+    quantities, observations; see :mod:`quadform_env.kernels`) when numba is installed, and
+    with the numpy reference code otherwise; both give the same numbers to ~1e-12.
 
     Attributes (after :meth:`reset`):
         state: (B, N + 1, 14) quadrotor states, leader last.
@@ -94,10 +113,11 @@ class Team:
         quantities: :class:`StepQuantities` of the current state.
     """
 
-    def __init__(self, scenario: Scenario, batch_size: int = 1) -> None:
+    def __init__(self, scenario: Scenario, batch_size: int = 1, backend: str = "auto") -> None:
         if not isinstance(scenario, Scenario):
             raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
         self.scenario = scenario
+        self.backend = resolve_backend(backend)
         self.batch_size = int(batch_size)
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
@@ -109,11 +129,44 @@ class Team:
         self.steps = np.zeros(self.batch_size, dtype=np.int64)
         self.follower_commands = np.zeros((self.batch_size, n, 4))
         self.leader_command = np.zeros((self.batch_size, 4))
+        self.nonfinite = np.zeros(self.batch_size, dtype=bool)  #: teams whose integration blew up
         self.quantities: StepQuantities | None = None
         limits = scenario.limits
         hover = scenario.params.hover_thrust
         self._thrust_bounds = (limits.thrust_range[0] * hover, limits.thrust_range[1] * hover)
         self._cos_max_tilt = math.cos(limits.max_tilt)
+        leader = scenario.leader
+        cfg = np.zeros(kernels.CFG_SIZE)
+        cfg[kernels.CFG_PHYSICS : kernels.CFG_PHYSICS + 10] = physics_kernel.constants(scenario.params)
+        cfg[kernels.CFG_SETPOINT : kernels.CFG_SETPOINT + 2] = (leader.altitude, leader.heading)
+        cfg[kernels.CFG_LAMBDA_Z : kernels.CFG_LAMBDA_Z + 4] = leader.gains.altitude
+        cfg[kernels.CFG_LAMBDA_PSI : kernels.CFG_LAMBDA_PSI + 2] = leader.gains.yaw
+        small_team = self.num_followers + 1 <= 64  # larger teams check collisions with a k-d tree
+        cfg[kernels.CFG_LIMITS : kernels.CFG_LIMITS + 6] = (
+            self._cos_max_tilt,
+            *self._thrust_bounds,
+            limits.max_rate,
+            limits.max_formation_error,
+            limits.collision_distance if small_team else 0.0,
+        )
+        cfg[kernels.CFG_DT] = scenario.control_period
+        self._kernel_config = cfg
+        self._offsets = np.ascontiguousarray(scenario.formation.offsets)
+        self._xy_terms_cache = None
+        self.rewards: np.ndarray | None = None  #: (B, N) rewards of the last step when enabled
+
+    def enable_rewards(self, weights, command_limits: np.ndarray) -> None:
+        """Let the fused kernel compute the task's rewards (see :mod:`quadform_env.task`)."""
+        cfg = self._kernel_config
+        cfg[kernels.CFG_REWARD : kernels.CFG_REWARD + 5] = (
+            weights.position,
+            weights.velocity,
+            weights.yaw,
+            weights.effort,
+            weights.termination,
+        )
+        cfg[kernels.CFG_INV_LIMITS : kernels.CFG_INV_LIMITS + 4] = 1.0 / np.asarray(command_limits)
+        cfg[kernels.CFG_WITH_REWARD] = 1.0
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams: np.ndarray | None = None) -> None:
@@ -126,6 +179,7 @@ class Team:
         self.time[index] = 0.0
         self.steps[index] = 0
         self.follower_commands[index] = 0.0
+        self.nonfinite[index] = False
         self._refresh()
 
     def advance(self, follower_commands: np.ndarray) -> StepQuantities:
@@ -135,15 +189,22 @@ class Team:
         commands[:, :-1] = follower_commands
         commands[:, -1] = self.leader_command
         previous = self.state
-        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught just below
-            self.state = step(previous, commands, sc.control_period, sc.params, sc.substeps)
-        finite = np.isfinite(self.state).all(axis=(1, 2))
-        if not finite.all():  # keep the last finite state of a team that blew up
-            self.state[~finite] = previous[~finite]
+        if self.backend == "numba":
+            self.state = previous.copy()
+            physics_kernel.step_in_place(
+                self.state.reshape(-1, L.STATE_DIM), commands.reshape(-1, 4), sc.control_period, sc.params, sc.substeps
+            )
+        else:
+            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught just below
+                self.state = step(previous, commands, sc.control_period, sc.params, sc.substeps, backend="numpy")
+            finite = np.isfinite(self.state).all(axis=(1, 2))
+            if not finite.all():  # keep the last finite state of a team that blew up
+                self.state[~finite] = previous[~finite]
+                self.nonfinite |= ~finite
         self.follower_commands = np.array(follower_commands, dtype=np.float64, copy=True)
         self.time = self.time + sc.control_period
         self.steps = self.steps + 1
-        self._refresh(nonfinite=~finite)
+        self._refresh(previous)
         return self.quantities
 
     # ------------------------------------------------------------------- derived
@@ -154,18 +215,66 @@ class Team:
             self.flat[:, :-1], self.flat[:, -1], self.follower_commands, self.leader_command, sc.topology, sc.formation
         )
 
-    def _refresh(self, nonfinite: np.ndarray | None = None) -> None:
+    def _refresh(self, previous: np.ndarray | None = None) -> None:
+        """Recompute the derived quantities; ``previous`` (the states before a step) lets
+        the fused kernel roll back a team whose integration blew up."""
         sc = self.scenario
+        if self.backend == "numba":
+            self._refresh_fused(self.state if previous is None else previous)
+            return
         self.flat = flat_vector(self.state, sc.params)
         self.leader_command = sc.leader.command(self.time, self.flat[:, -1])
-        self.quantities = self._quantities(nonfinite)
+        self.quantities = self._quantities()
 
-    def _quantities(self, nonfinite: np.ndarray | None) -> StepQuantities:
+    def _refresh_fused(self, previous: np.ndarray) -> None:
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = kernels.refresh_teams(
+                self.state,
+                previous,
+                self.nonfinite,
+                *self._xy_terms(),
+                self._kernel_config,
+                self._offsets,
+                self.follower_commands,
+            )
+        flat, leader_cmd, slot_error, slot_distance, velocity_distance, yaw_error, tilt, flags, termination, rewards = (
+            out
+        )
+        if self.scenario.limits.collision_distance > 0.0 and self.num_followers + 1 > 64:
+            colliding = self._colliding(self.state[..., L.POSITION], self.scenario.limits.collision_distance)
+            flags |= np.where(colliding, int(Termination.COLLISION), 0)
+            termination = np.bitwise_or.reduce(flags, axis=1)
+        self.flat = flat
+        self.leader_command = leader_cmd
+        self.rewards = rewards
+        self.quantities = StepQuantities(
+            slot_error=slot_error,
+            slot_distance=slot_distance,
+            velocity_distance=velocity_distance,
+            yaw_error=yaw_error,
+            tilt=tilt,
+            agent_termination=flags,
+            termination=termination,
+        )
+
+    def _xy_terms(self):
+        """The leader reference's (ff, ref, lam) as contiguous arrays, cached when constant."""
+        if self._xy_terms_cache is not None:
+            return self._xy_terms_cache
+        leader = self.scenario.leader
+        terms = tuple(
+            np.ascontiguousarray(term, dtype=np.float64) for term in leader.reference.xy_terms(self.time, leader.gains)
+        )
+        if leader.reference.time_invariant:
+            self._xy_terms_cache = terms
+        return terms
+
+    def _quantities(self) -> StepQuantities:
         sc, limits = self.scenario, self.scenario.limits
         positions = self.state[..., L.POSITION]
         slot_error = positions[:, :-1] - positions[:, -1:] - sc.formation.offsets
         slot_distance = np.linalg.norm(slot_error, axis=-1)
-        velocity_error = self.state[:, :-1, L.VELOCITY] - self.state[:, -1:, L.VELOCITY]
+        velocity_distance = np.linalg.norm(self.state[:, :-1, L.VELOCITY] - self.state[:, -1:, L.VELOCITY], axis=-1)
         yaw_error = wrap_angle(self.state[:, :-1, L.YAW] - self.state[:, -1:, L.YAW])
         cos_tilt = np.cos(self.state[..., L.ROLL]) * np.cos(self.state[..., L.PITCH])
         tilt = np.arccos(np.clip(cos_tilt, -1.0, 1.0))
@@ -179,14 +288,14 @@ class Team:
             np.abs(self.state[..., L.EULER_RATES]).max(axis=-1) > limits.max_rate, int(Termination.RATE), 0
         )
         flags[:, :-1] |= np.where(slot_distance > limits.max_formation_error, int(Termination.DIVERGENCE), 0)
-        if nonfinite is not None and nonfinite.any():
-            flags[nonfinite] |= int(Termination.NONFINITE)
+        if self.nonfinite.any():
+            flags[self.nonfinite] |= int(Termination.NONFINITE)
         if limits.collision_distance > 0.0:
             flags |= np.where(self._colliding(positions, limits.collision_distance), int(Termination.COLLISION), 0)
         return StepQuantities(
             slot_error=slot_error,
             slot_distance=slot_distance,
-            velocity_error=velocity_error,
+            velocity_distance=velocity_distance,
             yaw_error=yaw_error,
             tilt=tilt,
             agent_termination=flags,

@@ -95,15 +95,39 @@ def test_proof_consistent_laws_converge_on_random_graphs(n, seed, shape, variant
         formation=formation,
         leader=leader,
         initial_state=RandomScatter(spread=2.0, min_separation=0.3),
-        control_period=0.05,
+        control_period=0.01,
         horizon=80.0,
     )
-    assert stability_certificate(topology, variant=variant, dt=0.05).stable
+    assert stability_certificate(topology, variant=variant, dt=0.01).stable
     trajectory = simulate_consensus(scenario, variant, seed=seed)
     assert trajectory.completed
     error = max_formation_error(trajectory)
     assert error[-1] < 1e-3 * max(error[0], 0.1)
     assert settle_time(trajectory.times, error, 0.01) is not None
+
+
+def test_feedforward_delay_needs_a_short_control_period():
+    """The one-step delay of the neighbours' commands is harmless at 0.01 s but can
+    destabilise the decentralised law at 0.05 s on some graphs; the certificate sees it."""
+    rng = np.random.default_rng(2)
+    topology = Topology.random_connected(
+        4, edge_probability=float(rng.uniform(0, 0.6)), num_informed=int(rng.integers(1, 5)), seed=2
+    )
+    assert stability_certificate(topology, variant="feedforward", dt=0.01).stable
+    slow = stability_certificate(topology, variant="feedforward", dt=0.05)
+    assert not slow.stable and slow.position.max_real_part > 0.05
+    assert stability_certificate(topology, variant="joint", dt=0.05).stable
+    scenario = Scenario(
+        topology=topology,
+        formation=Formation.line(4),
+        leader=Leader(altitude=0.0, heading=0.0),
+        initial_state=RandomScatter(spread=1.0, min_separation=0.3),
+        control_period=0.05,
+        horizon=120.0,
+    )
+    trajectory = simulate_consensus(scenario, "feedforward", seed=1)
+    error = max_formation_error(trajectory)
+    assert not trajectory.completed or error[-1] > error[0]
 
 
 def test_scenario_options_are_validated():

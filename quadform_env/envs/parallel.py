@@ -212,6 +212,17 @@ class FormationParallelEnv(ParallelEnv):
     def _action_array(self, actions: dict) -> np.ndarray:
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        if len(actions) == len(self.agents) == self.task.num_followers:  # fast path: every agent acts
+            try:
+                array = np.array([actions[agent] for agent in self.possible_agents], dtype=np.float64)
+            except (KeyError, ValueError, TypeError):
+                array = None
+            if array is not None and array.shape == (self.task.num_followers, 4) and np.isfinite(array).all():
+                return array
+        return self._checked_action_array(actions)
+
+    def _checked_action_array(self, actions: dict) -> np.ndarray:
+        """The slow path, which names the agent at fault."""
         unknown = [a for a in actions if a not in self._index]
         if unknown:
             raise ValueError(f"unknown agent(s) {unknown}; agents are {self.possible_agents}")
@@ -230,16 +241,18 @@ class FormationParallelEnv(ParallelEnv):
 
     def _infos(self, commands: np.ndarray, reason: str) -> dict:
         metrics = self.task.step_infos()
-        slot, velocity = metrics["slot_error_m"][0], metrics["velocity_error_mps"][0]
-        yaw, tilt = metrics["yaw_error_rad"][0], metrics["tilt_rad"][0]
+        slot = metrics["slot_error_m"][0].tolist()
+        velocity = metrics["velocity_error_mps"][0].tolist()
+        yaw = metrics["yaw_error_rad"][0].tolist()
+        tilt = metrics["tilt_rad"][0].tolist()
         time = float(metrics["time_s"][0])
         return {
             agent: {
-                "slot_error_m": float(slot[i]),
-                "velocity_error_mps": float(velocity[i]),
-                "yaw_error_rad": float(yaw[i]),
-                "tilt_rad": float(tilt[i]),
-                "command": commands[i].copy(),
+                "slot_error_m": slot[i],
+                "velocity_error_mps": velocity[i],
+                "yaw_error_rad": yaw[i],
+                "tilt_rad": tilt[i],
+                "command": commands[i],
                 "time_s": time,
                 "termination": reason,
             }

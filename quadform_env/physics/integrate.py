@@ -6,6 +6,7 @@ import numbers
 
 import numpy as np
 
+from . import kernel
 from . import layout as L
 from .dynamics import DEFAULT_PARAMS, closed_loop_derivative
 from .params import QuadrotorParams
@@ -68,15 +69,35 @@ def step_numpy(
     return x
 
 
+BACKENDS = ("auto", "numba", "numpy")
+
+
 def step(
     state: np.ndarray,
     r: np.ndarray,
     dt: float,
     params: QuadrotorParams = DEFAULT_PARAMS,
     substeps: int = 1,
+    backend: str = "auto",
 ) -> np.ndarray:
-    """Advance the closed loop by ``dt``; see :func:`step_numpy` for the equations and shapes."""
-    return step_numpy(state, r, dt, params, substeps)
+    """Advance the closed loop by ``dt``; see :func:`step_numpy` for the equations and shapes.
+
+    Args:
+        backend: ``auto`` (the compiled kernel of :mod:`~quadform_env.physics.kernel` when
+            numba is available, else numpy), ``numba`` or ``numpy``. Both agree to ~1e-12.
+            The numpy backend computes in float64; the kernel keeps float32 input in float32
+            (about twice as fast, ~1e-7 relative drift: an option, never the default).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {list(BACKENDS)}")
+    if backend == "numpy" or (backend == "auto" and not kernel.AVAILABLE):
+        return step_numpy(state, r, dt, params, substeps)
+    if not kernel.AVAILABLE:
+        raise RuntimeError("backend='numba' needs numba: pip install numba")
+    state = np.asarray(state)
+    r = np.asarray(r)
+    _check_step_args(state, r, dt, substeps)
+    return kernel.step_kernel(state, r, dt, params, substeps)
 
 
 def hover_state(position, yaw=0.0, params: QuadrotorParams = DEFAULT_PARAMS) -> np.ndarray:
