@@ -22,6 +22,7 @@ class ConsensusPolicy:
         command_limits: (s_max, s_max, s_max, ψ̈_max) that the env scales actions by.
         action_mode: the env's ``snap`` or ``residual`` mode; in ``residual`` mode the
             policy outputs the difference to the env's own feed-forward baseline.
+        residual_scale: the env's ``residual_scale``.
         topology: required by ``joint``, which needs each team's observations stacked in
             follower order (a centralised oracle).
 
@@ -38,6 +39,7 @@ class ConsensusPolicy:
         command_limits=(1.0, 1.0, 1.0, 1.0),
         action_mode: str = "snap",
         topology: Topology | None = None,
+        residual_scale: float = 0.25,
     ) -> None:
         self.variant = check_variant(variant)
         self.yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
@@ -48,6 +50,7 @@ class ConsensusPolicy:
         if action_mode not in ("snap", "residual"):
             raise ValueError(f"unknown action_mode {action_mode!r}")
         self.action_mode = action_mode
+        self.residual_scale = float(residual_scale)
         self.topology = topology
         self._solver = None
         if "joint" in (self.variant, self.yaw_variant):
@@ -57,8 +60,13 @@ class ConsensusPolicy:
 
     @classmethod
     def from_env(cls, env, variant: str = "feedforward", yaw_variant: str | None = None) -> ConsensusPolicy:
-        """The policy matched to an environment's limits, mode, gains and topology."""
-        task = _task_of(env)
+        """The policy matched to an environment's limits, mode, gains and topology (a
+        PettingZoo, Gymnasium or SB3 environment of this package)."""
+        return cls.for_task(_task_of(env), variant, yaw_variant)
+
+    @classmethod
+    def for_task(cls, task, variant: str = "feedforward", yaw_variant: str | None = None) -> ConsensusPolicy:
+        """The policy matched to a :class:`~quadform_env.task.FormationTask`."""
         return cls(
             variant,
             yaw_variant,
@@ -66,6 +74,7 @@ class ConsensusPolicy:
             command_limits=task.command_limits,
             action_mode=task.action_mode,
             topology=task.scenario.topology,
+            residual_scale=task.residual_scale,
         )
 
     def commands(self, obs: np.ndarray) -> np.ndarray:
@@ -95,7 +104,7 @@ class ConsensusPolicy:
         r = self.commands(obs)
         if self.action_mode == "residual":
             base = consensus_command(_layout_for(obs.shape[-1]).unpack(obs)[0], self.gains, "feedforward")
-            r = r - base
+            return np.clip((r - base) / (self.residual_scale * self.command_limits), -1.0, 1.0), state
         return np.clip(r / self.command_limits, -1.0, 1.0), state
 
     def __repr__(self) -> str:

@@ -7,19 +7,23 @@ Every environment adapter (PettingZoo, Gymnasium, SB3) is a thin layer over
 by the limits ℓ = (s_max, s_max, s_max, ψ̈_max):
 
 - ``snap`` mode: r = ℓ ⊙ a (the virtual input itself);
-- ``residual`` mode: r = sat_ℓ(r_base + ℓ ⊙ a), where r_base is the reference baseline's
-  command (the ``feedforward`` consensus law computed from the same observation) and sat_ℓ
-  clips each component to ±ℓ.
+- ``residual`` mode: r = sat_ℓ(r_base + ρ ℓ ⊙ a), where r_base is the reference baseline's
+  command (the ``feedforward`` consensus law computed from the same observation), ρ the
+  ``residual_scale`` (default 0.25, so a residual spans a quarter of the limits) and sat_ℓ
+  clips each component to ±ℓ. a = 0 is exactly the baseline.
 
 **Rewards** (per follower, per control step of length dt; weights in :class:`RewardWeights`):
 
 .. math::
 
-    R_i = −dt\,\big(w_p ‖e_i‖ + w_v ‖ė_i‖ + w_ψ |ψ_i − ψ_L| + w_u ‖r_i ⊘ ℓ‖²\big)
+    R_i = −dt\,\big(w_p ‖e_i‖ + w_v ‖ė_i‖ + w_ψ |ψ_i − ψ_L| + w_u ‖u_i ⊘ ℓ‖²\big)
           − w_T\,[\text{the episode terminated this step}],
 
-with e_i = p_i − p_L − d_iL. The sum over an episode approximates an integral, so returns do
-not depend on the control period.
+with e_i = p_i − p_L − d_iL and u_i the agent's own part of its command: the command in
+``snap`` mode, the (saturated) residual r_i − r_base in ``residual`` mode. (Charging the
+residual agent for the baseline's effort would reward it for cancelling the baseline; in a
+first version it learned exactly that.) The sum over an episode approximates an integral, so
+returns do not depend on the control period.
 """
 
 from __future__ import annotations
@@ -96,6 +100,7 @@ class FormationTask:
         reward_weights: :class:`RewardWeights`.
         baseline_variant: law behind ``residual`` mode (``feedforward``; ``printed`` also
             allowed; ``joint`` needs the whole team and is not offered here).
+        residual_scale: ρ, the fraction of the limits that a residual action spans.
         backend: ``auto`` (fused numba kernels when installed), ``numba`` or ``numpy``.
     """
 
@@ -109,6 +114,7 @@ class FormationTask:
         yaw_accel_limit: float = 1.0,
         reward_weights: RewardWeights | None = None,
         baseline_variant: str = "feedforward",
+        residual_scale: float = 0.25,
         backend: str = "auto",
     ) -> None:
         if action_mode not in ACTION_MODES:
@@ -125,6 +131,7 @@ class FormationTask:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         self.action_mode = action_mode
         self.baseline_variant = baseline_variant
+        self.residual_scale = check_positive(residual_scale, "residual_scale")
         self.command_limits = np.array(
             [check_positive(snap_limit, "snap_limit")] * 3 + [check_positive(yaw_accel_limit, "yaw_accel_limit")]
         )
@@ -159,13 +166,13 @@ class FormationTask:
 
     def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams."""
-        commands = self.commands(actions)
-        quantities = self.team.advance(commands)
+        commands, own = self._commands_and_own_part(actions)
+        quantities = self.team.advance(commands, own)
         terminated = quantities.termination != 0
         truncated = (self.team.steps >= self.max_cycles) & ~terminated
         return TaskStep(
             observations=self.observations(),
-            rewards=self.rewards(commands, terminated),
+            rewards=self.rewards(own, terminated),
             terminated=terminated,
             truncated=truncated,
             commands=commands,
@@ -174,13 +181,21 @@ class FormationTask:
     # ------------------------------------------------------------------- pieces
     def commands(self, actions: np.ndarray) -> np.ndarray:
         """Virtual inputs (B, N, 4) from normalised actions, per the action mode."""
-        scaled = np.minimum(np.maximum(actions, -1.0), 1.0) * self.command_limits
+        return self._commands_and_own_part(actions)[0]
+
+    def _commands_and_own_part(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The applied commands and the agents' own part of them (the whole command in
+        ``snap`` mode, the saturated residual r − r_base in ``residual`` mode)."""
+        clipped = np.minimum(np.maximum(actions, -1.0), 1.0)
         if self.action_mode == "snap":
-            return scaled
+            commands = clipped * self.command_limits
+            return commands, commands
+        scaled = clipped * (self.residual_scale * self.command_limits)
         base = self._baseline
         if base is None:
             base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
-        return np.minimum(np.maximum(base + scaled, -self.command_limits), self.command_limits)
+        commands = np.minimum(np.maximum(base + scaled, -self.command_limits), self.command_limits)
+        return commands, commands - base
 
     def baseline_actions(self) -> np.ndarray:
         """Normalised actions (B, N, 4) that make the applied command the reference law's
@@ -204,8 +219,9 @@ class FormationTask:
             return obs
         return self.layout.pack(team.neighbourhood(), team.follower_commands)
 
-    def rewards(self, commands: np.ndarray, terminated: np.ndarray) -> np.ndarray:
-        """(B, N) rewards of the step that produced the current state."""
+    def rewards(self, own_commands: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+        """(B, N) rewards of the step that produced the current state; ``own_commands`` are
+        the agents' own part of the commands (see the module docstring)."""
         if self.team.backend == "numba":
             return self.team.rewards
         q, w = self.team.quantities, self.reward_weights
@@ -213,7 +229,7 @@ class FormationTask:
             w.position * q.slot_distance
             + w.velocity * q.velocity_distance
             + w.yaw * np.abs(q.yaw_error)
-            + w.effort * np.sum((commands / self.command_limits) ** 2, axis=-1)
+            + w.effort * np.sum((own_commands / self.command_limits) ** 2, axis=-1)
         )
         return -self.scenario.control_period * cost - w.termination * terminated[:, None]
 

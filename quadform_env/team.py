@@ -128,6 +128,7 @@ class Team:
         self.time = np.zeros(self.batch_size)
         self.steps = np.zeros(self.batch_size, dtype=np.int64)
         self.follower_commands = np.zeros((self.batch_size, n, 4))
+        self._effort_commands = self.follower_commands
         self.leader_command = np.zeros((self.batch_size, 4))
         self.nonfinite = np.zeros(self.batch_size, dtype=bool)  #: teams whose integration blew up
         self.quantities: StepQuantities | None = None
@@ -179,11 +180,13 @@ class Team:
         self.time[index] = 0.0
         self.steps[index] = 0
         self.follower_commands[index] = 0.0
+        self._effort_commands = self.follower_commands
         self.nonfinite[index] = False
         self._refresh()
 
-    def advance(self, follower_commands: np.ndarray) -> StepQuantities:
-        """Apply (B, N, 4) follower commands and the leader's law for one control period."""
+    def advance(self, follower_commands: np.ndarray, effort_commands: np.ndarray | None = None) -> StepQuantities:
+        """Apply (B, N, 4) follower commands and the leader's law for one control period;
+        ``effort_commands`` (default: the commands) enter the effort term of fused rewards."""
         sc = self.scenario
         commands = np.empty((self.batch_size, self.num_followers + 1, 4))
         commands[:, :-1] = follower_commands
@@ -202,6 +205,11 @@ class Team:
                 self.state[~finite] = previous[~finite]
                 self.nonfinite |= ~finite
         self.follower_commands = np.array(follower_commands, dtype=np.float64, copy=True)
+        self._effort_commands = (
+            self.follower_commands
+            if effort_commands is None
+            else np.ascontiguousarray(effort_commands, dtype=np.float64)
+        )
         self.time = self.time + sc.control_period
         self.steps = self.steps + 1
         self._refresh(previous)
@@ -235,7 +243,7 @@ class Team:
                 *self._xy_terms(),
                 self._kernel_config,
                 self._offsets,
-                self.follower_commands,
+                self._effort_commands,
             )
         flat, leader_cmd, slot_error, slot_distance, velocity_distance, yaw_error, tilt, flags, termination, rewards = (
             out

@@ -34,6 +34,7 @@ OPTIONS = (
     "yaw_accel_limit",
     "reward_weights",
     "baseline_variant",
+    "residual_scale",
     "limits",
     "collision_distance",
 )
@@ -116,13 +117,22 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     "constant_snap", "circle", "waypoints" or a LeaderReference), ``control_period`` [s],
     ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
     ``action_mode`` ("snap" or "residual"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
-    [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``, ``limits``
+    [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``,
+    ``residual_scale`` (fraction of the limits a residual action spans), ``limits``
     (SafetyLimits), ``collision_distance`` [m]. Unknown options raise ``TypeError``.
     """
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
         raise TypeError(f"unknown option(s) {unknown}; valid options: {list(OPTIONS)}")
-    task_keys = ("max_cycles", "action_mode", "snap_limit", "yaw_accel_limit", "reward_weights", "baseline_variant")
+    task_keys = (
+        "max_cycles",
+        "action_mode",
+        "snap_limit",
+        "yaw_accel_limit",
+        "reward_weights",
+        "baseline_variant",
+        "residual_scale",
+    )
     task_options = {k: options.pop(k) for k in task_keys if k in options}
     weights = task_options.get("reward_weights")
     if isinstance(weights, dict):
