@@ -36,6 +36,36 @@ def _certificate(args) -> int:
     return 0
 
 
+def _train(args) -> int:
+    from training.train import train
+
+    train(args)
+    return 0
+
+
+def _eval(args) -> int:
+    from pathlib import Path
+
+    from baselines.evaluation import format_report, report, resolve_policy, write_report
+
+    policy, name, env_options, team = resolve_policy(args.policy, args.action_mode)
+    result = report(policy, name, args.suite, env_options, team, progress=not args.no_progress)
+    print(format_report(result))
+    out = Path(args.out) if args.out else Path("quadform_out") / f"eval_{Path(name).stem or name}.json"
+    write_report(result, out)
+    print(f"wrote {out}")
+    return 0
+
+
+def _bench(args) -> int:
+    from pathlib import Path
+
+    from .benchmarks.suite import run
+
+    run(quick=args.quick, out=Path(args.out))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .consensus import VARIANTS
 
@@ -58,6 +88,36 @@ def build_parser() -> argparse.ArgumentParser:
     cert.add_argument("--seed", type=int, default=0, help="seed of random topologies")
     cert.add_argument("--dt", type=float, default=0.01, help="control period [s]")
     cert.set_defaults(func=_certificate)
+
+    from training.train import build_parser as train_parser
+
+    train = commands.add_parser("train", help="train PPO or SAC with one policy shared by all followers")
+    train_parser(train)
+    train.set_defaults(func=_train)
+
+    evaluate = commands.add_parser(
+        "eval",
+        help="score a policy against the consensus law",
+        description="Score a policy against the reference consensus law on a fixed suite of scenarios and seeds. "
+        "PATH is a trained run folder or model.zip; SB3 model files are pickles: load them only from sources you "
+        "trust.",
+    )
+    evaluate.add_argument("--policy", required=True, help="feedforward, joint, printed, zero, random or PATH")
+    evaluate.add_argument("--suite", default="standard", choices=["standard", "quick"])
+    evaluate.add_argument(
+        "--action-mode",
+        default="snap",
+        choices=["snap", "residual"],
+        help="env action mode for built-in policies (a run folder knows its own)",
+    )
+    evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
+    evaluate.add_argument("--no-progress", action="store_true")
+    evaluate.set_defaults(func=_eval)
+
+    bench = commands.add_parser("bench", help="throughput of physics, envs and peers (MPE2, VMAS) in one run")
+    bench.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
+    bench.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
+    bench.set_defaults(func=_bench)
     return parser
 
 
