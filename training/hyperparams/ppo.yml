@@ -1,0 +1,43 @@
+# PPO hyperparameters keyed by env id (rl-baselines3-zoo style).
+# The policy is shared by every follower: each follower of num_teams teams is one
+# sub-environment of quadform_env.envs.sb3.FormationVecEnv.
+quadform/Formation-v0:
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  n_timesteps: 3.0e7
+  n_steps: 256
+  batch_size: 1536
+  n_epochs: 5
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [128, 128]
+    activation_fn: tanh
+    log_std_init: -1.0
+
+quadform/FormationResidual-v0:
+  # Starts exactly at the consensus law (zero-initialised action layer); small, slow,
+  # long-horizon updates because the effect of a snap residual on the slot error is delayed.
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  zero_init_actions: true
+  n_timesteps: 3.0e7
+  n_steps: 2048
+  batch_size: 12288
+  n_epochs: 4
+  learning_rate: 1.0e-5
+  gamma: 0.999
+  gae_lambda: 0.99
+  clip_range: 0.05
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [64, 64]
+    activation_fn: tanh
+    log_std_init: -3.0

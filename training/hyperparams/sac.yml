@@ -1,0 +1,34 @@
+# SAC hyperparameters keyed by env id; one policy shared by all followers.
+quadform/Formation-v0:
+  policy: MlpPolicy
+  num_teams: 4
+  normalize: true
+  n_timesteps: 1.0e6
+  learning_rate: 3.0e-4
+  buffer_size: 300000
+  batch_size: 512
+  learning_starts: 10000
+  train_freq: 4
+  gradient_steps: 4
+  gamma: 0.99
+  tau: 0.01
+  policy_kwargs:
+    net_arch: [256, 256]
+
+quadform/FormationResidual-v0:
+  policy: MlpPolicy
+  num_teams: 4
+  normalize: true
+  zero_init_actions: true
+  n_timesteps: 1.0e6
+  learning_rate: 1.0e-4
+  buffer_size: 300000
+  batch_size: 512
+  learning_starts: 10000
+  train_freq: 4
+  gradient_steps: 4
+  gamma: 0.99
+  tau: 0.01
+  policy_kwargs:
+    net_arch: [256, 256]
+    log_std_init: -3.0

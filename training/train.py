@@ -1,0 +1,256 @@
+"""Train PPO or SAC on a formation env id with one policy shared by all followers.
+
+Usage::
+
+    quadform train --algo ppo --env quadform/Formation-v0 --timesteps 2e6 --seed 0
+    python -m training.train --algo ppo --env quadform/FormationResidual-v0 --max-minutes 25
+
+Hyperparameters come from ``training/hyperparams/<algo>.yml`` keyed by env id (override
+with ``--hyperparams FILE`` and ``--set key=value``). Every run writes a folder (default
+``runs/<algo>_<env>_s<seed>_<time>``) with the resolved ``config.yaml``, ``model.zip``,
+``vecnormalize.pkl``, ``best_model.zip``, ``checkpoints/``, ``progress.csv``, TensorBoard
+events (if tensorboard is installed), ``evaluations.json`` (the score against the
+consensus law during training) and ``learning_curve.png``.
+
+SB3 model files are pickles: load them only from sources you trust.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import datetime as _dt
+import importlib.util
+import json
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
+ALGORITHMS = ("ppo", "sac")
+ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
+RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_actions")
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
+    """The YAML entry of ``env_id`` in ``path`` (default: the packaged file of ``algo``)."""
+    path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    table = yaml.safe_load(path.read_text())
+    if env_id not in table:
+        raise ValueError(f"{path} has no entry for {env_id!r}; it has {sorted(table)}")
+    return dict(table[env_id])
+
+
+def parse_assignments(pairs: list[str]) -> dict:
+    """``["a=1", "b=[2, 3]"]`` → ``{"a": 1, "b": [2, 3]}`` (values as Python literals)."""
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise ValueError(f"expected key=value, got {pair!r}")
+        key, value = pair.split("=", 1)
+        try:
+            out[key.strip()] = ast.literal_eval(value.strip())
+        except (ValueError, SyntaxError):
+            out[key.strip()] = value.strip()
+    return out
+
+
+def policy_kwargs_from(spec: dict | None) -> dict:
+    import torch
+
+    kwargs = dict(spec or {})
+    if "activation_fn" in kwargs and isinstance(kwargs["activation_fn"], str):
+        name = kwargs["activation_fn"].lower()
+        if name not in ACTIVATIONS:
+            raise ValueError(f"unknown activation_fn {name!r}; choose one of {sorted(ACTIVATIONS)}")
+        kwargs["activation_fn"] = getattr(torch.nn, ACTIVATIONS[name])
+    return kwargs
+
+
+def make_vec_env(env_id: str, num_teams: int, seed: int, normalize: bool, env_kwargs: dict, gamma: float):
+    """The shared-policy VecEnv for ``env_id`` (its registered kwargs plus ``env_kwargs``)."""
+    import gymnasium
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    import quadform_env
+    from quadform_env.envs.sb3 import FormationVecEnv
+
+    if env_id not in gymnasium.registry or not env_id.startswith("quadform/"):
+        raise ValueError(f"unknown env id {env_id!r}; registered: {sorted(quadform_env.registration.GYMNASIUM_IDS)}")
+    options = dict(gymnasium.spec(env_id).kwargs) | env_kwargs
+    env = VecMonitor(FormationVecEnv(num_teams=num_teams, seed=seed, **options))
+    if normalize:
+        env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=gamma)
+    return env, options
+
+
+def build_model(algo: str, env, hyperparams: dict, seed: int, device: str):
+    from stable_baselines3 import PPO, SAC
+
+    params = {k: v for k, v in hyperparams.items() if k not in RUN_KEYS}
+    params["policy_kwargs"] = policy_kwargs_from(params.get("policy_kwargs"))
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    model = cls(hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device=device, verbose=0, **params)
+    if hyperparams.get("zero_init_actions"):
+        zero_init_actions(model)
+    return model
+
+
+def zero_init_actions(model) -> None:
+    """Make the initial deterministic action exactly zero (residual learning starts at the
+    baseline): zero the last layer of the policy's action mean."""
+    import torch
+
+    layer = getattr(model.policy, "action_net", None)  # PPO
+    if layer is None:
+        layer = model.policy.actor.mu  # SAC
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
+
+
+def versions() -> dict:
+    import gymnasium
+    import pettingzoo
+    import stable_baselines3
+    import torch
+
+    import quadform_env
+
+    found = {
+        "quadform_env": quadform_env.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "pettingzoo": pettingzoo.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+    return {name: str(version) for name, version in found.items()}
+
+
+def train(args: argparse.Namespace) -> Path:
+    """Run one training; returns the run folder."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.logger import configure
+
+    from .callbacks import BaselineScore, ProgressBar, WallClockBudget
+    from .plots import learning_curve
+
+    if args.algo not in ALGORITHMS:
+        raise ValueError(f"unknown algo {args.algo!r}; choose one of {list(ALGORITHMS)}")
+    torch.set_num_threads(args.threads)
+    hyperparams = load_hyperparams(args.algo, args.env, args.hyperparams) | parse_assignments(args.set or [])
+    env_kwargs = parse_assignments(args.env_kwargs or [])
+    num_teams = int(args.num_teams or hyperparams.get("num_teams", 8))
+    timesteps = int(float(args.timesteps or hyperparams.get("n_timesteps", 1e6)))
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    run_dir = Path(args.run_dir or f"runs/{args.algo}_{args.env.split('/')[-1]}_s{args.seed}_{stamp}")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    env, options = make_vec_env(
+        args.env,
+        num_teams,
+        args.seed,
+        bool(hyperparams.get("normalize", True)),
+        env_kwargs,
+        float(hyperparams.get("gamma", 0.99)),
+    )
+    config = {
+        "algo": args.algo,
+        "env_id": args.env,
+        "env_kwargs": {k: _plain(v) for k, v in options.items()},
+        "policy_sharing": "follower",
+        "num_teams": num_teams,
+        "num_followers": env.unwrapped.num_followers,
+        "timesteps": timesteps,
+        "max_minutes": args.max_minutes,
+        "seed": args.seed,
+        "hyperparams": hyperparams,
+        "eval": {"suite": args.eval_suite, "freq": args.eval_freq},
+        "command": "quadform train " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+        "versions": versions(),
+        "started": stamp,
+    }
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    model = build_model(args.algo, env, hyperparams, args.seed, args.device)
+    formats = ["csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
+    model.set_logger(configure(str(run_dir), formats))
+    callbacks = [
+        CheckpointCallback(
+            save_freq=max(1, args.checkpoint_freq // env.num_envs),
+            save_path=str(run_dir / "checkpoints"),
+            save_vecnormalize=True,
+        ),
+        BaselineScore(args.eval_freq, run_dir, args.eval_suite, options),
+    ]
+    budget = None
+    if args.max_minutes:
+        budget = WallClockBudget(60.0 * args.max_minutes)
+        callbacks.append(budget)
+    if not args.no_progress:
+        callbacks.append(ProgressBar(timesteps))
+    start = time.monotonic()
+    model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
+    elapsed = time.monotonic() - start
+    model.save(run_dir / "model.zip")
+    if model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
+    config["finished"] = {
+        "wall_seconds": round(elapsed, 1),
+        "timesteps_done": int(model.num_timesteps),
+        "stopped_by_budget": bool(budget and budget.stopped_early),
+        "timesteps_per_second": round(model.num_timesteps / elapsed, 1),
+    }
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    learning_curve(run_dir)
+    print(f"trained {model.num_timesteps} timesteps in {elapsed / 60:.1f} min; run folder: {run_dir}")
+    history = json.loads((run_dir / "evaluations.json").read_text())
+    if history and history[-1]["score"] is not None:
+        print(f"last score against the consensus law: {history[-1]['score']:.3f} (baseline = 1.000)")
+    return run_dir
+
+
+def _plain(value):
+    """A YAML-safe form of an env option (objects as their repr)."""
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return repr(value)
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    parser = parser or argparse.ArgumentParser(
+        prog="quadform train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
+    parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
+    parser.add_argument("--timesteps", type=float, default=None, help="follower transitions (default: from YAML)")
+    parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget; stops training early")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--num-teams", type=int, default=None, help="teams stepped together (default: from YAML)")
+    parser.add_argument("--hyperparams", default=None, help="YAML file keyed by env id (default: packaged)")
+    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override hyperparameters")
+    parser.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="environment options")
+    parser.add_argument("--run-dir", default=None, help="output folder (default: runs/<algo>_<env>_s<seed>_<time>)")
+    parser.add_argument("--eval-freq", type=int, default=200_000, help="timesteps between scores vs the baseline")
+    parser.add_argument("--eval-suite", default="quick", choices=["quick", "standard"])
+    parser.add_argument("--checkpoint-freq", type=int, default=500_000, help="timesteps between checkpoints")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the env uses the other core)")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--no-progress", action="store_true")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    train(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
