@@ -1,0 +1,233 @@
+"""``quadform bench``: throughput of every layer, side by side with MPE2 and VMAS in one run.
+
+Sections (each a table on stdout and a key of ``bench.json``):
+
+- ``physics``: agent-substeps/s of the RK4 step for 1 … 10⁶ quadrotors, compiled kernel
+  and numpy reference;
+- ``pettingzoo``: env-steps/s and agent-steps/s of ``formation_v0`` with the paper's team
+  (six followers, the paper scenario, zero actions);
+- ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
+- ``large_n``: one team of 10⁴ followers on a ring and on a random geometric graph;
+- ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread_v3`` with 7 agents and VMAS
+  ``simple_spread`` with 7 agents at the VecEnv's batch sizes, measured in the same run;
+  ratios under ``vs_mpe2_simple_spread`` and ``vs_vmas``.
+
+Every figure is a median of repeated timing rounds; ratios compare numbers of this run only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .timing import calls_per_second, machine_summary
+
+PHYSICS_COUNTS = (1, 10, 100, 1_000, 10_000, 100_000, 1_000_000)
+VEC_TEAMS = (1, 16, 256, 1024)
+QUICK = {"physics": (1, 100, 10_000, 100_000), "teams": (1, 64, 512), "min_time": 0.1, "large_n": 10_000}
+
+
+def bench_physics(counts, min_time: float) -> dict:
+    from ..physics import QuadrotorParams, hover_state, kernel, step
+
+    rows = {}
+    params = QuadrotorParams()
+    rng = np.random.default_rng(0)
+    for count in counts:
+        state = hover_state(rng.uniform(-10.0, 10.0, (count, 3)), params=params)
+        state[:, 8:11] += rng.uniform(-0.2, 0.2, (count, 3))
+        r = rng.normal(scale=0.1, size=(count, 4))
+        row = {}
+        if kernel.AVAILABLE:
+            work = state.copy()
+            rate = calls_per_second(lambda w=work, r=r: kernel.step_in_place(w, r, 0.01, params), min_time)
+            row["kernel"] = rate * count
+        if count <= 100_000 or min_time > 0.15:
+            rate = calls_per_second(lambda s=state, r=r: step(s, r, 0.01, params, backend="numpy"), min_time, repeats=3)
+            row["numpy"] = rate * count
+        rows[str(count)] = row
+    return rows
+
+
+def _zero_actions(env):
+    return {agent: np.zeros(4) for agent in env.possible_agents}
+
+
+def bench_pettingzoo(min_time: float) -> dict:
+    from .. import formation_v0
+
+    env = formation_v0.parallel_env(scenario="paper")
+    env.reset(seed=0)
+    actions = _zero_actions(env)
+
+    def one_step():
+        env.step(actions)
+        if not env.agents:
+            env.reset()
+
+    rate = calls_per_second(one_step, max(min_time, 0.5), repeats=5)
+    return {"followers": 6, "env_steps_per_s": rate, "agent_steps_per_s": rate * 6, "us_per_step": 1e6 / rate}
+
+
+def bench_vecenv(teams, min_time: float) -> dict:
+    from ..envs.sb3 import FormationVecEnv
+
+    rows = {}
+    for b in teams:
+        env = FormationVecEnv(num_teams=b, seed=0)
+        env.reset()
+        actions = np.zeros((env.num_envs, 4), dtype=np.float32)
+        rate = calls_per_second(lambda e=env, a=actions: e.step(a), min_time)
+        rows[str(b)] = {"agents": env.num_envs, "agent_steps_per_s": rate * env.num_envs, "steps_per_s": rate}
+    return rows
+
+
+def bench_large_n(followers: int, min_time: float) -> dict:
+    from ..envs.config import build_task
+    from ..formation import Formation
+    from ..graph import Topology
+
+    rows = {}
+    for name, topology in (
+        ("ring", Topology.ring(followers)),
+        ("random_geometric", Topology.random_geometric(followers, mean_degree=6.0, seed=0)),
+    ):
+        task = build_task(num_followers=followers, topology=topology, formation=Formation.grid(followers, 1.5))
+        task.reset(np.random.default_rng(0))
+        actions = np.zeros((1, followers, 4))
+        rate = calls_per_second(lambda t=task, a=actions: t.step(a), min_time, repeats=3)
+        rows[name] = {
+            "followers": followers,
+            "edges": int(topology.adjacency.nnz),
+            "max_degree": topology.max_degree,
+            "steps_per_s": rate,
+            "agent_steps_per_s": rate * followers,
+        }
+    return rows
+
+
+def bench_mpe2(min_time: float) -> dict | None:
+    try:
+        from mpe2 import simple_spread_v3
+    except ImportError:
+        return None
+    env = simple_spread_v3.parallel_env(N=7, max_cycles=10**9, continuous_actions=True)
+    env.reset(seed=0)
+    actions = {agent: np.full(env.action_space(agent).shape, 0.5, dtype=np.float32) for agent in env.agents}
+    rate = calls_per_second(lambda: env.step(actions), max(min_time, 0.5), repeats=5)
+    return {"agents": 7, "env_steps_per_s": rate, "agent_steps_per_s": rate * 7}
+
+
+def bench_vmas(teams, min_time: float) -> dict | None:
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    rows = {}
+    torch.set_num_threads(os.cpu_count() or 1)
+    for b in teams:
+        env = vmas.make_env("simple_spread", num_envs=b, device="cpu", continuous_actions=True, n_agents=7, seed=0)
+        env.reset()
+        actions = [torch.zeros((b, 2)) for _ in range(7)]
+        rate = calls_per_second(lambda e=env, a=actions: e.step(a), min_time)
+        rows[str(b)] = {"agents": 7 * b, "agent_steps_per_s": rate * 7 * b, "steps_per_s": rate}
+    return rows
+
+
+def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
+    """Run every section; returns (and writes to ``out/bench.json``) the results."""
+    min_time = QUICK["min_time"] if quick else 0.3
+    counts = QUICK["physics"] if quick else PHYSICS_COUNTS
+    teams = QUICK["teams"] if quick else VEC_TEAMS
+    command = "quadform bench" + (" --quick" if quick else "") + (f" --out {out}" if out else "")
+    echo(f"# {command}\n# {machine_summary()}")
+    result: dict = {"command": command, "machine": machine_summary(), "python": platform.python_version()}
+    from ..physics import kernel
+
+    if kernel.AVAILABLE:
+        start = time.perf_counter()
+        kernel.step_in_place(
+            np.zeros((1, 14)) + [0, 0, 0, 0, 0, 0, 14.715, 0, 0, 0, 0, 0, 0, 0],
+            np.zeros((1, 4)),
+            0.01,
+            __import__("quadform_env").physics.QuadrotorParams(),
+        )
+        result["kernel_first_call_s"] = time.perf_counter() - start
+    result["physics"] = bench_physics(counts, min_time)
+    echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
+    echo(f"{'quadrotors':>12} {'kernel':>12} {'numpy':>12}")
+    for count, row in result["physics"].items():
+        echo(f"{count:>12} {_fmt(row.get('kernel')):>12} {_fmt(row.get('numpy')):>12}")
+    result["pettingzoo"] = bench_pettingzoo(min_time)
+    pz = result["pettingzoo"]
+    echo(
+        f"\npettingzoo formation_v0, paper team: {pz['env_steps_per_s']:.4g} env-steps/s, "
+        f"{pz['agent_steps_per_s']:.4g} agent-steps/s ({pz['us_per_step']:.1f} µs per step)"
+    )
+    result["vecenv"] = bench_vecenv(teams, min_time)
+    result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
+    mpe = bench_mpe2(min_time)
+    vmas_rows = bench_vmas(teams, min_time)
+    result["peers"] = {"mpe2_simple_spread_v3": mpe, "vmas_simple_spread": vmas_rows}
+    if mpe:
+        result["vs_mpe2_simple_spread"] = pz["agent_steps_per_s"] / mpe["agent_steps_per_s"]
+    if vmas_rows:
+        result["vs_vmas"] = {
+            b: result["vecenv"][b]["agent_steps_per_s"] / vmas_rows[b]["agent_steps_per_s"] for b in vmas_rows
+        }
+    echo(
+        "\nSB3 VecEnv (one sub-env per follower), agent-steps/s against teams B"
+        + (" vs VMAS (7 agents)" if vmas_rows else "")
+    )
+    echo(f"{'B':>6} {'agents':>8} {'quadform':>12}" + (f" {'vmas':>12} {'ratio':>7}" if vmas_rows else ""))
+    for b, row in result["vecenv"].items():
+        line = f"{b:>6} {row['agents']:>8} {_fmt(row['agent_steps_per_s']):>12}"
+        if vmas_rows:
+            line += f" {_fmt(vmas_rows[b]['agent_steps_per_s']):>12} {result['vs_vmas'][b]:>6.1f}x"
+        echo(line)
+    echo("\nlarge teams (one team, one step for all followers)")
+    for name, row in result["large_n"].items():
+        echo(
+            f"  {name:<17} N = {row['followers']}, {row['edges']} directed links: {row['steps_per_s']:.4g} steps/s, "
+            f"{_fmt(row['agent_steps_per_s'])} agent-steps/s"
+        )
+    if mpe:
+        echo(
+            f"\nMPE2 simple_spread_v3 (7 agents): {mpe['agent_steps_per_s']:.4g} agent-steps/s; "
+            f"formation_v0 is {result['vs_mpe2_simple_spread']:.1f}x per agent-step"
+        )
+    else:
+        echo("\nMPE2 and VMAS not installed: pip install 'quadform-env[bench]' to compare")
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
+        echo(f"\nwrote {out / 'bench.json'}")
+    return result
+
+
+def _fmt(value) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="quadform bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
+    parser.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
+    args = parser.parse_args(argv)
+    run(args.quick, Path(args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
