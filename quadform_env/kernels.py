@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .physics.kernel import AVAILABLE, PARALLEL_THRESHOLD, njit, prange
+from .physics.kernel import AVAILABLE, BLOCK, PARALLEL_THRESHOLD, _rk4_block, njit, prange
 
 # Termination bits (mirrors quadform_env.team.Termination; checked by the tests)
 SINGULARITY, NONFINITE, TILT, THRUST, RATE, DIVERGENCE, COLLISION = 1, 2, 4, 8, 16, 32, 64
 # Baseline law codes for observe_teams
 NO_BASELINE, FEEDFORWARD, PRINTED = 0, 1, 2
 
-__all__ = ["AVAILABLE", "observe_teams", "refresh_teams"]
+__all__ = ["AVAILABLE", "observe_teams", "refresh_teams", "step_teams"]
 
 
 @njit(cache=True, inline="always")
@@ -41,7 +41,11 @@ CFG_REWARD = 24  # w_p, w_v, w_ψ, w_u, w_T
 CFG_DT = 29  # control period [s]
 CFG_INV_LIMITS = 30  # 1 / command limits (4)
 CFG_WITH_REWARD = 34  # 1.0: compute rewards
-CFG_SIZE = 35
+CFG_RESIDUAL = 35  # 1.0: residual actions (step_teams)
+CFG_RESIDUAL_SCALE = 36  # ρ
+CFG_COMMAND_LIMITS = 37  # ℓ (4)
+CFG_SUBSTEPS = 41  # RK4 substeps per control period
+CFG_SIZE = 42
 
 
 @njit(cache=True)
@@ -304,3 +308,178 @@ def observe_teams(flat, follower_cmds, leader_cmd, topology, offsets, gains, law
         offsets, np.asarray(gains.position), np.asarray(gains.yaw), law, obs, baseline,
     )  # fmt: skip
     return obs, (baseline if law != NO_BASELINE else None)
+
+
+# ------------------------------------------------------------------------- whole step
+@njit(cache=True)
+def _apply_actions(b, actions, baseline, leader_cmd, cfg, follower_cmds, effort, commands):
+    """Commands of team b from its normalised actions (see quadform_env.task), into the
+    followers' commands, their own part (effort) and the physics' command rows."""
+    n = actions.shape[1]
+    agents = n + 1
+    residual = cfg[CFG_RESIDUAL] > 0.0
+    for i in range(n):
+        for k in range(4):
+            a = min(1.0, max(-1.0, actions[b, i, k]))
+            limit = cfg[CFG_COMMAND_LIMITS + k]
+            if residual:
+                value = min(limit, max(-limit, baseline[b, i, k] + a * (cfg[CFG_RESIDUAL_SCALE] * limit)))
+                effort[b, i, k] = value - baseline[b, i, k]
+            else:
+                value = a * limit
+                effort[b, i, k] = value
+            follower_cmds[b, i, k] = value
+            commands[b * agents + i, k] = value
+    for k in range(4):
+        commands[b * agents + n, k] = leader_cmd[b, k]
+
+
+@njit(cache=True)
+def _step_serial(
+    state,
+    previous,
+    nonfinite,
+    actions,
+    follower_cmds,
+    effort,
+    leader_cmd,
+    baseline,
+    ff,
+    ref,
+    lam_xy,
+    cfg,
+    offsets,
+    index,
+    weight,
+    access,
+    alpha_p,
+    alpha_psi,
+    law,
+    out,
+    obs,
+):
+    batch, agents = state.shape[0], state.shape[1]
+    commands = np.empty((batch * agents, 4))
+    for b in range(batch):
+        _apply_actions(b, actions, baseline, leader_cmd, cfg, follower_cmds, effort, commands)
+    previous[:] = state
+    flat_states = state.reshape(batch * agents, 14)
+    n_total = batch * agents
+    scratch = np.empty((8, 14, min(n_total, BLOCK)))
+    for start in range(0, n_total, BLOCK):
+        _rk4_block(
+            flat_states, commands, start, min(n_total, start + BLOCK), cfg[CFG_DT], int(cfg[CFG_SUBSTEPS]), cfg, scratch
+        )
+    for b in range(batch):
+        _refresh_team(b, state, previous, nonfinite, ff, ref, lam_xy, cfg, offsets, effort, out)
+        _observe_team(
+            b, out[0], follower_cmds, leader_cmd, index, weight, access, offsets, alpha_p, alpha_psi, law, obs, baseline
+        )
+
+
+@njit(cache=True, parallel=True)
+def _step_parallel(
+    state,
+    previous,
+    nonfinite,
+    actions,
+    follower_cmds,
+    effort,
+    leader_cmd,
+    baseline,
+    ff,
+    ref,
+    lam_xy,
+    cfg,
+    offsets,
+    index,
+    weight,
+    access,
+    alpha_p,
+    alpha_psi,
+    law,
+    out,
+    obs,
+):
+    batch, agents = state.shape[0], state.shape[1]
+    commands = np.empty((batch * agents, 4))
+    for b in prange(batch):
+        _apply_actions(b, actions, baseline, leader_cmd, cfg, follower_cmds, effort, commands)
+    previous[:] = state
+    flat_states = state.reshape(batch * agents, 14)
+    n_total = batch * agents
+    blocks = (n_total + BLOCK - 1) // BLOCK
+    for block in prange(blocks):
+        scratch = np.empty((8, 14, BLOCK))
+        _rk4_block(
+            flat_states,
+            commands,
+            block * BLOCK,
+            min(n_total, (block + 1) * BLOCK),
+            cfg[CFG_DT],
+            int(cfg[CFG_SUBSTEPS]),
+            cfg,
+            scratch,
+        )
+    for b in prange(batch):
+        _refresh_team(b, state, previous, nonfinite, ff, ref, lam_xy, cfg, offsets, effort, out)
+        _observe_team(
+            b, out[0], follower_cmds, leader_cmd, index, weight, access, offsets, alpha_p, alpha_psi, law, obs, baseline
+        )
+
+
+def step_teams(
+    state,
+    previous,
+    nonfinite,
+    actions,
+    follower_cmds,
+    effort,
+    leader_cmd,
+    baseline,
+    ff,
+    ref,
+    lam_xy,
+    cfg,
+    offsets,
+    topology,
+    alpha_p,
+    alpha_psi,
+    law,
+    outputs,
+    obs,
+):
+    """One whole control step of B teams in one compiled call, in place.
+
+    From the normalised actions (B, N, 4) to the commands (snap or residual mode, per
+    ``cfg``), the RK4 step of all B (N + 1) quadrotors in ``state``, the derived quantities
+    and rewards into ``outputs`` (the arrays :func:`refresh_teams` returns, in its order) and
+    the observations and residual ``baseline`` into ``obs`` (B, N, D). ``previous`` and
+    ``effort`` are scratch buffers shaped like ``state`` and ``follower_cmds``. Same numbers as
+    the numpy path.
+    """
+    batch, agents = state.shape[0], state.shape[1]
+    kernel = _step_parallel if batch * agents >= PARALLEL_THRESHOLD else _step_serial
+    kernel(
+        state,
+        previous,
+        nonfinite,
+        actions,
+        follower_cmds,
+        effort,
+        leader_cmd,
+        baseline,
+        ff,
+        ref,
+        lam_xy,
+        cfg,
+        offsets,
+        topology.neighbour_index,
+        topology.neighbour_weight,
+        topology.leader_access,
+        alpha_p,
+        alpha_psi,
+        law,
+        outputs,
+        obs,
+    )

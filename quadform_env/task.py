@@ -143,6 +143,11 @@ class FormationTask:
             self._warn_if_baseline_unstable()
         if self.team.backend == "numba":
             self.team.enable_rewards(self.reward_weights, self.command_limits)
+            self.team.configure_actions(action_mode == "residual", self.residual_scale, self.command_limits)
+            self._gains = (np.asarray(scenario.gains.position), np.asarray(scenario.gains.yaw))
+            self._law = kernels.NO_BASELINE
+            if action_mode == "residual":
+                self._law = kernels.FEEDFORWARD if baseline_variant == "feedforward" else kernels.PRINTED
 
     def _warn_if_baseline_unstable(self) -> None:
         """The decentralised law uses its neighbours' commands of the previous step; at long
@@ -166,6 +171,8 @@ class FormationTask:
 
     def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams."""
+        if self.team.backend == "numba":
+            return self._step_fused(actions)
         commands, own = self._commands_and_own_part(actions)
         quantities = self.team.advance(commands, own)
         terminated = quantities.termination != 0
@@ -176,6 +183,20 @@ class FormationTask:
             terminated=terminated,
             truncated=truncated,
             commands=commands,
+        )
+
+    def _step_fused(self, actions: np.ndarray) -> TaskStep:
+        team = self.team
+        obs = np.empty((self.batch_size, self.num_followers, self.layout.size))
+        actions = np.ascontiguousarray(actions, dtype=np.float64)
+        team.step_actions(actions, self._baseline, self._law, self._gains, obs)
+        terminated = team.quantities.termination != 0
+        return TaskStep(
+            observations=obs,
+            rewards=team.rewards.copy(),
+            terminated=terminated,
+            truncated=(team.steps >= self.max_cycles) & ~terminated,
+            commands=team.follower_commands.copy(),
         )
 
     # ------------------------------------------------------------------- pieces
@@ -246,10 +267,13 @@ class FormationTask:
     def state_size(self) -> int:
         return L.STATE_DIM * (self.num_followers + 1) + 4 * self.num_followers + 4
 
-    def step_infos(self) -> dict[str, np.ndarray]:
-        """Per-follower metrics of the current state, arrays of shape (B, N) (or (B,))."""
+    def step_infos(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """Per-follower metrics of the current state, arrays of shape (B, N) (or (B,)).
+
+        With ``copy=False`` some arrays are the task's own buffers, valid until the next step.
+        """
         q = self.team.quantities
-        return {
+        infos = {
             "slot_error_m": q.slot_distance,
             "velocity_error_mps": q.velocity_distance,
             "yaw_error_rad": np.abs(q.yaw_error),
@@ -257,6 +281,9 @@ class FormationTask:
             "time_s": self.team.time,
             "termination": q.termination,
         }
+        if copy:
+            infos = {key: np.array(value) for key, value in infos.items()}
+        return infos
 
     def describe_termination(self, team: int = 0) -> str:
         """Reason the team ended early (``""`` if it did not)."""

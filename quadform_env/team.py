@@ -151,10 +151,48 @@ class Team:
             limits.collision_distance if small_team else 0.0,
         )
         cfg[kernels.CFG_DT] = scenario.control_period
+        cfg[kernels.CFG_SUBSTEPS] = scenario.substeps
         self._kernel_config = cfg
+        self._previous = np.empty_like(self.state)
+        self._effort_buffer = np.zeros_like(self.follower_commands)
         self._offsets = np.ascontiguousarray(scenario.formation.offsets)
         self._xy_terms_cache = None
-        self.rewards: np.ndarray | None = None  #: (B, N) rewards of the last step when enabled
+        self._no_baseline = np.zeros((1, 1, 4))
+        self.rewards = np.zeros((self.batch_size, n))  #: (B, N) rewards of the last step when enabled
+
+    def configure_actions(self, residual: bool, residual_scale: float, command_limits: np.ndarray) -> None:
+        """How :meth:`step_actions` turns normalised actions into commands (see :mod:`quadform_env.task`)."""
+        cfg = self._kernel_config
+        cfg[kernels.CFG_RESIDUAL] = 1.0 if residual else 0.0
+        cfg[kernels.CFG_RESIDUAL_SCALE] = residual_scale
+        cfg[kernels.CFG_COMMAND_LIMITS : kernels.CFG_COMMAND_LIMITS + 4] = command_limits
+
+    def step_actions(self, actions: np.ndarray, baseline: np.ndarray | None, law: int, gains, obs: np.ndarray) -> None:
+        """The whole step in one compiled call (numba backend): normalised actions (B, N, 4) to
+        commands, physics, quantities, rewards and observations (written to ``obs``); the
+        residual ``baseline`` (B, N, 4) is read, then overwritten with the next one."""
+        sc = self.scenario
+        self.time = self.time + sc.control_period
+        self.steps = self.steps + 1
+        ff, ref, lam = self._xy_terms()
+        q = self.quantities
+        outputs = (
+            self.flat, self.leader_command, q.slot_error, q.slot_distance, q.velocity_distance, q.yaw_error, q.tilt,
+            q.agent_termination, q.termination, self.rewards,
+        )  # fmt: skip
+        if baseline is None:
+            baseline = self._no_baseline
+        with np.errstate(over="ignore", invalid="ignore"):
+            kernels.step_teams(
+                self.state, self._previous, self.nonfinite, actions, self.follower_commands, self._effort_buffer,
+                self.leader_command, baseline, ff, ref, lam, self._kernel_config, self._offsets, sc.topology,
+                gains[0], gains[1], law, outputs, obs,
+            )  # fmt: skip
+        self._effort_commands = self._effort_buffer
+        if sc.limits.collision_distance > 0.0 and self.num_followers + 1 > 64:
+            colliding = self._colliding(self.state[..., L.POSITION], sc.limits.collision_distance)
+            q.agent_termination |= np.where(colliding, int(Termination.COLLISION), 0)
+            q.termination[:] = np.bitwise_or.reduce(q.agent_termination, axis=1)
 
     def enable_rewards(self, weights, command_limits: np.ndarray) -> None:
         """Let the fused kernel compute the task's rewards (see :mod:`quadform_env.task`)."""

@@ -114,15 +114,22 @@ def bench_large_n(followers: int, min_time: float) -> dict:
 
 
 def bench_mpe2(min_time: float) -> dict | None:
+    """MPE2 ``simple_spread_v3`` with 7 agents, default (discrete) and continuous actions."""
     try:
         from mpe2 import simple_spread_v3
     except ImportError:
         return None
-    env = simple_spread_v3.parallel_env(N=7, max_cycles=10**9, continuous_actions=True)
-    env.reset(seed=0)
-    actions = {agent: np.full(env.action_space(agent).shape, 0.5, dtype=np.float32) for agent in env.agents}
-    rate = calls_per_second(lambda: env.step(actions), max(min_time, 0.5), repeats=5)
-    return {"agents": 7, "env_steps_per_s": rate, "agent_steps_per_s": rate * 7}
+    out = {"agents": 7}
+    for label, continuous in (("discrete", False), ("continuous", True)):
+        env = simple_spread_v3.parallel_env(N=7, max_cycles=10**9, continuous_actions=continuous)
+        env.reset(seed=0)
+        env.action_space(env.agents[0]).seed(0)
+        actions = {agent: env.action_space(agent).sample() for agent in env.agents}
+        rate = calls_per_second(lambda e=env, a=actions: e.step(a), max(min_time, 0.5), repeats=5)
+        out[label] = {"env_steps_per_s": rate, "agent_steps_per_s": rate * 7}
+    # the faster of the two is the comparison (conservative for us)
+    out["agent_steps_per_s"] = max(out["discrete"]["agent_steps_per_s"], out["continuous"]["agent_steps_per_s"])
+    return out
 
 
 def bench_vmas(teams, min_time: float) -> dict | None:

@@ -240,7 +240,7 @@ class FormationParallelEnv(ParallelEnv):
         return array
 
     def _infos(self, commands: np.ndarray, reason: str) -> dict:
-        metrics = self.task.step_infos()
+        metrics = self.task.step_infos(copy=False)
         slot = metrics["slot_error_m"][0].tolist()
         velocity = metrics["velocity_error_mps"][0].tolist()
         yaw = metrics["yaw_error_rad"][0].tolist()
