@@ -41,6 +41,7 @@ import numpy as np
 
 from quadform_env.envs.config import build_task
 from quadform_env.leader import Circle
+from quadform_env.metrics import settle_time
 from quadform_env.team import Termination
 
 from .consensus import ConsensusPolicy
@@ -118,7 +119,7 @@ class ScenarioResult:
         }
 
 
-def episode_metrics(times, slot_distance, yaw_error, effort, rewards, termination: int, control_period: float) -> dict:
+def episode_metrics(times, slot_distance, yaw_error, effort, rewards, termination: int) -> dict:
     """Metrics of one recorded episode (pure function of the recorded arrays).
 
     Args:
@@ -128,14 +129,9 @@ def episode_metrics(times, slot_distance, yaw_error, effort, rewards, terminatio
         effort: (T, N) ‖r_i/ℓ‖² of each step's command.
         rewards: (T, N) rewards.
         termination: :class:`~quadform_env.team.Termination` bits at the end (0 if none).
-        control_period: [s].
     """
     largest = slot_distance.max(axis=1)
-    below = largest < SETTLE_THRESHOLD_M
-    settle = None
-    if termination == 0 and below[-1]:
-        above = np.flatnonzero(~below)
-        settle = float(times[above[-1] + 1]) if above.size else float(times[0] - control_period)
+    settle = settle_time(times, largest, SETTLE_THRESHOLD_M, completed=termination == 0)
     mean_return = float(rewards.sum(axis=0).mean())
     reason = Termination(int(termination)).describe() if termination else ""
     return {
@@ -219,7 +215,6 @@ def rollout_scenario(
                 effort[:k, team],
                 rewards[:k, team],
                 int(final_flags[team]),
-                task.scenario.control_period,
             )
             | {"seed": scenario.seeds[team]}
         )

@@ -218,14 +218,6 @@ class FormationTask:
         commands = np.minimum(np.maximum(base + scaled, -self.command_limits), self.command_limits)
         return commands, commands - base
 
-    def baseline_actions(self) -> np.ndarray:
-        """Normalised actions (B, N, 4) that make the applied command the reference law's
-        (zero in ``residual`` mode)."""
-        if self.action_mode == "residual":
-            return np.zeros((self.batch_size, self.num_followers, 4))
-        base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
-        return base / self.command_limits
-
     def observations(self) -> np.ndarray:
         """(B, N, D) observations built from what each follower's links carry."""
         team = self.team

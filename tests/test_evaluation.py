@@ -33,7 +33,7 @@ def test_residual_mode_reference_and_zero_residual():
 def test_episode_metrics_on_a_hand_made_episode():
     times = np.arange(1, 11) * 0.1
     slot = np.linspace(1.0, 0.0, 10)[:, None] * np.array([[1.0, 0.5]])
-    metrics = episode_metrics(times, slot, np.zeros((10, 2)), np.ones((10, 2)), -np.ones((10, 2)), 0, 0.1)
+    metrics = episode_metrics(times, slot, np.zeros((10, 2)), np.ones((10, 2)), -np.ones((10, 2)), 0)
     assert metrics["final_error_m"] == 0.0
     assert metrics["settle_time_s"] == pytest.approx(1.0)  # the largest error is 0.111 at 0.9 s
     assert metrics["formation_rmse_m"] == pytest.approx(np.sqrt(np.mean(slot**2)))
