@@ -112,27 +112,55 @@ class RandomScatter(InitialState):
         count = math.prod(batch)
         points = np.empty((count, n + 1, 3))
         points[:, n] = leader
-        todo = np.arange(count)
+        if n + 1 <= 64:
+            self._place_teams(rng, slots, points)
+        else:
+            for team in range(count):  # large teams: redraw only the followers that are too close
+                self._place_large_team(rng, slots, points[team])
+        yaws = np.full((count, n + 1), float(self.leader_yaw))
+        yaws[:, :n] += rng.uniform(-self.yaw_spread, self.yaw_spread, (count, n))
+        return hover_state(points, yaws, params).reshape(batch + (n + 1, 14))
+
+    def _offsets(self, rng, shape):
+        direction = rng.normal(size=shape + (3,))
+        direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+        return self.spread * rng.random(shape + (1,)) ** (1.0 / 3.0) * direction
+
+    def _place_teams(self, rng, slots, points) -> None:
+        """Small teams, all at once: a team is redrawn whole until it is well separated."""
+        n = slots.shape[0]
+        todo = np.arange(points.shape[0])
         off_diagonal = ~np.eye(n + 1, dtype=bool)
         for _ in range(self.max_tries):
             if todo.size == 0:
-                break
-            direction = rng.normal(size=(todo.size, n, 3))
-            direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
-            radius = self.spread * rng.random((todo.size, n, 1)) ** (1.0 / 3.0)
-            points[todo, :n] = slots + radius * direction
+                return
+            points[todo, :n] = slots + self._offsets(rng, (todo.size, n))
             candidate = points[todo]
             gaps = np.linalg.norm(candidate[:, :, None, :] - candidate[:, None, :, :], axis=-1)
             ok = np.all((gaps >= self.min_separation) | ~off_diagonal, axis=(1, 2))
             todo = todo[~ok]
         if todo.size:
-            raise ValueError(
-                f"RandomScatter could not place the followers {self.min_separation} m apart in {self.max_tries} "
-                f"tries; lower min_separation or raise the formation spacing"
-            )
-        yaws = np.full((count, n + 1), float(self.leader_yaw))
-        yaws[:, :n] += rng.uniform(-self.yaw_spread, self.yaw_spread, (count, n))
-        return hover_state(points, yaws, params).reshape(batch + (n + 1, 14))
+            self._give_up()
+
+    def _place_large_team(self, rng, slots, points) -> None:
+        """One large team: followers closer than min_separation to an agent are redrawn."""
+        from scipy.spatial import cKDTree
+
+        n = slots.shape[0]
+        points[:n] = slots + self._offsets(rng, (n,))
+        for _ in range(self.max_tries):
+            pairs = cKDTree(points).query_pairs(self.min_separation, output_type="ndarray")
+            if pairs.size == 0:
+                return
+            movable = np.unique(np.where(pairs[:, 0] < n, pairs[:, 0], pairs[:, 1]))  # never the leader
+            points[movable] = slots[movable] + self._offsets(rng, (movable.size,))
+        self._give_up()
+
+    def _give_up(self):
+        raise ValueError(
+            f"RandomScatter could not place the followers {self.min_separation} m apart in {self.max_tries} "
+            f"tries; lower min_separation or raise the formation spacing"
+        )
 
 
 @dataclass(frozen=True)

@@ -188,7 +188,8 @@ class FormationTask:
     def _step_fused(self, actions: np.ndarray) -> TaskStep:
         team = self.team
         obs = np.empty((self.batch_size, self.num_followers, self.layout.size))
-        actions = np.ascontiguousarray(actions, dtype=np.float64)
+        if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
+            actions = np.ascontiguousarray(actions, dtype=np.float64)
         team.step_actions(actions, self._baseline, self._law, self._gains, obs)
         terminated = team.quantities.termination != 0
         return TaskStep(

@@ -182,12 +182,11 @@ class Team:
         )  # fmt: skip
         if baseline is None:
             baseline = self._no_baseline
-        with np.errstate(over="ignore", invalid="ignore"):
-            kernels.step_teams(
-                self.state, self._previous, self.nonfinite, actions, self.follower_commands, self._effort_buffer,
-                self.leader_command, baseline, ff, ref, lam, self._kernel_config, self._offsets, sc.topology,
-                gains[0], gains[1], law, outputs, obs,
-            )  # fmt: skip
+        kernels.step_teams(  # compiled code raises no floating-point warnings; blow-ups are flagged
+            self.state, self._previous, self.nonfinite, actions, self.follower_commands, self._effort_buffer,
+            self.leader_command, baseline, ff, ref, lam, self._kernel_config, self._offsets, sc.topology,
+            gains[0], gains[1], law, outputs, obs,
+        )  # fmt: skip
         self._effort_commands = self._effort_buffer
         if sc.limits.collision_distance > 0.0 and self.num_followers + 1 > 64:
             colliding = self._colliding(self.state[..., L.POSITION], sc.limits.collision_distance)
@@ -273,16 +272,10 @@ class Team:
         self.quantities = self._quantities()
 
     def _refresh_fused(self, previous: np.ndarray) -> None:
-        with np.errstate(over="ignore", invalid="ignore"):
-            out = kernels.refresh_teams(
-                self.state,
-                previous,
-                self.nonfinite,
-                *self._xy_terms(),
-                self._kernel_config,
-                self._offsets,
-                self._effort_commands,
-            )
+        out = kernels.refresh_teams(
+            self.state, previous, self.nonfinite, *self._xy_terms(), self._kernel_config, self._offsets,
+            self._effort_commands,
+        )  # fmt: skip
         flat, leader_cmd, slot_error, slot_distance, velocity_distance, yaw_error, tilt, flags, termination, rewards = (
             out
         )

@@ -49,7 +49,7 @@ def bench_physics(counts, min_time: float) -> dict:
             work = state.copy()
             rate = calls_per_second(lambda w=work, r=r: kernel.step_in_place(w, r, 0.01, params), min_time)
             row["kernel"] = rate * count
-        if count <= 100_000 or min_time > 0.15:
+        if count <= 100_000:  # beyond, the numpy temporaries take gigabytes and minutes
             rate = calls_per_second(lambda s=state, r=r: step(s, r, 0.01, params, backend="numpy"), min_time, repeats=3)
             row["numpy"] = rate * count
         rows[str(count)] = row

@@ -3,7 +3,9 @@
 Runs ``quadform train`` (PPO on ``quadform/Formation-v0`` with the packaged hyperparameters)
 under the profiler and reports the time spent inside the VecEnv's ``step_wait`` and ``reset``
 (the whole environment: actions, physics, observations, rewards, auto-reset) against the
-time of ``model.learn``, plus the largest other consumers.
+time of ``model.learn``, plus the largest other consumers; then runs it again without the
+profiler, with a clock around those two methods (cProfile's per-call cost inflates code made
+of many small Python calls, on both sides).
 
 Run: ``python -m quadform_env.benchmarks.training_share [--timesteps 300000]``.
 """
@@ -19,14 +21,54 @@ import tempfile
 from pathlib import Path
 
 
+def _args(folder: str, timesteps: int, env_id: str):
+    from training.train import build_parser
+
+    return build_parser().parse_args([
+        "--algo", "ppo", "--env", env_id, "--timesteps", str(timesteps), "--run-dir", str(Path(folder) / "run"),
+        "--no-progress", "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12),
+    ])  # fmt: skip
+
+
+def measure_wall_clock(timesteps: int, env_id: str) -> dict:
+    """Without the profiler: time ``step_wait`` and ``reset`` with a clock around them."""
+    import time
+
+    from training.train import train
+
+    from ..envs.sb3 import FormationVecEnv
+
+    spent = {"env": 0.0}
+    originals = {name: getattr(FormationVecEnv, name) for name in ("step_wait", "reset")}
+
+    def timed(name):
+        def wrapper(self, *args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return originals[name](self, *args, **kwargs)
+            finally:
+                spent["env"] += time.perf_counter() - start
+
+        return wrapper
+
+    for name in originals:
+        setattr(FormationVecEnv, name, timed(name))
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            start = time.perf_counter()
+            train(_args(folder, timesteps, env_id))
+            total = time.perf_counter() - start
+    finally:
+        for name, method in originals.items():
+            setattr(FormationVecEnv, name, method)
+    return {"total_s": total, "env_s": spent["env"], "env_share": spent["env"] / total}
+
+
 def measure(timesteps: int = 300_000, env_id: str = "quadform/Formation-v0") -> dict:
-    from training.train import build_parser, train
+    from training.train import train
 
     with tempfile.TemporaryDirectory() as folder:
-        args = build_parser().parse_args([
-            "--algo", "ppo", "--env", env_id, "--timesteps", str(timesteps), "--run-dir", str(Path(folder) / "run"),
-            "--no-progress", "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12),
-        ])  # fmt: skip
+        args = _args(folder, timesteps, env_id)
         profiler = cProfile.Profile()
         profiler.enable()
         train(args)
@@ -50,6 +92,7 @@ def measure(timesteps: int = 300_000, env_id: str = "quadform/Formation-v0") -> 
         "env_share": (env_step + env_reset) / learn if learn else None,
         "ppo_update_s": train_update,
         "other_s": learn - train_update - env_step - env_reset,  # policy inference in rollouts, buffers, logging
+        "wall_clock": measure_wall_clock(timesteps, env_id),
     }
 
 
@@ -60,9 +103,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     result = measure(args.timesteps)
     print(f"# {result['command']}")
-    print(f"model.learn: {result['learn_s']:.1f} s; environment (step_wait + reset): {result['env_s']:.2f} s "
-          f"= {100 * result['env_share']:.1f} % of training; PPO updates: {result['ppo_update_s']:.1f} s; "
-          f"the rest (policy inference during rollouts, buffers, logging): {result['other_s']:.1f} s")  # fmt: skip
+    clock = result["wall_clock"]
+    print(
+        f"cProfile: model.learn {result['learn_s']:.1f} s; environment (step_wait + reset): {result['env_s']:.2f} s "
+        f"= {100 * result['env_share']:.1f} % of training; PPO updates: {result['ppo_update_s']:.1f} s; "
+        f"the rest (policy inference during rollouts, buffers, logging): {result['other_s']:.1f} s"
+    )
+    print(f"clock (no profiler): training {clock['total_s']:.1f} s, environment {clock['env_s']:.2f} s "
+          f"= {100 * clock['env_share']:.1f} %")  # fmt: skip
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
     return 0

@@ -48,7 +48,12 @@ class FormationVecEnv(VecEnv):
         return obs.reshape(self.num_envs, -1)
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = check_actions(actions, (self.num_teams, self.num_followers, 4), "actions")
+        shape = (self.num_teams, self.num_followers, 4)
+        array = np.asarray(actions)
+        if array.shape == (self.num_envs, 4) and array.dtype in (np.float32, np.float64) and np.isfinite(array).all():
+            self._actions = array.reshape(shape)  # fast path: SB3's (B N, 4) float array
+        else:
+            self._actions = check_actions(actions, shape, "actions")
 
     def step_wait(self):
         if self._actions is None:
