@@ -174,6 +174,8 @@ def _allocate_refresh(batch, agents):
     )
 
 
+# Each kernel exists as a serial and a parallel twin: numba's on-disk cache keys a function by
+# its name and signature only, so one body compiled twice would load the wrong twin.
 @njit(cache=True)
 def _refresh_serial(state, previous, nonfinite, ff, ref, lam_xy, cfg, offsets, commands):
     out = _allocate_refresh(state.shape[0], state.shape[1])

@@ -116,6 +116,48 @@ class TeamRenderer:
         self._axes = None
 
 
+class TeamRenderingMixin:
+    """Rendering for environments over ``self.task`` (team 0) with a ``render_mode``: frames
+    of ``rgb_array`` renders are kept since the last reset, for :meth:`save_video`."""
+
+    _renderer: TeamRenderer | None = None
+    _frames: list
+
+    def render(self):
+        if self.render_mode is None:
+            import gymnasium
+
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            self._renderer = TeamRenderer(self.task.scenario, self.render_mode)
+        frame = self._renderer.render(self.task.team.state[0], float(self.task.team.time[0]))
+        if frame is not None:
+            self._frames.append(frame)
+        return frame
+
+    def _reset_rendering(self) -> None:
+        if self._renderer is not None:
+            self._renderer.reset()
+        self._frames = []
+
+    def save_video(self, path, fps: float | None = None) -> Path:
+        """Write the frames rendered since the last reset (``rgb_array`` mode) as GIF or MP4."""
+        if not getattr(self, "_frames", None):
+            raise RuntimeError("no frames recorded: create the env with render_mode='rgb_array' and call render()")
+        return save_video(self._frames, path, fps or self.metadata["render_fps"])
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a matplotlib figure does not pickle; it is rebuilt on demand
+        return state
+
+
 def save_video(frames, path: str | Path, fps: float = 20.0) -> Path:
     """Write RGB frames (each (H, W, 3) uint8) to ``path``: ``.gif`` (Pillow, always
     available with matplotlib) or ``.mp4`` (needs ``imageio`` with ``imageio-ffmpeg``)."""

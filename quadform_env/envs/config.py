@@ -19,7 +19,7 @@ from ..leader import leader_reference as make_leader_reference
 from ..scenario import FixedStart, InitialState, RandomScatter, SafetyLimits, Scenario, paper_scenario
 from ..task import FormationTask, RewardWeights
 
-OPTIONS = (
+SCENARIO_OPTIONS = (
     "scenario",
     "num_followers",
     "topology",
@@ -27,17 +27,20 @@ OPTIONS = (
     "leader_reference",
     "control_period",
     "substeps",
-    "max_cycles",
     "initial_state",
+    "limits",
+    "collision_distance",
+)
+TASK_OPTIONS = (
+    "max_cycles",
     "action_mode",
     "snap_limit",
     "yaw_accel_limit",
     "reward_weights",
     "baseline_variant",
     "residual_scale",
-    "limits",
-    "collision_distance",
 )
+OPTIONS = SCENARIO_OPTIONS + TASK_OPTIONS
 
 
 def training_scenario() -> Scenario:
@@ -124,16 +127,7 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:
         raise TypeError(f"unknown option(s) {unknown}; valid options: {list(OPTIONS)}")
-    task_keys = (
-        "max_cycles",
-        "action_mode",
-        "snap_limit",
-        "yaw_accel_limit",
-        "reward_weights",
-        "baseline_variant",
-        "residual_scale",
-    )
-    task_options = {k: options.pop(k) for k in task_keys if k in options}
+    task_options = {k: options.pop(k) for k in TASK_OPTIONS if k in options}
     weights = task_options.get("reward_weights")
     if isinstance(weights, dict):
         task_options["reward_weights"] = RewardWeights(**weights)

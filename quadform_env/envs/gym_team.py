@@ -6,7 +6,7 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 
-from ..render import RENDER_MODES, TeamRenderer
+from ..render import RENDER_MODES, TeamRenderingMixin
 from .config import build_task
 
 
@@ -24,7 +24,7 @@ def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.n
     return array
 
 
-class FormationTeamEnv(gymnasium.Env):
+class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     """The formation task as one Gymnasium environment: the team is the agent.
 
     Observation: the N followers' observations (see
@@ -46,13 +46,12 @@ class FormationTeamEnv(gymnasium.Env):
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n * size,), np.float64)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
-        self._renderer: TeamRenderer | None = None
+        self._frames: list[np.ndarray] = []
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         obs = self.task.reset(self.np_random)[0].reshape(-1)
-        if self._renderer is not None:
-            self._renderer.reset()
+        self._reset_rendering()
         return obs, self._info()
 
     def step(self, action):
@@ -63,24 +62,6 @@ class FormationTeamEnv(gymnasium.Env):
         if self.render_mode == "human":
             self.render()
         return obs, reward, bool(result.terminated[0]), bool(result.truncated[0]), self._info()
-
-    def render(self):
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode")
-            return None
-        if self._renderer is None:
-            self._renderer = TeamRenderer(self.task.scenario, self.render_mode)
-        return self._renderer.render(self.task.team.state[0], float(self.task.team.time[0]))
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        return state
 
     def _info(self) -> dict:
         metrics = self.task.step_infos()

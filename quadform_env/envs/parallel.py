@@ -6,7 +6,7 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from ..render import RENDER_MODES, TeamRenderer, save_video
+from ..render import RENDER_MODES, TeamRenderingMixin
 from .config import build_task
 
 
@@ -14,7 +14,7 @@ def agent_names(num_followers: int) -> list[str]:
     return [f"follower_{i}" for i in range(num_followers)]
 
 
-class FormationParallelEnv(ParallelEnv):
+class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     r"""Formation flight of nonlinear quadrotors behind a leader.
 
     ## Description
@@ -106,7 +106,6 @@ class FormationParallelEnv(ParallelEnv):
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
         self._rng = np.random.default_rng()
         self._observations: np.ndarray | None = None
-        self._renderer: TeamRenderer | None = None
         self._frames: list[np.ndarray] = []
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         obs_size = self.task.layout.size
@@ -144,9 +143,7 @@ class FormationParallelEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         self._observations = self.task.reset(self._rng)[0]
         self.agents = self.possible_agents[:]
-        if self._renderer is not None:
-            self._renderer.reset()
-        self._frames = []
+        self._reset_rendering()
         observations = dict(zip(self.agents, self._observations, strict=True))
         infos = self._infos(np.zeros((self.task.num_followers, 4)), "")
         return observations, infos
@@ -173,34 +170,6 @@ class FormationParallelEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         """Global state (S,) for centralised critics; see ``FormationTask.global_state``."""
         return self.task.global_state()[0]
-
-    # --------------------------------------------------------------- rendering
-    def render(self):
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
-            return None
-        if self._renderer is None:
-            self._renderer = TeamRenderer(self.task.scenario, self.render_mode)
-        frame = self._renderer.render(self.task.team.state[0], float(self.task.team.time[0]))
-        if frame is not None:
-            self._frames.append(frame)
-        return frame
-
-    def save_video(self, path, fps: float | None = None):
-        """Write the frames rendered since the last reset (``rgb_array`` mode) as GIF or MP4."""
-        if not self._frames:
-            raise RuntimeError("no frames recorded: create the env with render_mode='rgb_array' and call render()")
-        return save_video(self._frames, path, fps or self.metadata["render_fps"])
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # a matplotlib figure does not pickle; it is rebuilt on demand
-        return state
 
     # ----------------------------------------------------------------- helpers
     def _check_agent(self, agent: str) -> None:
