@@ -14,7 +14,7 @@ subtracted on positions:
 
     C_i(X) = H_a^i (X_i − X_L) + Σ_j a_{ij} (X_i − X_j).
 
-**Variants** (DESIGN §4). Eq. (9) as printed omits a feed-forward term that the proof's step
+**Variants.** Eq. (9) as printed omits a feed-forward term that the proof's step
 (13) → (14) needs; without it each eigenvalue λ of K⁻¹(L + H̄) gives a position error mode
 s⁴ + λ(α⁴s³ + α³s² + α²s + α¹), Hurwitz with the paper's gains only for λ > 0.1656, so the
 printed law diverges on sparse graphs. Eq. (10) prints s² (a yaw rate) where ṡ² = r⁴ belongs;

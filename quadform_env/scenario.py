@@ -4,7 +4,7 @@ A team is stored as one array ``(..., N + 1, 14)``: followers ``0 … N−1`` fi
 last (index ``N``, :data:`LEADER`).
 
 The paper's scenario (section V) leaves the topology, the initial state and the horizon
-open; :func:`paper_scenario` fixes them as DESIGN §5 documents:
+open; :func:`paper_scenario` fixes them as follows:
 
 - ring 1−2−3−4−5−6−1, leader heard by followers 1 and 4 (H_a = [1, 0, 0, 1, 0, 0]);
 - everyone hovering at t = 0 (v = 0, ζ = M g, ξ = 0, angles and rates 0), the leader at the
@@ -267,5 +267,5 @@ class Scenario:
 
 
 def paper_scenario(**overrides) -> Scenario:
-    """The paper's section V with DESIGN §5's defaults; any field can be overridden."""
+    """The paper's section V with the defaults of the module docstring; any field can be overridden."""
     return Scenario(name="paper").replace(**overrides)

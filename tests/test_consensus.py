@@ -161,7 +161,7 @@ def test_paper_ring_certificate_numbers():
 
 
 def test_printed_thresholds_on_lambda():
-    """Eq. (9) needs λ > 0.1656 and eq. (10) needs λ > 1/(α_ψ² + 1) = 0.435 (DESIGN §4)."""
+    """Eq. (9) needs λ > 0.1656 and eq. (10) needs λ > 1/(α_ψ² + 1) = 0.435."""
     from quadform_env.certificate import continuous_modes
 
     alpha_p, alpha_psi = np.asarray(GAINS.position), np.asarray(GAINS.yaw)

@@ -86,7 +86,7 @@ def step(
         backend: ``auto`` (the compiled kernel of :mod:`~quadform_env.physics.kernel` when
             numba is available, else numpy), ``numba`` or ``numpy``. Both agree to ~1e-12.
             The numpy backend computes in float64; the kernel keeps float32 input in float32
-            (about twice as fast, ~1e-7 relative drift: an option, never the default).
+            (half the memory; ~2e-7 relative drift per step; an option, never the default).
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {list(BACKENDS)}")

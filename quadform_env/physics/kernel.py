@@ -240,8 +240,9 @@ def rk4_parallel(states, commands, dt, substeps, c):
 def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Compiled RK4 step of states (..., 14) with commands (..., 4); returns a new array.
 
-    float64 by default; float32 input stays float32 (about twice as fast, ~1e-7 relative
-    drift from float64: an option for throughput, never the default).
+    float64 by default; float32 input stays float32: half the memory and ~2e-7 relative drift
+    per step, but only ~8 % faster, since the arithmetic is promoted to the float64 constants
+    (an option, never the default).
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
