@@ -1,0 +1,52 @@
+algo: ppo
+env_id: quadform/FormationResidual-v0
+env_kwargs:
+  action_mode: residual
+  residual_scale: 0.05
+policy_sharing: follower
+num_teams: 8
+num_followers: 6
+timesteps: 30000000
+max_minutes: 25.0
+seed: 0
+hyperparams:
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  zero_init_actions: true
+  n_timesteps: 3.0e7
+  n_steps: 2048
+  batch_size: 12288
+  n_epochs: 4
+  learning_rate: 1.0e-05
+  gamma: 0.999
+  gae_lambda: 0.99
+  clip_range: 0.05
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    activation_fn: tanh
+    log_std_init: -3.0
+eval:
+  suite: quick
+  freq: 1000000
+command: quadform train --algo ppo --env quadform/FormationResidual-v0 --max-minutes
+  25 --seed 0 --eval-freq 1000000 --run-dir training/results/ppo_residual_small --no-progress
+  --env-kwargs residual_scale=0.05
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.27.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261213-114627
+finished:
+  wall_seconds: 852.9
+  timesteps_done: 30081024
+  stopped_by_budget: false
+  timesteps_per_second: 35268.2
