@@ -1,11 +1,12 @@
 r"""Fused kernels of the task layer (numba): one call per control step for B teams.
 
 :func:`refresh_teams` turns the new states into everything a step reports (flat vectors,
-the leader's command of law (21), slot/velocity/yaw errors, tilts and termination flags,
-with the non-finite check and the rollback to the last finite state);
+the leader's command of law (21), slot/velocity/yaw errors, tilts, termination flags and
+rewards, with the non-finite check and the rollback to the last finite state);
 :func:`observe_teams` gathers each follower's neighbourhood along the sparse links, packs
 the observation of :mod:`quadform_env.observation` and, for ``residual`` mode, evaluates
-the reference consensus law on it. They compute exactly what the numpy code of
+the reference consensus law on it; :func:`step_teams` does a whole learning step in one call
+(actions to commands, the RK4 step of every quadrotor, then both of the above, in place). They compute exactly what the numpy code of
 :mod:`quadform_env.team`, :mod:`quadform_env.consensus` and
 :mod:`quadform_env.observation` computes (the tests compare them to ~1e-12); the numpy
 code stays the readable reference. Teams are spread over the cores above

@@ -99,9 +99,10 @@ class StepQuantities:
 class Team:
     """``batch_size`` independent teams of ``scenario``.
 
-    ``backend="auto"`` runs each step as three fused compiled calls (physics, derived
-    quantities, observations; see :mod:`quadform_env.kernels`) when numba is installed, and
-    with the numpy reference code otherwise; both give the same numbers to ~1e-12.
+    ``backend="auto"`` uses the compiled kernels of :mod:`quadform_env.kernels` when numba is
+    installed (:meth:`step_actions` does a whole learning step in one call, :meth:`advance`
+    takes commands and makes two), and the numpy reference code otherwise; both give the same
+    numbers to ~1e-12.
 
     Attributes (after :meth:`reset`):
         state: (B, N + 1, 14) quadrotor states, leader last.

@@ -61,8 +61,10 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     ## Rewards
 
-    Per follower and step: ``−dt (w_p ‖e_i‖ + w_v ‖ė_i‖ + w_ψ |ψ_i − ψ_L| + w_u ‖r_i/ℓ‖²)``
-    with ``e_i = p_i − p_L − d_iL``, minus ``w_T`` when the episode terminates; defaults
+    Per follower and step: ``−dt (w_p ‖e_i‖ + w_v ‖ė_i‖ + w_ψ |ψ_i − ψ_L| + w_u ‖u_i/ℓ‖²)``
+    with ``e_i = p_i − p_L − d_iL`` and ``u_i`` the agent's own part of its command (the
+    command in ``snap`` mode, the residual in ``residual`` mode), minus ``w_T`` when the
+    episode terminates; defaults
     w_p = 1, w_v = 0.1, w_ψ = 0.1, w_u = 0.01, w_T = 50 (:class:`~quadform_env.task.RewardWeights`).
 
     ## Starting State
