@@ -6,10 +6,10 @@ rewards, with the non-finite check and the rollback to the last finite state);
 :func:`observe_teams` gathers each follower's neighbourhood along the sparse links, packs
 the observation of :mod:`quadform_env.observation` and, for ``residual`` mode, evaluates
 the reference consensus law on it; :func:`step_teams` does a whole learning step in one call
-(actions to commands, the RK4 step of every quadrotor, then both of the above, in place). They compute exactly what the numpy code of
-:mod:`quadform_env.team`, :mod:`quadform_env.consensus` and
-:mod:`quadform_env.observation` computes (the tests compare them to ~1e-12); the numpy
-code stays the readable reference. Teams are spread over the cores above
+(actions to commands, the RK4 step of every quadrotor, then both of the above, in place).
+They compute exactly what the numpy code of :mod:`quadform_env.team`,
+:mod:`quadform_env.consensus` and :mod:`quadform_env.observation` computes (the tests compare
+them to ~1e-12); the numpy code stays the readable reference. Teams are spread over the cores above
 :data:`~quadform_env.physics.kernel.PARALLEL_THRESHOLD` agents per call.
 """
 
