@@ -317,7 +317,7 @@ class SB3Policy:
             raise FileNotFoundError(f"no SB3 model at {model_path}")
         algo = _algorithm_of(folder)
         model = algo.load(model_path, device="cpu")
-        stats = folder / "vecnormalize.pkl"
+        stats = folder / ("best_vecnormalize.pkl" if model_path.name.startswith("best_") else "vecnormalize.pkl")
         obs_rms, clip = None, 10.0
         if stats.exists():
             import pickle

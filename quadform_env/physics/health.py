@@ -20,7 +20,7 @@ class SingularityFlag(enum.IntFlag):
     ROLL_SINGULAR = 4  #: |cos φ| below the floor: Δ loses rank as φ → ±90°
 
     def describe(self) -> str:
-        """Short reason, e.g. ``"low thrust"`` or ``"non-finite state, roll near ±90°"``."""
+        """Short reason, e.g. ``"thrust near zero"`` or ``"non-finite state, roll near ±90°"``."""
         if self == SingularityFlag.OK:
             return "ok"
         names = {
