@@ -23,6 +23,7 @@ class ConsensusPolicy:
         action_mode: the env's ``snap`` or ``residual`` mode; in ``residual`` mode the
             policy outputs the difference to the env's own feed-forward baseline.
         residual_scale: the env's ``residual_scale``.
+        baseline_variant: the law behind the env's residual actions.
         topology: required by ``joint``, which needs each team's observations stacked in
             follower order (a centralised oracle).
 
@@ -40,6 +41,7 @@ class ConsensusPolicy:
         action_mode: str = "snap",
         topology: Topology | None = None,
         residual_scale: float = 0.25,
+        baseline_variant: str = "feedforward",
     ) -> None:
         self.variant = check_variant(variant)
         self.yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
@@ -51,6 +53,7 @@ class ConsensusPolicy:
             raise ValueError(f"unknown action_mode {action_mode!r}")
         self.action_mode = action_mode
         self.residual_scale = float(residual_scale)
+        self.baseline_variant = check_variant(baseline_variant, "baseline_variant")
         self.topology = topology
         self._solver = None
         if "joint" in (self.variant, self.yaw_variant):
@@ -75,24 +78,23 @@ class ConsensusPolicy:
             action_mode=task.action_mode,
             topology=task.scenario.topology,
             residual_scale=task.residual_scale,
+            baseline_variant=task.baseline_variant,
         )
 
     def commands(self, obs: np.ndarray) -> np.ndarray:
         """Virtual inputs (..., 4) [m/s⁴, rad/s²] of the law for observations (..., D)."""
         obs = np.asarray(obs, dtype=np.float64)
         layout = _layout_for(obs.shape[-1])
-        view, _ = layout.unpack(obs)
-        if self._solver is not None:
-            n = self._solver.num_followers
-            if obs.ndim < 2 or obs.shape[-2] % n:
-                raise ValueError(
-                    f"the joint variant needs whole teams of {n} followers stacked in order, got shape {obs.shape}"
-                )
-            teams = obs.reshape(obs.shape[:-2] + (-1, n, obs.shape[-1]))
-            view, _ = layout.unpack(teams)
-            r = consensus_command(view, self.gains, self.variant, self.yaw_variant, self._solver)
-            return r.reshape(obs.shape[:-1] + (4,))
-        return consensus_command(view, self.gains, self.variant, self.yaw_variant)
+        if self._solver is None:
+            return consensus_command(layout.unpack(obs)[0], self.gains, self.variant, self.yaw_variant)
+        n = self._solver.num_followers
+        if obs.ndim < 2 or obs.shape[-2] % n:
+            raise ValueError(
+                f"the joint variant needs whole teams of {n} followers stacked in order, got shape {obs.shape}"
+            )
+        teams = obs.reshape(obs.shape[:-2] + (-1, n, obs.shape[-1]))
+        r = consensus_command(layout.unpack(teams)[0], self.gains, self.variant, self.yaw_variant, self._solver)
+        return r.reshape(obs.shape[:-1] + (4,))
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's protocol: ``(actions, state)``; see the class docstring for the forms."""
@@ -101,9 +103,11 @@ class ConsensusPolicy:
             actions, _ = self.predict(np.stack([observation[a] for a in agents]))
             return dict(zip(agents, actions, strict=True)), state
         obs = np.asarray(observation, dtype=np.float64)
+        if self.action_mode == "residual" and self.variant == self.yaw_variant == self.baseline_variant:
+            return np.zeros(obs.shape[:-1] + (4,)), state  # the env's own baseline: nothing to add
         r = self.commands(obs)
         if self.action_mode == "residual":
-            base = consensus_command(_layout_for(obs.shape[-1]).unpack(obs)[0], self.gains, "feedforward")
+            base = consensus_command(_layout_for(obs.shape[-1]).unpack(obs)[0], self.gains, self.baseline_variant)
             return np.clip((r - base) / (self.residual_scale * self.command_limits), -1.0, 1.0), state
         return np.clip(r / self.command_limits, -1.0, 1.0), state
 
