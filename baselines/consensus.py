@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env.consensus import VARIANTS, JointSolver, check_variant, consensus_command
-from quadform_env.gains import FollowerGains
-from quadform_env.graph import Topology
-from quadform_env.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
+from quadform_env.control.consensus import VARIANTS, JointSolver, check_variant, consensus_command
+from quadform_env.control.gains import FollowerGains
+from quadform_env.control.graph import Topology
+from quadform_env.sim.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
 
 
 class ConsensusPolicy:

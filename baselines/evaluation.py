@@ -39,10 +39,10 @@ from pathlib import Path
 
 import numpy as np
 
-from quadform_env.envs.config import build_task
-from quadform_env.leader import Circle
-from quadform_env.metrics import settle_time
-from quadform_env.team import Termination
+from quadform_env.control.leader import Circle
+from quadform_env.sim.metrics import settle_time
+from quadform_env.sim.team import Termination
+from quadform_env.task.config import build_task
 
 from .consensus import ConsensusPolicy
 from .simple import RandomPolicy, ZeroPolicy

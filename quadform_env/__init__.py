@@ -1,11 +1,12 @@
 """quadform_env: multi-agent formation control of nonlinear quadrotors.
 
-Importing the package registers the environments with PettingZoo's registry (where the
-installed PettingZoo has one) and with Gymnasium (``quadform/…`` ids).
+Importing the package registers the environments with Gymnasium (``quadform/…`` ids) and
+PettingZoo's registry without importing either (see :mod:`quadform_env.registration`), so
+``import quadform_env.physics`` stays free of them.
 """
 
 __version__ = "0.1.0"
 
-from . import registration as _registration
+from .registration import install as _install_registration
 
-_registration.register_all()
+_install_registration()

@@ -7,7 +7,7 @@ import sys
 
 
 def _demo(args) -> int:
-    from .demo import run_demo
+    from quadform_env.demo import run_demo
 
     run_demo(
         out_dir=args.out,
@@ -21,9 +21,9 @@ def _demo(args) -> int:
 
 
 def _certificate(args) -> int:
-    from .certificate import stability_certificate
-    from .consensus import VARIANTS
-    from .graph import Topology
+    from quadform_env.control.certificate import stability_certificate
+    from quadform_env.control.consensus import VARIANTS
+    from quadform_env.control.graph import Topology
 
     topology = Topology.named(args.topology, args.followers, seed=args.seed)
     lam = None
@@ -60,14 +60,14 @@ def _eval(args) -> int:
 def _bench(args) -> int:
     from pathlib import Path
 
-    from .benchmarks.suite import run
+    from quadform_env.benchmarks.suite import run
 
     run(quick=args.quick, out=Path(args.out))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .consensus import VARIANTS
+    from quadform_env.control.consensus import VARIANTS
 
     topologies = ["paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric"]
     parser = argparse.ArgumentParser(prog="quadform", description="Formation control of quadrotors.")

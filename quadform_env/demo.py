@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .certificate import stability_certificate
-from .consensus import VARIANTS
-from .graph import Topology
-from .metrics import scenario_metrics
-from .plots import paper_figures, plot_error_comparison
-from .scenario import paper_scenario
-from .simulation import simulate_consensus
+from quadform_env.control.certificate import stability_certificate
+from quadform_env.control.consensus import VARIANTS
+from quadform_env.control.graph import Topology
+from quadform_env.plots import paper_figures, plot_error_comparison
+from quadform_env.sim.metrics import scenario_metrics
+from quadform_env.sim.scenario import paper_scenario
+from quadform_env.sim.simulation import simulate_consensus
 
 METRIC_ROWS = (
     ("status", "status", "{}"),

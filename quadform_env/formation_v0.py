@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pettingzoo.utils import parallel_to_aec, wrappers
 
-from .envs.parallel import FormationParallelEnv
+from quadform_env.envs.parallel import FormationParallelEnv
 
 raw_env = FormationParallelEnv
 

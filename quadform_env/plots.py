@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import max_formation_error, yaw_errors
-from .physics import layout as L
-from .simulation import Trajectory
+from quadform_env.physics import layout as L
+from quadform_env.sim.metrics import max_formation_error, yaw_errors
+from quadform_env.sim.simulation import Trajectory
 
 
 def _figure(figsize):

@@ -1,4 +1,4 @@
-"""Environment ids, registered with string entry points on ``import quadform_env``.
+"""Environment ids, registered with Gymnasium and PettingZoo without importing them early.
 
 Gymnasium (``gymnasium.make`` / ``gymnasium.make_vec``):
 
@@ -11,11 +11,19 @@ id                               what
 ===============================  ===============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
-natively. PettingZoo (``pettingzoo.make("parallel" | "aec", "quadform/formation-v0")``).
+natively. PettingZoo (≥ 1.27): ``pettingzoo.make("parallel" | "aec", "quadform/formation-v0")``.
+
+``import quadform_env`` stays light (``import quadform_env.physics`` imports neither
+library). The ids are registered once both ``quadform_env`` and the library are imported, in
+either order: at once when the library is already imported, otherwise right after its own
+import finishes, by a finder on ``sys.meta_path`` (:func:`install`). Entry points are strings,
+so registering imports nothing of ours.
 """
 
 from __future__ import annotations
 
+import importlib.abc
+import sys
 import warnings
 
 PETTINGZOO_ID = "quadform/formation-v0"
@@ -28,7 +36,7 @@ GYMNASIUM_IDS = {
 
 
 def register_pettingzoo() -> None:
-    """``pettingzoo.make("parallel" | "aec", "quadform/formation-v0")`` (PettingZoo ≥ 1.27)."""
+    """Register ``quadform/formation-v0`` (parallel and AEC) with PettingZoo's registry."""
     import pettingzoo
 
     register = getattr(pettingzoo, "register", None)
@@ -41,6 +49,7 @@ def register_pettingzoo() -> None:
 
 
 def register_gymnasium() -> None:
+    """Register :data:`GYMNASIUM_IDS` with Gymnasium (each with a native vector entry point)."""
     import gymnasium
 
     for env_id, kwargs in GYMNASIUM_IDS.items():
@@ -54,6 +63,53 @@ def register_gymnasium() -> None:
         )
 
 
-def register_all() -> None:
-    register_pettingzoo()
-    register_gymnasium()
+_REGISTER = {"gymnasium": register_gymnasium, "pettingzoo": register_pettingzoo}
+
+
+class _RegisteringLoader(importlib.abc.Loader):
+    """Runs the library's own loader, then registers our ids with it."""
+
+    def __init__(self, loader, library: str) -> None:
+        self._loader = loader
+        self._library = library
+
+    def create_module(self, spec):
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module) -> None:
+        module.__loader__ = module.__spec__.loader = self._loader
+        self._loader.exec_module(module)
+        _REGISTER[self._library]()
+
+
+class _AfterImportFinder(importlib.abc.MetaPathFinder):
+    """Finds nothing itself: it wraps the loader of a pending library on its first import."""
+
+    def __init__(self) -> None:
+        self.pending = set(_REGISTER)
+
+    def find_spec(self, name, path, target=None):
+        if name not in self.pending:
+            return None
+        self.pending.discard(name)
+        for finder in sys.meta_path:
+            if finder is self or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(name, path, target)
+            if spec is not None:
+                if spec.loader is not None:
+                    spec.loader = _RegisteringLoader(spec.loader, name)
+                return spec
+        return None
+
+
+def install() -> None:
+    """Register with the libraries already imported; wait for the others (idempotent)."""
+    finder = next((f for f in sys.meta_path if isinstance(f, _AfterImportFinder)), None)
+    if finder is None:
+        finder = _AfterImportFinder()
+        sys.meta_path.insert(0, finder)
+    for library in list(finder.pending):
+        if library in sys.modules:
+            finder.pending.discard(library)
+            _REGISTER[library]()

@@ -4,17 +4,17 @@ import numpy as np
 import pytest
 from conftest import random_states
 
-from quadform_env.certificate import chain_discretisation, consensus_spectrum, stability_certificate
-from quadform_env.consensus import (
+from quadform_env.control.certificate import chain_discretisation, consensus_spectrum, stability_certificate
+from quadform_env.control.consensus import (
     JointSolver,
     consensus_command,
     consensus_error,
     flat_vector,
     team_neighbourhood,
 )
-from quadform_env.formation import Formation
-from quadform_env.gains import FollowerGains
-from quadform_env.graph import Topology
+from quadform_env.control.formation import Formation
+from quadform_env.control.gains import FollowerGains
+from quadform_env.control.graph import Topology
 
 GAINS = FollowerGains()
 
@@ -162,7 +162,7 @@ def test_paper_ring_certificate_numbers():
 
 def test_printed_thresholds_on_lambda():
     """Eq. (9) needs λ > 0.1656 and eq. (10) needs λ > 1/(α_ψ² + 1) = 0.435."""
-    from quadform_env.certificate import continuous_modes
+    from quadform_env.control.certificate import continuous_modes
 
     alpha_p, alpha_psi = np.asarray(GAINS.position), np.asarray(GAINS.yaw)
     pos = [

@@ -10,8 +10,8 @@ from pettingzoo.test import max_cycles_test, parallel_api_test, parallel_seed_te
 
 from baselines import ConsensusPolicy, ZeroPolicy
 from quadform_env import formation_v0
-from quadform_env.scenario import FixedStart, SafetyLimits, paper_scenario
-from quadform_env.simulation import simulate_consensus
+from quadform_env.sim.scenario import FixedStart, SafetyLimits, paper_scenario
+from quadform_env.sim.simulation import simulate_consensus
 
 
 def run_episode(env, policy, seed=0):

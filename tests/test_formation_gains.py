@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from quadform_env.formation import Formation
-from quadform_env.gains import FollowerGains, LeaderGains, NotHurwitzError, is_hurwitz, routh_first_column
+from quadform_env.control.formation import Formation
+from quadform_env.control.gains import FollowerGains, LeaderGains, NotHurwitzError, is_hurwitz, routh_first_column
 
 
 def test_paper_formation():

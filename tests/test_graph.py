@@ -4,7 +4,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from quadform_env.graph import Topology
+from quadform_env.control.graph import Topology
 
 
 def test_paper_topology():

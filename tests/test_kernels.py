@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from conftest import random_states
 
-from quadform_env import kernels
-from quadform_env.envs.config import build_scenario
-from quadform_env.leader import Circle
+from quadform_env.control.leader import Circle
 from quadform_env.physics import hover_state, kernel, step, step_numpy
-from quadform_env.task import FormationTask
-from quadform_env.team import Termination
+from quadform_env.sim import kernels
+from quadform_env.sim.team import Termination
+from quadform_env.task.config import build_scenario
+from quadform_env.task.task import FormationTask
 
 pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
 

@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from quadform_env.consensus import flat_vector
-from quadform_env.formation import Formation
-from quadform_env.graph import Topology
-from quadform_env.leader import Circle, ConstantSnap, Leader, Waypoints, leader_reference
+from quadform_env.control.consensus import flat_vector
+from quadform_env.control.formation import Formation
+from quadform_env.control.graph import Topology
+from quadform_env.control.leader import Circle, ConstantSnap, Leader, Waypoints, leader_reference
 from quadform_env.physics import hover_state
-from quadform_env.scenario import FixedStart, Scenario
-from quadform_env.simulation import simulate_consensus
+from quadform_env.sim.scenario import FixedStart, Scenario
+from quadform_env.sim.simulation import simulate_consensus
 
 
 @pytest.mark.parametrize(

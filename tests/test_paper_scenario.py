@@ -7,14 +7,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from quadform_env.certificate import stability_certificate
-from quadform_env.formation import Formation
-from quadform_env.graph import Topology
-from quadform_env.leader import Leader
-from quadform_env.metrics import max_formation_error, scenario_metrics, settle_time
-from quadform_env.scenario import RandomScatter, Scenario, paper_scenario
-from quadform_env.simulation import simulate_consensus
-from quadform_env.team import Termination
+from quadform_env.control.certificate import stability_certificate
+from quadform_env.control.formation import Formation
+from quadform_env.control.graph import Topology
+from quadform_env.control.leader import Leader
+from quadform_env.sim.metrics import max_formation_error, scenario_metrics, settle_time
+from quadform_env.sim.scenario import RandomScatter, Scenario, paper_scenario
+from quadform_env.sim.simulation import simulate_consensus
+from quadform_env.sim.team import Termination
 
 
 @pytest.fixture(scope="module")

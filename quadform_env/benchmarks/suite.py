@@ -35,7 +35,7 @@ QUICK = {"physics": (1, 100, 10_000, 100_000), "teams": (1, 64, 512), "min_time"
 
 
 def bench_physics(counts, min_time: float) -> dict:
-    from ..physics import QuadrotorParams, hover_state, kernel, step
+    from quadform_env.physics import QuadrotorParams, hover_state, kernel, step
 
     rows = {}
     params = QuadrotorParams()
@@ -61,7 +61,7 @@ def _zero_actions(env):
 
 
 def bench_pettingzoo(min_time: float) -> dict:
-    from .. import formation_v0
+    from quadform_env import formation_v0
 
     env = formation_v0.parallel_env(scenario="paper")
     env.reset(seed=0)
@@ -77,7 +77,7 @@ def bench_pettingzoo(min_time: float) -> dict:
 
 
 def bench_vecenv(teams, min_time: float) -> dict:
-    from ..envs.sb3 import FormationVecEnv
+    from quadform_env.envs.sb3 import FormationVecEnv
 
     rows = {}
     for b in teams:
@@ -90,9 +90,9 @@ def bench_vecenv(teams, min_time: float) -> dict:
 
 
 def bench_large_n(followers: int, min_time: float) -> dict:
-    from ..envs.config import build_task
-    from ..formation import Formation
-    from ..graph import Topology
+    from quadform_env.control.formation import Formation
+    from quadform_env.control.graph import Topology
+    from quadform_env.task.config import build_task
 
     rows = {}
     for name, topology in (
@@ -157,7 +157,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
     command = "quadform bench" + (" --quick" if quick else "") + (f" --out {out}" if out else "")
     echo(f"# {command}\n# {machine_summary()}")
     result: dict = {"command": command, "machine": machine_summary(), "python": platform.python_version()}
-    from ..physics import kernel
+    from quadform_env.physics import kernel
 
     if kernel.AVAILABLE:
         start = time.perf_counter()

@@ -34,9 +34,8 @@ def measure_wall_clock(timesteps: int, env_id: str) -> dict:
     """Without the profiler: time ``step_wait`` and ``reset`` with a clock around them."""
     import time
 
+    from quadform_env.envs.sb3 import FormationVecEnv
     from training.train import train
-
-    from ..envs.sb3 import FormationVecEnv
 
     spent = {"env": 0.0}
     originals = {name: getattr(FormationVecEnv, name) for name in ("step_wait", "reset")}

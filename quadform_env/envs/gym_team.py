@@ -6,8 +6,9 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 
-from ..render import RENDER_MODES, TeamRenderingMixin
-from .config import build_task
+from quadform_env.task.config import build_task
+
+from .render import RENDER_MODES, TeamRenderingMixin
 
 
 def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.ndarray:

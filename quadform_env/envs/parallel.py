@@ -6,8 +6,9 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from ..render import RENDER_MODES, TeamRenderingMixin
-from .config import build_task
+from quadform_env.task.config import build_task
+
+from .render import RENDER_MODES, TeamRenderingMixin
 
 
 def agent_names(num_followers: int) -> list[str]:

@@ -7,7 +7,8 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from .config import build_task
+from quadform_env.task.config import build_task
+
 from .gym_team import check_actions
 
 

@@ -7,8 +7,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..team import Termination
-from .config import build_task
+from quadform_env.sim.team import Termination
+from quadform_env.task.config import build_task
+
 from .gym_team import check_actions
 
 

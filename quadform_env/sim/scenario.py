@@ -22,12 +22,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import check_count, check_nonnegative, check_positive
-from .formation import Formation
-from .gains import FollowerGains
-from .graph import Topology
-from .leader import Leader
-from .physics import QuadrotorParams, hover_state
+from quadform_env._validation import check_count, check_nonnegative, check_positive
+from quadform_env.control.formation import Formation
+from quadform_env.control.gains import FollowerGains
+from quadform_env.control.graph import Topology
+from quadform_env.control.leader import Leader
+from quadform_env.physics import QuadrotorParams, hover_state
 
 #: Index of the leader in a team array (..., N + 1, 14): the last row.
 LEADER = -1

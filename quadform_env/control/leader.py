@@ -21,7 +21,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ._validation import check_positive
+from quadform_env._validation import check_positive
+
 from .gains import LeaderGains
 
 

@@ -33,14 +33,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
-from ._validation import check_nonnegative, check_positive
-from .certificate import stability_certificate
-from .consensus import consensus_command
-from .observation import ObservationLayout
-from .physics import layout as L
-from .scenario import Scenario
-from .team import Team, Termination
+from quadform_env._validation import check_nonnegative, check_positive
+from quadform_env.control.certificate import stability_certificate
+from quadform_env.control.consensus import consensus_command
+from quadform_env.physics import layout as L
+from quadform_env.sim import kernels
+from quadform_env.sim.observation import ObservationLayout
+from quadform_env.sim.scenario import Scenario
+from quadform_env.sim.team import Team, Termination
 
 ACTION_MODES = ("snap", "residual")
 

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .physics import layout as L
-from .scenario import Scenario
+from quadform_env.physics import layout as L
+from quadform_env.sim.scenario import Scenario
 
 RENDER_MODES = ("human", "rgb_array")
 

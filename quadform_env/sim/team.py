@@ -19,11 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env.control.consensus import Neighbourhood, flat_vector, team_neighbourhood
+from quadform_env.physics import kernel as physics_kernel
+from quadform_env.physics import layout as L
+from quadform_env.physics import singularity_flags, step
+
 from . import kernels
-from .consensus import Neighbourhood, flat_vector, team_neighbourhood
-from .physics import kernel as physics_kernel
-from .physics import layout as L
-from .physics import singularity_flags, step
 from .scenario import Scenario
 
 BACKENDS = ("auto", "numba", "numpy")

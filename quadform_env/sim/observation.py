@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .consensus import FLAT_SIZE, Neighbourhood
+from quadform_env.control.consensus import FLAT_SIZE, Neighbourhood
 
 OWN_FLAT = slice(0, FLAT_SIZE)
 OWN_COMMAND = slice(FLAT_SIZE, FLAT_SIZE + 4)

@@ -45,10 +45,11 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse.linalg
 
+from quadform_env.physics import QuadrotorParams, flat_outputs
+
 from .formation import Formation
 from .gains import FollowerGains
 from .graph import Topology
-from .physics import QuadrotorParams, flat_outputs
 
 VARIANTS = ("feedforward", "joint", "printed")
 

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validation import check_count, check_positive
+from quadform_env._validation import check_count, check_positive
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 

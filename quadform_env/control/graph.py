@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
-from ._validation import check_count
+from quadform_env._validation import check_count
 
 
 def _as_csr(adjacency) -> sp.csr_array:

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .consensus import JointSolver, check_variant, consensus_command
+from quadform_env.control.consensus import JointSolver, check_variant, consensus_command
+
 from .scenario import Scenario
 from .team import Team, Termination
 

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from .physics import layout as L
+from quadform_env.physics import layout as L
+
 from .simulation import Trajectory
 from .team import wrap_angle
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .physics.kernel import AVAILABLE, BLOCK, PARALLEL_THRESHOLD, _rk4_block, njit, prange
+from quadform_env.physics.kernel import AVAILABLE, BLOCK, PARALLEL_THRESHOLD, _rk4_block, njit, prange
 
 # Termination bits (mirrors quadform_env.team.Termination; checked by the tests)
 SINGULARITY, NONFINITE, TILT, THRUST, RATE, DIVERGENCE, COLLISION = 1, 2, 4, 8, 16, 32, 64

@@ -12,12 +12,13 @@ collision distance 0.2 m. The reference baseline brings the largest slot error f
 
 from __future__ import annotations
 
-from ..formation import Formation
-from ..graph import Topology
-from ..leader import Leader, LeaderReference
-from ..leader import leader_reference as make_leader_reference
-from ..scenario import FixedStart, InitialState, RandomScatter, SafetyLimits, Scenario, paper_scenario
-from ..task import FormationTask, RewardWeights
+from quadform_env.control.formation import Formation
+from quadform_env.control.graph import Topology
+from quadform_env.control.leader import Leader, LeaderReference
+from quadform_env.control.leader import leader_reference as make_leader_reference
+from quadform_env.sim.scenario import FixedStart, InitialState, RandomScatter, SafetyLimits, Scenario, paper_scenario
+
+from .task import FormationTask, RewardWeights
 
 SCENARIO_OPTIONS = (
     "scenario",
