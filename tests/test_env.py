@@ -84,7 +84,7 @@ def test_observations_are_local():
     # ring 0-1-2-3-4-5-0; the leader is heard by 0 and 3
     task.team.state[0, 3, 0:6] += [0.7, -0.2, 0.4, 0.3, 0.1, -0.5]
     task.team.follower_commands[0, 3] += 0.25
-    task.team._refresh()
+    task.team.refresh()
     after = task.observations()[0]
     for follower in (0, 1, 5):
         np.testing.assert_array_equal(after[follower], before[follower])
@@ -93,7 +93,7 @@ def test_observations_are_local():
     before = after
     task.team.state[0, -1, 0:3] += [0.5, 0.5, -0.5]
     task.team.state[0, -1, 10] += 0.3
-    task.team._refresh()
+    task.team.refresh()
     after = task.observations()[0]
     for follower in (1, 2, 4, 5):
         np.testing.assert_array_equal(after[follower], before[follower])

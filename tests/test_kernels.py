@@ -6,7 +6,6 @@ from conftest import random_states
 
 from quadform_env.control.leader import Circle
 from quadform_env.physics import hover_state, kernel, step, step_numpy
-from quadform_env.sim import kernels
 from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_scenario
 from quadform_env.task.task import FormationTask
@@ -51,11 +50,6 @@ def test_broadcasting_and_shapes():
     out = step(x, np.zeros(4), 0.01)
     assert out.shape == (2, 14)
     np.testing.assert_allclose(out, x, atol=1e-13)
-
-
-def test_termination_bits_mirror_the_enum():
-    for name in ("SINGULARITY", "NONFINITE", "TILT", "THRUST", "RATE", "DIVERGENCE", "COLLISION"):
-        assert getattr(kernels, name) == int(getattr(Termination, name))
 
 
 @pytest.mark.parametrize("preset", ["train", "paper"])

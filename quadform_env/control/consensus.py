@@ -53,9 +53,6 @@ from .graph import Topology
 
 VARIANTS = ("feedforward", "joint", "printed")
 
-#: Size of the flat vector [p (3), ṗ (3), p̈ (3), p''' (3), ψ, ψ̇].
-FLAT_SIZE = 14
-
 
 def flat_vector(state: np.ndarray, params: QuadrotorParams = QuadrotorParams()) -> np.ndarray:
     """Flat outputs as one vector per quadrotor: [p, ṗ, p̈, p''', ψ, ψ̇], shape (..., 14)."""

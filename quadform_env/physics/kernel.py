@@ -1,86 +1,99 @@
-r"""Fused compiled kernel of the closed-loop RK4 step (numba), used automatically when available.
+r"""Compiled physics (numba): the scalar mathematics written once, and the batched RK4 step.
 
-The kernel evaluates the same scalar mathematics as :mod:`quadform_env.physics.dynamics`
-(model, closed-form inner loop, RK4 with the input held): about 600 flops and 12 sine/cosine
-pairs per quadrotor per RK4 step, with no temporaries. The numpy implementation stays the
-readable reference; the tests check that both agree to ~1e-12.
+The numpy code of :mod:`quadform_env.physics.dynamics` stays the readable reference; the
+tests check that both agree to ~1e-12. This module holds
 
-Layout: the quadrotors of a call are processed in blocks of :data:`BLOCK` in
+- the **scalar helpers** every compiled stage calls (inlined): :func:`sincos`,
+  :func:`thrust_direction` (a, ∂a/∂φ, e_θ), :func:`inner_loop_terms` (w = r − b of eq. 5 and
+  the gyroscopic drift), :func:`flat_vector_of` (the flat outputs of one quadrotor);
+- the **nominal RK4 step** of the closed loop in structure-of-arrays blocks
+  (:data:`rk4`, numpy twin :func:`~quadform_env.physics.integrate.step_numpy`): about 600 flops
+  and 12 sine/cosine pairs per quadrotor per RK4 step, no temporaries.
+
+Layout of the RK4 step: the quadrotors of a call are processed in blocks of :data:`BLOCK` in
 structure-of-arrays form (one row per state entry), so the loops over quadrotors run on
 contiguous memory. The sines and cosines are computed in their own loop with a polynomial
 (fdlibm's kernels after a three-part Cody–Waite reduction, within 1 ulp of libm for
 |angle| < 10⁵ rad; larger angles fall back to libm), which the compiler vectorises; libm's
 scalar calls were 70 % of the step's time.
 
-Why numba: it compiles this scalar Python to machine code, caches it on disk
-(``cache=True``: compiled once per machine, then loaded in ~0.1 s), is well kept, ships
-wheels wherever numpy does, and needs no build step in the package. Threads are used only
-above :data:`PARALLEL_THRESHOLD` quadrotors per call, so a small environment never wakes
-numba's thread pool (and never pays its spin-waiting when the other core is busy).
-
-If numba is missing (or ``QUADFORM_DISABLE_NUMBA=1``), :data:`AVAILABLE` is False and every
-caller falls back to numpy.
+Physical constants reach compiled code as one structured record (:data:`PHYSICS_RECORD`,
+fields named as in :class:`~quadform_env.physics.QuadrotorParams`), never as a bare vector.
 """
 
 from __future__ import annotations
 
 import functools
-import os
 
 import numpy as np
 
+from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD, batched, njit
+
+from . import layout as L
 from .dynamics import MIN_COS_ROLL, MIN_THRUST_FRACTION
 from .params import QuadrotorParams
 
-#: Quadrotors per call above which the step runs on all cores.
-PARALLEL_THRESHOLD = 600
 #: Quadrotors per structure-of-arrays block.
 BLOCK = 256
 #: Beyond this |angle| [rad] the polynomial sine/cosine gives way to libm.
 POLY_TRIG_LIMIT = 1.0e5
+#: Rows of an RK4 block's scratch: state, command, k1 … k4, stage state, trigonometry.
+SCRATCH_ROWS = 8
 
-try:  # pragma: no cover - whichever branch this machine takes
-    if os.environ.get("QUADFORM_DISABLE_NUMBA", "") not in ("", "0"):
-        raise ImportError("disabled by QUADFORM_DISABLE_NUMBA")
-    from numba import njit, prange
+#: Fields of the physical-constants record: M [kg], I_xx, I_yy, I_zz [kg m²], g [m/s²], the
+#: gyroscopic coefficients k = ((I_yy−I_zz)/I_xx, (I_zz−I_xx)/I_yy, (I_xx−I_yy)/I_zz), and the
+#: inner loop's floors on |ζ| [N] and |cos φ|.
+PHYSICS_FIELDS = (
+    "mass",
+    "inertia_xx",
+    "inertia_yy",
+    "inertia_zz",
+    "gravity",
+    "k1",
+    "k2",
+    "k3",
+    "thrust_floor",
+    "cos_floor",
+)
 
-    AVAILABLE = True
-except ImportError:  # pragma: no cover
-    AVAILABLE = False
 
-    def njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda fn: fn
+def physics_record_dtype(dtype=np.float64) -> np.dtype:
+    """Structured dtype of the physical constants (:data:`PHYSICS_FIELDS`) in ``dtype``."""
+    return np.dtype([(name, dtype) for name in PHYSICS_FIELDS], align=True)
 
-    prange = range
 
-#: Layout of the constants vector passed to the kernels.
-CONSTANTS = ("mass", "inertia_xx", "inertia_yy", "inertia_zz", "gravity", "k1", "k2", "k3", "zeta_floor", "cos_floor")
+PHYSICS_RECORD = physics_record_dtype(np.float64)
+
+
+def fill_physics(record, params: QuadrotorParams) -> None:
+    """Write ``params`` (and the inner loop's floors) into a physics record in place."""
+    k1, k2, k3 = params.euler_coupling
+    values = {
+        "mass": params.mass,
+        "inertia_xx": params.inertia_xx,
+        "inertia_yy": params.inertia_yy,
+        "inertia_zz": params.inertia_zz,
+        "gravity": params.gravity,
+        "k1": k1,
+        "k2": k2,
+        "k3": k3,
+        "thrust_floor": MIN_THRUST_FRACTION * params.hover_thrust,
+        "cos_floor": MIN_COS_ROLL,
+    }
+    for name in PHYSICS_FIELDS:
+        record[name] = values[name]
 
 
 @functools.lru_cache(maxsize=64)
 def _constants(params: QuadrotorParams, dtype: type) -> np.ndarray:
-    k1, k2, k3 = params.euler_coupling
-    values = [
-        params.mass,
-        params.inertia_xx,
-        params.inertia_yy,
-        params.inertia_zz,
-        params.gravity,
-        k1,
-        k2,
-        k3,
-        MIN_THRUST_FRACTION * params.hover_thrust,
-        MIN_COS_ROLL,
-    ]
-    array = np.array(values, dtype=dtype)
+    array = np.zeros(1, dtype=physics_record_dtype(dtype))
+    fill_physics(array[0], params)
     array.flags.writeable = False
     return array
 
 
 def constants(params: QuadrotorParams, dtype=np.float64) -> np.ndarray:
-    """The kernels' constants vector for ``params`` (see :data:`CONSTANTS`; cached, read-only)."""
+    """The physics record of ``params`` as a cached, read-only array of one record."""
     return _constants(params, np.dtype(dtype).type)
 
 
@@ -96,7 +109,7 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 
 
 @njit(cache=True, inline="always")
-def _sincos(x):
+def sincos(x):
     """(sin x, cos x) within 1 ulp for |x| < 1e5, branch-free so that loops vectorise."""
     k = np.floor(x * _TWO_OVER_PI + 0.5)
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
@@ -112,148 +125,226 @@ def _sincos(x):
     return (-a if q >= 2.0 else a), (-b if (q == 1.0) | (q == 2.0) else b)
 
 
+@njit(cache=True, inline="always")
+def thrust_direction(s1, c1, s2, c2, s3, c3):
+    r"""The thrust direction a = R e3 and its derivatives (numpy twin: ``dynamics._Attitude``).
+
+    From the sines and cosines of (φ, θ, ψ): a, ∂a/∂φ and e_θ = (∂a/∂θ)/cos φ, nine scalars;
+    ∂a/∂ψ = e3 × a = (−a_y, a_x, 0).
+    """
+    a0, a1, a2 = c1 * s2 * c3 + s1 * s3, c1 * s2 * s3 - s1 * c3, c1 * c2
+    p0, p1, p2 = -s1 * s2 * c3 + c1 * s3, -s1 * s2 * s3 - c1 * c3, -s1 * c2
+    e0, e1, e2 = c2 * c3, c2 * s3, -s2
+    return a0, a1, a2, p0, p1, p2, e0, e1, e2
+
+
+@njit(cache=True, inline="always")
+def jacobian_times(a0, a1, p0, p1, p2, t0, t1, t2, w0, w1, w2):
+    """J w = (∂a/∂φ) w0 + (∂a/∂θ) w1 + (∂a/∂ψ) w2 with ∂a/∂θ = t = cos φ e_θ, as three scalars."""
+    return p0 * w0 + t0 * w1 - a1 * w2, p1 * w0 + t1 * w1 + a0 * w2, p2 * w0 + t2 * w1
+
+
+@njit(cache=True, inline="always")
+def inner_loop_terms(zeta, xi, eta, beta, gamma, r0, r1, r2, r3, s1, c1, s2, c2, s3, c3, c):
+    r"""The inner loop's working quantities (numpy twin: :func:`~quadform_env.physics.inner_loop`).
+
+    With ω = (η, β, γ), f_ω = (k1 βγ, k2 ηγ, k3 ηβ) and w4 = r4 − b4:
+
+    .. math::
+
+        w' = r̄ + \frac{2ξ}{M} J ω + \frac{ζ}{M}\big(\dot J ω + J f_ω\big) + \frac{ζ}{M}\frac{∂a}{∂ψ} w_4,
+
+    so that the closed-form inverse is ū1 = −M a·w', u2 = −M I_xx (∂a/∂φ)·w'/ζ,
+    u3 = −M I_yy e_θ·w'/(ζ cos φ), u4 = I_zz w4. Returns (w'_x, w'_y, w'_z, w4, f_ω (3), and the
+    nine scalars of :func:`thrust_direction`).
+    """
+    m, k1, k2, k3 = c.mass, c.k1, c.k2, c.k3
+    a0, a1, a2, p0, p1, p2, e0, e1, e2 = thrust_direction(s1, c1, s2, c2, s3, c3)
+    t0, t1, t2 = c1 * e0, c1 * e1, c1 * e2
+    f0, f1, f2 = k1 * beta * gamma, k2 * eta * gamma, k3 * eta * beta
+    jw0, jw1, jw2 = jacobian_times(a0, a1, p0, p1, p2, t0, t1, t2, eta, beta, gamma)
+    jf0, jf1, jf2 = jacobian_times(a0, a1, p0, p1, p2, t0, t1, t2, f0, f1, f2)
+    ee, bb, gg = eta * eta, beta * beta, gamma * gamma
+    eb, eg, bg = eta * beta, eta * gamma, beta * gamma
+    # (dJ/dt) ω
+    h0 = -a0 * ee + (-c1 * s2 * c3) * bb + (-a0) * gg + 2.0 * ((-s1 * c2 * c3) * eb + (-p1) * eg + (-t1) * bg)
+    h1 = -a1 * ee + (-c1 * s2 * s3) * bb + (-a1) * gg + 2.0 * ((-s1 * c2 * s3) * eb + p0 * eg + t0 * bg)
+    h2 = -a2 * ee + (-c1 * c2) * bb + 2.0 * ((s1 * s2) * eb)
+    zm, xm = zeta / m, 2.0 * xi / m
+    w4 = r3 - f2
+    w0 = r0 + xm * jw0 + zm * (h0 + jf0) + zm * (-a1) * w4
+    w1 = r1 + xm * jw1 + zm * (h1 + jf1) + zm * a0 * w4
+    w2 = r2 + xm * jw2 + zm * (h2 + jf2)
+    return w0, w1, w2, w4, f0, f1, f2, a0, a1, a2, p0, p1, p2, e0, e1, e2
+
+
+@njit(cache=True, inline="always")
+def away_from_zero(x, floor):
+    """``x`` with its magnitude raised to at least ``floor``, sign kept (0 maps to +floor)."""
+    if abs(x) < floor:
+        return -floor if x < 0.0 else floor
+    return x
+
+
+@njit(cache=True, inline="always")
+def flat_vector_of(x, c, out):
+    r"""The flat vector [p, ṗ, p̈, p''', ψ, ψ̇] of one state ``x`` (14,) into ``out`` (14,)
+    (numpy twin: :func:`~quadform_env.physics.flat_outputs`):
+    p̈ = g e3 − (ζ/M) a, p''' = −(ξ/M) a − (ζ/M) J ω. Uses libm's sine and cosine."""
+    s1, c1 = np.sin(x[L.ROLL]), np.cos(x[L.ROLL])
+    s2, c2 = np.sin(x[L.PITCH]), np.cos(x[L.PITCH])
+    s3, c3 = np.sin(x[L.YAW]), np.cos(x[L.YAW])
+    a0, a1, a2, p0, p1, p2, e0, e1, e2 = thrust_direction(s1, c1, s2, c2, s3, c3)
+    zm, xm = x[L.THRUST] / c.mass, x[L.THRUST_RATE] / c.mass
+    jw0, jw1, jw2 = jacobian_times(
+        a0, a1, p0, p1, p2, c1 * e0, c1 * e1, c1 * e2, x[L.ROLL_RATE], x[L.PITCH_RATE], x[L.YAW_RATE]
+    )
+    for k in range(3):
+        out[L.FLAT_POSITION + k] = x[L.POSITION_X + k]
+        out[L.FLAT_VELOCITY + k] = x[L.VELOCITY_X + k]
+    out[L.FLAT_ACCELERATION], out[L.FLAT_ACCELERATION + 1] = -zm * a0, -zm * a1
+    out[L.FLAT_ACCELERATION + 2] = -zm * a2 + c.gravity
+    out[L.FLAT_JERK], out[L.FLAT_JERK + 1], out[L.FLAT_JERK + 2] = (
+        -xm * a0 - zm * jw0,
+        -xm * a1 - zm * jw1,
+        -xm * a2 - zm * jw2,
+    )
+    out[L.FLAT_YAW], out[L.FLAT_YAW_RATE] = x[L.YAW], x[L.YAW_RATE]
+
+
 @njit(cache=True)
 def _trig(x, t, n):
     """t[0..5] ← sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ of the n quadrotors in x."""
     for row in range(3):
-        angle = x[8 + row]
+        angle = x[L.ROLL + row]
         sin_row = t[2 * row]
         cos_row = t[2 * row + 1]
         for i in range(n):
-            s, c = _sincos(angle[i])
+            s, co = sincos(angle[i])
             sin_row[i] = s
-            cos_row[i] = c
+            cos_row[i] = co
         for i in range(n):
             if not abs(angle[i]) < POLY_TRIG_LIMIT:  # also NaN
                 sin_row[i] = np.sin(angle[i])
                 cos_row[i] = np.cos(angle[i])
 
 
-@njit(cache=True, inline="always")
-def _away_from_zero(x, floor):
-    if abs(x) < floor:
-        return -floor if x < 0.0 else floor
-    return x
-
-
 @njit(cache=True)
-def _closed_loop_rhs(x, r, c, out, t, n):
-    """out = model(x, inner_loop(x, r)) for n quadrotors; x, out (14, n), r (4, n)."""
+def closed_loop_rhs(x, r, c, out, t, n):
+    """out = model(x, inner_loop(x, r)) for n quadrotors in structure-of-arrays form:
+    x, out (14, n), r (4, n) (numpy twin: :func:`~quadform_env.physics.closed_loop_derivative`)."""
     _trig(x, t, n)
-    m, g = c[0], c[4]
-    k1, k2, k3 = c[5], c[6], c[7]
+    m, g = c.mass, c.gravity
     for i in range(n):
-        zeta, xi = x[6, i], x[7, i]
-        eta, beta, gamma = x[11, i], x[12, i], x[13, i]
+        zeta, xi = x[L.THRUST, i], x[L.THRUST_RATE, i]
+        eta, beta, gamma = x[L.ROLL_RATE, i], x[L.PITCH_RATE, i], x[L.YAW_RATE, i]
         s1, c1, s2, c2, s3, c3 = t[0, i], t[1, i], t[2, i], t[3, i], t[4, i], t[5, i]
-        # thrust direction a and its derivatives ∂a/∂φ = p, ∂a/∂θ = cos φ e, ∂a/∂ψ = e3 × a
-        a0, a1, a2 = c1 * s2 * c3 + s1 * s3, c1 * s2 * s3 - s1 * c3, c1 * c2
-        p0, p1, p2 = -s1 * s2 * c3 + c1 * s3, -s1 * s2 * s3 - c1 * c3, -s1 * c2
-        e0, e1, e2 = c2 * c3, c2 * s3, -s2
-        t0, t1, t2 = c1 * e0, c1 * e1, c1 * e2
-        q0, q1 = -a1, a0
-        f0, f1, f2 = k1 * beta * gamma, k2 * eta * gamma, k3 * eta * beta
-        jw0 = p0 * eta + t0 * beta + q0 * gamma
-        jw1 = p1 * eta + t1 * beta + q1 * gamma
-        jw2 = p2 * eta + t2 * beta
-        jf0 = p0 * f0 + t0 * f1 + q0 * f2
-        jf1 = p1 * f0 + t1 * f1 + q1 * f2
-        jf2 = p2 * f0 + t2 * f1
-        ee, bb, gg = eta * eta, beta * beta, gamma * gamma
-        eb, eg, bg = eta * beta, eta * gamma, beta * gamma
-        # (dJ/dt) ω
-        h0 = -a0 * ee + (-c1 * s2 * c3) * bb + (-a0) * gg + 2.0 * ((-s1 * c2 * c3) * eb + (-p1) * eg + (-t1) * bg)
-        h1 = -a1 * ee + (-c1 * s2 * s3) * bb + (-a1) * gg + 2.0 * ((-s1 * c2 * s3) * eb + p0 * eg + t0 * bg)
-        h2 = -a2 * ee + (-c1 * c2) * bb + 2.0 * ((s1 * s2) * eb)
-        zm, xm = zeta / m, 2.0 * xi / m
-        # w' = r̄ − b̄ + (ζ/M) (∂a/∂ψ) w4 with w4 = r4 − b4
-        w4 = r[3, i] - f2
-        w0 = r[0, i] + xm * jw0 + zm * (h0 + jf0) + zm * q0 * w4
-        w1 = r[1, i] + xm * jw1 + zm * (h1 + jf1) + zm * q1 * w4
-        w2 = r[2, i] + xm * jw2 + zm * (h2 + jf2)
-        zeta_safe = _away_from_zero(zeta, c[8])
-        cos_safe = _away_from_zero(c1, c[9])
-        out[0, i], out[1, i], out[2, i] = x[3, i], x[4, i], x[5, i]
-        out[3, i], out[4, i], out[5, i] = -zm * a0, -zm * a1, g - zm * a2
-        out[6, i] = xi
-        out[7, i] = -m * (a0 * w0 + a1 * w1 + a2 * w2)  # ū1
-        out[8, i], out[9, i], out[10, i] = eta, beta, gamma
-        out[11, i] = f0 - m * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe  # f + u2/Ixx
-        out[12, i] = f1 - m * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)  # f + u3/Iyy
-        out[13, i] = f2 + w4  # f + u4/Izz
+        w0, w1, w2, w4, f0, f1, f2, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
+            zeta, xi, eta, beta, gamma, r[0, i], r[1, i], r[2, i], r[3, i], s1, c1, s2, c2, s3, c3, c
+        )
+        zm = zeta / m
+        zeta_safe = away_from_zero(zeta, c.thrust_floor)
+        cos_safe = away_from_zero(c1, c.cos_floor)
+        for k in range(3):
+            out[L.POSITION_X + k, i] = x[L.VELOCITY_X + k, i]
+        out[L.VELOCITY_X, i], out[L.VELOCITY_X + 1, i], out[L.VELOCITY_X + 2, i] = -zm * a0, -zm * a1, g - zm * a2
+        out[L.THRUST, i] = xi
+        out[L.THRUST_RATE, i] = -m * (a0 * w0 + a1 * w1 + a2 * w2)  # ū1
+        out[L.ROLL, i], out[L.PITCH, i], out[L.YAW, i] = eta, beta, gamma
+        out[L.ROLL_RATE, i] = f0 - m * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe  # f + u2/Ixx
+        out[L.PITCH_RATE, i] = f1 - m * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)  # f + u3/Iyy
+        out[L.YAW_RATE, i] = f2 + w4  # f + u4/Izz
 
 
 @njit(cache=True)
-def _rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
-    """RK4 of quadrotors start … stop−1 in place; scratch is (7, 14, BLOCK) [+ trig rows]."""
+def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
+    """RK4 of quadrotors start … stop−1 of ``states`` (n, 14) in place with the commands (n, 4)
+    held; ``scratch`` is (SCRATCH_ROWS, 14, ≥ stop − start)."""
     n = stop - start
     x, r, k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
     t = scratch[7]
-    for j in range(14):
+    for j in range(L.STATE_DIM):
         for i in range(n):
             x[j, i] = states[start + i, j]
-    for j in range(4):
+    for j in range(L.INPUT_DIM):
         for i in range(n):
             r[j, i] = commands[start + i, j]
     h = dt / substeps
     for _ in range(substeps):
-        _closed_loop_rhs(x, r, c, k1, t, n)
-        for j in range(14):
+        closed_loop_rhs(x, r, c, k1, t, n)
+        for j in range(L.STATE_DIM):
             for i in range(n):
                 tmp[j, i] = x[j, i] + 0.5 * h * k1[j, i]
-        _closed_loop_rhs(tmp, r, c, k2, t, n)
-        for j in range(14):
+        closed_loop_rhs(tmp, r, c, k2, t, n)
+        for j in range(L.STATE_DIM):
             for i in range(n):
                 tmp[j, i] = x[j, i] + 0.5 * h * k2[j, i]
-        _closed_loop_rhs(tmp, r, c, k3, t, n)
-        for j in range(14):
+        closed_loop_rhs(tmp, r, c, k3, t, n)
+        for j in range(L.STATE_DIM):
             for i in range(n):
                 tmp[j, i] = x[j, i] + h * k3[j, i]
-        _closed_loop_rhs(tmp, r, c, k4, t, n)
-        for j in range(14):
+        closed_loop_rhs(tmp, r, c, k4, t, n)
+        for j in range(L.STATE_DIM):
             for i in range(n):
                 x[j, i] = x[j, i] + (h / 6.0) * (k1[j, i] + 2.0 * k2[j, i] + 2.0 * k3[j, i] + k4[j, i])
-    for j in range(14):
+    for j in range(L.STATE_DIM):
         for i in range(n):
             states[start + i, j] = x[j, i]
 
 
-@njit(cache=True)
-def rk4_serial(states, commands, dt, substeps, c):
-    """RK4 step of (n, 14) states in place with (n, 4) held commands, on one thread."""
-    n = states.shape[0]
-    scratch = np.empty((8, 14, min(n, BLOCK) if n > 0 else 1), dtype=states.dtype)
-    for start in range(0, n, BLOCK):
-        _rk4_block(states, commands, start, min(n, start + BLOCK), dt, substeps, c, scratch)
+def _rk4(loop, parallel):
+    @njit(cache=True, parallel=parallel)
+    def rk4(states, commands, dt, substeps, constants):
+        """RK4 step of (n, 14) states in place with (n, 4) held commands."""
+        n = states.shape[0]
+        for block in loop((n + BLOCK - 1) // BLOCK):
+            start, stop = block * BLOCK, min(n, (block + 1) * BLOCK)
+            scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start), dtype=states.dtype)
+            rk4_block(states, commands, start, stop, dt, substeps, constants[0], scratch)
+
+    return rk4
 
 
-@njit(cache=True, parallel=True)
-def rk4_parallel(states, commands, dt, substeps, c):
-    """As :func:`rk4_serial`, with the blocks spread over all cores."""
-    n = states.shape[0]
-    blocks = (n + BLOCK - 1) // BLOCK
-    for b in prange(blocks):
-        scratch = np.empty((8, 14, BLOCK), dtype=states.dtype)
-        _rk4_block(states, commands, b * BLOCK, min(n, (b + 1) * BLOCK), dt, substeps, c, scratch)
+#: The batched RK4 step, serial and threaded (see :mod:`quadform_env._numba`).
+rk4 = batched(_rk4)
 
 
 def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Compiled RK4 step of states (..., 14) with commands (..., 4); returns a new array.
 
     float64 by default; float32 input stays float32: half the memory and ~2e-7 relative drift
-    per step, but only ~8 % faster, since the arithmetic is promoted to the float64 constants
-    (an option, never the default).
+    per step, but only ~8 % faster, since the arithmetic is promoted to float64 by the float64
+    literals of the kernel (an option, never the default).
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
-    result = np.array(np.broadcast_to(states, batch + (14,)), dtype=dtype, order="C").reshape(-1, 14)
-    flat_commands = np.ascontiguousarray(np.broadcast_to(commands, batch + (4,)), dtype=dtype).reshape(-1, 4)
-    kernel = rk4_parallel if result.shape[0] >= PARALLEL_THRESHOLD else rk4_serial
-    kernel(result, flat_commands, dtype(dt), int(substeps), constants(params, dtype))
-    return result.reshape(batch + (14,))
+    result = np.array(np.broadcast_to(states, batch + (L.STATE_DIM,)), dtype=dtype, order="C").reshape(-1, L.STATE_DIM)
+    flat_commands = np.ascontiguousarray(np.broadcast_to(commands, batch + (L.INPUT_DIM,)), dtype=dtype).reshape(
+        -1, L.INPUT_DIM
+    )
+    rk4.pick(result.shape[0])(result, flat_commands, dtype(dt), int(substeps), constants(params, dtype))
+    return result.reshape(batch + (L.STATE_DIM,))
 
 
 def step_in_place(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Hot-path form: advance C-contiguous float64 states (n, 14) in place with (n, 4) commands."""
-    kernel = rk4_parallel if states.shape[0] >= PARALLEL_THRESHOLD else rk4_serial
-    kernel(states, commands, float(dt), int(substeps), constants(params, np.float64))
+    rk4.pick(states.shape[0])(states, commands, float(dt), int(substeps), constants(params, np.float64))
+
+
+__all__ = [
+    "AVAILABLE",
+    "BLOCK",
+    "PARALLEL_THRESHOLD",
+    "PHYSICS_RECORD",
+    "closed_loop_rhs",
+    "constants",
+    "fill_physics",
+    "flat_vector_of",
+    "inner_loop_terms",
+    "rk4",
+    "rk4_block",
+    "sincos",
+    "step_in_place",
+    "step_kernel",
+    "thrust_direction",
+]

@@ -1,6 +1,8 @@
 """Named layout of the 14-state quadrotor, its inputs and its flat outputs.
 
-Every module indexes states through these names; no bare indices elsewhere.
+Every module indexes states through these names; no bare indices elsewhere. Slices serve
+numpy code; the integer offsets serve compiled code, which reads module constants as
+compile-time constants (component k of a 3-vector block starts at ``offset + k``).
 
 State Π (eq. 4), the paper's frame with the z axis pointing down:
 
@@ -18,6 +20,9 @@ index   quantity                    unit
 Physical input U = (ū1, u2, u3, u4): thrust acceleration ζ̈ [N/s²] and the three torques
 [N m]. Virtual input r = (r̄, r4): snap of the position r̄ = p'''' [m/s⁴] and yaw
 acceleration r4 = ψ̈ [rad/s²].
+
+Flat vector of one quadrotor (what every law and observation uses), 14 entries:
+[p (3), ṗ (3), p̈ (3), p''' (3), ψ, ψ̇]; S^k occupies ``FLAT_POSITION + 3 (k − 1)`` … ``+ 2``.
 """
 
 from __future__ import annotations
@@ -38,6 +43,10 @@ ROLL_RATE = 11
 PITCH_RATE = 12
 YAW_RATE = 13
 
+#: First entries of the 3-vector blocks of the state.
+POSITION_X = 0
+VELOCITY_X = 3
+
 # Physical input U.
 THRUST_ACCEL = 0
 TORQUES = slice(1, 4)
@@ -49,4 +58,10 @@ YAW_ACCEL = 3
 # Flat state: S has shape (..., 4, 3) with rows [p, ṗ, p̈, p'''], s has shape (..., 2) = [ψ, ψ̇].
 FLAT_ORDER = 4
 YAW_ORDER = 2
-FLAT_DIM = FLAT_ORDER * 3 + YAW_ORDER
+FLAT_SIZE = FLAT_ORDER * 3 + YAW_ORDER
+FLAT_POSITION = 0
+FLAT_VELOCITY = 3
+FLAT_ACCELERATION = 6
+FLAT_JERK = 9
+FLAT_YAW = 12
+FLAT_YAW_RATE = 13

@@ -7,9 +7,9 @@ import math
 import numpy as np
 
 from quadform_env.physics import layout as L
+from quadform_env.physics.angles import wrap_angle
 
 from .simulation import Trajectory
-from .team import wrap_angle
 
 
 def slot_distances(trajectory: Trajectory) -> np.ndarray:

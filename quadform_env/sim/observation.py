@@ -25,17 +25,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env.control.consensus import FLAT_SIZE, Neighbourhood
+from quadform_env.control.consensus import Neighbourhood
+from quadform_env.physics.layout import FLAT_SIZE, INPUT_DIM
 
-OWN_FLAT = slice(0, FLAT_SIZE)
-OWN_COMMAND = slice(FLAT_SIZE, FLAT_SIZE + 4)
-OWN_SIZE = FLAT_SIZE + 4
+# Integer offsets (compiled code) and slices (numpy code) of the observation's blocks.
+OWN_FLAT_START = 0
+OWN_COMMAND_START = FLAT_SIZE
+OWN_SIZE = FLAT_SIZE + INPUT_DIM
+OWN_FLAT = slice(OWN_FLAT_START, OWN_FLAT_START + FLAT_SIZE)
+OWN_COMMAND = slice(OWN_COMMAND_START, OWN_COMMAND_START + INPUT_DIM)
 
 LINK_MASK = 0
 LINK_WEIGHT = 1
-LINK_RELATIVE = slice(2, 2 + FLAT_SIZE)
-LINK_COMMAND = slice(2 + FLAT_SIZE, 6 + FLAT_SIZE)
-LINK_SIZE = 6 + FLAT_SIZE
+LINK_RELATIVE_START = 2
+LINK_COMMAND_START = LINK_RELATIVE_START + FLAT_SIZE
+LINK_SIZE = LINK_COMMAND_START + INPUT_DIM
+LINK_RELATIVE = slice(LINK_RELATIVE_START, LINK_RELATIVE_START + FLAT_SIZE)
+LINK_COMMAND = slice(LINK_COMMAND_START, LINK_SIZE)
+#: Link slot of the leader; neighbour slots follow.
+LEADER_SLOT = 0
 
 FLAT_NAMES = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw", "yaw_rate")
 COMMAND_NAMES = ("snap_x", "snap_y", "snap_z", "yaw_accel")

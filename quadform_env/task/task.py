@@ -12,7 +12,10 @@ by the limits ℓ = (s_max, s_max, s_max, ψ̈_max):
   ``residual_scale`` (default 0.25, so a residual spans a quarter of the limits) and sat_ℓ
   clips each component to ±ℓ. a = 0 is exactly the baseline.
 
-**Rewards** (per follower, per control step of length dt; weights in :class:`RewardWeights`):
+(:mod:`quadform_env.sim.stages.commands` implements both.)
+
+**Rewards** (per follower, per control step of length dt; weights in :class:`RewardWeights`;
+implemented by :mod:`quadform_env.sim.stages.rewards`):
 
 .. math::
 
@@ -33,39 +36,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadform_env._validation import check_nonnegative, check_positive
+from quadform_env._validation import check_positive
 from quadform_env.control.certificate import stability_certificate
-from quadform_env.control.consensus import consensus_command
 from quadform_env.physics import layout as L
-from quadform_env.sim import kernels
-from quadform_env.sim.observation import ObservationLayout
+from quadform_env.sim.engine import Engine
 from quadform_env.sim.scenario import Scenario
+from quadform_env.sim.settings import configure_actions, configure_law, configure_rewards
+from quadform_env.sim.stages.commands import ACTION_MODE_CODES
+from quadform_env.sim.stages.rewards import RewardWeights
 from quadform_env.sim.team import Team, Termination
 
-ACTION_MODES = ("snap", "residual")
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the per-follower reward (see the module docstring).
-
-    Attributes:
-        position: w_p per metre of slot error.
-        velocity: w_v per m/s of velocity mismatch with the leader.
-        yaw: w_ψ per radian of heading mismatch with the leader.
-        effort: w_u per unit of squared normalised command.
-        termination: w_T, paid once by every follower when the episode ends early.
-    """
-
-    position: float = 1.0
-    velocity: float = 0.1
-    yaw: float = 0.1
-    effort: float = 0.01
-    termination: float = 50.0
-
-    def __post_init__(self) -> None:
-        for name in ("position", "velocity", "yaw", "effort", "termination"):
-            check_nonnegative(getattr(self, name), f"RewardWeights.{name}")
+ACTION_MODES = tuple(ACTION_MODE_CODES)
 
 
 @dataclass
@@ -101,7 +82,8 @@ class FormationTask:
         baseline_variant: law behind ``residual`` mode (``feedforward``; ``printed`` also
             allowed; ``joint`` needs the whole team and is not offered here).
         residual_scale: ρ, the fraction of the limits that a residual action spans.
-        backend: ``auto`` (fused numba kernels when installed), ``numba`` or ``numpy``.
+        backend: ``auto`` (the compiled engine when numba is installed), ``numba``, ``numpy``
+            or an :class:`~quadform_env.sim.engine.Engine`.
     """
 
     def __init__(
@@ -115,7 +97,7 @@ class FormationTask:
         reward_weights: RewardWeights | None = None,
         baseline_variant: str = "feedforward",
         residual_scale: float = 0.25,
-        backend: str = "auto",
+        backend: str | Engine = "auto",
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {list(ACTION_MODES)}")
@@ -123,7 +105,6 @@ class FormationTask:
             raise ValueError(f"baseline_variant must be 'feedforward' or 'printed', got {baseline_variant!r}")
         self.scenario = scenario
         self.team = Team(scenario, batch_size, backend=backend)
-        self._baseline: np.ndarray | None = None  # fused path: the law's command on the current observations
         self.batch_size = self.team.batch_size
         self.num_followers = scenario.num_followers
         self.max_cycles = scenario.num_steps if max_cycles is None else int(max_cycles)
@@ -138,16 +119,13 @@ class FormationTask:
         self.reward_weights = RewardWeights() if reward_weights is None else reward_weights
         if not isinstance(self.reward_weights, RewardWeights):
             raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
-        self.layout = ObservationLayout(scenario.topology.max_degree)
+        self.layout = self.team.layout
+        settings = self.team.settings
+        configure_actions(settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits)
+        configure_rewards(settings, self.reward_weights, self.command_limits)
         if action_mode == "residual":
+            configure_law(settings, baseline_variant, scenario.gains)
             self._warn_if_baseline_unstable()
-        if self.team.backend == "numba":
-            self.team.enable_rewards(self.reward_weights, self.command_limits)
-            self.team.configure_actions(action_mode == "residual", self.residual_scale, self.command_limits)
-            self._gains = (np.asarray(scenario.gains.position), np.asarray(scenario.gains.yaw))
-            self._law = kernels.NO_BASELINE
-            if action_mode == "residual":
-                self._law = kernels.FEEDFORWARD if baseline_variant == "feedforward" else kernels.PRINTED
 
     def _warn_if_baseline_unstable(self) -> None:
         """The decentralised law uses its neighbours' commands of the previous step; at long
@@ -166,32 +144,18 @@ class FormationTask:
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
         """New initial states for ``teams`` (default all); returns all observations (B, N, D)."""
-        self.team.reset(rng, teams)
-        return self.observations()
+        obs = self._new_observations()
+        self.team.reset(rng, teams, obs)
+        return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams."""
-        if self.team.backend == "numba":
-            return self._step_fused(actions)
-        commands, own = self._commands_and_own_part(actions)
-        quantities = self.team.advance(commands, own)
-        terminated = quantities.termination != 0
-        truncated = (self.team.steps >= self.max_cycles) & ~terminated
-        return TaskStep(
-            observations=self.observations(),
-            rewards=self.rewards(own, terminated),
-            terminated=terminated,
-            truncated=truncated,
-            commands=commands,
-        )
-
-    def _step_fused(self, actions: np.ndarray) -> TaskStep:
-        team = self.team
-        obs = np.empty((self.batch_size, self.num_followers, self.layout.size))
         if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
-        team.step_actions(actions, self._baseline, self._law, self._gains, obs)
-        terminated = team.quantities.termination != 0
+        obs = self._new_observations()
+        team = self.team
+        team.step(actions, obs)
+        terminated = team.arrays.termination != 0
         return TaskStep(
             observations=obs,
             rewards=team.rewards.copy(),
@@ -200,52 +164,14 @@ class FormationTask:
             commands=team.follower_commands.copy(),
         )
 
-    # ------------------------------------------------------------------- pieces
-    def commands(self, actions: np.ndarray) -> np.ndarray:
-        """Virtual inputs (B, N, 4) from normalised actions, per the action mode."""
-        return self._commands_and_own_part(actions)[0]
-
-    def _commands_and_own_part(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The applied commands and the agents' own part of them (the whole command in
-        ``snap`` mode, the saturated residual r − r_base in ``residual`` mode)."""
-        clipped = np.minimum(np.maximum(actions, -1.0), 1.0)
-        if self.action_mode == "snap":
-            commands = clipped * self.command_limits
-            return commands, commands
-        scaled = clipped * (self.residual_scale * self.command_limits)
-        base = self._baseline
-        if base is None:
-            base = consensus_command(self.team.neighbourhood(), self.scenario.gains, self.baseline_variant)
-        commands = np.minimum(np.maximum(base + scaled, -self.command_limits), self.command_limits)
-        return commands, commands - base
-
     def observations(self) -> np.ndarray:
-        """(B, N, D) observations built from what each follower's links carry."""
-        team = self.team
-        if team.backend == "numba":
-            law = kernels.NO_BASELINE
-            if self.action_mode == "residual":
-                law = kernels.FEEDFORWARD if self.baseline_variant == "feedforward" else kernels.PRINTED
-            obs, self._baseline = kernels.observe_teams(
-                team.flat, team.follower_commands, team.leader_command, self.scenario.topology,
-                team._offsets, self.scenario.gains, law,
-            )  # fmt: skip
-            return obs
-        return self.layout.pack(team.neighbourhood(), team.follower_commands)
+        """(B, N, D) observations of the current state, built from what each follower's links carry."""
+        obs = self._new_observations()
+        self.team.refresh(obs)
+        return obs
 
-    def rewards(self, own_commands: np.ndarray, terminated: np.ndarray) -> np.ndarray:
-        """(B, N) rewards of the step that produced the current state; ``own_commands`` are
-        the agents' own part of the commands (see the module docstring)."""
-        if self.team.backend == "numba":
-            return self.team.rewards
-        q, w = self.team.quantities, self.reward_weights
-        cost = (
-            w.position * q.slot_distance
-            + w.velocity * q.velocity_distance
-            + w.yaw * np.abs(q.yaw_error)
-            + w.effort * np.sum((own_commands / self.command_limits) ** 2, axis=-1)
-        )
-        return -self.scenario.control_period * cost - w.termination * terminated[:, None]
+    def _new_observations(self) -> np.ndarray:
+        return np.empty((self.batch_size, self.num_followers, self.layout.size))
 
     def global_state(self) -> np.ndarray:
         """(B, S) state for centralised critics: every agent's 14 states (leader last), the

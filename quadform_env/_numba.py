@@ -1,0 +1,63 @@
+"""numba, or a stand-in when it is missing, and the one way every compiled kernel is batched.
+
+Why numba: it compiles scalar Python to machine code, caches it on disk (``cache=True``:
+compiled once per machine, then loaded in ~0.1 s), is well kept, ships wheels wherever numpy
+does, and needs no build step in the package. If numba is missing (or
+``QUADFORM_DISABLE_NUMBA=1``), :data:`AVAILABLE` is False and every caller uses the numpy
+reference instead.
+
+**Serial and parallel from one body.** A batched kernel is written once, as a function of
+``loop`` (``range`` or ``prange``) that returns the compiled function: :func:`batched` builds
+the serial and the threaded variant from it. numba's on-disk cache keys a function by its
+name, its bytecode and the values it closes over, so the two variants differ in the key (the
+``loop`` they close over) and never load each other's machine code. Threads are used only
+above :data:`PARALLEL_THRESHOLD` quadrotors per call, so a small environment never wakes
+numba's thread pool (nor pays its spin-waiting when the other core is busy).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import NamedTuple
+
+#: Quadrotors per call above which batched kernels run on all cores.
+PARALLEL_THRESHOLD = 600
+
+try:  # pragma: no cover - whichever branch this machine takes
+    if os.environ.get("QUADFORM_DISABLE_NUMBA", "") not in ("", "0"):
+        raise ImportError("disabled by QUADFORM_DISABLE_NUMBA")
+    from numba import literal_unroll, njit, prange
+
+    AVAILABLE = True
+except ImportError:  # pragma: no cover
+    AVAILABLE = False
+
+    def njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda fn: fn
+
+    prange = range
+
+    def literal_unroll(items):
+        return items
+
+
+class Batched(NamedTuple):
+    """The serial and the threaded variant of one batched kernel."""
+
+    serial: Callable
+    parallel: Callable
+
+    def pick(self, quadrotors: int) -> Callable:
+        """The variant for a call that advances ``quadrotors`` quadrotors."""
+        return self.parallel if quadrotors >= PARALLEL_THRESHOLD else self.serial
+
+
+def batched(factory: Callable[[object, bool], Callable]) -> Batched:
+    """Both variants of a kernel written as ``factory(loop, parallel)`` (see the module docstring)."""
+    return Batched(factory(range, False), factory(prange, True))
+
+
+__all__ = ["AVAILABLE", "PARALLEL_THRESHOLD", "Batched", "batched", "literal_unroll", "njit", "prange"]

@@ -1,0 +1,172 @@
+r"""The engine protocol and its two implementations: the numpy reference and the compiled one.
+
+A :class:`~quadform_env.sim.team.Team` holds one engine and never asks which one it is. Both
+run the stages of :mod:`quadform_env.sim.stages` in the same order on the team's
+:class:`~quadform_env.sim.buffers.TeamArrays`, and give the same numbers to ~1e-12:
+
+- :class:`NumpyEngine`: each stage's numpy twin over the whole batch (readable, slow);
+- :class:`CompiledEngine`: one compiled call per control step that runs the compiled stages in
+  sequence (the "fused step"), threaded above
+  :data:`~quadform_env._numba.PARALLEL_THRESHOLD` quadrotors per call.
+
+Both support every operation. :func:`make_engine` resolves ``"auto"``, ``"numba"`` and
+``"numpy"`` once, where a team is built.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from quadform_env._numba import AVAILABLE, batched, njit
+from quadform_env.physics import layout as L
+from quadform_env.physics.kernel import BLOCK, SCRATCH_ROWS, rk4_block
+
+from .stages.commands import commands_numpy, commands_team
+from .stages.errors import errors_numpy, errors_team
+from .stages.health import COLLISION, PAIRWISE_COLLISION_MAX_AGENTS, colliding, health_numpy, health_team
+from .stages.observations import observe_numpy, observe_team
+from .stages.physics import physics_numpy
+from .stages.rewards import rewards_numpy, rewards_team
+
+ENGINES = ("auto", "numba", "numpy")
+
+
+class Engine(ABC):
+    """How a team's control step is computed (see the module docstring)."""
+
+    #: ``numpy`` or ``numba``.
+    name: str
+
+    @abstractmethod
+    def refresh(self, team, observations: np.ndarray | None = None) -> None:
+        """Health, flat outputs, slot errors and law (21) of the current states (after a
+        reset), and the observations into ``observations`` (B, N, D) when given."""
+
+    @abstractmethod
+    def step(self, team, actions: np.ndarray, mode: int, observations: np.ndarray | None = None) -> None:
+        """One control step of every team in place: ``actions`` (B, N, 4) in action ``mode``
+        to commands, the RK4 step, health, errors, rewards and, when ``observations``
+        (B, N, D) is given, the observations and the baseline law."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def _large_team_collisions(team) -> None:
+    """Collisions of teams above the pairwise size, by k-d tree, after the stages."""
+    distance = team.scenario.limits.collision_distance
+    if distance <= 0.0 or team.num_followers + 1 <= PAIRWISE_COLLISION_MAX_AGENTS:
+        return
+    arrays = team.arrays
+    hit = colliding(arrays.state[..., L.POSITION], distance)
+    newly = hit.any(axis=1) & (arrays.termination == 0)
+    arrays.agent_flags[:] |= np.where(hit, COLLISION, 0)
+    arrays.termination[:] = np.bitwise_or.reduce(arrays.agent_flags, axis=1)
+    rewards = team.settings[0]["rewards"]
+    if rewards["enabled"] and newly.any():
+        arrays.rewards[newly] -= rewards["termination"]
+
+
+class NumpyEngine(Engine):
+    """The readable reference: every stage's numpy twin, in order."""
+
+    name = "numpy"
+
+    def refresh(self, team, observations=None) -> None:
+        arrays, scenario, settings = team.arrays, team.scenario, team.settings
+        health_numpy(arrays, scenario, settings)
+        errors_numpy(arrays, scenario, settings, team.time)
+        _large_team_collisions(team)
+        if observations is not None:
+            observe_numpy(arrays, scenario, settings, team.layout, observations)
+
+    def step(self, team, actions, mode, observations=None) -> None:
+        arrays, scenario, settings = team.arrays, team.scenario, team.settings
+        commands_numpy(actions, mode, arrays, settings)
+        physics_numpy(arrays, scenario)
+        health_numpy(arrays, scenario, settings)
+        errors_numpy(arrays, scenario, settings, team.time)
+        rewards_numpy(arrays, settings)
+        _large_team_collisions(team)
+        if observations is not None:
+            observe_numpy(arrays, scenario, settings, team.layout, observations)
+
+
+def _fused_step(loop, parallel):
+    @njit(cache=True, parallel=parallel)
+    def fused_step(arrays, settings, links, reference, actions, mode, advance, observations, observe):
+        """The control step of B teams in one call: the compiled stages in data-flow order."""
+        batch, agents = arrays.state.shape[0], arrays.state.shape[1]
+        if advance:
+            for b in loop(batch):
+                commands_team(b, actions, mode, arrays, settings)
+            arrays.previous[:] = arrays.state
+            total = batch * agents
+            states = arrays.state.reshape(total, L.STATE_DIM)
+            commands = arrays.commands.reshape(total, L.INPUT_DIM)
+            dt, substeps = settings[0].dt, settings[0].substeps
+            for block in loop((total + BLOCK - 1) // BLOCK):
+                start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
+                scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start))
+                rk4_block(states, commands, start, stop, dt, substeps, settings[0].physics, scratch)
+        for b in loop(batch):
+            health_team(b, arrays, settings)
+            errors_team(b, arrays, settings, links, reference)
+            if advance:
+                rewards_team(b, arrays, settings)
+            if observe:
+                observe_team(b, arrays, settings, links, observations)
+
+    return fused_step
+
+
+#: The fused step, serial and threaded (see :mod:`quadform_env._numba`).
+fused_step = batched(_fused_step)
+
+
+class CompiledEngine(Engine):
+    """The compiled stages in one call per control step (numba)."""
+
+    name = "numba"
+
+    def __init__(self) -> None:
+        if not AVAILABLE:
+            raise RuntimeError("the compiled engine needs numba: pip install numba")
+
+    def _run(self, team, actions, mode, advance, observations) -> None:
+        arrays = team.arrays
+        observe = observations is not None
+        if not observe:
+            observations = team.no_observations
+        kernel = fused_step.pick(arrays.state.shape[0] * arrays.state.shape[1])
+        kernel(
+            team.arrays,
+            team.settings,
+            team.links,
+            team.reference_terms(),
+            actions,
+            mode,
+            advance,
+            observations,
+            observe,
+        )
+        _large_team_collisions(team)
+
+    def refresh(self, team, observations=None) -> None:
+        self._run(team, team.no_actions, 0, False, observations)
+
+    def step(self, team, actions, mode, observations=None) -> None:
+        self._run(team, actions, mode, True, observations)
+
+
+def make_engine(engine: str | Engine = "auto") -> Engine:
+    """An engine from its name (``auto`` takes the compiled one when numba is installed)."""
+    if isinstance(engine, Engine):
+        return engine
+    if engine not in ENGINES:
+        raise ValueError(f"unknown backend {engine!r}; choose one of {list(ENGINES)}")
+    if engine == "numpy" or (engine == "auto" and not AVAILABLE):
+        return NumpyEngine()
+    return CompiledEngine()

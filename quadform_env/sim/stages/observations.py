@@ -1,0 +1,103 @@
+r"""Stage 6, observations and the baseline law: what each follower's links deliver.
+
+Each follower's observation (see :mod:`~quadform_env.sim.observation` for the table) holds
+its own flat vector and last command, then one block per link: the leader (if it hears the
+leader) and its neighbours, each with mask, weight, the other's flat vector minus its own
+(formation offsets removed on positions) and the other's command. While packing, the stage
+accumulates the consensus sums C_i(X) = −(H_a^i rel_L + Σ_j a_ij rel_j) and the weighted
+commands H_a^i r_L + Σ_j a_ij r_j, from which the baseline law of the settings
+(:func:`~quadform_env.control.kernels.consensus_law`) gives the command that residual actions
+add to, from exactly what the observation holds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadform_env._numba import njit
+from quadform_env.control.consensus import consensus_command, team_neighbourhood
+from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law
+from quadform_env.physics import layout as L
+
+from .. import observation as O
+
+_LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
+
+
+def observe_numpy(arrays, scenario, settings: np.ndarray, layout, obs: np.ndarray) -> None:
+    """numpy twin of :func:`observe_team` for all B teams: observations into ``obs``
+    (B, N, D) and the baseline law's command into ``arrays.baseline``."""
+    view = team_neighbourhood(
+        arrays.flat[:, :-1],
+        arrays.flat[:, -1],
+        arrays.commands[:, :-1],
+        arrays.commands[:, -1],
+        scenario.topology,
+        scenario.formation,
+    )
+    layout.pack(view, arrays.commands[:, :-1], out=obs)
+    variant = int(settings[0]["law"]["variant"])
+    if variant != NO_LAW:
+        arrays.baseline[:] = consensus_command(view, scenario.gains, _LAW_NAMES[variant])
+
+
+@njit(cache=True)
+def observe_team(b, arrays, settings, links, obs):
+    """Observations (N, D) of team ``b`` into ``obs[b]`` and, if the settings name a law, its
+    command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`)."""
+    law = settings[0].law
+    flat, commands = arrays.flat, arrays.commands
+    n, degree = links.index.shape[0], links.index.shape[1]
+    leader = flat[b, n]
+    consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
+    feed = np.empty(L.INPUT_DIM)
+    for i in range(n):
+        o = obs[b, i]
+        own = flat[b, i]
+        for j in range(L.FLAT_SIZE):
+            o[O.OWN_FLAT_START + j] = own[j]
+            consensus[j] = 0.0
+        for j in range(L.INPUT_DIM):
+            o[O.OWN_COMMAND_START + j] = commands[b, i, j]
+            feed[j] = 0.0
+        h = links.access[i]
+        k_norm = h
+        base = O.OWN_SIZE + O.LINK_SIZE * O.LEADER_SLOT
+        if h > 0.0:
+            o[base + O.LINK_MASK], o[base + O.LINK_WEIGHT] = 1.0, h
+            for j in range(L.FLAT_SIZE):
+                if j < L.FLAT_VELOCITY:  # positions: offsets removed
+                    rel = leader[j] - (own[j] - links.offsets[i, j])
+                else:
+                    rel = leader[j] - own[j]
+                o[base + O.LINK_RELATIVE_START + j] = rel
+                consensus[j] -= h * rel
+            for j in range(L.INPUT_DIM):
+                o[base + O.LINK_COMMAND_START + j] = commands[b, n, j]
+                feed[j] += h * commands[b, n, j]
+        else:
+            for j in range(O.LINK_SIZE):
+                o[base + j] = 0.0
+        for slot in range(degree):
+            base = O.OWN_SIZE + O.LINK_SIZE * (O.LEADER_SLOT + 1 + slot)
+            w = links.weight[i, slot]
+            if w > 0.0:
+                other_index = links.index[i, slot]
+                other = flat[b, other_index]
+                o[base + O.LINK_MASK], o[base + O.LINK_WEIGHT] = 1.0, w
+                for j in range(L.FLAT_SIZE):
+                    if j < L.FLAT_VELOCITY:  # positions: offsets removed
+                        rel = (other[j] - links.offsets[other_index, j]) - (own[j] - links.offsets[i, j])
+                    else:
+                        rel = other[j] - own[j]
+                    o[base + O.LINK_RELATIVE_START + j] = rel
+                    consensus[j] -= w * rel
+                for j in range(L.INPUT_DIM):
+                    o[base + O.LINK_COMMAND_START + j] = commands[b, other_index, j]
+                    feed[j] += w * commands[b, other_index, j]
+                k_norm += w
+            else:
+                for j in range(O.LINK_SIZE):
+                    o[base + j] = 0.0
+        if law.variant != NO_LAW:
+            consensus_law(consensus, feed, k_norm, own[L.FLAT_YAW_RATE], law, arrays.baseline[b, i])

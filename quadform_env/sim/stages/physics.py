@@ -1,0 +1,25 @@
+r"""Stage 2, the RK4 step of every quadrotor with the inner loop evaluated in every stage.
+
+The virtual input r is held over the control period (zero-order hold) and the closed loop
+model(Π, inner_loop(Π, r)) is integrated with classical RK4 in ``substeps`` steps, so the
+nonlinear team realises p'''' = r̄, ψ'' = r⁴ to RK4 accuracy (see
+:func:`~quadform_env.physics.integrate.step_numpy`). All B (N + 1) quadrotors of a call are one
+batch: the compiled stage is :func:`~quadform_env.physics.kernel.rk4_block`, called per block of
+:data:`~quadform_env.physics.kernel.BLOCK` quadrotors by the fused step; this module holds the
+numpy twin. The states before the step are kept in ``arrays.previous`` for the health stage.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadform_env.physics import step_numpy
+
+
+def physics_numpy(arrays, scenario) -> None:
+    """numpy twin of the compiled RK4 stage: advance ``arrays.state`` (B, A, 14) in place."""
+    arrays.previous[:] = arrays.state
+    with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught by the health stage
+        arrays.state[:] = step_numpy(
+            arrays.state, arrays.commands, scenario.control_period, scenario.params, scenario.substeps
+        )
