@@ -16,7 +16,7 @@ class ConsensusPolicy:
 
     Args:
         variant: ``feedforward`` (the reference), ``joint`` or ``printed``
-            (see :mod:`quadform_env.consensus`).
+            (see :mod:`quadform_env.control.consensus`).
         yaw_variant: yaw law (default: ``variant``).
         gains: α_p and α_ψ (the paper's by default).
         command_limits: (s_max, s_max, s_max, ψ̈_max) that the env scales actions by.

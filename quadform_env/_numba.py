@@ -17,8 +17,10 @@ numba's thread pool (nor pays its spin-waiting when the other core is busy).
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import NamedTuple
 
 #: Quadrotors per call above which batched kernels run on all cores.
@@ -60,4 +62,21 @@ def batched(factory: Callable[[object, bool], Callable]) -> Batched:
     return Batched(factory(range, False), factory(prange, True))
 
 
-__all__ = ["AVAILABLE", "PARALLEL_THRESHOLD", "Batched", "batched", "literal_unroll", "njit", "prange"]
+def source_digest(*folders: str) -> str:
+    """SHA-256 of the Python sources under ``folders`` (relative to the package).
+
+    numba's cache checks only the timestamp of the file that holds a cached function, not of
+    the functions it calls. A kernel that calls stages from other files closes over this
+    digest, so that any change in those files changes its cache key and recompiles it; the
+    stages it calls are not cached on their own.
+    """
+    root = Path(__file__).parent
+    digest = hashlib.sha256()
+    for folder in folders:
+        for path in sorted((root / folder).rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+__all__ = ["AVAILABLE", "PARALLEL_THRESHOLD", "Batched", "batched", "literal_unroll", "njit", "prange", "source_digest"]

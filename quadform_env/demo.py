@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from baselines.reports import text_table
 from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.consensus import VARIANTS
 from quadform_env.control.graph import Topology
@@ -99,10 +100,7 @@ def format_table(metrics: dict) -> str:
         rows.append((title, *cells))
     for channel in ("position", "yaw"):
         rows.append((f"certificate {channel} [1/s]", *(f"{metrics[v]['certificate'][channel]:+.4f}" for v in variants)))
-    widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
-    lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)) for row in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
+    return text_table(rows)
 
 
 def _short(status: str) -> str:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines import RandomPolicy, ZeroPolicy
-from baselines.evaluation import REFERENCE, episode_metrics, report, resolve_policy, score
+from baselines.evaluation import ScenarioResult, episode_metrics, report, resolve_policy, score
 from quadform_env.cli import main
 
 
@@ -41,10 +41,21 @@ def test_episode_metrics_on_a_hand_made_episode():
     assert metrics["control_effort"] == 1.0
 
 
-def test_score_is_a_cost_ratio():
-    ref = REFERENCE.get("quick")
-    result = score(ref, ref)
-    assert result["score"] == 1.0
+def results(**costs):
+    """ScenarioResults whose episodes have the given costs."""
+    return {name: ScenarioResult(name, [{"cost": c} for c in values]) for name, values in costs.items()}
+
+
+def test_score_is_a_cost_ratio_with_a_geometric_mean():
+    reference = results(a=[1.0, 3.0], b=[8.0])
+    policy = results(a=[1.0, 1.0], b=[16.0])  # a: 4/2 = 2, b: 8/16 = 0.5
+    scored = score(policy, reference)
+    assert scored["per_scenario"] == {"a": 2.0, "b": 0.5}
+    assert scored["score"] == pytest.approx(1.0)  # sqrt(2 * 0.5)
+    scored = score(results(a=[2.0], b=[2.0]), reference)  # 2 and 4
+    assert scored["score"] == pytest.approx(np.sqrt(8.0))
+    free = score(results(a=[0.0], b=[2.0]), reference)
+    assert free["per_scenario"]["a"] == np.inf and free["score"] is None
 
 
 def test_eval_command_writes_json(tmp_path, capsys):

@@ -89,10 +89,8 @@ class BaselineScore(BaseCallback):
 
     def _evaluate(self) -> None:
         self._last = self.num_timesteps
-        normalizer = self.model.get_vec_normalize_env()
-        obs_rms = None if normalizer is None else _copy_rms(normalizer.obs_rms)
-        clip = 10.0 if normalizer is None else normalizer.clip_obs
-        policy = SB3Policy(self.model, obs_rms, clip)
+        normalizer = self.model.get_vec_normalize_env()  # its statistics do not change while we evaluate
+        policy = SB3Policy(self.model, normalizer)
         result = report(policy, "current", self.suite, self.env_options, self.team_policy)
         entry = {
             "timesteps": int(self.num_timesteps),
@@ -112,9 +110,3 @@ class BaselineScore(BaseCallback):
                 self.model.save(self.run_dir / "best_model.zip")
                 if normalizer is not None:
                     normalizer.save(str(self.run_dir / "best_vecnormalize.pkl"))
-
-
-def _copy_rms(rms):
-    from copy import deepcopy
-
-    return deepcopy(rms)

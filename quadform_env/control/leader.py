@@ -218,7 +218,7 @@ class Leader:
 
         Args:
             t: time [s], shape broadcastable to the leading shape of ``flat``.
-            flat: the leader's flat vector (..., 14) (see :func:`quadform_env.consensus.flat_vector`).
+            flat: the leader's flat vector (..., 14) (see :func:`quadform_env.control.consensus.flat_vector`).
 
         Returns:
             (..., 4) virtual input: snap [m/s⁴] and yaw acceleration [rad/s²].

@@ -7,22 +7,9 @@ import gymnasium
 import numpy as np
 
 from quadform_env.task.config import build_task
+from quadform_env.task.task import check_actions
 
 from .render import RENDER_MODES, TeamRenderingMixin
-
-
-def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.ndarray:
-    """``actions`` as float64 of ``shape``; wrong shapes and NaN/inf raise ``ValueError``."""
-    array = np.asarray(actions, dtype=np.float64)
-    if array.shape != shape:
-        if array.size == int(np.prod(shape)):
-            array = array.reshape(shape)
-        else:
-            raise ValueError(f"{what} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        bad = np.argwhere(~np.isfinite(array))[:5].tolist()
-        raise ValueError(f"{what} has NaN or inf entries at {bad}")
-    return array
 
 
 class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):

@@ -8,8 +8,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from quadform_env.task.config import build_task
-
-from .gym_team import check_actions
+from quadform_env.task.task import check_actions
 
 
 class FormationVecEnv(VecEnv):

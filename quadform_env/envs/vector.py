@@ -9,8 +9,7 @@ from gymnasium.vector.utils import batch_space
 
 from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
-
-from .gym_team import check_actions
+from quadform_env.task.task import check_actions
 
 
 class FormationVectorEnv(VectorEnv):
@@ -20,7 +19,7 @@ class FormationVectorEnv(VectorEnv):
     Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the step after a team's episode ends
     resets it (its action is ignored) and returns its first observation with reward 0.
     ``infos`` holds arrays: the per-follower metrics (B, N) and ``termination`` (B,), the
-    :class:`~quadform_env.team.Termination` bits.
+    :class:`~quadform_env.sim.team.Termination` bits.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}

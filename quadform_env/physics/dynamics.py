@@ -263,3 +263,45 @@ def flat_outputs(state: np.ndarray, params: QuadrotorParams = DEFAULT_PARAMS):
 def closed_loop_derivative(state: np.ndarray, r: np.ndarray, params: QuadrotorParams = DEFAULT_PARAMS):
     """Π' of the model driven by the inner loop, ``model(Π, inner_loop(Π, r))``, shape (..., 14)."""
     return model(state, inner_loop(state, r, params), params)
+
+
+def plant_model(state: np.ndarray, U: np.ndarray, mass, inertia, force, gravity: float, thrust=None) -> np.ndarray:
+    r"""Π' of a plant whose mass and inertia differ from the nominal ones, under a force.
+
+    The robust world's plant (:mod:`quadform_env.sim.effects`): eq. (3)/(4) with the plant's own
+    M_p, I_p, an external force F (world frame, z down) on the translational dynamics, and the
+    thrust T that the rotors deliver (the controller's ζ unless an actuator model says otherwise),
+
+    .. math::
+
+        v̇ = g e_3 − \frac{T}{M_p} a + \frac{F}{M_p},\qquad
+        η̇ = \frac{I_{yy,p} − I_{zz,p}}{I_{xx,p}} βγ + \frac{u_2}{I_{xx,p}}\ (\text{and cyclically}),
+
+    the rest as in :func:`model`. With M_p = M, I_p = I and F = 0 this is :func:`model`.
+
+    Args:
+        state: Π, shape (..., 14).
+        U: physical input (ū1, u2, u3, u4), shape (..., 4).
+        mass: M_p [kg], shape (...,).
+        inertia: (I_xx, I_yy, I_zz)_p [kg m²], shape (..., 3).
+        force: F [N], shape (..., 3).
+        gravity: g [m/s²].
+        thrust: delivered thrust T [N], shape (...,) (default: the state's ζ).
+    """
+    att = _Attitude(state)
+    mass = np.asarray(mass, dtype=np.float64)
+    inertia = np.asarray(inertia, dtype=np.float64)
+    out = np.empty(np.broadcast_shapes(state.shape, U.shape[:-1] + (L.STATE_DIM,)))
+    zeta = state[..., L.THRUST] if thrust is None else thrust
+    out[..., L.POSITION] = state[..., L.VELOCITY]
+    out[..., L.VELOCITY] = (force - zeta[..., None] * att.a) / mass[..., None]
+    out[..., L.VELOCITY.stop - 1] += gravity
+    out[..., L.THRUST] = state[..., L.THRUST_RATE]
+    out[..., L.THRUST_RATE] = U[..., L.THRUST_ACCEL]
+    out[..., L.ATTITUDE] = state[..., L.EULER_RATES]
+    ixx, iyy, izz = inertia[..., 0], inertia[..., 1], inertia[..., 2]
+    eta, beta, gamma = state[..., L.ROLL_RATE], state[..., L.PITCH_RATE], state[..., L.YAW_RATE]
+    out[..., L.ROLL_RATE] = ((iyy - izz) / ixx) * beta * gamma + U[..., 1] / ixx
+    out[..., L.PITCH_RATE] = ((izz - ixx) / iyy) * eta * gamma + U[..., 2] / iyy
+    out[..., L.YAW_RATE] = ((ixx - iyy) / izz) * eta * beta + U[..., 3] / izz
+    return out

@@ -8,7 +8,7 @@ import numpy as np
 
 from . import kernel
 from . import layout as L
-from .dynamics import DEFAULT_PARAMS, closed_loop_derivative
+from .dynamics import DEFAULT_PARAMS, closed_loop_derivative, inner_loop, plant_model
 from .params import QuadrotorParams
 
 
@@ -65,6 +65,38 @@ def step_numpy(
         k2 = closed_loop_derivative(x + (0.5 * h) * k1, r, params)
         k3 = closed_loop_derivative(x + (0.5 * h) * k2, r, params)
         k4 = closed_loop_derivative(x + h * k3, r, params)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def plant_step_numpy(
+    state: np.ndarray,
+    r: np.ndarray,
+    dt: float,
+    params: QuadrotorParams,
+    substeps: int,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    force: np.ndarray,
+) -> np.ndarray:
+    r"""RK4 of plants that differ from the nominal model the inner loop inverts.
+
+    As :func:`step_numpy`, with f(Π) = plant_model(Π, inner_loop(Π, r; ``params``), M_p, I_p, F)
+    (:func:`~quadform_env.physics.dynamics.plant_model`): the inner loop keeps the nominal
+    ``params`` while the plant has its own ``mass`` (...,) [kg] and ``inertia`` (..., 3)
+    [kg m²] and feels ``force`` (..., 3) [N], held over ``dt`` like r.
+    """
+    h = dt / substeps
+    x = np.asarray(state, dtype=np.float64)
+
+    def derivative(y):
+        return plant_model(y, inner_loop(y, r, params), mass, inertia, force, params.gravity)
+
+    for _ in range(int(substeps)):
+        k1 = derivative(x)
+        k2 = derivative(x + (0.5 * h) * k1)
+        k3 = derivative(x + (0.5 * h) * k2)
+        k4 = derivative(x + h * k3)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
 

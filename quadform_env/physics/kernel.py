@@ -292,6 +292,64 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
             states[start + i, j] = x[j, i]
 
 
+@njit(cache=True, inline="always")
+def plant_rhs(x, r, c, mass, inertia, force, out):
+    r"""Π' of one quadrotor whose plant differs from the nominal model the inner loop inverts:
+    ``out`` (14,) = plant_model(x, inner_loop(x, r; nominal), M_p, I_p, F) (numpy twin:
+    :func:`~quadform_env.physics.dynamics.plant_model` of
+    :func:`~quadform_env.physics.inner_loop`). ``mass`` [kg], ``inertia`` (3,) [kg m²] and
+    ``force`` (3,) [N] are the plant's."""
+    s1, c1 = np.sin(x[L.ROLL]), np.cos(x[L.ROLL])
+    s2, c2 = np.sin(x[L.PITCH]), np.cos(x[L.PITCH])
+    s3, c3 = np.sin(x[L.YAW]), np.cos(x[L.YAW])
+    zeta, xi = x[L.THRUST], x[L.THRUST_RATE]
+    eta, beta, gamma = x[L.ROLL_RATE], x[L.PITCH_RATE], x[L.YAW_RATE]
+    w0, w1, w2, w4, _, _, _, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
+        zeta, xi, eta, beta, gamma, r[0], r[1], r[2], r[3], s1, c1, s2, c2, s3, c3, c
+    )
+    m = c.mass
+    zeta_safe = away_from_zero(zeta, c.thrust_floor)
+    cos_safe = away_from_zero(c1, c.cos_floor)
+    u1 = -m * (a0 * w0 + a1 * w1 + a2 * w2)
+    u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
+    u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
+    u4 = c.inertia_zz * w4
+    ixx, iyy, izz = inertia[0], inertia[1], inertia[2]
+    for k in range(3):
+        out[L.POSITION_X + k] = x[L.VELOCITY_X + k]
+    out[L.VELOCITY_X] = (force[0] - zeta * a0) / mass
+    out[L.VELOCITY_X + 1] = (force[1] - zeta * a1) / mass
+    out[L.VELOCITY_X + 2] = (force[2] - zeta * a2) / mass + c.gravity
+    out[L.THRUST] = xi
+    out[L.THRUST_RATE] = u1
+    out[L.ROLL], out[L.PITCH], out[L.YAW] = eta, beta, gamma
+    out[L.ROLL_RATE] = ((iyy - izz) / ixx) * beta * gamma + u2 / ixx
+    out[L.PITCH_RATE] = ((izz - ixx) / iyy) * eta * gamma + u3 / iyy
+    out[L.YAW_RATE] = ((ixx - iyy) / izz) * eta * beta + u4 / izz
+
+
+@njit(cache=True)
+def plant_rk4(x, r, dt, substeps, c, mass, inertia, force, scratch):
+    """RK4 of one plant quadrotor ``x`` (14,) in place with ``r`` (4,) and ``force`` (3,) held
+    over ``dt``; ``scratch`` is (5, 14) (numpy twin:
+    :func:`~quadform_env.physics.integrate.plant_step_numpy`)."""
+    k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    h = dt / substeps
+    for _ in range(substeps):
+        plant_rhs(x, r, c, mass, inertia, force, k1)
+        for j in range(L.STATE_DIM):
+            tmp[j] = x[j] + 0.5 * h * k1[j]
+        plant_rhs(tmp, r, c, mass, inertia, force, k2)
+        for j in range(L.STATE_DIM):
+            tmp[j] = x[j] + 0.5 * h * k2[j]
+        plant_rhs(tmp, r, c, mass, inertia, force, k3)
+        for j in range(L.STATE_DIM):
+            tmp[j] = x[j] + h * k3[j]
+        plant_rhs(tmp, r, c, mass, inertia, force, k4)
+        for j in range(L.STATE_DIM):
+            x[j] = x[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
 def _rk4(loop, parallel):
     @njit(cache=True, parallel=parallel)
     def rk4(states, commands, dt, substeps, constants):
@@ -341,6 +399,8 @@ __all__ = [
     "fill_physics",
     "flat_vector_of",
     "inner_loop_terms",
+    "plant_rhs",
+    "plant_rk4",
     "rk4",
     "rk4_block",
     "sincos",

@@ -15,19 +15,22 @@ Both support every operation. :func:`make_engine` resolves ``"auto"``, ``"numba"
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 
 import numpy as np
 
-from quadform_env._numba import AVAILABLE, batched, njit
+from quadform_env._numba import AVAILABLE, batched, njit, source_digest
 from quadform_env.physics import layout as L
-from quadform_env.physics.kernel import BLOCK, SCRATCH_ROWS, rk4_block
+from quadform_env.physics.kernel import BLOCK, SCRATCH_ROWS, plant_rk4, rk4_block
 
+from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_observations, effects_before_physics
+from .scenario import PAIRWISE_MAX_AGENTS
 from .stages.commands import commands_numpy, commands_team
 from .stages.errors import errors_numpy, errors_team
-from .stages.health import COLLISION, PAIRWISE_COLLISION_MAX_AGENTS, colliding, health_numpy, health_team
+from .stages.health import COLLISION, colliding, health_numpy, health_team
 from .stages.observations import observe_numpy, observe_team
-from .stages.physics import physics_numpy
+from .stages.physics import physics_numpy, plant_physics_numpy
 from .stages.rewards import rewards_numpy, rewards_team
 
 ENGINES = ("auto", "numba", "numpy")
@@ -57,7 +60,7 @@ class Engine(ABC):
 def _large_team_collisions(team) -> None:
     """Collisions of teams above the pairwise size, by k-d tree, after the stages."""
     distance = team.scenario.limits.collision_distance
-    if distance <= 0.0 or team.num_followers + 1 <= PAIRWISE_COLLISION_MAX_AGENTS:
+    if distance <= 0.0 or team.num_followers + 1 <= PAIRWISE_MAX_AGENTS:
         return
     arrays = team.arrays
     hit = colliding(arrays.state[..., L.POSITION], distance)
@@ -83,47 +86,90 @@ class NumpyEngine(Engine):
             observe_numpy(arrays, scenario, settings, team.layout, observations)
 
     def step(self, team, actions, mode, observations=None) -> None:
-        arrays, scenario, settings = team.arrays, team.scenario, team.settings
+        arrays, scenario, settings, effects = team.arrays, team.scenario, team.settings, team.effects
         commands_numpy(actions, mode, arrays, settings)
-        physics_numpy(arrays, scenario)
+        if effects is None:
+            physics_numpy(arrays, scenario)
+        else:
+            effects.world.force[:] = 0.0
+            effects.numpy_stages(BEFORE_PHYSICS, arrays, settings)
+            plant_physics_numpy(arrays, scenario, effects.world)
         health_numpy(arrays, scenario, settings)
         errors_numpy(arrays, scenario, settings, team.time)
         rewards_numpy(arrays, settings)
         _large_team_collisions(team)
+        if effects is not None:
+            effects.numpy_stages((SENSOR, LINK), arrays, settings)
         if observations is not None:
             observe_numpy(arrays, scenario, settings, team.layout, observations)
 
 
-def _fused_step(loop, parallel):
-    @njit(cache=True, parallel=parallel)
-    def fused_step(arrays, settings, links, reference, actions, mode, advance, observations, observe):
-        """The control step of B teams in one call: the compiled stages in data-flow order."""
+#: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
+SOURCES = source_digest("physics", "control", "sim", "disturbances")
+
+
+def _fused_step(loop, parallel, cache=True):
+    sources = SOURCES
+
+    @njit(cache=cache, parallel=parallel)
+    def fused_step(arrays, settings, links, reference, actions, mode, advance, observations, observe, world, effects):
+        """The control step of B teams in one call: the compiled stages in data-flow order;
+        ``world`` and ``effects`` are None in the nominal world (those branches compile away)."""
+        sources  # noqa: B018 - part of the cache key
         batch, agents = arrays.state.shape[0], arrays.state.shape[1]
         if advance:
             for b in loop(batch):
                 commands_team(b, actions, mode, arrays, settings)
             arrays.previous[:] = arrays.state
-            total = batch * agents
-            states = arrays.state.reshape(total, L.STATE_DIM)
-            commands = arrays.commands.reshape(total, L.INPUT_DIM)
             dt, substeps = settings[0].dt, settings[0].substeps
-            for block in loop((total + BLOCK - 1) // BLOCK):
-                start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
-                scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start))
-                rk4_block(states, commands, start, stop, dt, substeps, settings[0].physics, scratch)
+            if world is None:
+                total = batch * agents
+                states = arrays.state.reshape(total, L.STATE_DIM)
+                commands = arrays.commands.reshape(total, L.INPUT_DIM)
+                for block in loop((total + BLOCK - 1) // BLOCK):
+                    start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
+                    scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start))
+                    rk4_block(states, commands, start, stop, dt, substeps, settings[0].physics, scratch)
+            else:
+                for b in range(batch):  # one thread: numba cannot hand every effect tuple to threads
+                    effects_before_physics(b, world, effects, arrays, settings)
+                for b in loop(batch):
+                    scratch = np.empty((5, L.STATE_DIM))
+                    for a in range(agents):
+                        plant_rk4(
+                            arrays.state[b, a], arrays.commands[b, a], dt, substeps, settings[0].physics,
+                            world.mass[b, a], world.inertia[b, a], world.force[b, a], scratch,
+                        )  # fmt: skip
         for b in loop(batch):
             health_team(b, arrays, settings)
             errors_team(b, arrays, settings, links, reference)
             if advance:
                 rewards_team(b, arrays, settings)
-            if observe:
+            if world is None and observe:
                 observe_team(b, arrays, settings, links, observations)
+        if world is not None:
+            for b in range(batch):
+                effects_before_observations(b, world, effects, arrays, settings)
+            if observe:
+                for b in loop(batch):
+                    observe_team(b, arrays, settings, links, observations)
 
     return fused_step
 
 
 #: The fused step, serial and threaded (see :mod:`quadform_env._numba`).
 fused_step = batched(_fused_step)
+_uncached_fused_step: list = []
+
+
+def _fused_for(effects):
+    """The fused step to call: the cached one, or for effects that may not be cached (see
+    :func:`~quadform_env.sim.effects.register_effect`) one compiled once per process."""
+    if effects is None or effects.cacheable:
+        return fused_step
+    if not _uncached_fused_step:
+        _uncached_fused_step.append(batched(functools.partial(_fused_step, cache=False)))
+    return _uncached_fused_step[0]
 
 
 class CompiledEngine(Engine):
@@ -140,18 +186,13 @@ class CompiledEngine(Engine):
         observe = observations is not None
         if not observe:
             observations = team.no_observations
-        kernel = fused_step.pick(arrays.state.shape[0] * arrays.state.shape[1])
+        effects = team.effects
+        world, data = (None, None) if effects is None else (effects.world, effects.data)
+        kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
         kernel(
-            team.arrays,
-            team.settings,
-            team.links,
-            team.reference_terms(),
-            actions,
-            mode,
-            advance,
-            observations,
-            observe,
-        )
+            arrays, team.settings, team.links, team.reference_terms(), actions, mode, advance, observations, observe,
+            world, data,
+        )  # fmt: skip
         _large_team_collisions(team)
 
     def refresh(self, team, observations=None) -> None:

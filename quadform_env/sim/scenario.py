@@ -29,8 +29,14 @@ from quadform_env.control.graph import Topology
 from quadform_env.control.leader import Leader
 from quadform_env.physics import QuadrotorParams, hover_state
 
+from .effects import Effect
+
 #: Index of the leader in a team array (..., N + 1, 14): the last row.
 LEADER = -1
+
+#: Teams of up to this many agents are handled pairwise (collision checks inside the step,
+#: the separation of a random start); larger teams use a k-d tree.
+PAIRWISE_MAX_AGENTS = 64
 
 PAPER_FOLLOWER_POSITIONS = (
     (2.0, 3.0, -0.5),
@@ -112,7 +118,7 @@ class RandomScatter(InitialState):
         count = math.prod(batch)
         points = np.empty((count, n + 1, 3))
         points[:, n] = leader
-        if n + 1 <= 64:
+        if n + 1 <= PAIRWISE_MAX_AGENTS:
             self._place_teams(rng, slots, points)
         else:
             for team in range(count):  # large teams: redraw only the followers that are too close
@@ -207,6 +213,8 @@ class Scenario:
         substeps: RK4 substeps per control period.
         horizon: episode length [s].
         limits: :class:`SafetyLimits`.
+        disturbances: effects of the robust world (:mod:`quadform_env.sim.effects`), applied in
+            every step; empty in the nominal world.
         name: label.
     """
 
@@ -220,6 +228,7 @@ class Scenario:
     substeps: int = 1
     horizon: float = 100.0
     limits: SafetyLimits = field(default_factory=SafetyLimits)
+    disturbances: tuple = ()
     name: str = "custom"
 
     def __post_init__(self) -> None:
@@ -242,6 +251,12 @@ class Scenario:
         ):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        if not isinstance(self.disturbances, (tuple, list)):
+            raise TypeError(f"Scenario.disturbances must be a tuple of effects, got {type(self.disturbances).__name__}")
+        object.__setattr__(self, "disturbances", tuple(self.disturbances))
+        for effect in self.disturbances:
+            if not isinstance(effect, Effect):
+                raise TypeError(f"Scenario.disturbances must hold Effect objects, got {type(effect).__name__}")
         if self.limits.collision_distance and self.formation.min_separation() <= self.limits.collision_distance:
             raise ValueError(
                 f"formation slots are {self.formation.min_separation():.3g} m apart, within the collision distance "

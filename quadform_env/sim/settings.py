@@ -29,9 +29,8 @@ import numpy as np
 from quadform_env.control.kernels import LAW_RECORD, LEADER_RECORD, fill_law, fill_leader
 from quadform_env.physics.kernel import PHYSICS_RECORD, fill_physics
 
-from .scenario import Scenario
+from .scenario import PAIRWISE_MAX_AGENTS, Scenario
 from .stages.commands import DIRECT
-from .stages.health import PAIRWISE_COLLISION_MAX_AGENTS
 
 #: Episode-ending bounds: cos(max tilt), thrust range [N], largest |Euler rate| [rad/s],
 #: divergence bound on the slot error [m], collision distance [m] (0: off inside the step).
@@ -88,7 +87,7 @@ def step_settings(scenario: Scenario) -> np.ndarray:
     fill_physics(record["physics"], scenario.params)
     fill_leader(record["leader"], scenario.leader)
     limits, hover = scenario.limits, scenario.params.hover_thrust
-    small_team = scenario.num_followers + 1 <= PAIRWISE_COLLISION_MAX_AGENTS
+    small_team = scenario.num_followers + 1 <= PAIRWISE_MAX_AGENTS
     record["limits"]["cos_max_tilt"] = math.cos(limits.max_tilt)
     record["limits"]["thrust_low"] = limits.thrust_range[0] * hover
     record["limits"]["thrust_high"] = limits.thrust_range[1] * hover

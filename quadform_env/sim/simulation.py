@@ -54,9 +54,9 @@ def simulate_consensus(
     seed: int | None = 0,
     progress: bool | object = False,
 ) -> Trajectory:
-    """Fly ``scenario`` with the consensus law ``variant`` (see :mod:`quadform_env.consensus`).
+    """Fly ``scenario`` with the consensus law ``variant`` (see :mod:`quadform_env.control.consensus`).
 
-    The run stops at the horizon or when a :class:`~quadform_env.team.Termination` event
+    The run stops at the horizon or when a :class:`~quadform_env.sim.team.Termination` event
     occurs (the printed law on a sparse graph ends this way).
 
     Args:

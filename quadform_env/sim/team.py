@@ -22,6 +22,7 @@ from quadform_env.control.consensus import Neighbourhood, team_neighbourhood
 from quadform_env.physics import layout as L
 
 from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
+from .effects import BoundEffects
 from .engine import ENGINES, Engine, make_engine
 from .observation import ObservationLayout
 from .scenario import Scenario
@@ -106,6 +107,9 @@ class Team:
         )
         self.no_actions = np.zeros((self.batch_size, n, L.INPUT_DIM))  #: placeholder actions of a refresh
         self.no_observations = np.zeros((1, 1, self.layout.size))  #: placeholder when no observations are asked
+        #: the scenario's disturbances with their data, or None in the nominal world
+        self.effects = BoundEffects(scenario.disturbances, scenario, self.batch_size) if scenario.disturbances else None
+        self._rng: np.random.Generator | None = None
         self._reference_cache: ReferenceTerms | None = None
         self._ready = False
 
@@ -144,7 +148,10 @@ class Team:
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams=None, observations: np.ndarray | None = None) -> None:
         """Draw new initial states for ``teams`` (indices or a boolean mask; default all) and
-        recompute the derived quantities (and the observations, when a buffer is given)."""
+        recompute the derived quantities (and the observations, when a buffer is given).
+
+        The effects draw their per-episode values for ``teams`` from ``rng``, and their
+        per-step random numbers from it until the next reset."""
         index = np.arange(self.batch_size) if teams is None else np.flatnonzero(_as_mask(teams, self.batch_size))
         if index.size == 0 and self._ready:
             return
@@ -157,6 +164,9 @@ class Team:
         a.own_part[index] = 0.0
         a.rewards[index] = 0.0
         a.nonfinite[index] = False
+        self._rng = rng
+        if self.effects is not None:
+            self.effects.reset(rng, index)
         self._ready = True
         self.engine.refresh(self, observations)
 
@@ -189,6 +199,8 @@ class Team:
             raise RuntimeError("call reset() before stepping the team")
         self.time += self.scenario.control_period
         self.steps += 1
+        if self.effects is not None:
+            self.effects.draw(self._rng)
         self.engine.step(self, actions, mode, observations)
         return self.quantities
 

@@ -6,7 +6,7 @@
 collision distance 0.2 m. The reference baseline brings the largest slot error from about
 1 m to a few millimetres in that time.
 
-``scenario="paper"``: the paper's section V exactly as :func:`~quadform_env.scenario.paper_scenario`
+``scenario="paper"``: the paper's section V exactly as :func:`~quadform_env.sim.scenario.paper_scenario`
 (fixed initial state, constant-snap leader, 0.01 s, 10 000 cycles = 100 s).
 """
 

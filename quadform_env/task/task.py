@@ -68,6 +68,20 @@ class TaskStep:
     commands: np.ndarray
 
 
+def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.ndarray:
+    """``actions`` as float64 of ``shape``; wrong shapes and NaN/inf raise ``ValueError``."""
+    array = np.asarray(actions, dtype=np.float64)
+    if array.shape != shape:
+        if array.size == int(np.prod(shape)):
+            array = array.reshape(shape)
+        else:
+            raise ValueError(f"{what} must have shape {shape}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))[:5].tolist()
+        raise ValueError(f"{what} has NaN or inf entries at {bad}")
+    return array
+
+
 class FormationTask:
     """B teams of ``scenario`` seen by learning agents.
 
@@ -210,4 +224,4 @@ class FormationTask:
         return "" if flags == Termination.NONE else flags.describe()
 
 
-__all__ = ["ACTION_MODES", "FormationTask", "RewardWeights", "TaskStep"]
+__all__ = ["ACTION_MODES", "FormationTask", "RewardWeights", "TaskStep", "check_actions"]

@@ -43,7 +43,7 @@ def commands_numpy(actions: np.ndarray, mode: int, arrays, settings: np.ndarray)
     arrays.own_part[:] = own
 
 
-@njit(cache=True)
+@njit
 def commands_team(b, actions, mode, arrays, settings):
     """Commands of team ``b`` from its actions (B, N, 4) in ``mode`` (:data:`DIRECT`,
     :data:`SNAP` or :data:`RESIDUAL`), into ``arrays.commands`` and ``arrays.own_part``

@@ -3,7 +3,7 @@ r"""Stage 4, flat outputs and slot errors: what every law, reward and metric rea
 Per agent the flat vector [p, ṗ, p̈, p''', ψ, ψ̇] of the nominal model; per follower the slot
 error e_i = p_i − p_L − d_iL [m], ‖e_i‖, ‖ṗ_i − ṗ_L‖ [m/s] and ψ_i − ψ_L wrapped to [−π, π)
 [rad]; the divergence bound and, for teams up to
-:data:`~quadform_env.sim.stages.health.PAIRWISE_COLLISION_MAX_AGENTS` agents, collisions;
+:data:`~quadform_env.sim.scenario.PAIRWISE_MAX_AGENTS` agents, collisions;
 the team's termination bits; and the leader's command of law (21) for the coming step.
 """
 
@@ -37,7 +37,7 @@ def errors_numpy(arrays, scenario, settings: np.ndarray, time: np.ndarray) -> No
     arrays.commands[:, -1] = scenario.leader.command(time, arrays.flat[:, -1])
 
 
-@njit(cache=True)
+@njit
 def errors_team(b, arrays, settings, links, reference):
     """Flat vectors, slot errors, the bounds, the team's termination bits and law (21) of team
     ``b`` (numpy twin: :func:`errors_numpy`)."""

@@ -18,9 +18,7 @@ from quadform_env._numba import njit
 from quadform_env.physics import layout as L
 from quadform_env.physics import singularity_flags
 
-#: Agents per team up to which collisions are checked pairwise inside the step; larger teams
-#: use a k-d tree after it (:func:`colliding`).
-PAIRWISE_COLLISION_MAX_AGENTS = 64
+from ..scenario import PAIRWISE_MAX_AGENTS
 
 # Termination bits, as compiled code reads them (the enum below is built from them).
 SINGULARITY, NONFINITE, TILT, THRUST, RATE, DIVERGENCE, COLLISION = 1, 2, 4, 8, 16, 32, 64
@@ -73,7 +71,7 @@ def health_numpy(arrays, scenario, settings: np.ndarray) -> None:
     arrays.agent_flags[:] = flags
 
 
-@njit(cache=True)
+@njit
 def health_team(b, arrays, settings):
     """Rollback, per-agent termination bits and tilts of team ``b`` (numpy twin: :func:`health_numpy`)."""
     s = settings[0]
@@ -113,10 +111,10 @@ def health_team(b, arrays, settings):
 
 def colliding(positions: np.ndarray, distance: float) -> np.ndarray:
     """(B, A) True for agents closer than ``distance`` [m] to another agent; ``positions``
-    (B, A, 3). Pairwise up to :data:`PAIRWISE_COLLISION_MAX_AGENTS`
+    (B, A, 3). Pairwise up to :data:`PAIRWISE_MAX_AGENTS`
     agents, a k-d tree per team above (used by both engines for large teams)."""
     count = positions.shape[1]
-    if count <= PAIRWISE_COLLISION_MAX_AGENTS:
+    if count <= PAIRWISE_MAX_AGENTS:
         gaps = np.linalg.norm(positions[:, :, None, :] - positions[:, None, :, :], axis=-1)
         gaps[:, np.arange(count), np.arange(count)] = np.inf
         return gaps.min(axis=2) < distance

@@ -41,7 +41,7 @@ def observe_numpy(arrays, scenario, settings: np.ndarray, layout, obs: np.ndarra
         arrays.baseline[:] = consensus_command(view, scenario.gains, _LAW_NAMES[variant])
 
 
-@njit(cache=True)
+@njit
 def observe_team(b, arrays, settings, links, obs):
     """Observations (N, D) of team ``b`` into ``obs[b]`` and, if the settings name a law, its
     command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`)."""

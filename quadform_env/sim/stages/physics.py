@@ -7,6 +7,11 @@ nonlinear team realises p'''' = r̄, ψ'' = r⁴ to RK4 accuracy (see
 batch: the compiled stage is :func:`~quadform_env.physics.kernel.rk4_block`, called per block of
 :data:`~quadform_env.physics.kernel.BLOCK` quadrotors by the fused step; this module holds the
 numpy twin. The states before the step are kept in ``arrays.previous`` for the health stage.
+
+With effects (:mod:`quadform_env.sim.effects`), the RK4 step integrates the plant of each
+quadrotor instead, with its own mass, inertia and the external force of the world, while the
+inner loop inverts the nominal model (compiled: :func:`~quadform_env.physics.kernel.plant_rk4`
+per quadrotor; numpy: :func:`plant_physics_numpy`).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadform_env.physics import step_numpy
+from quadform_env.physics.integrate import plant_step_numpy
 
 
 def physics_numpy(arrays, scenario) -> None:
@@ -22,4 +28,20 @@ def physics_numpy(arrays, scenario) -> None:
     with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is caught by the health stage
         arrays.state[:] = step_numpy(
             arrays.state, arrays.commands, scenario.control_period, scenario.params, scenario.substeps
+        )
+
+
+def plant_physics_numpy(arrays, scenario, world) -> None:
+    """numpy twin of the compiled plant RK4 stage: the plants of ``world`` in place."""
+    arrays.previous[:] = arrays.state
+    with np.errstate(over="ignore", invalid="ignore"):
+        arrays.state[:] = plant_step_numpy(
+            arrays.state,
+            arrays.commands,
+            scenario.control_period,
+            scenario.params,
+            scenario.substeps,
+            world.mass,
+            world.inertia,
+            world.force,
         )

@@ -61,7 +61,7 @@ def rewards_numpy(arrays, settings: np.ndarray) -> None:
     arrays.rewards[:] = -s["dt"] * cost - np.where(arrays.termination != 0, w["termination"], 0.0)[:, None]
 
 
-@njit(cache=True)
+@njit
 def rewards_team(b, arrays, settings):
     """Rewards (N,) of team ``b`` (numpy twin: :func:`rewards_numpy`)."""
     s = settings[0]

@@ -1,0 +1,114 @@
+"""Policies by name or path: the built-in laws, and trained SB3 models with their statistics.
+
+SB3 model files are pickles: load them only from sources you trust.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from quadform_env.task.config import build_task
+
+from .consensus import ConsensusPolicy
+from .simple import RandomPolicy, ZeroPolicy
+from .suites import policy_options
+
+#: Built-in policies by name.
+BUILTIN_POLICIES = ("feedforward", "joint", "printed", "zero", "random")
+
+
+class SB3Policy:
+    """An SB3 model, with the ``VecNormalize`` whose statistics it was trained with (or None).
+
+    Observations go through SB3's own ``VecNormalize.normalize_obs`` (statistics frozen), then
+    the model's deterministic ``predict``.
+    """
+
+    def __init__(self, model, normalizer=None) -> None:
+        self.model = model
+        self.normalizer = normalizer
+
+    @classmethod
+    def load(cls, path: str | Path, env_options: dict | None = None) -> SB3Policy:
+        """Load ``model.zip`` (or a run folder holding one) and its ``vecnormalize.pkl``
+        (``best_vecnormalize.pkl`` beside a ``best_*.zip``); ``env_options`` rebuild the env
+        the statistics belong to."""
+        path = Path(path)
+        folder = path if path.is_dir() else path.parent
+        model_path = folder / "model.zip" if path.is_dir() else path
+        if not model_path.exists():
+            raise FileNotFoundError(f"no SB3 model at {model_path}")
+        model = _algorithm_of(folder).load(model_path, device="cpu")
+        stats = folder / ("best_vecnormalize.pkl" if model_path.name.startswith("best_") else "vecnormalize.pkl")
+        normalizer = None
+        if stats.exists():
+            from stable_baselines3.common.vec_env import VecNormalize
+
+            normalizer = VecNormalize.load(str(stats), _stats_env(model, env_options or {}))
+            normalizer.training = False
+            normalizer.norm_reward = False
+        return cls(model, normalizer)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float64)
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(obs)
+        return self.model.predict(np.asarray(obs, dtype=np.float32), state, episode_start, deterministic=deterministic)
+
+
+def _stats_env(model, env_options: dict):
+    """A VecEnv with the model's observation space, for ``VecNormalize.load``: the shared-policy
+    VecEnv for a follower policy, the team env for a team policy."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from quadform_env.envs.gym_team import FormationTeamEnv
+    from quadform_env.envs.sb3 import FormationVecEnv
+
+    options = policy_options(env_options)
+    if is_team_policy(model, options):
+        return DummyVecEnv([lambda: FormationTeamEnv(**options)])
+    return FormationVecEnv(num_teams=1, **options)
+
+
+def is_team_policy(model, env_options: dict) -> bool:
+    """True if ``model`` takes the whole team's observation rather than one follower's."""
+    return model.observation_space.shape[0] != build_task(**policy_options(env_options)).layout.size
+
+
+def _algorithm_of(folder: Path):
+    from stable_baselines3 import PPO, SAC
+
+    config = folder / "config.yaml"
+    algo = "ppo"
+    if config.exists():
+        import yaml
+
+        algo = str(yaml.safe_load(config.read_text()).get("algo", "ppo")).lower()
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, dict, bool]:
+    """``(policy, name, env_options, team_policy)`` for a policy name (:data:`BUILTIN_POLICIES`)
+    or the path of a trained model or run folder (which contributes the options it was
+    trained with, from its ``config.yaml``)."""
+    builtin: dict[str, Callable[[], object]] = {"zero": ZeroPolicy, "random": lambda: RandomPolicy(seed=0)}
+    task = build_task(action_mode=action_mode)
+    for variant in ("feedforward", "joint", "printed"):
+        builtin[variant] = lambda v=variant: ConsensusPolicy.for_task(task, v)
+    if spec in builtin:
+        return builtin[spec](), spec, {"action_mode": action_mode}, False
+    path = Path(spec)
+    if not path.exists():
+        raise ValueError(f"unknown policy {spec!r}: not one of {sorted(builtin)} and no such file or folder")
+    folder = path if path.is_dir() else path.parent
+    options = {"action_mode": action_mode}
+    config = folder / "config.yaml"
+    if config.exists():
+        import yaml
+
+        options |= policy_options(yaml.safe_load(config.read_text()).get("env_kwargs", {}))
+    policy = SB3Policy.load(path, options)
+    return policy, str(path), options, is_team_policy(policy.model, options)

@@ -1,0 +1,57 @@
+"""Reports as text tables and JSON files (the evaluation's and the demo's)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def text_table(rows: list[tuple[str, ...]]) -> str:
+    """Rows of cells as left-aligned columns, the first row a header underlined with dashes."""
+    widths = [max(len(row[column]) for row in rows) for column in range(len(rows[0]))]
+    lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)) for row in rows]
+    lines.insert(1, "  ".join("-" * width for width in widths))
+    return "\n".join(lines)
+
+
+def format_report(report: dict) -> str:
+    """A plain-text table of an evaluation report (see :func:`baselines.scoring.report`)."""
+    rows = [("scenario", "score", "cost", "ref cost", "RMSE [m]", "final [m]", "settled", "terminated")]
+    for name, summary in report["scenarios"].items():
+        reference = report["reference_scenarios"][name]
+        rows.append(
+            (
+                name,
+                f"{report['score_per_scenario'][name]:.3f}",
+                f"{summary['cost']:.3f}",
+                f"{reference['cost']:.3f}",
+                f"{summary['formation_rmse_m']:.4f}",
+                f"{summary['final_error_m']:.4f}",
+                f"{summary['settled_fraction']:.0%}",
+                f"{summary['terminated_fraction']:.0%}",
+            )
+        )
+    overall = report["score"]
+    footer = (
+        f"policy {report['policy']} ({report['action_mode']} actions): "
+        f"score {overall:.3f} (reference feedforward law = 1.000)"
+        if overall is not None
+        else f"policy {report['policy']}: score undefined (zero cost)"
+    )
+    return text_table(rows) + "\n\n" + footer
+
+
+def write_report(report: dict, path: str | Path) -> Path:
+    """Write a report as indented JSON (numpy scalars as numbers); returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2, default=_json_default) + "\n")
+    return path
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

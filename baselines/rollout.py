@@ -1,0 +1,168 @@
+r"""Rollouts of a policy on a suite, and the per-episode metrics (pure functions of the record).
+
+All episodes of a scenario run as one batch of teams (one physics call per step for all of
+them), each team drawn from its own seed, so the same policy gives the same numbers.
+
+**Per-episode metrics** (:func:`episode_metrics`): formation RMSE over the episode
+(RMS over time and followers of ‖p_i − p_L − d_iL‖), final error (largest at the end),
+settling time (first time after which the largest error stays below 5 cm; ``None`` if
+never), mean |yaw error|, control effort (mean ‖r_i/ℓ‖² per follower and step), collision,
+termination reason, the mean follower return and the episode cost J = −(mean follower
+return) ≥ 0 (which includes the termination penalty).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadform_env.sim.metrics import settle_time
+from quadform_env.sim.team import Termination
+from quadform_env.task.config import build_task
+
+from .suites import EvalScenario, policy_options, suite
+
+#: The largest slot error [m] below which a team counts as settled.
+SETTLE_THRESHOLD_M = 0.05
+
+
+@dataclass
+class ScenarioResult:
+    """Episodes of one scenario for one policy."""
+
+    name: str
+    episodes: list[dict] = field(default_factory=list)
+
+    @property
+    def total_cost(self) -> float:
+        return float(sum(e["cost"] for e in self.episodes))
+
+    def summary(self) -> dict:
+        def mean(key):
+            values = [e[key] for e in self.episodes if e[key] is not None]
+            return float(np.mean(values)) if values else None
+
+        settled = [e["settle_time_s"] for e in self.episodes]
+        return {
+            "episodes": len(self.episodes),
+            "cost": self.total_cost,
+            "mean_return": mean("mean_return"),
+            "formation_rmse_m": mean("formation_rmse_m"),
+            "final_error_m": mean("final_error_m"),
+            "settle_time_s": mean("settle_time_s"),
+            "settled_fraction": float(np.mean([s is not None for s in settled])),
+            "mean_yaw_error_rad": mean("mean_yaw_error_rad"),
+            "control_effort": mean("control_effort"),
+            "collisions": int(sum(e["collision"] for e in self.episodes)),
+            "terminations": sorted({e["termination"] for e in self.episodes if e["termination"]}),
+            "terminated_fraction": float(np.mean([bool(e["termination"]) for e in self.episodes])),
+        }
+
+
+def episode_metrics(times, slot_distance, yaw_error, effort, rewards, termination: int) -> dict:
+    """Metrics of one recorded episode (pure function of the recorded arrays).
+
+    Args:
+        times: (T,) time after each step [s].
+        slot_distance: (T, N) ‖p_i − p_L − d_iL‖ after each step [m].
+        yaw_error: (T, N) |ψ_i − ψ_L| after each step [rad].
+        effort: (T, N) ‖r_i/ℓ‖² of each step's command.
+        rewards: (T, N) rewards.
+        termination: :class:`~quadform_env.sim.team.Termination` bits at the end (0 if none).
+    """
+    largest = slot_distance.max(axis=1)
+    settle = settle_time(times, largest, SETTLE_THRESHOLD_M, completed=termination == 0)
+    mean_return = float(rewards.sum(axis=0).mean())
+    reason = Termination(int(termination)).describe() if termination else ""
+    return {
+        "steps": len(times),
+        "formation_rmse_m": float(np.sqrt(np.mean(slot_distance**2))),
+        "final_error_m": float(largest[-1]),
+        "settle_time_s": settle,
+        "mean_yaw_error_rad": float(np.mean(yaw_error)),
+        "control_effort": float(np.mean(effort)),
+        "collision": bool(termination & int(Termination.COLLISION)),
+        "termination": reason,
+        "mean_return": mean_return,
+        "cost": -mean_return,
+    }
+
+
+def rollout_scenario(
+    policy, scenario: EvalScenario, env_options: dict | None = None, team_policy: bool = False, progress=None
+) -> ScenarioResult:
+    """Run ``policy`` on every seed of ``scenario`` at once (one batch of teams).
+
+    Args:
+        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``.
+        scenario: options and seeds.
+        env_options: the options the policy was built for (``action_mode``,
+            ``num_followers``, …; see :data:`~baselines.suites.POLICY_OPTIONS`).
+        team_policy: the policy takes the whole team's observation (N D,) and returns (4 N,)
+            (as trained on ``quadform/Formation-v0``) instead of one follower's.
+        progress: optional tqdm bar advanced by the steps done.
+    """
+    task = build_task(batch_size=len(scenario.seeds), **(policy_options(env_options) | scenario.options))
+    b, n = task.batch_size, task.num_followers
+    for team, seed in enumerate(scenario.seeds):
+        task.reset(np.random.default_rng(seed), teams=[team])
+    obs = task.observations()
+    steps = task.max_cycles
+    slot = np.zeros((steps, b, n))
+    yaw = np.zeros((steps, b, n))
+    effort = np.zeros((steps, b, n))
+    rewards = np.zeros((steps, b, n))
+    lengths = np.full(b, steps)
+    final_flags = np.zeros(b, dtype=np.int64)
+    alive = np.ones(b, dtype=bool)
+    state = None
+    episode_start = np.ones(b * n if not team_policy else b, dtype=bool)
+    for t in range(steps):
+        batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
+        actions, state = policy.predict(batch_obs, state, episode_start, deterministic=True)
+        episode_start[:] = False
+        actions = np.asarray(actions, dtype=np.float64).reshape(b, n, 4)
+        result = task.step(actions)
+        q = task.team.quantities
+        slot[t], yaw[t] = q.slot_distance, np.abs(q.yaw_error)
+        effort[t] = np.sum((result.commands / task.command_limits) ** 2, axis=-1)
+        rewards[t] = np.where(alive[:, None], result.rewards, 0.0)
+        ended = alive & (result.terminated | result.truncated)
+        lengths[ended] = t + 1
+        final_flags[ended & result.terminated] = q.termination[ended & result.terminated]
+        alive &= ~ended
+        obs = result.observations
+        if progress is not None:
+            progress.update(1)
+        if not alive.any():
+            break
+    times = (np.arange(steps) + 1) * task.scenario.control_period
+    out = ScenarioResult(scenario.name)
+    for team in range(b):
+        k = lengths[team]
+        out.episodes.append(
+            episode_metrics(
+                times[:k], slot[:k, team], yaw[:k, team], effort[:k, team], rewards[:k, team], int(final_flags[team])
+            )
+            | {"seed": scenario.seeds[team]}
+        )
+    return out
+
+
+def evaluate(
+    policy, suite_name: str = "standard", env_options: dict | None = None, team_policy: bool = False, progress=False
+) -> dict[str, ScenarioResult]:
+    """Run a whole suite; returns the results keyed by scenario name."""
+    scenarios = suite(suite_name)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = sum(build_task(**(policy_options(env_options) | s.options)).max_cycles for s in scenarios)
+        bar = tqdm(total=total, desc="evaluation", unit="step", leave=False)
+    try:
+        return {s.name: rollout_scenario(policy, s, env_options, team_policy, bar) for s in scenarios}
+    finally:
+        if bar is not None:
+            bar.close()

@@ -1,0 +1,70 @@
+r"""Evaluation suites: fixed, documented scenarios and seeds that every policy is scored on.
+
+The ``standard`` suite:
+
+=========  ==========================================================  ==================
+scenario   what                                                        seeds
+=========  ==========================================================  ==================
+train      the default training task (hovering leader, scatter 1 m)    1000 … 1019
+circle     the same with the leader flying a 5 m circle in 60 s         2000 … 2009
+paper      the paper's section V (fixed start, 100 s at 0.01 s)         0
+=========  ==========================================================  ==================
+
+Evaluation seeds are never training seeds (training uses 0 … 999). ``quick`` is a short
+version of ``standard`` for tests and smoke runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from quadform_env.control.leader import Circle
+
+#: Environment options of a trained policy that the evaluation keeps (what the policy was
+#: built for); the scenario, leader, start, horizon, limits and rewards are the suite's.
+POLICY_OPTIONS = (
+    "num_followers",
+    "topology",
+    "formation",
+    "action_mode",
+    "residual_scale",
+    "snap_limit",
+    "yaw_accel_limit",
+    "control_period",
+    "substeps",
+    "baseline_variant",
+)
+
+
+@dataclass(frozen=True)
+class EvalScenario:
+    """A named environment configuration and its evaluation seeds."""
+
+    name: str
+    options: dict
+    seeds: tuple[int, ...]
+
+
+SUITES: dict[str, tuple[EvalScenario, ...]] = {
+    "standard": (
+        EvalScenario("train", {}, tuple(range(1000, 1020))),
+        EvalScenario("circle", {"leader_reference": Circle(radius=5.0, period=60.0)}, tuple(range(2000, 2010))),
+        EvalScenario("paper", {"scenario": "paper"}, (0,)),
+    ),
+    "quick": (
+        EvalScenario("train", {}, tuple(range(1000, 1006))),
+        EvalScenario("circle", {"leader_reference": Circle(radius=5.0, period=60.0)}, (2000, 2001)),
+    ),
+}
+
+
+def suite(name: str) -> tuple[EvalScenario, ...]:
+    """The scenarios of suite ``name``; an unknown name raises ``ValueError`` listing the suites."""
+    if name not in SUITES:
+        raise ValueError(f"unknown suite {name!r}; choose one of {sorted(SUITES)}")
+    return SUITES[name]
+
+
+def policy_options(env_options: dict | None) -> dict:
+    """The part of a policy's environment options that evaluation keeps (:data:`POLICY_OPTIONS`)."""
+    return {k: v for k, v in (env_options or {}).items() if k in POLICY_OPTIONS}

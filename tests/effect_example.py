@@ -1,0 +1,64 @@
+r"""A worked example of a new per-step effect: linear aerodynamic drag on every follower.
+
+.. math::
+
+    F_i = −c\,ṗ_i \quad [N],\qquad c \text{ in } N\,s/m,
+
+held over each control step like the command. It is the whole recipe of
+:mod:`quadform_env.sim.effects`: the parameters (a frozen dataclass with its slot), the data
+(a NamedTuple of arrays), the numpy reference, the compiled stage, one registration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+
+from quadform_env._numba import njit
+from quadform_env._validation import check_nonnegative
+from quadform_env.physics import layout as L
+from quadform_env.sim.effects import Effect, register_effect
+
+
+@dataclass(frozen=True)
+class LinearDrag(Effect):
+    """Drag F_i = −c ṗ_i on the followers (and on the leader if ``leader``).
+
+    Attributes:
+        coefficient: c ≥ 0 [N s/m].
+        leader: whether the leader feels it too.
+    """
+
+    coefficient: float = 0.3
+    leader: bool = False
+    slot: ClassVar[str] = "force"
+
+    def __post_init__(self) -> None:
+        check_nonnegative(self.coefficient, "LinearDrag.coefficient")
+
+    def bind(self, scenario, batch_size: int) -> DragData:
+        coefficient = np.full((batch_size, scenario.num_followers + 1), self.coefficient)
+        if not self.leader:
+            coefficient[:, -1] = 0.0
+        return DragData(coefficient)
+
+    def numpy_stage(self, data, world, arrays, settings) -> None:
+        world.force[:] -= data.coefficient[..., None] * arrays.state[..., L.VELOCITY]
+
+
+class DragData(NamedTuple):
+    coefficient: np.ndarray  #: (B, A) c per agent [N s/m]
+
+
+@njit
+def drag_stage(data, b, world, arrays, settings):
+    """Drag of team ``b`` added to ``world.force`` (numpy twin: :meth:`LinearDrag.numpy_stage`)."""
+    for a in range(world.force.shape[1]):
+        c = data.coefficient[b, a]
+        for k in range(3):
+            world.force[b, a, k] -= c * arrays.state[b, a, L.VELOCITY_X + k]
+
+
+register_effect(LinearDrag, DragData, drag_stage)

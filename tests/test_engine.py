@@ -1,0 +1,180 @@
+"""The engine: both implementations agree on every stage and path; the extension point works."""
+
+import numpy as np
+import pytest
+from effect_example import DragData, LinearDrag
+
+from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD
+from quadform_env.control.formation import Formation
+from quadform_env.control.graph import Topology
+from quadform_env.physics import hover_state, layout
+from quadform_env.sim.effects import Effect, register_effect
+from quadform_env.sim.observation import ObservationLayout
+from quadform_env.sim.scenario import PAIRWISE_MAX_AGENTS, RandomScatter, SafetyLimits, Scenario
+from quadform_env.sim.stages.health import Termination
+from quadform_env.sim.team import Team
+from quadform_env.task.config import build_scenario
+from quadform_env.task.task import FormationTask
+
+needs_numba = pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+
+
+def run_both(scenario, batch, steps, mode="snap", seed=0, scale=0.5, **task_options):
+    """Step a compiled and a numpy task side by side on the same actions; yield both each step."""
+    tasks = [FormationTask(scenario, batch, action_mode=mode, backend=b, **task_options) for b in ("numba", "numpy")]
+    first = [task.reset(np.random.default_rng(seed)) for task in tasks]
+    yield tasks, first
+    rng = np.random.default_rng(seed + 1)
+    for _ in range(steps):
+        actions = rng.uniform(-scale, scale, (batch, scenario.num_followers, 4))
+        yield tasks, [task.step(actions).observations for task in tasks]
+
+
+def assert_same_quantities(a, b, atol=1e-11):
+    for field in ("state", "flat", "slot_error", "slot_distance", "velocity_distance", "yaw_error", "tilt", "rewards"):
+        np.testing.assert_allclose(getattr(a.team.arrays, field), getattr(b.team.arrays, field), rtol=1e-11, atol=atol)
+    np.testing.assert_array_equal(a.team.arrays.agent_flags, b.team.arrays.agent_flags)
+    np.testing.assert_allclose(a.team.leader_command, b.team.leader_command, atol=atol)
+
+
+@needs_numba
+def test_threaded_fused_step_matches_numpy():
+    """256 teams of 7 quadrotors: above the threading threshold, residual mode, moving leader."""
+    scenario = build_scenario("train", leader_reference="circle")
+    batch = 256
+    assert batch * (scenario.num_followers + 1) >= PARALLEL_THRESHOLD
+    for (fused, reference), (obs_a, obs_b) in run_both(scenario, batch, 40, mode="residual"):
+        np.testing.assert_allclose(obs_a, obs_b, rtol=1e-11, atol=1e-11)
+        assert_same_quantities(fused, reference)
+    assert fused.team.arrays.state.std() > 0.1  # the teams really moved apart
+
+
+@needs_numba
+def test_large_team_with_collisions_matches_numpy():
+    """A team above the pairwise collision size: collisions found by k-d tree on both engines,
+    with the termination penalty in the rewards."""
+    n = PAIRWISE_MAX_AGENTS + 6
+    scenario = Scenario(
+        topology=Topology.ring(n),
+        formation=Formation.grid(n, 0.8),
+        initial_state=RandomScatter(spread=0.2, min_separation=0.3),
+        control_period=0.05,
+        limits=SafetyLimits(collision_distance=0.35),
+    )
+    batch = 3
+    collided = False
+    for (fused, reference), (obs_a, obs_b) in run_both(scenario, batch, 25, scale=1.0, snap_limit=30.0):
+        np.testing.assert_allclose(obs_a, obs_b, rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(fused.team.arrays.termination, reference.team.arrays.termination)
+        np.testing.assert_allclose(fused.team.rewards, reference.team.rewards, rtol=1e-9, atol=1e-9)
+        hit = (fused.team.arrays.termination & Termination.COLLISION) != 0
+        if hit.any():
+            collided = True
+            assert np.all(fused.team.rewards[hit] <= -fused.reward_weights.termination)
+            break
+    assert collided
+
+
+def test_observation_layout_names():
+    layout = ObservationLayout(2)
+    names = layout.names()
+    assert len(names) == layout.size == 78 and len(set(names)) == layout.size
+    assert names[:3] == ["own.x", "own.y", "own.z"] and names[13] == "own.yaw_rate" and names[17] == "own.yaw_accel"
+    assert names[18:20] == ["leader.mask", "leader.weight"] and names[20] == "leader.rel.x"
+    assert names[38] == "neighbour1.mask" and names[-1] == "neighbour2.yaw_accel"
+    # the names follow the packing: the own flat block holds the flat vector
+    scenario = build_scenario("paper")
+    task = FormationTask(scenario)
+    obs = task.reset(np.random.default_rng(0))[0]
+    own = dict(zip(task.layout.names(), obs[1], strict=True))
+    np.testing.assert_allclose([own["own.x"], own["own.y"], own["own.z"]], [3.5, -1.0, -1.5])
+    assert own["leader.mask"] == 0.0 and own["neighbour1.mask"] == 1.0  # follower 1 does not hear the leader
+
+
+# --------------------------------------------------------------------- the extension point
+def drag_scenario(coefficient=0.3, leader=False, **changes):
+    return build_scenario("train", leader_reference="circle").replace(
+        disturbances=(LinearDrag(coefficient, leader),), **changes
+    )
+
+
+@needs_numba
+@pytest.mark.parametrize("batch", [3, 128])
+def test_example_effect_agrees_between_engines(batch):
+    for (fused, reference), (obs_a, obs_b) in run_both(drag_scenario(leader=True), batch, 60, mode="residual"):
+        np.testing.assert_allclose(obs_a, obs_b, rtol=1e-11, atol=1e-11)
+        assert_same_quantities(fused, reference)
+        np.testing.assert_allclose(fused.team.effects.world.force, reference.team.effects.world.force, atol=1e-12)
+
+
+def test_example_effect_is_the_physics_it_claims():
+    """Over one short step from a state with velocity v, the drag changes the velocity by
+    −c v dt / M relative to the nominal world (to O(dt²)), and it spares the leader."""
+    c, dt = 0.3, 1e-4
+    nominal = build_scenario("train").replace(control_period=dt, substeps=1)
+    dragged = nominal.replace(disturbances=(LinearDrag(c),))
+    teams = [Team(s) for s in (nominal, dragged)]
+    v = np.array([1.0, -2.0, 0.5])
+    for team in teams:
+        team.reset(np.random.default_rng(0))
+        team.state[:, :, layout.VELOCITY] = v
+        team.advance(np.zeros((1, 6, 4)))
+    difference = teams[1].state[0, :, layout.VELOCITY] - teams[0].state[0, :, layout.VELOCITY]
+    mass = nominal.params.mass
+    np.testing.assert_allclose(difference[:-1], np.broadcast_to(-c * v * dt / mass, (6, 3)), rtol=1e-3)
+    np.testing.assert_allclose(difference[-1], 0.0, atol=1e-15)
+
+
+@needs_numba
+def test_zero_effect_is_the_nominal_world():
+    """With c = 0 the plant path integrates the same closed loop as the nominal kernel."""
+    nominal = build_scenario("train", leader_reference="circle")
+    zero = nominal.replace(disturbances=(LinearDrag(0.0, leader=True),))
+    tasks = [FormationTask(s, 4, action_mode="residual") for s in (nominal, zero)]
+    for task in tasks:
+        task.reset(np.random.default_rng(7))
+    rng = np.random.default_rng(8)
+    for _ in range(100):
+        actions = rng.uniform(-0.3, 0.3, (4, 6, 4))
+        a, b = (task.step(actions) for task in tasks)
+        np.testing.assert_allclose(a.observations, b.observations, rtol=1e-12, atol=1e-12)
+
+
+def test_registration_is_validated():
+    class NotAnEffect:
+        slot = "force"
+
+    with pytest.raises(TypeError, match="Effect subclass"):
+        register_effect(NotAnEffect, DragData, None)
+    with pytest.raises(ValueError, match="already registered"):
+        register_effect(LinearDrag, DragData, None)
+
+    class Sideways(LinearDrag):
+        slot = "sideways"
+
+    with pytest.raises(ValueError, match="slot must be one of"):
+        register_effect(Sideways, DragData, None)
+
+
+def test_unregistered_effect_and_bad_disturbances_are_refused():
+    class Unregistered(Effect):
+        slot = "force"
+
+        def bind(self, scenario, batch_size):
+            return (np.zeros(1),)
+
+        def numpy_stage(self, data, world, arrays, settings):
+            pass
+
+    with pytest.raises(TypeError, match="no registered stage"):
+        Team(build_scenario("train").replace(disturbances=(Unregistered(),)))
+    with pytest.raises(TypeError, match="Effect objects"):
+        build_scenario("train").replace(disturbances=("wind",))
+
+
+def test_step_before_reset_is_a_clear_error():
+    team = Team(build_scenario("train"))
+    with pytest.raises(RuntimeError, match="reset"):
+        team.advance(np.zeros((1, 6, 4)))
+    hover = hover_state(np.zeros(3))
+    assert hover.shape == (14,)
