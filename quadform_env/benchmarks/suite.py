@@ -8,7 +8,7 @@ Sections (each a table on stdout and a key of ``bench.json``):
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
 - ``large_n``: one team of 10⁴ followers on a ring and on a random geometric graph;
-- ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread_v3`` with 7 agents and VMAS
+- ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7 agents and VMAS
   ``simple_spread`` with 7 agents at the VecEnv's batch sizes, measured in the same run;
   ratios under ``vs_mpe2_simple_spread`` and ``vs_vmas``.
 
@@ -113,15 +113,38 @@ def bench_large_n(followers: int, min_time: float) -> dict:
     return rows
 
 
-def bench_mpe2(min_time: float) -> dict | None:
-    """MPE2 ``simple_spread_v3`` with 7 agents, default (discrete) and continuous actions."""
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+#: MPE2's simple_spread under the names its releases gave it, newest first (1.2 renamed v3 to v4).
+SIMPLE_SPREAD_VERSIONS = ("simple_spread_v4", "simple_spread_v3")
+
+
+def simple_spread_module():
+    """``(name, module)`` of the newest simple_spread the installed MPE2 ships; ``None`` when MPE2
+    is not installed. An MPE2 that is installed but fails to import, or ships none of the known
+    versions, raises ImportError saying so."""
+    import importlib
+    import importlib.util
+
+    if importlib.util.find_spec("mpe2") is None:
         return None
-    out = {"agents": 7}
+    import mpe2
+
+    for name in SIMPLE_SPREAD_VERSIONS:
+        if importlib.util.find_spec(f"mpe2.{name}") is not None:
+            return name, importlib.import_module(f"mpe2.{name}")
+    version = getattr(mpe2, "__version__", "?")
+    raise ImportError(f"MPE2 {version} ships none of {SIMPLE_SPREAD_VERSIONS}: the bench needs updating")
+
+
+def bench_mpe2(min_time: float) -> dict | None:
+    """MPE2's ``simple_spread`` (whichever version is installed) with 7 agents, default
+    (discrete) and continuous actions; ``None`` when MPE2 is not installed."""
+    found = simple_spread_module()
+    if found is None:
+        return None
+    name, simple_spread = found
+    out = {"agents": 7, "env": name}
     for label, continuous in (("discrete", False), ("continuous", True)):
-        env = simple_spread_v3.parallel_env(N=7, max_cycles=10**9, continuous_actions=continuous)
+        env = simple_spread.parallel_env(N=7, max_cycles=10**9, continuous_actions=continuous)
         env.reset(seed=0)
         env.action_space(env.agents[0]).seed(0)
         actions = {agent: env.action_space(agent).sample() for agent in env.agents}
@@ -183,7 +206,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
     result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
     mpe = bench_mpe2(min_time)
     vmas_rows = bench_vmas(teams, min_time)
-    result["peers"] = {"mpe2_simple_spread_v3": mpe, "vmas_simple_spread": vmas_rows}
+    result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows}
     if mpe:
         result["vs_mpe2_simple_spread"] = pz["agent_steps_per_s"] / mpe["agent_steps_per_s"]
     if vmas_rows:
@@ -208,11 +231,11 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
         )
     if mpe:
         echo(
-            f"\nMPE2 simple_spread_v3 (7 agents): {mpe['agent_steps_per_s']:.4g} agent-steps/s; "
+            f"\nMPE2 {mpe['env']} (7 agents): {mpe['agent_steps_per_s']:.4g} agent-steps/s; "
             f"formation_v0 is {result['vs_mpe2_simple_spread']:.1f}x per agent-step"
         )
     else:
-        echo("\nMPE2 and VMAS not installed: pip install 'quadform-env[bench]' to compare")
+        echo("\nMPE2 not installed: pip install 'quadform-env[bench]' to compare")
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)

@@ -41,6 +41,23 @@ def observe_numpy(arrays, scenario, settings: np.ndarray, layout, obs: np.ndarra
         arrays.baseline[:] = consensus_command(view, scenario.gains, _LAW_NAMES[variant])
 
 
+@njit(inline="always")
+def _pack_link(o, base, weight, other, other_offset, own, own_offset, command, consensus, feed):
+    """One link block at ``o[base:]``: mask, weight, other − own (offsets removed on positions),
+    the other's command; accumulates C_i and the weighted commands."""
+    o[base + O.LINK_MASK], o[base + O.LINK_WEIGHT] = 1.0, weight
+    for j in range(L.FLAT_SIZE):
+        if j < L.FLAT_VELOCITY:  # positions: offsets removed
+            rel = (other[j] - other_offset[j]) - (own[j] - own_offset[j])
+        else:
+            rel = other[j] - own[j]
+        o[base + O.LINK_RELATIVE_START + j] = rel
+        consensus[j] -= weight * rel
+    for j in range(L.INPUT_DIM):
+        o[base + O.LINK_COMMAND_START + j] = command[j]
+        feed[j] += weight * command[j]
+
+
 @njit
 def observe_team(b, arrays, settings, links, obs):
     """Observations (N, D) of team ``b`` into ``obs[b]`` and, if the settings name a law, its
@@ -48,9 +65,9 @@ def observe_team(b, arrays, settings, links, obs):
     law = settings[0].law
     flat, commands = arrays.flat, arrays.commands
     n, degree = links.index.shape[0], links.index.shape[1]
-    leader = flat[b, n]
     consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
     feed = np.empty(L.INPUT_DIM)
+    no_offset = np.zeros(3)  # the leader's slot is the origin of the formation
     for i in range(n):
         o = obs[b, i]
         own = flat[b, i]
@@ -60,42 +77,20 @@ def observe_team(b, arrays, settings, links, obs):
         for j in range(L.INPUT_DIM):
             o[O.OWN_COMMAND_START + j] = commands[b, i, j]
             feed[j] = 0.0
-        h = links.access[i]
-        k_norm = h
-        base = O.OWN_SIZE + O.LINK_SIZE * O.LEADER_SLOT
-        if h > 0.0:
-            o[base + O.LINK_MASK], o[base + O.LINK_WEIGHT] = 1.0, h
-            for j in range(L.FLAT_SIZE):
-                if j < L.FLAT_VELOCITY:  # positions: offsets removed
-                    rel = leader[j] - (own[j] - links.offsets[i, j])
-                else:
-                    rel = leader[j] - own[j]
-                o[base + O.LINK_RELATIVE_START + j] = rel
-                consensus[j] -= h * rel
-            for j in range(L.INPUT_DIM):
-                o[base + O.LINK_COMMAND_START + j] = commands[b, n, j]
-                feed[j] += h * commands[b, n, j]
-        else:
-            for j in range(O.LINK_SIZE):
-                o[base + j] = 0.0
-        for slot in range(degree):
-            base = O.OWN_SIZE + O.LINK_SIZE * (O.LEADER_SLOT + 1 + slot)
-            w = links.weight[i, slot]
-            if w > 0.0:
-                other_index = links.index[i, slot]
-                other = flat[b, other_index]
-                o[base + O.LINK_MASK], o[base + O.LINK_WEIGHT] = 1.0, w
-                for j in range(L.FLAT_SIZE):
-                    if j < L.FLAT_VELOCITY:  # positions: offsets removed
-                        rel = (other[j] - links.offsets[other_index, j]) - (own[j] - links.offsets[i, j])
-                    else:
-                        rel = other[j] - own[j]
-                    o[base + O.LINK_RELATIVE_START + j] = rel
-                    consensus[j] -= w * rel
-                for j in range(L.INPUT_DIM):
-                    o[base + O.LINK_COMMAND_START + j] = commands[b, other_index, j]
-                    feed[j] += w * commands[b, other_index, j]
-                k_norm += w
+        k_norm = 0.0
+        for slot in range(degree + 1):
+            base = O.OWN_SIZE + O.LINK_SIZE * slot
+            if slot == O.LEADER_SLOT:
+                weight, other_index, other_offset = links.access[i], n, no_offset
+            else:
+                other_index = links.index[i, slot - 1]
+                weight, other_offset = links.weight[i, slot - 1], links.offsets[other_index]
+            if weight > 0.0:
+                _pack_link(
+                    o, base, weight, flat[b, other_index], other_offset, own, links.offsets[i],
+                    commands[b, other_index], consensus, feed,
+                )  # fmt: skip
+                k_norm += weight
             else:
                 for j in range(O.LINK_SIZE):
                     o[base + j] = 0.0
