@@ -9,6 +9,7 @@ import numpy as np
 from quadform_env.task.config import build_task
 
 from .render import RENDER_MODES, TeamRenderingMixin
+from .spaces import observation_space
 
 
 def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.ndarray:
@@ -29,8 +30,8 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     """The formation task as one Gymnasium environment: the team is the agent.
 
     Observation: the N followers' observations (see
-    :class:`~quadform_env.envs.FormationParallelEnv`) concatenated, ``Box(-inf, inf,
-    (N D,), float64)``. Action: the N followers' actions concatenated, ``Box(-1, 1, (4 N,),
+    :class:`~quadform_env.envs.FormationParallelEnv`) concatenated, ``Box(low, high,
+    (N D,), float64)`` (the follower's bounds tiled N times). Action: the N followers' actions concatenated, ``Box(-1, 1, (4 N,),
     float32)``. Reward: the mean of the followers' rewards. ``info`` holds the per-follower
     metrics as arrays and ``termination`` (the reason, ``""`` if none). Keyword options as
     for the PettingZoo environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
@@ -43,8 +44,8 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
         self.task = build_task(batch_size=1, **options)
         self.render_mode = render_mode
-        n, size = self.task.num_followers, self.task.layout.size
-        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n * size,), np.float64)
+        n = self.task.num_followers
+        self.observation_space = observation_space(self.task, repeat=n)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         self._frames: list[np.ndarray] = []

@@ -9,6 +9,7 @@ from pettingzoo import ParallelEnv
 from quadform_env.task.config import build_task
 
 from .render import RENDER_MODES, TeamRenderingMixin
+from .spaces import observation_space
 
 
 def agent_names(num_followers: int) -> list[str]:
@@ -42,20 +43,41 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (18 + 20 (M + 1),), float64)`` with M the largest degree of the graph
+    ``Box(low, high, (18 + 20 (M + 1),), float64)`` with M the largest degree of the graph
     (78 on the paper's ring). Slot 0 of the link blocks is the leader, filled only for
-    followers that hear it; slots 1 … M are the neighbours, zero-padded with mask 0.
+    followers that hear it; slots 1 … M are the neighbours, zero-padded with mask 0. The bounds
+    follow from the safety limits (E = ``max_formation_error``, thrust ζ within κ_lo … κ_hi M g,
+    tilt limit θ_max, c = cos θ_max, rate limit ω_max) and the command limits ℓ (derivation in
+    :mod:`quadform_env.envs.spaces`); "∞" marks entries that no limit bounds.
 
-    ====================  =====  =================================================  ============
-    entries               size   content                                            unit
-    ====================  =====  =================================================  ============
-    0-13                  14     own flat state [p, ṗ, p̈, p''', ψ, ψ̇]              m … rad/s
-    14-17                 4      own last command                                   m/s⁴, rad/s²
-    per link: +0          1      mask (1 = link present)                            —
-    per link: +1          1      weight (H_a^i for the leader, a_ij otherwise)      —
-    per link: +2 … +15    14     other − own flat state, slot offsets removed       m … rad/s
-    per link: +16 … +19   4      leader: current command; neighbour: last command   m/s⁴, rad/s²
-    ====================  =====  =================================================  ============
+    ===================  ====  ===========================================  ============  =============================
+    entries              size  content                                      unit          bounds
+    ===================  ====  ===========================================  ============  =============================
+    0-2                  3     own position p (absolute)                    m             ∞
+    3-5                  3     own velocity ṗ                               m/s           ∞
+    6-8                  3     own acceleration p̈ = g e₃ − (ζ/M) a          m/s²          x, y: ±κ_hi g sin θ_max;
+                                                                                          z: g − κ_hi g … g − κ_lo g c
+    9-11                 3     own jerk p'''                                m/s³          ∞
+    12                   1     own yaw ψ (not wrapped)                      rad           ∞
+    13                   1     own yaw rate ψ̇                               rad/s         ±ω_max
+    14-17                4     own last command                             m/s⁴, rad/s²  ±ℓ
+    per link: +0         1     mask (1 = link present)                      —             0 … 1
+    per link: +1         1     weight (H_a^i for the leader, a_ij else)     —             0 … max H_a, 0 … max a_ij
+    per link: +2 … +4    3     other − own position, slot offsets removed   m             leader ±E, neighbour ±2E
+    per link: +5 … +7    3     other − own velocity                         m/s           ∞
+    per link: +8 … +10   3     other − own acceleration                     m/s²          ± the own range's width
+    per link: +11 … +13  3     other − own jerk                             m/s³          ∞
+    per link: +14        1     other − own yaw (not wrapped)                rad           ∞
+    per link: +15        1     other − own yaw rate                         rad/s         ±2 ω_max
+    per link: +16 … +19  4     leader: its current command; neighbour: its  m/s⁴, rad/s²  leader ∞ (law (21) is not
+                               last command                                               saturated), neighbour ±ℓ
+    ===================  ====  ===========================================  ============  =============================
+
+    Every observation of a state inside the safety limits lies in the box; the one that comes
+    with ``terminated=True`` shows the state that broke a limit and may lie outside it (a yaw
+    rate above ω_max, say). Wrappers that need finite bounds on every entry (SuperSuit's
+    ``normalize_obs_v0``) still refuse the box; normalise with running statistics instead
+    (SB3's ``VecNormalize``).
 
     :meth:`state` gives the global state (all 14-states, all commands) for centralised
     critics. The names of all entries: ``env.unwrapped.task.layout.names()``.
@@ -93,7 +115,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release; the observation box got finite bounds where the limits give them
+      (the observations themselves are unchanged).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "name": "formation_v0", "is_parallelizable": True}
@@ -111,10 +134,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self._observations: np.ndarray | None = None
         self._frames: list[np.ndarray] = []
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
-        obs_size = self.task.layout.size
-        self.observation_spaces = {
-            agent: gymnasium.spaces.Box(-np.inf, np.inf, (obs_size,), np.float64) for agent in self.possible_agents
-        }
+        self.observation_spaces = {agent: observation_space(self.task) for agent in self.possible_agents}
         self.action_spaces = {
             agent: gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32) for agent in self.possible_agents
         }

@@ -10,6 +10,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from quadform_env.task.config import build_task
 
 from .gym_team import check_actions
+from .spaces import observation_space
 
 
 class FormationVecEnv(VecEnv):
@@ -33,9 +34,8 @@ class FormationVecEnv(VecEnv):
         self.num_teams = self.task.batch_size
         self.num_followers = self.task.num_followers
         self.render_mode = None
-        observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (self.task.layout.size,), np.float64)
         action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
-        super().__init__(self.num_teams * self.num_followers, observation_space, action_space)
+        super().__init__(self.num_teams * self.num_followers, observation_space(self.task), action_space)
         self._rng = np.random.default_rng(seed)
         self._actions: np.ndarray | None = None
 

@@ -11,6 +11,7 @@ from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
 
 from .gym_team import check_actions
+from .spaces import observation_space
 
 
 class FormationVectorEnv(VectorEnv):
@@ -28,8 +29,8 @@ class FormationVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, **options) -> None:
         self.task = build_task(batch_size=num_envs, **options)
         self.num_envs = self.task.batch_size
-        n, size = self.task.num_followers, self.task.layout.size
-        self.single_observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n * size,), np.float64)
+        n = self.task.num_followers
+        self.single_observation_space = observation_space(self.task, repeat=n)
         self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
