@@ -31,10 +31,11 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     Observation: the N followers' observations (see
     :class:`~quadform_env.envs.FormationParallelEnv`) concatenated, ``Box(low, high,
-    (N D,), float64)`` (the follower's bounds tiled N times). Action: the N followers' actions concatenated, ``Box(-1, 1, (4 N,),
-    float32)``. Reward: the mean of the followers' rewards. ``info`` holds the per-follower
-    metrics as arrays and ``termination`` (the reason, ``""`` if none). Keyword options as
-    for the PettingZoo environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
+    (N D,), float64)`` (the follower's bounds tiled N times). Action: the N followers'
+    actions concatenated, ``Box(-1, 1, (4 N,), float32)``. Reward: the mean of the
+    followers' rewards. ``info`` holds the per-follower metrics as arrays and
+    ``termination`` (the reason, ``""`` if none). Keyword options as for the PettingZoo
+    environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
     """
 
     metadata = {"render_modes": list(RENDER_MODES)}
