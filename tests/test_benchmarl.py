@@ -1,0 +1,120 @@
+"""BenchMARL on the formation task: the shipped tasks, and a MAPPO and an IPPO smoke run."""
+
+import math
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("benchmarl")
+
+from benchmarl.algorithms import IppoConfig, MappoConfig  # noqa: E402
+from benchmarl.experiment import Callback, Experiment, ExperimentConfig  # noqa: E402
+from benchmarl.models.mlp import MlpConfig  # noqa: E402
+
+from quadform_env.envs.benchmarl import QuadformTask  # noqa: E402
+from quadform_env.envs.torchrl import GROUP  # noqa: E402
+
+
+class Record(Callback):
+    def __init__(self):
+        super().__init__()
+        self.batches, self.losses, self.evaluations = [], [], []
+
+    def on_batch_collected(self, batch):
+        self.batches.append(batch.clone())
+
+    def on_train_end(self, training_td, group):
+        self.losses.append(training_td.clone())
+
+    def on_evaluation_end(self, rollouts):
+        self.evaluations.append([r.clone() for r in rollouts])
+
+
+def _config(tmp_path, frames, evaluation):
+    config = ExperimentConfig.get_from_yaml()
+    config.max_n_frames = frames  # frames are team-steps
+    config.on_policy_collected_frames_per_batch = 200
+    config.on_policy_n_envs_per_worker = 4  # teams in the one batched env
+    config.on_policy_n_minibatch_iters = 2
+    config.on_policy_minibatch_size = 100
+    config.evaluation = evaluation
+    config.evaluation_interval = 200
+    config.evaluation_episodes = 2
+    config.loggers = ["csv"]
+    config.render = False
+    config.checkpoint_at_end = False
+    config.save_folder = str(tmp_path)
+    return config
+
+
+def _policy_parameters(experiment):
+    return torch.cat([p.detach().flatten().clone() for p in experiment.policy.parameters()])
+
+
+def test_tasks_build_their_envs_from_preset_and_config(tmp_path):
+    task = QuadformTask.FORMATION_RESIDUAL.get_task({"num_followers": 3, "max_cycles": 20})
+    env = task.get_env_fun(num_envs=5, continuous_actions=True, seed=0, device="cpu")()
+    assert env.batch_size == torch.Size([5]) and env.num_followers == 3 and env.task.action_mode == "residual"
+    assert task.max_steps(env) == 20 and task.group_map(env) == {GROUP: ["follower_0", "follower_1", "follower_2"]}
+    assert task.observation_spec(env)[GROUP, "observation"].shape == (3, env.task.layout.size)
+    assert task.action_spec(env)[GROUP, "action"].shape == (3, 4)
+    assert task.state_spec(env)["state"].shape == (env.task.state_size,)
+    assert set(task.info_spec(env)[GROUP, "info"].keys()) >= {"slot_error_m"}
+    assert QuadformTask.PAPER.get_task().get_env_fun(1, True, 0, "cpu")().max_cycles == 10_000
+    with pytest.raises(ValueError, match="continuous actions only"):
+        task.get_env_fun(num_envs=1, continuous_actions=False, seed=0, device="cpu")
+    with pytest.raises(TypeError, match="unknown option"):
+        QuadformTask.FORMATION.get_task({"bogus": 1}).get_env_fun(1, True, 0, "cpu")()
+    path = tmp_path / "task.yaml"
+    path.write_text("num_followers: 2\nmax_cycles: 7\n")
+    assert QuadformTask.FORMATION.get_from_yaml(str(path)).config == {"num_followers": 2, "max_cycles": 7}
+    assert QuadformTask.FORMATION.get_from_yaml().config == {}
+
+
+def test_mappo_smoke_run_collects_trains_and_evaluates(tmp_path):
+    record = Record()
+    task = QuadformTask.FORMATION.get_task({"max_cycles": 25})
+    experiment = Experiment(
+        task=task,
+        algorithm_config=MappoConfig.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=0,
+        config=_config(tmp_path, frames=400, evaluation=True),
+        callbacks=[record],
+    )
+    before = _policy_parameters(experiment)
+    experiment.run()
+    assert experiment.total_frames == 400 and experiment.n_iters_performed == 2
+    batch = record.batches[0]
+    assert batch.batch_size == torch.Size([4, 50])
+    rewards = batch["next", GROUP, "reward"]
+    assert rewards.shape == (4, 50, 6, 1) and torch.isfinite(rewards).all() and (rewards < 0).all()
+    ends = batch["next", "done"][..., 0].sum(dim=1)
+    assert (ends >= 2).all()  # 50 steps with a 25-cycle horizon end every team's episode at least twice
+    assert (batch["next", "truncated"] | batch["next", "terminated"]).eq(batch["next", "done"]).all()
+    for losses in record.losses:
+        assert torch.isfinite(losses["loss_objective"]).all() and torch.isfinite(losses["loss_critic"]).all()
+    assert not torch.equal(before, _policy_parameters(experiment))  # the policy was trained
+    assert record.evaluations and len(record.evaluations[0]) == 2
+    assert all(r.batch_size[0] <= 25 for r in record.evaluations[0])
+    scalars = next(tmp_path.glob("*/*/scalars"))
+    slot_error = float((scalars / "collection_followers_info_slot_error_m.csv").read_text().split()[-1].split(",")[-1])
+    assert math.isfinite(slot_error) and slot_error > 0
+
+
+def test_ippo_smoke_run(tmp_path):
+    record = Record()
+    experiment = Experiment(
+        task=QuadformTask.FORMATION.get_task({"num_followers": 3, "topology": "path", "max_cycles": 25}),
+        algorithm_config=IppoConfig.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=1,
+        config=_config(tmp_path, frames=200, evaluation=False),
+        callbacks=[record],
+    )
+    experiment.run()
+    assert experiment.n_iters_performed == 1
+    assert record.batches[0]["next", GROUP, "reward"].shape == (4, 50, 3, 1)
+    assert torch.isfinite(record.losses[0]["loss_objective"]).all()
