@@ -66,11 +66,18 @@ def _bench(args) -> int:
     return 0
 
 
+def _version() -> str:
+    from quadform_env import __version__
+
+    return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     from quadform_env.control.consensus import VARIANTS
 
     topologies = ["paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric"]
     parser = argparse.ArgumentParser(prog="quadform", description="Formation control of quadrotors.")
+    parser.add_argument("--version", action="version", version=f"quadform {_version()}", help="print the version")
     commands = parser.add_subparsers(dest="command", required=True)
 
     demo = commands.add_parser("demo", help="the paper's scenario under the three consensus laws")
