@@ -1,4 +1,11 @@
-"""SB3 callbacks: a tqdm progress bar, a wall-clock budget and the score against the baseline."""
+"""SB3 callbacks that SB3 does not provide: a wall-clock budget and the score against the baseline.
+
+The progress bar (``ProgressBarCallback``) and the checkpoints (``CheckpointCallback``) are SB3's.
+SB3's ``EvalCallback`` does not serve here: it keeps the model with the best mean reward on an
+evaluation VecEnv, while a run keeps the one with the best score against the consensus law on a
+fixed suite of seeded scenarios (:func:`baselines.evaluation.report`). SB3's stop callbacks end on
+episodes, reward thresholds or stalled evaluations, none on wall-clock time.
+"""
 
 from __future__ import annotations
 
@@ -9,28 +16,6 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback
 
 from baselines.evaluation import SB3Policy, report
-
-
-class ProgressBar(BaseCallback):
-    """tqdm bar over the training's timesteps (SB3's own bar needs ``rich``)."""
-
-    def __init__(self, total: int) -> None:
-        super().__init__()
-        self.total = int(total)
-        self.bar = None
-
-    def _on_training_start(self) -> None:
-        from tqdm.auto import tqdm
-
-        self.bar = tqdm(total=self.total, unit="step", desc="training", dynamic_ncols=True)
-
-    def _on_step(self) -> bool:
-        self.bar.update(self.training_env.num_envs)
-        return True
-
-    def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
 
 
 class WallClockBudget(BaseCallback):

@@ -137,10 +137,10 @@ def versions() -> dict:
 def train(args: argparse.Namespace) -> Path:
     """Run one training; returns the run folder."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, ProgressBarCallback
     from stable_baselines3.common.logger import configure
 
-    from .callbacks import BaselineScore, ProgressBar, WallClockBudget
+    from .callbacks import BaselineScore, WallClockBudget
     from .plots import learning_curve
 
     if args.algo not in ALGORITHMS:
@@ -194,7 +194,7 @@ def train(args: argparse.Namespace) -> Path:
         budget = WallClockBudget(60.0 * args.max_minutes)
         callbacks.append(budget)
     if not args.no_progress:
-        callbacks.append(ProgressBar(timesteps))
+        callbacks.append(ProgressBarCallback())
     start = time.monotonic()
     model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
     elapsed = time.monotonic() - start
