@@ -131,3 +131,21 @@ def test_seeding_reproduces_rollouts_and_bad_actions_raise():
     with pytest.raises(TypeError, match="unknown option"):
         FormationTorchRLEnv(num_teams=1, bogus=3)
     assert INFO_KEYS[0] == "slot_error_m"
+
+
+def test_the_route_benchmark_runs_both_routes(capsys):
+    """The benchmark script itself (timings are its output, not asserted here): the wrapper
+    route needs its info adaptation and yields float64 unless DoubleToFloat is added."""
+    from quadform_env.benchmarks import torchrl_route
+
+    assert torchrl_route.main(["--teams", "1", "2", "--wrapper-teams", "1", "--min-time", "0.01"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("command: python -m quadform_env.benchmarks.torchrl_route --teams 1 2")
+    routes = [line.split()[0] for line in lines[3:7]]
+    assert routes == ["native", "native", "wrapper", "wrapper+float32"]
+    _, env = torchrl_route.wrapper(1, float32=False)
+    td = env.rollout(2)
+    group = env.action_keys[0][0]
+    assert td[group, "observation"].dtype == torch.float64 and td[group, "observation"].shape == (2, 6, 78)
+    _, env = torchrl_route.wrapper(1, float32=True)
+    assert env.rollout(2)[group, "observation"].dtype == torch.float32

@@ -1,0 +1,136 @@
+"""TorchRL throughput: the native batched env beside TorchRL's PettingZoo wrapper, in one run.
+
+Routes, all on the default training task (six followers) with zero actions, stepped by
+``step_and_maybe_reset`` as collectors and ``rollout`` do (auto-reset included):
+
+- ``native``: :class:`~quadform_env.envs.torchrl.FormationTorchRLEnv`, B teams in one
+  ``EnvBase`` (one engine call per step for all teams);
+- ``wrapper``: ``torchrl.envs.PettingZooWrapper(formation_v0.parallel_env())``, one team per
+  env, B of them in a ``SerialEnv``. It needs one adaptation to run at all: the PettingZoo
+  infos carry the termination reason as a string, from which the wrapper fails to build a
+  tensor spec (``TypeError: new(): invalid data type 'str'``), so a PettingZoo wrapper drops
+  it. Its observations are float64; ``wrapper+float32`` adds TorchRL's ``DoubleToFloat`` so
+  that it hands out what the native env does.
+
+An env-step is one team stepped once; agent-steps count the followers (6 per env-step).
+
+Run: ``python -m quadform_env.benchmarks.torchrl_route [--teams 1 16 256 1024] [--wrapper-teams 1 16]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import warnings
+
+from .timing import calls_per_second, machine_summary
+
+
+def _without_string_infos(env):
+    """A PettingZoo parallel wrapper that drops the ``termination`` reason from the infos."""
+    from pettingzoo.utils import BaseParallelWrapper
+
+    class DropStringInfos(BaseParallelWrapper):
+        def reset(self, seed=None, options=None):
+            observations, infos = self.env.reset(seed=seed, options=options)
+            return observations, _strip(infos)
+
+        def step(self, actions):
+            *results, infos = self.env.step(actions)
+            return (*results, _strip(infos))
+
+    return DropStringInfos(env)
+
+
+def _strip(infos: dict) -> dict:
+    return {agent: {k: v for k, v in info.items() if k != "termination"} for agent, info in infos.items()}
+
+
+def _stepper(env, group: str):
+    """A zero-argument call that steps ``env`` once with zero actions (auto-resetting)."""
+    import torch
+
+    state = {"td": env.reset()}
+    action_key = (group, "action")
+    zeros = torch.zeros(env.full_action_spec[action_key].shape)
+
+    def step():
+        td = state["td"]
+        td.set(action_key, zeros.clone())
+        _, state["td"] = env.step_and_maybe_reset(td)
+
+    return step
+
+
+def native(teams: int):
+    from quadform_env.envs.torchrl import GROUP, FormationTorchRLEnv
+
+    env = FormationTorchRLEnv(num_teams=teams, seed=0)
+    return _stepper(env, GROUP), env
+
+
+def wrapper(teams: int, float32: bool):
+    from torchrl.envs import DoubleToFloat, PettingZooWrapper, SerialEnv, TransformedEnv
+
+    from quadform_env import formation_v0
+
+    def make():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "PettingZoo in TorchRL is tested using version == …"
+            env = PettingZooWrapper(_without_string_infos(formation_v0.parallel_env()), group_map=None)
+        return TransformedEnv(env, DoubleToFloat()) if float32 else env
+
+    env = make() if teams == 1 else SerialEnv(teams, make)
+    group = env.action_keys[0][0]  # the wrapper names the group after the agents' prefix
+    return _stepper(env, group), env
+
+
+def run(native_teams: list[int], wrapper_teams: list[int], min_time: float) -> list[dict]:
+    import torch
+
+    torch.set_num_threads(1)
+    rows = []
+    for teams in native_teams:
+        step, _ = native(teams)
+        rows.append({"route": "native", "teams": teams, "env_steps_per_s": teams * calls_per_second(step, min_time)})
+    for teams in wrapper_teams:
+        for float32 in (False, True):
+            step, _ = wrapper(teams, float32)
+            name = "wrapper+float32" if float32 else "wrapper"
+            rows.append({"route": name, "teams": teams, "env_steps_per_s": teams * calls_per_second(step, min_time)})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m quadform_env.benchmarks.torchrl_route", description=__doc__)
+    parser.add_argument("--teams", type=int, nargs="+", default=[1, 16, 256, 1024], help="native batch sizes B")
+    parser.add_argument("--wrapper-teams", type=int, nargs="+", default=[1, 16], help="teams in the wrapper route")
+    parser.add_argument("--min-time", type=float, default=0.5, help="seconds per timing round (3 rounds, median)")
+    args = parser.parse_args(argv)
+    for name in ("teams", "wrapper_teams"):
+        if any(b < 1 for b in getattr(args, name)):
+            parser.error(f"--{name.replace('_', '-')} must be positive integers")
+    rows = run(args.teams, args.wrapper_teams, args.min_time)
+    followers = 6
+    print(f"command: python -m quadform_env.benchmarks.torchrl_route {shlex.join(argv or sys.argv[1:])}".rstrip())
+    print(f"machine: {machine_summary()}, torch threads 1")
+    print(f"{'route':<16}{'teams':>7}{'env-steps/s':>14}{'agent-steps/s':>15}{'µs per call':>13}")
+    for row in rows:
+        rate = row["env_steps_per_s"]
+        micros = 1e6 * row["teams"] / rate
+        print(f"{row['route']:<16}{row['teams']:>7}{rate:>14.4g}{followers * rate:>15.4g}{micros:>13.1f}")
+    native_rate = {r["teams"]: r["env_steps_per_s"] for r in rows if r["route"] == "native"}
+    for row in rows:
+        if row["route"] != "native" and row["teams"] in native_rate:
+            ratio = native_rate[row["teams"]] / row["env_steps_per_s"]
+            print(f"native / {row['route']} at {row['teams']} team(s): {ratio:.1f}x")
+    if native_rate and len(rows) > len(native_rate):
+        slowest = min(r["env_steps_per_s"] for r in rows if r["route"] != "native")
+        fastest = max(native_rate, key=native_rate.get)
+        print(f"native at {fastest} teams / slowest wrapper route: {native_rate[fastest] / slowest:.0f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
