@@ -141,8 +141,8 @@ def test_the_route_benchmark_runs_both_routes(capsys):
     assert torchrl_route.main(["--teams", "1", "2", "--wrapper-teams", "1", "--min-time", "0.01"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("command: python -m quadform_env.benchmarks.torchrl_route --teams 1 2")
-    routes = [line.split()[0] for line in lines[3:7]]
-    assert routes == ["native", "native", "wrapper", "wrapper+float32"]
+    routes = [line.split()[0] for line in lines[3:9]]
+    assert routes == ["task", "native", "task", "native", "wrapper", "wrapper+float32"]
     _, env = torchrl_route.wrapper(1, float32=False)
     td = env.rollout(2)
     group = env.action_keys[0][0]

@@ -3,6 +3,7 @@
 Routes, all on the default training task (six followers) with zero actions, stepped by
 ``step_and_maybe_reset`` as collectors and ``rollout`` do (auto-reset included):
 
+- ``task``: ``FormationTask.step`` of B teams alone (numpy in and out), the engine's floor;
 - ``native``: :class:`~quadform_env.envs.torchrl.FormationTorchRLEnv`, B teams in one
   ``EnvBase`` (one engine call per step for all teams);
 - ``wrapper``: ``torchrl.envs.PettingZooWrapper(formation_v0.parallel_env())``, one team per
@@ -63,6 +64,24 @@ def _stepper(env, group: str):
     return step
 
 
+def bare_task(teams: int):
+    import numpy as np
+
+    from quadform_env.task.config import build_task
+
+    task = build_task(batch_size=teams)
+    task.reset(np.random.default_rng(0))
+    zeros = np.zeros((teams, task.num_followers, 4), np.float32)
+
+    def step():
+        result = task.step(zeros)
+        done = result.terminated | result.truncated
+        if done.any():
+            task.reset(np.random.default_rng(1), teams=done)
+
+    return step
+
+
 def native(teams: int):
     from quadform_env.envs.torchrl import GROUP, FormationTorchRLEnv
 
@@ -92,6 +111,8 @@ def run(native_teams: list[int], wrapper_teams: list[int], min_time: float) -> l
     torch.set_num_threads(1)
     rows = []
     for teams in native_teams:
+        rate = calls_per_second(bare_task(teams), min_time)
+        rows.append({"route": "task", "teams": teams, "env_steps_per_s": teams * rate})
         step, _ = native(teams)
         rows.append({"route": "native", "teams": teams, "env_steps_per_s": teams * calls_per_second(step, min_time)})
     for teams in wrapper_teams:
@@ -122,11 +143,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{row['route']:<16}{row['teams']:>7}{rate:>14.4g}{followers * rate:>15.4g}{micros:>13.1f}")
     native_rate = {r["teams"]: r["env_steps_per_s"] for r in rows if r["route"] == "native"}
     for row in rows:
-        if row["route"] != "native" and row["teams"] in native_rate:
+        if row["route"] not in ("native", "task") and row["teams"] in native_rate:
             ratio = native_rate[row["teams"]] / row["env_steps_per_s"]
             print(f"native / {row['route']} at {row['teams']} team(s): {ratio:.1f}x")
-    if native_rate and len(rows) > len(native_rate):
-        slowest = min(r["env_steps_per_s"] for r in rows if r["route"] != "native")
+    for row in rows:
+        if row["route"] == "task":
+            share = row["env_steps_per_s"] / native_rate[row["teams"]]
+            print(f"native env at {row['teams']} team(s): {share:.2f}x the time of the task step alone")
+    wrappers = [r["env_steps_per_s"] for r in rows if r["route"].startswith("wrapper")]
+    if native_rate and wrappers:
+        slowest = min(wrappers)
         fastest = max(native_rate, key=native_rate.get)
         print(f"native at {fastest} teams / slowest wrapper route: {native_rate[fastest] / slowest:.0f}x")
     return 0
