@@ -1,5 +1,10 @@
+import os
+
 import numpy as np
 import pytest
+
+# Tests run headless: SDL's dummy video driver gives render_mode='human' a window that no one sees.
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 from quadform_env.physics import QuadrotorParams
 

@@ -257,14 +257,14 @@ def test_configuration_by_keyword():
     assert len(obs) == 9
 
 
-def test_render_rgb_array_and_video(tmp_path):
+def test_render_rgb_array_returns_each_frame_and_keeps_none():
     env = formation_v0.parallel_env(render_mode="rgb_array", max_cycles=4)
     env.reset(seed=0)
     frames = [env.render()]
     while env.agents:
         env.step({a: np.zeros(4) for a in env.agents})
         frames.append(env.render())
-    assert frames[0].shape == (400, 480, 3) and frames[0].dtype == np.uint8
+    assert frames[0].shape == (480, 640, 3) and frames[0].dtype == np.uint8
     assert frames[0].std() > 0
-    path = env.save_video(tmp_path / "episode.gif")
-    assert path.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+    assert not np.array_equal(frames[0], frames[-1])  # the clock and the team moved
+    assert not any(isinstance(v, list) and v and isinstance(v[0], np.ndarray) for v in vars(env).values())

@@ -47,12 +47,11 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (n * size,), np.float64)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
-        self._frames: list[np.ndarray] = []
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         obs = self.task.reset(self.np_random)[0].reshape(-1)
-        self._reset_rendering()
+        self._render_after_reset()
         return obs, self._info()
 
     def step(self, action):
@@ -60,8 +59,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         result = self.task.step(array[None])
         obs = result.observations[0].reshape(-1)
         reward = float(result.rewards[0].mean())
-        if self.render_mode == "human":
-            self.render()
+        self._render_after_step()
         return obs, reward, bool(result.terminated[0]), bool(result.truncated[0]), self._info()
 
     def _info(self) -> dict:

@@ -109,7 +109,6 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
         self._rng = np.random.default_rng()
         self._observations: np.ndarray | None = None
-        self._frames: list[np.ndarray] = []
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         obs_size = self.task.layout.size
         self.observation_spaces = {
@@ -146,7 +145,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             self._rng = np.random.default_rng(seed)
         self._observations = self.task.reset(self._rng)[0]
         self.agents = self.possible_agents[:]
-        self._reset_rendering()
+        self._render_after_reset()
         observations = dict(zip(self.agents, self._observations, strict=True))
         infos = self._infos(np.zeros((self.task.num_followers, 4)), "")
         return observations, infos
@@ -166,8 +165,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         infos = self._infos(result.commands[0], self.task.describe_termination())
         if terminated or truncated:
             self.agents = []
-        if self.render_mode == "human":
-            self.render()
+        self._render_after_step()
         return observations, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
