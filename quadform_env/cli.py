@@ -1,9 +1,36 @@
-"""The ``quadform`` command line."""
+"""The ``quadform`` command line.
+
+Building the parser imports nothing beyond the standard library: each subcommand imports
+what it needs when it runs, and only ``quadform train`` imports the ``training`` package.
+User errors print one line on stderr and exit with status 2 (``QUADFORM_DEBUG=1`` shows
+the traceback instead).
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+#: The consensus-law variants (``quadform_env.control.consensus.VARIANTS``, checked by a test).
+VARIANTS = ("feedforward", "joint", "printed")
+TOPOLOGIES = ("paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric")
+TRAIN_ALGORITHMS = ("ppo", "sac")
+BUILTIN_POLICIES = "feedforward, joint, printed, zero, random or PATH (a trained run folder or model.zip)"
+#: ``quadform video --scenario``: the evaluation suite's scenarios.
+VIDEO_SCENARIOS = ("train", "circle", "paper")
+VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this rate
+
+
+class UserError(Exception):
+    """A mistake in the command line's input, reported in one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors in one line (``quadform demo: error: …``) and no usage dump."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _demo(args) -> int:
@@ -22,7 +49,6 @@ def _demo(args) -> int:
 
 def _certificate(args) -> int:
     from quadform_env.control.certificate import stability_certificate
-    from quadform_env.control.consensus import VARIANTS
     from quadform_env.control.graph import Topology
 
     topology = Topology.named(args.topology, args.followers, seed=args.seed)
@@ -37,8 +63,16 @@ def _certificate(args) -> int:
 
 
 def _train(args) -> int:
-    from training.train import train
-
+    try:
+        from training.train import train
+    except ImportError as error:
+        found = getattr(sys.modules.get("training"), "__path__", None)
+        if not found:
+            raise
+        raise UserError(
+            f"cannot import quadform's training package ({error}): the 'training' at {', '.join(found)} shadows it; "
+            "run from another folder"
+        ) from error
     train(args)
     return 0
 
@@ -57,42 +91,141 @@ def _eval(args) -> int:
     return 0
 
 
+def _video(args) -> int:
+    import math
+    from pathlib import Path
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".gif", ".mp4"):
+        raise UserError(f"--out must end in .gif or .mp4, got {args.out!r}")
+    if out.suffix.lower() == ".mp4":
+        from quadform_env.envs.video import require_mp4
+
+        require_mp4()  # before any simulation
+    width, height = _size(args.size)
+
+    from baselines.evaluation import policy_options, resolve_policy
+    from quadform_env.control.leader import Circle
+    from quadform_env.envs import FormationParallelEnv
+    from quadform_env.envs.video import record_episode
+
+    scenario = {
+        "train": {},
+        "circle": {"leader_reference": Circle(radius=5.0, period=60.0)},
+        "paper": {"scenario": "paper"},
+    }
+    policy, name, env_options, team = resolve_policy(args.policy, args.action_mode)
+    env = FormationParallelEnv(**(policy_options(env_options) | scenario[args.scenario]))
+    env.configure_rendering(size=(width, height))
+    rate = env.metadata["render_fps"]
+    frame_skip = args.frame_skip or max(1, math.ceil(rate / VIDEO_FPS_TARGET))
+    max_steps = None
+    if args.seconds is not None:
+        max_steps = max(1, round(args.seconds / env.task.scenario.control_period))
+    result = record_episode(
+        env,
+        policy,
+        out,
+        seed=args.seed,
+        frame_skip=frame_skip,
+        fps=args.fps,
+        team_policy=team,
+        max_steps=max_steps,
+        progress=not args.no_progress,
+    )
+    env.close()
+    fps = args.fps or rate / frame_skip
+    print(
+        f"wrote {result['path']}: {result['frames']} frames at {fps:g} frames/s (every {frame_skip} of "
+        f"{result['steps']} control steps, {result['seconds']:.2f} s simulated; end: {result['end']}); policy {name}"
+    )
+    return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--size must look like 640x480, got {text!r}") from None
+    return width, height
+
+
 def _bench(args) -> int:
     from pathlib import Path
 
     from quadform_env.benchmarks.suite import run
 
-    run(quick=args.quick, out=Path(args.out))
+    run(quick=args.quick, out=Path(args.out), progress=_stderr_line)
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from quadform_env.control.consensus import VARIANTS
+def _stderr_line(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
-    topologies = ["paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric"]
-    parser = argparse.ArgumentParser(prog="quadform", description="Formation control of quadrotors.")
-    commands = parser.add_subparsers(dest="command", required=True)
+
+def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The options of ``quadform train`` (shared with ``python -m training.train``)."""
+    parser.add_argument("--algo", default="ppo", choices=TRAIN_ALGORITHMS, help="algorithm (default: %(default)s)")
+    parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
+    parser.add_argument("--timesteps", type=float, default=None, help="follower transitions (default: from YAML)")
+    parser.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="wall-clock budget [min]: training stops at whichever comes first, the budget or --timesteps",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the model and of the teams (default: 0)")
+    parser.add_argument("--num-teams", type=int, default=None, help="teams stepped together (default: from YAML)")
+    parser.add_argument("--hyperparams", default=None, help="YAML file keyed by env id (default: packaged)")
+    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override hyperparameters")
+    parser.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="environment options")
+    parser.add_argument("--run-dir", default=None, help="output folder (default: runs/<algo>_<env>_s<seed>_<time>)")
+    parser.add_argument("--eval-freq", type=int, default=200_000, help="timesteps between scores vs the baseline")
+    parser.add_argument(
+        "--eval-suite", default="quick", choices=["quick", "standard"], help="suite of those scores (default: quick)"
+    )
+    parser.add_argument("--checkpoint-freq", type=int, default=500_000, help="timesteps between checkpoints")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the env uses the other core)")
+    parser.add_argument("--device", default="cpu", help="torch device of the policy, e.g. cpu or cuda (default: cpu)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="quadform",
+        description="Formation control of quadrotors: the paper's scenario, stability certificates, training, "
+        "scoring, videos and benchmarks.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     demo = commands.add_parser("demo", help="the paper's scenario under the three consensus laws")
     demo.add_argument("--out", default="quadform_out/demo", help="output folder (default: %(default)s)")
-    demo.add_argument("--topology", default="paper", choices=topologies, help="follower graph (six followers)")
-    demo.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    demo.add_argument("--topology", default="paper", choices=TOPOLOGIES, help="follower graph (six followers)")
+    demo.add_argument(
+        "--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS, help="laws to fly (default: all three)"
+    )
     demo.add_argument("--horizon", type=float, default=None, help="episode length [s] (default 100)")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo.set_defaults(func=_demo)
 
     cert = commands.add_parser("certificate", help="closed-loop error modes of the laws on a topology")
-    cert.add_argument("--topology", default="paper", choices=topologies)
-    cert.add_argument("--followers", type=int, default=6)
+    cert.add_argument("--topology", default="paper", choices=TOPOLOGIES, help="follower graph (default: %(default)s)")
+    cert.add_argument(
+        "--followers", type=int, default=6, help="number of followers of a named graph (default: 6; paper: 6 only)"
+    )
     cert.add_argument("--seed", type=int, default=0, help="seed of random topologies")
     cert.add_argument("--dt", type=float, default=0.01, help="control period [s]")
     cert.set_defaults(func=_certificate)
 
-    from training.train import build_parser as train_parser
-
-    train = commands.add_parser("train", help="train PPO or SAC with one policy shared by all followers")
-    train_parser(train)
+    train = commands.add_parser(
+        "train",
+        help="train PPO or SAC with one policy shared by all followers",
+        description="Train PPO or SAC on a formation env id with one policy shared by all followers; "
+        "hyperparameters from the packaged YAML files keyed by env id.",
+    )
+    add_train_arguments(train)
     train.set_defaults(func=_train)
 
     evaluate = commands.add_parser(
@@ -102,8 +235,13 @@ def build_parser() -> argparse.ArgumentParser:
         "PATH is a trained run folder or model.zip; SB3 model files are pickles: load them only from sources you "
         "trust.",
     )
-    evaluate.add_argument("--policy", required=True, help="feedforward, joint, printed, zero, random or PATH")
-    evaluate.add_argument("--suite", default="standard", choices=["standard", "quick"])
+    evaluate.add_argument("--policy", required=True, help=BUILTIN_POLICIES)
+    evaluate.add_argument(
+        "--suite",
+        default="standard",
+        choices=["standard", "quick"],
+        help="standard: 20 training seeds, 10 circling-leader seeds, the paper; quick: 6 + 2, no paper",
+    )
     evaluate.add_argument(
         "--action-mode",
         default="snap",
@@ -111,23 +249,88 @@ def build_parser() -> argparse.ArgumentParser:
         help="env action mode for built-in policies (a run folder knows its own)",
     )
     evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
-    evaluate.add_argument("--no-progress", action="store_true")
+    evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_eval)
 
-    bench = commands.add_parser("bench", help="throughput of physics, envs and peers (MPE2, VMAS) in one run")
+    video = commands.add_parser(
+        "video",
+        help="fly a policy through a scenario and write a GIF or MP4",
+        description="Fly one episode under a policy and stream it to a video file, frame by frame (no frame is "
+        "held in memory). .gif needs nothing more; .mp4 needs the video extra: pip install 'quadform-env[video]'.",
+    )
+    video.add_argument("--policy", required=True, help=BUILTIN_POLICIES)
+    video.add_argument(
+        "--scenario",
+        default="train",
+        choices=VIDEO_SCENARIOS,
+        help="train: the training task; circle: its leader flying a 5 m circle in 60 s; paper: section V, 100 s "
+        "(default: %(default)s)",
+    )
+    video.add_argument("--out", required=True, help="output file, .gif or .mp4")
+    video.add_argument("--seed", type=int, default=0, help="reset seed (default: 0)")
+    video.add_argument(
+        "--frame-skip",
+        type=_positive_int,
+        default=None,
+        help=f"write one frame every K control steps (default: the smallest K with at most {VIDEO_FPS_TARGET:g} "
+        "frames/s of real time: 4 on the paper's 100 Hz, 1 on the training task's 20 Hz)",
+    )
+    video.add_argument("--fps", type=_positive_float, default=None, help="frames/s of the file (default: real time)")
+    video.add_argument(
+        "--seconds", type=_positive_float, default=None, help="simulated time to record [s] (default: the episode)"
+    )
+    video.add_argument("--size", default="640x480", help="frame size WIDTHxHEIGHT in pixels (default: %(default)s)")
+    video.add_argument(
+        "--action-mode",
+        default="snap",
+        choices=["snap", "residual"],
+        help="env action mode for built-in policies (a run folder knows its own)",
+    )
+    video.add_argument("--no-progress", action="store_true", help="no progress bar")
+    video.set_defaults(func=_video)
+
+    bench = commands.add_parser("bench", help="throughput of physics, envs, renderer and peers (MPE2, VMAS)")
     bench.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
     bench.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
     bench.set_defaults(func=_bench)
     return parser
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, TypeError, OSError) as error:
-        print(f"quadform {args.command}: error: {error}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"quadform {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:
+        from quadform_env.extras import MissingExtra
+
+        user_errors = (UserError, ValueError, TypeError, KeyError, OSError, RuntimeError, MissingExtra)
+        if os.environ.get("QUADFORM_DEBUG") or not isinstance(error, user_errors):
+            raise
+        message = str(error) if not isinstance(error, KeyError) else f"missing key {error}"
+        print(f"quadform {args.command}: error: {' '.join(message.split())}", file=sys.stderr)
         return 2
 
 

@@ -12,25 +12,79 @@ from baselines.evaluation import SB3Policy, report
 
 
 class ProgressBar(BaseCallback):
-    """tqdm bar over the training's timesteps (SB3's own bar needs ``rich``)."""
+    """tqdm bar of a training run that stops at ``total`` timesteps or after ``seconds`` of
+    wall-clock time, whichever comes first.
 
-    def __init__(self, total: int) -> None:
+    The bar shows the larger of the two fractions, timesteps done / ``total`` and (with a
+    budget) seconds elapsed / ``seconds``, so it reaches 100 % when training stops; the text
+    beside it gives both counts and the rate. (SB3's own bar counts timesteps only and needs
+    ``rich``.)
+
+    Args:
+        total: timesteps (follower transitions) the run asks for.
+        seconds: wall-clock budget [s], or ``None``.
+        refresh: least time between redraws [s].
+    """
+
+    def __init__(self, total: int, seconds: float | None = None, refresh: float = 0.5) -> None:
         super().__init__()
         self.total = int(total)
+        self.seconds = None if seconds is None else float(seconds)
+        self.refresh = float(refresh)
         self.bar = None
+        self.start = 0.0
+        self._next_draw = 0.0
+
+    def fraction(self, timesteps: int, elapsed: float) -> float:
+        """Progress in [0, 1] after ``timesteps`` and ``elapsed`` seconds."""
+        done = timesteps / self.total if self.total > 0 else 1.0
+        if self.seconds is not None:
+            done = max(done, elapsed / self.seconds if self.seconds > 0 else 1.0)
+        return min(done, 1.0)
+
+    def describe(self, timesteps: int, elapsed: float) -> str:
+        """``"1.2M/30M steps, 3.1/25 min, 6.7k steps/s"`` (the budget only when there is one)."""
+        text = f"{_si(timesteps)}/{_si(self.total)} steps"
+        if self.seconds is not None:
+            text += f", {elapsed / 60:.1f}/{self.seconds / 60:.4g} min"
+        if elapsed > 0:
+            text += f", {_si(timesteps / elapsed)} steps/s"
+        return text
 
     def _on_training_start(self) -> None:
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=self.total, unit="step", desc="training", dynamic_ncols=True)
+        self.start = time.monotonic()
+        self.bar = tqdm(
+            total=1000, desc="training", dynamic_ncols=True, bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix}"
+        )
+        self._draw(0)
 
     def _on_step(self) -> bool:
-        self.bar.update(self.training_env.num_envs)
+        if time.monotonic() >= self._next_draw:
+            self._draw(self.num_timesteps)
         return True
+
+    def _draw(self, timesteps: int) -> None:
+        now = time.monotonic()
+        elapsed = now - self.start
+        self.bar.n = round(1000 * self.fraction(timesteps, elapsed))
+        self.bar.set_postfix_str(self.describe(timesteps, elapsed), refresh=False)
+        self.bar.refresh()
+        self._next_draw = now + self.refresh
 
     def _on_training_end(self) -> None:
         if self.bar is not None:
+            self._draw(self.num_timesteps)
             self.bar.close()
+
+
+def _si(value: float) -> str:
+    """1234567 → ``1.23M``."""
+    for factor, suffix in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if abs(value) >= factor:
+            return f"{value / factor:.3g}{suffix}"
+    return f"{value:.3g}"
 
 
 class WallClockBudget(BaseCallback):

@@ -31,8 +31,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from quadform_env.cli import TRAIN_ALGORITHMS
+
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
-ALGORITHMS = ("ppo", "sac")
+ALGORITHMS = TRAIN_ALGORITHMS
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
 RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_actions")
 
@@ -194,7 +196,7 @@ def train(args: argparse.Namespace) -> Path:
         budget = WallClockBudget(60.0 * args.max_minutes)
         callbacks.append(budget)
     if not args.no_progress:
-        callbacks.append(ProgressBar(timesteps))
+        callbacks.append(ProgressBar(timesteps, None if budget is None else budget.seconds))
     start = time.monotonic()
     model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
     elapsed = time.monotonic() - start
@@ -224,26 +226,14 @@ def _plain(value):
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    """The options of ``quadform train``, defined in :func:`quadform_env.cli.add_train_arguments`
+    (so that the command line builds its parser without importing this package)."""
+    from quadform_env.cli import add_train_arguments
+
     parser = parser or argparse.ArgumentParser(
         prog="quadform train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
-    parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
-    parser.add_argument("--timesteps", type=float, default=None, help="follower transitions (default: from YAML)")
-    parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget; stops training early")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--num-teams", type=int, default=None, help="teams stepped together (default: from YAML)")
-    parser.add_argument("--hyperparams", default=None, help="YAML file keyed by env id (default: packaged)")
-    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override hyperparameters")
-    parser.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="environment options")
-    parser.add_argument("--run-dir", default=None, help="output folder (default: runs/<algo>_<env>_s<seed>_<time>)")
-    parser.add_argument("--eval-freq", type=int, default=200_000, help="timesteps between scores vs the baseline")
-    parser.add_argument("--eval-suite", default="quick", choices=["quick", "standard"])
-    parser.add_argument("--checkpoint-freq", type=int, default=500_000, help="timesteps between checkpoints")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the env uses the other core)")
-    parser.add_argument("--device", default="cpu")
-    parser.add_argument("--no-progress", action="store_true")
-    return parser
+    return add_train_arguments(parser)
 
 
 def main(argv: list[str] | None = None) -> int:

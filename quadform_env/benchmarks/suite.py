@@ -8,6 +8,8 @@ Sections (each a table on stdout and a key of ``bench.json``):
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
 - ``large_n``: one team of 10⁴ followers on a ring and on a random geometric graph;
+- ``render``: frames/s of the renderer for the paper's team at 640×480 (``rgb_array``,
+  headless), of ``env.step`` + ``env.render()``, and of streaming them to GIF and MP4;
 - ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread_v3`` with 7 agents and VMAS
   ``simple_spread`` with 7 agents at the VecEnv's batch sizes, measured in the same run;
   ratios under ``vs_mpe2_simple_spread`` and ``vs_vmas``.
@@ -113,6 +115,67 @@ def bench_large_n(followers: int, min_time: float) -> dict:
     return rows
 
 
+def bench_render(min_time: float, size=(640, 480)) -> dict:
+    """Frames/s of the renderer on the paper's team under the reference law (states of its
+    first 30 s, trails included), of a PettingZoo ``step`` + ``render()`` pair, and of
+    streaming frames to GIF and (with the ``video`` extra) MP4."""
+    import tempfile
+
+    from baselines import ConsensusPolicy
+    from quadform_env import formation_v0
+    from quadform_env.envs.render import TeamRenderer
+    from quadform_env.envs.video import VideoWriter
+
+    env = formation_v0.parallel_env(scenario="paper", render_mode="rgb_array")
+    env.configure_rendering(size=size)
+    policy = ConsensusPolicy.from_env(env)
+    observations, _ = env.reset(seed=0)
+    renderer = TeamRenderer(env.task.scenario, "rgb_array", size=size)
+    states = []
+    for step in range(3000):
+        actions, _ = policy.predict(observations)
+        observations, *_ = env.step(actions)
+        renderer.record(env.task.team.state[0], float(env.task.team.time[0]))
+        if step % 30 == 29:
+            states.append((env.task.team.state[0].copy(), float(env.task.team.time[0])))
+    cursor = iter(range(10**9))
+
+    def draw():
+        state, time = states[next(cursor) % len(states)]
+        return renderer.render(state, time)
+
+    out = {"size": list(size), "followers": env.task.num_followers}
+    out["frames_per_s"] = calls_per_second(draw, max(min_time, 0.5), repeats=3)
+    frame = draw()
+    out["frame_mb"] = frame.nbytes / 1e6
+
+    def step_and_render():
+        actions, _ = policy.predict(env_observations[0])
+        env_observations[0] = env.step(actions)[0]
+        if not env.agents:
+            env_observations[0] = env.reset(seed=0)[0]
+        return env.render()
+
+    env_observations = [observations]
+    out["env_step_render_per_s"] = calls_per_second(step_and_render, max(min_time, 0.5), repeats=3)
+    frames = [draw() for _ in range(30)]
+    with tempfile.TemporaryDirectory() as folder:
+        for suffix in ("gif", "mp4"):
+            rates = []
+            for _ in range(3):  # whole files of 60 frames, opening and closing (ffmpeg flushing) included
+                start = time.perf_counter()
+                try:
+                    with VideoWriter(f"{folder}/bench.{suffix}", fps=25) as video:
+                        for k in range(60):
+                            video.write(frames[k % len(frames)])
+                except ImportError:
+                    break
+                rates.append(60 / (time.perf_counter() - start))
+            out[f"{suffix}_frames_per_s"] = sorted(rates)[1] if rates else None
+    env.close()
+    return out
+
+
 def bench_mpe2(min_time: float) -> dict | None:
     """MPE2 ``simple_spread_v3`` with 7 agents, default (discrete) and continuous actions."""
     try:
@@ -149,8 +212,21 @@ def bench_vmas(teams, min_time: float) -> dict | None:
     return rows
 
 
-def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
-    """Run every section; returns (and writes to ``out/bench.json``) the results."""
+SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "render", "peers")
+
+
+def run(quick: bool = False, out: Path | None = None, echo=print, progress=None) -> dict:
+    """Run every section; returns (and writes to ``out/bench.json``) the results.
+
+    ``progress``, if given, is called with a line before each section (``quadform bench``
+    prints them on stderr)."""
+    started = time.perf_counter()
+
+    def section(name: str) -> None:
+        if progress is not None:
+            k = SECTIONS.index(name) + 1
+            progress(f"bench [{k}/{len(SECTIONS)}] {name} (at {time.perf_counter() - started:.0f} s)")
+
     min_time = QUICK["min_time"] if quick else 0.3
     counts = QUICK["physics"] if quick else PHYSICS_COUNTS
     teams = QUICK["teams"] if quick else VEC_TEAMS
@@ -168,19 +244,27 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
             __import__("quadform_env").physics.QuadrotorParams(),
         )
         result["kernel_first_call_s"] = time.perf_counter() - start
+    section("physics")
     result["physics"] = bench_physics(counts, min_time)
     echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
     echo(f"{'quadrotors':>12} {'kernel':>12} {'numpy':>12}")
     for count, row in result["physics"].items():
         echo(f"{count:>12} {_fmt(row.get('kernel')):>12} {_fmt(row.get('numpy')):>12}")
+    section("pettingzoo")
     result["pettingzoo"] = bench_pettingzoo(min_time)
     pz = result["pettingzoo"]
     echo(
         f"\npettingzoo formation_v0, paper team: {pz['env_steps_per_s']:.4g} env-steps/s, "
         f"{pz['agent_steps_per_s']:.4g} agent-steps/s ({pz['us_per_step']:.1f} µs per step)"
     )
+    section("vecenv")
     result["vecenv"] = bench_vecenv(teams, min_time)
+    section("large_n")
     result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
+    section("render")
+    result["render"] = bench_render(min_time)
+    echo_render(result["render"], echo)
+    section("peers")
     mpe = bench_mpe2(min_time)
     vmas_rows = bench_vmas(teams, min_time)
     result["peers"] = {"mpe2_simple_spread_v3": mpe, "vmas_simple_spread": vmas_rows}
@@ -221,6 +305,20 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
     return result
 
 
+def echo_render(row: dict, echo=print) -> None:
+    """Print the ``render`` section."""
+    width, height = row["size"]
+    encoders = ", ".join(
+        f"{name} {row[f'{name}_frames_per_s']:.4g}" if row[f"{name}_frames_per_s"] else f"{name} - (no video extra)"
+        for name in ("gif", "mp4")
+    )
+    echo(
+        f"\nrender, paper team ({row['followers']} followers and the leader), {width}x{height} rgb_array, headless: "
+        f"{row['frames_per_s']:.4g} frames/s; env.step + env.render(): {row['env_step_render_per_s']:.4g}/s; "
+        f"streaming to file, frames/s: {encoders}"
+    )
+
+
 def _fmt(value) -> str:
     return "-" if value is None else f"{value:.3g}"
 
@@ -232,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
     parser.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
     args = parser.parse_args(argv)
-    run(args.quick, Path(args.out))
+    run(args.quick, Path(args.out), progress=lambda line: print(line, file=sys.stderr, flush=True))
     return 0
 
 

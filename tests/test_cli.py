@@ -1,0 +1,145 @@
+"""The command line: help on every option, lazy imports, one-line errors, video, bench progress."""
+
+import argparse
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from quadform_env import cli
+
+
+def _subparsers(parser):
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            yield from action.choices.items()
+
+
+def test_every_option_of_every_subcommand_has_help():
+    parser = cli.build_parser()
+    missing = []
+    commands = dict(_subparsers(parser))
+    assert set(commands) == {"demo", "certificate", "train", "eval", "video", "bench"}
+    for name, sub in [("quadform", parser), *commands.items()]:
+        for action in sub._actions:
+            if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
+                continue
+            if not (action.help and action.help.strip()) or action.help == argparse.SUPPRESS:
+                missing.append(f"{name} {'/'.join(action.option_strings) or action.dest}")
+    assert not missing, f"options without help: {missing}"
+
+
+def test_the_cli_copies_of_library_constants_are_current():
+    from quadform_env.control.consensus import VARIANTS
+    from training.train import ALGORITHMS
+
+    assert cli.VARIANTS == tuple(VARIANTS)
+    assert cli.TRAIN_ALGORITHMS == tuple(ALGORITHMS)
+
+
+def test_building_the_parser_imports_neither_training_nor_the_heavy_stack():
+    code = (
+        "import sys; from quadform_env.cli import build_parser; build_parser().parse_args(['eval', '--policy', 'z']);"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'training', 'torch', 'stable_baselines3', 'numba',"
+        " 'baselines', 'scipy', 'gymnasium', 'pettingzoo'}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["eval"], "the following arguments are required: --policy"),
+        (["video", "--policy", "nope", "--out", "x.gif"], "--policy must be one of"),
+        (["video", "--policy", "zero", "--out", "x.avi"], "--out must end in .gif or .mp4"),
+        (["video", "--policy", "zero", "--out", "x.gif", "--frame-skip", "0"], "expected an integer >= 1"),
+        (["video", "--policy", "zero", "--out", "x.gif", "--size", "big"], "--size must look like 640x480"),
+        (["certificate", "--followers", "5"], "the paper topology has 6 followers, not 5"),
+    ],
+)
+def test_user_errors_are_one_line_on_stderr(argv, message, tmp_path):
+    run = subprocess.run(
+        [sys.executable, "-m", "quadform_env.cli", *argv], capture_output=True, text=True, cwd=tmp_path, timeout=120
+    )
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
+    assert lines[0].startswith("quadform") and message in lines[0]
+
+
+def test_mp4_without_the_video_extra_is_a_one_line_error(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails as if not installed
+    code = cli.main(["video", "--policy", "zero", "--out", str(tmp_path / "ep.mp4")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "writing MP4 needs imageio_ffmpeg: pip install 'quadform-env[video]'" in err
+    assert not (tmp_path / "ep.mp4").exists()
+
+
+def test_video_command_writes_the_episode(tmp_path, capsys):
+    out = tmp_path / "ep.gif"
+    code = cli.main(
+        ["video", "--policy", "feedforward", "--scenario", "train", "--seconds", "1", "--size", "160x120"]
+        + ["--out", str(out), "--no-progress"]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out
+    # the training task runs at 20 Hz: frame skip 1, the reset frame and 20 steps
+    assert "21 frames at 20 frames/s" in printed and "20 control steps" in printed
+    with Image.open(out) as gif:
+        assert gif.n_frames == 21 and gif.size == (160, 120)
+        gif.seek(20)
+        last = np.asarray(gif.convert("RGB"))
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB"))
+    assert not np.array_equal(first, last)
+
+
+def test_bench_reports_each_section_before_it_runs(monkeypatch):
+    from quadform_env.benchmarks import suite
+
+    ran = []
+
+    def stub(name, value):
+        def run(*args, **kwargs):
+            ran.append(name)
+            return value
+
+        return run
+
+    render = {"size": [640, 480], "followers": 6, "frames_per_s": 1.0, "env_step_render_per_s": 1.0}
+    render |= {"gif_frames_per_s": 1.0, "mp4_frames_per_s": None, "frame_mb": 0.9}
+    monkeypatch.setattr(suite, "bench_physics", stub("physics", {"1": {"kernel": 1.0}}))
+    monkeypatch.setattr(
+        suite, "bench_pettingzoo", stub("pettingzoo", {"env_steps_per_s": 1, "agent_steps_per_s": 6, "us_per_step": 1})
+    )
+    monkeypatch.setattr(suite, "bench_vecenv", stub("vecenv", {"1": {"agents": 6, "agent_steps_per_s": 6.0}}))
+    large = {"ring": {"followers": 1, "edges": 2, "steps_per_s": 1.0, "agent_steps_per_s": 1.0}}
+    monkeypatch.setattr(suite, "bench_large_n", stub("large_n", large))
+    monkeypatch.setattr(suite, "bench_render", stub("render", render))
+    monkeypatch.setattr(suite, "bench_mpe2", stub("peers", None))
+    monkeypatch.setattr(suite, "bench_vmas", stub("vmas", None))
+    lines, printed = [], []
+    result = suite.run(quick=True, echo=printed.append, progress=lambda line: lines.append((line, list(ran))))
+    assert [line.split()[2] for line, _ in lines] == list(suite.SECTIONS)
+    assert lines[0][0].startswith("bench [1/6] physics")
+    for line, before in lines:  # each line comes before its section runs
+        assert line.split()[2] not in before
+    assert result["render"] is render
+    assert any("render, paper team" in p and "mp4 - (no video extra)" in p for p in printed)
+
+
+def test_training_progress_counts_to_the_first_limit():
+    pytest.importorskip("stable_baselines3")
+    from training.callbacks import ProgressBar
+
+    bar = ProgressBar(30_000_000, seconds=25 * 60)
+    assert bar.fraction(3_000_000, 5 * 60) == pytest.approx(0.2)  # the clock is ahead of the steps
+    assert bar.fraction(15_000_000, 5 * 60) == pytest.approx(0.5)  # the steps are ahead of the clock
+    assert bar.fraction(1_000, 30 * 60) == 1.0
+    assert bar.describe(3_000_000, 300) == "3M/30M steps, 5.0/25 min, 10k steps/s"
+    assert ProgressBar(1000).fraction(250, 1e6) == 0.25  # no budget: timesteps only
+    assert ProgressBar(1000).describe(250, 0.0) == "250/1k steps"
