@@ -2,13 +2,13 @@
 
 Gymnasium (``gymnasium.make`` / ``gymnasium.make_vec``):
 
-===============================  ===============================================
-id                               what
-===============================  ===============================================
-``quadform/Formation-v0``        default training task, snap actions
-``quadform/FormationResidual-v0`` training task, actions added to the baseline's
-``quadform/FormationPaper-v0``   the paper's section V scenario (100 s)
-===============================  ===============================================
+=================================  ===============================================
+id                                 what
+=================================  ===============================================
+``quadform/Formation-v0``          default training task, snap actions
+``quadform/FormationResidual-v0``  training task, actions added to the baseline's
+``quadform/FormationPaper-v0``     the paper's section V scenario (100 s)
+=================================  ===============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
 natively. PettingZoo (≥ 1.27): ``pettingzoo.make("parallel" | "aec", "quadform/formation-v0")``.

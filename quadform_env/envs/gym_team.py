@@ -55,6 +55,8 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         return obs, self._info()
 
     def step(self, action):
+        """One control step of the team: ``action`` (4 N,) in [−1, 1]; returns the Gymnasium
+        5-tuple (observation (N D,), mean follower reward, terminated, truncated, info)."""
         array = check_actions(action, (self.task.num_followers, 4))
         result = self.task.step(array[None])
         obs = result.observations[0].reshape(-1)

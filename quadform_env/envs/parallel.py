@@ -49,7 +49,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ====================  =====  =================================================  ============
     entries               size   content                                            unit
     ====================  =====  =================================================  ============
-    0-13                  14     own flat state [p, ṗ, p̈, p''', ψ, ψ̇]              m … rad/s
+    0-13                  14     own flat state [p, p', p'', p''', ψ, ψ']           m … rad/s
     14-17                 4      own last command                                   m/s⁴, rad/s²
     per link: +0          1      mask (1 = link present)                            —
     per link: +1          1      weight (H_a^i for the leader, a_ij otherwise)      —

@@ -5,18 +5,18 @@ link blocks: slot 0 is the leader, slots 1 … M the neighbours (M = the topolog
 degree; unused slots are zero with mask 0). A block is empty (all zeros) when there is no
 link, so nothing a follower cannot hear ever reaches its observation.
 
-===========  =====  ===========================================================  ===========
-field        size   content                                                      unit
-===========  =====  ===========================================================  ===========
-own.flat     14     own flat vector [p, ṗ, p̈, p''', ψ, ψ̇]                       m, m/s, m/s², m/s³, rad, rad/s
-own.command  4      own last applied command (r̄, r⁴)                            m/s⁴, rad/s²
-link.mask    1      1 if the slot holds a link, else 0                           —
-link.weight  1      H_a^i (leader slot) or a_ij (neighbour slot)                 —
-link.rel     14     other's flat vector minus own, formation offsets removed     as own.flat
-                    on positions: (p_j − d_jL) − (p_i − d_iL), resp.
-                    p_L − (p_i − d_iL); yaw difference not wrapped
-link.command 4      leader: its current command; neighbour: its last command     m/s⁴, rad/s²
-===========  =====  ===========================================================  ===========
+============  =====  ===========================================================  ===========
+field         size   content                                                      unit
+============  =====  ===========================================================  ===========
+own.flat      14     own flat vector [p, p', p'', p''', ψ, ψ']                    m, m/s, m/s², m/s³, rad, rad/s
+own.command   4      own last applied command (r̄, r⁴)                             m/s⁴, rad/s²
+link.mask     1      1 if the slot holds a link, else 0                           —
+link.weight   1      H_a^i (leader slot) or a_ij (neighbour slot)                 —
+link.rel      14     other's flat vector minus own, formation offsets removed     as own.flat
+                     on positions: (p_j − d_jL) − (p_i − d_iL), resp.
+                     p_L − (p_i − d_iL); yaw difference not wrapped
+link.command  4      leader: its current command; neighbour: its last command     m/s⁴, rad/s²
+============  =====  ===========================================================  ===========
 
 Sizes: ``18 + 20 (M + 1)``; the paper's ring (M = 2) gives 78.
 """

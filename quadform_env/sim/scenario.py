@@ -43,7 +43,7 @@ PAPER_FOLLOWER_POSITIONS = (
 
 
 class InitialState(ABC):
-    """How a team starts: returns team states of shape (*batch, N + 1, 14)."""
+    """How a team starts: returns team states of shape ``(*batch, N + 1, 14)``."""
 
     @abstractmethod
     def sample(

@@ -1,0 +1,70 @@
+"""Sphinx configuration: the API reference is generated from the docstrings (autodoc,
+autosummary over whole packages, so new modules appear by themselves; napoleon for the
+Google-style "Args:" sections; MathJax for ``.. math::``)."""
+
+import os
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+
+import quadform_env  # noqa: E402
+
+project = "quadform_env"
+author = "quadform_env developers"
+release = version = quadform_env.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+]
+templates_path = ["_templates"]
+exclude_patterns = ["_build"]
+
+autosummary_generate = True
+autodoc_default_options = {"members": True, "show-inheritance": True, "member-order": "bysource"}
+autodoc_typehints = "description"
+autodoc_class_signature = "separated"
+autodoc_preserve_defaults = True
+napoleon_google_docstring = True
+napoleon_numpy_docstring = False
+napoleon_use_ivar = True  # "Attributes:" as fields: dataclass fields are not described twice
+napoleon_use_rtype = False
+
+html_theme = "furo"
+html_title = f"quadform_env {release}"
+
+
+# Unicode maths in the docstrings writes absolute values and norms as |x| (``|cos φ|``,
+# ``|ψ_i − ψ_L|``); reST would read them as substitution references. Escape such pairs of bars
+# outside literals, :math: roles and ``.. math::`` blocks, so that they render as written.
+_ABSOLUTE = re.compile(r"(?<![\\|\w])\|(?=[^\s|])([^|`]*?[^\s|\\])\|(?![|\w])")
+_LITERAL = re.compile(r"(``.*?``|:math:`[^`]*`)")
+
+
+def _escape_bars(line: str) -> str:
+    if re.match(r"\s*(\| |\|$|\+[-=])", line):  # line blocks and grid tables
+        return line
+    parts = _LITERAL.split(line)
+    return "".join(part if k % 2 else _ABSOLUTE.sub(r"\\|\1\\|", part) for k, part in enumerate(parts))
+
+
+def _absolute_values(app, what, name, obj, options, lines) -> None:
+    math_indent = None
+    for k, line in enumerate(lines):
+        indent = len(line) - len(line.lstrip())
+        if math_indent is not None and (not line.strip() or indent > math_indent):
+            continue  # inside a ``.. math::`` block
+        math_indent = indent if line.lstrip().startswith(".. math::") else None
+        if math_indent is None:
+            lines[k] = _escape_bars(line)
+
+
+def setup(app) -> None:
+    app.connect("autodoc-process-docstring", _absolute_values)
