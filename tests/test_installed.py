@@ -76,13 +76,10 @@ def test_cli_works_beside_a_training_folder(installed):
         for command in ("eval", "video", "train", "bench", "demo"):
             shown = _run([*launcher, command, "--help"], cwd=user)
             assert shown.returncode == 0 and "--" in shown.stdout, shown.stderr
-    video = _run(
-        [str(python), "-m", "quadform_env.cli", "video", "--policy", "zero", "--seconds", "0.2", "--size", "128x96"]
-        + ["--out", "zero.gif", "--no-progress"],
-        cwd=user,
-    )
-    assert video.returncode == 0, video.stderr
-    assert (user / "zero.gif").read_bytes()[:6] == b"GIF89a" and "5 frames" in video.stdout
+    # eval imports baselines.evaluation and resolves the policy (a wrong name: one line, no traceback)
+    wrong = _run([str(python), "-m", "quadform_env.cli", "eval", "--policy", "nope"], cwd=user)
+    assert wrong.returncode == 2 and "Traceback" not in wrong.stderr, wrong.stderr
+    assert wrong.stderr.startswith("quadform eval: error: --policy must be one of")
 
 
 def test_train_names_the_folder_that_shadows_our_training(installed):

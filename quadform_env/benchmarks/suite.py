@@ -115,54 +115,43 @@ def bench_large_n(followers: int, min_time: float) -> dict:
     return rows
 
 
-def bench_render(min_time: float, size=(640, 480)) -> dict:
-    """Frames/s of the renderer on the paper's team under the reference law (states of its
-    first 30 s, trails included), of a PettingZoo ``step`` + ``render()`` pair, and of
-    streaming frames to GIF and (with the ``video`` extra) MP4."""
+def bench_render(min_time: float, size=(640, 480), seconds: float = 30.0) -> dict:
+    """Frames/s of ``env.render()`` (``rgb_array``, headless) for the paper's team flown by the
+    reference law over its first ``seconds`` (every 5th control step timed alone, trails
+    included; the median), of ``env.step`` + ``env.render()`` pairs, and of streaming frames to
+    GIF and (with the ``video`` extra) MP4 files of 60 frames, opening and closing included."""
     import tempfile
 
     from baselines import ConsensusPolicy
     from quadform_env import formation_v0
-    from quadform_env.envs.render import TeamRenderer
     from quadform_env.envs.video import VideoWriter
 
     env = formation_v0.parallel_env(scenario="paper", render_mode="rgb_array")
     env.configure_rendering(size=size)
     policy = ConsensusPolicy.from_env(env)
     observations, _ = env.reset(seed=0)
-    renderer = TeamRenderer(env.task.scenario, "rgb_array", size=size)
-    states = []
-    for step in range(3000):
+    env.render()  # the renderer's first frame (fonts, surfaces)
+    draw_times, frames, step_render = [], [], []
+    for step in range(round(seconds / env.task.scenario.control_period)):
         actions, _ = policy.predict(observations)
+        start = time.perf_counter()
         observations, *_ = env.step(actions)
-        renderer.record(env.task.team.state[0], float(env.task.team.time[0]))
-        if step % 30 == 29:
-            states.append((env.task.team.state[0].copy(), float(env.task.team.time[0])))
-    cursor = iter(range(10**9))
-
-    def draw():
-        state, time = states[next(cursor) % len(states)]
-        return renderer.render(state, time)
-
-    out = {"size": list(size), "followers": env.task.num_followers}
-    out["frames_per_s"] = calls_per_second(draw, max(min_time, 0.5), repeats=3)
-    frame = draw()
-    out["frame_mb"] = frame.nbytes / 1e6
-
-    def step_and_render():
-        actions, _ = policy.predict(env_observations[0])
-        env_observations[0] = env.step(actions)[0]
-        if not env.agents:
-            env_observations[0] = env.reset(seed=0)[0]
-        return env.render()
-
-    env_observations = [observations]
-    out["env_step_render_per_s"] = calls_per_second(step_and_render, max(min_time, 0.5), repeats=3)
-    frames = [draw() for _ in range(30)]
+        if step % 5 == 0:
+            drawn = time.perf_counter()
+            frame = env.render()
+            done = time.perf_counter()
+            draw_times.append(done - drawn)
+            step_render.append(done - start)
+            if step % 50 == 0:
+                frames.append(frame)
+    out = {"size": list(size), "followers": env.task.num_followers, "seconds_flown": seconds}
+    out["frames_per_s"] = 1.0 / float(np.median(draw_times))
+    out["env_step_render_per_s"] = 1.0 / float(np.median(step_render))
+    out["frame_mb"] = frames[0].nbytes / 1e6
     with tempfile.TemporaryDirectory() as folder:
         for suffix in ("gif", "mp4"):
             rates = []
-            for _ in range(3):  # whole files of 60 frames, opening and closing (ffmpeg flushing) included
+            for _ in range(3):
                 start = time.perf_counter()
                 try:
                     with VideoWriter(f"{folder}/bench.{suffix}", fps=25) as video:

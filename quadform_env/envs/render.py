@@ -232,7 +232,6 @@ class TeamRenderer:
         self._window = None
         self._clock = None
         self._window_closed = False
-        self.last_eye = np.zeros(3)
 
     # ------------------------------------------------------------------ trail
     def reset(self) -> None:
@@ -336,7 +335,6 @@ class TeamRenderer:
         leader = positions[n]
         self._zoom(positions, time)
         eye = self.eye(leader)
-        self.last_eye = eye
         self.surface.fill(BACKGROUND)
         ground = leader[2] + self.grid_drop
         self._draw_grid(leader, ground, eye)
