@@ -318,13 +318,14 @@ class TeamRenderer:
         pixels = np.stack([self.size[0] / 2 + cam[..., 0] * scale, self.size[1] / 2 - cam[..., 1] * scale], axis=-1)
         return pixels, keep
 
-    def _lines(self, segments: np.ndarray, colours) -> None:
-        """Antialiased pixel segments (K, 2, 2), clipped to the frame; ``colours`` one or (K,)."""
+    def _lines(self, segments: np.ndarray, colours, antialiased: bool = True) -> None:
+        """Pixel segments (K, 2, 2), clipped to the frame; ``colours`` one or (K,)."""
         segments, keep = _clip_segments(segments, self.size)
         single = isinstance(colours, tuple)
         colours = colours if single else [c for c, k in zip(colours, keep, strict=True) if k]
+        draw = self.pygame.draw.aaline if antialiased else self.pygame.draw.line
         for k, (p, q) in enumerate(segments.tolist()):
-            self.pygame.draw.aaline(self.surface, colours if single else colours[k], p, q)
+            draw(self.surface, colours if single else colours[k], p, q)
 
     # ------------------------------------------------------------------ frame
     def draw(self, team_state: np.ndarray, time: float) -> None:
@@ -424,7 +425,7 @@ class TeamRenderer:
         segments, keep = self._project_segments(np.vstack(starts), np.vstack(ends), eye)
         shades = len(self._grid_shades)
         levels = np.minimum((np.concatenate(fades)[keep] ** 2 * shades).astype(int), shades - 1)
-        self._lines(segments, [self._grid_shades[k] for k in levels])
+        self._lines(segments, [self._grid_shades[k] for k in levels], antialiased=False)
 
     def _draw_shadows(self, positions: np.ndarray, ground: float, eye: np.ndarray) -> None:
         gfx = self.pygame.gfxdraw
@@ -583,25 +584,30 @@ def _nice_step(extent: float) -> float:
 def _clip_segments(segments: np.ndarray, size: tuple[int, int], margin: float = 2.0):
     """Liang–Barsky clipping of pixel segments (K, 2, 2) to the frame grown by ``margin``;
     returns the clipped segments and the mask (K,) of those kept."""
-    p, d = segments[:, 0], segments[:, 1] - segments[:, 0]
-    low = np.full(len(segments), 0.0)
-    high = np.full(len(segments), 1.0)
-    keep = np.isfinite(segments).all(axis=(1, 2))
+    low_bound = -margin
+    high_bound = np.array(size, dtype=np.float64) + margin
+    inside = np.all((segments >= low_bound) & (segments <= high_bound), axis=(1, 2))
+    if inside.all():
+        return segments, inside
+    keep = inside.copy()
+    out = segments.copy()
+    rest = np.flatnonzero(~inside & np.isfinite(segments).all(axis=(1, 2)))
+    p, d = segments[rest, 0], segments[rest, 1] - segments[rest, 0]
+    low, high = np.zeros(rest.size), np.ones(rest.size)
+    ok = np.ones(rest.size, dtype=bool)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for axis, limit in ((0, size[0]), (1, size[1])):
-            for bound, sign in ((-margin, -1.0), (limit + margin, 1.0)):
-                q = sign * (bound - p[:, axis])  # distance inside the bound along its normal
-                r = sign * d[:, axis]
-                parallel = r == 0.0
-                keep &= ~(parallel & (q < 0.0))
+        for axis in (0, 1):
+            for q, r in ((p[:, axis] - low_bound, -d[:, axis]), (high_bound[axis] - p[:, axis], d[:, axis])):
+                # the part of the segment inside this edge: r t <= q
+                ok &= (r != 0.0) | (q >= 0.0)
                 t = q / r
-                entering = ~parallel & (r < 0.0)
-                leaving = ~parallel & (r > 0.0)
-                low = np.where(entering, np.maximum(low, t), low)
-                high = np.where(leaving, np.minimum(high, t), high)
-    keep &= low <= high
-    clipped = np.stack([p + low[:, None] * d, p + high[:, None] * d], axis=1)
-    return clipped[keep], keep
+                low = np.where(r < 0.0, np.maximum(low, t), low)
+                high = np.where(r > 0.0, np.minimum(high, t), high)
+    ok &= low <= high
+    out[rest, 0] = p + low[:, None] * d
+    out[rest, 1] = p + high[:, None] * d
+    keep[rest] = ok
+    return out[keep], keep
 
 
 class TeamRenderingMixin:
