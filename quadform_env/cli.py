@@ -136,7 +136,7 @@ def _video(args) -> int:
     env.close()
     fps = args.fps or rate / frame_skip
     print(
-        f"wrote {result['path']}: {result['frames']} frames at {fps:g} frames/s (every {frame_skip} of "
+        f"wrote {result['path']}: {result['frames']} frames at {fps:.4g} frames/s (every {frame_skip} of "
         f"{result['steps']} control steps, {result['seconds']:.2f} s simulated; end: {result['end']}); policy {name}"
     )
     return 0

@@ -96,6 +96,12 @@ def test_video_command_writes_the_episode(tmp_path, capsys):
         gif.seek(0)
         first = np.asarray(gif.convert("RGB"))
     assert not np.array_equal(first, last)
+    # with a frame skip, the episode's last state is written too: steps 0, 3, …, 18 and 20
+    skipped = tmp_path / "skip.gif"
+    assert cli.main(["video", "--policy", "zero", "--seconds", "1", "--frame-skip", "3", "--out", str(skipped)]) == 0
+    assert "8 frames at 6.667 frames/s" in capsys.readouterr().out
+    with Image.open(skipped) as gif:
+        assert gif.n_frames == 8
 
 
 def test_bench_reports_each_section_before_it_runs(monkeypatch):

@@ -704,6 +704,12 @@ class TeamRenderingMixin:
         elif self._renderer is not None:  # keep the trail whole between render() calls
             self._renderer.record(self.task.team.state[0], float(self.task.team.time[0]))
 
+    def _write_last_video_frame(self) -> None:
+        """Write the current state if :meth:`_offer_video_frame` skipped it (an episode's end)."""
+        if self._video is not None and (self._video.frames_offered - 1) % self._video.frame_skip:
+            self._draw_current()
+            self._video.write(self._renderer.frame())
+
     def _offer_video_frame(self) -> None:
         if self._video.wants_next():
             self._draw_current()

@@ -208,7 +208,8 @@ def record_episode(
     progress: bool = False,
 ) -> dict:
     """Fly one episode of ``env`` (a :class:`~quadform_env.envs.FormationParallelEnv`) under
-    ``policy`` and stream it to ``path``.
+    ``policy`` and stream it to ``path``: the first state, every ``frame_skip``-th step and
+    the last state.
 
     Args:
         env: the PettingZoo environment (any render mode).
@@ -254,6 +255,7 @@ def record_episode(
                 end = next(iter(infos.values()))["termination"] or "terminated"
             elif any(truncations.values()):
                 end = "truncated"
+        env._write_last_video_frame()  # the episode's last state, even between two due frames
     finally:
         if bar is not None:
             bar.close()
