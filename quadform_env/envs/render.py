@@ -159,8 +159,8 @@ class TeamRenderer:
         size: (width, height) of a frame in pixels, each ≥ 64.
         trail_seconds: length of the drawn trails [s] (0 for none).
         camera: the view (default :class:`Camera`).
-        realtime: in ``human`` mode, pace :meth:`show` to the control period (skipped with
-            SDL's ``dummy`` video driver).
+        realtime: in ``human`` mode, play in real time (:meth:`due`): wait when ahead of the
+            clock, drop frames when behind (off with SDL's ``dummy`` video driver).
     """
 
     def __init__(
@@ -230,7 +230,8 @@ class TeamRenderer:
         self._circle = np.stack([np.cos(np.linspace(0, 2 * np.pi, 16, endpoint=False)),
                                  np.sin(np.linspace(0, 2 * np.pi, 16, endpoint=False))], axis=1)  # fmt: skip
         self._window = None
-        self._clock = None
+        self._anchor = None  # (wall clock, simulated time) of real-time playback
+        self._last_shown = 0.0
         self._window_closed = False
 
     # ------------------------------------------------------------------ trail
@@ -363,9 +364,32 @@ class TeamRenderer:
         return self.frame()
 
     # ----------------------------------------------------------------- window
-    def show(self, fps: float | None = None) -> None:
-        """Show the last drawn frame in a window (opened on first use), paced to ``fps``
-        when ``realtime``. A closed window stays closed; the environment keeps running."""
+    def due(self, time: float) -> bool:
+        """Whether a window frame of simulated ``time`` [s] is due for real-time playback:
+        waits if it is early; ``False`` (drop it) if playback is more than a frame behind and
+        a frame was shown in the last 0.1 s. When drawing cannot keep up for 0.25 s, playback
+        restarts from now (slow motion rather than a frozen window)."""
+        import time as clock
+
+        if not self.realtime or self._window is None or self.pygame.display.get_driver() == "dummy":
+            return True  # (the first frame opens the window)
+        now = clock.monotonic()
+        if self._anchor is None or time < self._anchor[1]:
+            self._anchor = (now, time)
+        behind = now - (self._anchor[0] + time - self._anchor[1])
+        if behind > 0.25:
+            self._anchor = (now, time)
+        elif behind > 1 / 30 and now - self._last_shown < 0.1:
+            return False
+        elif behind < 0:
+            clock.sleep(-behind)
+        return True
+
+    def show(self) -> None:
+        """Show the last drawn frame in a window (opened on first use). A closed window
+        stays closed; the environment keeps running."""
+        import time as clock
+
         pg = self.pygame
         if self._window_closed:
             return
@@ -379,7 +403,6 @@ class TeamRenderer:
                     "SDL_VIDEODRIVER=dummy to run headless"
                 ) from error
             pg.display.set_caption(f"quadform: {self.scenario.name}")
-            self._clock = pg.time.Clock()
         for event in pg.event.get():
             if event.type == pg.QUIT:
                 self._close_window()
@@ -387,8 +410,7 @@ class TeamRenderer:
                 return
         self._window.blit(self.surface, (0, 0))
         pg.display.flip()
-        if self.realtime and fps and pg.display.get_driver() != "dummy":
-            self._clock.tick(fps)
+        self._last_shown = clock.monotonic()
 
     def window_surface(self):
         """The window's surface (``None`` before :meth:`show` or after closing)."""
@@ -616,7 +638,7 @@ class TeamRenderingMixin:
 
     ``render()`` draws the current state: an (H, W, 3) uint8 frame in ``rgb_array`` mode
     (nothing is kept: the caller owns it), the window in ``human`` mode (where ``step`` also
-    shows every control step). :meth:`start_video` streams frames to a GIF or MP4 file while
+    refreshes it, in real time: see :meth:`TeamRenderer.due`). :meth:`start_video` streams frames to a GIF or MP4 file while
     the environment steps, whatever the render mode. The environment calls
     :meth:`_render_after_reset` and :meth:`_render_after_step`.
     """
@@ -638,7 +660,7 @@ class TeamRenderingMixin:
             raise RuntimeError("render() before reset(): call reset() first")
         self._draw_current()
         if self.render_mode == "human":
-            self._renderer.show(self.metadata.get("render_fps"))
+            self._renderer.show()
             return None
         return self._renderer.frame()
 
@@ -697,11 +719,13 @@ class TeamRenderingMixin:
     def _render_after_step(self) -> None:
         self._render_key += 1
         if self.render_mode == "human":
-            self._draw_current()
-            self._renderer.show(self.metadata.get("render_fps"))
+            renderer = self._get_renderer()
+            if renderer.due(float(self.task.team.time[0])):
+                self._draw_current()
+                renderer.show()
         if self._video is not None:
             self._offer_video_frame()
-        elif self._renderer is not None:  # keep the trail whole between render() calls
+        if self._renderer is not None:  # keep the trail whole between drawn frames
             self._renderer.record(self.task.team.state[0], float(self.task.team.time[0]))
 
     def _write_last_video_frame(self) -> None:
@@ -714,8 +738,6 @@ class TeamRenderingMixin:
         if self._video.wants_next():
             self._draw_current()
             self._video.write(self._renderer.frame())
-        else:
-            self._renderer.record(self.task.team.state[0], float(self.task.team.time[0]))
 
     def _get_renderer(self) -> TeamRenderer:
         if self._renderer is None:
