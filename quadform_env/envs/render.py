@@ -638,9 +638,9 @@ class TeamRenderingMixin:
 
     ``render()`` draws the current state: an (H, W, 3) uint8 frame in ``rgb_array`` mode
     (nothing is kept: the caller owns it), the window in ``human`` mode (where ``step`` also
-    refreshes it, in real time: see :meth:`TeamRenderer.due`). :meth:`start_video` streams frames to a GIF or MP4 file while
-    the environment steps, whatever the render mode. The environment calls
-    :meth:`_render_after_reset` and :meth:`_render_after_step`.
+    refreshes it, in real time: see :meth:`TeamRenderer.due`). :meth:`start_video` streams
+    frames to a GIF or MP4 file while the environment steps, whatever the render mode. The
+    environment calls :meth:`_render_after_reset` and :meth:`_render_after_step`.
     """
 
     _renderer: TeamRenderer | None = None
