@@ -23,6 +23,7 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
+    "sphinx-mathjax-offline",  # MathJax copied into the build: the maths render without a network
 ]
 templates_path = ["_templates"]
 exclude_patterns = ["_build"]
