@@ -8,6 +8,8 @@ Sections (each a table on stdout and a key of ``bench.json``):
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
 - ``large_n``: one team of 10⁴ followers on a ring and on a random geometric graph;
+- ``render``: frames/s of the renderer for the paper's team at 640×480 (``rgb_array``,
+  headless), of ``env.step`` + ``env.render()``, and of streaming them to GIF and MP4;
 - ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7 agents and VMAS
   ``simple_spread`` with 7 agents at the VecEnv's batch sizes, measured in the same run;
   ratios under ``vs_mpe2_simple_spread`` and ``vs_vmas``.
@@ -113,6 +115,56 @@ def bench_large_n(followers: int, min_time: float) -> dict:
     return rows
 
 
+def bench_render(min_time: float, size=(640, 480), seconds: float = 30.0) -> dict:
+    """Frames/s of ``env.render()`` (``rgb_array``, headless) for the paper's team flown by the
+    reference law over its first ``seconds`` (every 5th control step timed alone, trails
+    included; the median), of ``env.step`` + ``env.render()`` pairs, and of streaming frames to
+    GIF and (with the ``video`` extra) MP4 files of 60 frames, opening and closing included."""
+    import tempfile
+
+    from baselines import ConsensusPolicy
+    from quadform_env import formation_v0
+    from quadform_env.envs.video import VideoWriter
+
+    env = formation_v0.parallel_env(scenario="paper", render_mode="rgb_array")
+    env.configure_rendering(size=size)
+    policy = ConsensusPolicy.from_env(env)
+    observations, _ = env.reset(seed=0)
+    env.render()  # the renderer's first frame (fonts, surfaces)
+    draw_times, frames, step_render = [], [], []
+    for step in range(round(seconds / env.task.scenario.control_period)):
+        actions, _ = policy.predict(observations)
+        start = time.perf_counter()
+        observations, *_ = env.step(actions)
+        if step % 5 == 0:
+            drawn = time.perf_counter()
+            frame = env.render()
+            done = time.perf_counter()
+            draw_times.append(done - drawn)
+            step_render.append(done - start)
+            if step % 50 == 0:
+                frames.append(frame)
+    out = {"size": list(size), "followers": env.task.num_followers, "seconds_flown": seconds}
+    out["frames_per_s"] = 1.0 / float(np.median(draw_times))
+    out["env_step_render_per_s"] = 1.0 / float(np.median(step_render))
+    out["frame_mb"] = frames[0].nbytes / 1e6
+    with tempfile.TemporaryDirectory() as folder:
+        for suffix in ("gif", "mp4"):
+            rates = []
+            for _ in range(3):
+                start = time.perf_counter()
+                try:
+                    with VideoWriter(f"{folder}/bench.{suffix}", fps=25) as video:
+                        for k in range(60):
+                            video.write(frames[k % len(frames)])
+                except ImportError:
+                    break
+                rates.append(60 / (time.perf_counter() - start))
+            out[f"{suffix}_frames_per_s"] = sorted(rates)[1] if rates else None
+    env.close()
+    return out
+
+
 #: MPE2's simple_spread under the names its releases gave it, newest first (1.2 renamed v3 to v4).
 SIMPLE_SPREAD_VERSIONS = ("simple_spread_v4", "simple_spread_v3")
 
@@ -172,8 +224,21 @@ def bench_vmas(teams, min_time: float) -> dict | None:
     return rows
 
 
-def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
-    """Run every section; returns (and writes to ``out/bench.json``) the results."""
+SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "render", "peers")
+
+
+def run(quick: bool = False, out: Path | None = None, echo=print, progress=None) -> dict:
+    """Run every section; returns (and writes to ``out/bench.json``) the results.
+
+    ``progress``, if given, is called with a line before each section (``quadform bench``
+    prints them on stderr)."""
+    started = time.perf_counter()
+
+    def section(name: str) -> None:
+        if progress is not None:
+            k = SECTIONS.index(name) + 1
+            progress(f"bench [{k}/{len(SECTIONS)}] {name} (at {time.perf_counter() - started:.0f} s)")
+
     min_time = QUICK["min_time"] if quick else 0.3
     counts = QUICK["physics"] if quick else PHYSICS_COUNTS
     teams = QUICK["teams"] if quick else VEC_TEAMS
@@ -191,19 +256,27 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
             __import__("quadform_env").physics.QuadrotorParams(),
         )
         result["kernel_first_call_s"] = time.perf_counter() - start
+    section("physics")
     result["physics"] = bench_physics(counts, min_time)
     echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
     echo(f"{'quadrotors':>12} {'kernel':>12} {'numpy':>12}")
     for count, row in result["physics"].items():
         echo(f"{count:>12} {_fmt(row.get('kernel')):>12} {_fmt(row.get('numpy')):>12}")
+    section("pettingzoo")
     result["pettingzoo"] = bench_pettingzoo(min_time)
     pz = result["pettingzoo"]
     echo(
         f"\npettingzoo formation_v0, paper team: {pz['env_steps_per_s']:.4g} env-steps/s, "
         f"{pz['agent_steps_per_s']:.4g} agent-steps/s ({pz['us_per_step']:.1f} µs per step)"
     )
+    section("vecenv")
     result["vecenv"] = bench_vecenv(teams, min_time)
+    section("large_n")
     result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
+    section("render")
+    result["render"] = bench_render(min_time)
+    echo_render(result["render"], echo)
+    section("peers")
     mpe = bench_mpe2(min_time)
     vmas_rows = bench_vmas(teams, min_time)
     result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows}
@@ -244,6 +317,20 @@ def run(quick: bool = False, out: Path | None = None, echo=print) -> dict:
     return result
 
 
+def echo_render(row: dict, echo=print) -> None:
+    """Print the ``render`` section."""
+    width, height = row["size"]
+    encoders = ", ".join(
+        f"{name} {row[f'{name}_frames_per_s']:.4g}" if row[f"{name}_frames_per_s"] else f"{name} - (no video extra)"
+        for name in ("gif", "mp4")
+    )
+    echo(
+        f"\nrender, paper team ({row['followers']} followers and the leader), {width}x{height} rgb_array, headless: "
+        f"{row['frames_per_s']:.4g} frames/s; env.step + env.render(): {row['env_step_render_per_s']:.4g}/s; "
+        f"streaming to file, frames/s: {encoders}"
+    )
+
+
 def _fmt(value) -> str:
     return "-" if value is None else f"{value:.3g}"
 
@@ -255,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
     parser.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
     args = parser.parse_args(argv)
-    run(args.quick, Path(args.out))
+    run(args.quick, Path(args.out), progress=lambda line: print(line, file=sys.stderr, flush=True))
     return 0
 
 

@@ -54,12 +54,12 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     entries              size  content                                      unit          bounds
     ===================  ====  ===========================================  ============  =============================
     0-2                  3     own position p (absolute)                    m             ∞
-    3-5                  3     own velocity ṗ                               m/s           ∞
-    6-8                  3     own acceleration p̈ = g e₃ − (ζ/M) a          m/s²          x, y: ±κ_hi g sin θ_max;
+    3-5                  3     own velocity p'                              m/s           ∞
+    6-8                  3     own acceleration p'' = g e₃ − (ζ/M) a        m/s²          x, y: ±κ_hi g sin θ_max;
                                                                                           z: g − κ_hi g … g − κ_lo g c
     9-11                 3     own jerk p'''                                m/s³          ∞
     12                   1     own yaw ψ (not wrapped)                      rad           ∞
-    13                   1     own yaw rate ψ̇                               rad/s         ±ω_max
+    13                   1     own yaw rate ψ'                              rad/s         ±ω_max
     14-17                4     own last command                             m/s⁴, rad/s²  ±ℓ
     per link: +0         1     mask (1 = link present)                      —             0 … 1
     per link: +1         1     weight (H_a^i for the leader, a_ij else)     —             0 … max H_a, 0 … max a_ij
@@ -132,7 +132,6 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
         self._rng = np.random.default_rng()
         self._observations: np.ndarray | None = None
-        self._frames: list[np.ndarray] = []
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         self.observation_spaces = {agent: observation_space(self.task) for agent in self.possible_agents}
         self.action_spaces = {
@@ -166,7 +165,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             self._rng = np.random.default_rng(seed)
         self._observations = self.task.reset(self._rng)[0]
         self.agents = self.possible_agents[:]
-        self._reset_rendering()
+        self._render_after_reset()
         observations = dict(zip(self.agents, self._observations, strict=True))
         infos = self._infos(np.zeros((self.task.num_followers, 4)), "")
         return observations, infos
@@ -186,8 +185,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         infos = self._infos(result.commands[0], self.task.describe_termination())
         if terminated or truncated:
             self.agents = []
-        if self.render_mode == "human":
-            self.render()
+        self._render_after_step()
         return observations, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
