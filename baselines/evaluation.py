@@ -364,6 +364,11 @@ def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, d
     path = Path(spec)
     if not path.exists():
         raise ValueError(f"--policy must be one of {sorted(builtin)} or a path to a trained model, got {spec!r}")
+    if (path / "rllib_checkpoint.json").is_file() or (path / "checkpoint" / "rllib_checkpoint.json").is_file():
+        from training.rllib.policy import RLlibPolicy  # needs the [rllib] extra
+
+        policy = RLlibPolicy.load(path)
+        return policy, str(path), {"action_mode": action_mode} | policy_options(policy.env_options), False
     policy = SB3Policy.load(path)
     folder = path if path.is_dir() else path.parent
     options = {"action_mode": action_mode}

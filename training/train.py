@@ -134,8 +134,18 @@ def versions() -> dict:
     return {name: str(version) for name, version in found.items()}
 
 
+RLLIB_OPTIONS = ("num_env_runners", "envs_per_runner", "num_learners", "address", "resume", "sampler")
+
+
 def train(args: argparse.Namespace) -> Path:
     """Run one training; returns the run folder."""
+    if getattr(args, "backend", "sb3") == "rllib":
+        from .rllib.train import train_rllib
+
+        return train_rllib(args)
+    given = [f"--{name.replace('_', '-')}" for name in RLLIB_OPTIONS if getattr(args, name, None) is not None]
+    if given:
+        raise ValueError(f"{', '.join(given)} only apply with --backend rllib")
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
@@ -227,6 +237,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser = parser or argparse.ArgumentParser(
         prog="quadform train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    parser.add_argument("--backend", default="sb3", choices=["sb3", "rllib"], help="training library (default: sb3)")
     parser.add_argument("--algo", default="ppo", choices=ALGORITHMS)
     parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
     parser.add_argument("--timesteps", type=float, default=None, help="follower transitions (default: from YAML)")
@@ -243,6 +254,13 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the env uses the other core)")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--no-progress", action="store_true")
+    rllib = parser.add_argument_group("--backend rllib (Ray RLlib, one machine or a cluster; default: from YAML)")
+    rllib.add_argument("--num-env-runners", type=int, default=None, help="env runner actors (>= 1)")
+    rllib.add_argument("--envs-per-runner", type=int, default=None, help="teams each env runner steps at once")
+    rllib.add_argument("--num-learners", type=int, default=None, help="learner actors (0: learn in the driver)")
+    rllib.add_argument("--address", default=None, help="join a running Ray cluster: HEAD_IP:PORT or auto")
+    rllib.add_argument("--sampler", default=None, choices=["batched", "pettingzoo"], help="env runner kind")
+    rllib.add_argument("--resume", default=None, metavar="PATH", help="continue from an RLlib checkpoint or run")
     return parser
 
 

@@ -1,0 +1,60 @@
+# RLlib PPO hyperparameters keyed by env id (quadform train --backend rllib).
+# One RLModule ("shared") is trained on every follower's transitions. Counts are agent steps
+# (follower transitions), like the SB3 files: train_batch_size is one iteration over all
+# env runners, split across learners. model is the RLModule's model_config
+# (training.rllib.module.FormationPPOModule: RLlib's default PPO module plus
+# zero_init_actions and log_std_init). The values follow ppo.yml where the two libraries
+# have the same knob.
+quadform/Formation-v0:
+  n_timesteps: 3.0e7
+  sampler: batched          # batched: FormationEnvRunner; pettingzoo: RLlib's stock runner
+  num_env_runners: 1
+  envs_per_runner: 32       # teams per env runner, stepped in one call
+  num_learners: 0           # 0: the learner runs in the driver process
+  normalize: true
+  train_batch_size: 12288
+  minibatch_size: 1536
+  num_epochs: 5
+  lr: 3.0e-4
+  gamma: 0.99
+  lambda: 0.95
+  clip_param: 0.2
+  vf_clip_param: .inf       # returns reach -100s early on; RLlib's default of 10 would mute the critic
+  vf_loss_coeff: 0.5
+  entropy_coeff: 0.0
+  grad_clip: 0.5
+  use_kl_loss: false
+  model:
+    fcnet_hiddens: [128, 128]
+    fcnet_activation: tanh
+    vf_share_layers: false
+    free_log_std: true
+    log_std_init: -1.0
+
+quadform/FormationResidual-v0:
+  # Starts exactly at the consensus law (zero-initialised action mean).
+  n_timesteps: 3.0e7
+  sampler: batched
+  num_env_runners: 1
+  envs_per_runner: 32
+  num_learners: 0
+  normalize: true
+  train_batch_size: 98304
+  minibatch_size: 12288
+  num_epochs: 4
+  lr: 1.0e-5
+  gamma: 0.999
+  lambda: 0.99
+  clip_param: 0.05
+  vf_clip_param: .inf
+  vf_loss_coeff: 0.5
+  entropy_coeff: 0.0
+  grad_clip: 0.5
+  use_kl_loss: false
+  model:
+    fcnet_hiddens: [64, 64]
+    fcnet_activation: tanh
+    vf_share_layers: false
+    free_log_std: true
+    zero_init_actions: true
+    log_std_init: -3.0
