@@ -16,7 +16,8 @@ stock learner connectors and PPO consume unchanged) but samples differently:
 - observations are normalised by the pipeline's
   :class:`~training.rllib.normalizer.SharedObservationNormalizer` on the whole array;
 - trajectories are kept in (T, B, N, ·) arrays and cut into one ``MultiAgentEpisode`` per
-  team and episode segment only once per ``sample()`` call.
+  team and episode segment only once per ``sample()`` call (``episode.custom_data["team"]``
+  is the team's index; chunks are returned team by team, in time order).
 
 The per-step callbacks of RLlib's ``RLlibCallback`` (``on_episode_start/step/end``) are not
 called (they are per-episode Python by design); ``on_sample_end`` is. Other env-to-module
@@ -320,6 +321,7 @@ class FormationEnvRunner(MultiAgentEnvRunner):
             episode.agent_episodes[agent] = sa_episode
             episode.agent_t_started[agent] = t0
             episode.env_t_to_agent_t[agent] = InfiniteLookbackBuffer(list(range(t0, t0 + length + 1)), lookback=0)
+        episode.custom_data["team"] = int(team)
         episode.env_t = t0 + length
         episode.is_terminated = is_terminated
         episode.is_truncated = is_truncated

@@ -98,12 +98,19 @@ def init_ray(address: str | None, num_cpus: int | None = None, object_store_memo
     if ray.is_initialized():
         return
     if address is not None:
+        extra = {}
+        host = address.removeprefix("ray://").rpartition(":")[0]
+        if host.startswith("127.") and host != "127.0.0.1" and not address.startswith("ray://"):
+            # a head on another loopback address (Ray rewrites only 127.0.0.1 and localhost to
+            # this machine's network address): the driver joins as a node of that address
+            extra["_node_ip_address"] = host
         try:
-            ray.init(address=address, log_to_driver=False)
+            ray.init(address=address, log_to_driver=False, **extra)
         except ConnectionError as error:
             raise ValueError(f"--address {address}: cannot join a Ray cluster ({error})") from None
         return
     ray.init(
+        _node_ip_address="127.0.0.1",  # a one-machine instance listens on loopback only
         num_cpus=num_cpus,
         object_store_memory=object_store_memory,
         include_dashboard=False,
