@@ -91,7 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     from training.train import build_parser as train_parser
 
-    train = commands.add_parser("train", help="train PPO or SAC with one policy shared by all followers")
+    train = commands.add_parser(
+        "train", help="train PPO or SAC with one policy shared by all followers (SB3; Ray RLlib: --backend rllib)"
+    )
     train_parser(train)
     train.set_defaults(func=_train)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import socket
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,6 +50,38 @@ def free_port() -> int:
 
 
 # ----------------------------------------------------------------------------- no cluster
+def test_rllib_hyperparameters_cover_every_training_id():
+    from training.rllib.config import check_hyperparams
+    from training.train import load_hyperparams
+
+    for env_id in ("quadform/Formation-v0", "quadform/FormationResidual-v0"):
+        hyperparams = load_hyperparams("rllib_ppo", env_id)
+        check_hyperparams(hyperparams)
+        assert hyperparams["train_batch_size"] % hyperparams["minibatch_size"] == 0
+    residual = load_hyperparams("rllib_ppo", "quadform/FormationResidual-v0")["model"]
+    assert residual["zero_init_actions"] is True
+
+
+def test_zero_initialised_residual_policy_is_exactly_the_baseline():
+    """zero_init_actions: the first deterministic action is 0, so residual actions start at the law."""
+    import gymnasium as gym
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+    from training.rllib.module import FormationPPOModule
+
+    spec = RLModuleSpec(
+        module_class=FormationPPOModule,
+        observation_space=gym.spaces.Box(-10.0, 10.0, (78,), np.float32),
+        action_space=gym.spaces.Box(-1.0, 1.0, (4,), np.float32),
+        model_config={"fcnet_hiddens": [16], "zero_init_actions": True, "log_std_init": -3.0},
+    )
+    policy = RLlibPolicy(spec.build())
+    obs = np.random.default_rng(0).normal(size=(5, 78))
+    np.testing.assert_array_equal(policy.predict(obs)[0], np.zeros((5, 4), np.float32))
+    stochastic = policy.predict(obs, deterministic=False)[0]
+    assert 0 < np.abs(stochastic).max() < 0.3  # std e^-3 ≈ 0.05
+
+
 def test_normalizer_merges_runner_statistics_into_the_pooled_ones():
     rng = np.random.default_rng(0)
     central, runner_a, runner_b = (SharedObservationNormalizer() for _ in range(3))
@@ -179,8 +212,9 @@ def _rows(run_dir):
     return list(csv.DictReader((run_dir / "progress.csv").open()))
 
 
-def test_cluster_training_checkpoint_restore_resume(cluster, tmp_path):
-    run = tmp_path / "run"
+def test_cluster_training_checkpoint_restore_resume(cluster, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # run folders given relative, as users do
+    run = Path("run")
     _train(run, cluster.address, 480)
     config = yaml.safe_load((run / "config.yaml").read_text())
     assert len(cluster.list_all_nodes()) == 2
@@ -210,7 +244,7 @@ def test_cluster_training_checkpoint_restore_resume(cluster, tmp_path):
         algo = build_config(
             {"max_cycles": 50}, tiny_hyperparams(240), num_env_runners=2, envs_per_runner=2, num_learners=0, seed=5
         ).build_algo()
-        algo.restore_from_path(str(run / "checkpoint"))
+        algo.restore_from_path(str((run / "checkpoint").resolve()))
         restored = RLlibPolicy.from_algorithm(algo)
         obs = np.random.default_rng(1).normal(size=(7, policy.normalizer.statistics()[0].size))
         np.testing.assert_array_equal(restored.predict(obs)[0], policy.predict(obs)[0])
@@ -221,7 +255,7 @@ def test_cluster_training_checkpoint_restore_resume(cluster, tmp_path):
         ray.shutdown()
 
     # resume from the run: iterations and timesteps continue
-    resumed = tmp_path / "resumed"
+    resumed = Path("resumed")
     _train(resumed, cluster.address, 720, "--resume", str(run))
     rows = _rows(resumed)
     assert [int(r["time/iterations"]) for r in rows] == [3]

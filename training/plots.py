@@ -44,7 +44,8 @@ def learning_curve(run_dir: str | Path, path: str | Path | None = None) -> Path:
 
         resolved = yaml.safe_load(config.read_text())
         top.set_title(
-            f"{resolved.get('algo', '').upper()} on {resolved.get('env_id', '')} (seed {resolved.get('seed')})",
+            f"{resolved.get('algo', '').upper()}{' (RLlib)' if resolved.get('backend') == 'rllib' else ''} on "
+            f"{resolved.get('env_id', '')} (seed {resolved.get('seed')})",
             fontsize=10,
         )
     fig.tight_layout()

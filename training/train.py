@@ -140,6 +140,8 @@ RLLIB_OPTIONS = ("num_env_runners", "envs_per_runner", "num_learners", "address"
 def train(args: argparse.Namespace) -> Path:
     """Run one training; returns the run folder."""
     if getattr(args, "backend", "sb3") == "rllib":
+        if importlib.util.find_spec("ray") is None:
+            raise ValueError("--backend rllib needs Ray RLlib: pip install -e '.[rllib]' (in its own environment)")
         from .rllib.train import train_rllib
 
         return train_rllib(args)

@@ -63,9 +63,14 @@ def make_runner(sampler: str, envs: int, normalize: bool):
     return runner
 
 
+#: Team steps per ``sample()`` call on every route (the default training config takes 64: a
+#: batch of 12 288 agent steps from 32 teams of six).
+STEPS_PER_CALL = 64
+
+
 def _chunk(envs: int) -> int:
-    """Agent steps per ``sample()`` call: about 2 000, a whole number of steps of all teams."""
-    return 6 * envs * max(1, 2048 // (6 * envs))
+    """Agent steps per ``sample()`` call: :data:`STEPS_PER_CALL` steps of all teams."""
+    return 6 * envs * STEPS_PER_CALL
 
 
 def sample_round(runner, envs: int, seconds: float) -> tuple[int, float, float]:

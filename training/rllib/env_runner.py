@@ -125,6 +125,8 @@ class FormationEnvRunner(MultiAgentEnvRunner):
                 f"{type(self).__name__} samples one RLModule shared by every follower: the policy-mapping "
                 f"function must map every agent to {SHARED_MODULE!r}, got {sorted(map(str, module_ids))}"
             )
+        # Inference only, here: eval mode once (RLlib's forward_* would toggle it every step).
+        self.module[SHARED_MODULE].eval()
         self._obs_space = self.env.single_observation_spaces[self._agents[0]]
         if self._normalizer is not None:
             self._obs_space = self._normalizer.observation_space[self._agents[0]]

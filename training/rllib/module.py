@@ -43,9 +43,9 @@ class FormationPPOModule(DefaultPPOTorchRLModule):
                     last.weight[dim:].zero_()
                     last.bias[dim:].fill_(float(log_std))
 
-    # RLlib's TorchRLModule switches to eval mode on every call (a recursive walk over the
-    # submodules, ~0.5 ms); the env runner calls these once per step, so skip it when the
-    # module is already in eval mode.
+    # RLlib's TorchRLModule switches to eval mode and back on every call (recursive walks over
+    # the submodules, ~2 ms); the batched env runner puts its module in eval mode once and
+    # calls these once per step, so they skip the switch when the module is in eval mode.
     def forward_exploration(self, batch, **kwargs):
         if self.training:
             return super().forward_exploration(batch, **kwargs)

@@ -62,6 +62,10 @@ class RLlibPolicy:
     def load(cls, path: str | Path) -> RLlibPolicy:
         """From an RLlib checkpoint folder written by ``quadform train --backend rllib`` (or
         the run folder around it)."""
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise ValueError(f"{path} is an RLlib checkpoint: loading it needs Ray RLlib, pip install -e '.[rllib]'")
         from ray.rllib.connectors.connector_pipeline_v2 import ConnectorPipelineV2
         from ray.rllib.core.rl_module.rl_module import RLModule
 
@@ -74,11 +78,11 @@ class RLlibPolicy:
         module_dir = checkpoint / "learner_group" / "learner" / "rl_module" / SHARED_MODULE
         if not module_dir.is_dir():
             raise FileNotFoundError(f"the checkpoint {checkpoint} has no RLModule {SHARED_MODULE!r} at {module_dir}")
-        module = RLModule.from_checkpoint(module_dir)
+        module = RLModule.from_checkpoint(module_dir.resolve())  # RLlib needs absolute paths
         normalizer = None
         connector_dir = _component_dir(checkpoint, "env_runner/env_to_module_connector", "env_to_module_connector")
         if connector_dir is not None:
-            normalizer = find_normalizer(ConnectorPipelineV2.from_checkpoint(connector_dir))
+            normalizer = find_normalizer(ConnectorPipelineV2.from_checkpoint(connector_dir.resolve()))
         options = {}
         if (checkpoint / POLICY_FILE).is_file():
             options = json.loads((checkpoint / POLICY_FILE).read_text()).get("env_kwargs", {})

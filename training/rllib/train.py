@@ -40,6 +40,8 @@ CSV_COLUMNS = (
     "time/env_steps",
     "time/time_elapsed",
     "time/fps",
+    "time/sample_s",
+    "time/learn_s",
     "rollout/ep_rew_mean",
     "rollout/ep_len_mean",
     "train/policy_loss",
@@ -148,7 +150,7 @@ def save_checkpoint(algo, path: Path, env_id: str, options: dict) -> Path:
     if path.exists():
         shutil.rmtree(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    algo.save_to_path(str(path))
+    algo.save_to_path(str(path.resolve()))  # RLlib's file system layer needs absolute paths
     write_policy_file(path, env_id, options)
     return path
 
@@ -213,7 +215,7 @@ def train_rllib(args) -> Path:
         )
         algo = config.build_algo()
         if resume is not None:
-            algo.restore_from_path(str(resume))
+            algo.restore_from_path(str(resume.resolve()))
         num_followers = build_task(**options).num_followers
         nodes = set(
             algo.env_runner_group.foreach_env_runner(
@@ -330,6 +332,8 @@ class _TrainingLoop:
                 "time/env_steps": self.timesteps // self.num_followers,
                 "time/time_elapsed": round(time.monotonic() - self._start, 2),
                 "time/fps": round((self.timesteps - before) / max(time.monotonic() - tick, 1e-9), 1),
+                "time/sample_s": _timer(result, "env_runner_sampling_timer"),
+                "time/learn_s": _timer(result, "learner_update_timer"),
                 "rollout/ep_rew_mean": _per_follower(runners.get("episode_return_mean"), self.num_followers),
                 "rollout/ep_len_mean": _finite(runners.get("episode_len_mean")),
                 **_learner_stats(result, module_id),
@@ -389,6 +393,12 @@ def _per_follower(episode_return, num_followers: int):
     if episode_return is None or not math.isfinite(float(episode_return)):
         return None
     return float(episode_return) / num_followers
+
+
+def _timer(result: dict, name: str):
+    """Seconds of one of RLlib's iteration timers (its mean over recent iterations)."""
+    value = result.get("timers", {}).get(name)
+    return None if value is None else round(float(value), 4)
 
 
 def _finite(value):
