@@ -101,8 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
         "eval",
         help="score a policy against the consensus law",
         description="Score a policy against the reference consensus law on a fixed suite of scenarios and seeds. "
-        "PATH is a trained run folder or model.zip; SB3 model files are pickles: load them only from sources you "
-        "trust.",
+        "PATH is a trained run folder, a model.zip or an RLlib checkpoint folder; SB3 model files and RLlib "
+        "checkpoints are pickles: load them only from sources you trust.",
     )
     evaluate.add_argument("--policy", required=True, help="feedforward, joint, printed, zero, random or PATH")
     evaluate.add_argument("--suite", default="standard", choices=["standard", "quick"])

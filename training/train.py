@@ -13,6 +13,9 @@ events (if tensorboard is installed), ``evaluations.json`` (the score against th
 consensus law during training) and ``learning_curve.png``.
 
 SB3 model files are pickles: load them only from sources you trust.
+
+``--backend rllib`` trains on Ray RLlib instead, on one machine or a cluster (see
+:mod:`training.rllib.train`; needs the ``[rllib]`` extra).
 """
 
 from __future__ import annotations

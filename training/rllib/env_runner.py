@@ -31,7 +31,6 @@ same seed.
 from __future__ import annotations
 
 import math
-import time
 import uuid
 
 import gymnasium as gym
@@ -207,7 +206,6 @@ class FormationEnvRunner(MultiAgentEnvRunner):
         finals: dict[tuple[int, int], np.ndarray] = {}  # (t, team) -> last obs of an ended episode
         obs[0] = self._obs
         t, episodes_done = 0, 0
-        start = time.perf_counter()
         while (t < horizon) if horizon is not None else (episodes_done < num_episodes):
             if t == capacity:  # episode mode: grow the buffers
                 capacity *= 2
@@ -235,8 +233,7 @@ class FormationEnvRunner(MultiAgentEnvRunner):
             t += 1
         self._obs = obs[t]
         episodes = self._cut_episodes(t, obs, actions, logps, dist_inputs, rewards, terminated, truncated, finals)
-        elapsed = time.perf_counter() - start
-        self._log_sampled(t, terminated[:t] | truncated[:t], elapsed)
+        self._log_sampled(t, terminated[:t] | truncated[:t])
         if num_episodes is not None:
             self._needs_initial_reset = True
             episodes = [e for e in episodes if e.is_done]
@@ -330,7 +327,7 @@ class FormationEnvRunner(MultiAgentEnvRunner):
         episode.validate()
         return episode
 
-    def _log_sampled(self, steps: int, done: np.ndarray, elapsed: float) -> None:
+    def _log_sampled(self, steps: int, done: np.ndarray) -> None:
         env_steps = steps * self._b
         agent_steps = env_steps * self._n
         if env_steps == 0:
