@@ -251,6 +251,8 @@ def train_rllib(args) -> Path:
         start = time.monotonic()
         stopped_by_budget = loop.run(report, SHARED_MODULE)
         elapsed = time.monotonic() - start
+        if loop.timesteps > loop.last_eval:  # stopped by the budget between two scores
+            loop.evaluate(loop.timesteps, report)
         save_checkpoint(algo, run_dir / "checkpoint", args.env, options)
         resolved["finished"] = {
             "wall_seconds": round(elapsed, 1),
@@ -285,7 +287,7 @@ class _TrainingLoop:
         self.iterations = 0
         self.best = -float("inf")
         self.history: list[dict] = []
-        self._last_eval = self.timesteps
+        self.last_eval = self.timesteps
         self._last_checkpoint = self.timesteps
         self._start = time.monotonic()
         self._csv_handle = (run_dir / "progress.csv").open("w", newline="")
@@ -338,7 +340,7 @@ class _TrainingLoop:
                 "rollout/ep_len_mean": _finite(runners.get("episode_len_mean")),
                 **_learner_stats(result, module_id),
             }
-            if self.timesteps - self._last_eval >= self.args.eval_freq or self.timesteps >= self.total:
+            if self.timesteps - self.last_eval >= self.args.eval_freq or self.timesteps >= self.total:
                 row["eval/score"] = self.evaluate(self.timesteps, report)
             if self.timesteps - self._last_checkpoint >= self.args.checkpoint_freq:
                 self._last_checkpoint = self.timesteps
@@ -352,7 +354,7 @@ class _TrainingLoop:
 
     def evaluate(self, timesteps: int, report) -> float | None:
         """Score the current policy against the consensus law; keep the best checkpoint."""
-        self._last_eval = timesteps
+        self.last_eval = timesteps
         policy = RLlibPolicy.from_algorithm(self.algo, self.options)
         result = report(policy, "current", self.args.eval_suite, self.options)
         entry = {
