@@ -19,6 +19,22 @@ from .suites import policy_options
 #: Built-in policies by name.
 BUILTIN_POLICIES = ("feedforward", "joint", "printed", "zero", "random")
 
+#: Other saved-policy formats: name → (detects(path) -> bool, load(path, action_mode) ->
+#: (policy, env_options, team_policy)). Training back ends register theirs (layers above this
+#: one), e.g. RLlib checkpoints via :func:`training.rllib.policy.register`.
+POLICY_FORMATS: dict = {}
+
+
+def register_policy_format(name: str, detects, load) -> None:
+    """Let :func:`resolve_policy` load a saved-policy format it does not know itself."""
+    POLICY_FORMATS[name] = (detects, load)
+
+
+def is_rllib_checkpoint(path) -> bool:
+    """Whether ``path`` is an RLlib checkpoint or a run folder holding one."""
+    path = Path(path)
+    return (path / "rllib_checkpoint.json").is_file() or (path / "checkpoint" / "rllib_checkpoint.json").is_file()
+
 
 class SB3Policy:
     """An SB3 model, with the ``VecNormalize`` whose statistics it was trained with (or None).
@@ -103,6 +119,15 @@ def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, d
     path = Path(spec)
     if not path.exists():
         raise ValueError(f"unknown policy {spec!r}: not one of {sorted(builtin)} and no such file or folder")
+    for detects, load in POLICY_FORMATS.values():
+        if detects(path):
+            policy, options, team = load(path, action_mode)
+            return policy, str(path), options, team
+    if is_rllib_checkpoint(path):
+        raise ValueError(
+            f"{path} is an RLlib checkpoint: register its loader first (training.rllib.policy.register(); "
+            "needs the [rllib] extra)"
+        )
     folder = path if path.is_dir() else path.parent
     options = {"action_mode": action_mode}
     config = folder / "config.yaml"

@@ -77,11 +77,23 @@ def _train(args) -> int:
     return 0
 
 
+def _register_policy_formats(spec: str) -> None:
+    """RLlib checkpoints are loaded by the training layer: register it only when one is asked
+    for, so that no other command imports ``training``."""
+    from baselines.loading import is_rllib_checkpoint
+
+    if is_rllib_checkpoint(spec):
+        from training.rllib.policy import register
+
+        register()
+
+
 def _eval(args) -> int:
     from pathlib import Path
 
     from baselines.evaluation import format_report, report, resolve_policy, write_report
 
+    _register_policy_formats(args.policy)
     policy, name, env_options, team = resolve_policy(args.policy, args.action_mode)
     result = report(policy, name, args.suite, env_options, team, progress=not args.no_progress)
     print(format_report(result))
@@ -114,6 +126,7 @@ def _video(args) -> int:
         "circle": {"leader_reference": Circle(radius=5.0, period=60.0)},
         "paper": {"scenario": "paper"},
     }
+    _register_policy_formats(args.policy)
     policy, name, env_options, team = resolve_policy(args.policy, args.action_mode)
     env = FormationParallelEnv(**(policy_options(env_options) | scenario[args.scenario]))
     env.configure_rendering(size=(width, height))
@@ -171,6 +184,9 @@ def _stderr_line(text: str) -> None:
 
 def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``quadform train`` (shared with ``python -m training.train``)."""
+    parser.add_argument(
+        "--backend", default="sb3", choices=["sb3", "rllib"], help="training library: SB3 or Ray RLlib (default: sb3)"
+    )
     parser.add_argument("--algo", default="ppo", choices=TRAIN_ALGORITHMS, help="algorithm (default: %(default)s)")
     parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
     parser.add_argument("--timesteps", type=float, default=None, help="follower transitions (default: from YAML)")
@@ -194,6 +210,13 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the env uses the other core)")
     parser.add_argument("--device", default="cpu", help="torch device of the policy, e.g. cpu or cuda (default: cpu)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rllib = parser.add_argument_group("--backend rllib (Ray RLlib, one machine or a cluster; default: from YAML)")
+    rllib.add_argument("--num-env-runners", type=int, default=None, help="env runner actors (>= 1)")
+    rllib.add_argument("--envs-per-runner", type=int, default=None, help="teams each env runner steps at once")
+    rllib.add_argument("--num-learners", type=int, default=None, help="learner actors (0: learn in the driver)")
+    rllib.add_argument("--address", default=None, help="join a running Ray cluster: HEAD_IP:PORT or auto")
+    rllib.add_argument("--sampler", default=None, choices=["batched", "pettingzoo"], help="env runner kind")
+    rllib.add_argument("--resume", default=None, metavar="PATH", help="continue from an RLlib checkpoint or run")
     return parser
 
 
@@ -228,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser(
         "train",
-        help="train PPO or SAC with one policy shared by all followers",
+        help="train PPO or SAC with one policy shared by all followers (SB3; Ray RLlib: --backend rllib)",
         description="Train PPO or SAC on a formation env id with one policy shared by all followers; "
         "hyperparameters from the packaged YAML files keyed by env id.",
     )
@@ -239,8 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
         "eval",
         help="score a policy against the consensus law",
         description="Score a policy against the reference consensus law on a fixed suite of scenarios and seeds. "
-        "PATH is a trained run folder or model.zip; SB3 model files are pickles: load them only from sources you "
-        "trust.",
+        "PATH is a trained run folder, a model.zip or an RLlib checkpoint folder; SB3 model files and RLlib "
+        "checkpoints are pickles: load them only from sources you trust.",
     )
     evaluate.add_argument("--policy", required=True, help=BUILTIN_POLICIES)
     evaluate.add_argument(

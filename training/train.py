@@ -13,6 +13,9 @@ events (if tensorboard is installed), ``evaluations.json`` (the score against th
 consensus law during training) and ``learning_curve.png``.
 
 SB3 model files are pickles: load them only from sources you trust.
+
+``--backend rllib`` trains on Ray RLlib instead, on one machine or a cluster (see
+:mod:`training.rllib.train`; needs the ``[rllib]`` extra).
 """
 
 from __future__ import annotations
@@ -136,8 +139,20 @@ def versions() -> dict:
     return {name: str(version) for name, version in found.items()}
 
 
+RLLIB_OPTIONS = ("num_env_runners", "envs_per_runner", "num_learners", "address", "resume", "sampler")
+
+
 def train(args: argparse.Namespace) -> Path:
     """Run one training; returns the run folder."""
+    if getattr(args, "backend", "sb3") == "rllib":
+        if importlib.util.find_spec("ray") is None:
+            raise ValueError("--backend rllib needs Ray RLlib: pip install -e '.[rllib]' (in its own environment)")
+        from .rllib.train import train_rllib
+
+        return train_rllib(args)
+    given = [f"--{name.replace('_', '-')}" for name in RLLIB_OPTIONS if getattr(args, name, None) is not None]
+    if given:
+        raise ValueError(f"{', '.join(given)} only apply with --backend rllib")
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
