@@ -55,6 +55,7 @@ class ConsensusPolicy:
         self.residual_scale = float(residual_scale)
         self.baseline_variant = check_variant(baseline_variant, "baseline_variant")
         self.topology = topology
+        self._degree = None if topology is None else topology.max_degree
         self._solver = None
         if "joint" in (self.variant, self.yaw_variant):
             if topology is None:
@@ -84,7 +85,7 @@ class ConsensusPolicy:
     def commands(self, obs: np.ndarray) -> np.ndarray:
         """Virtual inputs (..., 4) [m/s⁴, rad/s²] of the law for observations (..., D)."""
         obs = np.asarray(obs, dtype=np.float64)
-        layout = _layout_for(obs.shape[-1])
+        layout = _layout_for(obs.shape[-1], self._degree)
         if self._solver is None:
             return consensus_command(layout.unpack(obs)[0], self.gains, self.variant, self.yaw_variant)
         n = self._solver.num_followers
@@ -107,7 +108,9 @@ class ConsensusPolicy:
             return np.zeros(obs.shape[:-1] + (4,)), state  # the env's own baseline: nothing to add
         r = self.commands(obs)
         if self.action_mode == "residual":
-            base = consensus_command(_layout_for(obs.shape[-1]).unpack(obs)[0], self.gains, self.baseline_variant)
+            base = consensus_command(
+                _layout_for(obs.shape[-1], self._degree).unpack(obs)[0], self.gains, self.baseline_variant
+            )
             return np.clip((r - base) / (self.residual_scale * self.command_limits), -1.0, 1.0), state
         return np.clip(r / self.command_limits, -1.0, 1.0), state
 
@@ -115,11 +118,22 @@ class ConsensusPolicy:
         return f"ConsensusPolicy(variant={self.variant!r}, yaw_variant={self.yaw_variant!r})"
 
 
-def _layout_for(size: int) -> ObservationLayout:
-    degree, rest = divmod(size - OWN_SIZE - LINK_SIZE, LINK_SIZE)
-    if rest or degree < 0:
-        raise ValueError(f"{size} is not a formation observation size (18 + 20 (M + 1))")
-    return ObservationLayout(degree)
+def _layout_for(size: int, degree: int | None = None) -> ObservationLayout:
+    """The observation layout of observations of ``size`` entries: 18 + 20 (M + 1), or
+    18 + 21 (M + 1) with link ages (robust world); ``degree`` M resolves the rare sizes that
+    fit both."""
+    candidates = []
+    for link_age in (False, True):
+        width = LINK_SIZE + (1 if link_age else 0)
+        slots, rest = divmod(size - OWN_SIZE, width)
+        if not rest and slots >= 1 and (degree is None or slots == degree + 1):
+            candidates.append(ObservationLayout(slots - 1, link_age=link_age))
+    if len(candidates) != 1:
+        what = "is not" if not candidates else "is ambiguous as"
+        raise ValueError(
+            f"{size} {what} a formation observation size (18 + 20 (M + 1), or 18 + 21 (M + 1) with link ages)"
+        )
+    return candidates[0]
 
 
 def _task_of(env):

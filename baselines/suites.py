@@ -10,6 +10,10 @@ circle     the same with the leader flying a 5 m circle in 60 s         2000 …
 paper      the paper's section V (fixed start, 100 s at 0.01 s)         0
 =========  ==========================================================  ==================
 
+``robust``: the training task in the nominal world and under each preset of
+:mod:`quadform_env.disturbances` (``wind``, ``mismatch``, ``rotors``, ``noise``, ``links``,
+``combined``), on seeds 3000 … 3009 each (the same initial states in every world).
+
 Evaluation seeds are never training seeds (training uses 0 … 999). ``quick`` is a short
 version of ``standard`` for tests and smoke runs.
 """
@@ -19,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from quadform_env.control.leader import Circle
+from quadform_env.disturbances import PRESETS
 
 #: Environment options of a trained policy that the evaluation keeps (what the policy was
 #: built for); the scenario, leader, start, horizon, limits and rewards are the suite's.
@@ -45,6 +50,9 @@ class EvalScenario:
     seeds: tuple[int, ...]
 
 
+#: Seeds of every scenario of the ``robust`` suite.
+ROBUST_SEEDS = tuple(range(3000, 3010))
+
 SUITES: dict[str, tuple[EvalScenario, ...]] = {
     "standard": (
         EvalScenario("train", {}, tuple(range(1000, 1020))),
@@ -55,6 +63,8 @@ SUITES: dict[str, tuple[EvalScenario, ...]] = {
         EvalScenario("train", {}, tuple(range(1000, 1006))),
         EvalScenario("circle", {"leader_reference": Circle(radius=5.0, period=60.0)}, (2000, 2001)),
     ),
+    "robust": (EvalScenario("nominal", {}, ROBUST_SEEDS),)
+    + tuple(EvalScenario(name, {"disturbances": name}, ROBUST_SEEDS) for name in PRESETS),
 }
 
 

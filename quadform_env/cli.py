@@ -16,6 +16,9 @@ import sys
 VARIANTS = ("feedforward", "joint", "printed")
 TOPOLOGIES = ("paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric")
 TRAIN_ALGORITHMS = ("ppo", "sac")
+#: ``quadform robustness --families`` and ``demo --disturbances`` (quadform_env.disturbances.PRESETS).
+DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
+DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
 BUILTIN_POLICIES = "feedforward, joint, printed, zero, random or PATH (a trained run folder or model.zip)"
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
 VIDEO_SCENARIOS = ("train", "circle", "paper")
@@ -43,6 +46,7 @@ def _demo(args) -> int:
         horizon=args.horizon,
         figures=not args.no_figures,
         progress=not args.no_progress,
+        disturbances=args.disturbances,
     )
     return 0
 
@@ -53,9 +57,13 @@ def _certificate(args) -> int:
 
     topology = Topology.named(args.topology, args.followers, seed=args.seed)
     lam = None
-    print(f"{topology!r}, dt = {args.dt} s")
+    delay = args.delay_steps
+    print(f"{topology!r}, dt = {args.dt} s" + (f", link data {delay} steps old" if delay else ""))
     for variant in VARIANTS:
-        certificate = stability_certificate(topology, variant=variant, dt=args.dt)
+        if delay and variant == "joint":
+            print(f"  {variant:<12} centralised: no link delay")
+            continue
+        certificate = stability_certificate(topology, variant=variant, dt=args.dt, delay_steps=delay)
         lam = certificate.spectrum.real
         print(f"  {variant:<12} {certificate.verdict}")
     print(f"  eigenvalues of K^-1 (L + H): min {lam.min():.4f}, max {lam.max():.4f}")
@@ -163,6 +171,38 @@ def _size(text: str) -> tuple[int, int]:
     return width, height
 
 
+def _robustness(args) -> int:
+    from pathlib import Path
+
+    from baselines.robustness import SEVERITIES, VARIANTS, sweep, write_robustness
+    from quadform_env.disturbances import PRESETS
+
+    families = tuple(args.families or PRESETS)
+    severities = tuple(args.severities or SEVERITIES)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file; robustness writes a folder")
+    bar = None
+    if not args.no_progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(families) * len(severities) * len(VARIANTS), desc="robustness", unit="run")
+    try:
+        result = sweep(families, severities, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    data, figure = write_robustness(result, out)
+    for family, laws in result.items():
+        cells = ", ".join(
+            f"{s:g}: {r:.3f} m"
+            for s, r in zip(laws["feedforward"]["severity"], laws["feedforward"]["rmse_m"], strict=True)
+        )
+        print(f"{family:<9} feedforward RMSE  {cells}")
+    print(f"wrote {data} and {figure}")
+    return 0
+
+
 def _bench(args) -> int:
     from pathlib import Path
 
@@ -238,6 +278,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--horizon", type=float, default=None, help="episode length [s] (default 100)")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
+    demo.add_argument(
+        "--disturbances", default=None, choices=DISTURBANCE_PRESETS, help="fly in a robust-world preset (default: none)"
+    )
     demo.set_defaults(func=_demo)
 
     cert = commands.add_parser("certificate", help="closed-loop error modes of the laws on a topology")
@@ -247,6 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cert.add_argument("--seed", type=int, default=0, help="seed of random topologies")
     cert.add_argument("--dt", type=float, default=0.01, help="control period [s]")
+    cert.add_argument(
+        "--delay-steps", type=int, default=0, help="age of every link's data [control steps] (default: 0)"
+    )
     cert.set_defaults(func=_certificate)
 
     train = commands.add_parser(
@@ -269,8 +315,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--suite",
         default="standard",
-        choices=["standard", "quick"],
-        help="standard: 20 training seeds, 10 circling-leader seeds, the paper; quick: 6 + 2, no paper",
+        choices=["standard", "quick", "robust"],
+        help="standard: 20 training seeds, 10 circling-leader seeds, the paper; quick: 6 + 2, no paper; robust: the "
+        "training task nominal and under each disturbance preset, 10 seeds each",
     )
     evaluate.add_argument(
         "--action-mode",
@@ -281,6 +328,23 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_eval)
+
+    robustness = commands.add_parser(
+        "robustness",
+        help="sweep each disturbance family's severity for the three laws: JSON and a figure",
+        description="Fly the three consensus laws on the training task under each disturbance family at several "
+        "severities (1 = the calibrated preset) and record the formation RMSE and the fraction of episodes that end "
+        "early; writes robustness.json and robustness.png to --out.",
+    )
+    robustness.add_argument("--out", default="quadform_out/robustness", help="output folder (default: %(default)s)")
+    robustness.add_argument(
+        "--families", nargs="+", default=None, choices=DISTURBANCE_FAMILIES, help="families to sweep (default: all)"
+    )
+    robustness.add_argument(
+        "--severities", nargs="+", type=float, default=None, help="severities (default: 0 0.5 1 2 4)"
+    )
+    robustness.add_argument("--no-progress", action="store_true", help="no progress bar")
+    robustness.set_defaults(func=_robustness)
 
     video = commands.add_parser(
         "video",

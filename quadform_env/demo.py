@@ -36,6 +36,7 @@ def run_demo(
     figures: bool = True,
     progress: bool = True,
     echo=print,
+    disturbances: str | None = None,
 ) -> dict:
     """Fly the paper scenario with each law, print a table, write ``metrics.json`` and figures.
 
@@ -47,6 +48,8 @@ def run_demo(
         figures: write Figs. 4–8 per law and ``errors.png``.
         progress: show a progress bar.
         echo: where the table goes (``print`` by default).
+        disturbances: a preset of :mod:`quadform_env.disturbances` to fly the scenario in
+            (the presets are calibrated for the training task; here they act at 0.01 s).
 
     Returns:
         The metrics, keyed by variant (as written to ``metrics.json``).
@@ -56,6 +59,10 @@ def run_demo(
     overrides = {"topology": Topology.named(topology, 6)}
     if horizon is not None:
         overrides["horizon"] = float(horizon)
+    if disturbances is not None:
+        from quadform_env.disturbances import preset
+
+        overrides["disturbances"] = preset(disturbances)
     scenario = paper_scenario(**overrides)
     bar = None
     if progress:

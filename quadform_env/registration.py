@@ -2,13 +2,17 @@
 
 Gymnasium (``gymnasium.make`` / ``gymnasium.make_vec``):
 
-=================================  ===============================================
-id                                 what
-=================================  ===============================================
-``quadform/Formation-v0``          default training task, snap actions
-``quadform/FormationResidual-v0``  training task, actions added to the baseline's
-``quadform/FormationPaper-v0``     the paper's section V scenario (100 s)
-=================================  ===============================================
+=========================================  ==============================================
+id                                         what
+=========================================  ==============================================
+``quadform/Formation-v0``                  default training task, snap actions
+``quadform/FormationResidual-v0``          training task, actions added to the baseline's
+``quadform/FormationPaper-v0``             the paper's section V scenario (100 s)
+``quadform/FormationRobust-v0``            training task in the robust world: the nominal
+                                           world or one preset of
+                                           :mod:`quadform_env.disturbances` per episode
+``quadform/FormationRobustResidual-v0``    its residual twin
+=========================================  ==============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
 natively. PettingZoo (≥ 1.27): ``pettingzoo.make("parallel" | "aec", "quadform/formation-v0")``.
@@ -32,6 +36,8 @@ GYMNASIUM_IDS = {
     "quadform/Formation-v0": {},
     "quadform/FormationResidual-v0": {"action_mode": "residual"},
     "quadform/FormationPaper-v0": {"scenario": "paper"},
+    "quadform/FormationRobust-v0": {"disturbances": "robust"},
+    "quadform/FormationRobustResidual-v0": {"disturbances": "robust", "action_mode": "residual"},
 }
 
 

@@ -42,19 +42,23 @@ class LinearDrag(Effect):
         coefficient = np.full((batch_size, scenario.num_followers + 1), self.coefficient)
         if not self.leader:
             coefficient[:, -1] = 0.0
-        return DragData(coefficient)
+        return DragData(np.ones(batch_size, dtype=bool), coefficient)
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
-        world.force[:] -= data.coefficient[..., None] * arrays.state[..., L.VELOCITY]
+        drag = data.coefficient[..., None] * arrays.state[..., L.VELOCITY]
+        world.force[:] -= np.where(data.active[:, None, None], drag, 0.0)
 
 
 class DragData(NamedTuple):
+    active: np.ndarray  #: (B,) the teams it acts on
     coefficient: np.ndarray  #: (B, A) c per agent [N s/m]
 
 
 @njit
 def drag_stage(data, b, world, arrays, settings):
     """Drag of team ``b`` added to ``world.force`` (numpy twin: :meth:`LinearDrag.numpy_stage`)."""
+    if not data.active[b]:
+        return
     for a in range(world.force.shape[1]):
         c = data.coefficient[b, a]
         for k in range(3):

@@ -161,7 +161,7 @@ def test_unregistered_effect_and_bad_disturbances_are_refused():
         slot = "force"
 
         def bind(self, scenario, batch_size):
-            return (np.zeros(1),)
+            return (np.ones(batch_size, dtype=bool),)
 
         def numpy_stage(self, data, world, arrays, settings):
             pass

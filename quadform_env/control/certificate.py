@@ -24,6 +24,11 @@ x⁺ = A_d x + B_d u:
 A discrete eigenvalue μ is reported as the continuous-equivalent rate ln(μ)/dt [s⁻¹] and the
 verdict is "stable" iff every |μ| < 1. (The leader's own command enters only as a forcing
 term: it causes the constant offset of the printed law and no instability.)
+
+**Link delay.** With every link's data k control steps old (``delay_steps=k``; own
+measurements current), the modes are those of the augmented state (x[n], …, x[n−k], u[n−1],
+…, u[n−1−k]) (:func:`_delayed_closed_loop`); :func:`critical_delays` scans k, and
+:func:`delay_margin` gives a small-gain bound under which a law is stable at every delay.
 """
 
 from __future__ import annotations
@@ -67,24 +72,55 @@ def chain_discretisation(order: int, dt: float) -> tuple[np.ndarray, np.ndarray]
     return A, B
 
 
-def _closed_loop(law: str, lam: complex, alpha: np.ndarray, dt: float, channel: str) -> np.ndarray:
-    """Discrete closed-loop matrix of one error mode (eigenvalue ``lam``)."""
+def _closed_loop(law: str, lam: complex, alpha: np.ndarray, dt: float, channel: str, delay: int = 0) -> np.ndarray:
+    """Discrete closed-loop matrix of one error mode (eigenvalue ``lam``), with link data
+    ``delay`` control steps old."""
     order = alpha.size
     A, B = chain_discretisation(order, dt)
     if law == "joint":
         return A - np.outer(B, alpha)
-    if law == "printed":
+    if delay == 0 and law == "printed":
         gain = lam * alpha
         if channel == "yaw":  # eq. (10): the rate term adds (1 − λ) ψ̇ feedback
             gain = gain.astype(np.complex128)
             gain[1] -= 1.0 - lam
         return A - np.outer(B, gain)
-    # feedforward: state (x, u_prev)
-    M = np.zeros((order + 1, order + 1), dtype=np.complex128)
-    M[:order, :order] = A - lam * np.outer(B, alpha)
-    M[:order, order] = (1.0 - lam) * B
-    M[order, :order] = -lam * alpha
-    M[order, order] = 1.0 - lam
+    if delay == 0:  # feedforward: state (x, u_prev)
+        M = np.zeros((order + 1, order + 1), dtype=np.complex128)
+        M[:order, :order] = A - lam * np.outer(B, alpha)
+        M[:order, order] = (1.0 - lam) * B
+        M[order, :order] = -lam * alpha
+        M[order, order] = 1.0 - lam
+        return M
+    return _delayed_closed_loop(law, lam, alpha, A, B, channel, delay)
+
+
+def _delayed_closed_loop(law, lam, alpha, A, B, channel, k):
+    r"""State (x[n], x[n−1], …, x[n−k], u[n−1], …, u[n−1−k]) of one mode with link data k
+    steps old: the follower's own state is current, its neighbours' and the leader's are
+    x[n−k], their commands u[n−1−k], so
+
+    feedforward: u[n] = −αᵀx[n] + (1 − λ) αᵀx[n−k] + (1 − λ) u[n−1−k];
+    printed:     u[n] = −αᵀ(x[n] − (1 − λ) x[n−k]) (+ (1 − λ) ẋ[n−k] on the yaw channel).
+    """
+    order = alpha.size
+    size = order * (k + 1) + (k + 1)
+    M = np.zeros((size, size), dtype=np.complex128)
+    command = np.zeros(size, dtype=np.complex128)  # u[n] as a row over the state
+    command[:order] = -alpha
+    command[order * k : order * (k + 1)] += (1.0 - lam) * alpha
+    if law == "feedforward":
+        command[order * (k + 1) + k] = 1.0 - lam
+    elif channel == "yaw":
+        command[order * k + 1] += 1.0 - lam
+    M[:order, :order] = A
+    M[:order] += np.outer(B, command)
+    for j in range(1, k + 1):  # x[n−j] ← x[n−j+1]
+        M[order * j : order * (j + 1), order * (j - 1) : order * j] = np.eye(order)
+    base = order * (k + 1)
+    M[base] = command  # u[n−1] ← u[n]
+    for j in range(1, k + 1):  # u[n−1−j] ← u[n−j]
+        M[base + j, base + j - 1] = 1.0
     return M
 
 
@@ -127,6 +163,7 @@ class Certificate:
     spectrum: np.ndarray  #: eigenvalues λ of K⁻¹(L + H̄)
     position: ChannelCertificate
     yaw: ChannelCertificate
+    delay_steps: int = 0  #: age of the link data [control steps]
 
     @property
     def stable(self) -> bool:
@@ -144,6 +181,7 @@ class Certificate:
         return {
             "topology": self.topology,
             "dt": self.dt,
+            "delay_steps": self.delay_steps,
             "lambda_min": float(self.spectrum.real.min()),
             "lambda_max": float(self.spectrum.real.max()),
             "position": self.position.to_dict(),
@@ -153,11 +191,13 @@ class Certificate:
         }
 
 
-def _channel(law: str, spectrum: np.ndarray, alpha: np.ndarray, dt: float, channel: str) -> ChannelCertificate:
+def _channel(
+    law: str, spectrum: np.ndarray, alpha: np.ndarray, dt: float, channel: str, delay: int = 0
+) -> ChannelCertificate:
     rates = []
     continuous = []
     for lam in np.unique(np.round(spectrum, 12)):
-        mu = np.linalg.eigvals(_closed_loop(law, lam, alpha, dt, channel))
+        mu = np.linalg.eigvals(_closed_loop(law, lam, alpha, dt, channel, delay))
         rate = np.empty(mu.shape, dtype=np.complex128)
         with np.errstate(divide="ignore"):  # μ = 0 (a deadbeat mode) maps to −inf
             rate.real = np.log(np.abs(mu)) / dt
@@ -182,6 +222,7 @@ def stability_certificate(
     variant: str = "feedforward",
     yaw_variant: str | None = None,
     dt: float = 0.01,
+    delay_steps: int = 0,
 ) -> Certificate:
     """Closed-loop error modes of the position and yaw channels and a verdict.
 
@@ -191,6 +232,9 @@ def stability_certificate(
         variant: position law (``feedforward``, ``joint`` or ``printed``).
         yaw_variant: yaw law (defaults to ``variant``).
         dt: control period [s] of the zero-order hold.
+        delay_steps: k ≥ 0, how many control steps old the data of every link are (own
+            measurements are current); the modes are exact for a hovering leader. ``joint``
+            is centralised and takes no delay.
 
     Returns:
         A :class:`Certificate`. On the paper's ring (λ_min = 0.121), ``printed`` gives
@@ -200,11 +244,71 @@ def stability_certificate(
     yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
+    if isinstance(delay_steps, bool) or not isinstance(delay_steps, (int, np.integer)) or delay_steps < 0:
+        raise ValueError(f"delay_steps must be a whole number >= 0, got {delay_steps!r}")
+    if delay_steps and "joint" in (variant, yaw_variant):
+        raise ValueError("the joint law is centralised: it has no link delay (delay_steps must be 0)")
     spectrum = consensus_spectrum(topology)
     return Certificate(
         topology=topology.name,
         dt=float(dt),
         spectrum=spectrum,
-        position=_channel(variant, spectrum, np.asarray(gains.position), dt, "position"),
-        yaw=_channel(yaw_variant, spectrum, np.asarray(gains.yaw), dt, "yaw"),
+        position=_channel(variant, spectrum, np.asarray(gains.position), dt, "position", int(delay_steps)),
+        yaw=_channel(yaw_variant, spectrum, np.asarray(gains.yaw), dt, "yaw", int(delay_steps)),
+        delay_steps=int(delay_steps),
     )
+
+
+def critical_delays(
+    topology: Topology,
+    gains: FollowerGains = FollowerGains(),
+    variant: str = "feedforward",
+    yaw_variant: str | None = None,
+    dt: float = 0.01,
+    max_steps: int = 40,
+) -> list[tuple[int, bool]]:
+    """The link delays k ≤ ``max_steps`` [control steps] at which the certificate's verdict
+    changes, as ``(k, stable from k on)`` pairs, after ``(0, stable at 0)``; a scan of every k."""
+    changes, previous = [], None
+    for k in range(max_steps + 1):
+        stable = stability_certificate(topology, gains, variant, yaw_variant, dt=dt, delay_steps=k).stable
+        if stable != previous:
+            changes.append((k, stable))
+            previous = stable
+    return changes
+
+
+def delay_margin(
+    topology: Topology,
+    gains: FollowerGains = FollowerGains(),
+    variant: str = "feedforward",
+    dt: float = 0.01,
+    channel: str = "position",
+    frequencies: int = 4096,
+) -> float:
+    r"""The small-gain margin of the delayed laws: below 1, the law is stable for *every* delay.
+
+    Per eigenvalue λ the delayed mode's characteristic equation is
+    1 + Φ(z) = (1 − λ) z^{−k} (Φ(z) + z^{−1}) for ``feedforward`` and
+    1 + Φ(z) = (1 − λ) z^{−k} Φ(z) for ``printed`` (position), with Φ(z) = αᵀ(zI − A_d)⁻¹B_d
+    the chain's loop gain. The own, undelayed feedback 1 + Φ is the joint law's (stable), so if
+
+    .. math::
+
+        \max_λ \max_{|z| = 1} rac{|1 − λ|\,|Φ(z) + z^{−1}|}{|1 + Φ(z)|} < 1,
+
+    no root can cross the unit circle for any k: the law is delay-independently stable. Returns
+    that maximum (on a grid of ``frequencies`` points of the upper unit circle).
+    """
+    check_variant(variant)
+    if variant == "joint":
+        raise ValueError("the joint law is centralised: it has no link delay")
+    alpha = np.asarray(gains.position if channel == "position" else gains.yaw, dtype=np.float64)
+    A, B = chain_discretisation(alpha.size, dt)
+    z = np.exp(1j * np.linspace(1e-6, math.pi, frequencies))
+    eye = np.eye(alpha.size)
+    phi = np.array([alpha @ np.linalg.solve(zz * eye - A, B) for zz in z])
+    delayed = phi + (1.0 / z if variant == "feedforward" else 0.0)
+    ratio = np.abs(delayed) / np.abs(1.0 + phi)
+    spectrum = consensus_spectrum(topology)
+    return float(max(abs(1.0 - lam) for lam in spectrum) * ratio.max())

@@ -187,12 +187,16 @@ def consensus_command(
         joint_solver: factorised L + H̄ (required when either law is ``joint``).
 
     Returns:
-        (..., 4): snap [m/s⁴] and yaw acceleration [rad/s²].
+        (..., 4): snap [m/s⁴] and yaw acceleration [rad/s²]. A follower whose links are all
+        down (K_i = 0) brakes its own motion: r̄ = −(α² ṗ + α³ p̈ + α⁴ p'''), r⁴ = −α_ψ² ψ̇.
     """
     variant = check_variant(variant)
     yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
     C = consensus_error(view)
     k_norm = view.leader_weight + view.neighbour_weight.sum(axis=-1)
+    isolated = k_norm <= 0.0  # every link down (switching links)
+    if np.any(isolated):
+        k_norm = np.where(isolated, 1.0, k_norm)
     alpha_p = np.asarray(gains.position)
     alpha_psi = np.asarray(gains.yaw)
     # −Σ_k α^k C(S^k) and −Σ_k α_ψ^k C(s^k)
@@ -219,4 +223,8 @@ def consensus_command(
             r[..., channel] = feedback[..., channel] / k_norm[..., None]
         else:  # printed eq. (10): H s²_L + Σ a s²_j = K s²_i − C_i(s²)
             r[..., 3] = (feedback[..., 3] + k_norm * view.own[..., 13] - C[..., 13]) / k_norm
+    if np.any(isolated):  # hold the place: brake the own motion until a link returns
+        own = view.own[isolated]
+        r[isolated, :3] = -np.einsum("k,nkj->nj", alpha_p[1:], own[:, 3:12].reshape(-1, 3, 3))
+        r[isolated, 3] = -alpha_psi[1] * own[:, 13]
     return r

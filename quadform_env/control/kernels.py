@@ -81,14 +81,25 @@ def leader_command_of(flat, ff, ref, lam, leader, out):
 
 
 @njit(cache=True, inline="always")
-def consensus_law(consensus, feed, k_norm, own_yaw_rate, law, out):
+def consensus_law(consensus, feed, k_norm, own, law, out):
     r"""The follower law ``law.variant`` from one follower's consensus sums, into ``out`` (4,).
 
     ``consensus`` (14,) holds C_i of every flat quantity and ``feed`` (4,) the weighted commands
     H_a^i r_L + Σ_j a_ij r_j; ``k_norm`` = K_i. Feed-forward (proof-consistent):
     r_i = (−Σ_k α^k C_i(S^k) + feed) / K_i. Printed eq. (9): r̄_i = −Σ_k α_p^k C_i(S^k) / K_i;
-    eq. (10): r⁴_i = (−Σ_k α_ψ^k C_i(s^k) + K_i ψ̇_i − C_i(ψ̇)) / K_i.
+    eq. (10): r⁴_i = (−Σ_k α_ψ^k C_i(s^k) + K_i ψ̇_i − C_i(ψ̇)) / K_i. A follower whose links
+    are all down (K_i = 0, only with switching links) holds its place until one returns: it
+    brakes its own motion, r̄ = −(α² ṗ + α³ p̈ + α⁴ p'''), r⁴ = −α_ψ² ψ̇ (``own`` (14,) is its
+    flat vector).
     """
+    if k_norm <= 0.0:
+        for axis in range(3):
+            value = 0.0
+            for k in range(1, 4):
+                value -= law.alpha_p[k] * own[L.FLAT_POSITION + 3 * k + axis]
+            out[axis] = value
+        out[3] = -law.alpha_psi[1] * own[L.FLAT_YAW_RATE]
+        return
     for axis in range(3):
         feedback = 0.0
         for k in range(4):
@@ -98,4 +109,4 @@ def consensus_law(consensus, feed, k_norm, own_yaw_rate, law, out):
     if law.variant == FEEDFORWARD:
         out[3] = (feedback + feed[3]) / k_norm
     else:  # eq. (10): H s²_L + Σ a s²_j = K s²_i − C_i(s²)
-        out[3] = (feedback + k_norm * own_yaw_rate - consensus[L.FLAT_YAW_RATE]) / k_norm
+        out[3] = (feedback + k_norm * own[L.FLAT_YAW_RATE] - consensus[L.FLAT_YAW_RATE]) / k_norm

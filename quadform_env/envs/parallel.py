@@ -236,6 +236,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         yaw = metrics["yaw_error_rad"][0].tolist()
         tilt = metrics["tilt_rad"][0].tolist()
         time = float(metrics["time_s"][0])
+        team = {key: metrics[key][0].item() for key in ("leader_reachable", "disturbance") if key in metrics}
         return {
             agent: {
                 "slot_error_m": slot[i],
@@ -245,6 +246,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
                 "command": commands[i],
                 "time_s": time,
                 "termination": reason,
+                **team,
             }
             for i, agent in enumerate(self.agents)
         }

@@ -22,6 +22,10 @@ limit bounds ṗ or the thrust rate ξ in p''' = −(ξ/M) a − (ζ/M) J ω), r
 differences) and the leader's current command (law (21) is not saturated). Bounds that would
 hold there only follow from integrating over the horizon and would be loose by orders of
 magnitude (e.g. |ψ − ψ₀| ≤ ω_max T = 300 rad on the training task), which helps no learner.
+
+In the robust world, link ages are in [0, ∞) [s]; with sensor noise the measured flat vectors
+(own, and relative on the links) are unbounded (Gaussian errors); delayed or held data come
+from past states inside the limits and keep the bounds.
 """
 
 from __future__ import annotations
@@ -31,7 +35,9 @@ import math
 import gymnasium
 import numpy as np
 
+from quadform_env.sim.effects import all_effects
 from quadform_env.sim.observation import (
+    LINK_AGE,
     LINK_COMMAND,
     LINK_MASK,
     LINK_RELATIVE,
@@ -95,6 +101,12 @@ def observation_bounds(task) -> tuple[np.ndarray, np.ndarray]:
         relative_low[_YAW_RATE], relative_high[_YAW_RATE] = -2.0 * rate, 2.0 * rate
         if not leader:  # the leader's command comes from law (21), which is not saturated
             low_links[slot, LINK_COMMAND], high_links[slot, LINK_COMMAND] = -commands, commands
+    if layout.link_age:  # link effects: the age of each block's data
+        low_links[:, LINK_AGE], high_links[:, LINK_AGE] = 0.0, np.inf
+    if any(effect.slot == "sensor" for effect in all_effects(scenario.disturbances)):
+        # measurement noise is Gaussian: measured flat vectors (own and relative) have no bound
+        low[OWN_FLAT], high[OWN_FLAT] = -np.inf, np.inf
+        low_links[:, LINK_RELATIVE], high_links[:, LINK_RELATIVE] = -np.inf, np.inf
     finite = np.isfinite(low)
     low[finite] -= ROUNDING_SLACK * np.maximum(1.0, np.abs(low[finite]))
     finite = np.isfinite(high)

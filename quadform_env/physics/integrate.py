@@ -8,6 +8,7 @@ import numpy as np
 
 from . import kernel
 from . import layout as L
+from .actuators import rotor_outputs
 from .dynamics import DEFAULT_PARAMS, closed_loop_derivative, inner_loop, plant_model
 from .params import QuadrotorParams
 
@@ -58,40 +59,12 @@ def step_numpy(
     state = np.asarray(state, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
     _check_step_args(state, r, dt, substeps)
+    return _rk4(lambda x: closed_loop_derivative(x, r, params), state, dt, substeps)
+
+
+def _rk4(derivative, x: np.ndarray, dt: float, substeps: int) -> np.ndarray:
+    """Classical RK4 of x' = derivative(x) over ``dt`` in ``substeps`` steps."""
     h = dt / substeps
-    x = state
-    for _ in range(int(substeps)):
-        k1 = closed_loop_derivative(x, r, params)
-        k2 = closed_loop_derivative(x + (0.5 * h) * k1, r, params)
-        k3 = closed_loop_derivative(x + (0.5 * h) * k2, r, params)
-        k4 = closed_loop_derivative(x + h * k3, r, params)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
-
-
-def plant_step_numpy(
-    state: np.ndarray,
-    r: np.ndarray,
-    dt: float,
-    params: QuadrotorParams,
-    substeps: int,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    force: np.ndarray,
-) -> np.ndarray:
-    r"""RK4 of plants that differ from the nominal model the inner loop inverts.
-
-    As :func:`step_numpy`, with f(Π) = plant_model(Π, inner_loop(Π, r; ``params``), M_p, I_p, F)
-    (:func:`~quadform_env.physics.dynamics.plant_model`): the inner loop keeps the nominal
-    ``params`` while the plant has its own ``mass`` (...,) [kg] and ``inertia`` (..., 3)
-    [kg m²] and feels ``force`` (..., 3) [N], held over ``dt`` like r.
-    """
-    h = dt / substeps
-    x = np.asarray(state, dtype=np.float64)
-
-    def derivative(y):
-        return plant_model(y, inner_loop(y, r, params), mass, inertia, force, params.gravity)
-
     for _ in range(int(substeps)):
         k1 = derivative(x)
         k2 = derivative(x + (0.5 * h) * k1)
@@ -99,6 +72,43 @@ def plant_step_numpy(
         k4 = derivative(x + h * k3)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
+
+
+def plant_derivative(state, thrusts, r, params: QuadrotorParams, plant) -> tuple[np.ndarray, np.ndarray]:
+    r"""(Π', ḟ) of plants that differ from the nominal model the inner loop inverts.
+
+    U = inner_loop(Π, r; ``params``) (the nominal model); the rotors turn its (ζ, u2, u3, u4)
+    into the realised wrench (:func:`~quadform_env.physics.actuators.rotor_outputs`), which
+    drives :func:`~quadform_env.physics.dynamics.plant_model` with the plant's own mass,
+    inertia and external force. ``plant`` has the arrays ``mass`` (...,), ``inertia`` (..., 3),
+    ``force`` (..., 3) and the rotor arrays of :class:`~quadform_env.sim.effects.World`;
+    ``thrusts`` (..., 4) are the rotors' state.
+    """
+    U = inner_loop(state, r, params)
+    wrench = np.concatenate([state[..., L.THRUST, None], U[..., 1:]], axis=-1)
+    realised, rates = rotor_outputs(
+        wrench, thrusts, plant.rotor_on, plant.rotor_arm, plant.rotor_yaw, plant.rotor_min, plant.rotor_max,
+        plant.rotor_lag, plant.rotor_efficiency,
+    )  # fmt: skip
+    U = np.concatenate([U[..., :1], realised[..., 1:]], axis=-1)
+    derivative = plant_model(state, U, plant.mass, plant.inertia, plant.force, params.gravity, realised[..., 0])
+    return derivative, rates
+
+
+def plant_step_numpy(state, thrusts, r, dt: float, params: QuadrotorParams, substeps: int, plant):
+    r"""RK4 of plants and their rotors (:func:`plant_derivative`), with r and the force held
+    over ``dt`` like the nominal step; returns the new (state, thrusts)."""
+    h = dt / substeps
+    x = np.asarray(state, dtype=np.float64)
+    f = np.asarray(thrusts, dtype=np.float64)
+    for _ in range(int(substeps)):
+        k1, q1 = plant_derivative(x, f, r, params, plant)
+        k2, q2 = plant_derivative(x + (0.5 * h) * k1, f + (0.5 * h) * q1, r, params, plant)
+        k3, q3 = plant_derivative(x + (0.5 * h) * k2, f + (0.5 * h) * q2, r, params, plant)
+        k4, q4 = plant_derivative(x + h * k3, f + h * q3, r, params, plant)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        f = f + (h / 6.0) * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+    return x, f
 
 
 BACKENDS = ("auto", "numba", "numpy")

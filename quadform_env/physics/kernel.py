@@ -194,10 +194,11 @@ def flat_vector_of(x, c, out):
     s1, c1 = np.sin(x[L.ROLL]), np.cos(x[L.ROLL])
     s2, c2 = np.sin(x[L.PITCH]), np.cos(x[L.PITCH])
     s3, c3 = np.sin(x[L.YAW]), np.cos(x[L.YAW])
-    a0, a1, a2, p0, p1, p2, e0, e1, e2 = thrust_direction(s1, c1, s2, c2, s3, c3)
+    a0, a1, a2, p0, p1, p2, _, _, _ = thrust_direction(s1, c1, s2, c2, s3, c3)
     zm, xm = x[L.THRUST] / c.mass, x[L.THRUST_RATE] / c.mass
+    # ∂a/∂θ as (cφ cθ) cψ, (cφ cθ) sψ, −cφ sθ: the operation order of the released kernels
     jw0, jw1, jw2 = jacobian_times(
-        a0, a1, p0, p1, p2, c1 * e0, c1 * e1, c1 * e2, x[L.ROLL_RATE], x[L.PITCH_RATE], x[L.YAW_RATE]
+        a0, a1, p0, p1, p2, a2 * c3, a2 * s3, -c1 * s2, x[L.ROLL_RATE], x[L.PITCH_RATE], x[L.YAW_RATE]
     )
     for k in range(3):
         out[L.FLAT_POSITION + k] = x[L.POSITION_X + k]
@@ -293,12 +294,44 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
 
 
 @njit(cache=True, inline="always")
-def plant_rhs(x, r, c, mass, inertia, force, out):
+def rotor_outputs(zeta, u2, u3, u4, thrusts, on, arm, yaw, lower, upper, lag, efficiency, rates):
+    """The realised wrench (T, τx, τy, τz) of the rotors for the inner loop's (ζ, u2, u3, u4),
+    and the rotors' thrust rates into ``rates`` (4,) (numpy twin:
+    :func:`~quadform_env.physics.actuators.rotor_outputs`; ``thrusts`` (4,) is their state)."""
+    if not on:
+        for k in range(4):
+            rates[k] = 0.0
+        return zeta, u2, u3, u4
+    s4, k4 = 4.0 * (arm / np.sqrt(2.0)), 4.0 * yaw
+    base, twist = 0.25 * zeta, u4 / k4
+    commands = (
+        base + (-u2 + u3) / s4 + twist,
+        base + (u2 - u3) / s4 + twist,
+        base + (u2 + u3) / s4 - twist,
+        base + (-u2 - u3) / s4 - twist,
+    )
+    delivered = np.empty(4)
+    for k in range(4):
+        target = efficiency[k] * min(upper, max(lower, commands[k]))
+        if lag > 0.0:
+            delivered[k] = thrusts[k]
+            rates[k] = (target - thrusts[k]) / lag
+        else:
+            delivered[k] = target
+            rates[k] = 0.0
+    s = arm / np.sqrt(2.0)
+    f0, f1, f2, f3 = delivered[0], delivered[1], delivered[2], delivered[3]
+    return f0 + f1 + f2 + f3, s * (-f0 + f1 + f2 - f3), s * (f0 - f1 + f2 - f3), yaw * (f0 + f1 - f2 - f3)
+
+
+@njit(cache=True, inline="always")
+def plant_rhs(x, thrusts, r, c, mass, inertia, force, rotor, efficiency, out, rates):
     r"""Π' of one quadrotor whose plant differs from the nominal model the inner loop inverts:
-    ``out`` (14,) = plant_model(x, inner_loop(x, r; nominal), M_p, I_p, F) (numpy twin:
-    :func:`~quadform_env.physics.dynamics.plant_model` of
-    :func:`~quadform_env.physics.inner_loop`). ``mass`` [kg], ``inertia`` (3,) [kg m²] and
-    ``force`` (3,) [N] are the plant's."""
+    ``out`` (14,) = plant_model(x, rotors(inner_loop(x, r; nominal)), M_p, I_p, F) (numpy twin:
+    :func:`~quadform_env.physics.integrate.plant_derivative`). ``mass`` [kg], ``inertia``
+    (3,) [kg m²] and ``force`` (3,) [N] are the plant's; ``rotor`` = (on, l, k_m, f_min,
+    f_max, τ_m) and ``efficiency`` (4,) the rotors' (:func:`rotor_outputs`), whose thrust
+    rates go to ``rates`` (4,)."""
     s1, c1 = np.sin(x[L.ROLL]), np.cos(x[L.ROLL])
     s2, c2 = np.sin(x[L.PITCH]), np.cos(x[L.PITCH])
     s3, c3 = np.sin(x[L.YAW]), np.cos(x[L.YAW])
@@ -314,12 +347,15 @@ def plant_rhs(x, r, c, mass, inertia, force, out):
     u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
     u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
     u4 = c.inertia_zz * w4
+    thrust, u2, u3, u4 = rotor_outputs(
+        zeta, u2, u3, u4, thrusts, rotor[0], rotor[1], rotor[2], rotor[3], rotor[4], rotor[5], efficiency, rates
+    )
     ixx, iyy, izz = inertia[0], inertia[1], inertia[2]
     for k in range(3):
         out[L.POSITION_X + k] = x[L.VELOCITY_X + k]
-    out[L.VELOCITY_X] = (force[0] - zeta * a0) / mass
-    out[L.VELOCITY_X + 1] = (force[1] - zeta * a1) / mass
-    out[L.VELOCITY_X + 2] = (force[2] - zeta * a2) / mass + c.gravity
+    out[L.VELOCITY_X] = (force[0] - thrust * a0) / mass
+    out[L.VELOCITY_X + 1] = (force[1] - thrust * a1) / mass
+    out[L.VELOCITY_X + 2] = (force[2] - thrust * a2) / mass + c.gravity
     out[L.THRUST] = xi
     out[L.THRUST_RATE] = u1
     out[L.ROLL], out[L.PITCH], out[L.YAW] = eta, beta, gamma
@@ -328,26 +364,39 @@ def plant_rhs(x, r, c, mass, inertia, force, out):
     out[L.YAW_RATE] = ((ixx - iyy) / izz) * eta * beta + u4 / izz
 
 
+#: Rows of the scratch of :func:`plant_rk4`: k1 … k4 and the stage state, for Π (14) and f (4).
+PLANT_SCRATCH_ROWS = 5
+
+
 @njit(cache=True)
-def plant_rk4(x, r, dt, substeps, c, mass, inertia, force, scratch):
-    """RK4 of one plant quadrotor ``x`` (14,) in place with ``r`` (4,) and ``force`` (3,) held
-    over ``dt``; ``scratch`` is (5, 14) (numpy twin:
+def plant_rk4(x, thrusts, r, dt, substeps, c, mass, inertia, force, rotor, efficiency, scratch, thrust_scratch):
+    """RK4 of one plant quadrotor ``x`` (14,) and its rotor thrusts (4,) in place, with ``r``
+    (4,) and ``force`` (3,) held over ``dt``; scratches (5, 14) and (5, 4) (numpy twin:
     :func:`~quadform_env.physics.integrate.plant_step_numpy`)."""
     k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    q1, q2, q3, q4, qt = thrust_scratch[0], thrust_scratch[1], thrust_scratch[2], thrust_scratch[3], thrust_scratch[4]
     h = dt / substeps
     for _ in range(substeps):
-        plant_rhs(x, r, c, mass, inertia, force, k1)
+        plant_rhs(x, thrusts, r, c, mass, inertia, force, rotor, efficiency, k1, q1)
         for j in range(L.STATE_DIM):
             tmp[j] = x[j] + 0.5 * h * k1[j]
-        plant_rhs(tmp, r, c, mass, inertia, force, k2)
+        for j in range(4):
+            qt[j] = thrusts[j] + 0.5 * h * q1[j]
+        plant_rhs(tmp, qt, r, c, mass, inertia, force, rotor, efficiency, k2, q2)
         for j in range(L.STATE_DIM):
             tmp[j] = x[j] + 0.5 * h * k2[j]
-        plant_rhs(tmp, r, c, mass, inertia, force, k3)
+        for j in range(4):
+            qt[j] = thrusts[j] + 0.5 * h * q2[j]
+        plant_rhs(tmp, qt, r, c, mass, inertia, force, rotor, efficiency, k3, q3)
         for j in range(L.STATE_DIM):
             tmp[j] = x[j] + h * k3[j]
-        plant_rhs(tmp, r, c, mass, inertia, force, k4)
+        for j in range(4):
+            qt[j] = thrusts[j] + h * q3[j]
+        plant_rhs(tmp, qt, r, c, mass, inertia, force, rotor, efficiency, k4, q4)
         for j in range(L.STATE_DIM):
             x[j] = x[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        for j in range(4):
+            thrusts[j] = thrusts[j] + (h / 6.0) * (q1[j] + 2.0 * q2[j] + 2.0 * q3[j] + q4[j])
 
 
 def _rk4(loop, parallel):
@@ -403,6 +452,7 @@ __all__ = [
     "plant_rk4",
     "rk4",
     "rk4_block",
+    "rotor_outputs",
     "sincos",
     "step_in_place",
     "step_kernel",

@@ -22,11 +22,12 @@ nominal model; without effects the step is the nominal one, bit for bit.
 1. its parameters: a frozen dataclass subclassing :class:`Effect`, with ``slot`` set,
    validated in ``__post_init__`` (errors name the field), equations and units in the
    docstring;
-2. its data: a ``typing.NamedTuple`` of numpy arrays (per-episode values, state, per-step
-   random draws) that :meth:`Effect.bind` allocates for a team batch, :meth:`Effect.reset`
-   fills for the teams that start an episode and :meth:`Effect.draw` refreshes before each
-   step (random numbers are drawn here, with numpy, from the team's seeded generator, so both
-   engines consume the same draws);
+2. its data: a ``typing.NamedTuple`` of numpy arrays whose first field is ``active`` (B,)
+   bool (the teams it acts on this episode; its stages skip the others), plus per-episode
+   values, state and per-step random draws. :meth:`Effect.bind` allocates it for a team
+   batch, :meth:`Effect.reset` fills it for the teams that start an episode and
+   :meth:`Effect.draw` refreshes it before each step (random numbers are drawn here, with
+   numpy, from the team's seeded generator, so both engines consume the same draws);
 3. its numpy reference, :meth:`Effect.numpy_stage` (whole batch), and its compiled stage, an
    ``@njit`` function ``stage(data, b, world, arrays, settings)`` for team ``b`` whose docstring
    names its numpy twin;
@@ -47,11 +48,13 @@ on disk like every kernel).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
 import numpy as np
 
 from quadform_env._numba import AVAILABLE, literal_unroll, njit
+from quadform_env.physics import layout as L
 
 SLOTS = ("force", "plant", "actuator", "sensor", "link")
 FORCE, PLANT, ACTUATOR, SENSOR, LINK = range(len(SLOTS))
@@ -60,39 +63,128 @@ BEFORE_PHYSICS = (FORCE, PLANT, ACTUATOR)
 
 
 class World(NamedTuple):
-    """What effects write and the stages read, for B teams of A = N + 1 agents (leader last).
+    """What effects write and the stages read, for B teams of A = N + 1 agents (leader last)
+    and S = M + 1 link slots per follower (slot 0 the leader).
 
     Attributes:
         force: (B, A, 3) external force on each agent over the coming step [N] (world frame,
             z down), zeroed before the force stages of every step.
         mass: (B, A) plant mass M_p [kg] (the nominal M unless a plant effect sets it).
         inertia: (B, A, 3) plant inertia (I_xx, I_yy, I_zz)_p [kg m²].
+        rotor_on: (B, A) the rotor model is in the loop (see
+            :func:`~quadform_env.physics.kernel.rotor_outputs`).
+        rotor_arm: (B, A) arm length l [m] of the X configuration.
+        rotor_yaw: (B, A) yaw torque per unit thrust k_m [m].
+        rotor_min, rotor_max: (B, A) per-rotor thrust bounds [N].
+        rotor_lag: (B, A) first-order motor time constant τ_m [s] (0: no lag).
+        rotor_efficiency: (B, A, 4) fraction of its commanded thrust each rotor delivers.
+        rotor_thrust: (B, A, 4) the rotors' thrusts [N] (state when τ_m > 0).
+        noise: (B, A, 14) measurement error of each agent's flat vector this step, zeroed
+            before the sensor stages.
+        measured: (B, A, 14) what each agent measures of its flat vector (flat + noise): its
+            own observation and what it broadcasts.
+        history: (D, B, A, 18) the last D broadcast messages [measured flat, command].
+        head: (B,) index of the newest message in ``history``.
+        link_delay: (B, N, S) steps by which each link's data are late.
+        link_up: (B, N, S) the link exists this step (static links unless switching).
+        link_received: (B, N, S) the link delivered this step (unless a packet was lost).
+        link_message: (B, N, S, 18) the data each link holds (hold-last-value).
+        link_age: (B, N, S) steps since that data was broadcast.
+        fresh: (B,) teams that start an episode: their histories fill with the first message.
+        active: (B,) teams whose sensor and link stages run now (stepping, or fresh): numpy
+            stages apply to these only.
+        check_leader_reachable: (1,) whether to evaluate :attr:`leader_reachable` each step.
+        leader_reachable: (B,) Lemma 1 (completed) holds for the links up now: every
+            follower receives the leader's information through live links.
     """
 
     force: np.ndarray
     mass: np.ndarray
     inertia: np.ndarray
+    rotor_on: np.ndarray
+    rotor_arm: np.ndarray
+    rotor_yaw: np.ndarray
+    rotor_min: np.ndarray
+    rotor_max: np.ndarray
+    rotor_lag: np.ndarray
+    rotor_efficiency: np.ndarray
+    rotor_thrust: np.ndarray
+    noise: np.ndarray
+    measured: np.ndarray
+    history: np.ndarray
+    head: np.ndarray
+    link_delay: np.ndarray
+    link_up: np.ndarray
+    link_received: np.ndarray
+    link_message: np.ndarray
+    link_age: np.ndarray
+    fresh: np.ndarray
+    active: np.ndarray
+    check_leader_reachable: np.ndarray
+    leader_reachable: np.ndarray
 
 
-def make_world(scenario, batch_size: int) -> World:
-    """A nominal :class:`World`: no force, the nominal mass and inertia."""
-    agents = scenario.num_followers + 1
-    params = scenario.params
+#: Length of a broadcast message: the measured flat vector and the last command.
+MESSAGE_SIZE = L.FLAT_SIZE + L.INPUT_DIM
+
+
+def make_world(scenario, batch_size: int, history_depth: int = 1) -> World:
+    """A nominal :class:`World`: no force, the nominal plant, ideal rotors, perfect links."""
+    n = scenario.num_followers
+    agents, slots = n + 1, scenario.topology.max_degree + 1
+    b = batch_size
     world = World(
-        force=np.zeros((batch_size, agents, 3)),
-        mass=np.full((batch_size, agents), params.mass),
-        inertia=np.empty((batch_size, agents, 3)),
+        force=np.zeros((b, agents, 3)),
+        mass=np.zeros((b, agents)),
+        inertia=np.zeros((b, agents, 3)),
+        rotor_on=np.zeros((b, agents), dtype=np.bool_),
+        rotor_arm=np.zeros((b, agents)),
+        rotor_yaw=np.zeros((b, agents)),
+        rotor_min=np.zeros((b, agents)),
+        rotor_max=np.zeros((b, agents)),
+        rotor_lag=np.zeros((b, agents)),
+        rotor_efficiency=np.ones((b, agents, 4)),
+        rotor_thrust=np.zeros((b, agents, 4)),
+        noise=np.zeros((b, agents, L.FLAT_SIZE)),
+        measured=np.zeros((b, agents, L.FLAT_SIZE)),
+        history=np.zeros((max(1, int(history_depth)), b, agents, MESSAGE_SIZE)),
+        head=np.zeros(b, dtype=np.int64),
+        link_delay=np.zeros((b, n, slots), dtype=np.int64),
+        link_up=np.zeros((b, n, slots), dtype=np.bool_),
+        link_received=np.ones((b, n, slots), dtype=np.bool_),
+        link_message=np.zeros((b, n, slots, MESSAGE_SIZE)),
+        link_age=np.zeros((b, n, slots), dtype=np.int64),
+        fresh=np.zeros(b, dtype=np.bool_),
+        active=np.zeros(b, dtype=np.bool_),
+        check_leader_reachable=np.zeros(1, dtype=np.bool_),
+        leader_reachable=np.ones(b, dtype=np.bool_),
     )
-    world.inertia[:] = (params.inertia_xx, params.inertia_yy, params.inertia_zz)
+    reset_world(world, scenario, np.arange(b))
     return world
 
 
+def static_links(scenario) -> np.ndarray:
+    """(N, S) the links of the topology: slot 0 where the follower hears the leader, slot
+    s ≥ 1 where neighbour slot s − 1 holds a link."""
+    topology = scenario.topology
+    return np.concatenate([(topology.leader_access > 0.0)[:, None], topology.neighbour_weight > 0.0], axis=1)
+
+
 def reset_world(world: World, scenario, teams: np.ndarray) -> None:
-    """Nominal plant for ``teams`` (index array) before the plant effects draw theirs."""
+    """The nominal world for ``teams`` (index array), before their effects draw theirs."""
     params = scenario.params
     world.force[teams] = 0.0
     world.mass[teams] = params.mass
     world.inertia[teams] = (params.inertia_xx, params.inertia_yy, params.inertia_zz)
+    world.rotor_on[teams] = False
+    world.rotor_efficiency[teams] = 1.0
+    world.noise[teams] = 0.0
+    world.link_delay[teams] = 0
+    world.link_up[teams] = static_links(scenario)
+    world.link_received[teams] = True
+    world.link_age[teams] = 0
+    world.fresh[teams] = True
+    world.leader_reachable[teams] = True
 
 
 class Effect(ABC):
@@ -100,17 +192,25 @@ class Effect(ABC):
 
     #: One of :data:`SLOTS`.
     slot: ClassVar[str]
+    #: Whether the team must evaluate Lemma 1 on its live links every step (switching links).
+    checks_leader_reachable: ClassVar[bool] = False
+
+    def history_depth(self, scenario) -> int:
+        """How many past broadcasts the links must keep (1 + the largest delay in steps)."""
+        return 1
 
     @abstractmethod
     def bind(self, scenario, batch_size: int) -> tuple:
         """The effect's data (a NamedTuple of arrays) for ``batch_size`` teams of ``scenario``;
         raise ``ValueError`` naming the field when the parameters do not fit the team."""
 
-    def reset(self, data: tuple, rng: np.random.Generator, teams: np.ndarray, world: World, scenario) -> None:  # noqa: B027
-        """Per-episode draws and state of ``teams`` (index array) at their reset (default: none)."""
+    def reset(self, data: tuple, rng: np.random.Generator, teams: np.ndarray, world: World, arrays, scenario) -> None:  # noqa: B027
+        """Per-episode draws and state of ``teams`` (index array, the teams it is active on)
+        at their reset, after their initial states are drawn (default: none)."""
 
-    def draw(self, data: tuple, rng: np.random.Generator) -> None:  # noqa: B027
-        """Per-step random numbers, drawn before each step, the same for both engines (default: none)."""
+    def draw(self, data: tuple, rng: np.random.Generator, time: np.ndarray) -> None:  # noqa: B027
+        """Per-step random numbers, drawn before each step at the teams' times ``time`` (B,)
+        [s] (the end of the coming step), the same for both engines (default: none)."""
 
     @abstractmethod
     def numpy_stage(self, data: tuple, world: World, arrays, settings: np.ndarray) -> None:
@@ -181,52 +281,142 @@ def _overload_stage(data_type, code, stage) -> None:
 
 
 @njit
-def effects_before_physics(b, world, effects, arrays, settings):
-    """Zero team ``b``'s force, then run the force, plant and actuator stages of ``effects``
-    (a tuple of effect data), in slot order (numpy twin: :meth:`BoundEffects.numpy_stages`)."""
-    world.force[b] = 0.0
-    for slot in BEFORE_PHYSICS:
-        for effect in literal_unroll(effects):
-            effect_stage(effect, slot, b, world, arrays, settings)
+def effects_at(slot, b, world, effects, arrays, settings):
+    """Run the stages of ``effects`` (a tuple of effect data) that belong to ``slot`` for team
+    ``b`` (numpy twin: :meth:`BoundEffects.numpy_stages`)."""
+    for effect in literal_unroll(effects):
+        effect_stage(effect, slot, b, world, arrays, settings)
 
 
 @njit
-def effects_before_observations(b, world, effects, arrays, settings):
-    """Run the sensor, then the link stages of ``effects`` for team ``b``."""
-    for slot in (SENSOR, LINK):
-        for effect in literal_unroll(effects):
-            effect_stage(effect, slot, b, world, arrays, settings)
+def effects_before_physics(b, world, effects, arrays, settings):
+    """Zero team ``b``'s force, then run its force, plant and actuator stages, in slot order."""
+    world.force[b] = 0.0
+    for slot in BEFORE_PHYSICS:
+        effects_at(slot, b, world, effects, arrays, settings)
+
+
+def no_stage(data, b, world, arrays, settings):
+    """The compiled stage of an effect that only sets the world at each reset."""
+
+
+if AVAILABLE:
+    no_stage = njit(no_stage)
+
+
+@dataclass(frozen=True)
+class EpisodeMixture:
+    """One of several effect sets per episode, drawn at every reset (the robust task's presets).
+
+    Attributes:
+        options: the effect sets; an empty one is the nominal world.
+        names: one name per option (reported in the infos as the index of the drawn one).
+        weights: the probability of each option (default: uniform).
+    """
+
+    options: tuple
+    names: tuple
+    weights: tuple | None = None
+
+    def __post_init__(self) -> None:
+        options = tuple(tuple(option) for option in self.options)
+        if not options:
+            raise ValueError("EpisodeMixture.options must hold at least one effect set")
+        for option in options:
+            for effect in option:
+                if not isinstance(effect, Effect):
+                    raise TypeError(f"EpisodeMixture.options must hold Effect objects, got {type(effect).__name__}")
+        names = tuple(str(name) for name in self.names)
+        if len(names) != len(options):
+            raise ValueError(f"EpisodeMixture needs one name per option: {len(options)} options, {len(names)} names")
+        object.__setattr__(self, "options", options)
+        object.__setattr__(self, "names", names)
+        if self.weights is not None:
+            weights = np.asarray(self.weights, dtype=np.float64)
+            if weights.shape != (len(options),) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+                raise ValueError(
+                    f"EpisodeMixture.weights must be {len(options)} finite numbers >= 0, got {self.weights!r}"
+                )
+            if weights.sum() <= 0:
+                raise ValueError("EpisodeMixture.weights must not all be zero")
+            object.__setattr__(self, "weights", tuple(float(w) for w in weights / weights.sum()))
+
+
+def all_effects(disturbances) -> tuple:
+    """Every effect of ``disturbances`` (effects and the options of an EpisodeMixture)."""
+    out = []
+    for item in disturbances:
+        if isinstance(item, EpisodeMixture):
+            out += [effect for option in item.options for effect in option]
+        else:
+            out.append(item)
+    return tuple(out)
 
 
 class BoundEffects:
-    """The effects of a team batch with their data (what :class:`~quadform_env.sim.team.Team` holds)."""
+    """The effects of a team batch with their data (what :class:`~quadform_env.sim.team.Team` holds).
 
-    def __init__(self, effects, scenario, batch_size: int) -> None:
+    ``disturbances`` holds :class:`Effect` objects (active in every episode) and at most one
+    :class:`EpisodeMixture` (one of its options per episode).
+    """
+
+    def __init__(self, disturbances, scenario, batch_size: int) -> None:
+        effects, names, weights = [], ("all",), None
+        mixtures = [item for item in disturbances if isinstance(item, EpisodeMixture)]
+        if len(mixtures) > 1:
+            raise ValueError("disturbances may hold at most one EpisodeMixture")
+        always = [item for item in disturbances if not isinstance(item, EpisodeMixture)]
+        for item in always:
+            if not isinstance(item, Effect):
+                raise TypeError(f"disturbances must be Effect objects, got {type(item).__name__}")
+        effects += always
+        membership = [[True] * len(always)]
+        if mixtures:
+            mixture = mixtures[0]
+            names, weights = mixture.names, mixture.weights
+            membership = []
+            flat = [effect for option in mixture.options for effect in option]
+            effects += flat
+            for option in mixture.options:
+                row = [True] * len(always) + [any(effect is e for e in option) for effect in flat]
+                membership.append(row)
         self.effects = tuple(effects)
+        self.membership = np.array(membership, dtype=bool).reshape(len(membership), len(self.effects))
+        self.names, self.weights = tuple(names), weights
+        self.choice = np.zeros(batch_size, dtype=np.int64)  #: the option drawn for each team
         data = []
         for effect in self.effects:
-            if not isinstance(effect, Effect):
-                raise TypeError(f"disturbances must be Effect objects, got {type(effect).__name__}")
             bound = effect.bind(scenario, batch_size)
             if type(bound) not in _REGISTRY:
                 raise TypeError(
                     f"{type(effect).__name__}.bind returned {type(bound).__name__}, which has no registered stage: "
                     "call register_effect(effect type, data type, stage)"
                 )
+            if bound._fields[:1] != ("active",):
+                raise TypeError(f"{type(bound).__name__} must have 'active' (B,) bool as its first field")
             data.append(bound)
         self.data = tuple(data)
         self.cacheable = cacheable(self.data)
-        self.world = make_world(scenario, batch_size)
+        depth = max([effect.history_depth(scenario) for effect in self.effects], default=1)
+        self.world = make_world(scenario, batch_size, depth)
+        self.world.check_leader_reachable[0] = any(effect.checks_leader_reachable for effect in self.effects)
+        #: whether the observations carry the age of each link block (any link effect)
+        self.link_age = any(effect.slot == "link" for effect in self.effects)
         self.scenario = scenario
 
-    def reset(self, rng, teams: np.ndarray) -> None:
+    def reset(self, rng, teams: np.ndarray, arrays) -> None:
         reset_world(self.world, self.scenario, teams)
-        for effect, data in zip(self.effects, self.data, strict=True):
-            effect.reset(data, rng, teams, self.world, self.scenario)
+        if len(self.membership) > 1:
+            self.choice[teams] = rng.choice(len(self.membership), size=teams.size, p=self.weights)
+        for k, (effect, data) in enumerate(zip(self.effects, self.data, strict=True)):
+            data.active[teams] = self.membership[self.choice[teams], k]
+            on = teams[data.active[teams]]
+            if on.size:
+                effect.reset(data, rng, on, self.world, arrays, self.scenario)
 
-    def draw(self, rng) -> None:
+    def draw(self, rng, time: np.ndarray) -> None:
         for effect, data in zip(self.effects, self.data, strict=True):
-            effect.draw(data, rng)
+            effect.draw(data, rng, time)
 
     def numpy_stages(self, slots, arrays, settings) -> None:
         """The numpy stages of the effects in ``slots`` (slot codes), in slot order."""
@@ -240,8 +430,13 @@ __all__ = [
     "SLOTS",
     "BoundEffects",
     "Effect",
+    "EpisodeMixture",
     "World",
+    "all_effects",
     "effect_stage",
+    "effects_at",
+    "effects_before_physics",
     "make_world",
+    "no_stage",
     "register_effect",
 ]

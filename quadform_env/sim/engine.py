@@ -22,13 +22,20 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE, batched, njit, source_digest
 from quadform_env.physics import layout as L
-from quadform_env.physics.kernel import BLOCK, SCRATCH_ROWS, plant_rk4, rk4_block
+from quadform_env.physics.kernel import BLOCK, PLANT_SCRATCH_ROWS, SCRATCH_ROWS, plant_rk4, rk4_block
 
-from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_observations, effects_before_physics
+from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_physics
 from .scenario import PAIRWISE_MAX_AGENTS
 from .stages.commands import commands_numpy, commands_team
 from .stages.errors import errors_numpy, errors_team
 from .stages.health import COLLISION, colliding, health_numpy, health_team
+from .stages.links import (
+    broadcast_numpy,
+    deliver_numpy,
+    observe_world_numpy,
+    observe_world_team,
+    sensors_and_links_team,
+)
 from .stages.observations import observe_numpy, observe_team
 from .stages.physics import physics_numpy, plant_physics_numpy
 from .stages.rewards import rewards_numpy, rewards_team
@@ -82,8 +89,7 @@ class NumpyEngine(Engine):
         health_numpy(arrays, scenario, settings)
         errors_numpy(arrays, scenario, settings, team.time)
         _large_team_collisions(team)
-        if observations is not None:
-            observe_numpy(arrays, scenario, settings, team.layout, observations)
+        self._sensors_links_observations(team, False, observations)
 
     def step(self, team, actions, mode, observations=None) -> None:
         arrays, scenario, settings, effects = team.arrays, team.scenario, team.settings, team.effects
@@ -98,10 +104,27 @@ class NumpyEngine(Engine):
         errors_numpy(arrays, scenario, settings, team.time)
         rewards_numpy(arrays, settings)
         _large_team_collisions(team)
-        if effects is not None:
-            effects.numpy_stages((SENSOR, LINK), arrays, settings)
+        self._sensors_links_observations(team, True, observations)
+
+    @staticmethod
+    def _sensors_links_observations(team, advance: bool, observations) -> None:
+        arrays, scenario, settings, effects = team.arrays, team.scenario, team.settings, team.effects
+        if effects is None:
+            if observations is not None:
+                observe_numpy(arrays, scenario, settings, team.layout, observations)
+            return
+        world = effects.world
+        fresh = world.fresh.copy()
+        world.active[:] = fresh | advance
+        world.noise[world.active] = 0.0
+        effects.numpy_stages((SENSOR,), arrays, settings)
+        broadcast_numpy(arrays, world, fresh, advance)
+        if advance:
+            world.link_received[:] = True
+        effects.numpy_stages((LINK,), arrays, settings)
+        deliver_numpy(world, team.links, fresh, advance)
         if observations is not None:
-            observe_numpy(arrays, scenario, settings, team.layout, observations)
+            observe_world_numpy(arrays, scenario, settings, team.layout, world, team.links, observations)
 
 
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
@@ -112,9 +135,12 @@ def _fused_step(loop, parallel, cache=True):
     sources = SOURCES
 
     @njit(cache=cache, parallel=parallel)
-    def fused_step(arrays, settings, links, reference, actions, mode, advance, observations, observe, world, effects):
+    def fused_step(
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, effects, with_age
+    ):
         """The control step of B teams in one call: the compiled stages in data-flow order;
-        ``world`` and ``effects`` are None in the nominal world (those branches compile away)."""
+        ``world`` and ``effects`` are None in the nominal world (those branches compile away);
+        ``with_age``: the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
         batch, agents = arrays.state.shape[0], arrays.state.shape[1]
         if advance:
@@ -134,11 +160,17 @@ def _fused_step(loop, parallel, cache=True):
                 for b in range(batch):  # one thread: numba cannot hand every effect tuple to threads
                     effects_before_physics(b, world, effects, arrays, settings)
                 for b in loop(batch):
-                    scratch = np.empty((5, L.STATE_DIM))
+                    scratch = np.empty((PLANT_SCRATCH_ROWS, L.STATE_DIM))
+                    thrust_scratch = np.empty((PLANT_SCRATCH_ROWS, 4))
                     for a in range(agents):
+                        rotor = (
+                            world.rotor_on[b, a], world.rotor_arm[b, a], world.rotor_yaw[b, a], world.rotor_min[b, a],
+                            world.rotor_max[b, a], world.rotor_lag[b, a],
+                        )  # fmt: skip
                         plant_rk4(
-                            arrays.state[b, a], arrays.commands[b, a], dt, substeps, settings[0].physics,
-                            world.mass[b, a], world.inertia[b, a], world.force[b, a], scratch,
+                            arrays.state[b, a], world.rotor_thrust[b, a], arrays.commands[b, a], dt, substeps,
+                            settings[0].physics, world.mass[b, a], world.inertia[b, a], world.force[b, a], rotor,
+                            world.rotor_efficiency[b, a], scratch, thrust_scratch,
                         )  # fmt: skip
         for b in loop(batch):
             health_team(b, arrays, settings)
@@ -149,10 +181,11 @@ def _fused_step(loop, parallel, cache=True):
                 observe_team(b, arrays, settings, links, observations)
         if world is not None:
             for b in range(batch):
-                effects_before_observations(b, world, effects, arrays, settings)
+                world.active[b] = advance or world.fresh[b]
+                sensors_and_links_team(b, arrays, settings, links, world, effects, advance)
             if observe:
                 for b in loop(batch):
-                    observe_team(b, arrays, settings, links, observations)
+                    observe_world_team(b, arrays, settings, links, world, observations, with_age)
 
     return fused_step
 
@@ -191,7 +224,7 @@ class CompiledEngine(Engine):
         kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
         kernel(
             arrays, team.settings, team.links, team.reference_terms(), actions, mode, advance, observations, observe,
-            world, data,
+            world, data, team.layout.link_age,
         )  # fmt: skip
         _large_team_collisions(team)
 

@@ -16,9 +16,16 @@ link.rel      14     other's flat vector minus own, formation offsets removed   
                      on positions: (p_j − d_jL) − (p_i − d_iL), resp.
                      p_L − (p_i − d_iL); yaw difference not wrapped
 link.command  4      leader: its current command; neighbour: its last command     m/s⁴, rad/s²
+link.age      1      only with link effects (delay, loss, switching): how old the  s
+                     data of the block is (0 for fresh data)
 ============  =====  ===========================================================  ===========
 
-Sizes: ``18 + 20 (M + 1)``; the paper's ring (M = 2) gives 78.
+Sizes: ``18 + 20 (M + 1)``, or ``18 + 21 (M + 1)`` with link ages; the paper's ring (M = 2)
+gives 78 (or 81).
+
+In the robust world (:mod:`quadform_env.sim.effects`) the blocks hold what arrives: the
+agents' *measured* flat vectors (sensor noise), as old as the links make them (delays,
+losses with hold-last-value), and empty for a link that is down.
 """
 
 from __future__ import annotations
@@ -40,6 +47,8 @@ LINK_WEIGHT = 1
 LINK_RELATIVE_START = 2
 LINK_COMMAND_START = LINK_RELATIVE_START + FLAT_SIZE
 LINK_SIZE = LINK_COMMAND_START + INPUT_DIM
+#: Index of the age field in a link block of a layout with link ages (its last entry).
+LINK_AGE = LINK_SIZE
 LINK_RELATIVE = slice(LINK_RELATIVE_START, LINK_RELATIVE_START + FLAT_SIZE)
 LINK_COMMAND = slice(LINK_COMMAND_START, LINK_SIZE)
 #: Link slot of the leader; neighbour slots follow.
@@ -50,19 +59,31 @@ COMMAND_NAMES = ("snap_x", "snap_y", "snap_z", "yaw_accel")
 
 
 class ObservationLayout:
-    """Named slices of the observation for a given number of neighbour slots ``max_degree``."""
+    """Named slices of the observation for ``max_degree`` neighbour slots, with or without the
+    age of each link block's data (``link_age``)."""
 
-    def __init__(self, max_degree: int) -> None:
+    def __init__(self, max_degree: int, link_age: bool = False) -> None:
         self.max_degree = int(max_degree)
         self.num_links = self.max_degree + 1
-        self.size = OWN_SIZE + LINK_SIZE * self.num_links
+        self.link_age = bool(link_age)
+        self.link_size = LINK_SIZE + (1 if self.link_age else 0)
+        self.size = OWN_SIZE + self.link_size * self.num_links
 
     def links(self, obs: np.ndarray) -> np.ndarray:
-        """The link blocks as a view of shape (..., M + 1, 20); slot 0 is the leader."""
-        return obs[..., OWN_SIZE:].reshape(obs.shape[:-1] + (self.num_links, LINK_SIZE))
+        """The link blocks as a view of shape (..., M + 1, 20 or 21); slot 0 is the leader."""
+        return obs[..., OWN_SIZE:].reshape(obs.shape[:-1] + (self.num_links, self.link_size))
 
-    def pack(self, view: Neighbourhood, own_command: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Flatten neighbourhoods (batch shape (...)) and own commands (..., 4) to (..., size)."""
+    def ages(self, obs: np.ndarray) -> np.ndarray:
+        """(..., M + 1) age [s] of each link block's data (layouts with link ages only)."""
+        if not self.link_age:
+            raise ValueError("this observation layout has no link ages (no link effects)")
+        return self.links(obs)[..., LINK_AGE]
+
+    def pack(
+        self, view: Neighbourhood, own_command: np.ndarray, out: np.ndarray | None = None, ages=None
+    ) -> np.ndarray:
+        """Flatten neighbourhoods (batch shape (...)) and own commands (..., 4) to (..., size);
+        ``ages`` (..., M + 1) [s] fill the age fields of a layout with link ages."""
         batch = view.own.shape[:-1]
         if view.neighbour_weight.shape[-1] != self.max_degree:
             raise ValueError(
@@ -81,6 +102,10 @@ class ObservationLayout:
         links[..., 1:, LINK_WEIGHT] = view.neighbour_weight
         links[..., 1:, LINK_RELATIVE] = np.where(present[..., None], view.neighbour_relative, 0.0)
         links[..., 1:, LINK_COMMAND] = np.where(present[..., None], view.neighbour_command, 0.0)
+        if self.link_age:
+            if ages is None:
+                raise ValueError("a layout with link ages needs the ages")
+            links[..., LINK_AGE] = ages
         return obs
 
     def unpack(self, obs: np.ndarray) -> tuple[Neighbourhood, np.ndarray]:
@@ -107,7 +132,10 @@ class ObservationLayout:
             prefix = "leader" if k == 0 else f"neighbour{k}"
             names += [f"{prefix}.mask", f"{prefix}.weight"]
             names += [f"{prefix}.rel.{n}" for n in FLAT_NAMES] + [f"{prefix}.{n}" for n in COMMAND_NAMES]
+            if self.link_age:
+                names.append(f"{prefix}.age")
         return names
 
     def __repr__(self) -> str:
-        return f"ObservationLayout(max_degree={self.max_degree}, size={self.size})"
+        age = ", link_age=True" if self.link_age else ""
+        return f"ObservationLayout(max_degree={self.max_degree}{age}, size={self.size})"

@@ -29,7 +29,7 @@ from quadform_env.control.graph import Topology
 from quadform_env.control.leader import Leader
 from quadform_env.physics import QuadrotorParams, hover_state
 
-from .effects import Effect
+from .effects import Effect, EpisodeMixture
 
 #: Index of the leader in a team array (..., N + 1, 14): the last row.
 LEADER = -1
@@ -255,8 +255,10 @@ class Scenario:
             raise TypeError(f"Scenario.disturbances must be a tuple of effects, got {type(self.disturbances).__name__}")
         object.__setattr__(self, "disturbances", tuple(self.disturbances))
         for effect in self.disturbances:
-            if not isinstance(effect, Effect):
-                raise TypeError(f"Scenario.disturbances must hold Effect objects, got {type(effect).__name__}")
+            if not isinstance(effect, (Effect, EpisodeMixture)):
+                raise TypeError(
+                    f"Scenario.disturbances must hold Effect or EpisodeMixture objects, got {type(effect).__name__}"
+                )
         if self.limits.collision_distance and self.formation.min_separation() <= self.limits.collision_distance:
             raise ValueError(
                 f"formation slots are {self.formation.min_separation():.3g} m apart, within the collision distance "

@@ -56,8 +56,10 @@ def simulate_consensus(
 ) -> Trajectory:
     """Fly ``scenario`` with the consensus law ``variant`` (see :mod:`quadform_env.control.consensus`).
 
-    The run stops at the horizon or when a :class:`~quadform_env.sim.team.Termination` event
-    occurs (the printed law on a sparse graph ends this way).
+    Each follower's law acts on its observation, i.e. on exactly what its links deliver (in
+    the robust world: measured, delayed, possibly lost data). The run stops at the horizon or
+    when a :class:`~quadform_env.sim.team.Termination` event occurs (the printed law on a
+    sparse graph ends this way).
 
     Args:
         scenario: the task.
@@ -73,7 +75,8 @@ def simulate_consensus(
     if yaw_variant is not None:
         check_variant(yaw_variant, "yaw_variant")
     team = Team(scenario, batch_size=1)
-    team.reset(np.random.default_rng(seed))
+    observations = np.empty((1, scenario.num_followers, team.layout.size))
+    team.reset(np.random.default_rng(seed), observations=observations)
     solver = JointSolver(scenario.topology) if "joint" in (variant, yaw_variant) else None
     steps = scenario.num_steps
     n = scenario.num_followers
@@ -85,10 +88,10 @@ def simulate_consensus(
     termination = Termination(int(team.quantities.termination[0]))
     done = 0
     while done < steps and termination == Termination.NONE:
-        view = team.neighbourhood()
+        view = team.layout.unpack(observations)[0]  # what the links deliver
         r = consensus_command(view, scenario.gains, variant, yaw_variant, solver)
         commands[done, :n], commands[done, n] = r[0], team.leader_command[0]
-        quantities = team.advance(r)
+        quantities = team.advance(r, observations)
         done += 1
         states[done], flat[done] = team.state[0], team.flat[0]
         termination = Termination(int(quantities.termination[0]))

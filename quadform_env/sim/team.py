@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadform_env.control.consensus import Neighbourhood, team_neighbourhood
 from quadform_env.physics import layout as L
 
 from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
@@ -98,7 +97,11 @@ class Team:
             topology.leader_access,
             np.ascontiguousarray(scenario.formation.offsets, dtype=np.float64),
         )
-        self.layout = ObservationLayout(topology.max_degree)
+        #: the scenario's disturbances with their data, or None in the nominal world
+        self.effects = BoundEffects(scenario.disturbances, scenario, self.batch_size) if scenario.disturbances else None
+        self.layout = ObservationLayout(
+            topology.max_degree, link_age=self.effects is not None and self.effects.link_age
+        )
         self.time = np.zeros(self.batch_size)
         self.steps = np.zeros(self.batch_size, dtype=np.int64)
         a = self.arrays
@@ -107,8 +110,6 @@ class Team:
         )
         self.no_actions = np.zeros((self.batch_size, n, L.INPUT_DIM))  #: placeholder actions of a refresh
         self.no_observations = np.zeros((1, 1, self.layout.size))  #: placeholder when no observations are asked
-        #: the scenario's disturbances with their data, or None in the nominal world
-        self.effects = BoundEffects(scenario.disturbances, scenario, self.batch_size) if scenario.disturbances else None
         self._rng: np.random.Generator | None = None
         self._reference_cache: ReferenceTerms | None = None
         self._ready = False
@@ -166,7 +167,7 @@ class Team:
         a.nonfinite[index] = False
         self._rng = rng
         if self.effects is not None:
-            self.effects.reset(rng, index)
+            self.effects.reset(rng, index, self.arrays)
         self._ready = True
         self.engine.refresh(self, observations)
 
@@ -183,16 +184,16 @@ class Team:
         (see :mod:`~quadform_env.sim.stages.commands`); observations into ``observations``."""
         return self._step(actions, int(self.settings[0]["actions"]["mode"]), observations)
 
-    def advance(self, follower_commands: np.ndarray) -> StepQuantities:
+    def advance(self, follower_commands: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
         """Apply (B, N, 4) follower commands [m/s⁴, rad/s²] and the leader's law for one
-        control period (the direct simulation of a law)."""
+        control period (the direct simulation of a law); observations into ``observations``."""
         commands = np.ascontiguousarray(follower_commands, dtype=np.float64)
         if commands.shape != (self.batch_size, self.num_followers, L.INPUT_DIM):
             raise ValueError(
                 f"follower_commands must have shape {(self.batch_size, self.num_followers, L.INPUT_DIM)}, "
                 f"got {commands.shape}"
             )
-        return self._step(commands, DIRECT, None)
+        return self._step(commands, DIRECT, observations)
 
     def _step(self, actions, mode, observations) -> StepQuantities:
         if not self._ready:
@@ -200,18 +201,11 @@ class Team:
         self.time += self.scenario.control_period
         self.steps += 1
         if self.effects is not None:
-            self.effects.draw(self._rng)
+            self.effects.draw(self._rng, self.time)
         self.engine.step(self, actions, mode, observations)
         return self.quantities
 
     # ------------------------------------------------------------------- derived
-    def neighbourhood(self) -> Neighbourhood:
-        """What each follower's links deliver now, batch shape (B, N)."""
-        sc = self.scenario
-        return team_neighbourhood(
-            self.flat[:, :-1], self.flat[:, -1], self.follower_commands, self.leader_command, sc.topology, sc.formation
-        )
-
     def reference_terms(self) -> ReferenceTerms:
         """The leader reference's terms at the current times (cached when time-invariant)."""
         if self._reference_cache is not None:

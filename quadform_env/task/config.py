@@ -31,6 +31,7 @@ SCENARIO_OPTIONS = (
     "initial_state",
     "limits",
     "collision_distance",
+    "disturbances",
 )
 TASK_OPTIONS = (
     "max_cycles",
@@ -71,6 +72,7 @@ def build_scenario(
     initial_state: str | InitialState | None = None,
     limits: SafetyLimits | None = None,
     collision_distance: float | None = None,
+    disturbances=None,
 ) -> Scenario:
     """A :class:`Scenario` from a preset (or a given one) and keyword overrides."""
     if isinstance(scenario, Scenario):
@@ -110,7 +112,21 @@ def build_scenario(
         changes["limits"] = SafetyLimits(
             current.max_tilt, current.thrust_range, current.max_rate, current.max_formation_error, collision_distance
         )
+    if disturbances is not None:
+        changes["disturbances"] = _disturbances(disturbances)
     return base.replace(**changes) if changes else base
+
+
+def _disturbances(value) -> tuple:
+    """Effects from a preset name (see :mod:`quadform_env.disturbances.presets`), or a list of
+    effects (and at most one EpisodeMixture) as given."""
+    from ..disturbances import preset
+
+    if isinstance(value, str):
+        return preset(value)
+    if isinstance(value, (list, tuple)):
+        return tuple(value)
+    raise TypeError(f"disturbances must be a preset name or a list of effects, got {type(value).__name__}")
 
 
 def build_task(batch_size: int = 1, **options) -> FormationTask:
@@ -123,7 +139,9 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     ``action_mode`` ("snap" or "residual"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
     [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``,
     ``residual_scale`` (fraction of the limits a residual action spans), ``limits``
-    (SafetyLimits), ``collision_distance`` [m]. Unknown options raise ``TypeError``.
+    (SafetyLimits), ``collision_distance`` [m], ``disturbances`` (a preset name of
+    :mod:`quadform_env.disturbances` — ``wind``, ``mismatch``, ``rotors``, ``noise``, ``links``,
+    ``combined``, ``robust`` — or a list of effects). Unknown options raise ``TypeError``.
     """
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:

@@ -201,7 +201,9 @@ class FormationTask:
         return L.STATE_DIM * (self.num_followers + 1) + 4 * self.num_followers + 4
 
     def step_infos(self, copy: bool = True) -> dict[str, np.ndarray]:
-        """Per-follower metrics of the current state, arrays of shape (B, N) (or (B,)).
+        """Per-follower metrics of the current state, arrays of shape (B, N) (or (B,)); with
+        switching links ``leader_reachable`` (B,) (Lemma 1 on the live links), with presets
+        drawn per episode ``disturbance`` (B,) (see :attr:`disturbance_names`).
 
         With ``copy=False`` some arrays are the task's own buffers, valid until the next step.
         """
@@ -214,9 +216,20 @@ class FormationTask:
             "time_s": self.team.time,
             "termination": q.termination,
         }
+        effects = self.team.effects
+        if effects is not None and effects.world.check_leader_reachable[0]:
+            infos["leader_reachable"] = effects.world.leader_reachable  # Lemma 1 on the live links
+        if effects is not None and len(effects.names) > 1:
+            infos["disturbance"] = effects.choice  # index into disturbance_names
         if copy:
             infos = {key: np.array(value) for key, value in infos.items()}
         return infos
+
+    @property
+    def disturbance_names(self) -> tuple[str, ...]:
+        """Names of the effect sets drawn per episode (``infos["disturbance"]`` indexes them)."""
+        effects = self.team.effects
+        return ("nominal",) if effects is None else effects.names
 
     def describe_termination(self, team: int = 0) -> str:
         """Reason the team ended early (``""`` if it did not)."""

@@ -1,7 +1,7 @@
 # PPO hyperparameters keyed by env id (rl-baselines3-zoo style).
 # The policy is shared by every follower: each follower of num_teams teams is one
 # sub-environment of quadform_env.envs.sb3.FormationVecEnv.
-quadform/Formation-v0:
+quadform/Formation-v0: &formation
   policy: MlpPolicy
   num_teams: 8
   normalize: true
@@ -20,7 +20,7 @@ quadform/Formation-v0:
     activation_fn: tanh
     log_std_init: -1.0
 
-quadform/FormationResidual-v0:
+quadform/FormationResidual-v0: &residual
   # Starts exactly at the consensus law (zero-initialised action layer); small, slow,
   # long-horizon updates because the effect of a snap residual on the slot error is delayed.
   policy: MlpPolicy
@@ -41,3 +41,7 @@ quadform/FormationResidual-v0:
     net_arch: [64, 64]
     activation_fn: tanh
     log_std_init: -3.0
+
+# the robust world's task: the nominal world or one disturbance preset per episode
+quadform/FormationRobust-v0: *formation
+quadform/FormationRobustResidual-v0: *residual

@@ -5,7 +5,7 @@
 # (training.rllib.module.FormationPPOModule: RLlib's default PPO module plus
 # zero_init_actions and log_std_init). The values follow ppo.yml where the two libraries
 # have the same knob.
-quadform/Formation-v0:
+quadform/Formation-v0: &formation
   n_timesteps: 3.0e7
   sampler: batched          # batched: FormationEnvRunner; pettingzoo: RLlib's stock runner
   num_env_runners: 1
@@ -31,7 +31,7 @@ quadform/Formation-v0:
     free_log_std: true
     log_std_init: -1.0
 
-quadform/FormationResidual-v0:
+quadform/FormationResidual-v0: &residual
   # Starts exactly at the consensus law (zero-initialised action mean).
   n_timesteps: 3.0e7
   sampler: batched
@@ -58,3 +58,7 @@ quadform/FormationResidual-v0:
     free_log_std: true
     zero_init_actions: true
     log_std_init: -3.0
+
+# the robust world's task: the nominal world or one disturbance preset per episode
+quadform/FormationRobust-v0: *formation
+quadform/FormationRobustResidual-v0: *residual

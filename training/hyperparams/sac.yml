@@ -1,5 +1,5 @@
 # SAC hyperparameters keyed by env id; one policy shared by all followers.
-quadform/Formation-v0:
+quadform/Formation-v0: &formation
   policy: MlpPolicy
   num_teams: 4
   normalize: true
@@ -15,7 +15,7 @@ quadform/Formation-v0:
   policy_kwargs:
     net_arch: [256, 256]
 
-quadform/FormationResidual-v0:
+quadform/FormationResidual-v0: &residual
   policy: MlpPolicy
   num_teams: 4
   normalize: true
@@ -32,3 +32,7 @@ quadform/FormationResidual-v0:
   policy_kwargs:
     net_arch: [256, 256]
     log_std_init: -3.0
+
+# the robust world's task: the nominal world or one disturbance preset per episode
+quadform/FormationRobust-v0: *formation
+quadform/FormationRobustResidual-v0: *residual

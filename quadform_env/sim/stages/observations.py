@@ -95,4 +95,4 @@ def observe_team(b, arrays, settings, links, obs):
                 for j in range(O.LINK_SIZE):
                     o[base + j] = 0.0
         if law.variant != NO_LAW:
-            consensus_law(consensus, feed, k_norm, own[L.FLAT_YAW_RATE], law, arrays.baseline[b, i])
+            consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])

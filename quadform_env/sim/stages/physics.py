@@ -10,8 +10,9 @@ numpy twin. The states before the step are kept in ``arrays.previous`` for the h
 
 With effects (:mod:`quadform_env.sim.effects`), the RK4 step integrates the plant of each
 quadrotor instead, with its own mass, inertia and the external force of the world, while the
-inner loop inverts the nominal model (compiled: :func:`~quadform_env.physics.kernel.plant_rk4`
-per quadrotor; numpy: :func:`plant_physics_numpy`).
+inner loop inverts the nominal model, and the rotors (when a rotor model is on) stand between
+the inner loop and the dynamics (compiled: :func:`~quadform_env.physics.kernel.plant_rk4` per
+quadrotor; numpy: :func:`plant_physics_numpy`).
 """
 
 from __future__ import annotations
@@ -32,16 +33,12 @@ def physics_numpy(arrays, scenario) -> None:
 
 
 def plant_physics_numpy(arrays, scenario, world) -> None:
-    """numpy twin of the compiled plant RK4 stage: the plants of ``world`` in place."""
+    """numpy twin of the compiled plant RK4 stage: the plants and rotors of ``world`` in place."""
     arrays.previous[:] = arrays.state
-    with np.errstate(over="ignore", invalid="ignore"):
-        arrays.state[:] = plant_step_numpy(
-            arrays.state,
-            arrays.commands,
-            scenario.control_period,
-            scenario.params,
-            scenario.substeps,
-            world.mass,
-            world.inertia,
-            world.force,
-        )
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        state, thrusts = plant_step_numpy(
+            arrays.state, world.rotor_thrust, arrays.commands, scenario.control_period, scenario.params,
+            scenario.substeps, world,
+        )  # fmt: skip
+    arrays.state[:] = state
+    world.rotor_thrust[:] = thrusts

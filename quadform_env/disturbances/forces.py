@@ -1,0 +1,321 @@
+r"""Forces on the translational dynamics: a constant force, and wind (mean, Dryden gusts and
+random impulses) acting through rotor drag.
+
+Both enter the plant as v̇ = g e₃ − (T/M_p) a + F/M_p (:func:`~quadform_env.physics.dynamics.plant_model`),
+held over each control step, and are invisible to the observations and the laws except through
+the motion they cause (the flat outputs are the nominal model's).
+
+**Steady offset.** The consensus laws have no integral action. A constant force F_i on follower
+i, with the leader hovering, leaves the steady slot error (derived in
+:mod:`quadform_env.disturbances.theory`)
+
+.. math::
+
+    e_i = \frac{α_p^3}{α_p^1}\,\frac{F_i}{M} \quad\text{(23.3 s² × F_i / M with the paper's gains)}.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+import scipy.linalg
+
+from quadform_env._numba import njit
+from quadform_env.physics import layout as L
+from quadform_env.sim.effects import Effect, register_effect
+
+from ._values import Values, affected_agents, check_probability
+
+#: Feet per metre conversions of MIL-F-8785C's low-altitude model.
+FOOT = 0.3048
+
+
+def _count_and_values(values: Values, scenario, leader: bool) -> int:
+    count = affected_agents(scenario.num_followers, leader)
+    values.check_count(count, "follower and the leader" if leader else "follower")
+    return count
+
+
+# ------------------------------------------------------------------------ constant force
+@dataclass(frozen=True)
+class ConstantForce(Effect):
+    """A constant force F [N] (world frame, z down) on the followers, and on the leader if named.
+
+    Attributes:
+        force: one 3-vector for every affected agent, one per agent ((N, 3), or (N + 1, 3) with
+            the leader last), or a range ``(low, high)`` of 3-vectors drawn per agent and
+            episode. Default (0.1, 0, 0) N.
+        leader: whether the leader feels it too (default: followers only).
+    """
+
+    force: object = (0.1, 0.0, 0.0)
+    leader: bool = False
+    slot: ClassVar[str] = "force"
+    _values: Values = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_values", Values(self.force, "ConstantForce.force", vector=True))
+
+    def bind(self, scenario, batch_size: int):
+        _count_and_values(self._values, scenario, self.leader)
+        return ForceData(np.zeros(batch_size, dtype=bool), np.zeros((batch_size, scenario.num_followers + 1, 3)))
+
+    def reset(self, data, rng, teams, world, arrays, scenario) -> None:
+        count = affected_agents(scenario.num_followers, self.leader)
+        data.force[teams] = 0.0
+        data.force[teams, :count] = self._values.draw(rng, teams.size, count)
+
+    def numpy_stage(self, data, world, arrays, settings) -> None:
+        world.force[data.active] += data.force[data.active]
+
+
+class ForceData(NamedTuple):
+    active: np.ndarray  #: (B,)
+    force: np.ndarray  #: (B, A, 3) [N], zero on unaffected agents
+
+
+@njit
+def constant_force_stage(data, b, world, arrays, settings):
+    """Adds team ``b``'s constant force (numpy twin: :meth:`ConstantForce.numpy_stage`)."""
+    if data.active[b]:
+        world.force[b] += data.force[b]
+
+
+register_effect(ConstantForce, ForceData, constant_force_stage)
+
+
+# --------------------------------------------------------------------------------- wind
+def dryden_scales(altitude: float, wind_at_20ft: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""MIL-F-8785C low-altitude Dryden turbulence: the length scales L (3,) [m] and intensities
+    σ (3,) [m/s] of the (along-wind u, cross-wind v, vertical w) gust components.
+
+    With h the altitude in feet (clipped to 10 … 1000 ft) and W₂₀ the wind speed at 20 ft:
+
+    .. math::
+
+        L_w = h,\quad L_u = L_v = \frac{h}{(0.177 + 0.000823 h)^{1.2}},\qquad
+        σ_w = 0.1 W_{20},\quad σ_u = σ_v = \frac{σ_w}{(0.177 + 0.000823 h)^{0.4}}.
+
+    (W₂₀ of 15, 30 and 45 knots are the specification's light, moderate and severe.)
+    """
+    h = min(1000.0, max(10.0, altitude / FOOT))
+    factor = 0.177 + 0.000823 * h
+    lengths = np.array([h / factor**1.2, h / factor**1.2, h]) * FOOT
+    sigma_w = 0.1 * wind_at_20ft
+    return lengths, np.array([sigma_w / factor**0.4, sigma_w / factor**0.4, sigma_w])
+
+
+def dryden_filters(lengths: np.ndarray, airspeed: float, dt: float):
+    r"""Exact discretisations over ``dt`` of the Dryden shaping filters, scaled to unit
+    stationary variance (multiply by σ).
+
+    Along-wind u: H_u(s) ∝ 1/(1 + T_u s), sampled exactly as the Gauss–Markov recursion
+    u⁺ = e^{−dt/T_u} u + √(1 − e^{−2 dt/T_u}) n. Cross-wind and vertical (v, w):
+    H(s) ∝ (1 + √3 T s)/(1 + T s)², in controllable form x' = A x + B n with A = [[0, 1],
+    [−1/T², −2/T]], B = (0, 1), y = C x, C = (1/T², √3/T), sampled with van Loan's method:
+    x⁺ = A_d x + chol(Q_d) n, Q_d = ∫₀^{dt} e^{As} B Bᵀ e^{Aᵀs} ds. Here T = L/V with V the
+    airspeed (frozen turbulence). Returns ``(a_u, b_u)`` and, for v and w, ``(A_d, chol(Q_d),
+    C, chol(P))`` with P the stationary covariance (C P Cᵀ = 1 after scaling).
+    """
+    times = lengths / airspeed
+    a_u = math.exp(-dt / times[0])
+    first = (a_u, math.sqrt(1.0 - a_u * a_u))
+    second = []
+    for t in times[1:]:
+        a = np.array([[0.0, 1.0], [-1.0 / t**2, -2.0 / t]])
+        b = np.array([[0.0], [1.0]])
+        block = np.zeros((4, 4))
+        block[:2, :2], block[:2, 2:], block[2:, 2:] = -a, b @ b.T, a.T
+        van_loan = scipy.linalg.expm(block * dt)
+        a_d = van_loan[2:, 2:].T
+        q_d = a_d @ van_loan[:2, 2:]
+        q_d = 0.5 * (q_d + q_d.T)
+        p = scipy.linalg.solve_discrete_lyapunov(a_d, q_d)
+        c = np.array([1.0 / t**2, math.sqrt(3.0) / t])
+        c = c / math.sqrt(c @ p @ c)
+        second.append((a_d, np.linalg.cholesky(q_d), c, np.linalg.cholesky(p)))
+    return first, second
+
+
+@dataclass(frozen=True)
+class Wind(Effect):
+    r"""Wind: a mean wind plus Dryden turbulence plus random impulses, as a force through rotor drag.
+
+    The air moves at w = w̄ + g(t) (world frame, z down) [m/s]; a quadrotor moving at v feels
+    the rotor drag F = c_d (w − v), linear in the airspeed as for small multirotors (c_d ≈ 0.1 …
+    0.5 N s/m for a 1.5 kg vehicle). The gust g(t) is one Dryden field per team (the team spans
+    a few metres, the length scales tens of metres): along-wind u, cross-wind v (horizontal, perpendicular
+    to the mean wind; x and y without one) and vertical w components with the
+    MIL-F-8785C low-altitude scales and intensities of :func:`dryden_scales` at ``altitude``,
+    sampled exactly per control step (:func:`dryden_filters`) with the airspeed V of the frozen
+    turbulence (default max(|w̄|, 1 m/s)). Impulses: each affected agent, independently, with
+    ``impulse_probability`` per control step, receives a force of ``impulse_force`` [N] in a
+    uniformly random direction for that one step.
+
+    Attributes:
+        mean: w̄ [m/s], a 3-vector or a range of 3-vectors drawn per episode (default (0.5, 0, 0)).
+        wind_at_20ft: W₂₀ [m/s] setting σ (0: no turbulence; default 2).
+        altitude: h [m] for the scales (default 10).
+        airspeed: V [m/s] (default: max(|w̄|, 1)).
+        drag: c_d [N s/m] (default 0.2), a number or a range drawn per episode.
+        impulse_probability: per agent and control step (default 0).
+        impulse_force: [N] (default 0).
+        leader: whether the leader feels it too (default: followers only).
+    """
+
+    mean: object = (0.5, 0.0, 0.0)
+    wind_at_20ft: float = 2.0
+    altitude: float = 10.0
+    airspeed: float | None = None
+    drag: object = 0.2
+    impulse_probability: float = 0.0
+    impulse_force: float = 0.0
+    leader: bool = False
+    slot: ClassVar[str] = "force"
+    _mean: Values = field(init=False, repr=False, compare=False)
+    _drag: Values = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        mean = Values(self.mean, "Wind.mean", vector=True)
+        if mean.fixed is not None and mean.fixed.ndim != 1:
+            raise ValueError("Wind.mean is one 3-vector for the team (or a range), not one per agent")
+        object.__setattr__(self, "_mean", mean)
+        drag = Values(self.drag, "Wind.drag", minimum=0.0)
+        if drag.fixed is not None and drag.fixed.ndim != 0:
+            raise ValueError("Wind.drag is one number (or a range), not one per agent")
+        object.__setattr__(self, "_drag", drag)
+        Values(self.wind_at_20ft, "Wind.wind_at_20ft", minimum=0.0)
+        Values(self.altitude, "Wind.altitude", minimum=0.0, strict=True)
+        if self.airspeed is not None:
+            Values(self.airspeed, "Wind.airspeed", minimum=0.0, strict=True)
+        check_probability(self.impulse_probability, "Wind.impulse_probability")
+        Values(self.impulse_force, "Wind.impulse_force", minimum=0.0)
+
+    def bind(self, scenario, batch_size: int):
+        b, agents = batch_size, scenario.num_followers + 1
+        lengths, sigma = dryden_scales(float(self.altitude), float(self.wind_at_20ft))
+        speed = np.linalg.norm(self._mean.high if self._mean.fixed is None else self._mean.fixed)
+        airspeed = float(self.airspeed) if self.airspeed is not None else max(float(speed), 1.0)
+        (a_u, b_u), second = dryden_filters(lengths, airspeed, scenario.control_period)
+        filters = np.zeros((2, 3, 2, 2))  # (v, w) × (A_d, chol Q_d, chol P)
+        outputs = np.zeros((2, 2))
+        for k, (a_d, q_chol, c, p_chol) in enumerate(second):
+            filters[k] = (a_d, q_chol, p_chol)
+            outputs[k] = c
+        affected = np.zeros(agents)
+        affected[: affected_agents(scenario.num_followers, self.leader)] = 1.0
+        return WindData(
+            active=np.zeros(b, dtype=bool),
+            mean=np.zeros((b, 3)),
+            drag=np.zeros(b),
+            axes=np.zeros((b, 3, 3)),
+            sigma=np.asarray(sigma, dtype=np.float64),
+            along=np.array([a_u, b_u]),
+            filters=filters,
+            outputs=outputs,
+            gust_state=np.zeros((b, 5)),
+            gust=np.zeros((b, 3)),
+            affected=affected,
+            normals=np.zeros((b, 5)),
+            impulses=np.zeros((b, agents, 3)),
+        )
+
+    def reset(self, data, rng, teams, world, arrays, scenario) -> None:
+        data.mean[teams] = self._mean.draw(rng, teams.size, 1)[:, 0]
+        data.drag[teams] = self._drag.draw(rng, teams.size, 1)[:, 0]
+        data.axes[teams] = wind_axes(data.mean[teams])
+        start = rng.standard_normal((teams.size, 5))  # the stationary distribution
+        data.gust_state[teams, 0] = start[:, 0]
+        for k in range(2):
+            data.gust_state[teams, 1 + 2 * k : 3 + 2 * k] = start[:, 1 + 2 * k : 3 + 2 * k] @ data.filters[k, 2].T
+        data.impulses[teams] = 0.0
+
+    def draw(self, data, rng, time) -> None:
+        b, agents = data.impulses.shape[:2]
+        data.normals[:] = rng.standard_normal((b, 5))
+        data.impulses[:] = 0.0
+        if self.impulse_probability > 0.0 and self.impulse_force > 0.0:
+            hit = rng.random((b, agents)) < self.impulse_probability
+            direction = rng.standard_normal((b, agents, 3))
+            direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+            data.impulses[:] = np.where(hit[..., None], self.impulse_force * direction, 0.0) * data.affected[:, None]
+
+    def numpy_stage(self, data, world, arrays, settings) -> None:
+        on = data.active
+        x = data.gust_state
+        x[on, 0] = data.along[0] * x[on, 0] + data.along[1] * data.normals[on, 0]
+        for k in range(2):
+            state = x[on, 1 + 2 * k : 3 + 2 * k]
+            noise = data.normals[on, 1 + 2 * k : 3 + 2 * k]
+            x[on, 1 + 2 * k : 3 + 2 * k] = state @ data.filters[k, 0].T + noise @ data.filters[k, 1].T
+        components = np.stack([x[:, 0], x[:, 1:3] @ data.outputs[0], x[:, 3:5] @ data.outputs[1]], axis=-1)
+        gust = np.einsum("bij,bj->bi", data.axes, data.sigma * components)
+        data.gust[on] = gust[on]
+        air = data.mean + data.gust  # (B, 3)
+        drag = data.drag[:, None, None] * (air[:, None, :] - arrays.state[..., L.VELOCITY])
+        force = drag * data.affected[None, :, None] + data.impulses
+        world.force[on] += force[on]
+
+
+def wind_axes(mean: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) columns: the along-wind, cross-wind and vertical unit vectors for mean winds (T, 3)."""
+    horizontal = mean[:, :2]
+    speed = np.linalg.norm(horizontal, axis=1)
+    along = np.where(speed[:, None] > 1e-9, horizontal / np.maximum(speed, 1e-12)[:, None], [1.0, 0.0])
+    axes = np.zeros((mean.shape[0], 3, 3))
+    axes[:, :2, 0] = along
+    axes[:, 0, 1], axes[:, 1, 1] = -along[:, 1], along[:, 0]
+    axes[:, 2, 2] = 1.0
+    return axes
+
+
+class WindData(NamedTuple):
+    active: np.ndarray  #: (B,)
+    mean: np.ndarray  #: (B, 3) w̄ [m/s]
+    drag: np.ndarray  #: (B,) c_d [N s/m]
+    axes: np.ndarray  #: (B, 3, 3) along-wind, cross-wind, vertical unit vectors (columns)
+    sigma: np.ndarray  #: (3,) σ_u, σ_v, σ_w [m/s]
+    along: np.ndarray  #: (2,) the u recursion's (a, b)
+    filters: np.ndarray  #: (2, 3, 2, 2) v and w: A_d, chol(Q_d), chol(P)
+    outputs: np.ndarray  #: (2, 2) v and w: C (unit stationary variance)
+    gust_state: np.ndarray  #: (B, 5) u, then the v and w filter states
+    gust: np.ndarray  #: (B, 3) the gust velocity of the step [m/s]
+    affected: np.ndarray  #: (A,) 1 where the agent feels the wind
+    normals: np.ndarray  #: (B, 5) the step's standard normal draws
+    impulses: np.ndarray  #: (B, A, 3) the step's impulse forces [N]
+
+
+@njit
+def wind_stage(data, b, world, arrays, settings):
+    """Gusts and wind force of team ``b`` (numpy twin: :meth:`Wind.numpy_stage`)."""
+    if not data.active[b]:
+        return
+    x, n = data.gust_state[b], data.normals[b]
+    x[0] = data.along[0] * x[0] + data.along[1] * n[0]
+    components = np.empty(3)
+    components[0] = x[0]
+    for k in range(2):
+        a_d, q_chol = data.filters[k, 0], data.filters[k, 1]
+        s0, s1 = x[1 + 2 * k], x[2 + 2 * k]
+        n0, n1 = n[1 + 2 * k], n[2 + 2 * k]
+        x[1 + 2 * k] = a_d[0, 0] * s0 + a_d[0, 1] * s1 + (q_chol[0, 0] * n0 + q_chol[0, 1] * n1)
+        x[2 + 2 * k] = a_d[1, 0] * s0 + a_d[1, 1] * s1 + (q_chol[1, 0] * n0 + q_chol[1, 1] * n1)
+        components[1 + k] = x[1 + 2 * k] * data.outputs[k, 0] + x[2 + 2 * k] * data.outputs[k, 1]
+    for i in range(3):
+        value = 0.0
+        for j in range(3):
+            value += data.axes[b, i, j] * (data.sigma[j] * components[j])
+        data.gust[b, i] = value
+    for a in range(world.force.shape[1]):
+        for k in range(3):
+            air = data.mean[b, k] + data.gust[b, k]
+            drag = data.drag[b] * (air - arrays.state[b, a, L.VELOCITY_X + k])
+            world.force[b, a, k] += drag * data.affected[a] + data.impulses[b, a, k]
+
+
+register_effect(Wind, WindData, wind_stage)
+
+__all__ = ["ConstantForce", "Wind", "dryden_filters", "dryden_scales", "wind_axes"]

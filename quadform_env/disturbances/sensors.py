@@ -1,0 +1,110 @@
+r"""Sensor noise: what each agent measures of its flat vector, used for itself and broadcast.
+
+Each step every affected agent measures its flat vector with independent Gaussian errors,
+one σ per flat level:
+
+.. math::
+
+    \hat S^k = S^k + σ_k n,\quad \hat s^k = s^k + σ_{ψ,k} n,\qquad n \sim \mathcal N(0, 1),
+
+for the position [m], velocity [m/s], acceleration [m/s²], jerk [m/s³], yaw [rad] and yaw
+rate [rad/s]. The follower's own observation block holds its measurement, and its links carry
+the measurements of their sources (:mod:`quadform_env.sim.stages.links`), so the consensus laws
+act on noisy data; the plant, the rewards and the metrics use the true state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, NamedTuple
+
+import numpy as np
+
+from quadform_env._numba import njit
+from quadform_env.physics import layout as L
+from quadform_env.sim.effects import Effect, register_effect
+
+from ._values import Values, affected_agents
+
+LEVELS = ("position", "velocity", "acceleration", "jerk", "yaw", "yaw_rate")
+#: The flat entries of each level.
+_ENTRIES = {
+    "position": range(L.FLAT_POSITION, L.FLAT_POSITION + 3),
+    "velocity": range(L.FLAT_VELOCITY, L.FLAT_VELOCITY + 3),
+    "acceleration": range(L.FLAT_ACCELERATION, L.FLAT_ACCELERATION + 3),
+    "jerk": range(L.FLAT_JERK, L.FLAT_JERK + 3),
+    "yaw": (L.FLAT_YAW,),
+    "yaw_rate": (L.FLAT_YAW_RATE,),
+}
+
+
+@dataclass(frozen=True)
+class SensorNoise(Effect):
+    """Gaussian measurement noise per flat level (σ ≥ 0 each: a number, one per agent, or a
+    range drawn per episode).
+
+    Attributes:
+        position: σ_p [m] (default 0.02).
+        velocity: σ_v [m/s] (default 0.02).
+        acceleration: σ_a [m/s²] (default 0.05).
+        jerk: σ_j [m/s³] (default 0.1).
+        yaw: σ_ψ [rad] (default 0.01).
+        yaw_rate: σ_ψ̇ [rad/s] (default 0.01).
+        leader: whether the leader's broadcasts are noisy too (default: followers only).
+    """
+
+    position: object = 0.02
+    velocity: object = 0.02
+    acceleration: object = 0.05
+    jerk: object = 0.1
+    yaw: object = 0.01
+    yaw_rate: object = 0.01
+    leader: bool = False
+    slot: ClassVar[str] = "sensor"
+    _values: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "_values", tuple(Values(getattr(self, n), f"SensorNoise.{n}", minimum=0.0) for n in LEVELS)
+        )
+
+    def bind(self, scenario, batch_size: int):
+        count = affected_agents(scenario.num_followers, self.leader)
+        for values in self._values:
+            values.check_count(count, "follower and the leader" if self.leader else "follower")
+        shape = (batch_size, scenario.num_followers + 1, L.FLAT_SIZE)
+        return NoiseData(np.zeros(batch_size, dtype=bool), np.zeros(shape), np.zeros(shape))
+
+    def reset(self, data, rng, teams, world, arrays, scenario) -> None:
+        count = affected_agents(scenario.num_followers, self.leader)
+        data.sigma[teams] = 0.0
+        for name, values in zip(LEVELS, self._values, strict=True):
+            drawn = values.draw(rng, teams.size, count)
+            for entry in _ENTRIES[name]:
+                data.sigma[teams, :count, entry] = drawn
+        data.normals[teams] = rng.standard_normal((teams.size,) + data.normals.shape[1:])  # the first measurement
+
+    def draw(self, data, rng, time) -> None:
+        data.normals[:] = rng.standard_normal(data.normals.shape)
+
+    def numpy_stage(self, data, world, arrays, settings) -> None:
+        on = world.active & data.active
+        world.noise[on] += data.sigma[on] * data.normals[on]
+
+
+class NoiseData(NamedTuple):
+    active: np.ndarray  #: (B,)
+    sigma: np.ndarray  #: (B, A, 14) σ per flat entry
+    normals: np.ndarray  #: (B, A, 14) the step's standard normal draws
+
+
+@njit
+def sensor_noise_stage(data, b, world, arrays, settings):
+    """Measurement errors of team ``b`` (numpy twin: :meth:`SensorNoise.numpy_stage`)."""
+    if data.active[b]:
+        world.noise[b] += data.sigma[b] * data.normals[b]
+
+
+register_effect(SensorNoise, NoiseData, sensor_noise_stage)
+
+__all__ = ["LEVELS", "SensorNoise"]

@@ -1,0 +1,273 @@
+r"""The robust world's sensors and links: what each agent measures, broadcasts and receives.
+
+Runs after the rewards, before the observations, and only with effects
+(:mod:`quadform_env.sim.effects`; the nominal world packs the true flat vectors directly):
+
+1. the sensor effects add their measurement errors to ``world.noise``;
+2. :func:`broadcast_team`: each agent measures ``measured = flat + noise`` and broadcasts the
+   message [measured flat vector, last command] into its history of the last D messages;
+3. the link effects mark the links that are down (``link_up``) and the packets that are lost
+   (``link_received``), and set each link's delay in steps (``link_delay``);
+4. :func:`deliver_team`: every live link that received this step holds the message its source
+   broadcast ``link_delay`` steps ago, with that age; a lost packet keeps the last message
+   (hold-last-value) and its age grows by one step; a team that starts an episode fills its
+   history with its first message (age 0).
+
+The observation (:func:`observe_world_team`) then holds the follower's own measurement and
+what each live link holds, and the baseline law acts on exactly that.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadform_env._numba import njit
+from quadform_env.control.consensus import Neighbourhood, consensus_command
+from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law
+from quadform_env.physics import layout as L
+
+from .. import observation as O
+from ..effects import LINK, SENSOR, effects_at, static_links
+from .observations import _pack_link
+
+_LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
+
+
+def link_sources(links) -> np.ndarray:
+    """(N, S) the agent each link slot listens to: the leader (index N) in slot 0, then the
+    neighbour slots (padding points at the follower itself)."""
+    n = links.index.shape[0]
+    return np.concatenate([np.full((n, 1), n, dtype=np.int64), np.asarray(links.index, dtype=np.int64)], axis=1)
+
+
+def link_weights(links) -> np.ndarray:
+    """(N, S) the weight of each link slot: H_a^i in slot 0, a_ij in the neighbour slots."""
+    return np.concatenate([np.asarray(links.access)[:, None], np.asarray(links.weight)], axis=1)
+
+
+# --------------------------------------------------------------------------- numpy twins
+def broadcast_numpy(arrays, world, fresh: np.ndarray, advance: bool) -> None:
+    """numpy twin of :func:`broadcast_team` for the teams in the mask ``fresh`` (first
+    message of an episode) and, if ``advance``, all the others."""
+    message = np.concatenate([arrays.flat + world.noise, arrays.commands], axis=-1)
+    world.measured[:] = np.where((fresh | advance)[:, None, None], message[..., : L.FLAT_SIZE], world.measured)
+    depth = world.history.shape[0]
+    if advance:
+        stepping = ~fresh
+        world.head[stepping] = (world.head[stepping] + 1) % depth
+        rows = np.flatnonzero(stepping)
+        world.history[world.head[rows], rows] = message[rows]
+    world.history[:, fresh] = message[fresh]
+
+
+def deliver_numpy(world, links, fresh: np.ndarray, advance: bool) -> None:
+    """numpy twin of :func:`deliver_team`."""
+    sources, depth = link_sources(links), world.history.shape[0]
+    b = np.arange(world.head.size)[:, None, None]
+    slot = (world.head[:, None, None] - world.link_delay) % depth
+    delayed = world.history[slot, b, sources[None]]  # (B, N, S, 18)
+    take = world.link_received & world.link_up & advance
+    world.link_message[:] = np.where(take[..., None], delayed, world.link_message)
+    world.link_age[:] = np.where(take, world.link_delay, world.link_age + (1 if advance else 0))
+    rows = np.flatnonzero(fresh)[:, None, None]
+    world.link_message[fresh] = world.history[world.head[rows], rows, sources[None]]
+    world.link_age[fresh] = 0
+    if world.check_leader_reachable[0]:
+        world.leader_reachable[:] = leader_reachable_numpy(world.link_up, sources)
+    world.fresh[:] = False
+
+
+def leader_reachable_numpy(up: np.ndarray, sources: np.ndarray) -> np.ndarray:
+    """(B,) Lemma 1 (completed) on the live links ``up`` (B, N, S): every follower receives the
+    leader's information through a chain of live links."""
+    batch, n = up.shape[0], up.shape[1]
+    reached = np.zeros((batch, n + 1), dtype=bool)
+    reached[:, n] = True
+    for _ in range(n):
+        hears = (up & reached[np.arange(batch)[:, None, None], sources[None]]).any(axis=2)
+        new = reached[:, :n] | hears
+        if np.array_equal(new, reached[:, :n]):
+            break
+        reached[:, :n] = new
+    return reached[:, :n].all(axis=1)
+
+
+def world_neighbourhood(world, links, layout, dt: float):
+    """(Neighbourhood (B, N), own commands (B, N, 4), ages (B, N, S) [s]) of what arrives."""
+    n = links.index.shape[0]
+    weights = link_weights(links)[None] * world.link_up
+    message = world.link_message
+    own = world.measured[:, :n]
+    own_shifted = own.copy()
+    own_shifted[..., :3] -= links.offsets
+    other = message[..., : L.FLAT_SIZE].copy()
+    offsets = np.concatenate([np.zeros((n, 1, 3)), np.asarray(links.offsets)[links.index]], axis=1)  # (N, S, 3)
+    other[..., :3] -= offsets
+    relative = np.where((weights > 0.0)[..., None], other - own_shifted[..., None, :], 0.0)
+    command = np.where((weights > 0.0)[..., None], message[..., L.FLAT_SIZE :], 0.0)
+    view = Neighbourhood(
+        own=own,
+        neighbour_weight=weights[..., 1:],
+        neighbour_relative=relative[..., 1:, :],
+        neighbour_command=command[..., 1:, :],
+        leader_weight=weights[..., 0],
+        leader_relative=relative[..., 0, :],
+        leader_command=command[..., 0, :],
+    )
+    ages = np.where(weights > 0.0, world.link_age * dt, 0.0)
+    return view, ages
+
+
+def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -> None:
+    """numpy twin of :func:`observe_world_team` for all B teams."""
+    n = links.index.shape[0]
+    view, ages = world_neighbourhood(world, links, layout, scenario.control_period)
+    layout.pack(view, arrays.commands[:, :n], out=obs, ages=ages if layout.link_age else None)
+    variant = int(settings[0]["law"]["variant"])
+    if variant != NO_LAW:
+        arrays.baseline[:] = consensus_command(view, scenario.gains, _LAW_NAMES[variant])
+
+
+# ------------------------------------------------------------------------ compiled stages
+@njit
+def sensors_and_links_team(b, arrays, settings, links, world, effects, advance):
+    """Steps 1 – 4 of the module docstring for team ``b`` when it steps or starts an episode
+    (numpy twin: :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order)."""
+    if not (advance or world.fresh[b]):
+        return
+    world.noise[b] = 0.0
+    effects_at(SENSOR, b, world, effects, arrays, settings)
+    broadcast_team(b, arrays, world, advance)
+    if advance:
+        world.link_received[b] = True
+    effects_at(LINK, b, world, effects, arrays, settings)
+    deliver_team(b, world, links, advance)
+
+
+@njit
+def broadcast_team(b, arrays, world, advance):
+    """Measurements and the broadcast of team ``b`` (numpy twin: :func:`broadcast_numpy`)."""
+    if not (advance or world.fresh[b]):
+        return
+    agents, depth = arrays.flat.shape[1], world.history.shape[0]
+    if not world.fresh[b]:
+        world.head[b] = (world.head[b] + 1) % depth
+    head = world.head[b]
+    for a in range(agents):
+        for j in range(L.FLAT_SIZE):
+            value = arrays.flat[b, a, j] + world.noise[b, a, j]
+            world.measured[b, a, j] = value
+            world.history[head, b, a, j] = value
+        for j in range(L.INPUT_DIM):
+            world.history[head, b, a, L.FLAT_SIZE + j] = arrays.commands[b, a, j]
+    if world.fresh[b]:
+        for d in range(depth):
+            if d != head:
+                for a in range(agents):
+                    for j in range(world.history.shape[3]):
+                        world.history[d, b, a, j] = world.history[head, b, a, j]
+
+
+@njit
+def deliver_team(b, world, links, advance):
+    """What each link of team ``b`` holds after this step (numpy twin: :func:`deliver_numpy`)."""
+    n, slots = world.link_up.shape[1], world.link_up.shape[2]
+    depth = world.history.shape[0]
+    fresh = world.fresh[b]
+    for i in range(n):
+        for s in range(slots):
+            source = n if s == O.LEADER_SLOT else links.index[i, s - 1]
+            if fresh:
+                row, age = world.head[b], 0
+            elif advance and world.link_up[b, i, s] and world.link_received[b, i, s]:
+                row, age = (world.head[b] - world.link_delay[b, i, s]) % depth, world.link_delay[b, i, s]
+            else:
+                if advance:
+                    world.link_age[b, i, s] += 1
+                continue
+            for j in range(world.link_message.shape[3]):
+                world.link_message[b, i, s, j] = world.history[row, b, source, j]
+            world.link_age[b, i, s] = age
+    if world.check_leader_reachable[0]:
+        world.leader_reachable[b] = leader_reachable_team(b, world, links)
+    world.fresh[b] = False
+
+
+@njit
+def leader_reachable_team(b, world, links):
+    """Lemma 1 on the live links of team ``b`` (numpy twin: :func:`leader_reachable_numpy`)."""
+    n, slots = world.link_up.shape[1], world.link_up.shape[2]
+    reached = np.zeros(n + 1, dtype=np.bool_)
+    reached[n] = True
+    changed = True
+    while changed:
+        changed = False
+        for i in range(n):
+            if reached[i]:
+                continue
+            for s in range(slots):
+                source = n if s == O.LEADER_SLOT else links.index[i, s - 1]
+                if world.link_up[b, i, s] and reached[source]:
+                    reached[i] = True
+                    changed = True
+                    break
+    for i in range(n):
+        if not reached[i]:
+            return False
+    return True
+
+
+@njit
+def observe_world_team(b, arrays, settings, links, world, obs, with_age):
+    """Observations of team ``b`` from what arrives (own measurement, what each live link
+    holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:
+    :func:`observe_world_numpy`)."""
+    law, dt = settings[0].law, settings[0].dt
+    n, slots = world.link_up.shape[1], world.link_up.shape[2]
+    stride = O.LINK_SIZE + (1 if with_age else 0)
+    consensus = np.empty(L.FLAT_SIZE)
+    feed = np.empty(L.INPUT_DIM)
+    no_offset = np.zeros(3)
+    for i in range(n):
+        o = obs[b, i]
+        own = world.measured[b, i]
+        for j in range(L.FLAT_SIZE):
+            o[O.OWN_FLAT_START + j] = own[j]
+            consensus[j] = 0.0
+        for j in range(L.INPUT_DIM):
+            o[O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
+            feed[j] = 0.0
+        k_norm = 0.0
+        for s in range(slots):
+            base = O.OWN_SIZE + stride * s
+            if s == O.LEADER_SLOT:
+                weight, other_offset = links.access[i], no_offset
+            else:
+                weight, other_offset = links.weight[i, s - 1], links.offsets[links.index[i, s - 1]]
+            message = world.link_message[b, i, s]
+            if weight > 0.0 and world.link_up[b, i, s]:
+                _pack_link(
+                    o, base, weight, message[: L.FLAT_SIZE], other_offset, own, links.offsets[i],
+                    message[L.FLAT_SIZE :], consensus, feed,
+                )  # fmt: skip
+                if with_age:
+                    o[base + O.LINK_AGE] = world.link_age[b, i, s] * dt
+                k_norm += weight
+            else:
+                for j in range(stride):
+                    o[base + j] = 0.0
+        if law.variant != NO_LAW:
+            consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+
+
+__all__ = [
+    "broadcast_numpy",
+    "broadcast_team",
+    "deliver_numpy",
+    "deliver_team",
+    "leader_reachable_numpy",
+    "observe_world_numpy",
+    "observe_world_team",
+    "sensors_and_links_team",
+    "static_links",
+]
