@@ -29,6 +29,9 @@ templates_path = ["_templates"]
 exclude_patterns = ["_build"]
 
 autosummary_generate = True
+# The [rllib] and [benchmarl] extras live in their own environments (conflicting pins): their
+# modules are documented against stand-ins of those libraries.
+autodoc_mock_imports = ["ray", "benchmarl"]
 autodoc_default_options = {"members": True, "show-inheritance": True, "member-order": "bysource"}
 autodoc_typehints = "description"
 autodoc_class_signature = "separated"

@@ -85,24 +85,32 @@ def _train(args) -> int:
     return 0
 
 
-def _register_policy_formats(spec: str) -> None:
-    """RLlib checkpoints are loaded by the training layer: register it only when one is asked
-    for, so that no other command imports ``training``."""
-    from baselines.loading import is_rllib_checkpoint
+def _policy(args):
+    """``(policy, name, env_options, team_policy)`` of ``--policy`` (and ``--action-mode``).
 
-    if is_rllib_checkpoint(spec):
+    RLlib checkpoints are loaded by the training layer: it is registered only when one is asked
+    for, so that no other command imports ``training``."""
+    from pathlib import Path
+
+    from baselines.loading import BUILTIN_POLICIES, is_rllib_checkpoint, resolve_policy
+
+    if args.policy not in BUILTIN_POLICIES and not Path(args.policy).exists():
+        raise ValueError(
+            f"--policy must be one of {', '.join(BUILTIN_POLICIES)} or the path of a trained model, got {args.policy!r}"
+        )
+    if is_rllib_checkpoint(args.policy):
         from training.rllib.policy import register
 
         register()
+    return resolve_policy(args.policy, getattr(args, "action_mode", "snap"))
 
 
 def _eval(args) -> int:
     from pathlib import Path
 
-    from baselines.evaluation import format_report, report, resolve_policy, write_report
+    from baselines.evaluation import format_report, report, write_report
 
-    _register_policy_formats(args.policy)
-    policy, name, env_options, team = resolve_policy(args.policy, args.action_mode)
+    policy, name, env_options, team = _policy(args)
     result = report(policy, name, args.suite, env_options, team, progress=not args.no_progress)
     print(format_report(result))
     out = Path(args.out) if args.out else Path("quadform_out") / f"eval_{Path(name).stem or name}.json"
@@ -124,7 +132,7 @@ def _video(args) -> int:
         require_mp4()  # before any simulation
     width, height = _size(args.size)
 
-    from baselines.evaluation import policy_options, resolve_policy
+    from baselines.evaluation import policy_options
     from quadform_env.control.leader import Circle
     from quadform_env.envs import FormationParallelEnv
     from quadform_env.envs.video import record_episode
@@ -134,8 +142,7 @@ def _video(args) -> int:
         "circle": {"leader_reference": Circle(radius=5.0, period=60.0)},
         "paper": {"scenario": "paper"},
     }
-    _register_policy_formats(args.policy)
-    policy, name, env_options, team = resolve_policy(args.policy, args.action_mode)
+    policy, name, env_options, team = _policy(args)
     env = FormationParallelEnv(**(policy_options(env_options) | scenario[args.scenario]))
     env.configure_rendering(size=(width, height))
     rate = env.metadata["render_fps"]

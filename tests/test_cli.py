@@ -21,7 +21,7 @@ def test_every_option_of_every_subcommand_has_help():
     parser = cli.build_parser()
     missing = []
     commands = dict(_subparsers(parser))
-    assert set(commands) == {"demo", "certificate", "train", "eval", "video", "bench"}
+    assert set(commands) == {"demo", "certificate", "train", "eval", "video", "bench", "robustness"}
     for name, sub in [("quadform", parser), *commands.items()]:
         for action in sub._actions:
             if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
@@ -125,17 +125,20 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     monkeypatch.setattr(suite, "bench_vecenv", stub("vecenv", {"1": {"agents": 6, "agent_steps_per_s": 6.0}}))
     large = {"ring": {"followers": 1, "edges": 2, "steps_per_s": 1.0, "agent_steps_per_s": 1.0}}
     monkeypatch.setattr(suite, "bench_large_n", stub("large_n", large))
+    nominal = {"steps_per_s": 1.0, "agent_steps_per_s": 6.0, "overhead": 0.0}
+    monkeypatch.setattr(suite, "bench_disturbances", stub("disturbances", {"16": {"nominal": nominal}}))
     monkeypatch.setattr(suite, "bench_render", stub("render", render))
     monkeypatch.setattr(suite, "bench_mpe2", stub("peers", None))
     monkeypatch.setattr(suite, "bench_vmas", stub("vmas", None))
     lines, printed = [], []
     result = suite.run(quick=True, echo=printed.append, progress=lambda line: lines.append((line, list(ran))))
     assert [line.split()[2] for line, _ in lines] == list(suite.SECTIONS)
-    assert lines[0][0].startswith("bench [1/6] physics")
+    assert lines[0][0].startswith(f"bench [1/{len(suite.SECTIONS)}] physics")
     for line, before in lines:  # each line comes before its section runs
         assert line.split()[2] not in before
     assert result["render"] is render
     assert any("render, paper team" in p and "mp4 - (no video extra)" in p for p in printed)
+    assert any("B =   16: nominal 6 (+0%)" in p for p in printed)
 
 
 def test_training_progress_counts_to_the_first_limit():

@@ -8,6 +8,8 @@ Sections (each a table on stdout and a key of ``bench.json``):
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
 - ``large_n``: one team of 10⁴ followers on a ring and on a random geometric graph;
+- ``disturbances``: the training task in the nominal world and under each robust-world
+  preset, with each preset's overhead measured in the same run;
 - ``render``: frames/s of the renderer for the paper's team at 640×480 (``rgb_array``,
   headless), of ``env.step`` + ``env.render()``, and of streaming them to GIF and MP4;
 - ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7 agents and VMAS
@@ -224,7 +226,38 @@ def bench_vmas(teams, min_time: float) -> dict | None:
     return rows
 
 
-SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "render", "peers")
+SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "render", "peers")
+#: Teams of the ``disturbances`` section.
+DISTURBANCE_TEAMS = (16, 256)
+
+
+def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS) -> dict:
+    """Steps/s of the training task (``FormationTask.step``, residual actions: the baseline law
+    in every step) in the nominal world and under each disturbance preset, with the overhead
+    of each preset relative to the nominal world measured in the same run."""
+    from ..disturbances import PRESETS
+    from ..task.config import build_task
+
+    rows: dict = {}
+    for b in teams:
+        row = {}
+        for name in ("nominal", *PRESETS, "robust"):
+            options = {} if name == "nominal" else {"disturbances": name}
+            task = build_task(batch_size=b, action_mode="residual", **options)
+            task.reset(np.random.default_rng(0))
+            actions = np.zeros((b, task.num_followers, 4))
+
+            def one_step(t=task, a=actions):
+                result = t.step(a)
+                if (result.terminated | result.truncated).any():
+                    t.reset(np.random.default_rng(1), teams=result.terminated | result.truncated)
+
+            rate = calls_per_second(one_step, min_time)
+            row[name] = {"steps_per_s": rate, "agent_steps_per_s": rate * b * task.num_followers}
+        for name in row:
+            row[name]["overhead"] = row["nominal"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
+        rows[str(b)] = row
+    return rows
 
 
 def run(quick: bool = False, out: Path | None = None, echo=print, progress=None) -> dict:
@@ -273,6 +306,8 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["vecenv"] = bench_vecenv(teams, min_time)
     section("large_n")
     result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
+    section("disturbances")
+    result["disturbances"] = bench_disturbances(min_time)
     section("render")
     result["render"] = bench_render(min_time)
     echo_render(result["render"], echo)
@@ -302,6 +337,10 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
             f"  {name:<17} N = {row['followers']}, {row['edges']} directed links: {row['steps_per_s']:.4g} steps/s, "
             f"{_fmt(row['agent_steps_per_s'])} agent-steps/s"
         )
+    echo("\nrobust world: training task, residual actions, agent-steps/s and the overhead over nominal (same run)")
+    for b, row in result["disturbances"].items():
+        cells = "  ".join(f"{name} {_fmt(r['agent_steps_per_s'])} ({r['overhead']:+.0%})" for name, r in row.items())
+        echo(f"  B = {b:>4}: {cells}")
     if mpe:
         echo(
             f"\nMPE2 {mpe['env']} (7 agents): {mpe['agent_steps_per_s']:.4g} agent-steps/s; "

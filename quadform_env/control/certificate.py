@@ -295,7 +295,7 @@ def delay_margin(
 
     .. math::
 
-        \max_λ \max_{|z| = 1} rac{|1 − λ|\,|Φ(z) + z^{−1}|}{|1 + Φ(z)|} < 1,
+        \max_λ \max_{|z| = 1} \frac{|1 − λ|\,|Φ(z) + z^{−1}|}{|1 + Φ(z)|} < 1,
 
     no root can cross the unit circle for any k: the law is delay-independently stable. Returns
     that maximum (on a grid of ``frequencies`` points of the upper unit circle).

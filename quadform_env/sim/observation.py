@@ -16,8 +16,8 @@ link.rel      14     other's flat vector minus own, formation offsets removed   
                      on positions: (p_j − d_jL) − (p_i − d_iL), resp.
                      p_L − (p_i − d_iL); yaw difference not wrapped
 link.command  4      leader: its current command; neighbour: its last command     m/s⁴, rad/s²
-link.age      1      only with link effects (delay, loss, switching): how old the  s
-                     data of the block is (0 for fresh data)
+link.age      1      only with link effects (delay, loss, switching): how old     s
+                     the data of the block is (0 for fresh data)
 ============  =====  ===========================================================  ===========
 
 Sizes: ``18 + 20 (M + 1)``, or ``18 + 21 (M + 1)`` with link ages; the paper's ring (M = 2)
