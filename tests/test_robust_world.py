@@ -402,3 +402,18 @@ def test_the_robust_suite_and_the_robustness_sweep(tmp_path):
     assert feedforward["rmse_m"][1] > 1.5 * feedforward["rmse_m"][0]  # noise degrades the law
     assert result["noise"]["printed"]["terminated"] == [1.0, 1.0]  # eq. (10) blows up either way
     assert (tmp_path / "robustness.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("name", ["wind", "mismatch", "rotors", "noise", "links", "combined"])
+def test_every_preset_builds_at_every_severity_of_the_sweep(name):
+    """``quadform robustness`` sweeps severities up to 4: every family must stay a valid world
+    there (a burst length caps the loss probability a Gilbert–Elliott channel can have)."""
+    from baselines.robustness import SEVERITIES
+    from quadform_env.disturbances import preset
+
+    for severity in SEVERITIES:
+        effects = preset(name, severity)
+        scenario = build_scenario("train").replace(disturbances=effects)
+        task = FormationTask(scenario, batch_size=2)
+        task.reset(np.random.default_rng(0))
+        assert np.all(np.isfinite(task.step(np.zeros((2, 6, 4))).observations))

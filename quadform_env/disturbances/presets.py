@@ -68,13 +68,14 @@ def noise(severity: float = 1.0) -> tuple:
 
 def links(severity: float = 1.0) -> tuple:
     """Links that drop (6 s % per step, back at 2 % per step), data 1 … 6 s steps old and
-    45 s % packet loss (capped at 90 %) in bursts of 4 steps."""
+    45 s % packet loss in bursts of 4 steps (capped at 75 %: bursts of b̄ = 4 steps allow
+    at most 80 %, where P(good → bad) = p / (b̄ (1 − p)) reaches 1)."""
     s = float(severity)
     high = max(0, round(6 * s))
     return (
         SwitchingTopology(drop_probability=min(1.0, 0.06 * s), return_probability=0.02),
         LinkDelay(steps=(min(1, high), high)),
-        PacketLoss(probability=min(0.9, 0.45 * s), mean_burst=4.0),
+        PacketLoss(probability=min(0.75, 0.45 * s), mean_burst=4.0),
     )
 
 
