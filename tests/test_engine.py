@@ -168,7 +168,7 @@ def test_unregistered_effect_and_bad_disturbances_are_refused():
 
     with pytest.raises(TypeError, match="no registered stage"):
         Team(build_scenario("train").replace(disturbances=(Unregistered(),)))
-    with pytest.raises(TypeError, match="Scenario.disturbances must hold Effect or EpisodeMixture objects"):
+    with pytest.raises(TypeError, match=r"Scenario\.disturbances must hold Effect or EpisodeMixture objects"):
         build_scenario("train").replace(disturbances=("wind",))
 
 

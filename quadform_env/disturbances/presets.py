@@ -5,8 +5,9 @@ world) per episode.
 
 Every preset is a family with a ``severity`` (1 = the preset; 0 = the nominal world for the
 plant, the noise and the links, and still air with the rotor drag left on for the wind; larger
-is harsher), which ``quadform robustness`` sweeps. The calibration is a property of the training task (0.05 s control period, six
-followers on the paper's ring, a hovering leader); see the README for the measured table.
+is harsher), which ``quadform robustness`` sweeps. The calibration is a property of the
+training task (0.05 s control period, six followers on the paper's ring, a hovering leader);
+see the README for the measured table.
 """
 
 from __future__ import annotations

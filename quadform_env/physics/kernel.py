@@ -257,19 +257,12 @@ def closed_loop_rhs(x, r, c, out, t, n):
         out[L.YAW_RATE, i] = f2 + w4  # f + u4/Izz
 
 
-@njit(cache=True)
-def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
-    """RK4 of quadrotors start … stop−1 of ``states`` (n, 14) in place with the commands (n, 4)
-    held; ``scratch`` is (SCRATCH_ROWS, 14, ≥ stop − start)."""
-    n = stop - start
+@njit(cache=True, inline="always")
+def rk4_lanes(n, dt, substeps, c, scratch):
+    """RK4 of the n quadrotors held in the lanes of ``scratch`` (SCRATCH_ROWS, 14, ≥ n): states
+    in row 0 (advanced in place), commands in rows 0 … 3 of row 1 (held); rows 2 … 7 are work."""
     x, r, k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
     t = scratch[7]
-    for j in range(L.STATE_DIM):
-        for i in range(n):
-            x[j, i] = states[start + i, j]
-    for j in range(L.INPUT_DIM):
-        for i in range(n):
-            r[j, i] = commands[start + i, j]
     h = dt / substeps
     for _ in range(substeps):
         closed_loop_rhs(x, r, c, k1, t, n)
@@ -288,9 +281,46 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
         for j in range(L.STATE_DIM):
             for i in range(n):
                 x[j, i] = x[j, i] + (h / 6.0) * (k1[j, i] + 2.0 * k2[j, i] + 2.0 * k3[j, i] + k4[j, i])
+
+
+@njit(cache=True)
+def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
+    """RK4 of quadrotors start … stop−1 of ``states`` (n, 14) in place with the commands (n, 4)
+    held; ``scratch`` is (SCRATCH_ROWS, 14, ≥ stop − start)."""
+    n = stop - start
+    x, r = scratch[0], scratch[1]
+    for j in range(L.STATE_DIM):
+        for i in range(n):
+            x[j, i] = states[start + i, j]
+    for j in range(L.INPUT_DIM):
+        for i in range(n):
+            r[j, i] = commands[start + i, j]
+    rk4_lanes(n, dt, substeps, c, scratch)
     for j in range(L.STATE_DIM):
         for i in range(n):
             states[start + i, j] = x[j, i]
+
+
+@njit(cache=True)
+def rk4_team_block(states, commands, start, stop, dt, substeps, c, scratch):
+    """:func:`rk4_block` for the quadrotors of B teams, ``states`` (B, A, 14) and ``commands``
+    (B, A, 4), numbered team by team (k = b A + a): the fused step's blocks span teams without
+    reshaping the arrays (numba's reshape compiles its error path, seconds of cold start)."""
+    n, agents = stop - start, states.shape[1]
+    x, r = scratch[0], scratch[1]
+    for i in range(n):
+        b = (start + i) // agents
+        a = start + i - b * agents
+        for j in range(L.STATE_DIM):
+            x[j, i] = states[b, a, j]
+        for j in range(L.INPUT_DIM):
+            r[j, i] = commands[b, a, j]
+    rk4_lanes(n, dt, substeps, c, scratch)
+    for i in range(n):
+        b = (start + i) // agents
+        a = start + i - b * agents
+        for j in range(L.STATE_DIM):
+            states[b, a, j] = x[j, i]
 
 
 @njit(cache=True, inline="always")
@@ -452,6 +482,8 @@ __all__ = [
     "plant_rk4",
     "rk4",
     "rk4_block",
+    "rk4_lanes",
+    "rk4_team_block",
     "rotor_outputs",
     "sincos",
     "step_in_place",

@@ -22,7 +22,7 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE, batched, njit, source_digest
 from quadform_env.physics import layout as L
-from quadform_env.physics.kernel import BLOCK, PLANT_SCRATCH_ROWS, SCRATCH_ROWS, plant_rk4, rk4_block
+from quadform_env.physics.kernel import BLOCK, PLANT_SCRATCH_ROWS, SCRATCH_ROWS, plant_rk4, rk4_team_block
 
 from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_physics
 from .scenario import PAIRWISE_MAX_AGENTS
@@ -146,16 +146,18 @@ def _fused_step(loop, parallel, cache=True):
         if advance:
             for b in loop(batch):
                 commands_team(b, actions, mode, arrays, settings)
-            arrays.previous[:] = arrays.state
+                for a in range(agents):  # element-wise: an array assignment compiles its shape error path
+                    for j in range(L.STATE_DIM):
+                        arrays.previous[b, a, j] = arrays.state[b, a, j]
             dt, substeps = settings[0].dt, settings[0].substeps
             if world is None:
                 total = batch * agents
-                states = arrays.state.reshape(total, L.STATE_DIM)
-                commands = arrays.commands.reshape(total, L.INPUT_DIM)
                 for block in loop((total + BLOCK - 1) // BLOCK):
                     start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
                     scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start))
-                    rk4_block(states, commands, start, stop, dt, substeps, settings[0].physics, scratch)
+                    rk4_team_block(
+                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                    )
             else:
                 for b in range(batch):  # one thread: numba cannot hand every effect tuple to threads
                     effects_before_physics(b, world, effects, arrays, settings)

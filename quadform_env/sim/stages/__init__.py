@@ -12,7 +12,7 @@ stage               numpy twin                              compiled
 actions → commands  :func:`.commands.commands_numpy`        :func:`.commands.commands_team`
 effects (force,     each effect's ``numpy_stage``           each effect's registered kernel stage
 plant)                                                      (:mod:`quadform_env.sim.effects`)
-RK4 with the inner  :func:`.physics.physics_numpy`          :func:`~quadform_env.physics.kernel.rk4_block`
+RK4 with the inner  :func:`.physics.physics_numpy`          :func:`~quadform_env.physics.kernel.rk4_team_block`
 loop                                                        per block of quadrotors
 health and limits   :func:`.health.health_numpy`            :func:`.health.health_team`
 flat outputs and    :func:`.errors.errors_numpy`            :func:`.errors.errors_team`

@@ -4,7 +4,7 @@ The virtual input r is held over the control period (zero-order hold) and the cl
 model(Π, inner_loop(Π, r)) is integrated with classical RK4 in ``substeps`` steps, so the
 nonlinear team realises p'''' = r̄, ψ'' = r⁴ to RK4 accuracy (see
 :func:`~quadform_env.physics.integrate.step_numpy`). All B (N + 1) quadrotors of a call are one
-batch: the compiled stage is :func:`~quadform_env.physics.kernel.rk4_block`, called per block of
+batch: the compiled stage is :func:`~quadform_env.physics.kernel.rk4_team_block`, called per block of
 :data:`~quadform_env.physics.kernel.BLOCK` quadrotors by the fused step; this module holds the
 numpy twin. The states before the step are kept in ``arrays.previous`` for the health stage.
 
