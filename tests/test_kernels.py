@@ -93,3 +93,27 @@ def test_fused_task_matches_numpy_on_terminations():
         np.testing.assert_allclose(a.rewards, b.rewards, rtol=1e-8)  # strong random inputs: chaotic
         seen |= int(np.bitwise_or.reduce(fused.team.quantities.termination))
     assert seen & int(Termination.COLLISION)
+
+
+def test_the_rk4_block_is_vectorised_across_quadrotors():
+    """The closed-loop right-hand side compiles to packed double-precision arithmetic: divisions
+    and multiplications on vectors of doubles in the LLVM IR (a fresh, uncached compile, since
+    numba cannot inspect cached code). An inner loop, an aliasing check per row or Python's
+    zero-division check would each leave the loop scalar."""
+    import re
+
+    from numba import njit
+
+    from quadform_env.physics.params import QuadrotorParams
+
+    fresh = njit(error_model="numpy")(kernel.rk4_block.py_func)
+    hover = np.tile(hover_state(np.zeros(3)), (kernel.BLOCK, 1))
+    states = hover.copy()
+    commands = np.zeros((kernel.BLOCK, 4))
+    scratch = np.empty(kernel.SCRATCH_SIZE)
+    fresh(states, commands, 0, kernel.BLOCK, 0.01, 1, kernel.constants(QuadrotorParams())[0], scratch)
+    ir = next(iter(fresh.inspect_llvm().values()))
+    # 5 divisions per right-hand side (ζ/M, 2ξ/M, u2, u3 and h/6's operand), 4 RK4 stages
+    assert len(re.findall(r"fdiv <\d+ x double>", ir)) >= 4 * 4
+    assert len(re.findall(r"fmul <\d+ x double>", ir)) > 400
+    np.testing.assert_allclose(states, hover, atol=1e-12)  # hover stays

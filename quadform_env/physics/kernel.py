@@ -11,8 +11,10 @@ tests check that both agree to ~1e-12. This module holds
   and 12 sine/cosine pairs per quadrotor per RK4 step, no temporaries.
 
 Layout of the RK4 step: the quadrotors of a call are processed in blocks of :data:`BLOCK` in
-structure-of-arrays form (one row per state entry), so the loops over quadrotors run on
-contiguous memory. The sines and cosines are computed in their own loop with a polynomial
+structure-of-arrays form, one lane row per state entry, all rows in one flat scratch at
+constant offsets (:data:`LANE_STATE` …), so the loops over quadrotors run on contiguous memory
+and the compiler vectorises them (packed AVX2 arithmetic, divisions included; checked in the
+generated LLVM IR by ``tests/test_kernels.py``). The sines and cosines are computed in their own loop with a polynomial
 (fdlibm's kernels after a three-part Cody–Waite reduction, within 1 ulp of libm for
 |angle| < 10⁵ rad; larger angles fall back to libm), which the compiler vectorises; libm's
 scalar calls were 70 % of the step's time.
@@ -37,8 +39,11 @@ from .params import QuadrotorParams
 BLOCK = 256
 #: Beyond this |angle| [rad] the polynomial sine/cosine gives way to libm.
 POLY_TRIG_LIMIT = 1.0e5
-#: Rows of an RK4 block's scratch: state, command, k1 … k4, stage state, trigonometry.
-SCRATCH_ROWS = 8
+#: Lane rows of an RK4 block's flat scratch, each :data:`BLOCK` long: the state (14 rows), the
+#: held command (4), k1 … k4 (14 each), the stage state (14) and the trigonometry (6).
+LANE_STATE, LANE_COMMAND, LANE_K1, LANE_K2, LANE_K3, LANE_K4, LANE_STAGE, LANE_TRIG = 0, 14, 18, 32, 46, 60, 74, 88
+#: Length of an RK4 block's flat scratch (94 rows of :data:`BLOCK`).
+SCRATCH_SIZE = (LANE_TRIG + 6) * BLOCK
 
 #: Fields of the physical-constants record: M [kg], I_xx, I_yy, I_zz [kg m²], g [m/s²], the
 #: gyroscopic coefficients k = ((I_yy−I_zz)/I_xx, (I_zz−I_xx)/I_yy, (I_xx−I_yy)/I_zz), and the
@@ -213,114 +218,128 @@ def flat_vector_of(x, c, out):
     out[L.FLAT_YAW], out[L.FLAT_YAW_RATE] = x[L.YAW], x[L.YAW_RATE]
 
 
-@njit(cache=True)
-def _trig(x, t, n):
-    """t[0..5] ← sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ of the n quadrotors in x."""
-    for row in range(3):
-        angle = x[L.ROLL + row]
-        sin_row = t[2 * row]
-        cos_row = t[2 * row + 1]
-        for i in range(n):
-            s, co = sincos(angle[i])
-            sin_row[i] = s
-            cos_row[i] = co
-        for i in range(n):
-            if not abs(angle[i]) < POLY_TRIG_LIMIT:  # also NaN
-                sin_row[i] = np.sin(angle[i])
-                cos_row[i] = np.cos(angle[i])
-
-
-@njit(cache=True)
-def closed_loop_rhs(x, r, c, out, t, n):
-    """out = model(x, inner_loop(x, r)) for n quadrotors in structure-of-arrays form:
-    x, out (14, n), r (4, n) (numpy twin: :func:`~quadform_env.physics.closed_loop_derivative`)."""
-    _trig(x, t, n)
-    m, g = c.mass, c.gravity
-    for i in range(n):
-        zeta, xi = x[L.THRUST, i], x[L.THRUST_RATE, i]
-        eta, beta, gamma = x[L.ROLL_RATE, i], x[L.PITCH_RATE, i], x[L.YAW_RATE, i]
-        s1, c1, s2, c2, s3, c3 = t[0, i], t[1, i], t[2, i], t[3, i], t[4, i], t[5, i]
-        w0, w1, w2, w4, f0, f1, f2, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
-            zeta, xi, eta, beta, gamma, r[0, i], r[1, i], r[2, i], r[3, i], s1, c1, s2, c2, s3, c3, c
-        )
-        zm = zeta / m
-        zeta_safe = away_from_zero(zeta, c.thrust_floor)
-        cos_safe = away_from_zero(c1, c.cos_floor)
-        for k in range(3):
-            out[L.POSITION_X + k, i] = x[L.VELOCITY_X + k, i]
-        out[L.VELOCITY_X, i], out[L.VELOCITY_X + 1, i], out[L.VELOCITY_X + 2, i] = -zm * a0, -zm * a1, g - zm * a2
-        out[L.THRUST, i] = xi
-        out[L.THRUST_RATE, i] = -m * (a0 * w0 + a1 * w1 + a2 * w2)  # ū1
-        out[L.ROLL, i], out[L.PITCH, i], out[L.YAW, i] = eta, beta, gamma
-        out[L.ROLL_RATE, i] = f0 - m * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe  # f + u2/Ixx
-        out[L.PITCH_RATE, i] = f1 - m * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)  # f + u3/Iyy
-        out[L.YAW_RATE, i] = f2 + w4  # f + u4/Izz
+@njit(cache=True, inline="always")
+def _at(row, i):
+    """Index of entry ``i`` of lane row ``row`` in a flat RK4 scratch (rows of :data:`BLOCK`)."""
+    return row * BLOCK + i
 
 
 @njit(cache=True, inline="always")
-def rk4_lanes(n, dt, substeps, c, scratch):
-    """RK4 of the n quadrotors held in the lanes of ``scratch`` (SCRATCH_ROWS, 14, ≥ n): states
-    in row 0 (advanced in place), commands in rows 0 … 3 of row 1 (held); rows 2 … 7 are work."""
-    x, r, k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
-    t = scratch[7]
-    h = dt / substeps
-    for _ in range(substeps):
-        closed_loop_rhs(x, r, c, k1, t, n)
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                tmp[j, i] = x[j, i] + 0.5 * h * k1[j, i]
-        closed_loop_rhs(tmp, r, c, k2, t, n)
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                tmp[j, i] = x[j, i] + 0.5 * h * k2[j, i]
-        closed_loop_rhs(tmp, r, c, k3, t, n)
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                tmp[j, i] = x[j, i] + h * k3[j, i]
-        closed_loop_rhs(tmp, r, c, k4, t, n)
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                x[j, i] = x[j, i] + (h / 6.0) * (k1[j, i] + 2.0 * k2[j, i] + 2.0 * k3[j, i] + k4[j, i])
+def closed_loop_rhs_lanes(s, xo, ko, n, c):
+    """Rows ko … ko+13 of the scratch ``s`` ← model(x, inner_loop(x, r)) for the n quadrotors
+    whose states are rows xo … xo+13 and whose commands are rows :data:`LANE_COMMAND` … +3
+    (numpy twin: :func:`~quadform_env.physics.closed_loop_derivative`). Rows
+    :data:`LANE_TRIG` … +5 receive sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ.
+
+    Inlined with constant row offsets, every access is the one buffer at a constant distance
+    of whole rows, so the compiler needs no aliasing checks and vectorises the loop across
+    quadrotors (it cannot with one array per row: hundreds of runtime overlap checks)."""
+    for row in range(3):
+        angle, sin_row, cos_row = xo + L.ROLL + row, LANE_TRIG + 2 * row, LANE_TRIG + 2 * row + 1
+        for i in range(n):
+            sine, cosine = sincos(s[_at(angle, i)])
+            s[_at(sin_row, i)] = sine
+            s[_at(cos_row, i)] = cosine
+        for i in range(n):
+            if not abs(s[_at(angle, i)]) < POLY_TRIG_LIMIT:  # also NaN
+                s[_at(sin_row, i)] = np.sin(s[_at(angle, i)])
+                s[_at(cos_row, i)] = np.cos(s[_at(angle, i)])
+    m, g, t, r = c.mass, c.gravity, LANE_TRIG, LANE_COMMAND
+    for i in range(n):  # no inner loop here: only innermost loops are vectorised
+        zeta, xi = s[_at(xo + L.THRUST, i)], s[_at(xo + L.THRUST_RATE, i)]
+        eta, beta, gamma = s[_at(xo + L.ROLL_RATE, i)], s[_at(xo + L.PITCH_RATE, i)], s[_at(xo + L.YAW_RATE, i)]
+        s1, c1, s2, c2 = s[_at(t, i)], s[_at(t + 1, i)], s[_at(t + 2, i)], s[_at(t + 3, i)]
+        s3, c3 = s[_at(t + 4, i)], s[_at(t + 5, i)]
+        w0, w1, w2, w4, f0, f1, f2, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
+            zeta, xi, eta, beta, gamma, s[_at(r, i)], s[_at(r + 1, i)], s[_at(r + 2, i)], s[_at(r + 3, i)],
+            s1, c1, s2, c2, s3, c3, c,
+        )  # fmt: skip
+        zm = zeta / m
+        zeta_safe = away_from_zero(zeta, c.thrust_floor)
+        cos_safe = away_from_zero(c1, c.cos_floor)
+        s[_at(ko + L.POSITION_X, i)] = s[_at(xo + L.VELOCITY_X, i)]
+        s[_at(ko + L.POSITION_X + 1, i)] = s[_at(xo + L.VELOCITY_X + 1, i)]
+        s[_at(ko + L.POSITION_X + 2, i)] = s[_at(xo + L.VELOCITY_X + 2, i)]
+        s[_at(ko + L.VELOCITY_X, i)] = -zm * a0
+        s[_at(ko + L.VELOCITY_X + 1, i)] = -zm * a1
+        s[_at(ko + L.VELOCITY_X + 2, i)] = g - zm * a2
+        s[_at(ko + L.THRUST, i)] = xi
+        s[_at(ko + L.THRUST_RATE, i)] = -m * (a0 * w0 + a1 * w1 + a2 * w2)  # ū1
+        s[_at(ko + L.ROLL, i)] = eta
+        s[_at(ko + L.PITCH, i)] = beta
+        s[_at(ko + L.YAW, i)] = gamma
+        s[_at(ko + L.ROLL_RATE, i)] = f0 - m * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe  # f + u2/Ixx
+        s[_at(ko + L.PITCH_RATE, i)] = f1 - m * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)  # f + u3/Iyy
+        s[_at(ko + L.YAW_RATE, i)] = f2 + w4  # f + u4/Izz
 
 
-@njit(cache=True)
-def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
-    """RK4 of quadrotors start … stop−1 of ``states`` (n, 14) in place with the commands (n, 4)
-    held; ``scratch`` is (SCRATCH_ROWS, 14, ≥ stop − start)."""
-    n = stop - start
-    x, r = scratch[0], scratch[1]
+@njit(cache=True, inline="always")
+def _stage_state(s, k, weight, n):
+    """Rows of the stage state ← x + weight · k (rows of k from ``k``)."""
     for j in range(L.STATE_DIM):
         for i in range(n):
-            x[j, i] = states[start + i, j]
+            s[_at(LANE_STAGE + j, i)] = s[_at(LANE_STATE + j, i)] + weight * s[_at(k + j, i)]
+
+
+@njit(cache=True, inline="always")
+def rk4_lanes(n, dt, substeps, c, s):
+    """RK4 of the n quadrotors held in the flat scratch ``s`` (:data:`SCRATCH_SIZE`,): states in
+    rows :data:`LANE_STATE` … +13 (advanced in place), commands in rows :data:`LANE_COMMAND` … +3
+    (held over ``dt``, zero-order hold); the other rows are work space."""
+    h = dt / substeps
+    for _ in range(substeps):
+        closed_loop_rhs_lanes(s, LANE_STATE, LANE_K1, n, c)
+        _stage_state(s, LANE_K1, 0.5 * h, n)
+        closed_loop_rhs_lanes(s, LANE_STAGE, LANE_K2, n, c)
+        _stage_state(s, LANE_K2, 0.5 * h, n)
+        closed_loop_rhs_lanes(s, LANE_STAGE, LANE_K3, n, c)
+        _stage_state(s, LANE_K3, h, n)
+        closed_loop_rhs_lanes(s, LANE_STAGE, LANE_K4, n, c)
+        for j in range(L.STATE_DIM):
+            for i in range(n):
+                k1, k2 = s[_at(LANE_K1 + j, i)], s[_at(LANE_K2 + j, i)]
+                k3, k4 = s[_at(LANE_K3 + j, i)], s[_at(LANE_K4 + j, i)]
+                s[_at(LANE_STATE + j, i)] = s[_at(LANE_STATE + j, i)] + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+# error_model="numpy": a division compiles without Python's zero-division check, whose branch
+# would keep the loops scalar; every divisor here is floored away from zero anyway.
+@njit(cache=True, error_model="numpy")
+def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
+    """RK4 of quadrotors start … stop−1 (at most :data:`BLOCK`) of ``states`` (n, 14) in place
+    with the commands (n, 4) held; ``scratch`` is a flat (:data:`SCRATCH_SIZE`,) work array."""
+    n = stop - start
+    for j in range(L.STATE_DIM):
+        for i in range(n):
+            scratch[_at(LANE_STATE + j, i)] = states[start + i, j]
     for j in range(L.INPUT_DIM):
         for i in range(n):
-            r[j, i] = commands[start + i, j]
+            scratch[_at(LANE_COMMAND + j, i)] = commands[start + i, j]
     rk4_lanes(n, dt, substeps, c, scratch)
     for j in range(L.STATE_DIM):
         for i in range(n):
-            states[start + i, j] = x[j, i]
+            states[start + i, j] = scratch[_at(LANE_STATE + j, i)]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_team_block(states, commands, start, stop, dt, substeps, c, scratch):
     """:func:`rk4_block` for the quadrotors of B teams, ``states`` (B, A, 14) and ``commands``
     (B, A, 4), numbered team by team (k = b A + a): the fused step's blocks span teams without
     reshaping the arrays (numba's reshape compiles its error path, seconds of cold start)."""
     n, agents = stop - start, states.shape[1]
-    x, r = scratch[0], scratch[1]
     for i in range(n):
         b = (start + i) // agents
         a = start + i - b * agents
         for j in range(L.STATE_DIM):
-            x[j, i] = states[b, a, j]
+            scratch[_at(LANE_STATE + j, i)] = states[b, a, j]
         for j in range(L.INPUT_DIM):
-            r[j, i] = commands[b, a, j]
+            scratch[_at(LANE_COMMAND + j, i)] = commands[b, a, j]
     rk4_lanes(n, dt, substeps, c, scratch)
     for i in range(n):
         b = (start + i) // agents
         a = start + i - b * agents
         for j in range(L.STATE_DIM):
-            states[b, a, j] = x[j, i]
+            states[b, a, j] = scratch[_at(LANE_STATE + j, i)]
 
 
 @njit(cache=True, inline="always")
@@ -436,7 +455,7 @@ def _rk4(loop, parallel):
         n = states.shape[0]
         for block in loop((n + BLOCK - 1) // BLOCK):
             start, stop = block * BLOCK, min(n, (block + 1) * BLOCK)
-            scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start), dtype=states.dtype)
+            scratch = np.empty(SCRATCH_SIZE, dtype=states.dtype)
             rk4_block(states, commands, start, stop, dt, substeps, constants[0], scratch)
 
     return rk4
@@ -473,7 +492,8 @@ __all__ = [
     "BLOCK",
     "PARALLEL_THRESHOLD",
     "PHYSICS_RECORD",
-    "closed_loop_rhs",
+    "SCRATCH_SIZE",
+    "closed_loop_rhs_lanes",
     "constants",
     "fill_physics",
     "flat_vector_of",

@@ -22,7 +22,7 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE, batched, njit, source_digest
 from quadform_env.physics import layout as L
-from quadform_env.physics.kernel import BLOCK, PLANT_SCRATCH_ROWS, SCRATCH_ROWS, plant_rk4, rk4_team_block
+from quadform_env.physics.kernel import BLOCK, PLANT_SCRATCH_ROWS, SCRATCH_SIZE, plant_rk4, rk4_team_block
 
 from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_physics
 from .scenario import PAIRWISE_MAX_AGENTS
@@ -154,7 +154,7 @@ def _fused_step(loop, parallel, cache=True):
                 total = batch * agents
                 for block in loop((total + BLOCK - 1) // BLOCK):
                     start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
-                    scratch = np.empty((SCRATCH_ROWS, L.STATE_DIM, stop - start))
+                    scratch = np.empty(SCRATCH_SIZE)
                     rk4_team_block(
                         arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
                     )
