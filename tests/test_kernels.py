@@ -95,7 +95,7 @@ def test_fused_task_matches_numpy_on_terminations():
     assert seen & int(Termination.COLLISION)
 
 
-def test_the_rk4_block_is_vectorised_across_quadrotors():
+def test_the_closed_loop_is_vectorised_across_quadrotors():
     """The closed-loop right-hand side compiles to packed double-precision arithmetic: divisions
     and multiplications on vectors of doubles in the LLVM IR (a fresh, uncached compile, since
     numba cannot inspect cached code). An inner loop, an aliasing check per row or Python's
@@ -106,14 +106,20 @@ def test_the_rk4_block_is_vectorised_across_quadrotors():
 
     from quadform_env.physics.params import QuadrotorParams
 
-    fresh = njit(error_model="numpy")(kernel.rk4_block.py_func)
-    hover = np.tile(hover_state(np.zeros(3)), (kernel.BLOCK, 1))
-    states = hover.copy()
-    commands = np.zeros((kernel.BLOCK, 4))
-    scratch = np.empty(kernel.SCRATCH_SIZE)
-    fresh(states, commands, 0, kernel.BLOCK, 0.01, 1, kernel.constants(QuadrotorParams())[0], scratch)
+    fresh = njit(error_model="numpy")(kernel.closed_loop_rhs_lanes.py_func)
+    scratch = np.zeros(kernel.SCRATCH_SIZE)
+    rows = scratch.reshape(-1, kernel.BLOCK)
+    rows[kernel.LANE_STAGE : kernel.LANE_STAGE + 14] = hover_state(np.zeros(3))[:, None]
+    rows[kernel.LANE_COMMAND + 2] = 1.0  # snap of 1 m/s⁴ along z (down)
+    fresh(scratch, kernel.BLOCK, kernel.constants(QuadrotorParams())[0])
     ir = next(iter(fresh.inspect_llvm().values()))
-    # 5 divisions per right-hand side (ζ/M, 2ξ/M, u2, u3 and h/6's operand), 4 RK4 stages
-    assert len(re.findall(r"fdiv <\d+ x double>", ir)) >= 4 * 4
-    assert len(re.findall(r"fmul <\d+ x double>", ir)) > 400
-    np.testing.assert_allclose(states, hover, atol=1e-12)  # hover stays
+    # ζ/M, 2ξ/M, u2/ζ and u3/(ζ cos φ) per quadrotor
+    assert len(re.findall(r"fdiv <\d+ x double>", ir)) >= 4
+    assert len(re.findall(r"fmul <\d+ x double>", ir)) > 100
+    from quadform_env.physics import layout
+
+    derivative = rows[kernel.LANE_K : kernel.LANE_K + 14]
+    params = QuadrotorParams()
+    np.testing.assert_allclose(derivative[layout.THRUST_RATE], -params.mass)  # at hover ξ' = ū1 = −M r̄_z
+    others = np.delete(derivative, layout.THRUST_RATE, axis=0)
+    np.testing.assert_allclose(others, 0.0, atol=1e-12)

@@ -36,13 +36,14 @@ from .dynamics import MIN_COS_ROLL, MIN_THRUST_FRACTION
 from .params import QuadrotorParams
 
 #: Quadrotors per structure-of-arrays block.
-BLOCK = 256
+BLOCK = 64
 #: Beyond this |angle| [rad] the polynomial sine/cosine gives way to libm.
 POLY_TRIG_LIMIT = 1.0e5
 #: Lane rows of an RK4 block's flat scratch, each :data:`BLOCK` long: the state (14 rows), the
-#: held command (4), k1 … k4 (14 each), the stage state (14) and the trigonometry (6).
-LANE_STATE, LANE_COMMAND, LANE_K1, LANE_K2, LANE_K3, LANE_K4, LANE_STAGE, LANE_TRIG = 0, 14, 18, 32, 46, 60, 74, 88
-#: Length of an RK4 block's flat scratch (94 rows of :data:`BLOCK`).
+#: held command (4), the stage state (14), its derivative k (14), the running sum
+#: k1 + 2 k2 + 2 k3 (14) and the trigonometry (6).
+LANE_STATE, LANE_COMMAND, LANE_STAGE, LANE_K, LANE_SUM, LANE_TRIG = 0, 14, 18, 32, 46, 60
+#: Length of an RK4 block's flat scratch (66 rows of :data:`BLOCK`).
 SCRATCH_SIZE = (LANE_TRIG + 6) * BLOCK
 
 #: Fields of the physical-constants record: M [kg], I_xx, I_yy, I_zz [kg m²], g [m/s²], the
@@ -224,18 +225,22 @@ def _at(row, i):
     return row * BLOCK + i
 
 
-@njit(cache=True, inline="always")
-def closed_loop_rhs_lanes(s, xo, ko, n, c):
-    """Rows ko … ko+13 of the scratch ``s`` ← model(x, inner_loop(x, r)) for the n quadrotors
-    whose states are rows xo … xo+13 and whose commands are rows :data:`LANE_COMMAND` … +3
-    (numpy twin: :func:`~quadform_env.physics.closed_loop_derivative`). Rows
-    :data:`LANE_TRIG` … +5 receive sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ.
+# error_model="numpy": a division compiles without Python's zero-division check, whose branch
+# would keep the loops scalar; every divisor here is floored away from zero anyway.
+@njit(cache=True, error_model="numpy")
+def closed_loop_rhs_lanes(s, n, c):
+    """Rows :data:`LANE_K` … +13 of the scratch ``s`` ← model(x, inner_loop(x, r)) for the n
+    quadrotors whose states are the rows :data:`LANE_STAGE` … +13 and whose commands are the
+    rows :data:`LANE_COMMAND` … +3 (numpy twin:
+    :func:`~quadform_env.physics.closed_loop_derivative`); rows :data:`LANE_TRIG` … +5 receive
+    sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ.
 
-    Inlined with constant row offsets, every access is the one buffer at a constant distance
-    of whole rows, so the compiler needs no aliasing checks and vectorises the loop across
-    quadrotors (it cannot with one array per row: hundreds of runtime overlap checks)."""
+    Every access is the one buffer at a constant distance of whole rows, so the compiler needs
+    no aliasing checks and vectorises the loops across quadrotors (with one array per row it
+    cannot: hundreds of runtime overlap checks). Fixed rows also mean one compiled body."""
+    x, k, t, r = LANE_STAGE, LANE_K, LANE_TRIG, LANE_COMMAND
     for row in range(3):
-        angle, sin_row, cos_row = xo + L.ROLL + row, LANE_TRIG + 2 * row, LANE_TRIG + 2 * row + 1
+        angle, sin_row, cos_row = x + L.ROLL + row, t + 2 * row, t + 2 * row + 1
         for i in range(n):
             sine, cosine = sincos(s[_at(angle, i)])
             s[_at(sin_row, i)] = sine
@@ -244,10 +249,10 @@ def closed_loop_rhs_lanes(s, xo, ko, n, c):
             if not abs(s[_at(angle, i)]) < POLY_TRIG_LIMIT:  # also NaN
                 s[_at(sin_row, i)] = np.sin(s[_at(angle, i)])
                 s[_at(cos_row, i)] = np.cos(s[_at(angle, i)])
-    m, g, t, r = c.mass, c.gravity, LANE_TRIG, LANE_COMMAND
+    m, g = c.mass, c.gravity
     for i in range(n):  # no inner loop here: only innermost loops are vectorised
-        zeta, xi = s[_at(xo + L.THRUST, i)], s[_at(xo + L.THRUST_RATE, i)]
-        eta, beta, gamma = s[_at(xo + L.ROLL_RATE, i)], s[_at(xo + L.PITCH_RATE, i)], s[_at(xo + L.YAW_RATE, i)]
+        zeta, xi = s[_at(x + L.THRUST, i)], s[_at(x + L.THRUST_RATE, i)]
+        eta, beta, gamma = s[_at(x + L.ROLL_RATE, i)], s[_at(x + L.PITCH_RATE, i)], s[_at(x + L.YAW_RATE, i)]
         s1, c1, s2, c2 = s[_at(t, i)], s[_at(t + 1, i)], s[_at(t + 2, i)], s[_at(t + 3, i)]
         s3, c3 = s[_at(t + 4, i)], s[_at(t + 5, i)]
         w0, w1, w2, w4, f0, f1, f2, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
@@ -257,54 +262,56 @@ def closed_loop_rhs_lanes(s, xo, ko, n, c):
         zm = zeta / m
         zeta_safe = away_from_zero(zeta, c.thrust_floor)
         cos_safe = away_from_zero(c1, c.cos_floor)
-        s[_at(ko + L.POSITION_X, i)] = s[_at(xo + L.VELOCITY_X, i)]
-        s[_at(ko + L.POSITION_X + 1, i)] = s[_at(xo + L.VELOCITY_X + 1, i)]
-        s[_at(ko + L.POSITION_X + 2, i)] = s[_at(xo + L.VELOCITY_X + 2, i)]
-        s[_at(ko + L.VELOCITY_X, i)] = -zm * a0
-        s[_at(ko + L.VELOCITY_X + 1, i)] = -zm * a1
-        s[_at(ko + L.VELOCITY_X + 2, i)] = g - zm * a2
-        s[_at(ko + L.THRUST, i)] = xi
-        s[_at(ko + L.THRUST_RATE, i)] = -m * (a0 * w0 + a1 * w1 + a2 * w2)  # ū1
-        s[_at(ko + L.ROLL, i)] = eta
-        s[_at(ko + L.PITCH, i)] = beta
-        s[_at(ko + L.YAW, i)] = gamma
-        s[_at(ko + L.ROLL_RATE, i)] = f0 - m * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe  # f + u2/Ixx
-        s[_at(ko + L.PITCH_RATE, i)] = f1 - m * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)  # f + u3/Iyy
-        s[_at(ko + L.YAW_RATE, i)] = f2 + w4  # f + u4/Izz
+        s[_at(k + L.POSITION_X, i)] = s[_at(x + L.VELOCITY_X, i)]
+        s[_at(k + L.POSITION_X + 1, i)] = s[_at(x + L.VELOCITY_X + 1, i)]
+        s[_at(k + L.POSITION_X + 2, i)] = s[_at(x + L.VELOCITY_X + 2, i)]
+        s[_at(k + L.VELOCITY_X, i)] = -zm * a0
+        s[_at(k + L.VELOCITY_X + 1, i)] = -zm * a1
+        s[_at(k + L.VELOCITY_X + 2, i)] = g - zm * a2
+        s[_at(k + L.THRUST, i)] = xi
+        s[_at(k + L.THRUST_RATE, i)] = -m * (a0 * w0 + a1 * w1 + a2 * w2)  # ū1
+        s[_at(k + L.ROLL, i)] = eta
+        s[_at(k + L.PITCH, i)] = beta
+        s[_at(k + L.YAW, i)] = gamma
+        s[_at(k + L.ROLL_RATE, i)] = f0 - m * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe  # f + u2/Ixx
+        s[_at(k + L.PITCH_RATE, i)] = f1 - m * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)  # f + u3/Iyy
+        s[_at(k + L.YAW_RATE, i)] = f2 + w4  # f + u4/Izz
 
 
-@njit(cache=True, inline="always")
-def _stage_state(s, k, weight, n):
-    """Rows of the stage state ← x + weight · k (rows of k from ``k``)."""
-    for j in range(L.STATE_DIM):
-        for i in range(n):
-            s[_at(LANE_STAGE + j, i)] = s[_at(LANE_STATE + j, i)] + weight * s[_at(k + j, i)]
-
-
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rk4_lanes(n, dt, substeps, c, s):
     """RK4 of the n quadrotors held in the flat scratch ``s`` (:data:`SCRATCH_SIZE`,): states in
     rows :data:`LANE_STATE` … +13 (advanced in place), commands in rows :data:`LANE_COMMAND` … +3
-    (held over ``dt``, zero-order hold); the other rows are work space."""
+    (held over ``dt``, zero-order hold); the other rows are work space. The stages keep the
+    sum k1 + 2 k2 + 2 k3 as they go, in the order of x + (h/6)(k1 + 2 k2 + 2 k3 + k4)."""
     h = dt / substeps
+    x, stage, k, total = LANE_STATE, LANE_STAGE, LANE_K, LANE_SUM
     for _ in range(substeps):
-        closed_loop_rhs_lanes(s, LANE_STATE, LANE_K1, n, c)
-        _stage_state(s, LANE_K1, 0.5 * h, n)
-        closed_loop_rhs_lanes(s, LANE_STAGE, LANE_K2, n, c)
-        _stage_state(s, LANE_K2, 0.5 * h, n)
-        closed_loop_rhs_lanes(s, LANE_STAGE, LANE_K3, n, c)
-        _stage_state(s, LANE_K3, h, n)
-        closed_loop_rhs_lanes(s, LANE_STAGE, LANE_K4, n, c)
         for j in range(L.STATE_DIM):
             for i in range(n):
-                k1, k2 = s[_at(LANE_K1 + j, i)], s[_at(LANE_K2 + j, i)]
-                k3, k4 = s[_at(LANE_K3 + j, i)], s[_at(LANE_K4 + j, i)]
-                s[_at(LANE_STATE + j, i)] = s[_at(LANE_STATE + j, i)] + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                s[_at(stage + j, i)] = s[_at(x + j, i)]
+        closed_loop_rhs_lanes(s, n, c)  # k1
+        for j in range(L.STATE_DIM):
+            for i in range(n):
+                s[_at(total + j, i)] = s[_at(k + j, i)]
+                s[_at(stage + j, i)] = s[_at(x + j, i)] + 0.5 * h * s[_at(k + j, i)]
+        closed_loop_rhs_lanes(s, n, c)  # k2
+        for j in range(L.STATE_DIM):
+            for i in range(n):
+                s[_at(total + j, i)] = s[_at(total + j, i)] + 2.0 * s[_at(k + j, i)]
+                s[_at(stage + j, i)] = s[_at(x + j, i)] + 0.5 * h * s[_at(k + j, i)]
+        closed_loop_rhs_lanes(s, n, c)  # k3
+        for j in range(L.STATE_DIM):
+            for i in range(n):
+                s[_at(total + j, i)] = s[_at(total + j, i)] + 2.0 * s[_at(k + j, i)]
+                s[_at(stage + j, i)] = s[_at(x + j, i)] + h * s[_at(k + j, i)]
+        closed_loop_rhs_lanes(s, n, c)  # k4
+        for j in range(L.STATE_DIM):
+            for i in range(n):
+                s[_at(x + j, i)] = s[_at(x + j, i)] + (h / 6.0) * (s[_at(total + j, i)] + s[_at(k + j, i)])
 
 
-# error_model="numpy": a division compiles without Python's zero-division check, whose branch
-# would keep the loops scalar; every divisor here is floored away from zero anyway.
-@njit(cache=True, error_model="numpy")
+@njit(cache=True)
 def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
     """RK4 of quadrotors start … stop−1 (at most :data:`BLOCK`) of ``states`` (n, 14) in place
     with the commands (n, 4) held; ``scratch`` is a flat (:data:`SCRATCH_SIZE`,) work array."""
@@ -321,7 +328,7 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
             states[start + i, j] = scratch[_at(LANE_STATE + j, i)]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True)
 def rk4_team_block(states, commands, start, stop, dt, substeps, c, scratch):
     """:func:`rk4_block` for the quadrotors of B teams, ``states`` (B, A, 14) and ``commands``
     (B, A, 4), numbered team by team (k = b A + a): the fused step's blocks span teams without
