@@ -127,6 +127,8 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     monkeypatch.setattr(suite, "bench_large_n", stub("large_n", large))
     nominal = {"steps_per_s": 1.0, "agent_steps_per_s": 6.0, "overhead": 0.0}
     monkeypatch.setattr(suite, "bench_disturbances", stub("disturbances", {"16": {"nominal": nominal}}))
+    cold = {"import_s": 1.0, "import_cpu_s": 1.0, "first_step_s": 2.5, "first_step_cpu_s": 2.0}
+    monkeypatch.setattr(suite, "bench_cold_start", stub("cold_start", cold))
     monkeypatch.setattr(suite, "bench_render", stub("render", render))
     monkeypatch.setattr(suite, "bench_mpe2", stub("peers", None))
     monkeypatch.setattr(suite, "bench_vmas", stub("vmas", None))
@@ -139,6 +141,7 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     assert result["render"] is render
     assert any("render, paper team" in p and "mp4 - (no video extra)" in p for p in printed)
     assert any("B =   16: nominal 6 (+0%)" in p for p in printed)
+    assert any("first reset + step 2.50 s (2.00 s of CPU)" in p for p in printed)
 
 
 def test_training_progress_counts_to_the_first_limit():

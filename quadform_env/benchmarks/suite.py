@@ -10,6 +10,9 @@ Sections (each a table on stdout and a key of ``bench.json``):
 - ``large_n``: one team of 10⁴ followers on a ring and on a random geometric graph;
 - ``disturbances``: the training task in the nominal world and under each robust-world
   preset, with each preset's overhead measured in the same run;
+- ``cold_start``: a fresh process with an empty compilation cache: seconds (wall and CPU) to
+  import the package, and to make, reset and step ``formation_v0`` the first time, which is
+  when the kernels compile;
 - ``render``: frames/s of the renderer for the paper's team at 640×480 (``rgb_array``,
   headless), of ``env.step`` + ``env.render()``, and of streaming them to GIF and MP4;
 - ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7 agents and VMAS
@@ -226,7 +229,7 @@ def bench_vmas(teams, min_time: float) -> dict | None:
     return rows
 
 
-SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "render", "peers")
+SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "cold_start", "render", "peers")
 #: Teams of the ``disturbances`` section.
 DISTURBANCE_TEAMS = (16, 256)
 
@@ -258,6 +261,32 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS) -> dict:
             row[name]["overhead"] = row["nominal"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
         rows[str(b)] = row
     return rows
+
+
+_COLD_START = """
+import json, time
+t0, c0 = time.perf_counter(), time.process_time()
+from quadform_env import formation_v0
+t1, c1 = time.perf_counter(), time.process_time()
+env = formation_v0.parallel_env()
+env.reset(seed=0)
+env.step({agent: env.action_space(agent).sample() * 0 for agent in env.agents})
+t2, c2 = time.perf_counter(), time.process_time()
+print(json.dumps({"import_s": t1 - t0, "import_cpu_s": c1 - c0, "first_step_s": t2 - t1, "first_step_cpu_s": c2 - c1}))
+"""
+
+
+def bench_cold_start() -> dict:
+    """Cold start of a fresh install: a new process with an empty numba cache makes, resets and
+    steps ``formation_v0`` once; seconds of wall clock and of CPU for the import and for that
+    first step (most of it compiling the fused step)."""
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        done = subprocess.run([sys.executable, "-c", _COLD_START], env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def run(quick: bool = False, out: Path | None = None, echo=print, progress=None) -> dict:
@@ -308,6 +337,12 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
     section("disturbances")
     result["disturbances"] = bench_disturbances(min_time)
+    section("cold_start")
+    result["cold_start"] = cold = bench_cold_start()
+    echo(
+        f"\ncold start (fresh process, empty compilation cache): import {cold['import_s']:.2f} s, first reset + "
+        f"step {cold['first_step_s']:.2f} s ({cold['first_step_cpu_s']:.2f} s of CPU)"
+    )
     section("render")
     result["render"] = bench_render(min_time)
     echo_render(result["render"], echo)
