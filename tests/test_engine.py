@@ -178,3 +178,35 @@ def test_step_before_reset_is_a_clear_error():
         team.advance(np.zeros((1, 6, 4)))
     hover = hover_state(np.zeros(3))
     assert hover.shape == (14,)
+
+
+@needs_numba
+def test_cached_entry_points_follow_the_types_of_actions_and_copies():
+    """The compiled engine calls a team's compiled overload directly after the first call; a
+    call with actions of another dtype or layout must still get its own overload, and a copy of
+    the team (pickle) must find its own again."""
+    import pickle
+    from types import SimpleNamespace
+
+    from quadform_env.sim.engine import COMPILED_ENTRIES
+
+    scenario = build_scenario("train")
+    teams = [Team(scenario, 2, backend=b) for b in ("numba", "numpy")]
+    tasks = [SimpleNamespace(team=team) for team in teams]
+    for team in teams:
+        team.reset(np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    float64 = rng.uniform(-1, 1, (2, 6, 4))
+    float32 = float64.astype(np.float32)
+    strided = np.asfortranarray(float64)
+    for actions in (float64, float32, strided, float64):
+        for team in teams:
+            team.step(actions)
+        assert_same_quantities(*tasks)
+    assert len(teams[0].__dict__[COMPILED_ENTRIES]) == 3  # float64 (as the refresh at reset), float32, F-ordered
+    copy = pickle.loads(pickle.dumps(teams[0]))
+    assert COMPILED_ENTRIES not in copy.__dict__
+    for team in (copy, teams[0], teams[1]):
+        team.step(float64)
+    np.testing.assert_array_equal(copy.arrays.state, teams[0].arrays.state)
+    assert_same_quantities(*tasks)

@@ -43,6 +43,10 @@ from .stages.rewards import rewards_numpy, rewards_team
 ENGINES = ("auto", "numba", "numpy")
 
 
+#: ``mode`` of :meth:`Engine.step` that means the action mode configured in the team's settings.
+CONFIGURED_MODE = -1
+
+
 class Engine(ABC):
     """How a team's control step is computed (see the module docstring)."""
 
@@ -57,8 +61,9 @@ class Engine(ABC):
     @abstractmethod
     def step(self, team, actions: np.ndarray, mode: int, observations: np.ndarray | None = None) -> None:
         """One control step of every team in place: ``actions`` (B, N, 4) in action ``mode``
-        to commands, the RK4 step, health, errors, rewards and, when ``observations``
-        (B, N, D) is given, the observations and the baseline law."""
+        (:data:`CONFIGURED_MODE`: the one in the team's settings) to commands, the RK4 step,
+        health, errors, rewards and, when ``observations`` (B, N, D) is given, the observations
+        and the baseline law."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -93,6 +98,8 @@ class NumpyEngine(Engine):
 
     def step(self, team, actions, mode, observations=None) -> None:
         arrays, scenario, settings, effects = team.arrays, team.scenario, team.settings, team.effects
+        if mode == CONFIGURED_MODE:
+            mode = int(settings[0]["actions"]["mode"])
         commands_numpy(actions, mode, arrays, settings)
         if effects is None:
             physics_numpy(arrays, scenario)
@@ -144,6 +151,8 @@ def _fused_step(loop, parallel, cache=True):
         sources  # noqa: B018 - part of the cache key
         batch, agents = arrays.state.shape[0], arrays.state.shape[1]
         if advance:
+            if mode == CONFIGURED_MODE:
+                mode = settings[0].actions.mode
             for b in loop(batch):
                 commands_team(b, actions, mode, arrays, settings)
                 for a in range(agents):  # element-wise: an array assignment compiles its shape error path
@@ -207,6 +216,24 @@ def _fused_for(effects):
     return _uncached_fused_step[0]
 
 
+#: Attribute of a team holding its compiled entry points (dropped when the team is pickled).
+COMPILED_ENTRIES = "_compiled_entries"
+
+
+def _array_kind(array: np.ndarray) -> tuple:
+    """What numba's type of ``array`` depends on: dtype, dimensions, layout and flags."""
+    flags = array.flags
+    return array.dtype.num, array.ndim, flags.c_contiguous, flags.f_contiguous, flags.aligned, flags.writeable
+
+
+def _entry_point(kernel, args):
+    """The compiled overload of ``kernel`` for exactly the types of ``args`` (the dispatcher
+    itself when there is none)."""
+    signature = tuple(kernel.typeof_pyval(arg) for arg in args)
+    overload = kernel.overloads.get(signature)
+    return kernel if overload is None else overload.entry_point
+
+
 class CompiledEngine(Engine):
     """The compiled stages in one call per control step (numba)."""
 
@@ -224,10 +251,21 @@ class CompiledEngine(Engine):
         effects = team.effects
         world, data = (None, None) if effects is None else (effects.world, effects.data)
         kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
-        kernel(
+        args = (
             arrays, team.settings, team.links, team.reference_terms(), actions, mode, advance, observations, observe,
             world, data, team.layout.link_age,
         )  # fmt: skip
+        # Every argument but the actions and the observations has the same numba type at every call
+        # of a team: after the first call through the dispatcher, call the compiled overload
+        # directly, which skips typing a dozen arguments (about 10 µs, a third of a small step).
+        entries = team.__dict__.setdefault(COMPILED_ENTRIES, {})
+        key = (kernel, _array_kind(actions), _array_kind(observations))
+        entry = entries.get(key)
+        if entry is None:
+            kernel(*args)
+            entries[key] = _entry_point(kernel, args)
+        else:
+            entry(*args)
         _large_team_collisions(team)
 
     def refresh(self, team, observations=None) -> None:

@@ -22,7 +22,7 @@ from quadform_env.physics import layout as L
 
 from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
 from .effects import BoundEffects
-from .engine import ENGINES, Engine, make_engine
+from .engine import COMPILED_ENTRIES, CONFIGURED_MODE, ENGINES, Engine, make_engine
 from .observation import ObservationLayout
 from .scenario import Scenario
 from .settings import step_settings
@@ -114,6 +114,11 @@ class Team:
         self._reference_cache: ReferenceTerms | None = None
         self._ready = False
 
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop(COMPILED_ENTRIES, None)  # compiled functions: found again at the first call
+        return state
+
     # ------------------------------------------------------------------ views
     @property
     def backend(self) -> str:
@@ -182,7 +187,7 @@ class Team:
     def step(self, actions: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
         """One control step with normalised ``actions`` (B, N, 4) in the configured action mode
         (see :mod:`~quadform_env.sim.stages.commands`); observations into ``observations``."""
-        return self._step(actions, int(self.settings[0]["actions"]["mode"]), observations)
+        return self._step(actions, CONFIGURED_MODE, observations)
 
     def advance(self, follower_commands: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
         """Apply (B, N, 4) follower commands [m/s⁴, rad/s²] and the leader's law for one
