@@ -46,6 +46,8 @@ class ConsensusPolicy:
         self.variant = check_variant(variant)
         self.yaw_variant = variant if yaw_variant is None else check_variant(yaw_variant, "yaw_variant")
         self.gains = FollowerGains() if gains is None else gains
+        #: the gains of the env's own law behind residual actions (those of ``gains`` unless set)
+        self.baseline_gains = self.gains
         self.command_limits = np.asarray(command_limits, dtype=np.float64)
         if self.command_limits.shape != (4,) or np.any(self.command_limits <= 0):
             raise ValueError(f"command_limits must be 4 positive numbers, got {command_limits!r}")
@@ -104,12 +106,13 @@ class ConsensusPolicy:
             actions, _ = self.predict(np.stack([observation[a] for a in agents]))
             return dict(zip(agents, actions, strict=True)), state
         obs = np.asarray(observation, dtype=np.float64)
-        if self.action_mode == "residual" and self.variant == self.yaw_variant == self.baseline_variant:
+        own_law = self.variant == self.yaw_variant == self.baseline_variant and self.gains == self.baseline_gains
+        if self.action_mode == "residual" and own_law:
             return np.zeros(obs.shape[:-1] + (4,)), state  # the env's own baseline: nothing to add
         r = self.commands(obs)
         if self.action_mode == "residual":
             base = consensus_command(
-                _layout_for(obs.shape[-1], self._degree).unpack(obs)[0], self.gains, self.baseline_variant
+                _layout_for(obs.shape[-1], self._degree).unpack(obs)[0], self.baseline_gains, self.baseline_variant
             )
             return np.clip((r - base) / (self.residual_scale * self.command_limits), -1.0, 1.0), state
         return np.clip(r / self.command_limits, -1.0, 1.0), state

@@ -12,12 +12,18 @@ import numpy as np
 
 from quadform_env.task.config import build_task
 
+from .analytic import IntegralPolicy, load_tuned_gains, tuned_gains_path
 from .consensus import ConsensusPolicy
 from .simple import RandomPolicy, ZeroPolicy
 from .suites import policy_options
 
-#: Built-in policies by name.
-BUILTIN_POLICIES = ("feedforward", "joint", "printed", "zero", "random")
+#: Built-in policies by name: the three consensus laws, the law with integral action, the law with
+#: the gains tuned on the ``standard`` (``tuned``) or ``robust`` suite (``tuned:robust``), and two
+#: trivial ones.
+BUILTIN_POLICIES = ("feedforward", "joint", "printed", "integral", "tuned", "tuned:robust", "zero", "random")
+
+#: The analytic baselines ``quadform eval`` compares every policy with (best of them per suite).
+ANALYTIC_BASELINES = ("feedforward", "integral", "tuned", "tuned:robust")
 
 #: Other saved-policy formats: name → (detects(path) -> bool, load(path, action_mode) ->
 #: (policy, env_options, team_policy)). Training back ends register theirs (layers above this
@@ -106,6 +112,14 @@ def _algorithm_of(folder: Path):
     return {"ppo": PPO, "sac": SAC}[algo]
 
 
+def tuned_policy(task, suite: str = "standard") -> ConsensusPolicy:
+    """The ``feedforward`` law with the gains tuned on ``suite`` (``baselines/tuned/<suite>.json``)."""
+    gains = load_tuned_gains(tuned_gains_path(suite))
+    policy = ConsensusPolicy.for_task(task, "feedforward")
+    policy.gains = gains
+    return policy
+
+
 def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, dict, bool]:
     """``(policy, name, env_options, team_policy)`` for a policy name (:data:`BUILTIN_POLICIES`)
     or the path of a trained model or run folder (which contributes the options it was
@@ -114,6 +128,9 @@ def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, d
     task = build_task(action_mode=action_mode)
     for variant in ("feedforward", "joint", "printed"):
         builtin[variant] = lambda v=variant: ConsensusPolicy.for_task(task, v)
+    builtin["integral"] = lambda: IntegralPolicy.for_task(task)
+    for name, tuned_on in (("tuned", "standard"), ("tuned:robust", "robust")):
+        builtin[name] = lambda s=tuned_on: tuned_policy(task, s)
     if spec in builtin:
         return builtin[spec](), spec, {"action_mode": action_mode}, False
     path = Path(spec)

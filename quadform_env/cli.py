@@ -119,6 +119,28 @@ def _eval(args) -> int:
     return 0
 
 
+def _tune(args) -> int:
+    import math
+    from pathlib import Path
+
+    from baselines.tuning import tune, write_tuning
+
+    try:
+        import cma  # noqa: F401
+    except ImportError as error:
+        raise UserError("quadform tune needs the cma package: pip install 'quadform-env[tune]'") from error
+    result = tune(args.suite, budget_s=args.budget, seed=args.seed, progress=not args.no_progress)
+    out = write_tuning(result, Path(args.out))
+    print(
+        f"suite {args.suite}: alpha_p = {[round(v, 5) for v in result.alpha_p]}, "
+        f"alpha_psi = {[round(v, 5) for v in result.alpha_psi]}; tuning score {math.exp(-result.objective):.4f} "
+        f"after {result.evaluations} evaluations in {result.wall_s:.0f} s (certificate max Re "
+        f"{result.max_real_part:+.4f} 1/s)"
+    )
+    print(f"wrote {out}")
+    return 0
+
+
 def _video(args) -> int:
     import math
     from pathlib import Path
@@ -335,6 +357,23 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_eval)
+
+    tune_parser = commands.add_parser(
+        "tune",
+        help="tune the consensus law's gains for a suite's cost (CMA-ES, certified stable)",
+        description="Optimise the feedforward law's six gains for a suite's cost with CMA-ES on tuning seeds "
+        "(disjoint from the evaluation seeds); candidates the stability certificate rejects are not flown. "
+        "Writes the gains as JSON (load them with --policy tuned / tuned:robust once shipped under "
+        "baselines/tuned/). Needs the tune extra: pip install 'quadform-env[tune]'.",
+    )
+    tune_parser.add_argument("--suite", default="standard", choices=["standard", "quick", "robust"], help="suite")
+    tune_parser.add_argument("--out", required=True, help="JSON file of the gains")
+    tune_parser.add_argument(
+        "--budget", type=_positive_float, default=600.0, help="wall-clock budget [s] (default: %(default)s)"
+    )
+    tune_parser.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default: %(default)s)")
+    tune_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tune_parser.set_defaults(func=_tune)
 
     robustness = commands.add_parser(
         "robustness",
