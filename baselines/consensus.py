@@ -51,7 +51,7 @@ class ConsensusPolicy:
         self.command_limits = np.asarray(command_limits, dtype=np.float64)
         if self.command_limits.shape != (4,) or np.any(self.command_limits <= 0):
             raise ValueError(f"command_limits must be 4 positive numbers, got {command_limits!r}")
-        if action_mode not in ("snap", "residual"):
+        if action_mode not in ("snap", "residual", "gains", "setpoint"):
             raise ValueError(f"unknown action_mode {action_mode!r}")
         self.action_mode = action_mode
         self.residual_scale = float(residual_scale)
@@ -107,6 +107,13 @@ class ConsensusPolicy:
             return dict(zip(agents, actions, strict=True)), state
         obs = np.asarray(observation, dtype=np.float64)
         own_law = self.variant == self.yaw_variant == self.baseline_variant and self.gains == self.baseline_gains
+        if self.action_mode in ("gains", "setpoint"):
+            if not own_law:
+                raise ValueError(
+                    f"in {self.action_mode!r} mode the consensus policy can only be the env's own law (zero actions); "
+                    "use snap mode for other laws or gains"
+                )
+            return np.zeros(obs.shape[:-1] + ({"gains": 6, "setpoint": 10}[self.action_mode],)), state
         if self.action_mode == "residual" and own_law:
             return np.zeros(obs.shape[:-1] + (4,)), state  # the env's own baseline: nothing to add
         r = self.commands(obs)

@@ -124,8 +124,11 @@ def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, d
     """``(policy, name, env_options, team_policy)`` for a policy name (:data:`BUILTIN_POLICIES`)
     or the path of a trained model or run folder (which contributes the options it was
     trained with, from its ``config.yaml``)."""
-    builtin: dict[str, Callable[[], object]] = {"zero": ZeroPolicy, "random": lambda: RandomPolicy(seed=0)}
     task = build_task(action_mode=action_mode)
+    builtin: dict[str, Callable[[], object]] = {
+        "zero": lambda: ZeroPolicy(task.action_size),
+        "random": lambda: RandomPolicy(seed=0, action_size=task.action_size),
+    }
     for variant in ("feedforward", "joint", "printed"):
         builtin[variant] = lambda v=variant: ConsensusPolicy.for_task(task, v)
     builtin["integral"] = lambda: IntegralPolicy.for_task(task)

@@ -40,6 +40,14 @@ def format_report(report: dict) -> str:
         if overall is not None
         else f"policy {report['policy']}: score undefined (zero cost)"
     )
+    best = report.get("against_best_analytic", {})
+    if best.get("score") is not None:
+        footer += (
+            f"\nagainst the best analytic baseline of the suite ({best['best']}, score {best['best_score']:.3f}): "
+            f"{best['score']:.3f}"
+        )
+    elif "unavailable" in best:
+        footer += f"\nagainst the best analytic baseline: not available ({best['unavailable']})"
     return text_table(rows) + "\n\n" + footer
 
 

@@ -122,7 +122,7 @@ def rollout_scenario(
         batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
         actions, state = policy.predict(batch_obs, state, episode_start, deterministic=True)
         episode_start[:] = False
-        actions = np.asarray(actions, dtype=np.float64).reshape(b, n, 4)
+        actions = np.asarray(actions, dtype=np.float64).reshape(b, n, task.action_size)
         result = task.step(actions)
         q = task.team.quantities
         slot[t], yaw[t] = q.slot_distance, np.abs(q.yaw_error)

@@ -3,7 +3,8 @@ r"""The score: a policy's cost relative to the reference consensus law on the sa
 Per scenario, ``score = Σ_episodes J_ref / Σ_episodes J_policy``: the reference baseline (the
 ``feedforward`` consensus law, acting through the same environment) scores exactly 1.0, a
 policy with lower cost scores above 1, higher is better. The overall score is the geometric
-mean over the scenarios.
+mean over the scenarios. Each report also gives the score against the best analytic baseline of
+the suite (from cached numbers; see :mod:`baselines.references`).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ def report(
     reference = REFERENCE.get(suite, env_options)
     scores = score(results, reference)
     options = policy_options(env_options)
-    return {
+    out = {
         "policy": name,
         "suite": suite,
         "action_mode": options.get("action_mode", "snap"),
@@ -73,3 +74,7 @@ def report(
         "reference_scenarios": {k: v.summary() for k, v in reference.items()},
         "episodes": {k: v.episodes for k, v in results.items()},
     }
+    from .references import against_best
+
+    out["against_best_analytic"] = against_best(out)
+    return out

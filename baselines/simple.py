@@ -6,14 +6,21 @@ import numpy as np
 
 
 class ZeroPolicy:
-    """Always zero: in ``snap`` mode the followers drift with what they have; in
-    ``residual`` mode this *is* the reference baseline."""
+    """Always zero: in ``snap`` mode the followers drift with what they have; in the
+    ``residual``, ``gains`` and ``setpoint`` modes this *is* the reference baseline.
+
+    Args:
+        action_size: entries of one follower's action (4; 6 in ``gains``, 10 in ``setpoint`` mode).
+    """
+
+    def __init__(self, action_size: int = 4) -> None:
+        self.action_size = int(action_size)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         if isinstance(observation, dict):
-            return {agent: np.zeros(4) for agent in observation}, state
+            return {agent: np.zeros(self.action_size) for agent in observation}, state
         obs = np.asarray(observation)
-        return np.zeros(obs.shape[:-1] + (4,)), state
+        return np.zeros(obs.shape[:-1] + (self.action_size,)), state
 
     def __repr__(self) -> str:
         return "ZeroPolicy()"
@@ -22,14 +29,15 @@ class ZeroPolicy:
 class RandomPolicy:
     """Uniform actions in [−1, 1]⁴, seeded."""
 
-    def __init__(self, seed: int | None = 0) -> None:
+    def __init__(self, seed: int | None = 0, action_size: int = 4) -> None:
         self.rng = np.random.default_rng(seed)
+        self.action_size = int(action_size)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         if isinstance(observation, dict):
-            return {agent: self.rng.uniform(-1.0, 1.0, 4) for agent in observation}, state
+            return {agent: self.rng.uniform(-1.0, 1.0, self.action_size) for agent in observation}, state
         obs = np.asarray(observation)
-        return self.rng.uniform(-1.0, 1.0, obs.shape[:-1] + (4,)), state
+        return self.rng.uniform(-1.0, 1.0, obs.shape[:-1] + (self.action_size,)), state
 
     def __repr__(self) -> str:
         return "RandomPolicy()"

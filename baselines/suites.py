@@ -38,6 +38,8 @@ POLICY_OPTIONS = (
     "control_period",
     "substeps",
     "baseline_variant",
+    "gain_box",
+    "setpoint_bounds",
 )
 
 

@@ -19,7 +19,10 @@ TRAIN_ALGORITHMS = ("ppo", "sac")
 #: ``quadform robustness --families`` and ``demo --disturbances`` (quadform_env.disturbances.PRESETS).
 DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
-BUILTIN_POLICIES = "feedforward, joint, printed, zero, random or PATH (a trained run folder or model.zip)"
+BUILTIN_POLICIES = (
+    "feedforward, joint, printed, integral, tuned, tuned:robust, zero, random or PATH (a trained run folder or "
+    "model.zip)"
+)
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
 VIDEO_SCENARIOS = ("train", "circle", "paper")
 VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this rate
@@ -137,6 +140,18 @@ def _tune(args) -> int:
         f"after {result.evaluations} evaluations in {result.wall_s:.0f} s (certificate max Re "
         f"{result.max_real_part:+.4f} 1/s)"
     )
+    print(f"wrote {out}")
+    return 0
+
+
+def _references(args) -> int:
+    from baselines.references import ANALYTIC_SCORES_PATH, compute_analytic_scores, write_analytic_scores
+
+    data = compute_analytic_scores(args.suites, progress=not args.no_progress)
+    for suite_name, entry in data["suites"].items():
+        cells = ", ".join(f"{name} {b['score']:.3f}" for name, b in entry["baselines"].items())
+        print(f"{suite_name:<9} {cells}; best: {entry['best']}")
+    out = write_analytic_scores(data, args.out or ANALYTIC_SCORES_PATH)
     print(f"wrote {out}")
     return 0
 
@@ -351,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--action-mode",
         default="snap",
-        choices=["snap", "residual"],
+        choices=["snap", "residual", "gains", "setpoint"],
         help="env action mode for built-in policies (a run folder knows its own)",
     )
     evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
@@ -374,6 +389,21 @@ def build_parser() -> argparse.ArgumentParser:
     tune_parser.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default: %(default)s)")
     tune_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     tune_parser.set_defaults(func=_tune)
+
+    refs = commands.add_parser(
+        "references",
+        help="score the analytic baselines on suites and cache the numbers quadform eval compares with",
+        description="Evaluate feedforward, integral, tuned and tuned:robust (snap actions) on each suite and write "
+        "their scores and the reference costs to baselines/analytic_scores.json, from which quadform eval reports "
+        "every policy's score against the best analytic baseline of the suite. Rerun after changing the law, the "
+        "suites, the tuned gains or the physics.",
+    )
+    refs.add_argument(
+        "--suites", nargs="+", default=["quick", "standard", "robust"], choices=["quick", "standard", "robust"]
+    )
+    refs.add_argument("--out", default=None, help="JSON file (default: baselines/analytic_scores.json)")
+    refs.add_argument("--no-progress", action="store_true", help="no progress bar")
+    refs.set_defaults(func=_references)
 
     robustness = commands.add_parser(
         "robustness",
@@ -423,7 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument(
         "--action-mode",
         default="snap",
-        choices=["snap", "residual"],
+        choices=["snap", "residual", "gains", "setpoint"],
         help="env action mode for built-in policies (a run folder knows its own)",
     )
     video.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -12,6 +12,10 @@ id                                         what
                                            world or one preset of
                                            :mod:`quadform_env.disturbances` per episode
 ``quadform/FormationRobustResidual-v0``    its residual twin
+``quadform/FormationGains-v0``             training task, actions scale the law's gains
+                                           inside a certified box (6 per follower)
+``quadform/FormationSetpoint-v0``          training task, actions offset slot, velocity,
+                                           acceleration and heading before the law (10)
 =========================================  ==============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
@@ -38,6 +42,8 @@ GYMNASIUM_IDS = {
     "quadform/FormationPaper-v0": {"scenario": "paper"},
     "quadform/FormationRobust-v0": {"disturbances": "robust"},
     "quadform/FormationRobustResidual-v0": {"disturbances": "robust", "action_mode": "residual"},
+    "quadform/FormationGains-v0": {"action_mode": "gains"},
+    "quadform/FormationSetpoint-v0": {"action_mode": "setpoint"},
 }
 
 

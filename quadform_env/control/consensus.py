@@ -228,3 +228,30 @@ def consensus_command(
         r[isolated, :3] = -np.einsum("k,nkj->nj", alpha_p[1:], own[:, 3:12].reshape(-1, 3, 3))
         r[isolated, 3] = -alpha_psi[1] * own[:, 13]
     return r
+
+
+def consensus_terms(view: Neighbourhood, gains: FollowerGains = FollowerGains()) -> np.ndarray:
+    """The ``feedforward`` law split by gain, shape (..., 5, 4): row 0 the feed-forward part
+    (H_a^i r_L + Σ_j a_ij r_j)/K_i, row k ∈ 1 … 4 the term −α_p^k C_i(S^k)/K_i (columns 0 – 2) and,
+    for k ≤ 2, −α_ψ^k C_i(s^k)/K_i (column 3). Their sum is :func:`consensus_command`'s
+    ``feedforward`` law; a follower without links gets its braking law split the same way."""
+    C = consensus_error(view)
+    k_norm = view.leader_weight + view.neighbour_weight.sum(axis=-1)
+    isolated = k_norm <= 0.0
+    safe = np.where(isolated, 1.0, k_norm)[..., None]
+    alpha_p, alpha_psi = np.asarray(gains.position), np.asarray(gains.yaw)
+    terms = np.zeros(C.shape[:-1] + (5, 4))
+    leader_part = view.leader_weight[..., None] * view.leader_command
+    neighbour_part = np.einsum("...m,...mc->...c", view.neighbour_weight, view.neighbour_command)
+    terms[..., 0, :] = (leader_part + neighbour_part) / safe
+    levels = C[..., :12].reshape(C.shape[:-1] + (4, 3))
+    terms[..., 1:, :3] = -alpha_p[:, None] * levels / safe[..., None]
+    terms[..., 1, 3] = -alpha_psi[0] * C[..., 12] / safe[..., 0]
+    terms[..., 2, 3] = -alpha_psi[1] * C[..., 13] / safe[..., 0]
+    if np.any(isolated):
+        own = view.own[isolated]
+        braking = np.zeros((own.shape[0], 5, 4))
+        braking[:, 2:, :3] = -alpha_p[1:, None] * own[:, 3:12].reshape(-1, 3, 3)
+        braking[:, 2, 3] = -alpha_psi[1] * own[:, 13]
+        terms[isolated] = braking
+    return terms

@@ -110,3 +110,32 @@ def consensus_law(consensus, feed, k_norm, own, law, out):
         out[3] = (feedback + feed[3]) / k_norm
     else:  # eq. (10): H s²_L + Σ a s²_j = K s²_i − C_i(s²)
         out[3] = (feedback + k_norm * own[L.FLAT_YAW_RATE] - consensus[L.FLAT_YAW_RATE]) / k_norm
+
+
+@njit(cache=True, inline="always")
+def consensus_law_terms(consensus, feed, k_norm, own, law, terms):
+    r"""The feed-forward law split by gain, into ``terms`` (5, 4) (numpy twin:
+    :func:`~quadform_env.control.consensus.consensus_terms`).
+
+    Row 0 is the feed-forward part (H_a^i r_L + Σ_j a_ij r_j)/K_i; row k (1 … 4) is
+    −α_p^k C_i(S^k)/K_i in columns 0 – 2 and, for k ≤ 2, −α_ψ^k C_i(s^k)/K_i in column 3, so the
+    law is the sum of the rows and the law with every gain scaled by f_k is row 0 + Σ_k f_k row k
+    (the ``gains`` action mode). A follower without links (K_i = 0) gets its braking law split the
+    same way (rows 2 – 4: −α_p^k S^k_i, row 2 column 3: −α_ψ² ψ̇_i; rows 0, 1 zero).
+    """
+    for k in range(5):
+        for j in range(4):
+            terms[k, j] = 0.0
+    if k_norm <= 0.0:
+        for k in range(1, 4):
+            for axis in range(3):
+                terms[k + 1, axis] = -law.alpha_p[k] * own[L.FLAT_POSITION + 3 * k + axis]
+        terms[2, 3] = -law.alpha_psi[1] * own[L.FLAT_YAW_RATE]
+        return
+    for j in range(4):
+        terms[0, j] = feed[j] / k_norm
+    for k in range(4):
+        for axis in range(3):
+            terms[k + 1, axis] = -law.alpha_p[k] * consensus[L.FLAT_POSITION + 3 * k + axis] / k_norm
+    terms[1, 3] = -law.alpha_psi[0] * consensus[L.FLAT_YAW] / k_norm
+    terms[2, 3] = -law.alpha_psi[1] * consensus[L.FLAT_YAW_RATE] / k_norm

@@ -19,7 +19,8 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     Observation: the N followers' observations (see
     :class:`~quadform_env.envs.FormationParallelEnv`) concatenated, ``Box(low, high,
     (N D,), float64)`` (the follower's bounds tiled N times). Action: the N followers'
-    actions concatenated, ``Box(-1, 1, (4 N,), float32)``. Reward: the mean of the
+    actions concatenated, ``Box(-1, 1, (4 N,), float32)`` (6 N or 10 N in the ``gains`` and
+    ``setpoint`` modes). Reward: the mean of the
     followers' rewards. ``info`` holds the per-follower metrics as arrays and
     ``termination`` (the reason, ``""`` if none). Keyword options as for the PettingZoo
     environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
@@ -34,7 +35,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         self.render_mode = render_mode
         n = self.task.num_followers
         self.observation_space = observation_space(self.task, repeat=n)
-        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -46,7 +47,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     def step(self, action):
         """One control step of the team: ``action`` (4 N,) in [−1, 1]; returns the Gymnasium
         5-tuple (observation (N D,), mean follower reward, terminated, truncated, info)."""
-        array = check_actions(action, (self.task.num_followers, 4))
+        array = check_actions(action, (self.task.num_followers, self.task.action_size))
         result = self.task.step(array[None])
         obs = result.observations[0].reshape(-1)
         reward = float(result.rewards[0].mean())

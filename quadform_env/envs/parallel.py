@@ -38,8 +38,13 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     clipped elementwise to [−1, 1] and scaled by ``snap_limit`` [m/s⁴] and
     ``yaw_accel_limit`` [rad/s²] (default 1 and 1). ``action_mode="snap"`` commands the
     virtual input itself; ``"residual"`` adds it to the reference consensus law's command and
-    saturates the sum at the limits. float64 actions are used at full precision. NaN or inf
-    entries, a wrong shape, an unknown or a missing agent raise ``ValueError``.
+    saturates the sum at the limits. Two modes act through the law instead (see
+    :mod:`quadform_env.task.task` for the equations): ``"gains"``, ``Box(-1, 1, (6,))``, scales the
+    law's gains α_p¹ … α_p⁴, α_ψ¹, α_ψ² by log-scale factors inside a certified ``gain_box``; and
+    ``"setpoint"``, ``Box(-1, 1, (10,))``, offsets the follower's slot, velocity, acceleration
+    (3 each) and heading before the law, within ``setpoint_bounds``. In both, zero is the law.
+    float64 actions are used at full precision. NaN or inf entries, a wrong shape, an unknown or
+    a missing agent raise ``ValueError``.
 
     ## Observation Space
 
@@ -135,7 +140,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         self.observation_spaces = {agent: observation_space(self.task) for agent in self.possible_agents}
         self.action_spaces = {
-            agent: gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32) for agent in self.possible_agents
+            agent: gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size,), np.float32)
+            for agent in self.possible_agents
         }
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (self.task.state_size,), np.float64)
 
@@ -207,7 +213,11 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
                 array = np.array([actions[agent] for agent in self.possible_agents], dtype=np.float64)
             except (KeyError, ValueError, TypeError):
                 array = None
-            if array is not None and array.shape == (self.task.num_followers, 4) and np.isfinite(array).all():
+            if (
+                array is not None
+                and array.shape == (self.task.num_followers, self.task.action_size)
+                and np.isfinite(array).all()
+            ):
                 return array
         return self._checked_action_array(actions)
 
@@ -219,11 +229,12 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing actions for agent(s) {missing}")
-        array = np.empty((self.task.num_followers, 4))
+        size = self.task.action_size
+        array = np.empty((self.task.num_followers, size))
         for agent, action in actions.items():
             value = np.asarray(action, dtype=np.float64)
-            if value.shape != (4,):
-                raise ValueError(f"action of {agent} must have shape (4,), got {value.shape}")
+            if value.shape != (size,):
+                raise ValueError(f"action of {agent} must have shape ({size},), got {value.shape}")
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"action of {agent} has NaN or inf entries: {value.tolist()}")
             array[self._index[agent]] = value

@@ -16,7 +16,8 @@ from .spaces import observation_space
 class FormationVecEnv(VecEnv):
     """B teams × N followers = B N sub-environments, stepped in one batched call.
 
-    Each sub-environment is one follower: its observation (D,) and its action (4,) as in the
+    Each sub-environment is one follower: its observation (D,) and its action (4,) (6 or 10 in the ``gains``
+    and ``setpoint`` modes) as in the
     PettingZoo environment, its own reward. Sub-environment ``b N + i`` is follower ``i`` of
     team ``b``. A team's followers end their episodes together; the team is then reset at
     once (SB3's auto-reset): ``infos[k]["terminal_observation"]`` holds the last observation,
@@ -34,7 +35,7 @@ class FormationVecEnv(VecEnv):
         self.num_teams = self.task.batch_size
         self.num_followers = self.task.num_followers
         self.render_mode = None
-        action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
+        action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size,), np.float32)
         super().__init__(self.num_teams * self.num_followers, observation_space(self.task), action_space)
         self._rng = np.random.default_rng(seed)
         self._actions: np.ndarray | None = None
@@ -49,9 +50,14 @@ class FormationVecEnv(VecEnv):
         return obs.reshape(self.num_envs, -1)
 
     def step_async(self, actions: np.ndarray) -> None:
-        shape = (self.num_teams, self.num_followers, 4)
+        size = self.task.action_size
+        shape = (self.num_teams, self.num_followers, size)
         array = np.asarray(actions)
-        if array.shape == (self.num_envs, 4) and array.dtype in (np.float32, np.float64) and np.isfinite(array).all():
+        if (
+            array.shape == (self.num_envs, size)
+            and array.dtype in (np.float32, np.float64)
+            and np.isfinite(array).all()
+        ):
             self._actions = array.reshape(shape)  # fast path: SB3's (B N, 4) float array
         else:
             self._actions = check_actions(actions, shape, "actions")

@@ -31,7 +31,7 @@ class FormationVectorEnv(VectorEnv):
         self.num_envs = self.task.batch_size
         n = self.task.num_followers
         self.single_observation_space = observation_space(self.task, repeat=n)
-        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
+        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size * n,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
@@ -49,7 +49,7 @@ class FormationVectorEnv(VectorEnv):
 
     def step(self, actions):
         b, n = self.num_envs, self.task.num_followers
-        array = check_actions(actions, (b, n, 4), "actions")
+        array = check_actions(actions, (b, n, self.task.action_size), "actions")
         result = self.task.step(array)
         rewards = result.rewards.mean(axis=1)
         terminated, truncated = result.terminated.copy(), result.truncated.copy()

@@ -244,7 +244,7 @@ def record_episode(
             obs = np.stack([observations[a] for a in env.possible_agents])
             actions, state = policy.predict(obs.reshape(1, -1) if team_policy else obs, state, episode_start, True)
             episode_start[:] = False
-            actions = np.asarray(actions, dtype=np.float64).reshape(n, 4)
+            actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)
             observations, _, terminations, truncations, infos = env.step(
                 dict(zip(env.possible_agents, actions, strict=True))
             )

@@ -35,6 +35,8 @@ class TeamArrays(NamedTuple):
         termination: (B,) int64 OR of a team's agent bits.
         rewards: (B, N) rewards of the last step (zero unless enabled).
         baseline: (B, N, 4) the baseline law's command on the current observations.
+        law_terms: (B, N, 5, 4) that law split by gain (``gains`` action mode only; see
+            :func:`~quadform_env.control.kernels.consensus_law_terms`).
     """
 
     state: np.ndarray
@@ -52,6 +54,7 @@ class TeamArrays(NamedTuple):
     termination: np.ndarray
     rewards: np.ndarray
     baseline: np.ndarray
+    law_terms: np.ndarray
 
 
 def allocate(batch: int, followers: int) -> TeamArrays:
@@ -73,6 +76,7 @@ def allocate(batch: int, followers: int) -> TeamArrays:
         termination=np.zeros(batch, dtype=np.int64),
         rewards=np.zeros((batch, followers)),
         baseline=np.zeros((batch, followers, L.INPUT_DIM)),
+        law_terms=np.zeros((batch, followers, 5, L.INPUT_DIM)),
     )
 
 

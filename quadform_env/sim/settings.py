@@ -58,9 +58,19 @@ REWARDS_RECORD = np.dtype(
     ],
     align=True,
 )
-#: Actions: the mode code (:mod:`quadform_env.sim.stages.commands`), ρ, and the limits ℓ.
+#: Actions: the mode code (:mod:`quadform_env.sim.stages.commands`), ρ, the limits ℓ, ln of the
+#: ``gains`` mode's factor box per gain (ln low ≤ 0 ≤ ln high), and the ``setpoint`` mode's
+#: bounds (Δp [m], Δv [m/s], Δa [m/s²], Δψ [rad]).
 ACTIONS_RECORD = np.dtype(
-    [("mode", np.int64), ("residual_scale", np.float64), ("limits", np.float64, (4,))], align=True
+    [
+        ("mode", np.int64),
+        ("residual_scale", np.float64),
+        ("limits", np.float64, (4,)),
+        ("gain_log_low", np.float64, (6,)),
+        ("gain_log_high", np.float64, (6,)),
+        ("setpoint_bounds", np.float64, (4,)),
+    ],
+    align=True,
 )
 STEP_RECORD = np.dtype(
     [
@@ -101,12 +111,18 @@ def step_settings(scenario: Scenario) -> np.ndarray:
     return settings
 
 
-def configure_actions(settings: np.ndarray, mode: int, residual_scale: float, limits) -> None:
-    """Set how actions become commands (mode code, ρ, ℓ)."""
+def configure_actions(
+    settings: np.ndarray, mode: int, residual_scale: float, limits, gain_box=None, setpoint_bounds=None
+) -> None:
+    """Set how actions become commands (mode code, ρ, ℓ, the (6, 2) gain-factor box, the setpoint bounds)."""
     record = settings[0]["actions"]
     record["mode"] = mode
     record["residual_scale"] = residual_scale
     record["limits"] = limits
+    box = np.ones((6, 2)) if gain_box is None else np.asarray(gain_box, dtype=np.float64)
+    record["gain_log_low"] = np.log(box[:, 0])
+    record["gain_log_high"] = np.log(box[:, 1])
+    record["setpoint_bounds"] = 0.0 if setpoint_bounds is None else setpoint_bounds
 
 
 def configure_rewards(settings: np.ndarray, weights, limits) -> None:

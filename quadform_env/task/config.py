@@ -41,6 +41,8 @@ TASK_OPTIONS = (
     "reward_weights",
     "baseline_variant",
     "residual_scale",
+    "gain_box",
+    "setpoint_bounds",
 )
 OPTIONS = SCENARIO_OPTIONS + TASK_OPTIONS
 
@@ -136,9 +138,10 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     (name or Topology), ``formation`` (name or Formation), ``leader_reference`` ("hover",
     "constant_snap", "circle", "waypoints" or a LeaderReference), ``control_period`` [s],
     ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
-    ``action_mode`` ("snap" or "residual"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
+    ``action_mode`` ("snap", "residual", "gains" or "setpoint"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
     [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``,
-    ``residual_scale`` (fraction of the limits a residual action spans), ``limits``
+    ``residual_scale`` (fraction of the limits a residual action spans), ``gain_box`` (the
+    ``gains`` mode's factor box), ``setpoint_bounds`` (the ``setpoint`` mode's (Δp, Δv, Δa, Δψ)), ``limits``
     (SafetyLimits), ``collision_distance`` [m], ``disturbances`` (a preset name of
     :mod:`quadform_env.disturbances` — ``wind``, ``mismatch``, ``rotors``, ``noise``, ``links``,
     ``combined``, ``robust`` — or a list of effects). Unknown options raise ``TypeError``.

@@ -12,7 +12,27 @@ by the limits ℓ = (s_max, s_max, s_max, ψ̈_max):
   ``residual_scale`` (default 0.25, so a residual spans a quarter of the limits) and sat_ℓ
   clips each component to ±ℓ. a = 0 is exactly the baseline.
 
-(:mod:`quadform_env.sim.stages.commands` implements both.)
+- ``gains`` mode (a ∈ [−1, 1]⁶): the policy scales the feed-forward law's gains per step,
+  α_p^k → f_k α_p^k (k = 1 … 4, all axes alike), α_ψ^k → f_{4+k} α_ψ^k, with log-scale factors in
+  the box [low_k, high_k] ∋ 1 of ``gain_box``: f_k = high_k^{a_k} (a_k ≥ 0), low_k^{−a_k}
+  (a_k < 0); r = sat_ℓ((H_a^i r_L + Σ_j a_ij r_j − Σ_k f_k α^k C_i(S^k)) / K_i). a = 0 is the law.
+  At construction the box is certified (:func:`~quadform_env.control.gain_box.certify_gain_box`:
+  every *frozen* factor vector in it, the same for all followers, keeps the sampled-data closed
+  loop stable on the topology at the control period; edge theorem, exact for undirected graphs)
+  and an unstable box raises ``ValueError`` naming ``gain_box``. **Gains that switch from step to
+  step, and different factors on different followers, are not covered by the certificate.**
+  Default box (:data:`~quadform_env.control.gain_box.DEFAULT_GAIN_BOX`): [1/1.4, 1.4] per gain,
+  α_p⁴ only [1/1.4, 1].
+- ``setpoint`` mode (a ∈ [−1, 1]¹⁰): bounded offsets applied before the law — the follower's own
+  slot moves by δp = Δp a₁…₃ [m], its velocity and acceleration feed-forward by δv = Δv a₄…₆
+  [m/s] and δa = Δa a₇…₉ [m/s²], its heading by δψ = Δψ a₁₀ [rad] (``setpoint_bounds`` =
+  (Δp, Δv, Δa, Δψ), default (1.0, 0.25, 0.1, 0.5)). Replacing C_i(S¹) by C_i(S¹) − K_i δp (and
+  S², S³, s¹ alike) in the feed-forward law gives r = sat_ℓ(r_base + α_p¹ δp + α_p² δv + α_p³ δa,
+  r⁴_base + α_ψ¹ δψ). A constant δp moves the team's steady slot errors by P⁻¹δp (P = K⁻¹(L + H̄)),
+  where a snap residual δr moves them by P⁻¹δr/α_p¹: the error sensitivity is 1/α_p¹ = 10.7 times
+  lower (the defaults bound each level's snap to 0.094, 0.195, 0.219 m/s⁴ and 0.2 rad/s²).
+
+(:mod:`quadform_env.sim.stages.commands` implements all four.)
 
 **Rewards** (per follower, per control step of length dt; weights in :class:`RewardWeights`;
 implemented by :mod:`quadform_env.sim.stages.rewards`):
@@ -23,7 +43,9 @@ implemented by :mod:`quadform_env.sim.stages.rewards`):
           − w_T\,[\text{the episode terminated this step}],
 
 with e_i = p_i − p_L − d_iL and u_i the agent's own part of its command: the command in
-``snap`` mode, the (saturated) residual r_i − r_base in ``residual`` mode. (Charging the
+``snap``, ``gains`` and ``setpoint`` modes (these two reshape the whole command, so they pay its
+whole effort and their costs compare with ``snap`` mode's), the (saturated) residual r_i − r_base
+in ``residual`` mode. (Charging the
 residual agent for the baseline's effort would reward it for cancelling the baseline; in a
 first version it learned exactly that.) The sum over an episode approximates an integral, so
 returns do not depend on the control period.
@@ -38,15 +60,18 @@ import numpy as np
 
 from quadform_env._validation import check_positive
 from quadform_env.control.certificate import stability_certificate
+from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box, gain_box_factors
 from quadform_env.physics import layout as L
 from quadform_env.sim.engine import Engine
 from quadform_env.sim.scenario import Scenario
 from quadform_env.sim.settings import configure_actions, configure_law, configure_rewards
-from quadform_env.sim.stages.commands import ACTION_MODE_CODES
+from quadform_env.sim.stages.commands import ACTION_MODE_CODES, ACTION_SIZES
 from quadform_env.sim.stages.rewards import RewardWeights
 from quadform_env.sim.team import Team, Termination
 
 ACTION_MODES = tuple(ACTION_MODE_CODES)
+#: Default (Δp [m], Δv [m/s], Δa [m/s²], Δψ [rad]) of the ``setpoint`` mode.
+DEFAULT_SETPOINT_BOUNDS = (1.0, 0.25, 0.1, 0.5)
 
 
 @dataclass
@@ -89,13 +114,17 @@ class FormationTask:
         scenario: the task's physics, graph, formation, leader and limits.
         batch_size: number of teams B.
         max_cycles: control steps before truncation (default: the scenario's horizon).
-        action_mode: ``snap`` or ``residual``.
+        action_mode: ``snap``, ``residual``, ``gains`` or ``setpoint`` (module docstring); one
+            follower's action has :attr:`action_size` entries (4, 4, 6, 10).
         snap_limit: s_max [m/s⁴], the snap that a = ±1 commands.
         yaw_accel_limit: ψ̈_max [rad/s²].
         reward_weights: :class:`RewardWeights`.
         baseline_variant: law behind ``residual`` mode (``feedforward``; ``printed`` also
             allowed; ``joint`` needs the whole team and is not offered here).
         residual_scale: ρ, the fraction of the limits that a residual action spans.
+        gain_box: ``gains`` mode: a number s ≥ 1 (every factor in [1/s, s]) or six (low, high)
+            factor pairs for α_p¹ … α_p⁴, α_ψ¹, α_ψ² (certified at construction).
+        setpoint_bounds: ``setpoint`` mode: (Δp [m], Δv [m/s], Δa [m/s²], Δψ [rad]), each > 0.
         backend: ``auto`` (the compiled engine when numba is installed), ``numba``, ``numpy``
             or an :class:`~quadform_env.sim.engine.Engine`.
     """
@@ -112,11 +141,17 @@ class FormationTask:
         baseline_variant: str = "feedforward",
         residual_scale: float = 0.25,
         backend: str | Engine = "auto",
+        gain_box=DEFAULT_GAIN_BOX,
+        setpoint_bounds=DEFAULT_SETPOINT_BOUNDS,
     ) -> None:
         if action_mode not in ACTION_MODES:
             raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {list(ACTION_MODES)}")
         if baseline_variant not in ("feedforward", "printed"):
             raise ValueError(f"baseline_variant must be 'feedforward' or 'printed', got {baseline_variant!r}")
+        if action_mode == "gains" and baseline_variant != "feedforward":
+            raise ValueError(
+                "action_mode 'gains' scales the feedforward law's gains: baseline_variant must be 'feedforward'"
+            )
         self.scenario = scenario
         self.team = Team(scenario, batch_size, backend=backend)
         self.batch_size = self.team.batch_size
@@ -125,7 +160,17 @@ class FormationTask:
         if self.max_cycles < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         self.action_mode = action_mode
+        self.action_size = ACTION_SIZES[action_mode]
         self.baseline_variant = baseline_variant
+        self.gain_box = gain_box_factors(gain_box)
+        bounds = np.asarray(setpoint_bounds, dtype=np.float64)
+        if bounds.shape != (4,) or not np.all(np.isfinite(bounds)) or np.any(bounds <= 0):
+            raise ValueError(
+                f"setpoint_bounds must be four finite numbers > 0 (dp [m], dv [m/s], da [m/s^2], dpsi [rad]), "
+                f"got {setpoint_bounds!r}"
+            )
+        self.setpoint_bounds = bounds
+        self.gain_box_certificate = None
         self.residual_scale = check_positive(residual_scale, "residual_scale")
         self.command_limits = np.array(
             [check_positive(snap_limit, "snap_limit")] * 3 + [check_positive(yaw_accel_limit, "yaw_accel_limit")]
@@ -135,11 +180,31 @@ class FormationTask:
             raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
         self.layout = self.team.layout
         settings = self.team.settings
-        configure_actions(settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits)
+        configure_actions(
+            settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits,
+            self.gain_box, self.setpoint_bounds,
+        )  # fmt: skip
         configure_rewards(settings, self.reward_weights, self.command_limits)
-        if action_mode == "residual":
+        if action_mode != "snap":
             configure_law(settings, baseline_variant, scenario.gains)
+        if action_mode == "gains":
+            self._certify_gain_box()
+        elif action_mode != "snap":
             self._warn_if_baseline_unstable()
+
+    def _certify_gain_box(self) -> None:
+        """Reject a gain box whose frozen members are not all stable (see the module docstring)."""
+        sc = self.scenario
+        if sc.num_followers > 500:
+            raise ValueError("action_mode 'gains' certifies its gain_box on the whole spectrum: at most 500 followers")
+        certificate = certify_gain_box(sc.topology, sc.gains, self.gain_box, sc.control_period)
+        if not certificate.stable:
+            raise ValueError(
+                f"gain_box {self.gain_box.tolist()} is not certified stable for the feedforward law on "
+                f"{sc.topology.name} at control_period={sc.control_period} s: {certificate.verdict}; "
+                "narrow the gain_box"
+            )
+        self.gain_box_certificate = certificate
 
     def _warn_if_baseline_unstable(self) -> None:
         """The decentralised law uses its neighbours' commands of the previous step; at long
@@ -163,7 +228,7 @@ class FormationTask:
         return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
-        """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams."""
+        """Apply normalised actions (B, N, :attr:`action_size`) (finite; clipped to [−1, 1]) to all teams."""
         if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
         obs = self._new_observations()

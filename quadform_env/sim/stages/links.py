@@ -22,12 +22,13 @@ from __future__ import annotations
 import numpy as np
 
 from quadform_env._numba import njit
-from quadform_env.control.consensus import Neighbourhood, consensus_command
-from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law
+from quadform_env.control.consensus import Neighbourhood, consensus_command, consensus_terms
+from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.physics import layout as L
 
 from .. import observation as O
 from ..effects import LINK, SENSOR, effects_at, static_links
+from .commands import GAINS
 from .observations import _pack_link
 
 _LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
@@ -126,6 +127,8 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
     variant = int(settings[0]["law"]["variant"])
     if variant != NO_LAW:
         arrays.baseline[:] = consensus_command(view, scenario.gains, _LAW_NAMES[variant])
+        if int(settings[0]["actions"]["mode"]) == GAINS:
+            arrays.law_terms[:] = consensus_terms(view, scenario.gains)
 
 
 # ------------------------------------------------------------------------ compiled stages
@@ -258,6 +261,8 @@ def observe_world_team(b, arrays, settings, links, world, obs, with_age):
                     o[base + j] = 0.0
         if law.variant != NO_LAW:
             consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+            if settings[0].actions.mode == GAINS:
+                consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
 
 
 __all__ = [

@@ -15,11 +15,12 @@ from __future__ import annotations
 import numpy as np
 
 from quadform_env._numba import njit
-from quadform_env.control.consensus import consensus_command, team_neighbourhood
-from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law
+from quadform_env.control.consensus import consensus_command, consensus_terms, team_neighbourhood
+from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.physics import layout as L
 
 from .. import observation as O
+from .commands import GAINS
 
 _LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
 
@@ -39,6 +40,8 @@ def observe_numpy(arrays, scenario, settings: np.ndarray, layout, obs: np.ndarra
     variant = int(settings[0]["law"]["variant"])
     if variant != NO_LAW:
         arrays.baseline[:] = consensus_command(view, scenario.gains, _LAW_NAMES[variant])
+        if int(settings[0]["actions"]["mode"]) == GAINS:
+            arrays.law_terms[:] = consensus_terms(view, scenario.gains)
 
 
 @njit(inline="always")
@@ -96,3 +99,5 @@ def observe_team(b, arrays, settings, links, obs):
                     o[base + j] = 0.0
         if law.variant != NO_LAW:
             consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+            if settings[0].actions.mode == GAINS:
+                consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])

@@ -1,0 +1,106 @@
+r"""Cached scores of the analytic baselines, so that every evaluation is also judged against the
+strongest of them without re-running them.
+
+**What is cached.** ``baselines/analytic_scores.json`` holds, per suite, each analytic baseline's
+report (:data:`~baselines.loading.ANALYTIC_BASELINES`: ``feedforward``, ``integral``, ``tuned``,
+``tuned:robust``; snap actions) — its score against the paper's law, its cost per scenario — and
+the reference law's cost per scenario. It is written by
+
+    quadform references --suites quick standard robust
+
+which re-runs them (minutes); run it again whenever the law, the suites, the tuned gains or the
+physics change.
+
+**Score against the best analytic baseline.** The best baseline B of a suite is the one with the
+highest score there. Scores are ratios of costs to the same reference, so a policy's score
+against B is score(policy) / score(B) = the geometric mean over the scenarios of
+J_B / J_policy: above 1 beats the best analytic baseline. It is reported only when the
+evaluation's reference costs equal the cached ones (to 1e-6 relative; otherwise the cache is
+stale or the policy's environment options differ), so a stale cache never gives a silent number.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from quadform_env import __version__
+
+#: Where the cached reference numbers live.
+ANALYTIC_SCORES_PATH = Path(__file__).resolve().parent / "analytic_scores.json"
+#: Relative tolerance on the reference costs for the cache to apply.
+COST_TOLERANCE = 1e-6
+
+
+def compute_analytic_scores(suites, progress: bool = False) -> dict:
+    """Reports of every analytic baseline on ``suites``: ``{suite: {"reference_cost": {scenario: J},
+    "baselines": {name: {"score", "score_per_scenario", "cost"}}, "best": name}}``."""
+    from .loading import ANALYTIC_BASELINES, resolve_policy
+    from .scoring import report
+
+    out = {}
+    for suite_name in suites:
+        baselines = {}
+        reference_cost = None
+        for name in ANALYTIC_BASELINES:
+            policy, _, options, team = resolve_policy(name)
+            result = report(policy, name, suite_name, options, team, progress=progress)
+            reference_cost = {k: v["cost"] for k, v in result["reference_scenarios"].items()}
+            baselines[name] = {
+                "score": result["score"],
+                "score_per_scenario": result["score_per_scenario"],
+                "cost": {k: v["cost"] for k, v in result["scenarios"].items()},
+            }
+        best = max(baselines, key=lambda n: baselines[n]["score"] or 0.0)
+        out[suite_name] = {"reference_cost": reference_cost, "baselines": baselines, "best": best}
+    return {"version": __version__, "action_mode": "snap", "suites": out}
+
+
+def write_analytic_scores(data: dict, path: str | Path = ANALYTIC_SCORES_PATH) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2) + "\n")
+    return path
+
+
+def load_analytic_scores(path: str | Path = ANALYTIC_SCORES_PATH) -> dict | None:
+    """The cached numbers, or None if there is no cache."""
+    path = Path(path)
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def against_best(report: dict, cache: dict | None = None) -> dict:
+    """``{"best": name, "best_score": s, "score": policy score / s, "per_scenario": {…}}`` for a
+    report of :func:`baselines.scoring.report`, or ``{"unavailable": reason}``."""
+    cache = load_analytic_scores() if cache is None else cache
+    if cache is None:
+        return {"unavailable": "no cached analytic scores (run `quadform references`)"}
+    entry = cache["suites"].get(report["suite"])
+    if entry is None:
+        return {"unavailable": f"no cached analytic scores for suite {report['suite']!r}"}
+    for name, summary in report["reference_scenarios"].items():
+        cached = entry["reference_cost"].get(name)
+        if cached is None or not math.isclose(summary["cost"], cached, rel_tol=COST_TOLERANCE):
+            return {
+                "unavailable": f"reference cost of {name!r} ({summary['cost']:.6g}) differs from the cached one "
+                f"({cached}): stale cache or other environment options; rerun `quadform references`"
+            }
+    best = entry["best"]
+    best_entry = entry["baselines"][best]
+    per_scenario = {
+        name: report["score_per_scenario"][name] / best_entry["score_per_scenario"][name]
+        for name in report["score_per_scenario"]
+    }
+    score = None if report["score"] is None else report["score"] / best_entry["score"]
+    return {"best": best, "best_score": best_entry["score"], "score": score, "per_scenario": per_scenario}
+
+
+__all__ = [
+    "ANALYTIC_SCORES_PATH",
+    "COST_TOLERANCE",
+    "against_best",
+    "compute_analytic_scores",
+    "load_analytic_scores",
+    "write_analytic_scores",
+]

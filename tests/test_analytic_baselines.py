@@ -1,0 +1,180 @@
+"""The analytic baselines and the action modes built on the law: the integral law's certificate
+against an independent team-level construction, offset removal in simulation, the tuned gains,
+the gain-box certificate, and the ``gains`` and ``setpoint`` modes through the envs."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from baselines.analytic import IntegralPolicy, load_tuned_gains, tuned_gains_path
+from baselines.consensus import ConsensusPolicy
+from quadform_env.control.certificate import chain_discretisation, stability_certificate
+from quadform_env.control.gains import FollowerGains, NotHurwitzError
+from quadform_env.control.graph import Topology
+from quadform_env.control.integral import (
+    IntegralGains,
+    check_integral_gains,
+    integral_certificate,
+    integral_continuous_modes,
+)
+from quadform_env.disturbances import ConstantForce, ModelMismatch, steady_slot_error
+from quadform_env.task.config import build_task
+
+
+# ------------------------------------------------------------------------- integral law
+def team_integral_matrix(topology: Topology, alpha, dt: float) -> np.ndarray:
+    """The whole team's sampled-data loop of the integral law on one axis, built from L, H, K
+    directly (no eigen-decomposition): per follower x (4), Z (1), u[n−1] (1)."""
+    n = topology.num_followers
+    G = topology.grounded_laplacian().toarray()  # L + H̄
+    K = topology.normaliser
+    Adj = np.diag(K) - G  # a_ij (the leader's part H_a sits in K and in G's diagonal)
+    A, B = chain_discretisation(4, dt)
+    size = 6 * n
+    xs = [np.arange(n) * 4 + k for k in range(4)]  # x_k of every follower
+    z0, u0 = 4 * n, 5 * n
+    # u[n] = K⁻¹ (−α⁰ (Z[n−1] + dt G x₁) − Σ_k α^k G x_k + Adj u[n−1]) as rows over the state
+    U = np.zeros((n, size))
+    U[:, xs[0]] += -alpha[0] * dt * G
+    for k in range(4):
+        U[:, xs[k]] += -alpha[k + 1] * G
+    U[:, z0 : z0 + n] += -alpha[0] * np.eye(n)
+    U[:, u0 : u0 + n] += Adj
+    U /= K[:, None]
+    M = np.zeros((size, size))
+    for i in range(n):
+        rows = [xs[k][i] for k in range(4)]
+        M[np.ix_(rows, rows)] = A
+        M[rows] += np.outer(B, U[i])
+    M[z0 : z0 + n, z0 : z0 + n] = np.eye(n)
+    M[z0 : z0 + n, xs[0]] += dt * G  # Z[n] = Z[n−1] + dt C(S¹)
+    M[u0 : u0 + n] = U
+    return M
+
+
+@pytest.mark.parametrize("name,dt", [("paper", 0.05), ("paper", 0.01), ("path", 0.05), ("star", 0.02)])
+def test_integral_certificate_matches_the_team_state_space(name, dt):
+    topology = Topology.paper() if name == "paper" else Topology.named(name, 5)
+    gains = IntegralGains()
+    certificate = integral_certificate(topology, gains, dt)
+    team = np.linalg.eigvals(team_integral_matrix(topology, np.array(gains.position), dt))
+    rates = np.log(np.abs(team)) / dt
+    np.testing.assert_allclose(rates.max(), certificate.position.max_real_part, rtol=1e-7, atol=1e-9)
+    # the certificate lists each distinct λ once: every team eigenvalue μ is one of its modes
+    mu = np.exp(certificate.position.modes * dt)
+    for value in team:
+        assert np.min(np.abs(mu - value)) < 1e-6
+    assert certificate.position.law == "integral"
+    assert certificate.stable == (name != "path")  # the path of 5 at dt = 0.05 is not
+
+
+def test_integral_gains_are_the_designed_polynomial_and_its_limit():
+    gains = IntegralGains()
+    np.testing.assert_allclose(gains.position, [0.0234375, 0.265625, 1.15625, 2.4375, 2.5])
+    np.testing.assert_allclose(
+        np.sort(integral_continuous_modes(gains.position).real), [-0.75, -0.5, -0.5, -0.5, -0.25], atol=2e-5
+    )
+    paper = Topology.paper()
+    # dt → 0: the sampled modes approach the continuous polynomial's slowest root −0.25
+    assert integral_certificate(paper, gains, 1e-3).position.max_real_part == pytest.approx(-0.25, abs=0.01)
+    # at dt = 0.05 the decentralised law keeps the paper law's Nyquist-mode margin (same α⁴)
+    plain = stability_certificate(paper, FollowerGains(), "feedforward", dt=0.05).position.max_real_part
+    assert integral_certificate(paper, gains, 0.05).position.max_real_part == pytest.approx(plain, abs=1e-3)
+
+
+def test_integral_gains_that_break_the_decentralised_law_are_rejected():
+    # the paper's four poles plus one at −0.2: Hurwitz, yet unstable at dt = 0.05 on the ring
+    gains = IntegralGains.from_poles((0.2, 0.25, 0.5, 0.75, 1.0))
+    assert integral_certificate(Topology.paper(), gains, 0.01).stable
+    with pytest.raises(NotHurwitzError, match=r"gains: the integral law .* unstable on paper at dt = 0\.05"):
+        check_integral_gains(Topology.paper(), gains, 0.05)
+    with pytest.raises(NotHurwitzError, match=r"IntegralGains\.position"):
+        IntegralGains((1.0, 0.1, 0.1, 0.1, 0.1))
+    with pytest.raises(ValueError, match="needs 5 gains"):
+        IntegralGains((0.1, 0.2, 0.3, 0.4))
+
+
+def settle(policy, options, seconds=90.0, seed=5):
+    task = build_task(**options)
+    obs = task.reset(np.random.default_rng(seed))
+    start = np.ones(task.num_followers, dtype=bool)
+    for _ in range(round(seconds / task.scenario.control_period)):
+        actions, _ = policy.predict(obs[0], None, start)
+        start[:] = False
+        result = task.step(np.asarray(actions)[None])
+        assert not result.terminated[0], task.describe_termination()
+        obs = result.observations
+    return task.team.arrays.slot_error[0].copy(), task
+
+
+FORCES = np.array([[0.04, 0, 0], [0, -0.03, 0], [0, 0, 0.02], [0.02, 0.02, -0.02], [0, 0, 0], [-0.03, 0, 0]])
+
+
+def test_integral_law_removes_the_offset_of_a_constant_force():
+    options = {"disturbances": [ConstantForce(force=FORCES)], "max_cycles": 5000}
+    task = build_task(**options)
+    feedforward_error, _ = settle(ConsensusPolicy.for_task(task), options, seconds=160.0)
+    predicted = steady_slot_error(FORCES, gains=task.scenario.gains, params=task.scenario.params)
+    assert np.abs(predicted).max() > 0.5
+    np.testing.assert_allclose(feedforward_error, predicted, rtol=0.01, atol=0.01 * np.abs(predicted).max())
+    integral_error, _ = settle(IntegralPolicy.for_task(task), options, seconds=160.0)
+    assert np.abs(integral_error).max() < 1e-3 * np.abs(predicted).max()  # ~1e-4 of the offset
+
+
+def test_integral_law_removes_the_offset_of_a_mass_mismatch():
+    ratios = np.array([1.002, 0.999, 1.0, 1.001, 0.998, 1.0005])
+    options = {"disturbances": [ModelMismatch(mass_scale=ratios)], "max_cycles": 5000}
+    task = build_task(**options)
+    predicted = steady_slot_error(np.zeros((6, 3)), ratios, task.scenario.gains, task.scenario.params)
+    feedforward_error, _ = settle(ConsensusPolicy.for_task(task), options, seconds=160.0)
+    np.testing.assert_allclose(feedforward_error, predicted, rtol=0.01, atol=0.01 * np.abs(predicted).max())
+    integral_error, _ = settle(IntegralPolicy.for_task(task), options, seconds=160.0)
+    assert np.abs(integral_error).max() < 1e-3 * np.abs(predicted).max()
+
+
+def test_integral_policy_resets_its_accumulator_on_episode_start():
+    task = build_task()
+    obs = task.reset(np.random.default_rng(0))[0]
+    policy = IntegralPolicy.for_task(task)
+    first, _ = policy.predict(obs, None, np.ones(6, dtype=bool))
+    policy.predict(obs, None, np.zeros(6, dtype=bool))
+    again, _ = policy.predict(obs, None, np.ones(6, dtype=bool))
+    np.testing.assert_array_equal(first, again)
+    with pytest.raises(ValueError, match="snap mode"):
+        IntegralPolicy.for_task(build_task(action_mode="residual"))
+
+
+# ---------------------------------------------------------------------------- tuned gains
+@pytest.mark.parametrize("suite", ["standard", "robust"])
+def test_shipped_tuned_gains_are_certified_and_load(suite):
+    path = tuned_gains_path(suite)
+    if not path.is_file():
+        pytest.skip(f"no tuned gains shipped for {suite}")
+    data = json.loads(path.read_text())
+    gains = load_tuned_gains(path)
+    for dt in (0.05, 0.01):
+        assert stability_certificate(Topology.paper(), gains, "feedforward", dt=dt).stable
+    assert data["tuning_score"] > 1.0 and data["suite"] == suite
+    from baselines.suites import suite as suite_of
+
+    evaluation_seeds = {seed for s in suite_of(suite) for seed in s.seeds if s.name != "paper"}
+    tuning_seeds = {seed for seeds in data["tuning_seeds"].values() for seed in seeds}
+    assert not (evaluation_seeds & tuning_seeds)
+    from baselines.loading import resolve_policy
+
+    policy = resolve_policy("tuned" if suite == "standard" else "tuned:robust")[0]
+    assert policy.gains == gains and policy.gains != FollowerGains()
+
+
+def test_tuning_objective_is_zero_at_the_paper_gains_and_rejects_unstable_candidates():
+    from baselines.tuning import UNSTABLE_COST, SuiteObjective, tuning_scenarios
+
+    objective = SuiteObjective("quick")
+    value, ratios = objective(np.zeros(6))
+    assert value == pytest.approx(0.0, abs=1e-12) and all(r == pytest.approx(1.0) for r in ratios.values())
+    # α⁴ × 1/4 and α¹ × 4: not Hurwitz, not flown
+    unstable, _ = objective(np.array([math.log(4), 0, 0, -math.log(4), 0, 0]))
+    assert unstable >= UNSTABLE_COST
+    assert {s.name for s in tuning_scenarios("standard")} == {"train", "circle"}  # paper held out
