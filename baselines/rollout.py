@@ -95,7 +95,9 @@ def rollout_scenario(
     """Run ``policy`` on every seed of ``scenario`` at once (one batch of teams).
 
     Args:
-        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``.
+        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``; if it
+            has a ``bind(task)`` method (e.g. :class:`~baselines.analytic.IntegralPolicy`, whose
+            accumulator steps by the control period), that is called with the scenario's task first.
         scenario: options and seeds.
         env_options: the options the policy was built for (``action_mode``,
             ``num_followers``, …; see :data:`~baselines.suites.POLICY_OPTIONS`).
@@ -104,6 +106,9 @@ def rollout_scenario(
         progress: optional tqdm bar advanced by the steps done.
     """
     task = build_task(batch_size=len(scenario.seeds), **(policy_options(env_options) | scenario.options))
+    bind = getattr(policy, "bind", None)
+    if callable(bind):  # a policy that depends on the scenario (its control period) adapts to it
+        bind(task)
     b, n = task.batch_size, task.num_followers
     for team, seed in enumerate(scenario.seeds):
         task.reset(np.random.default_rng(seed), teams=[team])

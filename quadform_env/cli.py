@@ -399,7 +399,11 @@ def build_parser() -> argparse.ArgumentParser:
         "suites, the tuned gains or the physics.",
     )
     refs.add_argument(
-        "--suites", nargs="+", default=["quick", "standard", "robust"], choices=["quick", "standard", "robust"]
+        "--suites",
+        nargs="+",
+        default=["quick", "standard", "robust"],
+        choices=["quick", "standard", "robust"],
+        help="suites to score the baselines on (default: all three)",
     )
     refs.add_argument("--out", default=None, help="JSON file (default: baselines/analytic_scores.json)")
     refs.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -63,8 +63,9 @@ def test_integral_certificate_matches_the_team_state_space(name, dt):
     rates = np.log(np.abs(team)) / dt
     np.testing.assert_allclose(rates.max(), certificate.position.max_real_part, rtol=1e-7, atol=1e-9)
     # the certificate lists each distinct λ once: every team eigenvalue μ is one of its modes
-    mu = np.exp(certificate.position.modes * dt)
-    for value in team:
+    modes = certificate.position.modes
+    mu = np.exp(modes[np.isfinite(modes.real)] * dt)
+    for value in team[np.abs(team) > 1e-9]:  # deadbeat modes (μ = 0) are reported as −inf
         assert np.min(np.abs(mu - value)) < 1e-6
     assert certificate.position.law == "integral"
     assert certificate.stable == (name != "path")  # the path of 5 at dt = 0.05 is not
@@ -178,3 +179,141 @@ def test_tuning_objective_is_zero_at_the_paper_gains_and_rejects_unstable_candid
     unstable, _ = objective(np.array([math.log(4), 0, 0, -math.log(4), 0, 0]))
     assert unstable >= UNSTABLE_COST
     assert {s.name for s in tuning_scenarios("standard")} == {"train", "circle"}  # paper held out
+
+
+# ------------------------------------------------------------------------ gain-box certificate
+def test_characteristic_polynomial_is_affine_in_the_gains():
+    from quadform_env.control.gain_box import characteristic
+
+    a0 = np.array(FollowerGains().position)
+    a1 = a0 * np.array([1.3, 0.8, 1.1, 0.9])
+    for lam in (0.121, 1.0, 1.879):
+        mid = characteristic(lam, 0.3 * a0 + 0.7 * a1, 0.05, "position")
+        ends = 0.3 * characteristic(lam, a0, 0.05, "position") + 0.7 * characteristic(lam, a1, 0.05, "position")
+        np.testing.assert_allclose(mid, ends, atol=1e-12)
+
+
+def spectral_radii(polynomials: np.ndarray) -> np.ndarray:
+    """Largest root modulus of each monic polynomial (K, n + 1), through batched companion matrices."""
+    n = polynomials.shape[1] - 1
+    companion = np.zeros((polynomials.shape[0], n, n))
+    companion[:, 0, :] = -polynomials[:, 1:] / polynomials[:, :1]
+    companion[:, 1:, :-1] = np.eye(n - 1)
+    return np.abs(np.linalg.eigvals(companion)).max(axis=1)
+
+
+def test_segment_test_agrees_with_a_dense_grid():
+    from quadform_env.control.gain_box import segment_stable
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 1, 2001)[:, None]
+    agree = unstable_inside = 0
+    for _ in range(150):
+        ends = [np.poly(np.concatenate([rng.uniform(-0.98, 0.98, 1), [complex(*z), complex(*z).conjugate()]])).real
+                for z in rng.uniform(-0.69, 0.69, (2, 2))]  # fmt: skip
+        ends = [np.polymul(p, np.poly(rng.uniform(-0.9, 0.9, 2))) for p in ends]  # degree 5
+        grid = bool(np.all(spectral_radii((1 - t) * ends[0] + t * ends[1]) < 1.0))
+        agree += segment_stable(*ends) == grid
+        unstable_inside += not grid
+    assert agree == 150 and unstable_inside > 5  # both kinds of segment occur
+
+
+def test_gain_box_certificate_accepts_the_default_box_and_samples_confirm_it():
+    from quadform_env.control.certificate import _closed_loop, consensus_spectrum
+    from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box
+
+    paper = Topology.paper()
+    certificate = certify_gain_box(paper, FollowerGains(), DEFAULT_GAIN_BOX, 0.05)
+    assert certificate.stable and certificate.exact
+    rng = np.random.default_rng(0)
+    box = np.array(DEFAULT_GAIN_BOX)
+    spectrum = consensus_spectrum(paper).real
+    for _ in range(200):  # random frozen gains inside the box: every mode inside the unit circle
+        f = np.exp(rng.uniform(np.log(box[:, 0]), np.log(box[:, 1])))
+        alpha = np.array(FollowerGains().position) * f[:4]
+        radius = max(np.abs(np.linalg.eigvals(_closed_loop("feedforward", lam, alpha, 0.05, "position"))).max()
+                     for lam in spectrum)  # fmt: skip
+        assert radius < 1.0
+
+
+def test_an_unstable_gain_box_is_rejected_naming_the_option():
+    from quadform_env.control.certificate import _closed_loop
+    from quadform_env.control.gain_box import certify_gain_box
+
+    certificate = certify_gain_box(Topology.paper(), FollowerGains(), 1.1, 0.05)  # α⁴ × 1.1 breaks dt = 0.05
+    assert not certificate.stable and "λ = 1.8792" in certificate.failure
+    alpha = np.array(FollowerGains().position) * np.array([1, 1, 1, 1.1])
+    assert np.abs(np.linalg.eigvals(_closed_loop("feedforward", 1.8791529, alpha, 0.05, "position"))).max() > 1.0
+    with pytest.raises(ValueError, match=r"gain_box .* not certified stable .* control_period=0\.05"):
+        build_task(action_mode="gains", gain_box=1.1)
+    assert build_task(action_mode="gains", gain_box=1.1, control_period=0.01).gain_box_certificate.stable
+    with pytest.raises(ValueError, match="gain_box"):
+        build_task(action_mode="gains", gain_box=[(1.2, 2.0)] * 6)  # low > 1: a = 0 would not be the law
+    with pytest.raises(ValueError, match="setpoint_bounds"):
+        build_task(action_mode="setpoint", setpoint_bounds=(1.0, -0.1, 0.1, 0.5))
+
+
+# ------------------------------------------------------------------- action modes in the envs
+@pytest.mark.parametrize("mode,size", [("gains", 6), ("setpoint", 10)])
+def test_law_modes_through_every_adapter(mode, size):
+    import gymnasium
+
+    from quadform_env.envs import FormationParallelEnv
+    from quadform_env.envs.sb3 import FormationVecEnv
+
+    env = FormationParallelEnv(action_mode=mode, max_cycles=40)
+    assert all(env.action_space(a).shape == (size,) for a in env.possible_agents)
+    snap = FormationParallelEnv(max_cycles=40)
+    env.reset(seed=4)
+    snap_obs, _ = snap.reset(seed=4)
+    law = ConsensusPolicy.from_env(snap)
+    for _ in range(40):
+        zero = {a: np.zeros(size) for a in env.agents}
+        _, rewards, *_ = env.step(zero)
+        snap_obs, snap_rewards, *_ = snap.step(law.predict(snap_obs)[0])
+    np.testing.assert_allclose(env.task.team.state, snap.task.team.state, atol=1e-12)  # zero action = the law
+    np.testing.assert_allclose(list(rewards.values()), list(snap_rewards.values()), atol=1e-14)
+    vec = FormationVecEnv(num_teams=2, action_mode=mode)
+    assert vec.action_space.shape == (size,)
+    vec.reset()
+    vec.step(np.full((12, size), 0.3))
+    ids = {"gains": "quadform/FormationGains-v0", "setpoint": "quadform/FormationSetpoint-v0"}
+    team = gymnasium.make(ids[mode])
+    assert team.action_space.shape == (6 * size,)
+    team.reset(seed=0)
+    assert np.isfinite(team.step(np.zeros(6 * size))[1])
+    vector = gymnasium.make_vec(ids[mode], num_envs=2)
+    vector.reset(seed=0)
+    assert vector.step(np.zeros((2, 6 * size)))[0].shape[0] == 2
+
+
+def test_a_constant_setpoint_offset_moves_the_steady_errors_by_the_inverse_consensus_operator():
+    task = build_task(action_mode="setpoint", max_cycles=5000)
+    topology = task.scenario.topology
+    task.reset(np.random.default_rng(2))
+    action = np.zeros((1, 6, 10))
+    action[0, :, 0] = np.linspace(-0.6, 0.6, 6)  # δp_x per follower [Δp = 1 m]
+    action[0, :, 1] = 0.3
+    for _ in range(3000):  # 150 s
+        result = task.step(action)
+    assert not result.terminated[0]
+    offsets = action[0, :, :3] * task.setpoint_bounds[0]
+    G = topology.grounded_laplacian().toarray()
+    predicted = np.linalg.solve(G, topology.normaliser[:, None] * offsets)  # G e = K δp
+    np.testing.assert_allclose(task.team.arrays.slot_error[0], predicted, atol=2e-3)
+    assert np.abs(predicted - offsets).max() > 0.1  # the neighbours pull back: not simply δp
+
+
+def test_quadform_tune_writes_certified_gains_within_its_budget(tmp_path):
+    from quadform_env import cli
+
+    out = tmp_path / "tuned.json"
+    assert cli.main(["tune", "--suite", "quick", "--budget", "4", "--no-progress", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["wall_s"] < 4 + 15  # stops at the budget (plus at most one candidate's rollouts)
+    assert data["tuning_score"] >= 1.0  # never worse than the paper's gains it starts from
+    assert data["certificate_max_real_part"] < 0 and load_tuned_gains(out).position == tuple(data["alpha_p"])
+    with pytest.raises(ValueError, match="unknown suite"):
+        from baselines.tuning import tune
+
+        tune("nosuch", budget_s=1.0, progress=False)

@@ -21,7 +21,17 @@ def test_every_option_of_every_subcommand_has_help():
     parser = cli.build_parser()
     missing = []
     commands = dict(_subparsers(parser))
-    assert set(commands) == {"demo", "certificate", "train", "eval", "video", "bench", "robustness"}
+    assert set(commands) == {
+        "demo",
+        "certificate",
+        "train",
+        "eval",
+        "video",
+        "bench",
+        "robustness",
+        "tune",
+        "references",
+    }
     for name, sub in [("quadform", parser), *commands.items()]:
         for action in sub._actions:
             if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):

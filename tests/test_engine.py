@@ -26,7 +26,7 @@ def run_both(scenario, batch, steps, mode="snap", seed=0, scale=0.5, **task_opti
     yield tasks, first
     rng = np.random.default_rng(seed + 1)
     for _ in range(steps):
-        actions = rng.uniform(-scale, scale, (batch, scenario.num_followers, 4))
+        actions = rng.uniform(-scale, scale, (batch, scenario.num_followers, tasks[0].action_size))
         yield tasks, [task.step(actions).observations for task in tasks]
 
 
@@ -47,6 +47,22 @@ def test_threaded_fused_step_matches_numpy():
         np.testing.assert_allclose(obs_a, obs_b, rtol=1e-11, atol=1e-11)
         assert_same_quantities(fused, reference)
     assert fused.team.arrays.state.std() > 0.1  # the teams really moved apart
+
+
+@needs_numba
+@pytest.mark.parametrize("mode", ["gains", "setpoint"])
+@pytest.mark.parametrize("batch", [3, 256])  # 256 teams of 7: the threaded fused step
+def test_law_action_modes_match_numpy(mode, batch):
+    """The gains and setpoint modes (actions over the whole box, moving leader) on both engines."""
+    scenario = build_scenario("train", leader_reference="circle")
+    for (fused, reference), (obs_a, obs_b) in run_both(scenario, batch, 30 if batch < 10 else 12, mode=mode, scale=1.2):
+        np.testing.assert_allclose(obs_a, obs_b, rtol=1e-11, atol=1e-11)
+        assert_same_quantities(fused, reference)
+        np.testing.assert_allclose(fused.team.arrays.own_part, reference.team.arrays.own_part, atol=1e-11)
+    if mode == "gains":
+        np.testing.assert_allclose(fused.team.arrays.law_terms, reference.team.arrays.law_terms, atol=1e-11)
+        np.testing.assert_allclose(fused.team.arrays.law_terms.sum(axis=2), fused.team.arrays.baseline, atol=1e-12)
+    assert fused.team.arrays.state.std() > 0.1
 
 
 @needs_numba

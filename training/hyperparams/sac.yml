@@ -36,3 +36,7 @@ quadform/FormationResidual-v0: &residual
 # the robust world's task: the nominal world or one disturbance preset per episode
 quadform/FormationRobust-v0: *formation
 quadform/FormationRobustResidual-v0: *residual
+# the law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
+# settings (zero-initialised action layer); not yet searched
+quadform/FormationGains-v0: *residual
+quadform/FormationSetpoint-v0: *residual
