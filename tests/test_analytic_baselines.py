@@ -317,3 +317,32 @@ def test_quadform_tune_writes_certified_gains_within_its_budget(tmp_path):
         from baselines.tuning import tune
 
         tune("nosuch", budget_s=1.0, progress=False)
+
+
+def test_score_against_the_best_analytic_baseline_from_the_cache():
+    from baselines.references import against_best
+
+    cache = {
+        "suites": {
+            "quick": {
+                "reference_cost": {"train": 10.0, "circle": 4.0},
+                "baselines": {
+                    "feedforward": {"score": 1.0, "score_per_scenario": {"train": 1.0, "circle": 1.0}},
+                    "tuned": {"score": 2.0, "score_per_scenario": {"train": 2.5, "circle": 1.6}},
+                },
+                "best": "tuned",
+            }
+        }
+    }
+    report = {
+        "suite": "quick",
+        "score": math.sqrt(3.0 * 2.0),
+        "score_per_scenario": {"train": 3.0, "circle": 2.0},
+        "reference_scenarios": {"train": {"cost": 10.0}, "circle": {"cost": 4.0}},
+    }
+    best = against_best(report, cache)
+    assert best["best"] == "tuned" and best["score"] == pytest.approx(math.sqrt(6.0) / 2.0)
+    assert best["per_scenario"] == pytest.approx({"train": 1.2, "circle": 1.25})
+    report["reference_scenarios"]["train"]["cost"] = 10.1  # the law or the suite changed since
+    assert "stale" in against_best(report, cache)["unavailable"]
+    assert "no cached" in against_best(dict(report, suite="robust"), cache)["unavailable"]
