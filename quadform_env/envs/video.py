@@ -215,7 +215,7 @@ def record_episode(
         env: the PettingZoo environment (any render mode).
         policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``,
             called on the (N, D) array of the followers' observations, or on (1, N D) when
-            ``team_policy``.
+            ``team_policy``; its ``bind(task)``, if it has one, is called with the env's task first.
         path: ``.gif`` or ``.mp4``.
         seed: reset seed.
         frame_skip, fps: as for :meth:`~quadform_env.envs.render.TeamRenderingMixin.start_video`.
@@ -231,6 +231,9 @@ def record_episode(
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     total = env.max_cycles if max_steps is None else min(int(max_steps), env.max_cycles)
     observations, _ = env.reset(seed=seed)
+    bind = getattr(policy, "bind", None)
+    if callable(bind):  # a policy that depends on the scenario (e.g. its control period) adapts to it
+        bind(env.task)
     video = env.start_video(path, fps=fps, frame_skip=frame_skip)
     bar = None
     if progress:
