@@ -20,10 +20,18 @@ def _constant_policy(td):
 
 @pytest.mark.parametrize(
     "options",
-    [{}, {"action_mode": "residual"}, {"scenario": "paper"}, {"num_followers": 3, "topology": "path", "infos": False}],
+    [
+        {},
+        {"action_mode": "residual"},
+        {"action_mode": "gains"},
+        {"action_mode": "setpoint"},
+        {"scenario": "paper"},
+        {"num_followers": 3, "topology": "path", "infos": False},
+    ],
 )
 def test_check_env_specs(options):
     env = FormationTorchRLEnv(num_teams=3, seed=0, **options)
+    assert env.task.action_size == {"gains": 6, "setpoint": 10}.get(options.get("action_mode"), 4)
     check_env_specs(env)
     assert env.batch_size == torch.Size([3])
     assert env.group_map == {GROUP: [f"follower_{i}" for i in range(env.num_followers)]}
@@ -34,7 +42,9 @@ def test_check_env_specs(options):
     assert torch.equal(observation.space.high[0, 0], torch.as_tensor(high, dtype=torch.float32))
     action = env.action_spec[GROUP, "action"]
     assert (
-        action.shape == (3, env.num_followers, 4) and (action.space.low == -1).all() and (action.space.high == 1).all()
+        action.shape == (3, env.num_followers, env.task.action_size)
+        and (action.space.low == -1).all()
+        and (action.space.high == 1).all()
     )
     assert env.reward_spec[GROUP, "reward"].shape == (3, env.num_followers, 1)
     assert set(env.done_keys) == {"done", "terminated", "truncated"}

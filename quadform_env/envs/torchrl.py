@@ -12,6 +12,7 @@ Tensordict layout (shapes with the batch ``B``, ``N`` followers, ``D`` observati
 key                                    shape        content
 =====================================  ===========  =======================================================
 ``("followers", "action")``            (B, N, 4)    normalised snap x, y, z and yaw acceleration in [−1, 1]
+                                                    (last axis 6 in ``gains``, 10 in ``setpoint`` mode)
 ``("followers", "observation")``       (B, N, D)    as ``formation_v0``; ``Bounded`` by the limits' box
 ``("followers", "reward")``            (B, N, 1)    the follower's reward of the step
 ``("followers", "info", key)``         (B, N, 1)    ``slot_error_m``, ``velocity_error_mps``,
@@ -98,7 +99,7 @@ class FormationTorchRLEnv(EnvBase):
         if self.with_state:
             observation["state"] = Unbounded(shape=(b, self.task.state_size), dtype=torch.float32)
         self.full_observation_spec = Composite(observation, shape=(b,), device=dev)
-        action = Bounded(low=-1.0, high=1.0, shape=(b, n, 4), dtype=torch.float32)
+        action = Bounded(low=-1.0, high=1.0, shape=(b, n, self.task.action_size), dtype=torch.float32)
         self.full_action_spec = Composite({GROUP: Composite({"action": action}, shape=(b, n))}, shape=(b,), device=dev)
         reward = Unbounded(shape=(b, n, 1), dtype=torch.float32)
         self.full_reward_spec = Composite({GROUP: Composite({"reward": reward}, shape=(b, n))}, shape=(b,), device=dev)
@@ -134,7 +135,7 @@ class FormationTorchRLEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get((GROUP, "action"))
         array = action.detach().to("cpu", torch.float32).contiguous().numpy()
-        shape = (self.num_teams, self.num_followers, 4)
+        shape = (self.num_teams, self.num_followers, self.task.action_size)
         if array.shape != shape:
             raise ValueError(f"('{GROUP}', 'action') must have shape {shape}, got {tuple(array.shape)}")
         if not np.isfinite(array).all():
