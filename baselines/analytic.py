@@ -10,7 +10,9 @@ Both read only the observation and speak SB3's ``predict`` protocol, like
   error (:mod:`quadform_env.disturbances.theory`).
 - ``--policy tuned`` / ``tuned:robust``: :class:`~baselines.consensus.ConsensusPolicy` with the
   gains that ``quadform tune --suite NAME`` found (:mod:`baselines.tuning`), shipped as
-  ``baselines/tuned/<suite>.json``.
+  ``baselines/tuned/<suite>.json``;
+- ``--policy tuned-integral:robust``: :class:`IntegralPolicy` with the integral law's gains that
+  ``quadform tune --suite robust --law integral`` found, ``baselines/tuned/robust_integral.json``.
 """
 
 from __future__ import annotations
@@ -136,21 +138,24 @@ class IntegralPolicy:
 
 
 # ----------------------------------------------------------------------------- tuned gains
-def tuned_gains_path(suite: str) -> Path:
-    """The shipped JSON of the gains tuned on ``suite``."""
-    return TUNED_DIR / f"{suite}.json"
+def tuned_gains_path(suite: str, law: str = "feedforward") -> Path:
+    """The shipped JSON of the gains of ``law`` tuned on ``suite``: ``baselines/tuned/<suite>.json``
+    (feedforward) or ``baselines/tuned/<suite>_integral.json``."""
+    return TUNED_DIR / (f"{suite}.json" if law == "feedforward" else f"{suite}_{law}.json")
 
 
-def load_tuned_gains(path: str | Path) -> FollowerGains:
-    """:class:`FollowerGains` from a ``quadform tune`` JSON file (keys ``alpha_p``, ``alpha_psi``)."""
+def load_tuned_gains(path: str | Path) -> FollowerGains | IntegralGains:
+    """The gains of a ``quadform tune`` JSON file (keys ``alpha_p``, ``alpha_psi``):
+    :class:`FollowerGains`, or :class:`IntegralGains` when ``alpha_p`` has five entries."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no tuned gains at {path}: run `quadform tune --suite NAME --out {path}`")
     data = json.loads(path.read_text())
     try:
-        return FollowerGains(position=tuple(data["alpha_p"]), yaw=tuple(data["alpha_psi"]))
+        position, yaw = tuple(data["alpha_p"]), tuple(data["alpha_psi"])
     except KeyError as error:
         raise ValueError(f"{path} has no {error.args[0]!r}: not a `quadform tune` result") from error
+    return IntegralGains(position, yaw) if len(position) == 5 else FollowerGains(position=position, yaw=yaw)
 
 
 __all__ = ["TUNED_DIR", "IntegralPolicy", "load_tuned_gains", "tuned_gains_path"]

@@ -20,10 +20,12 @@ from .suites import policy_options
 #: Built-in policies by name: the three consensus laws, the law with integral action, the law with
 #: the gains tuned on the ``standard`` (``tuned``) or ``robust`` suite (``tuned:robust``), and two
 #: trivial ones.
-BUILTIN_POLICIES = ("feedforward", "joint", "printed", "integral", "tuned", "tuned:robust", "zero", "random")
+BUILTIN_POLICIES = (
+    "feedforward", "joint", "printed", "integral", "tuned", "tuned:robust", "tuned-integral:robust", "zero", "random",
+)  # fmt: skip
 
 #: The analytic baselines ``quadform eval`` compares every policy with (best of them per suite).
-ANALYTIC_BASELINES = ("feedforward", "integral", "tuned", "tuned:robust")
+ANALYTIC_BASELINES = ("feedforward", "integral", "tuned", "tuned:robust", "tuned-integral:robust")
 
 #: Other saved-policy formats: name → (detects(path) -> bool, load(path, action_mode) ->
 #: (policy, env_options, team_policy)). Training back ends register theirs (layers above this
@@ -134,6 +136,9 @@ def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, d
     builtin["integral"] = lambda: IntegralPolicy.for_task(task)
     for name, tuned_on in (("tuned", "standard"), ("tuned:robust", "robust")):
         builtin[name] = lambda s=tuned_on: tuned_policy(task, s)
+    builtin["tuned-integral:robust"] = lambda: IntegralPolicy.for_task(
+        task, load_tuned_gains(tuned_gains_path("robust", "integral"))
+    )
     if spec in builtin:
         return builtin[spec](), spec, {"action_mode": action_mode}, False
     path = Path(spec)

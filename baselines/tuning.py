@@ -19,6 +19,12 @@ training range 0 … 999, disjoint from the evaluation seeds of :mod:`baselines.
 scenario has a fixed start, so any seed replays the evaluated episode: it is left out of tuning
 (held out).
 
+**The integral law** (``--law integral``): the same search over seven log-factors of the
+integral law's gains (α_p⁰ … α_p⁴ relative to
+:class:`~quadform_env.control.integral.IntegralGains`' pole-placed defaults, then α_ψ¹, α_ψ²),
+each candidate certified by :func:`~quadform_env.control.integral.integral_certificate` (χ_I
+Hurwitz and the sampled-data modes stable at every control period of the suite).
+
 **Optimiser.** The ``cma`` package (N. Hansen's CMA-ES, bounded by its own boundary handling),
 population 8, seeded; it stops at the wall-clock budget or at its own convergence criteria. The
 best candidate seen is returned.
@@ -36,8 +42,10 @@ import numpy as np
 
 from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.gains import FollowerGains, is_hurwitz
+from quadform_env.control.integral import IntegralGains, integral_certificate
 from quadform_env.task.config import build_task
 
+from .analytic import IntegralPolicy
 from .consensus import ConsensusPolicy
 from .rollout import rollout_scenario
 from .suites import EvalScenario, suite
@@ -68,20 +76,30 @@ def tuning_scenarios(suite_name: str) -> tuple[EvalScenario, ...]:
     return tuple(scenarios)
 
 
-def gains_of(x, base: FollowerGains = FollowerGains()) -> tuple[np.ndarray, np.ndarray]:
-    """(α_p (4,), α_ψ (2,)) of log-factors ``x`` (6,) relative to ``base``."""
+def gains_of(x, base=FollowerGains()) -> tuple[np.ndarray, np.ndarray]:
+    """(α_p (P,), α_ψ (2,)) of log-factors ``x`` (P + 2,) relative to ``base`` (P = 4, or 5 for
+    :class:`~quadform_env.control.integral.IntegralGains`)."""
     x = np.asarray(x, dtype=np.float64)
-    return np.asarray(base.position) * np.exp(x[:4]), np.asarray(base.yaw) * np.exp(x[4:6])
+    p = len(base.position)
+    return np.asarray(base.position) * np.exp(x[:p]), np.asarray(base.yaw) * np.exp(x[p : p + 2])
+
+
+#: The laws the tuner can tune: ``feedforward`` (6 gains) and ``integral`` (7 gains).
+LAWS = ("feedforward", "integral")
 
 
 def certified(alpha_p, alpha_psi, topology, dts) -> tuple[bool, float]:
-    """(stable, largest mode real part [1/s]) of the feedforward law over the control periods ``dts``."""
+    """(stable, largest mode real part [1/s]) of the feedforward law (4 position gains) or the
+    integral law (5) over the control periods ``dts``."""
     if not (is_hurwitz(alpha_p) and is_hurwitz(alpha_psi)):
         return False, math.inf
-    gains = FollowerGains(tuple(alpha_p), tuple(alpha_psi))
     worst = -math.inf
     for dt in dts:
-        certificate = stability_certificate(topology, gains, "feedforward", dt=dt)
+        if len(alpha_p) == 5:
+            certificate = integral_certificate(topology, IntegralGains(tuple(alpha_p), tuple(alpha_psi)), dt)
+        else:
+            gains = FollowerGains(tuple(alpha_p), tuple(alpha_psi))
+            certificate = stability_certificate(topology, gains, "feedforward", dt=dt)
         worst = max(worst, certificate.position.max_real_part, certificate.yaw.max_real_part)
     return worst < 0.0, worst
 
@@ -91,6 +109,7 @@ class TuningResult:
     """The best gains found and how they were found (:meth:`to_dict` is the JSON file)."""
 
     suite: str
+    law: str
     alpha_p: tuple[float, ...]
     alpha_psi: tuple[float, ...]
     objective: float  #: mean ln(J/J_ref) over the tuning scenarios (lower is better)
@@ -106,6 +125,7 @@ class TuningResult:
 
         return {
             "suite": self.suite,
+            "law": self.law,
             "alpha_p": list(self.alpha_p),
             "alpha_psi": list(self.alpha_psi),
             "tuning_score": math.exp(-self.objective),
@@ -115,6 +135,7 @@ class TuningResult:
             "held_out": [name for name in HELD_OUT if any(s.name == name for s in suite(self.suite))],
             "certificate_max_real_part": self.max_real_part,
             "optimizer": f"cma {cma.__version__} (CMA-ES), popsize 8, sigma0 0.4, log-factor bounds ±ln {MAX_FACTOR:g}",
+            "start": "the paper's gains" if self.law == "feedforward" else "IntegralGains() (pole placement)",
             "seed": self.seed,
             "evaluations": self.evaluations,
             "wall_s": self.wall_s,
@@ -125,19 +146,26 @@ class TuningResult:
 class SuiteObjective:
     """The objective of the module docstring for one suite, with the reference costs computed once."""
 
-    def __init__(self, suite_name: str) -> None:
+    def __init__(self, suite_name: str, law: str = "feedforward") -> None:
+        if law not in LAWS:
+            raise ValueError(f"unknown law {law!r}; the tuner tunes {list(LAWS)}")
         self.suite = suite_name
+        self.law = law
         self.scenarios = tuning_scenarios(suite_name)
         tasks = [build_task(**s.options) for s in suite(suite_name)]
         self.topology = tasks[0].scenario.topology
         self.dts = sorted({task.scenario.control_period for task in tasks})
-        self.base = FollowerGains()
-        self.reference = [self._cost(self.base, s) for s in self.scenarios]
+        self.base = FollowerGains() if law == "feedforward" else IntegralGains()
+        self.size = len(self.base.position) + 2
+        self.reference = [self._cost(FollowerGains(), s, "feedforward") for s in self.scenarios]
         self.evaluations = 0
 
-    def _cost(self, gains: FollowerGains, scenario: EvalScenario) -> float:
-        policy = ConsensusPolicy.for_task(build_task(**scenario.options), "feedforward")
-        policy.gains = gains
+    def _cost(self, gains, scenario: EvalScenario, law: str | None = None) -> float:
+        if (law or self.law) == "integral":
+            policy = IntegralPolicy(gains)  # bound to the scenario's task by the rollout
+        else:
+            policy = ConsensusPolicy.for_task(build_task(**scenario.options), "feedforward")
+            policy.gains = gains
         return rollout_scenario(policy, scenario).total_cost
 
     def __call__(self, x) -> tuple[float, dict]:
@@ -146,7 +174,8 @@ class SuiteObjective:
         stable, worst = certified(alpha_p, alpha_psi, self.topology, self.dts)
         if not stable:
             return UNSTABLE_COST + min(worst, 100.0), {}
-        gains = FollowerGains(tuple(alpha_p), tuple(alpha_psi))
+        kind = FollowerGains if self.law == "feedforward" else IntegralGains
+        gains = kind(tuple(alpha_p), tuple(alpha_psi))
         self.evaluations += 1
         ratios = {}
         for scenario, ref in zip(self.scenarios, self.reference, strict=True):
@@ -156,19 +185,27 @@ class SuiteObjective:
         return float(np.mean(logs)), ratios
 
 
-def tune(suite_name: str = "standard", budget_s: float = 600.0, seed: int = 1, progress: bool = True) -> TuningResult:
-    """CMA-ES on the objective of ``suite_name`` for at most ``budget_s`` seconds of wall clock."""
+def tune(
+    suite_name: str = "standard",
+    budget_s: float = 600.0,
+    seed: int = 1,
+    progress: bool = True,
+    law: str = "feedforward",
+) -> TuningResult:
+    """CMA-ES on the objective of ``suite_name`` for ``law`` for at most ``budget_s`` seconds of
+    wall clock. The objective is relative to the paper's feedforward law in both cases."""
     import cma
 
     if not (math.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"budget_s must be a finite number of seconds > 0, got {budget_s!r}")
     start = time.monotonic()
-    objective = SuiteObjective(suite_name)
+    objective = SuiteObjective(suite_name, law)
     bound = math.log(MAX_FACTOR)
+    size = objective.size
     es = cma.CMAEvolutionStrategy(
-        np.zeros(6), 0.4, {"bounds": [-bound, bound], "popsize": 8, "seed": seed, "verbose": -9}
+        np.zeros(size), 0.4, {"bounds": [-bound, bound], "popsize": 8, "seed": seed, "verbose": -9}
     )
-    best_x, (best_f, best_ratios) = np.zeros(6), objective(np.zeros(6))
+    best_x, (best_f, best_ratios) = np.zeros(size), objective(np.zeros(size))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -201,6 +238,7 @@ def tune(suite_name: str = "standard", budget_s: float = 600.0, seed: int = 1, p
         raise RuntimeError("the best candidate is not certified stable")
     return TuningResult(
         suite=suite_name,
+        law=law,
         alpha_p=tuple(float(v) for v in alpha_p),
         alpha_psi=tuple(float(v) for v in alpha_psi),
         objective=best_f,
@@ -223,6 +261,7 @@ def write_tuning(result: TuningResult, path: str | Path) -> Path:
 
 __all__ = [
     "HELD_OUT",
+    "LAWS",
     "MAX_FACTOR",
     "TUNING_SEEDS",
     "UNSTABLE_COST",

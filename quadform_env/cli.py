@@ -20,8 +20,8 @@ TRAIN_ALGORITHMS = ("ppo", "sac")
 DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
 BUILTIN_POLICIES = (
-    "feedforward, joint, printed, integral, tuned, tuned:robust, zero, random or PATH (a trained run folder or "
-    "model.zip)"
+    "feedforward, joint, printed, integral, tuned, tuned:robust, tuned-integral:robust, zero, random or PATH (a "
+    "trained run folder or model.zip)"
 )
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
 VIDEO_SCENARIOS = ("train", "circle", "paper")
@@ -132,7 +132,7 @@ def _tune(args) -> int:
         import cma  # noqa: F401
     except ImportError as error:
         raise UserError("quadform tune needs the cma package: pip install 'quadform-env[tune]'") from error
-    result = tune(args.suite, budget_s=args.budget, seed=args.seed, progress=not args.no_progress)
+    result = tune(args.suite, budget_s=args.budget, seed=args.seed, progress=not args.no_progress, law=args.law)
     out = write_tuning(result, Path(args.out))
     print(
         f"suite {args.suite}: alpha_p = {[round(v, 5) for v in result.alpha_p]}, "
@@ -387,6 +387,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--budget", type=_positive_float, default=600.0, help="wall-clock budget [s] (default: %(default)s)"
     )
     tune_parser.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default: %(default)s)")
+    tune_parser.add_argument(
+        "--law",
+        default="feedforward",
+        choices=["feedforward", "integral"],
+        help="law whose gains are tuned: the feedforward law (6 gains) or the integral law (7) (default: %(default)s)",
+    )
     tune_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     tune_parser.set_defaults(func=_tune)
 
