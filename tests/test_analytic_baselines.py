@@ -148,25 +148,31 @@ def test_integral_policy_resets_its_accumulator_on_episode_start():
 
 
 # ---------------------------------------------------------------------------- tuned gains
-@pytest.mark.parametrize("suite", ["standard", "robust"])
-def test_shipped_tuned_gains_are_certified_and_load(suite):
-    path = tuned_gains_path(suite)
+@pytest.mark.parametrize(
+    "suite,law,name",
+    [("standard", "feedforward", "tuned"), ("robust", "feedforward", "tuned:robust"),
+     ("robust", "integral", "tuned-integral:robust")],
+)  # fmt: skip
+def test_shipped_tuned_gains_are_certified_and_load(suite, law, name):
+    from baselines.loading import resolve_policy
+    from baselines.suites import suite as suite_of
+
+    path = tuned_gains_path(suite, law)
     if not path.is_file():
-        pytest.skip(f"no tuned gains shipped for {suite}")
+        pytest.skip(f"no tuned {law} gains shipped for {suite}")
     data = json.loads(path.read_text())
     gains = load_tuned_gains(path)
     for dt in (0.05, 0.01):
-        assert stability_certificate(Topology.paper(), gains, "feedforward", dt=dt).stable
-    assert data["tuning_score"] > 1.0 and data["suite"] == suite
-    from baselines.suites import suite as suite_of
-
+        if law == "integral":
+            assert integral_certificate(Topology.paper(), gains, dt).stable
+        else:
+            assert stability_certificate(Topology.paper(), gains, "feedforward", dt=dt).stable
+    assert data["tuning_score"] > 1.0 and data["suite"] == suite and data["law"] == law
     evaluation_seeds = {seed for s in suite_of(suite) for seed in s.seeds if s.name != "paper"}
     tuning_seeds = {seed for seeds in data["tuning_seeds"].values() for seed in seeds}
-    assert not (evaluation_seeds & tuning_seeds)
-    from baselines.loading import resolve_policy
-
-    policy = resolve_policy("tuned" if suite == "standard" else "tuned:robust")[0]
-    assert policy.gains == gains and policy.gains != FollowerGains()
+    assert tuning_seeds and not (evaluation_seeds & tuning_seeds)
+    policy = resolve_policy(name)[0]
+    assert policy.gains == gains and policy.gains not in (FollowerGains(), IntegralGains())
 
 
 def test_tuning_objective_is_zero_at_the_paper_gains_and_rejects_unstable_candidates():
