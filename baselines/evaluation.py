@@ -10,6 +10,9 @@ The pieces live in their own modules:
 - :mod:`baselines.reports`: text tables and JSON files;
 - :mod:`baselines.loading`: policies by name or path (trained SB3 models with their
   ``VecNormalize`` statistics).
+- :mod:`baselines.analytic`: the stronger analytic baselines (``integral``, ``tuned``);
+  :mod:`baselines.tuning`: the certified CMA-ES tuner behind ``quadform tune``;
+  :mod:`baselines.references`: the cached scores behind "against the best analytic baseline".
 
 SB3 model files are pickles: load them only from sources you trust.
 """
