@@ -69,6 +69,10 @@ def _certificate(args) -> int:
         certificate = stability_certificate(topology, variant=variant, dt=args.dt, delay_steps=delay)
         lam = certificate.spectrum.real
         print(f"  {variant:<12} {certificate.verdict}")
+    if not delay:  # the integral law's certificate has no delay model
+        from quadform_env.control.integral import IntegralGains, integral_certificate
+
+        print(f"  {'integral':<12} {integral_certificate(topology, IntegralGains(), args.dt).verdict}")
     print(f"  eigenvalues of K^-1 (L + H): min {lam.min():.4f}, max {lam.max():.4f}")
     return 0
 
