@@ -352,3 +352,16 @@ def test_score_against_the_best_analytic_baseline_from_the_cache():
     report["reference_scenarios"]["train"]["cost"] = 10.1  # the law or the suite changed since
     assert "stale" in against_best(report, cache)["unavailable"]
     assert "no cached" in against_best(dict(report, suite="robust"), cache)["unavailable"]
+
+
+def test_quadform_eval_reports_the_score_against_the_cached_best_baseline(tmp_path, capsys):
+    """The shipped cache matches what the code computes now (rerun `quadform references` if not)."""
+    from quadform_env import cli
+
+    out = tmp_path / "eval.json"
+    assert cli.main(["eval", "--policy", "integral", "--suite", "quick", "--no-progress", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    best = report["against_best_analytic"]
+    assert "unavailable" not in best, best
+    assert best["best"] == "tuned" and best["score"] == pytest.approx(report["score"] / best["best_score"])
+    assert "against the best analytic baseline of the suite (tuned" in capsys.readouterr().out
