@@ -95,7 +95,9 @@ def rollout_scenario(
     """Run ``policy`` on every seed of ``scenario`` at once (one batch of teams).
 
     Args:
-        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``.
+        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``; if it
+            has a ``bind(task)`` method (e.g. :class:`~baselines.analytic.IntegralPolicy`, whose
+            accumulator steps by the control period), that is called with the scenario's task first.
         scenario: options and seeds.
         env_options: the options the policy was built for (``action_mode``,
             ``num_followers``, …; see :data:`~baselines.suites.POLICY_OPTIONS`).
@@ -104,6 +106,9 @@ def rollout_scenario(
         progress: optional tqdm bar advanced by the steps done.
     """
     task = build_task(batch_size=len(scenario.seeds), **(policy_options(env_options) | scenario.options))
+    bind = getattr(policy, "bind", None)
+    if callable(bind):  # a policy that depends on the scenario (its control period) adapts to it
+        bind(task)
     b, n = task.batch_size, task.num_followers
     for team, seed in enumerate(scenario.seeds):
         task.reset(np.random.default_rng(seed), teams=[team])
@@ -122,7 +127,7 @@ def rollout_scenario(
         batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
         actions, state = policy.predict(batch_obs, state, episode_start, deterministic=True)
         episode_start[:] = False
-        actions = np.asarray(actions, dtype=np.float64).reshape(b, n, 4)
+        actions = np.asarray(actions, dtype=np.float64).reshape(b, n, task.action_size)
         result = task.step(actions)
         q = task.team.quantities
         slot[t], yaw[t] = q.slot_distance, np.abs(q.yaw_error)

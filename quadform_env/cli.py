@@ -19,7 +19,10 @@ TRAIN_ALGORITHMS = ("ppo", "sac")
 #: ``quadform robustness --families`` and ``demo --disturbances`` (quadform_env.disturbances.PRESETS).
 DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
-BUILTIN_POLICIES = "feedforward, joint, printed, zero, random or PATH (a trained run folder or model.zip)"
+BUILTIN_POLICIES = (
+    "feedforward, joint, printed, integral, tuned, tuned:robust, tuned-integral:robust, zero, random or PATH (a "
+    "trained run folder or model.zip)"
+)
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
 VIDEO_SCENARIOS = ("train", "circle", "paper")
 VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this rate
@@ -66,6 +69,10 @@ def _certificate(args) -> int:
         certificate = stability_certificate(topology, variant=variant, dt=args.dt, delay_steps=delay)
         lam = certificate.spectrum.real
         print(f"  {variant:<12} {certificate.verdict}")
+    if not delay:  # the integral law's certificate has no delay model
+        from quadform_env.control.integral import IntegralGains, integral_certificate
+
+        print(f"  {'integral':<12} {integral_certificate(topology, IntegralGains(), args.dt).verdict}")
     print(f"  eigenvalues of K^-1 (L + H): min {lam.min():.4f}, max {lam.max():.4f}")
     return 0
 
@@ -115,6 +122,40 @@ def _eval(args) -> int:
     print(format_report(result))
     out = Path(args.out) if args.out else Path("quadform_out") / f"eval_{Path(name).stem or name}.json"
     write_report(result, out)
+    print(f"wrote {out}")
+    return 0
+
+
+def _tune(args) -> int:
+    import math
+    from pathlib import Path
+
+    from baselines.tuning import tune, write_tuning
+
+    try:
+        import cma  # noqa: F401
+    except ImportError as error:
+        raise UserError("quadform tune needs the cma package: pip install 'quadform-env[tune]'") from error
+    result = tune(args.suite, budget_s=args.budget, seed=args.seed, progress=not args.no_progress, law=args.law)
+    out = write_tuning(result, Path(args.out))
+    print(
+        f"suite {args.suite}: alpha_p = {[round(v, 5) for v in result.alpha_p]}, "
+        f"alpha_psi = {[round(v, 5) for v in result.alpha_psi]}; tuning score {math.exp(-result.objective):.4f} "
+        f"after {result.evaluations} evaluations in {result.wall_s:.0f} s (certificate max Re "
+        f"{result.max_real_part:+.4f} 1/s)"
+    )
+    print(f"wrote {out}")
+    return 0
+
+
+def _references(args) -> int:
+    from baselines.references import ANALYTIC_SCORES_PATH, compute_analytic_scores, write_analytic_scores
+
+    data = compute_analytic_scores(args.suites, progress=not args.no_progress)
+    for suite_name, entry in data["suites"].items():
+        cells = ", ".join(f"{name} {b['score']:.3f}" for name, b in entry["baselines"].items())
+        print(f"{suite_name:<9} {cells}; best: {entry['best']}")
+    out = write_analytic_scores(data, args.out or ANALYTIC_SCORES_PATH)
     print(f"wrote {out}")
     return 0
 
@@ -329,12 +370,54 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--action-mode",
         default="snap",
-        choices=["snap", "residual"],
+        choices=["snap", "residual", "gains", "setpoint"],
         help="env action mode for built-in policies (a run folder knows its own)",
     )
     evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_eval)
+
+    tune_parser = commands.add_parser(
+        "tune",
+        help="tune the consensus law's gains for a suite's cost (CMA-ES, certified stable)",
+        description="Optimise the feedforward law's six gains for a suite's cost with CMA-ES on tuning seeds "
+        "(disjoint from the evaluation seeds); candidates the stability certificate rejects are not flown. "
+        "Writes the gains as JSON (load them with --policy tuned / tuned:robust once shipped under "
+        "baselines/tuned/). Needs the tune extra: pip install 'quadform-env[tune]'.",
+    )
+    tune_parser.add_argument("--suite", default="standard", choices=["standard", "quick", "robust"], help="suite")
+    tune_parser.add_argument("--out", required=True, help="JSON file of the gains")
+    tune_parser.add_argument(
+        "--budget", type=_positive_float, default=600.0, help="wall-clock budget [s] (default: %(default)s)"
+    )
+    tune_parser.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default: %(default)s)")
+    tune_parser.add_argument(
+        "--law",
+        default="feedforward",
+        choices=["feedforward", "integral"],
+        help="law whose gains are tuned: the feedforward law (6 gains) or the integral law (7) (default: %(default)s)",
+    )
+    tune_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tune_parser.set_defaults(func=_tune)
+
+    refs = commands.add_parser(
+        "references",
+        help="score the analytic baselines on suites and cache the numbers quadform eval compares with",
+        description="Evaluate feedforward, integral, tuned and tuned:robust (snap actions) on each suite and write "
+        "their scores and the reference costs to baselines/analytic_scores.json, from which quadform eval reports "
+        "every policy's score against the best analytic baseline of the suite. Rerun after changing the law, the "
+        "suites, the tuned gains or the physics.",
+    )
+    refs.add_argument(
+        "--suites",
+        nargs="+",
+        default=["quick", "standard", "robust"],
+        choices=["quick", "standard", "robust"],
+        help="suites to score the baselines on (default: all three)",
+    )
+    refs.add_argument("--out", default=None, help="JSON file (default: baselines/analytic_scores.json)")
+    refs.add_argument("--no-progress", action="store_true", help="no progress bar")
+    refs.set_defaults(func=_references)
 
     robustness = commands.add_parser(
         "robustness",
@@ -384,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument(
         "--action-mode",
         default="snap",
-        choices=["snap", "residual"],
+        choices=["snap", "residual", "gains", "setpoint"],
         help="env action mode for built-in policies (a run folder knows its own)",
     )
     video.add_argument("--no-progress", action="store_true", help="no progress bar")

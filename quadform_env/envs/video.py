@@ -215,7 +215,7 @@ def record_episode(
         env: the PettingZoo environment (any render mode).
         policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``,
             called on the (N, D) array of the followers' observations, or on (1, N D) when
-            ``team_policy``.
+            ``team_policy``; its ``bind(task)``, if it has one, is called with the env's task first.
         path: ``.gif`` or ``.mp4``.
         seed: reset seed.
         frame_skip, fps: as for :meth:`~quadform_env.envs.render.TeamRenderingMixin.start_video`.
@@ -231,6 +231,9 @@ def record_episode(
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     total = env.max_cycles if max_steps is None else min(int(max_steps), env.max_cycles)
     observations, _ = env.reset(seed=seed)
+    bind = getattr(policy, "bind", None)
+    if callable(bind):  # a policy that depends on the scenario (e.g. its control period) adapts to it
+        bind(env.task)
     video = env.start_video(path, fps=fps, frame_skip=frame_skip)
     bar = None
     if progress:
@@ -244,7 +247,7 @@ def record_episode(
             obs = np.stack([observations[a] for a in env.possible_agents])
             actions, state = policy.predict(obs.reshape(1, -1) if team_policy else obs, state, episode_start, True)
             episode_start[:] = False
-            actions = np.asarray(actions, dtype=np.float64).reshape(n, 4)
+            actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)
             observations, _, terminations, truncations, infos = env.step(
                 dict(zip(env.possible_agents, actions, strict=True))
             )
