@@ -194,7 +194,9 @@ def tune(
 ) -> TuningResult:
     """CMA-ES on the objective of ``suite_name`` for ``law`` for at most ``budget_s`` seconds of
     wall clock. The objective is relative to the paper's feedforward law in both cases."""
-    import cma
+    from quadform_env.extras import require
+
+    cma = require("cma", "quadform tune", "pip install 'quadform_env[tune]'")
 
     if not (math.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"budget_s must be a finite number of seconds > 0, got {budget_s!r}")
