@@ -92,6 +92,9 @@ class _RegisteringLoader(importlib.abc.Loader):
         module.__loader__ = module.__spec__.loader = self._loader
         self._loader.exec_module(module)
         _REGISTER[self._library]()
+        for finder in sys.meta_path:
+            if isinstance(finder, _AfterImportFinder):
+                finder.pending.discard(self._library)
 
 
 class _AfterImportFinder(importlib.abc.MetaPathFinder):
@@ -101,9 +104,10 @@ class _AfterImportFinder(importlib.abc.MetaPathFinder):
         self.pending = set(_REGISTER)
 
     def find_spec(self, name, path, target=None):
-        if name not in self.pending:
+        # pending until the library has really been imported: importlib.util.find_spec() (as
+        # torchrl calls it to probe for PettingZoo) asks for a spec without executing it
+        if name not in self.pending or name in sys.modules:
             return None
-        self.pending.discard(name)
         for finder in sys.meta_path:
             if finder is self or not hasattr(finder, "find_spec"):
                 continue
