@@ -37,6 +37,9 @@ def test_team_env_spaces_and_episode():
         total += reward
     assert truncated and not terminated and total < 0
     assert info["slot_error_m"].shape == (6,) and info["termination"] == ""
+    with pytest.raises(RuntimeError, match="episode has ended"):  # no step past the end until reset
+        env.step(np.zeros(24))
+    env.reset(seed=1)
     with pytest.raises(ValueError, match="NaN or inf"):
         env.step(np.full(24, np.nan))
     with pytest.raises(ValueError, match="shape"):

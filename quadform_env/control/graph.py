@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
-from quadform_env._validation import check_count
+from quadform_env._validation import check_count, check_memory, check_name, check_positive
 
 
 def _as_csr(adjacency) -> sp.csr_array:
@@ -136,6 +136,7 @@ class Topology:
     def ring(cls, num_followers: int, informed: Sequence[int] = (0,)) -> Topology:
         """Ring 0 − 1 − … − (N−1) − 0."""
         n = check_count(num_followers)
+        _check_edges(n, f"a ring topology of {n} followers")
         if n > 2:
             edges = [(i, (i + 1) % n) for i in range(n)]
         else:
@@ -146,12 +147,14 @@ class Topology:
     def path(cls, num_followers: int, informed: Sequence[int] = (0,)) -> Topology:
         """Path 0 − 1 − … − (N−1)."""
         n = check_count(num_followers)
+        _check_edges(n, f"a path topology of {n} followers")
         return cls.from_edges(n, [(i, i + 1) for i in range(n - 1)], informed, name="path")
 
     @classmethod
     def star(cls, num_followers: int, center: int = 0, informed: Sequence[int] | None = None) -> Topology:
         """Star around ``center``; by default only the centre hears the leader."""
         n = check_count(num_followers)
+        _check_edges(n, f"a star topology of {n} followers")
         informed = (center,) if informed is None else informed
         return cls.from_edges(n, [(center, j) for j in range(n) if j != center], informed, name="star")
 
@@ -159,6 +162,7 @@ class Topology:
     def complete(cls, num_followers: int, informed: Sequence[int] = (0,)) -> Topology:
         """Every follower linked to every other."""
         n = check_count(num_followers)
+        _check_edges(n * (n - 1) / 2.0, f"a complete topology of {n} followers")
         edges = [(i, j) for i in range(n) for j in range(i + 1, n)]
         return cls.from_edges(n, edges, informed, name="complete")
 
@@ -166,6 +170,7 @@ class Topology:
     def directed_path(cls, num_followers: int) -> Topology:
         """Chain leader → 0 → 1 → … → N−1 (Remark 5: a spanning tree rooted at the leader)."""
         n = check_count(num_followers)
+        _check_edges(n, f"a directed_path topology of {n} followers")
         return cls.from_edges(n, [(i + 1, i) for i in range(n - 1)], (0,), directed=True, name="directed_path")
 
     @classmethod
@@ -174,11 +179,16 @@ class Topology:
         num_followers: int,
         edge_probability: float = 0.3,
         num_informed: int = 1,
-        seed: int | None = None,
+        seed: int = 0,
     ) -> Topology:
         """Random connected undirected graph: a random spanning tree plus each other edge with
-        probability ``edge_probability``; ``num_informed`` random followers hear the leader."""
+        probability ``edge_probability``; ``num_informed`` random followers hear the leader.
+
+        The graph is drawn from ``numpy.random.default_rng(seed)`` (default 0): the same
+        arguments give the same graph in every call and every process."""
         n = check_count(num_followers)
+        num_informed = check_count(num_informed, "num_informed")
+        check_memory(8.0 * n * n * 3, f"a random topology of {n} followers (dense draw of N x N edges)")
         if not 0.0 <= edge_probability <= 1.0:
             raise ValueError(f"edge_probability must lie in [0, 1], got {edge_probability}")
         if not 1 <= num_informed <= n:
@@ -196,16 +206,19 @@ class Topology:
         cls,
         num_followers: int,
         mean_degree: float = 6.0,
-        seed: int | None = None,
+        seed: int = 0,
     ) -> Topology:
         """Random geometric graph in the unit square (links between followers closer than a
         radius chosen for ``mean_degree``), made connected by linking each extra component to
         its nearest neighbour in the rest; the follower nearest the centre hears the leader.
-        Built with a k-d tree, so it scales to 10⁵ followers."""
+        Built with a k-d tree, so it scales to 10⁵ followers. The points are drawn from
+        ``numpy.random.default_rng(seed)`` (default 0): the same arguments give the same graph."""
         from scipy.sparse.csgraph import connected_components
         from scipy.spatial import cKDTree
 
         n = check_count(num_followers)
+        check_positive(mean_degree, "mean_degree")
+        _check_edges(n * (1.0 + mean_degree), f"a geometric topology of {n} followers")
         rng = np.random.default_rng(seed)
         points = rng.random((n, 2))
         radius = math.sqrt(mean_degree / (math.pi * max(n - 1, 1)))
@@ -239,26 +252,32 @@ class Topology:
         return topology
 
     @classmethod
-    def named(cls, name: str, num_followers: int, seed: int | None = None) -> Topology:
+    def named(cls, name: str, num_followers: int, seed: int = 0) -> Topology:
         """Build a topology by name: ``paper``, ``ring``, ``path``, ``star``, ``complete``,
         ``directed_path``, ``random`` or ``geometric``; ``informed`` defaults to follower 0
-        (``ring`` with N = 6 hears the leader at 0 and 3 as in the paper)."""
+        (``ring`` with N = 6 hears the leader at 0 and 3 as in the paper).
+
+        ``random`` and ``geometric`` are drawn from ``seed`` (an integer, default 0), so the
+        same name, size and seed give the same graph. Sizes whose edge lists cannot fit in
+        memory are refused before anything is built."""
+        name = check_name(name, "topology", NAMED_TOPOLOGIES)
+        n = check_count(num_followers)
+        seed = check_count(seed, "topology_seed", minimum=0)
+        edges = {"complete": n * (n - 1) / 2.0, "random": n * n * 0.3 / 2.0 + n, "geometric": 7.0 * n}.get(name, n)
+        _check_edges(edges, f"the {name} topology of {n} followers")
+        if name == "paper" and n != 6:
+            raise ValueError(f"the paper topology has 6 followers, not {n}")
         builders = {
             "paper": lambda: cls.paper(),
-            "ring": lambda: cls.ring(num_followers, informed=(0, num_followers // 2) if num_followers > 3 else (0,)),
-            "path": lambda: cls.path(num_followers),
-            "star": lambda: cls.star(num_followers),
-            "complete": lambda: cls.complete(num_followers),
-            "directed_path": lambda: cls.directed_path(num_followers),
-            "random": lambda: cls.random_connected(num_followers, seed=seed),
-            "geometric": lambda: cls.random_geometric(num_followers, seed=seed),
+            "ring": lambda: cls.ring(n, informed=(0, n // 2) if n > 3 else (0,)),
+            "path": lambda: cls.path(n),
+            "star": lambda: cls.star(n),
+            "complete": lambda: cls.complete(n),
+            "directed_path": lambda: cls.directed_path(n),
+            "random": lambda: cls.random_connected(n, seed=seed),
+            "geometric": lambda: cls.random_geometric(n, seed=seed),
         }
-        if name not in builders:
-            raise ValueError(f"unknown topology {name!r}; choose one of {sorted(builders)}")
-        topology = builders[name]()
-        if name == "paper" and num_followers != 6:
-            raise ValueError(f"the paper topology has 6 followers, not {num_followers}")
-        return topology
+        return builders[name]()
 
     # ------------------------------------------------------------------------ quantities
     @property
@@ -358,6 +377,17 @@ class Topology:
         )
 
     __hash__ = None  # type: ignore[assignment]
+
+
+#: Names accepted by :meth:`Topology.named`.
+NAMED_TOPOLOGIES = ("paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric")
+
+#: Bytes per edge while a named topology is built (Python edge lists, then the sparse tables).
+BYTES_PER_EDGE = 400
+
+
+def _check_edges(edges: float, what: str) -> None:
+    check_memory(BYTES_PER_EDGE * edges, what)
 
 
 def _access_vector(num_followers: int, informed: Sequence[int]) -> np.ndarray:

@@ -25,6 +25,21 @@ from quadform_env._validation import check_positive
 
 from .gains import LeaderGains
 
+#: Largest derivative (velocity … snap, SI units) a trajectory reference may ask of the
+#: leader; beyond it the reference cannot be flown and its numbers overflow downstream.
+MAX_REFERENCE_DERIVATIVE = 1e6
+
+
+def _check_peaks(peaks, what: str) -> None:
+    """``peaks`` (4,): the largest |velocity|, |acceleration|, |jerk|, |snap| of a reference."""
+    names = ("velocity", "acceleration", "jerk", "snap")
+    for name, peak in zip(names, peaks, strict=True):
+        if not peak <= MAX_REFERENCE_DERIVATIVE:
+            raise ValueError(
+                f"{what} asks for a peak {name} of {peak:.3g} (SI units), above {MAX_REFERENCE_DERIVATIVE:g}; "
+                "lengthen it"
+            )
+
 
 class LeaderReference(ABC):
     """How the leader moves in the horizontal plane.
@@ -111,6 +126,9 @@ class Circle(TrajectoryReference):
         self.radius = check_positive(radius, "radius")
         self.period = check_positive(period, "period")
         self.name = "circle"
+        with np.errstate(over="ignore", divide="ignore"):
+            omega = 2.0 * math.pi / self.period
+            _check_peaks([self.radius * omega**k for k in range(1, 5)], f"the circle period {period} s")
 
     def derivatives(self, t):
         omega = 2.0 * math.pi / self.period
@@ -160,9 +178,15 @@ class Waypoints(TrajectoryReference):
         if not np.all(np.isfinite(points)):
             raise ValueError("waypoints must be finite")
         self.segment_time = check_positive(segment_time, "segment_time")
+        if not isinstance(loop, (bool, np.bool_)):
+            raise TypeError(f"loop must be True or False, got {loop!r}")
         self.loop = bool(loop)
         self.points = np.vstack([points, points[:1]]) if self.loop else points
         self.name = "waypoints"
+        longest = float(np.max(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+        with np.errstate(over="ignore", divide="ignore"):
+            peaks = [longest * _SMOOTHSTEP_PEAKS[k] / self.segment_time**k if longest else 0.0 for k in range(1, 5)]
+        _check_peaks(peaks, f"segment_time={segment_time} s over {longest:.3g} m")
 
     def derivatives(self, t):
         t = np.asarray(t, dtype=np.float64)
@@ -185,6 +209,10 @@ class Waypoints(TrajectoryReference):
 
     def __repr__(self) -> str:
         return f"Waypoints(points={self.points.tolist()}, segment_time={self.segment_time}, loop={self.loop})"
+
+
+#: max |σ^(k)| over [0, 1] for k = 0 … 4 (σ of :func:`_smoothstep9`).
+_SMOOTHSTEP_PEAKS = np.abs(_smoothstep9(np.linspace(0.0, 1.0, 4001))).max(axis=0)
 
 
 class Leader:

@@ -7,7 +7,7 @@ import gymnasium
 import numpy as np
 
 from quadform_env.task.config import build_task
-from quadform_env.task.task import check_actions
+from quadform_env.task.task import check_actions, follower_locator
 
 from .render import RENDER_MODES, TeamRenderingMixin
 from .spaces import observation_space
@@ -23,6 +23,9 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     followers' rewards. ``info`` holds the per-follower metrics as arrays and
     ``termination`` (the reason, ``""`` if none). Keyword options as for the PettingZoo
     environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
+
+    The action must have exactly the shape (4 N,) (a (N, 4) array is refused, not reshaped).
+    Stepping before :meth:`reset`, or after the episode ended, raises ``RuntimeError``.
     """
 
     metadata = {"render_modes": list(RENDER_MODES)}
@@ -36,22 +39,35 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         self.observation_space = observation_space(self.task, repeat=n)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (4 * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
+        self._locate = follower_locator(n, flat=True, batched=False)
+        self._status = "not reset"  # "running" between reset() and the episode's end, then "ended"
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         obs = self.task.reset(self.np_random)[0].reshape(-1)
+        self._status = "running"
         self._render_after_reset()
         return obs, self._info()
 
     def step(self, action):
         """One control step of the team: ``action`` (4 N,) in [−1, 1]; returns the Gymnasium
         5-tuple (observation (N D,), mean follower reward, terminated, truncated, info)."""
-        array = check_actions(action, (self.task.num_followers, 4))
-        result = self.task.step(array[None])
+        if self._status != "running":
+            raise RuntimeError(
+                "call reset() before step()"
+                if self._status == "not reset"
+                else "the episode has ended (terminated or truncated): call reset() before step()"
+            )
+        n = self.task.num_followers
+        array = check_actions(action, (4 * n,), "action", self._locate)
+        result = self.task.step(array.reshape(1, n, 4))
         obs = result.observations[0].reshape(-1)
         reward = float(result.rewards[0].mean())
+        terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
+        if terminated or truncated:
+            self._status = "ended"
         self._render_after_step()
-        return obs, reward, bool(result.terminated[0]), bool(result.truncated[0]), self._info()
+        return obs, reward, terminated, truncated, self._info()
 
     def _info(self) -> dict:
         metrics = self.task.step_infos()

@@ -6,7 +6,9 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
+from quadform_env._validation import check_count
 from quadform_env.task.config import build_task
+from quadform_env.task.task import check_actions
 
 from .render import RENDER_MODES, TeamRenderingMixin
 from .spaces import observation_space
@@ -39,7 +41,10 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ``yaw_accel_limit`` [rad/s²] (default 1 and 1). ``action_mode="snap"`` commands the
     virtual input itself; ``"residual"`` adds it to the reference consensus law's command and
     saturates the sum at the limits. float64 actions are used at full precision. NaN or inf
-    entries, a wrong shape, an unknown or a missing agent raise ``ValueError``.
+    entries, a wrong shape, an unknown or a missing agent raise ``ValueError``; complex,
+    bool or object actions ``TypeError`` (each message names the agent). In the AEC view
+    (``formation_v0.env()``) each action is checked at its own agent's turn, and a refused
+    action leaves the environment as it was.
 
     ## Observation Space
 
@@ -155,9 +160,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     @max_cycles.setter
     def max_cycles(self, value: int) -> None:
-        if int(value) < 1:
-            raise ValueError(f"max_cycles must be >= 1, got {value}")
-        self.task.max_cycles = int(value)
+        self.task.max_cycles = check_count(value, "max_cycles")
 
     # ---------------------------------------------------------------- dynamics
     def reset(self, seed: int | None = None, options: dict | None = None):
@@ -204,12 +207,23 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         if len(actions) == len(self.agents) == self.task.num_followers:  # fast path: every agent acts
             try:
-                array = np.array([actions[agent] for agent in self.possible_agents], dtype=np.float64)
+                array = np.array([actions[agent] for agent in self.possible_agents])
             except (KeyError, ValueError, TypeError):
                 array = None
-            if array is not None and array.shape == (self.task.num_followers, 4) and np.isfinite(array).all():
-                return array
+            if (
+                array is not None
+                and array.shape == (self.task.num_followers, 4)
+                and array.dtype.kind == "f"
+                and np.isfinite(array).all()
+            ):
+                return array.astype(np.float64, copy=False)
         return self._checked_action_array(actions)
+
+    def check_action(self, agent: str, action) -> np.ndarray:
+        """``action`` of ``agent`` as float64 (4,), or the error that names the agent: the
+        check of :meth:`step`, for one agent (the AEC view calls it at the agent's turn)."""
+        self._check_agent(agent)
+        return check_actions(action, (4,), f"action of {agent}")
 
     def _checked_action_array(self, actions: dict) -> np.ndarray:
         """The slow path, which names the agent at fault."""
@@ -221,12 +235,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             raise ValueError(f"missing actions for agent(s) {missing}")
         array = np.empty((self.task.num_followers, 4))
         for agent, action in actions.items():
-            value = np.asarray(action, dtype=np.float64)
-            if value.shape != (4,):
-                raise ValueError(f"action of {agent} must have shape (4,), got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"action of {agent} has NaN or inf entries: {value.tolist()}")
-            array[self._index[agent]] = value
+            array[self._index[agent]] = self.check_action(agent, action)
         return array
 
     def _infos(self, commands: np.ndarray, reason: str) -> dict:

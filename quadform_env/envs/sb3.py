@@ -7,6 +7,7 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from quadform_env._validation import check_count
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions
 
@@ -23,6 +24,11 @@ class FormationVecEnv(VecEnv):
     ``infos[k]["TimeLimit.truncated"]`` tells truncation from termination, and
     ``infos[k]["termination"]`` the reason. Works under ``VecNormalize`` and ``VecMonitor``.
 
+    Actions must have exactly the shape (B N, 4) (nothing is reshaped); stepping before
+    :meth:`reset` raises ``RuntimeError``. Rewards are returned as float32; the task bounds
+    every output by ``OUTPUT_BOUND`` (far inside float32's range), ending the episode of a
+    team that exceeds it, so the cast never produces inf.
+
     Args:
         num_teams: B.
         seed: seed of the initial-state sampler (``VecEnv.seed`` also works).
@@ -30,14 +36,17 @@ class FormationVecEnv(VecEnv):
     """
 
     def __init__(self, num_teams: int = 8, seed: int | None = None, **options) -> None:
-        self.task = build_task(batch_size=num_teams, **options)
+        self.task = build_task(batch_size=check_count(num_teams, "num_teams"), **options)
         self.num_teams = self.task.batch_size
         self.num_followers = self.task.num_followers
         self.render_mode = None
         action_space = gymnasium.spaces.Box(-1.0, 1.0, (4,), np.float32)
         super().__init__(self.num_teams * self.num_followers, observation_space(self.task), action_space)
+        if seed is not None:
+            check_count(seed, "seed", minimum=0)
         self._rng = np.random.default_rng(seed)
         self._actions: np.ndarray | None = None
+        self._was_reset = False
 
     def reset(self):
         if self._seeds[0] is not None:
@@ -45,16 +54,22 @@ class FormationVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         obs = self.task.reset(self._rng)
+        self._was_reset = True
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs.reshape(self.num_envs, -1)
 
     def step_async(self, actions: np.ndarray) -> None:
+        if not self._was_reset:
+            raise RuntimeError("call reset() before step()")
         shape = (self.num_teams, self.num_followers, 4)
         array = np.asarray(actions)
         if array.shape == (self.num_envs, 4) and array.dtype in (np.float32, np.float64) and np.isfinite(array).all():
             self._actions = array.reshape(shape)  # fast path: SB3's (B N, 4) float array
         else:
-            self._actions = check_actions(actions, shape, "actions")
+            n = self.num_followers
+            locate = lambda i: f"follower_{i[0] % n} of team {i[0] // n}"  # noqa: E731
+            array = check_actions(actions, (self.num_envs, 4), "actions", locate)
+            self._actions = array.reshape(shape)
 
     def step_wait(self):
         if self._actions is None:
@@ -78,6 +93,7 @@ class FormationVecEnv(VecEnv):
                         "termination": reason,
                     }
         dones = np.repeat(done_teams, n)
+        # the task's guard bounds the rewards by OUTPUT_BOUND, so the float32 cast stays finite
         return obs.reshape(b * n, -1), result.rewards.reshape(-1).astype(np.float32), dones, infos
 
     def close(self) -> None:

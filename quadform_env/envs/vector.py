@@ -7,9 +7,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from quadform_env._validation import check_count
 from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
-from quadform_env.task.task import check_actions
+from quadform_env.task.task import check_actions, follower_locator
 
 from .spaces import observation_space
 
@@ -21,13 +22,14 @@ class FormationVectorEnv(VectorEnv):
     Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the step after a team's episode ends
     resets it (its action is ignored) and returns its first observation with reward 0.
     ``infos`` holds arrays: the per-follower metrics (B, N) and ``termination`` (B,), the
-    :class:`~quadform_env.sim.team.Termination` bits.
+    :class:`~quadform_env.sim.team.Termination` bits. Actions must have exactly the shape
+    (B, 4 N) of ``action_space``; stepping before :meth:`reset` raises ``RuntimeError``.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, **options) -> None:
-        self.task = build_task(batch_size=num_envs, **options)
+        self.task = build_task(batch_size=check_count(num_envs, "num_envs"), **options)
         self.num_envs = self.task.batch_size
         n = self.task.num_followers
         self.single_observation_space = observation_space(self.task, repeat=n)
@@ -37,6 +39,7 @@ class FormationVectorEnv(VectorEnv):
         self.render_mode = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._np_random = None
+        self._locate = follower_locator(n, flat=True)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         if isinstance(seed, (list, tuple)):
@@ -48,9 +51,11 @@ class FormationVectorEnv(VectorEnv):
         return obs.reshape(self.num_envs, -1), self._infos()
 
     def step(self, actions):
+        if self._np_random is None:
+            raise RuntimeError("call reset() before step()")
         b, n = self.num_envs, self.task.num_followers
-        array = check_actions(actions, (b, n, 4), "actions")
-        result = self.task.step(array)
+        array = check_actions(actions, (b, 4 * n), "actions", self._locate)
+        result = self.task.step(array.reshape(b, n, 4))
         rewards = result.rewards.mean(axis=1)
         terminated, truncated = result.terminated.copy(), result.truncated.copy()
         obs = result.observations

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadform_env._validation import check_count, check_nonnegative, check_positive
+from quadform_env._validation import check_count, check_nonnegative, check_positive, check_real
 from quadform_env.control.formation import Formation
 from quadform_env.control.gains import FollowerGains
 from quadform_env.control.graph import Topology
@@ -33,6 +33,9 @@ from .effects import Effect, EpisodeMixture
 
 #: Index of the leader in a team array (..., N + 1, 14): the last row.
 LEADER = -1
+
+#: Most RK4 substeps per control period (more would only spend time below round-off).
+MAX_SUBSTEPS = 10_000
 
 #: Teams of up to this many agents are handled pairwise (collision checks inside the step,
 #: the separation of a random start); larger teams use a k-d tree.
@@ -60,6 +63,23 @@ class InitialState(ABC):
         batch: tuple[int, ...] = (),
     ) -> np.ndarray: ...
 
+    def check(self, formation: Formation) -> None:  # noqa: B027 (optional hook, no-op by default)
+        """Raise ``ValueError`` if this start cannot place ``formation``'s followers (called
+        when a :class:`Scenario` is built, so that a mismatch is reported before any reset)."""
+
+
+def _finite_array(value, name: str, shape=None) -> np.ndarray:
+    """``value`` as a finite float64 array (of ``shape`` when given), or a ``ValueError`` naming it."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be real numbers, got {value!r}") from None
+    if shape is not None and array.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {array.tolist()}")
+    return array
+
 
 @dataclass(frozen=True)
 class FixedStart(InitialState):
@@ -76,6 +96,25 @@ class FixedStart(InitialState):
     follower_yaws: tuple | float = 0.0
     leader_position: tuple = (0.0, 0.0, 0.0)
     leader_yaw: float = 0.0
+
+    def __post_init__(self) -> None:
+        positions = _finite_array(self.follower_positions, "FixedStart.follower_positions")
+        if positions.ndim != 2 or positions.shape[1] != 3:
+            raise ValueError(f"FixedStart.follower_positions must have shape (N, 3), got {positions.shape}")
+        yaws = _finite_array(self.follower_yaws, "FixedStart.follower_yaws")
+        if yaws.ndim > 1 or (yaws.ndim == 1 and yaws.shape != (positions.shape[0],)):
+            raise ValueError(
+                f"FixedStart.follower_yaws must be a scalar or have shape ({positions.shape[0]},), got {yaws.shape}"
+            )
+        _finite_array(self.leader_position, "FixedStart.leader_position", (3,))
+        check_real(self.leader_yaw, "FixedStart.leader_yaw")
+
+    def check(self, formation: Formation) -> None:
+        count = np.shape(self.follower_positions)[0]
+        if count != formation.num_followers:
+            raise ValueError(
+                f"FixedStart.follower_positions holds {count} followers but the formation has {formation.num_followers}"
+            )
 
     def sample(self, rng, formation, params, batch=()):
         positions = np.asarray(self.follower_positions, dtype=np.float64)
@@ -110,6 +149,9 @@ class RandomScatter(InitialState):
         check_nonnegative(self.spread, "RandomScatter.spread")
         check_nonnegative(self.yaw_spread, "RandomScatter.yaw_spread")
         check_nonnegative(self.min_separation, "RandomScatter.min_separation")
+        _finite_array(self.leader_position, "RandomScatter.leader_position", (3,))
+        check_real(self.leader_yaw, "RandomScatter.leader_yaw")
+        check_count(self.max_tries, "RandomScatter.max_tries")
 
     def sample(self, rng, formation, params, batch=()):
         n = formation.num_followers
@@ -174,8 +216,12 @@ class SafetyLimits:
     """Bounds that end an episode (every agent, leader included, is checked).
 
     Attributes:
-        max_tilt: largest tilt arccos(cos φ cos θ) [rad] (default 60°).
-        thrust_range: allowed thrust ζ as fractions of M g (default 0.1 … 3).
+        max_tilt: largest tilt arccos(cos φ cos θ) [rad] (default 60°), in (0, π]: the check
+            compares cos φ cos θ with cos(max_tilt), which is monotone only there (2π would
+            end every episode at once). Past π/2 the thrust axis may point up; π disables
+            the limit.
+        thrust_range: allowed thrust ζ as fractions of M g (default 0.1 … 3), two finite
+            numbers with 0 < low < 1 < high.
         max_rate: largest |Euler rate| [rad/s] (default 10).
         max_formation_error: divergence bound on ‖p_i − p_L − d_iL‖ [m] (default 100).
         collision_distance: two agents closer than this collide [m] (0 disables; default 0).
@@ -188,8 +234,13 @@ class SafetyLimits:
     collision_distance: float = 0.0
 
     def __post_init__(self) -> None:
-        check_positive(self.max_tilt, "SafetyLimits.max_tilt")
-        low, high = (float(v) for v in self.thrust_range)
+        tilt = check_positive(self.max_tilt, "SafetyLimits.max_tilt")
+        if not tilt <= math.pi:
+            raise ValueError(f"SafetyLimits.max_tilt must lie in (0, pi] rad, got {self.max_tilt!r}")
+        object.__setattr__(self, "max_tilt", tilt)
+        if isinstance(self.thrust_range, (str, bytes)) or np.shape(self.thrust_range) != (2,):
+            raise ValueError(f"SafetyLimits.thrust_range must be two numbers (low, high), got {self.thrust_range!r}")
+        low, high = (check_real(v, "SafetyLimits.thrust_range") for v in self.thrust_range)
         if not (0.0 < low < 1.0 < high and math.isfinite(high)):
             raise ValueError(f"SafetyLimits.thrust_range must satisfy 0 < low < 1 < high, got {self.thrust_range}")
         object.__setattr__(self, "thrust_range", (low, high))
@@ -238,7 +289,8 @@ class Scenario:
                 f"{self.formation.num_followers}"
             )
         check_positive(self.control_period, "control_period")
-        check_count(self.substeps, "substeps")
+        if check_count(self.substeps, "substeps") > MAX_SUBSTEPS:
+            raise ValueError(f"substeps must be at most {MAX_SUBSTEPS} per control period, got {self.substeps}")
         check_positive(self.horizon, "horizon")
         for name, kind in (
             ("topology", Topology),
@@ -251,6 +303,7 @@ class Scenario:
         ):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
+        self.initial_state.check(self.formation)
         if not isinstance(self.disturbances, (tuple, list)):
             raise TypeError(f"Scenario.disturbances must be a tuple of effects, got {type(self.disturbances).__name__}")
         object.__setattr__(self, "disturbances", tuple(self.disturbances))

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._validation import check_count, check_memory
 from quadform_env.physics import layout as L
 
 from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
@@ -30,6 +31,10 @@ from .stages.commands import DIRECT
 from .stages.health import Termination
 
 BACKENDS = ENGINES
+
+#: Bytes of one stored number, for the size estimate of a batch of teams (about three
+#: observation buffers and a hundred-odd state, flat-output and command entries per agent).
+BYTES_PER_AGENT_VALUE = 8
 
 
 @dataclass(frozen=True)
@@ -84,10 +89,13 @@ class Team:
             raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
         self.scenario = scenario
         self.engine = make_engine(backend)
-        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
-            raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
-        self.batch_size = int(batch_size)
+        self.batch_size = check_count(batch_size, "batch_size")
         n = self.num_followers = scenario.num_followers
+        observation_size = ObservationLayout(scenario.topology.max_degree, link_age=True).size
+        check_memory(
+            BYTES_PER_AGENT_VALUE * self.batch_size * (n + 1) * (3 * observation_size + 120),
+            f"{self.batch_size} team(s) of {n} followers",
+        )
         self.arrays: TeamArrays = allocate(self.batch_size, n)
         self.settings = step_settings(scenario)
         topology = scenario.topology

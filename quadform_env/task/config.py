@@ -12,8 +12,12 @@ collision distance 0.2 m. The reference baseline brings the largest slot error f
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
+
+from quadform_env._validation import check_count, check_memory, check_name, check_nonnegative
 from quadform_env.control.formation import Formation
-from quadform_env.control.graph import Topology
+from quadform_env.control.graph import NAMED_TOPOLOGIES, Topology
 from quadform_env.control.leader import Leader, LeaderReference
 from quadform_env.control.leader import leader_reference as make_leader_reference
 from quadform_env.sim.scenario import FixedStart, InitialState, RandomScatter, SafetyLimits, Scenario, paper_scenario
@@ -24,6 +28,7 @@ SCENARIO_OPTIONS = (
     "scenario",
     "num_followers",
     "topology",
+    "topology_seed",
     "formation",
     "leader_reference",
     "control_period",
@@ -59,44 +64,67 @@ def training_scenario() -> Scenario:
 
 
 PRESETS = {"train": training_scenario, "paper": paper_scenario}
+FORMATIONS = ("paper", "line", "wedge", "circle", "grid")
+LEADER_REFERENCES = ("constant_snap", "hover", "circle", "waypoints")
+INITIAL_STATES = ("scatter", "paper")
+#: Topology names drawn at random (from ``topology_seed``).
+RANDOM_TOPOLOGIES = ("random", "geometric")
+#: Bytes per follower of a scenario's graph, formation and tables, for the size estimate.
+BYTES_PER_FOLLOWER = 4000
 
 
 def build_scenario(
     scenario: str | Scenario = "train",
     num_followers: int | None = None,
     topology: str | Topology | None = None,
+    topology_seed: int | None = None,
     formation: str | Formation | None = None,
     leader_reference: str | LeaderReference | None = None,
     control_period: float | None = None,
     substeps: int | None = None,
     initial_state: str | InitialState | None = None,
-    limits: SafetyLimits | None = None,
+    limits: SafetyLimits | Mapping | None = None,
     collision_distance: float | None = None,
     disturbances=None,
 ) -> Scenario:
-    """A :class:`Scenario` from a preset (or a given one) and keyword overrides."""
+    """A :class:`Scenario` from a preset (or a given one) and keyword overrides.
+
+    Every option is checked before anything is built, with an error that names it: names
+    are non-empty strings from their lists, counts are integers (``TypeError`` for ``"6"``,
+    ``6.0`` or ``True``), ``limits`` is a :class:`SafetyLimits` or a mapping of its fields,
+    and sizes whose tables cannot fit in memory are refused from an estimate.
+
+    ``topology="random"`` and ``"geometric"`` are drawn from ``topology_seed`` (an integer
+    >= 0, default 0): the same options give the same graph, in training and in evaluation.
+    """
     if isinstance(scenario, Scenario):
         base = scenario
-    elif scenario in PRESETS:
-        base = PRESETS[scenario]()
     else:
-        raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(PRESETS)} or pass a Scenario")
+        base = PRESETS[check_name(scenario, "scenario", PRESETS)]()
     changes: dict = {}
-    n = base.num_followers if num_followers is None else num_followers
+    n = base.num_followers if num_followers is None else check_count(num_followers, "num_followers")
+    check_memory(BYTES_PER_FOLLOWER * n, f"num_followers={n}")
+    if topology_seed is not None:
+        check_count(topology_seed, "topology_seed", minimum=0)
+        if topology not in RANDOM_TOPOLOGIES:
+            raise ValueError(
+                f"topology_seed applies only to topology in {list(RANDOM_TOPOLOGIES)}, got topology={topology!r}"
+            )
     if isinstance(topology, Topology):
         changes["topology"] = topology
     elif topology is not None or n != base.num_followers:
-        changes["topology"] = Topology.named(topology or "ring", n)
+        name = "ring" if topology is None else check_name(topology, "topology", NAMED_TOPOLOGIES)
+        changes["topology"] = Topology.named(name, n, seed=0 if topology_seed is None else topology_seed)
     if isinstance(formation, Formation):
         changes["formation"] = formation
     elif formation is not None or n != base.num_followers:
-        changes["formation"] = Formation.named(formation or "grid", n, spacing=1.5)
+        name = "grid" if formation is None else check_name(formation, "formation", FORMATIONS)
+        changes["formation"] = Formation.named(name, n, spacing=1.5)
     if leader_reference is not None:
-        reference = (
-            leader_reference
-            if isinstance(leader_reference, LeaderReference)
-            else make_leader_reference(leader_reference)
-        )
+        if isinstance(leader_reference, LeaderReference):
+            reference = leader_reference
+        else:
+            reference = make_leader_reference(check_name(leader_reference, "leader_reference", LEADER_REFERENCES))
         old = base.leader
         changes["leader"] = Leader(reference, old.altitude, old.heading, old.gains)
     if control_period is not None:
@@ -106,15 +134,28 @@ def build_scenario(
     if initial_state is not None:
         changes["initial_state"] = _initial_state(initial_state)
     if limits is not None:
-        changes["limits"] = limits
+        changes["limits"] = safety_limits(limits)
     if collision_distance is not None:
         current = changes.get("limits", base.limits)
-        changes["limits"] = SafetyLimits(
-            current.max_tilt, current.thrust_range, current.max_rate, current.max_formation_error, collision_distance
-        )
+        distance = check_nonnegative(collision_distance, "collision_distance")
+        changes["limits"] = dataclasses.replace(current, collision_distance=distance)
     if disturbances is not None:
         changes["disturbances"] = _disturbances(disturbances)
     return base.replace(**changes) if changes else base
+
+
+def safety_limits(value) -> SafetyLimits:
+    """``value`` as :class:`SafetyLimits`: one as given, or a mapping of its fields (validated
+    by the class; unknown keys raise ``TypeError`` listing the valid ones)."""
+    if isinstance(value, SafetyLimits):
+        return value
+    if isinstance(value, Mapping):
+        valid = [f.name for f in dataclasses.fields(SafetyLimits)]
+        unknown = sorted(str(key) for key in value if key not in valid)
+        if unknown:
+            raise TypeError(f"unknown limits field(s) {unknown}; valid: {valid}")
+        return SafetyLimits(**value)
+    raise TypeError(f"limits must be a SafetyLimits or a mapping of its fields, got {type(value).__name__}")
 
 
 def _disturbances(value) -> tuple:
@@ -123,6 +164,8 @@ def _disturbances(value) -> tuple:
     from ..disturbances import preset
 
     if isinstance(value, str):
+        if not value:
+            raise ValueError("disturbances must name a preset, got ''; pass [] for the nominal world")
         return preset(value)
     if isinstance(value, (list, tuple)):
         return tuple(value)
@@ -139,7 +182,9 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     ``action_mode`` ("snap" or "residual"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
     [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``,
     ``residual_scale`` (fraction of the limits a residual action spans), ``limits``
-    (SafetyLimits), ``collision_distance`` [m], ``disturbances`` (a preset name of
+    (SafetyLimits or a mapping of its fields, e.g. ``{"max_tilt": 1.0}``), ``topology_seed``
+    (seed of ``random`` and ``geometric`` topologies, default 0), ``collision_distance`` [m],
+    ``disturbances`` (a preset name of
     :mod:`quadform_env.disturbances` — ``wind``, ``mismatch``, ``rotors``, ``noise``, ``links``,
     ``combined``, ``robust`` — or a list of effects). Unknown options raise ``TypeError``.
     """
@@ -148,7 +193,11 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
         raise TypeError(f"unknown option(s) {unknown}; valid options: {list(OPTIONS)}")
     task_options = {k: options.pop(k) for k in TASK_OPTIONS if k in options}
     weights = task_options.get("reward_weights")
-    if isinstance(weights, dict):
+    if isinstance(weights, Mapping):
+        valid = [f.name for f in dataclasses.fields(RewardWeights)]
+        unknown = sorted(str(key) for key in weights if key not in valid)
+        if unknown:
+            raise TypeError(f"unknown reward_weights field(s) {unknown}; valid: {valid}")
         task_options["reward_weights"] = RewardWeights(**weights)
     return FormationTask(build_scenario(**options), batch_size=batch_size, **task_options)
 
@@ -156,8 +205,5 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
 def _initial_state(value) -> InitialState:
     if isinstance(value, InitialState):
         return value
-    if value == "scatter":
-        return RandomScatter()
-    if value == "paper":
-        return FixedStart()
-    raise ValueError(f"unknown initial_state {value!r}; choose 'scatter', 'paper' or pass an InitialState")
+    name = check_name(value, "initial_state", INITIAL_STATES)
+    return RandomScatter() if name == "scatter" else FixedStart()

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadform_env._validation import check_positive
+from quadform_env._validation import check_count, check_name, check_positive
 from quadform_env.control.certificate import stability_certificate
 from quadform_env.physics import layout as L
 from quadform_env.sim.engine import Engine
@@ -68,18 +68,74 @@ class TaskStep:
     commands: np.ndarray
 
 
-def check_actions(actions, shape: tuple[int, ...], what: str = "action") -> np.ndarray:
-    """``actions`` as float64 of ``shape``; wrong shapes and NaN/inf raise ``ValueError``."""
-    array = np.asarray(actions, dtype=np.float64)
-    if array.shape != shape:
-        if array.size == int(np.prod(shape)):
-            array = array.reshape(shape)
-        else:
-            raise ValueError(f"{what} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        bad = np.argwhere(~np.isfinite(array))[:5].tolist()
-        raise ValueError(f"{what} has NaN or inf entries at {bad}")
+#: Largest magnitude of a number the task returns (observations, rewards, metrics,
+#: commands). Beyond it (or at NaN/inf) the team's episode ends with
+#: ``Termination.OVERFLOW``; the entry is returned clipped to ±OUTPUT_BOUND (NaN as 0), so
+#: that float32 casts and squares downstream stay finite.
+OUTPUT_BOUND = 1e18
+
+
+def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=None) -> np.ndarray:
+    """``actions`` as a float64 array of exactly ``shape``: nothing is reshaped or coerced.
+
+    Args:
+        actions: an array or nested list of real numbers (float or integer dtype).
+        shape: the required shape.
+        what: the name in messages (``"action of follower_2"``, ``"actions"``).
+        locate: ``index tuple -> text`` naming the agent of an entry (e.g. ``"team 0,
+            follower 3"``); by default the index itself.
+
+    Raises:
+        TypeError: complex, bool, object or string entries.
+        ValueError: another shape, or NaN/inf entries (the message names where).
+    """
+    try:
+        array = np.asarray(actions)
+    except ValueError as error:  # ragged nested lists
+        raise ValueError(f"{what} must be an array of shape {shape}: {error}") from None
+    if array.dtype.kind not in "fiu":
+        raise TypeError(f"{what} must hold real numbers (a float or integer array), got dtype {array.dtype}")
+    if array.shape != tuple(shape):
+        raise ValueError(f"{what} must have shape {tuple(shape)}, got {array.shape}")
+    array = array.astype(np.float64, copy=False)
+    if not np.isfinite(array).all():
+        bad = [tuple(int(i) for i in index) for index in np.argwhere(~np.isfinite(array))[:3]]
+        where = ", ".join(locate(index) if locate else str(index) for index in bad)
+        raise ValueError(f"{what} has NaN or inf entries at {where}")
     return array
+
+
+def follower_locator(num_followers: int, flat: bool = False, batched: bool = True):
+    """``locate`` for :func:`check_actions`: the team and follower of an index into actions
+    shaped (B, N, 4), (B, 4 N) (``flat``), (N, 4) or (4 N,) (``batched=False``)."""
+
+    def locate(index: tuple) -> str:
+        team, rest = (index[0], index[1:]) if batched else (None, index)
+        follower, entry = (rest[0] // 4, rest[0] % 4) if flat else (rest[0], rest[1])
+        prefix = "" if team is None else f"team {team}, "
+        return f"{prefix}follower_{follower} entry {entry}"
+
+    return locate
+
+
+def _within_bound(array: np.ndarray) -> bool:
+    """Whether every entry is finite and at most OUTPUT_BOUND in magnitude (cheap on success)."""
+    if array.size == 0:
+        return True
+    return bool(np.abs(array).max() <= OUTPUT_BOUND)  # NaN makes the comparison False
+
+
+def _team_trouble(array: np.ndarray) -> np.ndarray:
+    """(B,) teams of ``array`` (B, ...) with an entry that is non-finite or beyond OUTPUT_BOUND."""
+    ok = np.abs(array.reshape(array.shape[0], -1)) <= OUTPUT_BOUND
+    return ~ok.all(axis=1)
+
+
+def _clip_in_place(array: np.ndarray, teams: np.ndarray) -> None:
+    part = array[teams]
+    np.nan_to_num(part, copy=False, nan=0.0, posinf=OUTPUT_BOUND, neginf=-OUTPUT_BOUND)
+    np.clip(part, -OUTPUT_BOUND, OUTPUT_BOUND, out=part)
+    array[teams] = part
 
 
 class FormationTask:
@@ -113,17 +169,14 @@ class FormationTask:
         residual_scale: float = 0.25,
         backend: str | Engine = "auto",
     ) -> None:
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; choose one of {list(ACTION_MODES)}")
+        check_name(action_mode, "action_mode", ACTION_MODES)
         if baseline_variant not in ("feedforward", "printed"):
             raise ValueError(f"baseline_variant must be 'feedforward' or 'printed', got {baseline_variant!r}")
         self.scenario = scenario
         self.team = Team(scenario, batch_size, backend=backend)
         self.batch_size = self.team.batch_size
         self.num_followers = scenario.num_followers
-        self.max_cycles = scenario.num_steps if max_cycles is None else int(max_cycles)
-        if self.max_cycles < 1:
-            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        self.max_cycles = scenario.num_steps if max_cycles is None else check_count(max_cycles, "max_cycles")
         self.action_mode = action_mode
         self.baseline_variant = baseline_variant
         self.residual_scale = check_positive(residual_scale, "residual_scale")
@@ -157,22 +210,42 @@ class FormationTask:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
-        """New initial states for ``teams`` (default all); returns all observations (B, N, D)."""
+        """New initial states for ``teams`` (default all); returns all observations (B, N, D).
+
+        Raises:
+            ValueError: the initial observations are not finite (an initial state or a leader
+                reference beyond what can be represented).
+        """
         obs = self._new_observations()
         self.team.reset(rng, teams, obs)
+        if not (_within_bound(obs) and _within_bound(self.team.arrays.commands)):
+            bad = np.flatnonzero(_team_trouble(obs) | _team_trouble(self.team.arrays.commands))
+            raise ValueError(
+                f"the initial observations of team(s) {bad[:5].tolist()} are not finite or exceed {OUTPUT_BOUND:g}: "
+                "check initial_state and leader_reference"
+            )
         return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
-        """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams."""
+        """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams.
+
+        Everything returned is finite: a team whose observations, rewards, metrics or
+        commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
+        ``Termination.OVERFLOW`` (and the termination penalty), those entries clipped."""
+        shape = (self.batch_size, self.num_followers, 4)
+        if not isinstance(actions, np.ndarray) or actions.shape != shape or actions.dtype.kind not in "fiu":
+            actions = check_actions(actions, shape, "actions", follower_locator(self.num_followers))
         if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
         obs = self._new_observations()
         team = self.team
         team.step(actions, obs)
+        rewards = team.rewards.copy()
+        self._guard_outputs(obs, rewards)
         terminated = team.arrays.termination != 0
         return TaskStep(
             observations=obs,
-            rewards=team.rewards.copy(),
+            rewards=rewards,
             terminated=terminated,
             truncated=(team.steps >= self.max_cycles) & ~terminated,
             commands=team.follower_commands.copy(),
@@ -182,7 +255,28 @@ class FormationTask:
         """(B, N, D) observations of the current state, built from what each follower's links carry."""
         obs = self._new_observations()
         self.team.refresh(obs)
+        self._guard_outputs(obs, None)
         return obs
+
+    def _guard_outputs(self, obs: np.ndarray, rewards: np.ndarray | None) -> None:
+        """End the episode of every team with a non-finite or overflowing output (see
+        :meth:`step`) and clip those outputs in place."""
+        a = self.team.arrays
+        q = self.team.quantities
+        outputs = [obs, a.commands, q.slot_distance, q.velocity_distance, q.yaw_error, q.tilt]
+        if rewards is not None:
+            outputs.append(rewards)
+        if all(_within_bound(x) for x in outputs):
+            return
+        trouble = np.zeros(self.batch_size, dtype=bool)
+        for x in outputs:
+            trouble |= _team_trouble(x)
+        for x in outputs:
+            _clip_in_place(x, trouble)
+        newly = trouble & (a.termination == 0)
+        if rewards is not None:
+            rewards[newly] -= self.reward_weights.termination
+        a.termination[trouble] |= int(Termination.OVERFLOW)
 
     def _new_observations(self) -> np.ndarray:
         return np.empty((self.batch_size, self.num_followers, self.layout.size))

@@ -22,6 +22,9 @@ from ..scenario import PAIRWISE_MAX_AGENTS
 
 # Termination bits, as compiled code reads them (the enum below is built from them).
 SINGULARITY, NONFINITE, TILT, THRUST, RATE, DIVERGENCE, COLLISION = 1, 2, 4, 8, 16, 32, 64
+#: Set by the task layer, not by the stages: an output (observation, reward, metric or
+#: command) was non-finite or beyond the output bound while the state stayed finite.
+OVERFLOW = 128
 
 
 class Termination(enum.IntFlag):
@@ -35,6 +38,7 @@ class Termination(enum.IntFlag):
     RATE = RATE  #: an Euler rate above SafetyLimits.max_rate
     DIVERGENCE = DIVERGENCE  #: formation error above SafetyLimits.max_formation_error
     COLLISION = COLLISION  #: two agents closer than SafetyLimits.collision_distance
+    OVERFLOW = OVERFLOW  #: an output (observation, reward, metric) non-finite or beyond the output bound
 
     def describe(self) -> str:
         """Reason as text, e.g. ``"tilt limit, thrust limit"`` (``"none"`` if no flag)."""
@@ -48,6 +52,7 @@ class Termination(enum.IntFlag):
             Termination.RATE: "angular rate limit",
             Termination.DIVERGENCE: "divergence bound",
             Termination.COLLISION: "collision",
+            Termination.OVERFLOW: "non-finite or overflowing output",
         }
         return ", ".join(text for flag, text in words.items() if flag in self)
 
