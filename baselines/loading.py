@@ -36,43 +36,159 @@ def is_rllib_checkpoint(path) -> bool:
     return (path / "rllib_checkpoint.json").is_file() or (path / "checkpoint" / "rllib_checkpoint.json").is_file()
 
 
+#: SB3 algorithms quadform trains and loads, by the name ``config.yaml`` records.
+SB3_ALGORITHMS = ("ppo", "sac")
+
+
 class SB3Policy:
     """An SB3 model, with the ``VecNormalize`` whose statistics it was trained with (or None).
 
     Observations go through SB3's own ``VecNormalize.normalize_obs`` (statistics frozen), then
-    the model's deterministic ``predict``.
+    the model's deterministic ``predict``. ``normalization_path`` says which statistics file
+    is used (``None``: raw observations).
     """
 
-    def __init__(self, model, normalizer=None) -> None:
+    def __init__(self, model, normalizer=None, normalization_path: Path | None = None) -> None:
         self.model = model
         self.normalizer = normalizer
+        self.normalization_path = normalization_path
 
     @classmethod
-    def load(cls, path: str | Path, env_options: dict | None = None) -> SB3Policy:
-        """Load ``model.zip`` (or a run folder holding one) and its ``vecnormalize.pkl``
-        (``best_vecnormalize.pkl`` beside a ``best_*.zip``); ``env_options`` rebuild the env
-        the statistics belong to."""
+    def load(cls, path: str | Path, env_options: dict | None = None, normalization=None) -> SB3Policy:
+        """Load ``model.zip`` (or a run folder holding one) and its normalisation statistics.
+
+        The algorithm (PPO or SAC) is read from the model file itself. ``normalization``
+        says where the observation statistics come from:
+
+        - ``None`` (default): the run folder's ``vecnormalize.pkl`` (``best_vecnormalize.pkl``
+          beside a ``best_*.zip``); when there is none, a warning says that the policy sees
+          raw observations;
+        - a path: that ``VecNormalize`` file;
+        - ``False`` or ``"none"``: no statistics (no warning).
+
+        ``env_options`` rebuild the env the statistics belong to.
+
+        Raises:
+            FileNotFoundError: no model (or no statistics file at the given path).
+            ValueError: a file that holds no SB3 model of PPO or SAC, or statistics that do
+                not load (the message names the file).
+        """
         path = Path(path)
         folder = path if path.is_dir() else path.parent
         model_path = folder / "model.zip" if path.is_dir() else path
-        if not model_path.exists():
+        if not model_path.is_file():
             raise FileNotFoundError(f"no SB3 model at {model_path}")
-        model = _algorithm_of(folder).load(model_path, device="cpu")
-        stats = folder / ("best_vecnormalize.pkl" if model_path.name.startswith("best_") else "vecnormalize.pkl")
-        normalizer = None
-        if stats.exists():
-            from stable_baselines3.common.vec_env import VecNormalize
+        algo = algorithm_of_model(model_path)
+        recorded = read_run_config(folder).get("algo")
+        if recorded is not None and str(recorded).lower() != algo:
+            raise ValueError(
+                f"{model_path} holds a {algo.upper()} model but {folder / 'config.yaml'} says {recorded!r}"
+            )
+        from stable_baselines3 import PPO, SAC
 
-            normalizer = VecNormalize.load(str(stats), _stats_env(model, env_options or {}))
-            normalizer.training = False
-            normalizer.norm_reward = False
-        return cls(model, normalizer)
+        try:
+            model = {"ppo": PPO, "sac": SAC}[algo].load(model_path, device="cpu")
+        except Exception as error:  # a damaged zip: SB3 raises whatever its readers raise
+            raise ValueError(
+                f"cannot load the {algo.upper()} model {model_path}: {type(error).__name__}: {error}"
+            ) from error
+        stats = _statistics_path(folder, model_path, normalization)
+        if stats is None:
+            return cls(model, None, None)
+        return cls(model, _load_normalizer(stats, model, env_options or {}), stats)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float64)
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
         return self.model.predict(np.asarray(obs, dtype=np.float32), state, episode_start, deterministic=deterministic)
+
+
+def algorithm_of_model(model_path: str | Path) -> str:
+    """``"ppo"`` or ``"sac"``: the algorithm of an SB3 model zip, read from the zip's ``data``
+    (the policy class and the algorithm's own hyperparameters), without loading it."""
+    import json
+    import zipfile
+
+    model_path = Path(model_path)
+    try:
+        with zipfile.ZipFile(model_path) as archive:
+            data = json.loads(archive.read("data"))
+    except zipfile.BadZipFile:
+        raise ValueError(f"{model_path} is not an SB3 model file (not a zip archive)") from None
+    except KeyError:
+        raise ValueError(f"{model_path} holds no SB3 model (the zip has no 'data' entry)") from None
+    except (ValueError, UnicodeDecodeError) as error:
+        raise ValueError(f"{model_path} holds no readable SB3 model data: {error}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{model_path} holds no readable SB3 model data")
+    policy = data.get("policy_class")
+    module = policy.get("__module__", "") if isinstance(policy, dict) else ""
+    if module.startswith("stable_baselines3.sac") or "target_entropy" in data:
+        return "sac"
+    if "clip_range" in data and "n_epochs" in data:
+        return "ppo"
+    raise ValueError(
+        f"{model_path} holds an SB3 model that is neither PPO nor SAC (policy from {module or 'an unknown module'})"
+    )
+
+
+def read_run_config(folder: str | Path) -> dict:
+    """The run folder's ``config.yaml`` as a mapping (``{}`` when there is none); a file that
+    is not YAML or not a mapping raises ``ValueError`` naming it."""
+    import yaml
+
+    config = Path(folder) / "config.yaml"
+    if not config.is_file():
+        return {}
+    try:
+        data = yaml.safe_load(config.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise ValueError(f"{config} is not valid YAML: {' '.join(str(error).split())}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{config} must hold a mapping (algo, env_kwargs, ...), got a {type(data).__name__}")
+    env_kwargs = data.get("env_kwargs", {})
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ValueError(f"{config}: env_kwargs must be a mapping, got {env_kwargs!r}")
+    return data
+
+
+def _statistics_path(folder: Path, model_path: Path, normalization) -> Path | None:
+    """The VecNormalize file to use (see :meth:`SB3Policy.load`), or None."""
+    import warnings
+
+    if normalization is False or (isinstance(normalization, str) and normalization.lower() == "none"):
+        return None
+    if normalization is not None:
+        stats = Path(normalization)
+        if not stats.is_file():
+            raise FileNotFoundError(f"no normalisation statistics file at {stats}")
+        return stats
+    stats = folder / ("best_vecnormalize.pkl" if model_path.name.startswith("best_") else "vecnormalize.pkl")
+    if stats.is_file():
+        return stats
+    warnings.warn(
+        f"no normalisation statistics beside {model_path} ({stats.name} not found): the policy sees raw observations; "
+        "pass the statistics file explicitly if it was trained with VecNormalize",
+        stacklevel=3,
+    )
+    return None
+
+
+def _load_normalizer(stats: Path, model, env_options: dict):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    try:
+        normalizer = VecNormalize.load(str(stats), _stats_env(model, env_options))
+    except Exception as error:  # unpickling garbage raises anything from EOFError to KeyError
+        raise ValueError(
+            f"{stats} is not a VecNormalize statistics file of this model: {type(error).__name__}: {error}"
+        ) from error
+    normalizer.training = False
+    normalizer.norm_reward = False
+    return normalizer
 
 
 def _stats_env(model, env_options: dict):
@@ -94,22 +210,10 @@ def is_team_policy(model, env_options: dict) -> bool:
     return model.observation_space.shape[0] != build_task(**policy_options(env_options)).layout.size
 
 
-def _algorithm_of(folder: Path):
-    from stable_baselines3 import PPO, SAC
-
-    config = folder / "config.yaml"
-    algo = "ppo"
-    if config.exists():
-        import yaml
-
-        algo = str(yaml.safe_load(config.read_text()).get("algo", "ppo")).lower()
-    return {"ppo": PPO, "sac": SAC}[algo]
-
-
-def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, dict, bool]:
+def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> tuple[object, str, dict, bool]:
     """``(policy, name, env_options, team_policy)`` for a policy name (:data:`BUILTIN_POLICIES`)
     or the path of a trained model or run folder (which contributes the options it was
-    trained with, from its ``config.yaml``)."""
+    trained with, from its ``config.yaml``). ``normalization``: see :meth:`SB3Policy.load`."""
     builtin: dict[str, Callable[[], object]] = {"zero": ZeroPolicy, "random": lambda: RandomPolicy(seed=0)}
     task = build_task(action_mode=action_mode)
     for variant in ("feedforward", "joint", "printed"):
@@ -130,10 +234,6 @@ def resolve_policy(spec: str, action_mode: str = "snap") -> tuple[object, str, d
         )
     folder = path if path.is_dir() else path.parent
     options = {"action_mode": action_mode}
-    config = folder / "config.yaml"
-    if config.exists():
-        import yaml
-
-        options |= policy_options(yaml.safe_load(config.read_text()).get("env_kwargs", {}))
-    policy = SB3Policy.load(path, options)
+    options |= policy_options(read_run_config(folder).get("env_kwargs") or {})
+    policy = SB3Policy.load(path, options, normalization)
     return policy, str(path), options, is_team_policy(policy.model, options)

@@ -30,6 +30,7 @@ from quadform_env.disturbances import PRESETS
 POLICY_OPTIONS = (
     "num_followers",
     "topology",
+    "topology_seed",
     "formation",
     "action_mode",
     "residual_scale",

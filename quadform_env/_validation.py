@@ -57,11 +57,13 @@ def check_nonnegative(value, name: str) -> float:
     return float(value)
 
 
-def check_name(value, name: str, choices) -> str:
+def check_name(value, name: str, choices, alternative: str = "") -> str:
     """``value`` as one of the strings ``choices``; other types (lists, ``None``) raise
-    ``TypeError`` and unknown or empty strings ``ValueError``, both naming ``name``."""
+    ``TypeError`` and unknown or empty strings ``ValueError``, both naming ``name``
+    (``alternative``, e.g. ``"a Topology"``, is what else the option accepts)."""
     if not isinstance(value, str):
-        raise TypeError(f"{name} must be one of {sorted(choices)}, got {value!r} ({_kind(value)})")
+        also = f" or {alternative}" if alternative else ""
+        raise TypeError(f"{name} must be one of {sorted(choices)}{also}, got {value!r} ({_kind(value)})")
     if value not in choices:
         raise ValueError(f"unknown {name} {value!r}; choose one of {sorted(choices)}")
     return value

@@ -4,6 +4,12 @@ Building the parser imports nothing beyond the standard library: each subcommand
 what it needs when it runs, and only ``quadform train`` imports the ``training`` package.
 User errors print one line on stderr and exit with status 2 (``QUADFORM_DEBUG=1`` shows
 the traceback instead).
+
+``--out`` follows one rule in every command: a path that ends in the command's file suffix
+(``.json`` for ``eval`` and ``bench``, ``.gif``/``.mp4`` for ``video``) is the file written;
+any other path is a folder, created if needed, in which the command writes its files under
+fixed names (``demo`` and ``robustness`` write several files, so their ``--out`` is always a
+folder). The path is checked before any work starts.
 """
 
 from __future__ import annotations
@@ -20,6 +26,10 @@ TRAIN_ALGORITHMS = ("ppo", "sac")
 DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
 BUILTIN_POLICIES = "feedforward, joint, printed, zero, random or PATH (a trained run folder or model.zip)"
+NORMALIZATION_HELP = (
+    "observation statistics of an SB3 model: a vecnormalize.pkl, or none (default: the run folder's "
+    "vecnormalize.pkl; a warning when there is none)"
+)
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
 VIDEO_SCENARIOS = ("train", "circle", "paper")
 VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this rate
@@ -27,6 +37,54 @@ VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this
 
 class UserError(Exception):
     """A mistake in the command line's input, reported in one line."""
+
+
+OUT_RULE = "a path ending in {suffixes} is the file written, any other path a folder for it"
+
+
+def _writable_folder(folder, option: str = "--out"):
+    """Create ``folder`` (and its parents) or raise :class:`UserError`; it must be writable."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"{option} {folder} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"cannot create the {option} folder {folder}: {error.strerror or error}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UserError(f"{option} folder {folder} is not writable")
+    return folder
+
+
+def output_file(out, default_name: str, suffixes: tuple[str, ...], option: str = "--out"):
+    """The file a single-file command writes for ``out`` (see the module docstring), its
+    folder created and checked now, before the work."""
+    from pathlib import Path
+
+    path = Path(out)
+    suffix = path.suffix.lower()
+    if suffix in suffixes:
+        if path.is_dir():
+            raise UserError(f"{option} {path} is a folder; a path ending in {suffix} names the file to write")
+        _writable_folder(path.parent, option)
+        return path
+    if suffix and not path.is_dir():
+        raise UserError(
+            f"{option} must end in {' or '.join(suffixes)} (the file to write) or name a folder, got {out!r}"
+        )
+    return _writable_folder(path, option) / default_name
+
+
+def output_folder(out, option: str = "--out"):
+    """The folder of a command that writes several files, created and checked now."""
+    from pathlib import Path
+
+    path = Path(out)
+    if path.suffix.lower() in (".json", ".png", ".gif", ".mp4", ".csv") and not path.is_dir():
+        raise UserError(f"{option} names a folder for this command (it writes several files), got {out!r}")
+    return _writable_folder(path, option)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,10 +95,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _demo(args) -> int:
+    out = output_folder(args.out)
     from quadform_env.demo import run_demo
 
     run_demo(
-        out_dir=args.out,
+        out_dir=out,
         topology=args.topology,
         variants=tuple(args.variants),
         horizon=args.horizon,
@@ -52,9 +111,10 @@ def _demo(args) -> int:
 
 
 def _certificate(args) -> int:
-    from quadform_env.control.certificate import stability_certificate
+    from quadform_env.control.certificate import check_spectrum_size, stability_certificate
     from quadform_env.control.graph import Topology
 
+    check_spectrum_size(args.followers)  # before the graph is built
     topology = Topology.named(args.topology, args.followers, seed=args.seed)
     lam = None
     delay = args.delay_steps
@@ -81,6 +141,9 @@ def _train(args) -> int:
             f"cannot import quadform's training package ({error}): the 'training' at {', '.join(found)} shadows it; "
             "run from another folder"
         ) from error
+    import shlex
+
+    args.command_line = "quadform " + shlex.join(getattr(args, "argv", None) or sys.argv[1:])
     train(args)
     return 0
 
@@ -102,18 +165,22 @@ def _policy(args):
         from training.rllib.policy import register
 
         register()
-    return resolve_policy(args.policy, getattr(args, "action_mode", "snap"))
+    normalization = getattr(args, "normalization", None)
+    if normalization is not None and args.policy in BUILTIN_POLICIES:
+        raise UserError(f"--normalization applies to trained models, not to the built-in policy {args.policy!r}")
+    return resolve_policy(args.policy, getattr(args, "action_mode", "snap"), normalization)
 
 
 def _eval(args) -> int:
     from pathlib import Path
 
+    stem = Path(args.policy).stem or args.policy
+    out = output_file(args.out or "quadform_out", f"eval_{stem}.json", (".json",))
     from baselines.evaluation import format_report, report, write_report
 
     policy, name, env_options, team = _policy(args)
     result = report(policy, name, args.suite, env_options, team, progress=not args.no_progress)
     print(format_report(result))
-    out = Path(args.out) if args.out else Path("quadform_out") / f"eval_{Path(name).stem or name}.json"
     write_report(result, out)
     print(f"wrote {out}")
     return 0
@@ -123,9 +190,8 @@ def _video(args) -> int:
     import math
     from pathlib import Path
 
-    out = Path(args.out)
-    if out.suffix.lower() not in (".gif", ".mp4"):
-        raise UserError(f"--out must end in .gif or .mp4, got {args.out!r}")
+    stem = Path(args.policy).stem or args.policy
+    out = output_file(args.out, f"video_{stem}_{args.scenario}.gif", (".gif", ".mp4"))
     if out.suffix.lower() == ".mp4":
         from quadform_env.envs.video import require_mp4
 
@@ -186,9 +252,7 @@ def _robustness(args) -> int:
 
     families = tuple(args.families or PRESETS)
     severities = tuple(args.severities or SEVERITIES)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file; robustness writes a folder")
+    out = output_folder(Path(args.out))
     bar = None
     if not args.no_progress:
         from tqdm.auto import tqdm
@@ -211,11 +275,10 @@ def _robustness(args) -> int:
 
 
 def _bench(args) -> int:
-    from pathlib import Path
-
+    out = output_file(args.out, "bench.json", (".json",))
     from quadform_env.benchmarks.suite import run
 
-    run(quick=args.quick, out=Path(args.out), progress=_stderr_line)
+    run(quick=args.quick, out=out, progress=_stderr_line)
     return 0
 
 
@@ -236,31 +299,45 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     )
     parser.add_argument("--algo", default="ppo", choices=TRAIN_ALGORITHMS, help="algorithm (default: %(default)s)")
     parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
-    parser.add_argument("--timesteps", type=float, default=None, help="follower transitions (default: from YAML)")
+    parser.add_argument(
+        "--timesteps", type=_whole_number, default=None, help="follower transitions, >= 1 (default: from YAML)"
+    )
     parser.add_argument(
         "--max-minutes",
-        type=float,
+        type=_positive_float,
         default=None,
         help="wall-clock budget [min]: training stops at whichever comes first, the budget or --timesteps",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the model and of the teams (default: 0)")
-    parser.add_argument("--num-teams", type=int, default=None, help="teams stepped together (default: from YAML)")
+    parser.add_argument(
+        "--seed", type=_nonnegative_int, default=0, help="seed of the model and of the teams (default: 0)"
+    )
+    parser.add_argument(
+        "--num-teams", type=_positive_int, default=None, help="teams stepped together, >= 1 (default: from YAML)"
+    )
     parser.add_argument("--hyperparams", default=None, help="YAML file keyed by env id (default: packaged)")
     parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override hyperparameters")
     parser.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="environment options")
     parser.add_argument("--run-dir", default=None, help="output folder (default: runs/<algo>_<env>_s<seed>_<time>)")
-    parser.add_argument("--eval-freq", type=int, default=200_000, help="timesteps between scores vs the baseline")
+    parser.add_argument(
+        "--eval-freq", type=_positive_int, default=200_000, help="timesteps between scores vs the baseline"
+    )
     parser.add_argument(
         "--eval-suite", default="quick", choices=["quick", "standard"], help="suite of those scores (default: quick)"
     )
-    parser.add_argument("--checkpoint-freq", type=int, default=500_000, help="timesteps between checkpoints")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1: the env uses the other core)")
+    parser.add_argument("--checkpoint-freq", type=_positive_int, default=500_000, help="timesteps between checkpoints")
+    parser.add_argument(
+        "--threads", type=_positive_int, default=1, help="torch threads, >= 1 (default 1: the env uses the other core)"
+    )
     parser.add_argument("--device", default="cpu", help="torch device of the policy, e.g. cpu or cuda (default: cpu)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     rllib = parser.add_argument_group("--backend rllib (Ray RLlib, one machine or a cluster; default: from YAML)")
-    rllib.add_argument("--num-env-runners", type=int, default=None, help="env runner actors (>= 1)")
-    rllib.add_argument("--envs-per-runner", type=int, default=None, help="teams each env runner steps at once")
-    rllib.add_argument("--num-learners", type=int, default=None, help="learner actors (0: learn in the driver)")
+    rllib.add_argument("--num-env-runners", type=_positive_int, default=None, help="env runner actors (>= 1)")
+    rllib.add_argument(
+        "--envs-per-runner", type=_positive_int, default=None, help="teams each env runner steps at once"
+    )
+    rllib.add_argument(
+        "--num-learners", type=_nonnegative_int, default=None, help="learner actors (0: learn in the driver)"
+    )
     rllib.add_argument("--address", default=None, help="join a running Ray cluster: HEAD_IP:PORT or auto")
     rllib.add_argument("--sampler", default=None, choices=["batched", "pettingzoo"], help="env runner kind")
     rllib.add_argument("--resume", default=None, metavar="PATH", help="continue from an RLlib checkpoint or run")
@@ -282,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS, help="laws to fly (default: all three)"
     )
-    demo.add_argument("--horizon", type=float, default=None, help="episode length [s] (default 100)")
+    demo.add_argument("--horizon", type=_positive_float, default=None, help="episode length [s] (default 100)")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo.add_argument(
@@ -293,12 +370,15 @@ def build_parser() -> argparse.ArgumentParser:
     cert = commands.add_parser("certificate", help="closed-loop error modes of the laws on a topology")
     cert.add_argument("--topology", default="paper", choices=TOPOLOGIES, help="follower graph (default: %(default)s)")
     cert.add_argument(
-        "--followers", type=int, default=6, help="number of followers of a named graph (default: 6; paper: 6 only)"
+        "--followers",
+        type=_positive_int,
+        default=6,
+        help="number of followers of a named graph (default: 6; paper: 6 only)",
     )
-    cert.add_argument("--seed", type=int, default=0, help="seed of random topologies")
-    cert.add_argument("--dt", type=float, default=0.01, help="control period [s]")
+    cert.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of random topologies (default: 0)")
+    cert.add_argument("--dt", type=_positive_float, default=0.01, help="control period [s]")
     cert.add_argument(
-        "--delay-steps", type=int, default=0, help="age of every link's data [control steps] (default: 0)"
+        "--delay-steps", type=_nonnegative_int, default=0, help="age of every link's data [control steps] (default: 0)"
     )
     cert.set_defaults(func=_certificate)
 
@@ -332,7 +412,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["snap", "residual"],
         help="env action mode for built-in policies (a run folder knows its own)",
     )
-    evaluate.add_argument("--out", default=None, help="JSON report (default: quadform_out/eval_<policy>.json)")
+    evaluate.add_argument(
+        "--out",
+        default=None,
+        help="the JSON report: a path ending in .json is the file, any other path a folder for "
+        "eval_<policy>.json (default: quadform_out/eval_<policy>.json); checked before the scoring",
+    )
+    evaluate.add_argument("--normalization", default=None, metavar="PATH|none", help=NORMALIZATION_HELP)
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_eval)
 
@@ -367,7 +453,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="train: the training task; circle: its leader flying a 5 m circle in 60 s; paper: section V, 100 s "
         "(default: %(default)s)",
     )
-    video.add_argument("--out", required=True, help="output file, .gif or .mp4")
+    video.add_argument(
+        "--out",
+        required=True,
+        help="the video: a path ending in .gif or .mp4 is the file, any other path a folder for "
+        "video_<policy>_<scenario>.gif",
+    )
+    video.add_argument("--normalization", default=None, metavar="PATH|none", help=NORMALIZATION_HELP)
     video.add_argument("--seed", type=int, default=0, help="reset seed (default: 0)")
     video.add_argument(
         "--frame-skip",
@@ -392,9 +484,35 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="throughput of physics, envs, renderer and peers (MPE2, VMAS)")
     bench.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
-    bench.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
+    bench.add_argument(
+        "--out",
+        default="quadform_out/bench",
+        help="a path ending in .json is the file written, any other path a folder for bench.json (default: "
+        "%(default)s); checked before the bench runs",
+    )
     bench.set_defaults(func=_bench)
     return parser
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _whole_number(text: str) -> int:
+    """A count that may be written as a float (``2e6``), but must be a whole number >= 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 such as 2e6, got {text!r}") from None
+    if not (value >= 1 and value != float("inf") and value == int(value)):
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 such as 2e6, got {text!r}")
+    return int(value)
 
 
 def _positive_int(text: str) -> int:
@@ -418,16 +536,18 @@ def _positive_float(text: str) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print(f"quadform {args.command}: interrupted", file=sys.stderr)
         return 130
     except Exception as error:
-        from quadform_env.extras import MissingExtra
+        from quadform_env.extras import BrokenExtra, MissingExtra
 
-        user_errors = (UserError, ValueError, TypeError, KeyError, OSError, RuntimeError, MissingExtra)
+        user_errors = (UserError, ValueError, TypeError, KeyError, OSError, RuntimeError, MissingExtra, BrokenExtra)
         if os.environ.get("QUADFORM_DEBUG") or not isinstance(error, user_errors):
             raise
         message = str(error) if not isinstance(error, KeyError) else f"missing key {error}"

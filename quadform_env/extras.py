@@ -12,9 +12,30 @@ class MissingExtra(ImportError):
     """An optional dependency is not installed; the message says what to install."""
 
 
+class BrokenExtra(ImportError):
+    """An optional dependency is installed but fails to import (a version drift, a broken
+    install); the message carries the import error itself."""
+
+
+def installed(module: str) -> bool:
+    """Whether the top-level package of ``module`` is installed (without importing it)."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module.split(".")[0]) is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def require(module: str, purpose: str, install: str):
-    """Import ``module`` or raise :class:`MissingExtra`: "<purpose> needs <module>: <install>"."""
+    """Import ``module``; raise :class:`MissingExtra` ("<purpose> needs <module>: <install>")
+    when it is not installed, :class:`BrokenExtra` with the real error when it is installed
+    but fails to import."""
+    if not installed(module):
+        raise MissingExtra(f"{purpose} needs {module}: {install}")
     try:
         return importlib.import_module(module)
     except ImportError as error:
-        raise MissingExtra(f"{purpose} needs {module}: {install}") from error
+        raise BrokenExtra(
+            f"{purpose} needs {module}, which is installed but fails to import: {type(error).__name__}: {error}"
+        ) from error

@@ -43,12 +43,104 @@ RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_action
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
-    """The YAML entry of ``env_id`` in ``path`` (default: the packaged file of ``algo``)."""
+    """The YAML entry of ``env_id`` in ``path`` (default: the packaged file of ``algo``); a
+    file that is missing, not YAML or not a mapping of mappings raises ``ValueError`` naming it."""
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    table = yaml.safe_load(path.read_text())
+    if not path.is_file():
+        raise ValueError(f"no hyperparameter file at {path}")
+    try:
+        table = yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path} is not valid YAML: {' '.join(str(error).split())}") from None
+    if not isinstance(table, dict):
+        raise ValueError(f"{path} must map env ids to hyperparameters, got a {type(table).__name__}")
     if env_id not in table:
         raise ValueError(f"{path} has no entry for {env_id!r}; it has {sorted(table)}")
+    if not isinstance(table[env_id], dict):
+        raise ValueError(f"{path}: the entry of {env_id!r} must be a mapping, got {table[env_id]!r}")
     return dict(table[env_id])
+
+
+#: Hyperparameters checked before a model is built: reals, counts (ints >= 1), flags.
+REAL_HYPERPARAMS = (
+    "learning_rate",
+    "gamma",
+    "gae_lambda",
+    "clip_range",
+    "vf_coef",
+    "max_grad_norm",
+    "tau",
+    "target_kl",
+)
+COUNT_HYPERPARAMS = ("n_steps", "batch_size", "n_epochs", "buffer_size", "gradient_steps", "num_teams")
+FLAG_HYPERPARAMS = ("normalize", "zero_init_actions", "use_sde")
+
+
+def check_hyperparams(algo: str, hyperparams: dict) -> None:
+    """Raise ``ValueError`` naming the hyperparameter whose value has the wrong type (e.g.
+    ``learning_rate: "abc"``) or that the algorithm does not take."""
+    import inspect
+
+    from stable_baselines3 import PPO, SAC
+
+    from quadform_env._validation import check_count, check_real
+
+    accepted = set(inspect.signature({"ppo": PPO, "sac": SAC}[algo].__init__).parameters) - {"self", "env"}
+    unknown = sorted(set(hyperparams) - accepted - set(RUN_KEYS))
+    if unknown:
+        raise ValueError(f"unknown {algo} hyperparameter(s) {unknown}")
+    for key, value in hyperparams.items():
+        try:
+            if key in REAL_HYPERPARAMS and value is not None:
+                check_real(value, key)
+            elif key in COUNT_HYPERPARAMS:
+                check_count(value, key)
+            elif key in FLAG_HYPERPARAMS and not isinstance(value, bool):
+                raise ValueError(f"{key} must be true or false, got {value!r}")
+            elif key == "ent_coef" and not (isinstance(value, str) and value.startswith("auto")):
+                check_real(value, key)
+            elif key == "policy_kwargs" and value is not None and not isinstance(value, dict):
+                raise ValueError(f"policy_kwargs must be a mapping, got {value!r}")
+        except TypeError as error:
+            raise ValueError(f"hyperparameter {error}") from None
+
+
+def yaml_count(value):
+    """A count as YAML files write it: ``3.0e7`` is a string to YAML 1.1 and ``3.0e+7`` a
+    float; whole numbers become ints, anything else is returned as is (for the check)."""
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise ValueError(f"n_timesteps must be a whole number, got {value!r}") from None
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+def check_device(device: str) -> None:
+    """Raise ``ValueError`` unless ``device`` is a torch device that exists here."""
+    import torch
+
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError, ValueError):
+        raise ValueError(f"--device {device!r} is not a torch device (e.g. cpu, cuda, cuda:0, mps)") from None
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"--device {device!r}: torch sees no CUDA device here")
+    if parsed.type == "cuda" and parsed.index is not None and parsed.index >= torch.cuda.device_count():
+        raise ValueError(f"--device {device!r}: torch sees only {torch.cuda.device_count()} CUDA device(s)")
+    if parsed.type == "mps" and not torch.backends.mps.is_available():
+        raise ValueError(f"--device {device!r}: MPS is not available here")
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command that re-runs this training as written: ``args.command_line`` when the
+    caller set it (``quadform train …``), else this module's own command line."""
+    recorded = getattr(args, "command_line", None)
+    if recorded:
+        return recorded
+    return "python -m training.train " + shlex.join(sys.argv[1:])
 
 
 def parse_assignments(pairs: list[str]) -> dict:
@@ -162,13 +254,22 @@ def train(args: argparse.Namespace) -> Path:
 
     if args.algo not in ALGORITHMS:
         raise ValueError(f"unknown algo {args.algo!r}; choose one of {list(ALGORITHMS)}")
+    from quadform_env._validation import check_count
+
+    check_count(args.threads, "--threads")
+    check_device(args.device)
     torch.set_num_threads(args.threads)
     hyperparams = load_hyperparams(args.algo, args.env, args.hyperparams) | parse_assignments(args.set or [])
+    check_hyperparams(args.algo, hyperparams)
     env_kwargs = parse_assignments(args.env_kwargs or [])
-    num_teams = int(args.num_teams or hyperparams.get("num_teams", 8))
-    timesteps = int(float(args.timesteps or hyperparams.get("n_timesteps", 1e6)))
+    num_teams = args.num_teams if args.num_teams is not None else hyperparams.get("num_teams", 8)
+    num_teams = check_count(num_teams, "--num-teams")
+    timesteps = args.timesteps if args.timesteps is not None else yaml_count(hyperparams.get("n_timesteps", 1e6))
+    timesteps = check_count(timesteps, "--timesteps")
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir or f"runs/{args.algo}_{args.env.split('/')[-1]}_s{args.seed}_{stamp}")
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ValueError(f"--run-dir {run_dir} is a file, not a folder")
     run_dir.mkdir(parents=True, exist_ok=True)
     env, options = make_vec_env(
         args.env,
@@ -190,7 +291,7 @@ def train(args: argparse.Namespace) -> Path:
         "seed": args.seed,
         "hyperparams": hyperparams,
         "eval": {"suite": args.eval_suite, "freq": args.eval_freq},
-        "command": "quadform train " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+        "command": command_line(args),
         "versions": versions(),
         "started": stamp,
     }

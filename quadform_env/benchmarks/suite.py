@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..extras import BrokenExtra, MissingExtra
 from .timing import calls_per_second, machine_summary
 
 PHYSICS_COUNTS = (1, 10, 100, 1_000, 10_000, 100_000, 1_000_000)
@@ -159,7 +160,7 @@ def bench_render(min_time: float, size=(640, 480), seconds: float = 30.0) -> dic
                     with VideoWriter(f"{folder}/bench.{suffix}", fps=25) as video:
                         for k in range(60):
                             video.write(frames[k % len(frames)])
-                except ImportError:
+                except MissingExtra:
                     break
                 rates.append(60 / (time.perf_counter() - start))
             out[f"{suffix}_frames_per_s"] = sorted(rates)[1] if rates else None
@@ -180,13 +181,16 @@ def simple_spread_module():
 
     if importlib.util.find_spec("mpe2") is None:
         return None
-    import mpe2
+    try:
+        import mpe2
 
-    for name in SIMPLE_SPREAD_VERSIONS:
-        if importlib.util.find_spec(f"mpe2.{name}") is not None:
-            return name, importlib.import_module(f"mpe2.{name}")
+        for name in SIMPLE_SPREAD_VERSIONS:
+            if importlib.util.find_spec(f"mpe2.{name}") is not None:
+                return name, importlib.import_module(f"mpe2.{name}")
+    except ImportError as error:
+        raise BrokenExtra(f"MPE2 is installed but fails to import: {type(error).__name__}: {error}") from error
     version = getattr(mpe2, "__version__", "?")
-    raise ImportError(f"MPE2 {version} ships none of {SIMPLE_SPREAD_VERSIONS}: the bench needs updating")
+    raise BrokenExtra(f"MPE2 {version} ships none of {SIMPLE_SPREAD_VERSIONS}: the bench needs updating")
 
 
 def bench_mpe2(min_time: float) -> dict | None:
@@ -209,12 +213,30 @@ def bench_mpe2(min_time: float) -> dict | None:
     return out
 
 
-def bench_vmas(teams, min_time: float) -> dict | None:
-    try:
-        import torch
-        import vmas
-    except ImportError:
+def vmas_module():
+    """The installed VMAS, ``None`` when it is not installed; an installed VMAS that fails to
+    import (or lacks ``make_env``) raises :class:`~quadform_env.extras.BrokenExtra` saying so."""
+    import importlib.util
+
+    if importlib.util.find_spec("vmas") is None:
         return None
+    try:
+        import vmas
+    except ImportError as error:
+        raise BrokenExtra(f"VMAS is installed but fails to import: {type(error).__name__}: {error}") from error
+    if not hasattr(vmas, "make_env"):
+        raise BrokenExtra(f"VMAS {getattr(vmas, '__version__', '?')} has no make_env: the bench needs updating")
+    return vmas
+
+
+def bench_vmas(teams, min_time: float) -> dict | None:
+    """VMAS ``simple_spread`` with 7 agents at batch sizes ``teams``; ``None`` when VMAS is not
+    installed."""
+    vmas = vmas_module()
+    if vmas is None:
+        return None
+    import torch
+
     rows = {}
     torch.set_num_threads(os.cpu_count() or 1)
     for b in teams:
@@ -312,9 +334,16 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["render"] = bench_render(min_time)
     echo_render(result["render"], echo)
     section("peers")
-    mpe = bench_mpe2(min_time)
-    vmas_rows = bench_vmas(teams, min_time)
-    result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows}
+    broken = {}  # peer -> its import error (installed but not importable)
+    try:
+        mpe = bench_mpe2(min_time)
+    except BrokenExtra as error:
+        mpe, broken["mpe2"] = None, str(error)
+    try:
+        vmas_rows = bench_vmas(teams, min_time)
+    except BrokenExtra as error:
+        vmas_rows, broken["vmas"] = None, str(error)
+    result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows, "import_errors": broken}
     if mpe:
         result["vs_mpe2_simple_spread"] = pz["agent_steps_per_s"] / mpe["agent_steps_per_s"]
     if vmas_rows:
@@ -346,14 +375,24 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
             f"\nMPE2 {mpe['env']} (7 agents): {mpe['agent_steps_per_s']:.4g} agent-steps/s; "
             f"formation_v0 is {result['vs_mpe2_simple_spread']:.1f}x per agent-step"
         )
-    else:
-        echo("\nMPE2 not installed: pip install 'quadform-env[bench]' to compare")
+    for peer, label in (("mpe2", "MPE2"), ("vmas", "VMAS")):
+        if peer in broken:
+            echo(f"\n{broken[peer]}")
+        elif not (mpe if peer == "mpe2" else vmas_rows):
+            echo(f"\n{label} not installed: pip install 'quadform-env[bench]' to compare")
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
-        echo(f"\nwrote {out / 'bench.json'}")
+        path = bench_path(out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=2) + "\n")
+        echo(f"\nwrote {path}")
     return result
+
+
+def bench_path(out) -> Path:
+    """The file ``bench`` writes for ``--out``: ``out`` itself if it ends in .json, else
+    ``out/bench.json``."""
+    out = Path(out)
+    return out if out.suffix.lower() == ".json" else out / "bench.json"
 
 
 def echo_render(row: dict, echo=print) -> None:

@@ -38,11 +38,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._validation import check_memory
+
 from .consensus import check_variant
 from .gains import FollowerGains
 from .graph import Topology
 
 DENSE_SPECTRUM_LIMIT = 4000
+
+
+def check_spectrum_size(num_followers: int) -> None:
+    """Refuse a spectrum whose dense N x N eigenvalue problem cannot fit in memory (before the
+    topology is even built, when called with the size alone)."""
+    check_memory(
+        8.0 * 4 * float(num_followers) ** 2,
+        f"the stability certificate of {num_followers} followers (a dense N x N eigenvalue problem)",
+    )
 
 
 def consensus_spectrum(topology: Topology) -> np.ndarray:
@@ -53,6 +64,7 @@ def consensus_spectrum(topology: Topology) -> np.ndarray:
             f"the certificate needs the whole spectrum of K^-1 (L + H): N = {n} exceeds {DENSE_SPECTRUM_LIMIT}"
         )
     k = topology.normaliser
+    check_spectrum_size(topology.num_followers)
     matrix = topology.grounded_laplacian().toarray()
     if not topology.directed:
         scale = 1.0 / np.sqrt(k)  # similar to the symmetric K^-1/2 (L + H) K^-1/2

@@ -223,7 +223,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         """``action`` of ``agent`` as float64 (4,), or the error that names the agent: the
         check of :meth:`step`, for one agent (the AEC view calls it at the agent's turn)."""
         self._check_agent(agent)
-        return check_actions(action, (4,), f"action of {agent}")
+        return check_actions(action, (4,), f"action of {agent}", lambda index: f"entry {index[0]}")
 
     def _checked_action_array(self, actions: dict) -> np.ndarray:
         """The slow path, which names the agent at fault."""

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._validation import check_memory
 from quadform_env.control.consensus import JointSolver, check_variant, consensus_command
 
 from .scenario import Scenario
@@ -47,6 +48,18 @@ class Trajectory:
         return f"terminated at t = {self.times[-1]:.2f} s: {self.termination.describe()}"
 
 
+def check_trajectory_size(scenario) -> None:
+    """Refuse a recorded trajectory (states, flat outputs, commands of every step) that cannot
+    fit in memory, naming the horizon and the team size."""
+    agents = scenario.num_followers + 1
+    nbytes = 8.0 * (scenario.num_steps + 1) * agents * (2 * 14 + 4)
+    check_memory(
+        nbytes,
+        f"a trajectory of horizon {scenario.horizon:g} s ({scenario.num_steps} steps of {scenario.control_period:g} s)"
+        f" with {agents} agents",
+    )
+
+
 def simulate_consensus(
     scenario: Scenario,
     variant: str = "feedforward",
@@ -74,6 +87,7 @@ def simulate_consensus(
     check_variant(variant)
     if yaw_variant is not None:
         check_variant(yaw_variant, "yaw_variant")
+    check_trajectory_size(scenario)
     team = Team(scenario, batch_size=1)
     observations = np.empty((1, scenario.num_followers, team.layout.size))
     team.reset(np.random.default_rng(seed), observations=observations)

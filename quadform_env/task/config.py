@@ -100,7 +100,7 @@ def build_scenario(
     if isinstance(scenario, Scenario):
         base = scenario
     else:
-        base = PRESETS[check_name(scenario, "scenario", PRESETS)]()
+        base = PRESETS[check_name(scenario, "scenario", PRESETS, "a Scenario")]()
     changes: dict = {}
     n = base.num_followers if num_followers is None else check_count(num_followers, "num_followers")
     check_memory(BYTES_PER_FOLLOWER * n, f"num_followers={n}")
@@ -113,18 +113,20 @@ def build_scenario(
     if isinstance(topology, Topology):
         changes["topology"] = topology
     elif topology is not None or n != base.num_followers:
-        name = "ring" if topology is None else check_name(topology, "topology", NAMED_TOPOLOGIES)
+        name = "ring" if topology is None else check_name(topology, "topology", NAMED_TOPOLOGIES, "a Topology")
         changes["topology"] = Topology.named(name, n, seed=0 if topology_seed is None else topology_seed)
     if isinstance(formation, Formation):
         changes["formation"] = formation
     elif formation is not None or n != base.num_followers:
-        name = "grid" if formation is None else check_name(formation, "formation", FORMATIONS)
+        name = "grid" if formation is None else check_name(formation, "formation", FORMATIONS, "a Formation")
         changes["formation"] = Formation.named(name, n, spacing=1.5)
     if leader_reference is not None:
         if isinstance(leader_reference, LeaderReference):
             reference = leader_reference
         else:
-            reference = make_leader_reference(check_name(leader_reference, "leader_reference", LEADER_REFERENCES))
+            reference = make_leader_reference(
+                check_name(leader_reference, "leader_reference", LEADER_REFERENCES, "a LeaderReference")
+            )
         old = base.leader
         changes["leader"] = Leader(reference, old.altitude, old.heading, old.gains)
     if control_period is not None:
@@ -205,5 +207,5 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
 def _initial_state(value) -> InitialState:
     if isinstance(value, InitialState):
         return value
-    name = check_name(value, "initial_state", INITIAL_STATES)
+    name = check_name(value, "initial_state", INITIAL_STATES, "an InitialState")
     return RandomScatter() if name == "scatter" else FixedStart()

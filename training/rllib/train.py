@@ -23,10 +23,8 @@ import csv
 import datetime as _dt
 import json
 import math
-import shlex
 import shutil
 import socket
-import sys
 import time
 from pathlib import Path
 
@@ -169,7 +167,7 @@ def train_rllib(args) -> Path:
     from baselines.evaluation import report
     from quadform_env.task.config import build_task
     from training.plots import learning_curve
-    from training.train import load_hyperparams, parse_assignments
+    from training.train import command_line, load_hyperparams, parse_assignments
 
     from .config import build_config, check_hyperparams
     from .envs import SHARED_MODULE
@@ -241,7 +239,7 @@ def train_rllib(args) -> Path:
             "resumed_from": None if resume is None else str(resume),
             "hyperparams": hyperparams,
             "eval": {"suite": args.eval_suite, "freq": args.eval_freq},
-            "command": "quadform train " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+            "command": command_line(args),
             "versions": versions(),
             "started": stamp,
         }
