@@ -207,16 +207,17 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         if len(actions) == len(self.agents) == self.task.num_followers:  # fast path: every agent acts
             try:
-                array = np.array([actions[agent] for agent in self.possible_agents])
-            except (KeyError, ValueError, TypeError):
-                array = None
-            if (
-                array is not None
-                and array.shape == (self.task.num_followers, 4)
-                and array.dtype.kind == "f"
-                and np.isfinite(array).all()
-            ):
-                return array.astype(np.float64, copy=False)
+                values = [actions[agent] for agent in self.possible_agents]
+            except KeyError:
+                values = None
+            # float arrays only: a list may hold bools or complex numbers that np.array would coerce
+            if values is not None and all(type(v) is np.ndarray and v.dtype.kind == "f" for v in values):
+                try:
+                    array = np.array(values, dtype=np.float64)
+                except ValueError:
+                    array = None
+                if array is not None and array.shape == (self.task.num_followers, 4) and np.isfinite(array).all():
+                    return array
         return self._checked_action_array(actions)
 
     def check_action(self, agent: str, action) -> np.ndarray:

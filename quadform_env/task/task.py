@@ -227,13 +227,19 @@ class FormationTask:
         return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
-        """Apply normalised actions (B, N, 4) (finite; clipped to [−1, 1]) to all teams.
+        """Apply normalised actions (B, N, 4) (finite, real; clipped to [−1, 1]) to all teams;
+        other shapes, dtypes and NaN/inf raise as in :func:`check_actions`.
 
         Everything returned is finite: a team whose observations, rewards, metrics or
         commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
         ``Termination.OVERFLOW`` (and the termination penalty), those entries clipped."""
         shape = (self.batch_size, self.num_followers, 4)
-        if not isinstance(actions, np.ndarray) or actions.shape != shape or actions.dtype.kind not in "fiu":
+        if (
+            not isinstance(actions, np.ndarray)
+            or actions.shape != shape
+            or actions.dtype.kind not in "fiu"
+            or not np.isfinite(actions).all()
+        ):
             actions = check_actions(actions, shape, "actions", follower_locator(self.num_followers))
         if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
