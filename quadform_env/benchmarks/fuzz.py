@@ -83,8 +83,8 @@ def draw_configuration(rng: np.random.Generator) -> tuple[str, int, dict]:
     return adapter, batch, options
 
 
-def draw_actions(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
-    """Random actions: uniform in the box, beyond it (clipped by the env) or huge."""
+def draw_actions(rng: np.random.Generator, shape: tuple[int, ...], huge: float = 1e300) -> np.ndarray:
+    """Random actions: uniform in the box, beyond it (clipped by the env) or ±``huge``."""
     kind = rng.integers(0, 4)
     if kind == 0:
         return rng.uniform(-1.0, 1.0, shape)
@@ -92,7 +92,7 @@ def draw_actions(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray
         return rng.choice([-1.0, 1.0], shape)
     if kind == 2:
         return rng.uniform(-50.0, 50.0, shape)
-    return rng.choice([-1e300, 1e300, 0.0], shape)
+    return rng.choice([-huge, huge, 0.0], shape)
 
 
 class Counts:
@@ -153,7 +153,8 @@ def fuzz_task(task, rng, counts: Counts, steps: int) -> None:
 def fuzz_sb3(env, rng, counts: Counts, steps: int) -> None:
     counts.check(env.reset())
     for _ in range(steps):
-        obs, rewards, dones, infos = env.step(draw_actions(rng, (env.num_envs, 4)).astype(np.float32))
+        actions = draw_actions(rng, (env.num_envs, 4), huge=3e38).astype(np.float32)  # float32 as SB3 sends
+        obs, rewards, dones, infos = env.step(actions)
         counts.agent_steps += env.num_envs
         assert rewards.dtype == np.float32
         counts.check(obs, rewards)

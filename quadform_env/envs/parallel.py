@@ -104,7 +104,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ## Episode End
 
     Termination (all agents at once, reason in ``infos[agent]["termination"]``): inner-loop
-    singularity (thrust near zero or roll near ±90°), non-finite state, tilt above 60°,
+    singularity (thrust near zero or roll near ±90°), non-finite state, a non-finite or
+    overflowing output (any returned number beyond ±1e18; it is returned clipped), tilt above 60°,
     thrust outside 0.1 … 3 M g, an Euler rate above 10 rad/s, a slot error above 100 m, or two
     agents closer than ``collision_distance`` (0.2 m in training). Truncation after
     ``max_cycles`` control steps (600 in training, 10 000 in the paper scenario).
@@ -112,16 +113,22 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ## Arguments
 
     ``scenario`` ("train", "paper" or a Scenario), ``num_followers``, ``topology`` (name or
-    Topology), ``formation`` (name or Formation), ``leader_reference``, ``control_period``,
-    ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
-    ``action_mode``, ``snap_limit``, ``yaw_accel_limit``, ``reward_weights``,
-    ``baseline_variant``, ``limits``, ``collision_distance``, ``render_mode``
-    ("human" or "rgb_array"). Unknown arguments raise ``TypeError``.
+    Topology), ``topology_seed`` (seed of the ``random`` and ``geometric`` topologies, default
+    0: the same options give the same graph), ``formation`` (name or Formation),
+    ``leader_reference``, ``control_period``, ``substeps``, ``max_cycles``, ``initial_state``
+    ("scatter", "paper" or an InitialState), ``action_mode``, ``snap_limit``,
+    ``yaw_accel_limit``, ``reward_weights``, ``baseline_variant``, ``limits`` (SafetyLimits or
+    a mapping of its fields), ``collision_distance``, ``render_mode`` ("human" or
+    "rgb_array"). Unknown arguments raise ``TypeError``; counts must be integers and names
+    non-empty strings from their lists (``TypeError``/``ValueError`` naming the option).
 
     ## Version History
 
     * v0: initial release; the observation box got finite bounds where the limits give them
       (the observations themselves are unchanged).
+      Hardening (same dynamics, rewards and observations): random topologies are drawn from
+      ``topology_seed`` (default 0) instead of an unseeded generator; an output beyond ±1e18
+      or non-finite ends the episode with the reason "non-finite or overflowing output".
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "name": "formation_v0", "is_parallelizable": True}

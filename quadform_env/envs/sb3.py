@@ -67,7 +67,7 @@ class FormationVecEnv(VecEnv):
             self._actions = array.reshape(shape)  # fast path: SB3's (B N, 4) float array
         else:
             n = self.num_followers
-            locate = lambda i: f"follower_{i[0] % n} of team {i[0] // n}"  # noqa: E731
+            locate = lambda i: f"team {i[0] // n}, follower_{i[0] % n} entry {i[1]}"  # noqa: E731
             array = check_actions(actions, (self.num_envs, 4), "actions", locate)
             self._actions = array.reshape(shape)
 

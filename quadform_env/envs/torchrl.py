@@ -133,7 +133,9 @@ class FormationTorchRLEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get((GROUP, "action"))
-        array = action.detach().to("cpu", torch.float32).contiguous().numpy()
+        if action.dtype == torch.bool or action.dtype.is_complex:
+            raise TypeError(f"('{GROUP}', 'action') must hold real numbers, got dtype {action.dtype}")
+        array = action.detach().to("cpu", torch.float64).contiguous().numpy()  # float64: no overflow in the cast
         shape = (self.num_teams, self.num_followers, 4)
         if array.shape != shape:
             raise ValueError(f"('{GROUP}', 'action') must have shape {shape}, got {tuple(array.shape)}")
