@@ -20,6 +20,7 @@ import numpy as np
 from quadform_env.sim.metrics import settle_time
 from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
+from quadform_env.task.task import check_actions
 
 from .suites import EvalScenario, policy_options, suite
 
@@ -122,7 +123,8 @@ def rollout_scenario(
         batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
         actions, state = policy.predict(batch_obs, state, episode_start, deterministic=True)
         episode_start[:] = False
-        actions = np.asarray(actions, dtype=np.float64).reshape(b, n, 4)
+        expected = (b, 4 * n) if team_policy else (b * n, 4)  # the predict() layout of each kind of policy
+        actions = check_actions(actions, expected, "the policy's actions").reshape(b, n, 4)
         result = task.step(actions)
         q = task.team.quantities
         slot[t], yaw[t] = q.slot_distance, np.abs(q.yaw_error)

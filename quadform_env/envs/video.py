@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from quadform_env.extras import require
+from quadform_env.task.task import check_actions
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
 GIF_MAX_FPS = 50.0  # GIF delays are whole hundredths of a second; viewers slow down delays under 0.02 s
@@ -244,7 +245,8 @@ def record_episode(
             obs = np.stack([observations[a] for a in env.possible_agents])
             actions, state = policy.predict(obs.reshape(1, -1) if team_policy else obs, state, episode_start, True)
             episode_start[:] = False
-            actions = np.asarray(actions, dtype=np.float64).reshape(n, 4)
+            expected = (1, 4 * n) if team_policy else (n, 4)  # the predict() layout of each kind of policy
+            actions = check_actions(actions, expected, "the policy's actions").reshape(n, 4)
             observations, _, terminations, truncations, infos = env.step(
                 dict(zip(env.possible_agents, actions, strict=True))
             )
