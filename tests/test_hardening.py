@@ -256,11 +256,12 @@ def test_errors_name_the_option():
 
 
 def test_step_before_reset_is_a_clear_runtime_error():
-    with pytest.raises(RuntimeError, match=r"reset"):
+    """Each adapter says it in terms of its own API, before looking at the actions."""
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         FormationTeamEnv().step(np.zeros(24))
-    with pytest.raises(RuntimeError, match=r"reset"):
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         FormationVectorEnv(num_envs=2).step(np.zeros((2, 24)))
-    with pytest.raises(RuntimeError, match=r"reset"):
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         FormationVecEnv(num_teams=1).step(np.zeros((6, 4), np.float32))
     with pytest.raises(RuntimeError, match=r"reset"):
         formation_v0.parallel_env().step({})
