@@ -223,8 +223,13 @@ def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> 
     path = Path(spec)
     if not path.exists():
         raise ValueError(f"unknown policy {spec!r}: not one of {sorted(builtin)} and no such file or folder")
-    for detects, load in POLICY_FORMATS.values():
+    for format_name, (detects, load) in POLICY_FORMATS.items():
         if detects(path):
+            if normalization is not None:
+                raise ValueError(
+                    f"{path} is a {format_name} policy, which carries its own observation statistics; "
+                    "normalization applies to SB3 models only"
+                )
             policy, options, team = load(path, action_mode)
             return policy, str(path), options, team
     if is_rllib_checkpoint(path):
