@@ -20,7 +20,7 @@ from quadform_env.control.leader import Circle, Waypoints
 from quadform_env.envs.gym_team import FormationTeamEnv
 from quadform_env.envs.sb3 import FormationVecEnv
 from quadform_env.envs.vector import FormationVectorEnv
-from quadform_env.sim.scenario import FixedStart, SafetyLimits
+from quadform_env.sim.scenario import FixedStart, SafetyLimits, Scenario
 from quadform_env.task.config import build_task
 from quadform_env.task.task import OUTPUT_BOUND
 
@@ -253,6 +253,8 @@ def test_errors_name_the_option():
         FixedStart(follower_positions=((np.nan, 0.0, 0.0),) * 6)
     with pytest.raises(ValueError, match=r"FixedStart.follower_positions holds 6 followers but the formation has 8"):
         build_task(scenario="paper", num_followers=8)  # at construction, not at reset
+    with pytest.raises(ValueError, match=r"horizon / control_period .* is not a finite number of steps"):
+        Scenario(horizon=1e308, control_period=1e-10)  # was an OverflowError from round(inf)
 
 
 def test_step_before_reset_is_a_clear_runtime_error():

@@ -292,6 +292,10 @@ class Scenario:
         if check_count(self.substeps, "substeps") > MAX_SUBSTEPS:
             raise ValueError(f"substeps must be at most {MAX_SUBSTEPS} per control period, got {self.substeps}")
         check_positive(self.horizon, "horizon")
+        if not math.isfinite(self.horizon / self.control_period):
+            raise ValueError(
+                f"horizon / control_period = {self.horizon:g} / {self.control_period:g} is not a finite number of steps"
+            )
         for name, kind in (
             ("topology", Topology),
             ("formation", Formation),
