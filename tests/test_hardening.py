@@ -203,6 +203,19 @@ def test_derived_quantities_that_overflow_end_the_episode_with_a_reason():
     assert "non-finite" in infos["follower_0"]["termination"]
 
 
+def test_returned_numbers_survive_a_float32_cast():
+    """A yaw acceleration limit of 1e250 made observations of 1e250 (finite in float64, inf
+    once a policy casts them to float32); now the episode ends and they come back bounded."""
+    limits = SafetyLimits(max_tilt=1.5, max_rate=1e308, thrust_range=(1e-300, 1e308), max_formation_error=1e308)
+    env = formation_v0.parallel_env(snap_limit=1e100, yaw_accel_limit=1e250, limits=limits)
+    env.reset(seed=0)
+    actions = {a: np.array([0.0, 0.0, -1.0, (-1.0) ** i]) for i, a in enumerate(env.agents)}
+    obs, rewards, terminations, _, infos = env.step(actions)
+    returned = np.concatenate([*obs.values(), list(rewards.values()), env.state()])
+    assert np.isfinite(returned.astype(np.float32)).all() and np.abs(returned).max() <= OUTPUT_BOUND
+    assert all(terminations.values()) and "non-finite" in infos["follower_0"]["termination"]
+
+
 def test_float32_rewards_of_the_sb3_env_never_overflow():
     env = FormationVecEnv(num_teams=2, seed=0, reward_weights={"position": 1e300})
     env.reset()

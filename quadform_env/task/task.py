@@ -272,9 +272,11 @@ class FormationTask:
         outputs = [obs, a.commands, q.slot_distance, q.velocity_distance, q.yaw_error, q.tilt]
         if rewards is not None:
             outputs.append(rewards)
-        if all(_within_bound(x) for x in outputs):
+        # the 14-state is checked too (the global state returns it) but not clipped: the
+        # physics keeps it, and the episode ends; global_state() returns it clipped
+        if all(_within_bound(x) for x in outputs) and _within_bound(a.state):
             return
-        trouble = np.zeros(self.batch_size, dtype=bool)
+        trouble = _team_trouble(a.state)
         for x in outputs:
             trouble |= _team_trouble(x)
         for x in outputs:
@@ -289,12 +291,14 @@ class FormationTask:
 
     def global_state(self) -> np.ndarray:
         """(B, S) state for centralised critics: every agent's 14 states (leader last), the
-        followers' last commands and the leader's command; S = 14 (N + 1) + 4 N + 4."""
+        followers' last commands and the leader's command; S = 14 (N + 1) + 4 N + 4; entries
+        bounded by :data:`OUTPUT_BOUND` (a state beyond it has ended its episode)."""
         b = self.batch_size
-        return np.concatenate(
+        state = np.concatenate(
             [self.team.state.reshape(b, -1), self.team.follower_commands.reshape(b, -1), self.team.leader_command],
             axis=1,
         )
+        return np.clip(state, -OUTPUT_BOUND, OUTPUT_BOUND, out=state)  # bounded like every output
 
     @property
     def state_size(self) -> int:
