@@ -6,9 +6,10 @@ wide open, reward weights, disturbance presets, batch size), builds them through
 adapters (the batched task, the SB3 VecEnv, the PettingZoo parallel env), and steps them
 with random actions: ordinary ones, saturating ones and huge ones (±1e300, clipped by the
 env). Every number returned (observations, rewards, the infos' numbers, the global state,
-SB3's float32 rewards and terminal observations) is checked; the count of non-finite values
-must stay 0. A configuration refused at construction must be refused with ``TypeError`` or
-``ValueError``; any other exception is counted as unexpected.
+SB3's float32 rewards and terminal observations) is checked; the count of non-finite values,
+and of finite values beyond float32's range, must stay 0. A configuration refused at
+construction must be refused with ``TypeError`` or ``ValueError``; any other exception is
+counted as unexpected.
 
 Usage::
 
@@ -105,20 +106,24 @@ class Counts:
         self.agent_steps = 0
         self.values_checked = 0
         self.nonfinite = 0
+        self.beyond_float32 = 0  # finite values that a float32 cast would turn into inf
         self.terminations = collections.Counter()
 
     def check(self, *arrays) -> None:
         for array in arrays:
             array = np.asarray(array, dtype=np.float64)
             self.values_checked += array.size
-            self.nonfinite += int(array.size - np.count_nonzero(np.isfinite(array)))
+            finite = np.isfinite(array)
+            self.nonfinite += int(array.size - np.count_nonzero(finite))
+            self.beyond_float32 += int(np.count_nonzero(np.abs(array[finite]) > np.finfo(np.float32).max))
 
     def line(self, elapsed: float) -> str:
         rejected = sum(self.rejected.values())
         return (
             f"{elapsed / 60:.1f} min: {self.agent_steps:,} agent-steps in {self.configurations:,} configurations "
             f"({rejected} refused at construction with a clear error, {len(self.unexpected)} unexpected errors); "
-            f"{self.values_checked:,} returned values checked, non-finite: {self.nonfinite}"
+            f"{self.values_checked:,} returned values checked, non-finite: {self.nonfinite}, "
+            f"beyond float32: {self.beyond_float32}"
         )
 
 
@@ -238,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the configurations and actions (default: 0)")
     args = parser.parse_args(argv)
     counts = run(args.minutes, args.seed, echo=lambda line: print(line, flush=True))
-    return 0 if counts.nonfinite == 0 and not counts.unexpected else 1
+    return 0 if counts.nonfinite == 0 and counts.beyond_float32 == 0 and not counts.unexpected else 1
 
 
 if __name__ == "__main__":
