@@ -6,7 +6,9 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
+from quadform_env._validation import check_count
 from quadform_env.task.config import build_task
+from quadform_env.task.task import check_actions
 
 from .render import RENDER_MODES, TeamRenderingMixin
 from .spaces import observation_space
@@ -44,7 +46,9 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ``"setpoint"``, ``Box(-1, 1, (10,))``, offsets the follower's slot, velocity, acceleration
     (3 each) and heading before the law, within ``setpoint_bounds``. In both, zero is the law.
     float64 actions are used at full precision. NaN or inf entries, a wrong shape, an unknown or
-    a missing agent raise ``ValueError``.
+    a missing agent raise ``ValueError``; complex, bool or object actions ``TypeError`` (each
+    message names the agent). In the AEC view (``formation_v0.env()``) each action is checked
+    at its own agent's turn, and a refused action leaves the environment as it was.
 
     ## Observation Space
 
@@ -104,7 +108,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ## Episode End
 
     Termination (all agents at once, reason in ``infos[agent]["termination"]``): inner-loop
-    singularity (thrust near zero or roll near ±90°), non-finite state, tilt above 60°,
+    singularity (thrust near zero or roll near ±90°), non-finite state, a non-finite or
+    overflowing output (any returned number beyond ±1e18; it is returned clipped), tilt above 60°,
     thrust outside 0.1 … 3 M g, an Euler rate above 10 rad/s, a slot error above 100 m, or two
     agents closer than ``collision_distance`` (0.2 m in training). Truncation after
     ``max_cycles`` control steps (600 in training, 10 000 in the paper scenario).
@@ -112,16 +117,22 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ## Arguments
 
     ``scenario`` ("train", "paper" or a Scenario), ``num_followers``, ``topology`` (name or
-    Topology), ``formation`` (name or Formation), ``leader_reference``, ``control_period``,
-    ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
-    ``action_mode``, ``snap_limit``, ``yaw_accel_limit``, ``reward_weights``,
-    ``baseline_variant``, ``limits``, ``collision_distance``, ``render_mode``
-    ("human" or "rgb_array"). Unknown arguments raise ``TypeError``.
+    Topology), ``topology_seed`` (seed of the ``random`` and ``geometric`` topologies, default
+    0: the same options give the same graph), ``formation`` (name or Formation),
+    ``leader_reference``, ``control_period``, ``substeps``, ``max_cycles``, ``initial_state``
+    ("scatter", "paper" or an InitialState), ``action_mode``, ``snap_limit``,
+    ``yaw_accel_limit``, ``reward_weights``, ``baseline_variant``, ``limits`` (SafetyLimits or
+    a mapping of its fields), ``collision_distance``, ``render_mode`` ("human" or
+    "rgb_array"). Unknown arguments raise ``TypeError``; counts must be integers and names
+    non-empty strings from their lists (``TypeError``/``ValueError`` naming the option).
 
     ## Version History
 
     * v0: initial release; the observation box got finite bounds where the limits give them
       (the observations themselves are unchanged).
+      Hardening (same dynamics, rewards and observations): random topologies are drawn from
+      ``topology_seed`` (default 0) instead of an unseeded generator; an output beyond ±1e18
+      or non-finite ends the episode with the reason "non-finite or overflowing output".
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "name": "formation_v0", "is_parallelizable": True}
@@ -161,9 +172,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     @max_cycles.setter
     def max_cycles(self, value: int) -> None:
-        if int(value) < 1:
-            raise ValueError(f"max_cycles must be >= 1, got {value}")
-        self.task.max_cycles = int(value)
+        self.task.max_cycles = check_count(value, "max_cycles")
 
     # ---------------------------------------------------------------- dynamics
     def reset(self, seed: int | None = None, options: dict | None = None):
@@ -210,16 +219,27 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         if len(actions) == len(self.agents) == self.task.num_followers:  # fast path: every agent acts
             try:
-                array = np.array([actions[agent] for agent in self.possible_agents], dtype=np.float64)
-            except (KeyError, ValueError, TypeError):
-                array = None
-            if (
-                array is not None
-                and array.shape == (self.task.num_followers, self.task.action_size)
-                and np.isfinite(array).all()
-            ):
-                return array
+                values = [actions[agent] for agent in self.possible_agents]
+            except KeyError:
+                values = None
+            # float arrays only: a list may hold bools or complex numbers that np.array would coerce
+            if values is not None and all(type(v) is np.ndarray and v.dtype.kind == "f" for v in values):
+                try:
+                    array = np.array(values, dtype=np.float64)
+                except ValueError:
+                    array = None
+                shape = (self.task.num_followers, self.task.action_size)
+                if array is not None and array.shape == shape and np.isfinite(array).all():
+                    return array
         return self._checked_action_array(actions)
+
+    def check_action(self, agent: str, action) -> np.ndarray:
+        """``action`` of ``agent`` as float64 (A,) (A = 4, or 6 and 10 in the ``gains`` and
+        ``setpoint`` modes), or the error that names the agent: the check of :meth:`step`, for
+        one agent (the AEC view calls it at the agent's turn)."""
+        self._check_agent(agent)
+        size = self.task.action_size
+        return check_actions(action, (size,), f"action of {agent}", lambda index: f"entry {index[0]}")
 
     def _checked_action_array(self, actions: dict) -> np.ndarray:
         """The slow path, which names the agent at fault."""
@@ -232,12 +252,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         size = self.task.action_size
         array = np.empty((self.task.num_followers, size))
         for agent, action in actions.items():
-            value = np.asarray(action, dtype=np.float64)
-            if value.shape != (size,):
-                raise ValueError(f"action of {agent} must have shape ({size},), got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"action of {agent} has NaN or inf entries: {value.tolist()}")
-            array[self._index[agent]] = value
+            array[self._index[agent]] = self.check_action(agent, action)
         return array
 
     def _infos(self, commands: np.ndarray, reason: str) -> dict:
