@@ -18,10 +18,17 @@ import argparse
 import os
 import sys
 
+from quadform_env.arguments import (
+    TRAIN_ALGORITHMS,  # noqa: F401 (part of the CLI's constants)
+    add_train_arguments,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
+
 #: The consensus-law variants (``quadform_env.control.consensus.VARIANTS``, checked by a test).
 VARIANTS = ("feedforward", "joint", "printed")
 TOPOLOGIES = ("paper", "ring", "path", "star", "complete", "directed_path", "random", "geometric")
-TRAIN_ALGORITHMS = ("ppo", "sac")
 #: ``quadform robustness --families`` and ``demo --disturbances`` (quadform_env.disturbances.PRESETS).
 DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
@@ -333,58 +340,6 @@ def _stderr_line(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """The options of ``quadform train`` (shared with ``python -m training.train``)."""
-    parser.add_argument(
-        "--backend", default="sb3", choices=["sb3", "rllib"], help="training library: SB3 or Ray RLlib (default: sb3)"
-    )
-    parser.add_argument("--algo", default="ppo", choices=TRAIN_ALGORITHMS, help="algorithm (default: %(default)s)")
-    parser.add_argument("--env", default="quadform/Formation-v0", help="registered env id (default: %(default)s)")
-    parser.add_argument(
-        "--timesteps", type=_whole_number, default=None, help="follower transitions, >= 1 (default: from YAML)"
-    )
-    parser.add_argument(
-        "--max-minutes",
-        type=_positive_float,
-        default=None,
-        help="wall-clock budget [min]: training stops at whichever comes first, the budget or --timesteps",
-    )
-    parser.add_argument(
-        "--seed", type=_nonnegative_int, default=0, help="seed of the model and of the teams (default: 0)"
-    )
-    parser.add_argument(
-        "--num-teams", type=_positive_int, default=None, help="teams stepped together, >= 1 (default: from YAML)"
-    )
-    parser.add_argument("--hyperparams", default=None, help="YAML file keyed by env id (default: packaged)")
-    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override hyperparameters")
-    parser.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="environment options")
-    parser.add_argument("--run-dir", default=None, help="output folder (default: runs/<algo>_<env>_s<seed>_<time>)")
-    parser.add_argument(
-        "--eval-freq", type=_positive_int, default=200_000, help="timesteps between scores vs the baseline"
-    )
-    parser.add_argument(
-        "--eval-suite", default="quick", choices=["quick", "standard"], help="suite of those scores (default: quick)"
-    )
-    parser.add_argument("--checkpoint-freq", type=_positive_int, default=500_000, help="timesteps between checkpoints")
-    parser.add_argument(
-        "--threads", type=_positive_int, default=1, help="torch threads, >= 1 (default 1: the env uses the other core)"
-    )
-    parser.add_argument("--device", default="cpu", help="torch device of the policy, e.g. cpu or cuda (default: cpu)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    rllib = parser.add_argument_group("--backend rllib (Ray RLlib, one machine or a cluster; default: from YAML)")
-    rllib.add_argument("--num-env-runners", type=_positive_int, default=None, help="env runner actors (>= 1)")
-    rllib.add_argument(
-        "--envs-per-runner", type=_positive_int, default=None, help="teams each env runner steps at once"
-    )
-    rllib.add_argument(
-        "--num-learners", type=_nonnegative_int, default=None, help="learner actors (0: learn in the driver)"
-    )
-    rllib.add_argument("--address", default=None, help="join a running Ray cluster: HEAD_IP:PORT or auto")
-    rllib.add_argument("--sampler", default=None, choices=["batched", "pettingzoo"], help="env runner kind")
-    rllib.add_argument("--resume", default=None, metavar="PATH", help="continue from an RLlib checkpoint or run")
-    return parser
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="quadform",
@@ -400,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS, help="laws to fly (default: all three)"
     )
-    demo.add_argument("--horizon", type=_positive_float, default=None, help="episode length [s] (default 100)")
+    demo.add_argument("--horizon", type=positive_float, default=None, help="episode length [s] (default 100)")
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo.add_argument(
@@ -412,14 +367,14 @@ def build_parser() -> argparse.ArgumentParser:
     cert.add_argument("--topology", default="paper", choices=TOPOLOGIES, help="follower graph (default: %(default)s)")
     cert.add_argument(
         "--followers",
-        type=_positive_int,
+        type=positive_int,
         default=6,
         help="number of followers of a named graph (default: 6; paper: 6 only)",
     )
-    cert.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of random topologies (default: 0)")
-    cert.add_argument("--dt", type=_positive_float, default=0.01, help="control period [s]")
+    cert.add_argument("--seed", type=nonnegative_int, default=0, help="seed of random topologies (default: 0)")
+    cert.add_argument("--dt", type=positive_float, default=0.01, help="control period [s]")
     cert.add_argument(
-        "--delay-steps", type=_nonnegative_int, default=0, help="age of every link's data [control steps] (default: 0)"
+        "--delay-steps", type=nonnegative_int, default=0, help="age of every link's data [control steps] (default: 0)"
     )
     cert.set_defaults(func=_certificate)
 
@@ -474,7 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune_parser.add_argument("--suite", default="standard", choices=["standard", "quick", "robust"], help="suite")
     tune_parser.add_argument("--out", required=True, help="JSON file of the gains")
     tune_parser.add_argument(
-        "--budget", type=_positive_float, default=600.0, help="wall-clock budget [s] (default: %(default)s)"
+        "--budget", type=positive_float, default=600.0, help="wall-clock budget [s] (default: %(default)s)"
     )
     tune_parser.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default: %(default)s)")
     tune_parser.add_argument(
@@ -546,14 +501,14 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--seed", type=int, default=0, help="reset seed (default: 0)")
     video.add_argument(
         "--frame-skip",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         help=f"write one frame every K control steps (default: the smallest K with at most {VIDEO_FPS_TARGET:g} "
         "frames/s of real time: 4 on the paper's 100 Hz, 1 on the training task's 20 Hz)",
     )
-    video.add_argument("--fps", type=_positive_float, default=None, help="frames/s of the file (default: real time)")
+    video.add_argument("--fps", type=positive_float, default=None, help="frames/s of the file (default: real time)")
     video.add_argument(
-        "--seconds", type=_positive_float, default=None, help="simulated time to record [s] (default: the episode)"
+        "--seconds", type=positive_float, default=None, help="simulated time to record [s] (default: the episode)"
     )
     video.add_argument("--size", default="640x480", help="frame size WIDTHxHEIGHT in pixels (default: %(default)s)")
     video.add_argument(
@@ -575,47 +530,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.set_defaults(func=_bench)
     return parser
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-def _whole_number(text: str) -> int:
-    """A count that may be written as a float (``2e6``), but must be a whole number >= 1."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 such as 2e6, got {text!r}") from None
-    if not (value >= 1 and value != float("inf") and value == int(value)):
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 such as 2e6, got {text!r}")
-    return int(value)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return value
 
 
 def main(argv: list[str] | None = None) -> int:

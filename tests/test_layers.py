@@ -10,7 +10,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Layers, lowest first; a module belongs to the layer of its longest matching prefix.
 LAYERS = (
-    ("base", ("quadform_env._numba", "quadform_env._validation", "quadform_env.registration", "quadform_env.extras")),
+    (
+        "base",
+        (
+            "quadform_env._numba",
+            "quadform_env._validation",
+            "quadform_env.registration",
+            "quadform_env.extras",
+            "quadform_env.arguments",
+        ),
+    ),
     ("physics", ("quadform_env.physics",)),
     ("control", ("quadform_env.control",)),
     ("sim", ("quadform_env.sim", "quadform_env.disturbances")),

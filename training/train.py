@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from quadform_env.cli import TRAIN_ALGORITHMS
+from quadform_env.arguments import TRAIN_ALGORITHMS
 
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGORITHMS = TRAIN_ALGORITHMS
@@ -342,9 +342,9 @@ def _plain(value):
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    """The options of ``quadform train``, defined in :func:`quadform_env.cli.add_train_arguments`
+    """The options of ``quadform train``, defined in :func:`quadform_env.arguments.add_train_arguments`
     (so that the command line builds its parser without importing this package)."""
-    from quadform_env.cli import add_train_arguments
+    from quadform_env.arguments import add_train_arguments
 
     parser = parser or argparse.ArgumentParser(
         prog="quadform train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
