@@ -58,6 +58,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._numba import AVAILABLE as COMPILED
+from quadform_env._numba import njit
 from quadform_env._validation import check_count, check_name, check_positive
 from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box, gain_box_factors
@@ -149,6 +151,40 @@ def _within_bound(array: np.ndarray) -> bool:
     if array.size == 0:
         return True
     return bool(np.abs(array).max() <= OUTPUT_BOUND)  # NaN makes the comparison False
+
+
+@njit(cache=True)
+def _array_within(array, bound):
+    for value in array.flat:
+        if not abs(value) <= bound:  # also NaN
+            return False
+    return True
+
+
+@njit(cache=True)
+def _outputs_within(bound, obs, commands, slot, velocity, yaw, tilt, rewards, state):
+    """:func:`_within_bound` of every output at once, in one compiled pass that stops at the
+    first offender (a dozen numpy reductions cost a small step more than its physics)."""
+    return (
+        _array_within(obs, bound)
+        and _array_within(commands, bound)
+        and _array_within(slot, bound)
+        and _array_within(velocity, bound)
+        and _array_within(yaw, bound)
+        and _array_within(tilt, bound)
+        and _array_within(rewards, bound)
+        and _array_within(state, bound)
+    )
+
+
+def _all_finite(array: np.ndarray) -> bool:
+    """Whether every entry of a real array is finite (compiled for float32 and float64)."""
+    if COMPILED and array.dtype.char in "fd":
+        return _array_within(array, _FLOAT64_MAX)
+    return bool(np.isfinite(array).all())
+
+
+_FLOAT64_MAX = float(np.finfo(np.float64).max)
 
 
 def _team_trouble(array: np.ndarray) -> np.ndarray:
@@ -304,7 +340,7 @@ class FormationTask:
             not isinstance(actions, np.ndarray)
             or actions.shape != shape
             or actions.dtype.kind not in "fiu"
-            or not np.isfinite(actions).all()
+            or not _all_finite(actions)
         ):
             locate = follower_locator(self.num_followers, size=self.action_size)
             actions = check_actions(actions, shape, "actions", locate)
@@ -341,7 +377,11 @@ class FormationTask:
             outputs.append(rewards)
         # the 14-state is checked too (the global state returns it) but not clipped: the
         # physics keeps it, and the episode ends; global_state() returns it clipped
-        if all(_within_bound(x) for x in outputs) and _within_bound(a.state):
+        if COMPILED:
+            fine = _outputs_within(OUTPUT_BOUND, *outputs[:6], a.rewards if rewards is None else rewards, a.state)
+        else:
+            fine = all(_within_bound(x) for x in outputs) and _within_bound(a.state)
+        if fine:
             return
         trouble = _team_trouble(a.state)
         for x in outputs:
