@@ -8,7 +8,7 @@ from pettingzoo import ParallelEnv
 
 from quadform_env._validation import check_count
 from quadform_env.task.config import build_task
-from quadform_env.task.task import check_actions
+from quadform_env.task.task import all_finite, check_actions
 
 from .render import RENDER_MODES, TeamRenderingMixin
 from .spaces import observation_space
@@ -229,7 +229,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
                 except ValueError:
                     array = None
                 shape = (self.task.num_followers, self.task.action_size)
-                if array is not None and array.shape == shape and np.isfinite(array).all():
+                if array is not None and array.shape == shape and all_finite(array):
                     return array
         return self._checked_action_array(actions)
 

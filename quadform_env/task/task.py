@@ -177,7 +177,7 @@ def _outputs_within(bound, obs, commands, slot, velocity, yaw, tilt, rewards, st
     )
 
 
-def _all_finite(array: np.ndarray) -> bool:
+def all_finite(array: np.ndarray) -> bool:
     """Whether every entry of a real array is finite (compiled for float32 and float64)."""
     if COMPILED and array.dtype.char in "fd":
         return _array_within(array, _FLOAT64_MAX)
@@ -340,7 +340,7 @@ class FormationTask:
             not isinstance(actions, np.ndarray)
             or actions.shape != shape
             or actions.dtype.kind not in "fiu"
-            or not _all_finite(actions)
+            or not all_finite(actions)
         ):
             locate = follower_locator(self.num_followers, size=self.action_size)
             actions = check_actions(actions, shape, "actions", locate)
@@ -444,8 +444,8 @@ class FormationTask:
 
     def describe_termination(self, team: int = 0) -> str:
         """Reason the team ended early (``""`` if it did not)."""
-        flags = Termination(int(self.team.quantities.termination[team]))
-        return "" if flags == Termination.NONE else flags.describe()
+        code = int(self.team.quantities.termination[team])
+        return "" if code == 0 else Termination(code).describe()
 
 
-__all__ = ["ACTION_MODES", "FormationTask", "RewardWeights", "TaskStep", "check_actions"]
+__all__ = ["ACTION_MODES", "FormationTask", "RewardWeights", "TaskStep", "all_finite", "check_actions"]
