@@ -14,14 +14,24 @@ import argparse
 TRAIN_ALGORITHMS = ("ppo", "sac")
 
 
-def nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
+def _integer_at_least(minimum: int):
+    """An argparse type: an integer >= ``minimum``, or an error that says so."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        return value
+
+    return parse
+
+
+#: argparse types of counts and seeds.
+nonnegative_int = _integer_at_least(0)
+positive_int = _integer_at_least(1)
 
 
 def whole_number(text: str) -> int:
@@ -33,16 +43,6 @@ def whole_number(text: str) -> int:
     if not (value >= 1 and value != float("inf") and value == int(value)):
         raise argparse.ArgumentTypeError(f"expected a whole number >= 1 such as 2e6, got {text!r}")
     return int(value)
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
 
 
 def positive_float(text: str) -> float:
