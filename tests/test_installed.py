@@ -87,3 +87,19 @@ def test_train_names_the_folder_that_shadows_our_training(installed):
     run = _run([str(python), "-m", "quadform_env.cli", "train", "--timesteps", "10"], cwd=user)
     assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1, run.stderr
     assert "shadows" in run.stderr and str(user / "training") in run.stderr
+
+
+def test_the_wheel_ships_the_tuned_gains_and_the_cached_scores(installed):
+    """``--policy tuned`` and the score against the best analytic baseline read data files of
+    ``baselines``: they must be in the wheel, not only in the checkout."""
+    python, _, user = installed
+    code = (
+        "from baselines.analytic import tuned_gains_path, load_tuned_gains; "
+        "from baselines.references import ANALYTIC_SCORES_PATH; "
+        "print(load_tuned_gains(tuned_gains_path('standard')).position[0], ANALYTIC_SCORES_PATH.is_file(), "
+        "ANALYTIC_SCORES_PATH)"
+    )
+    out = _run([str(python), "-c", code], cwd=user.parent)
+    assert out.returncode == 0, out.stderr
+    first_gain, cached, path = out.stdout.split()
+    assert float(first_gain) > 0 and cached == "True" and "site-packages" in path
