@@ -231,7 +231,7 @@ def _entry_point(kernel, args):
     itself when there is none)."""
     signature = tuple(kernel.typeof_pyval(arg) for arg in args)
     overload = kernel.overloads.get(signature)
-    return kernel if overload is None else overload.entry_point
+    return getattr(overload, "entry_point", None) or kernel
 
 
 class CompiledEngine(Engine):
