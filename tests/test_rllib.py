@@ -166,10 +166,12 @@ def test_bad_input_is_one_clear_line(capsys):
     assert cli_main(["train", "--backend", "rllib", "--address", f"127.0.0.1:{port}", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"127.0.0.1:{port}: no Ray cluster listens there" in err[0]
-    assert cli_main(["train", "--backend", "rllib", "--num-env-runners", "0"]) == 2
-    assert "--num-env-runners must be >= 1" in capsys.readouterr().err
-    assert cli_main(["train", "--backend", "rllib", "--envs-per-runner", "0"]) == 2
-    assert "--envs-per-runner must be >= 1" in capsys.readouterr().err
+    for option in ("--num-env-runners", "--envs-per-runner"):  # refused by the parser, before any work
+        with pytest.raises(SystemExit) as stop:
+            cli_main(["train", "--backend", "rllib", option, "0"])
+        assert stop.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"argument {option}: expected an integer >= 1, got '0'" in err[0]
     assert cli_main(["train", "--num-env-runners", "2"]) == 2
     assert "only apply with --backend rllib" in capsys.readouterr().err
     assert cli_main(["train", "--backend", "rllib", "--address", "nowhere"]) == 2
