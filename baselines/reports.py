@@ -51,6 +51,20 @@ def format_report(report: dict) -> str:
     return text_table(rows) + "\n\n" + footer
 
 
+def history_entry(report: dict, timesteps: int) -> dict:
+    """One line of a training run's ``evaluations.json``: the score of :func:`report` after
+    ``timesteps`` follower transitions, per scenario, with the formation RMSE and the fraction
+    of episodes that terminated."""
+    scenarios = report["scenarios"]
+    return {
+        "timesteps": int(timesteps),
+        "score": report["score"],
+        "score_per_scenario": report["score_per_scenario"],
+        "formation_rmse_m": {k: v["formation_rmse_m"] for k, v in scenarios.items()},
+        "terminated_fraction": {k: v["terminated_fraction"] for k, v in scenarios.items()},
+    }
+
+
 def write_report(report: dict, path: str | Path) -> Path:
     """Write a report as indented JSON (numpy scalars as numbers); returns the path."""
     path = Path(path)

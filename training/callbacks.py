@@ -19,6 +19,7 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback
 
 from baselines.evaluation import SB3Policy, report
+from baselines.reports import history_entry
 
 
 class ProgressBar(BaseCallback):
@@ -155,14 +156,7 @@ class BaselineScore(BaseCallback):
         normalizer = self.model.get_vec_normalize_env()  # its statistics do not change while we evaluate
         policy = SB3Policy(self.model, normalizer)
         result = report(policy, "current", self.suite, self.env_options, self.team_policy)
-        entry = {
-            "timesteps": int(self.num_timesteps),
-            "score": result["score"],
-            "score_per_scenario": result["score_per_scenario"],
-            "formation_rmse_m": {k: v["formation_rmse_m"] for k, v in result["scenarios"].items()},
-            "terminated_fraction": {k: v["terminated_fraction"] for k, v in result["scenarios"].items()},
-        }
-        self.history.append(entry)
+        self.history.append(history_entry(result, self.num_timesteps))
         (self.run_dir / "evaluations.json").write_text(json.dumps(self.history, indent=2) + "\n")
         if result["score"] is not None:
             self.logger.record("eval/score", result["score"])

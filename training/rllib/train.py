@@ -30,6 +30,8 @@ from pathlib import Path
 
 import yaml
 
+from baselines.reports import history_entry
+
 from .policy import POLICY_FILE, RLlibPolicy, checkpoint_folder
 
 CSV_COLUMNS = (
@@ -355,14 +357,7 @@ class _TrainingLoop:
         self.last_eval = timesteps
         policy = RLlibPolicy.from_algorithm(self.algo, self.options)
         result = report(policy, "current", self.args.eval_suite, self.options)
-        entry = {
-            "timesteps": int(timesteps),
-            "score": result["score"],
-            "score_per_scenario": result["score_per_scenario"],
-            "formation_rmse_m": {k: v["formation_rmse_m"] for k, v in result["scenarios"].items()},
-            "terminated_fraction": {k: v["terminated_fraction"] for k, v in result["scenarios"].items()},
-        }
-        self.history.append(entry)
+        self.history.append(history_entry(result, timesteps))
         (self.run_dir / "evaluations.json").write_text(json.dumps(self.history, indent=2) + "\n")
         score = result["score"]
         if score is not None and score > self.best and timesteps > 0:
