@@ -38,9 +38,11 @@ def assert_same_quantities(a, b, atol=1e-11):
 
 
 @needs_numba
-def test_threaded_fused_step_matches_numpy():
-    """256 teams of 7 quadrotors: above the threading threshold, residual mode, moving leader."""
-    scenario = build_scenario("train", leader_reference="circle")
+@pytest.mark.parametrize("reference", ["circle", "random"])
+def test_threaded_fused_step_matches_numpy(reference):
+    """256 teams of 7 quadrotors: above the threading threshold, residual mode, moving leader
+    (one reference, or one of five per team)."""
+    scenario = build_scenario("train", leader_reference=reference)
     batch = 256
     assert batch * (scenario.num_followers + 1) >= PARALLEL_THRESHOLD
     for (fused, reference), (obs_a, obs_b) in run_both(scenario, batch, 40, mode="residual"):

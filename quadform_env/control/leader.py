@@ -11,13 +11,16 @@ The leader is a quadrotor with the same inner loop, so it too obeys p_L'''' = r�
 The paper's z axis points down, so h_d = 12 drives z_L to +12 m, as (21) literally says.
 For x and y the paper uses a function of time, r_L¹(t) = 0.0002 m/s⁴, r_L²(t) = 0
 (:class:`ConstantSnap`); trajectory references (:class:`Circle`, :class:`Waypoints`) are
-tracked with ``r = p_ref'''' − Σ_k λ_track^k (S^k − p_ref^{(k−1)})``.
+tracked with ``r = p_ref'''' − Σ_k λ_track^k (S^k − p_ref^{(k−1)})``. :class:`FigureEight` is a
+lemniscate; :class:`ReferenceMixture` draws one reference per team and episode (the training
+distribution ``leader_reference="random"``).
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from typing import NamedTuple
 
 import numpy as np
 
@@ -95,6 +98,13 @@ class ConstantSnap(LeaderReference):
     def xy_terms(self, t, gains):
         shape = np.shape(t)
         return np.broadcast_to(self.snap, shape + (2,)), np.zeros(shape + (4, 2)), np.zeros(4)
+
+    def derivatives(self, t: np.ndarray) -> np.ndarray:
+        """The path that constant snap s draws from rest at the origin, (..., 5, 2):
+        p = s t⁴/24, ṗ = s t³/6, p̈ = s t²/2, then s t and s."""
+        t = np.asarray(t, dtype=np.float64)[..., None, None]
+        powers = np.concatenate([t**4 / 24.0, t**3 / 6.0, t**2 / 2.0, t, np.ones_like(t)], axis=-2)
+        return powers * self.snap
 
     def describe(self) -> str:
         return f"constant snap {self.snap.tolist()} m/s^4"
@@ -211,6 +221,131 @@ class Waypoints(TrajectoryReference):
         return f"Waypoints(points={self.points.tolist()}, segment_time={self.segment_time}, loop={self.loop})"
 
 
+class FigureEight(TrajectoryReference):
+    """A figure eight (lemniscate of Gerono) ``size`` [m] wide, flown once per ``period`` [s].
+
+    p_ref(t) = (A sin ωt, (A/2) sin 2ωt) with A = size/2, ω = 2π / period: it starts at the
+    origin heading along (1, 1) and crosses itself there every half period. The derivatives
+    are d^k/dt^k sin(ct) = c^k sin(ct + kπ/2). Like the circle it starts at speed A ω √2 while
+    the leader starts at rest.
+    """
+
+    def __init__(self, size: float = 10.0, period: float = 60.0) -> None:
+        self.size = check_positive(size, "size")
+        self.period = check_positive(period, "period")
+        self.name = "figure8"
+        with np.errstate(over="ignore", divide="ignore"):
+            omega = 2.0 * math.pi / self.period
+            # x has A ω^k, y has (A/2)(2ω)^k
+            peaks = [0.5 * self.size * max(omega**k, 0.5 * (2.0 * omega) ** k) for k in range(1, 5)]
+        _check_peaks(peaks, f"the figure eight period {period} s")
+
+    def derivatives(self, t):
+        omega = 2.0 * math.pi / self.period
+        amplitude = 0.5 * self.size
+        t = np.asarray(t, dtype=np.float64)
+        out = np.empty(np.shape(t) + (5, 2))
+        for k in range(5):
+            out[..., k, 0] = amplitude * omega**k * np.sin(omega * t + k * math.pi / 2)
+            out[..., k, 1] = 0.5 * amplitude * (2.0 * omega) ** k * np.sin(2.0 * omega * t + k * math.pi / 2)
+        return out
+
+    def describe(self) -> str:
+        return f"figure eight {self.size} m wide, period {self.period} s"
+
+    def __repr__(self) -> str:
+        return f"FigureEight(size={self.size}, period={self.period})"
+
+
+class ReferenceDraw(NamedTuple):
+    """What a :class:`ReferenceMixture` drew for each of B teams: the option ``choice`` (B,)
+    int64 and the ``angle`` (B,) [rad] its path is turned by about the vertical axis."""
+
+    choice: np.ndarray
+    angle: np.ndarray
+
+
+class ReferenceMixture(LeaderReference):
+    """One of several references per team and episode: a training distribution.
+
+    At each reset a team draws option k with probability ``weights[k]`` (default: equal) and,
+    with ``rotate=True``, an angle θ uniform in [0, 2π); its leader then tracks the option's
+    path turned by θ, p_ref = R(θ) p_k(t). Every option is tracked with the tracking gains
+    λ_track (``lam`` is the same for all teams), constant snap and hover included: their path
+    from rest at the origin (:meth:`ConstantSnap.derivatives`) is then a reference like any
+    other. In the nominal world the leader starts on that path and stays on it, as under the
+    open-loop law; under wind the feedback holds it there.
+
+    Options need a ``derivatives`` method (the trajectories and :class:`ConstantSnap`). The
+    draw lives in the :class:`~quadform_env.sim.team.Team`, not here, so :meth:`xy_terms`
+    takes it as an argument.
+    """
+
+    name = "random"
+
+    def __init__(self, options, weights=None, rotate: bool = True) -> None:
+        options = tuple(options)
+        if not options:
+            raise ValueError("ReferenceMixture.options must hold at least one reference")
+        for option in options:
+            if not isinstance(option, LeaderReference) or not hasattr(option, "derivatives"):
+                raise TypeError(
+                    "ReferenceMixture.options must be trajectory references or ConstantSnap "
+                    f"(with a derivatives method), got {type(option).__name__}"
+                )
+        self.options = options
+        weights = np.full(len(options), 1.0) if weights is None else np.asarray(weights, dtype=np.float64)
+        if weights.shape != (len(options),) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+            raise ValueError(f"ReferenceMixture.weights must be {len(options)} finite numbers >= 0, got {weights!r}")
+        if not weights.sum() > 0:
+            raise ValueError("ReferenceMixture.weights must not all be zero")
+        self.weights = weights / weights.sum()
+        if not isinstance(rotate, (bool, np.bool_)):
+            raise TypeError(f"rotate must be True or False, got {rotate!r}")
+        self.rotate = bool(rotate)
+
+    def draw(self, rng: np.random.Generator, size: int) -> ReferenceDraw:
+        """Options and angles for ``size`` teams."""
+        choice = rng.choice(len(self.options), size=size, p=self.weights).astype(np.int64)
+        angle = rng.uniform(0.0, 2.0 * math.pi, size) if self.rotate else np.zeros(size)
+        return ReferenceDraw(choice, angle)
+
+    def xy_terms(self, t, gains, draw: ReferenceDraw | None = None):
+        """The terms of each team's drawn option at its time, ``t`` (B,); ``draw`` from :meth:`draw`."""
+        if draw is None:
+            raise TypeError("a ReferenceMixture draws one option per team at reset: pass draw= (a Team does)")
+        t = np.asarray(t, dtype=np.float64)
+        if t.shape != draw.choice.shape:
+            raise ValueError(f"t must have the draw's shape {draw.choice.shape}, got {t.shape}")
+        path = np.empty(t.shape + (5, 2))
+        for k, option in enumerate(self.options):
+            mask = draw.choice == k
+            if mask.any():
+                path[mask] = option.derivatives(t[mask])
+        cos, sin = np.cos(draw.angle)[..., None], np.sin(draw.angle)[..., None]
+        turned = np.empty_like(path)
+        turned[..., 0] = cos * path[..., 0] - sin * path[..., 1]
+        turned[..., 1] = sin * path[..., 0] + cos * path[..., 1]
+        return turned[..., 4, :], turned[..., :4, :], np.asarray(gains.track)
+
+    def describe(self) -> str:
+        names = ", ".join(option.name for option in self.options)
+        return f"one of {names} per episode" + (", turned at random" if self.rotate else "")
+
+    def __repr__(self) -> str:
+        options, weights = list(self.options), self.weights.tolist()
+        return f"ReferenceMixture(options={options!r}, weights={weights}, rotate={self.rotate})"
+
+
+def random_reference() -> ReferenceMixture:
+    """The training distribution ``leader_reference="random"``: hover, the paper's constant
+    snap, a 5 m circle in 60 s, the default waypoints and a 10 m figure eight in 60 s, equally
+    likely, each turned by a random angle."""
+    return ReferenceMixture(
+        (ConstantSnap((0.0, 0.0)), ConstantSnap(), Circle(), leader_reference("waypoints"), FigureEight())
+    )
+
+
 #: max |σ^(k)| over [0, 1] for k = 0 … 4 (σ of :func:`_smoothstep9`).
 _SMOOTHSTEP_PEAKS = np.abs(_smoothstep9(np.linspace(0.0, 1.0, 4001))).max(axis=0)
 
@@ -251,9 +386,15 @@ class Leader:
         Returns:
             (..., 4) virtual input: snap [m/s⁴] and yaw acceleration [rad/s²].
         """
+        ff, ref, lam = self.reference.xy_terms(np.broadcast_to(t, flat.shape[:-1]), self.gains)
+        return self.command_from_terms(flat, ff, ref, lam)
+
+    def command_from_terms(self, flat: np.ndarray, ff: np.ndarray, ref: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """r_L of law (21) from the x/y reference's terms (``ff`` (..., 2), ``ref`` (..., 4, 2),
+        ``lam`` (4,); see :meth:`LeaderReference.xy_terms`) and the flat vector ``flat`` (..., 14)."""
         S = flat[..., :12].reshape(flat.shape[:-1] + (4, 3))
         r = np.empty(flat.shape[:-1] + (4,))
-        r[..., :2] = self.reference.xy_command(np.broadcast_to(t, flat.shape[:-1]), S[..., :, :2], self.gains)
+        r[..., :2] = ff - np.einsum("k,...kj->...j", lam, S[..., :, :2] - ref)
         z = S[..., :, 2].copy()
         z[..., 0] -= self.altitude
         r[..., 2] = -z @ np.asarray(self.gains.altitude)
@@ -265,7 +406,8 @@ class Leader:
 
 
 def leader_reference(name: str, **kwargs) -> LeaderReference:
-    """Build a reference by name: ``constant_snap`` (paper), ``hover``, ``circle`` or ``waypoints``."""
+    """Build a reference by name: ``constant_snap`` (paper), ``hover``, ``circle``, ``waypoints``,
+    ``figure8`` or ``random`` (:func:`random_reference`: one of the five per episode)."""
     if name == "constant_snap":
         return ConstantSnap(**kwargs)
     if name == "hover":
@@ -277,15 +419,30 @@ def leader_reference(name: str, **kwargs) -> LeaderReference:
     if name == "waypoints":
         kwargs.setdefault("points", [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
         return Waypoints(**kwargs)
-    raise ValueError(f"unknown leader reference {name!r}; choose constant_snap, hover, circle or waypoints")
+    if name == "figure8":
+        return FigureEight(**kwargs)
+    if name == "random":
+        if kwargs:
+            raise TypeError(f"the random reference takes no options (build a ReferenceMixture), got {sorted(kwargs)}")
+        return random_reference()
+    raise ValueError(f"unknown leader reference {name!r}; choose one of {list(REFERENCE_NAMES)}")
+
+
+#: The names :func:`leader_reference` knows.
+REFERENCE_NAMES = ("constant_snap", "hover", "circle", "waypoints", "figure8", "random")
 
 
 __all__ = [
+    "REFERENCE_NAMES",
     "Circle",
     "ConstantSnap",
+    "FigureEight",
     "Leader",
     "LeaderReference",
+    "ReferenceDraw",
+    "ReferenceMixture",
     "TrajectoryReference",
     "Waypoints",
     "leader_reference",
+    "random_reference",
 ]

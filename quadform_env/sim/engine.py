@@ -92,7 +92,7 @@ class NumpyEngine(Engine):
     def refresh(self, team, observations=None) -> None:
         arrays, scenario, settings = team.arrays, team.scenario, team.settings
         health_numpy(arrays, scenario, settings)
-        errors_numpy(arrays, scenario, settings, team.time)
+        errors_numpy(arrays, scenario, settings, team.reference_terms())
         _large_team_collisions(team)
         self._sensors_links_observations(team, False, observations)
 
@@ -108,7 +108,7 @@ class NumpyEngine(Engine):
             effects.numpy_stages(BEFORE_PHYSICS, arrays, settings)
             plant_physics_numpy(arrays, scenario, effects.world)
         health_numpy(arrays, scenario, settings)
-        errors_numpy(arrays, scenario, settings, team.time)
+        errors_numpy(arrays, scenario, settings, team.reference_terms())
         rewards_numpy(arrays, settings)
         _large_team_collisions(team)
         self._sensors_links_observations(team, True, observations)

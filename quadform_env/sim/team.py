@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadform_env._validation import check_count, check_memory
+from quadform_env.control.leader import ReferenceDraw, ReferenceMixture
 from quadform_env.physics import layout as L
 
 from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
@@ -120,6 +121,10 @@ class Team:
         self.no_observations = np.zeros((1, 1, self.layout.size))  #: placeholder when no observations are asked
         self._rng: np.random.Generator | None = None
         self._reference_cache: ReferenceTerms | None = None
+        #: a ReferenceMixture's draw (option and angle per team), or None
+        self.reference_draw: ReferenceDraw | None = None
+        if isinstance(scenario.leader.reference, ReferenceMixture):
+            self.reference_draw = ReferenceDraw(np.zeros(self.batch_size, dtype=np.int64), np.zeros(self.batch_size))
         self._ready = False
 
     def __getstate__(self) -> dict:
@@ -179,6 +184,9 @@ class Team:
         a.rewards[index] = 0.0
         a.nonfinite[index] = False
         self._rng = rng
+        if self.reference_draw is not None:
+            drawn = self.scenario.leader.reference.draw(rng, index.size)
+            self.reference_draw.choice[index], self.reference_draw.angle[index] = drawn
         if self.effects is not None:
             self.effects.reset(rng, index, self.arrays)
         self._ready = True
@@ -224,8 +232,10 @@ class Team:
         if self._reference_cache is not None:
             return self._reference_cache
         leader = self.scenario.leader
+        extra = {} if self.reference_draw is None else {"draw": self.reference_draw}
         ff, ref, lam = (
-            np.ascontiguousarray(term, dtype=np.float64) for term in leader.reference.xy_terms(self.time, leader.gains)
+            np.ascontiguousarray(term, dtype=np.float64)
+            for term in leader.reference.xy_terms(self.time, leader.gains, **extra)
         )
         terms = ReferenceTerms(ff, ref, lam)
         if leader.reference.time_invariant:

@@ -21,8 +21,9 @@ from quadform_env.physics.kernel import flat_vector_of
 from .health import COLLISION, DIVERGENCE, colliding
 
 
-def errors_numpy(arrays, scenario, settings: np.ndarray, time: np.ndarray) -> None:
-    """numpy twin of :func:`errors_team` for all B teams at times ``time`` (B,) [s]."""
+def errors_numpy(arrays, scenario, settings: np.ndarray, reference) -> None:
+    """numpy twin of :func:`errors_team` for all B teams, with the leader reference's terms
+    ``reference`` (:class:`~quadform_env.sim.buffers.ReferenceTerms`) at the current times."""
     state, limits = arrays.state, settings[0]["limits"]
     arrays.flat[:] = flat_vector(state, scenario.params)
     positions = state[..., L.POSITION]
@@ -34,7 +35,7 @@ def errors_numpy(arrays, scenario, settings: np.ndarray, time: np.ndarray) -> No
     if limits["collision_distance"] > 0.0:  # zero for large teams: see colliding()
         arrays.agent_flags[:] |= np.where(colliding(positions, limits["collision_distance"]), COLLISION, 0)
     arrays.termination[:] = np.bitwise_or.reduce(arrays.agent_flags, axis=1)
-    arrays.commands[:, -1] = scenario.leader.command(time, arrays.flat[:, -1])
+    arrays.commands[:, -1] = scenario.leader.command_from_terms(arrays.flat[:, -1], *reference)
 
 
 @njit
