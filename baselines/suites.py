@@ -41,6 +41,7 @@ POLICY_OPTIONS = (
     "baseline_variant",
     "gain_box",
     "setpoint_bounds",
+    "link_ages",
 )
 
 

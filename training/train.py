@@ -39,7 +39,7 @@ from quadform_env.arguments import TRAIN_ALGORITHMS
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGORITHMS = TRAIN_ALGORITHMS
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
-RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_actions")
+RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_actions", "team_reward")
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
@@ -73,7 +73,7 @@ REAL_HYPERPARAMS = (
     "target_kl",
 )
 COUNT_HYPERPARAMS = ("n_steps", "batch_size", "n_epochs", "buffer_size", "gradient_steps", "num_teams")
-FLAG_HYPERPARAMS = ("normalize", "zero_init_actions", "use_sde")
+FLAG_HYPERPARAMS = ("normalize", "zero_init_actions", "use_sde", "team_reward")
 
 
 def check_hyperparams(algo: str, hyperparams: dict) -> None:
@@ -169,18 +169,22 @@ def policy_kwargs_from(spec: dict | None) -> dict:
     return kwargs
 
 
-def make_vec_env(env_id: str, num_teams: int, seed: int, normalize: bool, env_kwargs: dict, gamma: float):
-    """The shared-policy VecEnv for ``env_id`` (its registered kwargs plus ``env_kwargs``)."""
+def make_vec_env(
+    env_id: str, num_teams: int, seed: int, normalize: bool, env_kwargs: dict, gamma: float, team_reward: bool = False
+):
+    """The shared-policy VecEnv for ``env_id`` (its registered kwargs plus ``env_kwargs``);
+    ``team_reward``: every follower learns from its team's mean reward."""
     import gymnasium
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     import quadform_env
     from quadform_env.envs.sb3 import FormationVecEnv
+    from quadform_env.task.config import explicit_layout
 
     if env_id not in gymnasium.registry or not env_id.startswith("quadform/"):
         raise ValueError(f"unknown env id {env_id!r}; registered: {sorted(quadform_env.registration.GYMNASIUM_IDS)}")
-    options = dict(gymnasium.spec(env_id).kwargs) | env_kwargs
-    env = VecMonitor(FormationVecEnv(num_teams=num_teams, seed=seed, **options))
+    options = explicit_layout(dict(gymnasium.spec(env_id).kwargs) | env_kwargs)
+    env = VecMonitor(FormationVecEnv(num_teams=num_teams, seed=seed, team_reward=team_reward, **options))
     if normalize:
         env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=gamma)
     return env, options
@@ -278,6 +282,7 @@ def train(args: argparse.Namespace) -> Path:
         bool(hyperparams.get("normalize", True)),
         env_kwargs,
         float(hyperparams.get("gamma", 0.99)),
+        bool(hyperparams.get("team_reward", False)),
     )
     config = {
         "algo": args.algo,

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from quadform_env._validation import check_count, check_memory, check_name, check_nonnegative
 from quadform_env.control.formation import Formation
 from quadform_env.control.graph import NAMED_TOPOLOGIES, Topology
-from quadform_env.control.leader import Leader, LeaderReference
+from quadform_env.control.leader import REFERENCE_NAMES, Leader, LeaderReference
 from quadform_env.control.leader import leader_reference as make_leader_reference
 from quadform_env.sim.scenario import FixedStart, InitialState, RandomScatter, SafetyLimits, Scenario, paper_scenario
 
@@ -48,6 +48,7 @@ TASK_OPTIONS = (
     "residual_scale",
     "gain_box",
     "setpoint_bounds",
+    "link_ages",
 )
 OPTIONS = SCENARIO_OPTIONS + TASK_OPTIONS
 
@@ -67,7 +68,7 @@ def training_scenario() -> Scenario:
 
 PRESETS = {"train": training_scenario, "paper": paper_scenario}
 FORMATIONS = ("paper", "line", "wedge", "circle", "grid")
-LEADER_REFERENCES = ("constant_snap", "hover", "circle", "waypoints")
+LEADER_REFERENCES = REFERENCE_NAMES
 INITIAL_STATES = ("scatter", "paper")
 #: Topology names drawn at random (from ``topology_seed``).
 RANDOM_TOPOLOGIES = ("random", "geometric")
@@ -181,12 +182,14 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
 
     Options: ``scenario`` ("train", "paper" or a Scenario), ``num_followers``, ``topology``
     (name or Topology), ``formation`` (name or Formation), ``leader_reference`` ("hover",
-    "constant_snap", "circle", "waypoints" or a LeaderReference), ``control_period`` [s],
+    "constant_snap", "circle", "waypoints", "figure8", "random" — one of these five per episode,
+    turned at random — or a LeaderReference), ``control_period`` [s],
     ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
     ``action_mode`` ("snap", "residual", "gains" or "setpoint"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
     [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``,
     ``residual_scale`` (fraction of the limits a residual action spans), ``gain_box`` (the
     ``gains`` mode's factor box), ``setpoint_bounds`` (the ``setpoint`` mode's (Δp, Δv, Δa, Δψ)),
+    ``link_ages`` (observations with or without link ages; default: with link effects),
     ``limits`` (SafetyLimits or a mapping of its fields, e.g. ``{"max_tilt": 1.0}``),
     ``topology_seed`` (seed of ``random`` and ``geometric`` topologies, default 0),
     ``collision_distance`` [m], ``disturbances`` (a preset name of
@@ -212,3 +215,13 @@ def _initial_state(value) -> InitialState:
         return value
     name = check_name(value, "initial_state", INITIAL_STATES, "an InitialState")
     return RandomScatter() if name == "scatter" else FixedStart()
+
+
+def explicit_layout(options: Mapping) -> dict:
+    """``options`` with ``link_ages`` made explicit (what a task built from them resolves it to),
+    so that a policy trained on them is evaluated on the same observation layout in worlds
+    with and without link effects. Training records these options."""
+    options = dict(options)
+    if options.get("link_ages") is None:
+        options["link_ages"] = build_task(**options).layout.link_age
+    return options

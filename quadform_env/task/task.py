@@ -65,6 +65,7 @@ from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box, gain_box_factors
 from quadform_env.physics import layout as L
 from quadform_env.sim.engine import Engine
+from quadform_env.sim.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
 from quadform_env.sim.scenario import Scenario
 from quadform_env.sim.settings import configure_actions, configure_law, configure_rewards
 from quadform_env.sim.stages.commands import ACTION_MODE_CODES, ACTION_SIZES
@@ -218,6 +219,10 @@ class FormationTask:
         gain_box: ``gains`` mode: a number s ≥ 1 (every factor in [1/s, s]) or six (low, high)
             factor pairs for α_p¹ … α_p⁴, α_ψ¹, α_ψ² (certified at construction).
         setpoint_bounds: ``setpoint`` mode: (Δp [m], Δv [m/s], Δa [m/s²], Δψ [rad]), each > 0.
+        link_ages: whether observations carry each link block's age (:mod:`~quadform_env.sim.observation`);
+            ``None`` (default): exactly when a link effect (delay, loss, switching) is on. ``True``
+            in a world without link effects gives ages of 0 (fresh data), ``False`` drops them: a
+            policy keeps the observation layout it was trained with in every world.
         backend: ``auto`` (the compiled engine when numba is installed), ``numba``, ``numpy``
             or an :class:`~quadform_env.sim.engine.Engine`.
     """
@@ -236,8 +241,11 @@ class FormationTask:
         backend: str | Engine = "auto",
         gain_box=DEFAULT_GAIN_BOX,
         setpoint_bounds=DEFAULT_SETPOINT_BOUNDS,
+        link_ages: bool | None = None,
     ) -> None:
         check_name(action_mode, "action_mode", ACTION_MODES)
+        if link_ages is not None and not isinstance(link_ages, (bool, np.bool_)):
+            raise TypeError(f"link_ages must be True, False or None, got {link_ages!r}")
         if baseline_variant not in ("feedforward", "printed"):
             raise ValueError(f"baseline_variant must be 'feedforward' or 'printed', got {baseline_variant!r}")
         if action_mode == "gains" and baseline_variant != "feedforward":
@@ -268,7 +276,11 @@ class FormationTask:
         self.reward_weights = RewardWeights() if reward_weights is None else reward_weights
         if not isinstance(self.reward_weights, RewardWeights):
             raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
-        self.layout = self.team.layout
+        team_layout = self.team.layout
+        ages = team_layout.link_age if link_ages is None else bool(link_ages)
+        #: the observation layout the task returns; the team's own differs when ``link_ages`` asks
+        self.layout = team_layout if ages == team_layout.link_age else ObservationLayout(team_layout.max_degree, ages)
+        self._relayout = self.layout is not team_layout
         settings = self.team.settings
         configure_actions(
             settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits,
@@ -318,8 +330,9 @@ class FormationTask:
             ValueError: the initial observations are not finite (an initial state or a leader
                 reference beyond what can be represented).
         """
-        obs = self._new_observations()
+        obs = self._team_observations()
         self.team.reset(rng, teams, obs)
+        obs = self._published(obs)
         if not (_within_bound(obs) and _within_bound(self.team.arrays.commands)):
             bad = np.flatnonzero(_team_trouble(obs) | _team_trouble(self.team.arrays.commands))
             raise ValueError(
@@ -346,9 +359,10 @@ class FormationTask:
             actions = check_actions(actions, shape, "actions", locate)
         if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
-        obs = self._new_observations()
+        obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
+        obs = self._published(obs)
         rewards = team.rewards.copy()
         self._guard_outputs(obs, rewards)
         terminated = team.arrays.termination != 0
@@ -362,8 +376,9 @@ class FormationTask:
 
     def observations(self) -> np.ndarray:
         """(B, N, D) observations of the current state, built from what each follower's links carry."""
-        obs = self._new_observations()
+        obs = self._team_observations()
         self.team.refresh(obs)
+        obs = self._published(obs)
         self._guard_outputs(obs, None)
         return obs
 
@@ -393,8 +408,19 @@ class FormationTask:
             rewards[newly] -= self.reward_weights.termination
         a.termination[trouble] |= int(Termination.OVERFLOW)
 
-    def _new_observations(self) -> np.ndarray:
-        return np.empty((self.batch_size, self.num_followers, self.layout.size))
+    def _team_observations(self) -> np.ndarray:
+        """A buffer for the team's observations (B, N, D_team)."""
+        return np.empty((self.batch_size, self.num_followers, self.team.layout.size))
+
+    def _published(self, obs: np.ndarray) -> np.ndarray:
+        """The team's observations in :attr:`layout`: link ages of 0 added (every link carries
+        fresh data when no link effect delays it), or the team's link ages dropped."""
+        if not self._relayout:
+            return obs
+        out = np.zeros((self.batch_size, self.num_followers, self.layout.size))
+        out[..., :OWN_SIZE] = obs[..., :OWN_SIZE]
+        self.layout.links(out)[..., :LINK_SIZE] = self.team.layout.links(obs)[..., :LINK_SIZE]
+        return out
 
     def global_state(self) -> np.ndarray:
         """(B, S) state for centralised critics: every agent's 14 states (leader last), the
@@ -448,4 +474,25 @@ class FormationTask:
         return "" if code == 0 else Termination(code).describe()
 
 
-__all__ = ["ACTION_MODES", "FormationTask", "RewardWeights", "TaskStep", "all_finite", "check_actions"]
+def termination_reason(code: int) -> str:
+    """The reason named by a ``termination`` code of the environments' infos (the
+    :class:`~quadform_env.sim.team.Termination` bits), e.g. ``"tilt limit, collision"``;
+    ``""`` for 0 (no termination). A code with bits no reason has raises ``ValueError``."""
+    if isinstance(code, (bool, np.bool_)) or not isinstance(code, (int, np.integer)):
+        raise TypeError(f"a termination code is an int, got {type(code).__name__}")
+    code = int(code)
+    known = sum(int(t) for t in Termination)
+    if code < 0 or code & ~known:
+        raise ValueError(f"termination code {code} has bits that name no reason (known bits: {known})")
+    return "" if code == 0 else Termination(code).describe()
+
+
+__all__ = [
+    "ACTION_MODES",
+    "FormationTask",
+    "RewardWeights",
+    "TaskStep",
+    "all_finite",
+    "check_actions",
+    "termination_reason",
+]

@@ -167,7 +167,7 @@ def train_rllib(args) -> Path:
 
     import quadform_env
     from baselines.evaluation import report
-    from quadform_env.task.config import build_task
+    from quadform_env.task.config import build_task, explicit_layout
     from training.plots import learning_curve
     from training.train import command_line, load_hyperparams, parse_assignments
 
@@ -193,7 +193,7 @@ def train_rllib(args) -> Path:
         resume = checkpoint_folder(args.resume)
         if resume is None:
             raise ValueError(f"--resume {args.resume}: not an RLlib checkpoint nor a run folder with checkpoint/")
-    options = dict(gymnasium.spec(args.env).kwargs) | parse_assignments(args.env_kwargs or [])
+    options = explicit_layout(dict(gymnasium.spec(args.env).kwargs) | parse_assignments(args.env_kwargs or []))
     timesteps = int(float(args.timesteps or hyperparams.get("n_timesteps", 1e6)))
     torch.set_num_threads(args.threads)
     init_ray(args.address, num_cpus=None if args.address else num_env_runners + max(num_learners, 0) + 1)
