@@ -269,7 +269,7 @@ def test_law_modes_through_every_adapter(mode, size):
 
     env = FormationParallelEnv(action_mode=mode, max_cycles=40)
     assert all(env.action_space(a).shape == (size,) for a in env.possible_agents)
-    snap = FormationParallelEnv(max_cycles=40)
+    snap = FormationParallelEnv(max_cycles=40, observation_dtype="float64")  # the law exact through observations
     env.reset(seed=4)
     snap_obs, _ = snap.reset(seed=4)
     law = ConsensusPolicy.from_env(snap)

@@ -12,6 +12,8 @@ from baselines import ConsensusPolicy, ZeroPolicy
 from quadform_env import formation_v0
 from quadform_env.sim.scenario import FixedStart, SafetyLimits, paper_scenario
 from quadform_env.sim.simulation import simulate_consensus
+from quadform_env.sim.team import Termination
+from quadform_env.task.task import termination_reason
 
 
 def run_episode(env, policy, seed=0):
@@ -45,12 +47,20 @@ def test_spaces_and_agents():
     env = formation_v0.parallel_env()
     assert env.possible_agents == [f"follower_{i}" for i in range(6)]
     space = env.observation_space("follower_0")
-    assert space.shape == (78,) and space.dtype == np.float64
+    assert space.shape == (78,) and space.dtype == np.float32
     assert space is env.observation_space("follower_0")
+    wide = formation_v0.parallel_env(observation_dtype="float64")
+    assert wide.observation_space("follower_0").dtype == np.float64
+    with pytest.raises(ValueError, match="observation_dtype"):
+        formation_v0.parallel_env(observation_dtype="float16")
     action = env.action_space("follower_5")
     assert action.shape == (4,) and action.dtype == np.float32 and action.low.min() == -1 and action.high.max() == 1
     obs, infos = env.reset(seed=3)
-    assert all(space.contains(o) for o in obs.values())
+    assert all(space.contains(o) and o.dtype == np.float32 for o in obs.values())
+    wide_obs, _ = wide.reset(seed=3)
+    # the same float64 physics: float32 observations are its rounding
+    assert np.array_equal(wide_obs["follower_2"].astype(np.float32), obs["follower_2"])
+    assert wide_obs["follower_2"].dtype == np.float64
     assert env.state().shape == env.state_space.shape == (14 * 7 + 4 * 6 + 4,)
     assert set(infos["follower_0"]) >= {"slot_error_m", "yaw_error_rad", "termination", "time_s"}
     with pytest.raises(ValueError, match="unknown agent 'leader'"):
@@ -103,7 +113,7 @@ def test_observations_are_local():
 
 @pytest.mark.parametrize("variant", ["feedforward", "joint"])
 def test_baseline_from_observations_reproduces_the_direct_simulation(variant):
-    env = formation_v0.parallel_env(scenario="paper", max_cycles=4000)
+    env = formation_v0.parallel_env(scenario="paper", max_cycles=4000, observation_dtype="float64")
     states, _, _ = run_episode(env, ConsensusPolicy.from_env(env, variant))
     reference = simulate_consensus(paper_scenario(horizon=40.0), variant)
     assert states.shape == reference.states.shape
@@ -111,8 +121,8 @@ def test_baseline_from_observations_reproduces_the_direct_simulation(variant):
 
 
 def test_residual_mode_with_zero_residual_is_the_baseline():
-    snap_env = formation_v0.parallel_env(max_cycles=200)
-    residual_env = formation_v0.parallel_env(max_cycles=200, action_mode="residual")
+    snap_env = formation_v0.parallel_env(max_cycles=200, observation_dtype="float64")
+    residual_env = formation_v0.parallel_env(max_cycles=200, action_mode="residual", observation_dtype="float64")
     a, _, _ = run_episode(snap_env, ConsensusPolicy.from_env(snap_env))
     b, _, _ = run_episode(residual_env, ZeroPolicy())
     c, _, _ = run_episode(residual_env, ConsensusPolicy.from_env(residual_env))
@@ -195,7 +205,8 @@ def drive(env, action, steps=1000):
 def test_terminations_carry_a_reason_and_never_leak_nan(options, action, reason):
     env = formation_v0.parallel_env(**options)
     obs, rewards, infos = drive(env, action)
-    assert reason in infos["follower_0"]["termination"]
+    code = infos["follower_0"]["termination"]
+    assert type(code) is int and reason in termination_reason(code)
     assert all(np.all(np.isfinite(o)) for o in obs.values())
     assert all(np.isfinite(r) and r <= -env.unwrapped.task.reward_weights.termination for r in rewards.values())
 
@@ -204,7 +215,8 @@ def test_collision_terminates():
     start = FixedStart(follower_positions=((0, 1, 0), (0.1, 1, 0), (0, -1, 0), (-1, 0, 0), (0, 0, 1), (0, 0, -1)))
     env = formation_v0.parallel_env(initial_state=start, collision_distance=0.2)
     _, _, infos = drive(env, [0, 0, 0, 0], steps=2)
-    assert infos["follower_1"]["termination"] == "collision"
+    assert termination_reason(infos["follower_1"]["termination"]) == "collision"
+    assert infos["follower_1"]["termination"] == int(Termination.COLLISION)
 
 
 def test_bad_actions_and_options_raise():

@@ -36,7 +36,8 @@ def test_team_env_spaces_and_episode():
         obs, reward, terminated, truncated, info = env.step(np.zeros(24))
         total += reward
     assert truncated and not terminated and total < 0
-    assert info["slot_error_m"].shape == (6,) and info["termination"] == ""
+    assert info["slot_error_m"].shape == (6,) and info["termination"] == 0 and type(info["termination"]) is int
+    assert obs.dtype == np.float32 and env.observation_space.dtype == np.float32
     with pytest.raises(RuntimeError, match="episode has ended"):  # no step past the end until reset
         env.step(np.zeros(24))
     env.reset(seed=1)

@@ -22,7 +22,7 @@ from quadform_env.envs.sb3 import FormationVecEnv
 from quadform_env.envs.vector import FormationVectorEnv
 from quadform_env.sim.scenario import FixedStart, SafetyLimits, Scenario
 from quadform_env.task.config import build_task
-from quadform_env.task.task import OUTPUT_BOUND
+from quadform_env.task.task import OUTPUT_BOUND, termination_reason
 
 N = 6
 #: The checkout under test, put first on the path of the command-line subprocesses.
@@ -200,7 +200,7 @@ def test_derived_quantities_that_overflow_end_the_episode_with_a_reason():
         assert all(np.isfinite(np.asarray(v, dtype=np.float64)).all() for v in values)
         if any(terminations.values()):
             break
-    assert "non-finite" in infos["follower_0"]["termination"]
+    assert "non-finite" in termination_reason(infos["follower_0"]["termination"])
 
 
 def test_returned_numbers_survive_a_float32_cast():
@@ -213,7 +213,7 @@ def test_returned_numbers_survive_a_float32_cast():
     obs, rewards, terminations, _, infos = env.step(actions)
     returned = np.concatenate([*obs.values(), list(rewards.values()), env.state()])
     assert np.isfinite(returned.astype(np.float32)).all() and np.abs(returned).max() <= OUTPUT_BOUND
-    assert all(terminations.values()) and "non-finite" in infos["follower_0"]["termination"]
+    assert all(terminations.values()) and "non-finite" in termination_reason(infos["follower_0"]["termination"])
 
 
 def test_float32_rewards_of_the_sb3_env_never_overflow():
@@ -221,7 +221,7 @@ def test_float32_rewards_of_the_sb3_env_never_overflow():
     env.reset()
     obs, rewards, dones, infos = env.step(np.zeros((12, 4), np.float32))
     assert rewards.dtype == np.float32 and np.isfinite(rewards).all() and np.isfinite(obs).all()
-    assert dones.all() and infos[0]["termination"] == "non-finite or overflowing output"
+    assert dones.all() and termination_reason(infos[0]["termination"]) == "non-finite or overflowing output"
     assert np.all(rewards >= -OUTPUT_BOUND - 50)
 
 

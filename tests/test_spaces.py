@@ -97,12 +97,16 @@ def test_every_adapter_reports_the_bounds():
     task = build_task()
     low, high = observation_bounds(task)
     env = formation_v0.parallel_env()
-    assert np.array_equal(env.observation_space("follower_0").low, low)
-    assert np.array_equal(FormationVecEnv(num_teams=2).observation_space.high, high)
+    low32, high32 = low.astype(np.float32), high.astype(np.float32)  # the default float32 spaces
+    assert env.observation_space("follower_0").dtype == np.float32
+    assert np.array_equal(env.observation_space("follower_0").low, low32)
+    wide = formation_v0.parallel_env(observation_dtype="float64")
+    assert np.array_equal(wide.observation_space("follower_0").low, low)
+    assert np.array_equal(FormationVecEnv(num_teams=2).observation_space.high, high32)
     import gymnasium
 
     team = gymnasium.make("quadform/Formation-v0")
-    assert np.array_equal(team.observation_space.low, np.tile(low, 6))
+    assert np.array_equal(team.observation_space.low, np.tile(low32, 6))
     vector = gymnasium.make_vec("quadform/Formation-v0", num_envs=3)
     assert vector.observation_space.shape == (3, 6 * low.size)
-    assert np.array_equal(vector.single_observation_space.high, np.tile(high, 6))
+    assert np.array_equal(vector.single_observation_space.high, np.tile(high32, 6))

@@ -144,18 +144,22 @@ def test_seeding_reproduces_rollouts_and_bad_actions_raise():
 
 
 def test_the_route_benchmark_runs_both_routes(capsys):
-    """The benchmark script itself (timings are its output, not asserted here): the wrapper
-    route needs its info adaptation and yields float64 unless DoubleToFloat is added."""
+    """The benchmark script itself (timings are its output, not asserted here): TorchRL's own
+    PettingZoo wrapper takes the env as it is (numbers-only infos, float32 observations, the
+    termination code as a number leaf); float64 observations need DoubleToFloat."""
     from quadform_env.benchmarks import torchrl_route
 
     assert torchrl_route.main(["--teams", "1", "2", "--wrapper-teams", "1", "--min-time", "0.01"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("command: python -m quadform_env.benchmarks.torchrl_route --teams 1 2")
     routes = [line.split()[0] for line in lines[3:9]]
-    assert routes == ["task", "native", "task", "native", "wrapper", "wrapper+float32"]
-    _, env = torchrl_route.wrapper(1, float32=False)
+    assert routes == ["task", "native", "task", "native", "wrapper", "wrapper+float64"]
+    _, env = torchrl_route.wrapper(1, float64=False)
     td = env.rollout(2)
     group = env.action_keys[0][0]
-    assert td[group, "observation"].dtype == torch.float64 and td[group, "observation"].shape == (2, 6, 78)
-    _, env = torchrl_route.wrapper(1, float32=True)
+    assert td[group, "observation"].dtype == torch.float32 and td[group, "observation"].shape == (2, 6, 78)
+    assert (
+        td["next", group, "info", "termination"].shape == (2, 6) and not td["next", group, "info", "termination"].any()
+    )
+    _, env = torchrl_route.wrapper(1, float64=True)
     assert env.rollout(2)[group, "observation"].dtype == torch.float32

@@ -6,12 +6,10 @@ Routes, all on the default training task (six followers) with zero actions, step
 - ``task``: ``FormationTask.step`` of B teams alone (numpy in and out), the engine's floor;
 - ``native``: :class:`~quadform_env.envs.torchrl.FormationTorchRLEnv`, B teams in one
   ``EnvBase`` (one engine call per step for all teams);
-- ``wrapper``: ``torchrl.envs.PettingZooWrapper(formation_v0.parallel_env())``, one team per
-  env, B of them in a ``SerialEnv``. It needs one adaptation to run at all: the PettingZoo
-  infos carry the termination reason as a string, from which the wrapper fails to build a
-  tensor spec (``TypeError: new(): invalid data type 'str'``), so a PettingZoo wrapper drops
-  it. Its observations are float64; ``wrapper+float32`` adds TorchRL's ``DoubleToFloat`` so
-  that it hands out what the native env does.
+- ``wrapper``: ``torchrl.envs.PettingZooWrapper(formation_v0.parallel_env())`` as it is
+  (float32 observations, numbers-only infos), one team per env, B of them in a ``SerialEnv``;
+- ``wrapper+float64``: the same on ``observation_dtype="float64"`` with TorchRL's
+  ``DoubleToFloat``, the route of a user who keeps float64 observations.
 
 An env-step is one team stepped once; agent-steps count the followers (6 per env-step).
 
@@ -26,26 +24,6 @@ import sys
 import warnings
 
 from .timing import calls_per_second, machine_summary
-
-
-def _without_string_infos(env):
-    """A PettingZoo parallel wrapper that drops the ``termination`` reason from the infos."""
-    from pettingzoo.utils import BaseParallelWrapper
-
-    class DropStringInfos(BaseParallelWrapper):
-        def reset(self, seed=None, options=None):
-            observations, infos = self.env.reset(seed=seed, options=options)
-            return observations, _strip(infos)
-
-        def step(self, actions):
-            *results, infos = self.env.step(actions)
-            return (*results, _strip(infos))
-
-    return DropStringInfos(env)
-
-
-def _strip(infos: dict) -> dict:
-    return {agent: {k: v for k, v in info.items() if k != "termination"} for agent, info in infos.items()}
 
 
 def _stepper(env, group: str):
@@ -89,7 +67,7 @@ def native(teams: int):
     return _stepper(env, GROUP), env
 
 
-def wrapper(teams: int, float32: bool):
+def wrapper(teams: int, float64: bool):
     from torchrl.envs import DoubleToFloat, PettingZooWrapper, SerialEnv, TransformedEnv
 
     from quadform_env import formation_v0
@@ -97,8 +75,9 @@ def wrapper(teams: int, float32: bool):
     def make():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "PettingZoo in TorchRL is tested using version == …"
-            env = PettingZooWrapper(_without_string_infos(formation_v0.parallel_env()), group_map=None)
-        return TransformedEnv(env, DoubleToFloat()) if float32 else env
+            dtype = "float64" if float64 else "float32"
+            env = PettingZooWrapper(formation_v0.parallel_env(observation_dtype=dtype), group_map=None)
+        return TransformedEnv(env, DoubleToFloat()) if float64 else env
 
     env = make() if teams == 1 else SerialEnv(teams, make)
     group = env.action_keys[0][0]  # the wrapper names the group after the agents' prefix
@@ -116,9 +95,9 @@ def run(native_teams: list[int], wrapper_teams: list[int], min_time: float) -> l
         step, _ = native(teams)
         rows.append({"route": "native", "teams": teams, "env_steps_per_s": teams * calls_per_second(step, min_time)})
     for teams in wrapper_teams:
-        for float32 in (False, True):
-            step, _ = wrapper(teams, float32)
-            name = "wrapper+float32" if float32 else "wrapper"
+        for float64 in (False, True):
+            step, _ = wrapper(teams, float64)
+            name = "wrapper+float64" if float64 else "wrapper"
             rows.append({"route": name, "teams": teams, "env_steps_per_s": teams * calls_per_second(step, min_time)})
     return rows
 

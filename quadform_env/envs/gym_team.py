@@ -10,7 +10,7 @@ from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions, follower_locator
 
 from .render import RENDER_MODES, TeamRenderingMixin
-from .spaces import observation_space
+from .spaces import observation_dtype, observation_space
 
 
 class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
@@ -18,11 +18,14 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     Observation: the N followers' observations (see
     :class:`~quadform_env.envs.FormationParallelEnv`) concatenated, ``Box(low, high,
-    (N D,), float64)`` (the follower's bounds tiled N times). Action: the N followers'
+    (N D,), float32)`` (the follower's bounds tiled N times; ``observation_dtype="float64"``
+    for float64). Action: the N followers'
     actions concatenated, ``Box(-1, 1, (4 N,), float32)`` (6 N or 10 N in the ``gains`` and
     ``setpoint`` modes). Reward: the mean of the
     followers' rewards. ``info`` holds the per-follower metrics as arrays and
-    ``termination`` (the reason, ``""`` if none). Keyword options as for the PettingZoo
+    ``termination``, the :class:`~quadform_env.sim.team.Termination` bits as an int (0 if
+    none; :func:`~quadform_env.task.task.termination_reason` names them), so that infos hold
+    numbers only. Keyword options as for the PettingZoo
     environment; ``gymnasium.make("quadform/Formation-v0")`` builds it.
 
     The action must have exactly the shape (4 N,) (a (N, 4) array is refused, not reshaped).
@@ -34,10 +37,11 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     def __init__(self, render_mode: str | None = None, **options) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
+        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
         self.task = build_task(batch_size=1, **options)
         self.render_mode = render_mode
         n = self.task.num_followers
-        self.observation_space = observation_space(self.task, repeat=n)
+        self.observation_space = observation_space(self.task, self.observation_dtype, repeat=n)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         self._locate = follower_locator(n, flat=True, batched=False, size=self.task.action_size)
@@ -45,7 +49,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        obs = self.task.reset(self.np_random)[0].reshape(-1)
+        obs = self.task.reset(self.np_random)[0].reshape(-1).astype(self.observation_dtype, copy=False)
         self._status = "running"
         self._render_after_reset()
         return obs, self._info()
@@ -62,7 +66,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         n, size = self.task.num_followers, self.task.action_size
         array = check_actions(action, (size * n,), "action", self._locate)
         result = self.task.step(array.reshape(1, n, size))
-        obs = result.observations[0].reshape(-1)
+        obs = result.observations[0].reshape(-1).astype(self.observation_dtype, copy=False)
         reward = float(result.rewards[0].mean())
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         if terminated or truncated:
@@ -72,6 +76,6 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     def _info(self) -> dict:
         metrics = self.task.step_infos()
-        info = {key: value[0] for key, value in metrics.items() if key != "termination"}
-        info["termination"] = self.task.describe_termination()
+        info = {key: value[0] for key, value in metrics.items()}
+        info["termination"] = int(info["termination"])
         return info

@@ -11,7 +11,7 @@ from quadform_env.task.config import build_task
 from quadform_env.task.task import all_finite, check_actions
 
 from .render import RENDER_MODES, TeamRenderingMixin
-from .spaces import observation_space
+from .spaces import observation_dtype, observation_space
 
 
 def agent_names(num_followers: int) -> list[str]:
@@ -52,8 +52,10 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     ## Observation Space
 
-    ``Box(low, high, (18 + 20 (M + 1),), float64)`` with M the largest degree of the graph
-    (78 on the paper's ring). Slot 0 of the link blocks is the leader, filled only for
+    ``Box(low, high, (18 + 20 (M + 1),), float32)`` with M the largest degree of the graph
+    (78 on the paper's ring; 18 + 21 (M + 1) with link ages, ``link_ages``). The physics runs
+    in float64 and ``observation_dtype="float64"`` returns it unrounded (the analytic law is
+    then exact through observations). Slot 0 of the link blocks is the leader, filled only for
     followers that hear it; slots 1 … M are the neighbours, zero-padded with mask 0. The bounds
     follow from the safety limits (E = ``max_formation_error``, thrust ζ within κ_lo … κ_hi M g,
     tilt limit θ_max, c = cos θ_max, rate limit ω_max) and the command limits ℓ (derivation in
@@ -107,7 +109,9 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     ## Episode End
 
-    Termination (all agents at once, reason in ``infos[agent]["termination"]``): inner-loop
+    Termination (all agents at once; ``infos[agent]["termination"]`` holds the reason's
+    :class:`~quadform_env.sim.team.Termination` bits as an int, 0 while running, and
+    :func:`~quadform_env.task.task.termination_reason` names them; infos hold numbers only): inner-loop
     singularity (thrust near zero or roll near ±90°), non-finite state, a non-finite or
     overflowing output (any returned number beyond ±1e18; it is returned clipped), tilt above 60°,
     thrust outside 0.1 … 3 M g, an Euler rate above 10 rad/s, a slot error above 100 m, or two
@@ -122,7 +126,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ``leader_reference``, ``control_period``, ``substeps``, ``max_cycles``, ``initial_state``
     ("scatter", "paper" or an InitialState), ``action_mode``, ``snap_limit``,
     ``yaw_accel_limit``, ``reward_weights``, ``baseline_variant``, ``limits`` (SafetyLimits or
-    a mapping of its fields), ``collision_distance``, ``render_mode`` ("human" or
+    a mapping of its fields), ``collision_distance``, ``disturbances``, ``link_ages``,
+    ``observation_dtype`` ("float32", default, or "float64"), ``render_mode`` ("human" or
     "rgb_array"). Unknown arguments raise ``TypeError``; counts must be integers and names
     non-empty strings from their lists (``TypeError``/``ValueError`` naming the option).
 
@@ -133,6 +138,9 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
       Hardening (same dynamics, rewards and observations): random topologies are drawn from
       ``topology_seed`` (default 0) instead of an unseeded generator; an output beyond ±1e18
       or non-finite ends the episode with the reason "non-finite or overflowing output".
+      Learning release (before 0.2.0): observations are float32 by default
+      (``observation_dtype="float64"`` restores float64) and ``infos[agent]["termination"]`` is
+      the int code of the reason, not its text.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "name": "formation_v0", "is_parallelizable": True}
@@ -141,6 +149,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
         self.options = dict(options)
+        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
         self.task = build_task(batch_size=1, **options)
         self.render_mode = render_mode
         self.possible_agents = agent_names(self.task.num_followers)
@@ -149,7 +158,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self._rng = np.random.default_rng()
         self._observations: np.ndarray | None = None
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
-        self.observation_spaces = {agent: observation_space(self.task) for agent in self.possible_agents}
+        space = observation_space(self.task, self.observation_dtype)
+        self.observation_spaces = {agent: space for agent in self.possible_agents}
         self.action_spaces = {
             agent: gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size,), np.float32)
             for agent in self.possible_agents
@@ -178,11 +188,11 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        self._observations = self.task.reset(self._rng)[0]
+        self._observations = self.task.reset(self._rng)[0].astype(self.observation_dtype, copy=False)
         self.agents = self.possible_agents[:]
         self._render_after_reset()
         observations = dict(zip(self.agents, self._observations, strict=True))
-        infos = self._infos(np.zeros((self.task.num_followers, 4)), "")
+        infos = self._infos(np.zeros((self.task.num_followers, 4)), 0)
         return observations, infos
 
     def step(self, actions: dict):
@@ -190,14 +200,14 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             raise RuntimeError("the episode is over (or reset() was not called): call reset() first")
         array = self._action_array(actions)
         result = self.task.step(array[None])
-        self._observations = result.observations[0]
+        self._observations = result.observations[0].astype(self.observation_dtype, copy=False)
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         agents = self.agents
         observations = dict(zip(agents, self._observations, strict=True))
         rewards = dict(zip(agents, result.rewards[0].tolist(), strict=True))
         terminations = dict.fromkeys(agents, terminated)
         truncations = dict.fromkeys(agents, truncated)
-        infos = self._infos(result.commands[0], self.task.describe_termination())
+        infos = self._infos(result.commands[0], int(self.task.team.quantities.termination[0]))
         if terminated or truncated:
             self.agents = []
         self._render_after_step()
@@ -255,7 +265,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             array[self._index[agent]] = self.check_action(agent, action)
         return array
 
-    def _infos(self, commands: np.ndarray, reason: str) -> dict:
+    def _infos(self, commands: np.ndarray, termination: int) -> dict:
         metrics = self.task.step_infos(copy=False)
         slot = metrics["slot_error_m"][0].tolist()
         velocity = metrics["velocity_error_mps"][0].tolist()
@@ -271,7 +281,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
                 "tilt_rad": tilt[i],
                 "command": commands[i],
                 "time_s": time,
-                "termination": reason,
+                "termination": termination,
                 **team,
             }
             for i, agent in enumerate(self.agents)

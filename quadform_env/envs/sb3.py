@@ -11,7 +11,7 @@ from quadform_env._validation import check_count
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions
 
-from .spaces import observation_space
+from .spaces import observation_dtype, observation_space
 
 
 class FormationVecEnv(VecEnv):
@@ -23,7 +23,9 @@ class FormationVecEnv(VecEnv):
     team ``b``. A team's followers end their episodes together; the team is then reset at
     once (SB3's auto-reset): ``infos[k]["terminal_observation"]`` holds the last observation,
     ``infos[k]["TimeLimit.truncated"]`` tells truncation from termination, and
-    ``infos[k]["termination"]`` the reason. Works under ``VecNormalize`` and ``VecMonitor``.
+    ``infos[k]["termination"]`` the :class:`~quadform_env.sim.team.Termination` bits as an int
+    (:func:`~quadform_env.task.task.termination_reason` names them). Observations are float32
+    unless ``observation_dtype="float64"``. Works under ``VecNormalize`` and ``VecMonitor``.
 
     Actions must have exactly the shape (B N, 4) (nothing is reshaped); stepping before
     :meth:`reset` raises ``RuntimeError``. Rewards are returned as float32; the task bounds
@@ -33,16 +35,23 @@ class FormationVecEnv(VecEnv):
     Args:
         num_teams: B.
         seed: seed of the initial-state sampler (``VecEnv.seed`` also works).
+        team_reward: give every follower its team's mean reward (the score's cost, J = −mean
+            follower return) instead of its own; the credit then matches the team objective.
         **options: as for :class:`~quadform_env.envs.FormationParallelEnv`.
     """
 
-    def __init__(self, num_teams: int = 8, seed: int | None = None, **options) -> None:
+    def __init__(self, num_teams: int = 8, seed: int | None = None, team_reward: bool = False, **options) -> None:
+        if not isinstance(team_reward, (bool, np.bool_)):
+            raise TypeError(f"team_reward must be True or False, got {team_reward!r}")
+        self.team_reward = bool(team_reward)
+        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
         self.task = build_task(batch_size=check_count(num_teams, "num_teams"), **options)
         self.num_teams = self.task.batch_size
         self.num_followers = self.task.num_followers
         self.render_mode = None
         action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size,), np.float32)
-        super().__init__(self.num_teams * self.num_followers, observation_space(self.task), action_space)
+        space = observation_space(self.task, self.observation_dtype)
+        super().__init__(self.num_teams * self.num_followers, space, action_space)
         if seed is not None:
             check_count(seed, "seed", minimum=0)
         self._rng = np.random.default_rng(seed)
@@ -57,7 +66,7 @@ class FormationVecEnv(VecEnv):
         obs = self.task.reset(self._rng)
         self._was_reset = True
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        return obs.reshape(self.num_envs, -1)
+        return obs.reshape(self.num_envs, -1).astype(self.observation_dtype, copy=False)
 
     def step_async(self, actions: np.ndarray) -> None:
         if not self._was_reset:
@@ -87,20 +96,24 @@ class FormationVecEnv(VecEnv):
         obs = result.observations
         infos = [{} for _ in range(self.num_envs)]
         if done_teams.any():
-            final = obs.copy()
-            reasons = {int(t): self.task.describe_termination(int(t)) for t in np.flatnonzero(done_teams)}
+            final = obs.astype(self.observation_dtype)
+            codes = {int(t): int(self.task.team.quantities.termination[t]) for t in np.flatnonzero(done_teams)}
             obs = self.task.reset(self._rng, teams=done_teams)
-            for team, reason in reasons.items():
+            for team, code in codes.items():
                 truncated = bool(result.truncated[team])
                 for i in range(n):
                     infos[team * n + i] = {
                         "terminal_observation": final[team, i],
                         "TimeLimit.truncated": truncated,
-                        "termination": reason,
+                        "termination": code,
                     }
         dones = np.repeat(done_teams, n)
         # the task's guard bounds the rewards by OUTPUT_BOUND, so the float32 cast stays finite
-        return obs.reshape(b * n, -1), result.rewards.reshape(-1).astype(np.float32), dones, infos
+        obs = obs.reshape(b * n, -1).astype(self.observation_dtype, copy=False)
+        rewards = result.rewards
+        if self.team_reward:
+            rewards = np.repeat(rewards.mean(axis=1, keepdims=True), n, axis=1)
+        return obs, rewards.reshape(-1).astype(np.float32), dones, infos
 
     def close(self) -> None:
         pass

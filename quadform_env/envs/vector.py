@@ -12,7 +12,7 @@ from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions, follower_locator
 
-from .spaces import observation_space
+from .spaces import observation_dtype, observation_space
 
 
 class FormationVectorEnv(VectorEnv):
@@ -21,18 +21,21 @@ class FormationVectorEnv(VectorEnv):
 
     Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the step after a team's episode ends
     resets it (its action is ignored) and returns its first observation with reward 0.
-    ``infos`` holds arrays: the per-follower metrics (B, N) and ``termination`` (B,), the
-    :class:`~quadform_env.sim.team.Termination` bits. Actions must have exactly the shape
+    ``infos`` holds arrays: the per-follower metrics (B, N), ``follower_rewards`` (B, N) (each
+    follower's own reward; the reward is their mean) and ``termination`` (B,), the
+    :class:`~quadform_env.sim.team.Termination` bits (:meth:`describe` names them).
+    Observations are float32 unless ``observation_dtype="float64"``. Actions must have exactly the shape
     (B, 4 N) of ``action_space``; stepping before :meth:`reset` raises ``RuntimeError``.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, **options) -> None:
+        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
         self.task = build_task(batch_size=check_count(num_envs, "num_envs"), **options)
         self.num_envs = self.task.batch_size
         n = self.task.num_followers
-        self.single_observation_space = observation_space(self.task, repeat=n)
+        self.single_observation_space = observation_space(self.task, self.observation_dtype, repeat=n)
         self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size * n,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -48,7 +51,8 @@ class FormationVectorEnv(VectorEnv):
             self._np_random, self._np_random_seed = gymnasium.utils.seeding.np_random(seed)
         obs = self.task.reset(self._np_random)
         self._autoreset[:] = False
-        return obs.reshape(self.num_envs, -1), self._infos()
+        self._follower_rewards = np.zeros((self.num_envs, self.task.num_followers))
+        return self._published(obs), self._infos()
 
     def step(self, actions):
         if self._np_random is None:
@@ -57,20 +61,26 @@ class FormationVectorEnv(VectorEnv):
         size = self.task.action_size
         array = check_actions(actions, (b, size * n), "actions", self._locate)
         result = self.task.step(array.reshape(b, n, size))
-        rewards = result.rewards.mean(axis=1)
+        follower_rewards = result.rewards  # the task's fresh array: ours to change
         terminated, truncated = result.terminated.copy(), result.truncated.copy()
         obs = result.observations
         if self._autoreset.any():
             obs = self.task.reset(self._np_random, teams=self._autoreset)
-            rewards[self._autoreset] = 0.0
+            follower_rewards[self._autoreset] = 0.0
             terminated[self._autoreset] = False
             truncated[self._autoreset] = False
+        self._follower_rewards = follower_rewards
+        rewards = follower_rewards.mean(axis=1)
         self._autoreset = terminated | truncated
-        return obs.reshape(b, -1), rewards, terminated, truncated, self._infos()
+        return self._published(obs), rewards, terminated, truncated, self._infos()
+
+    def _published(self, obs: np.ndarray) -> np.ndarray:
+        return obs.reshape(self.num_envs, -1).astype(self.observation_dtype, copy=False)
 
     def _infos(self) -> dict:
         infos = dict(self.task.step_infos())
         infos["termination"] = infos["termination"].astype(np.int64)
+        infos["follower_rewards"] = self._follower_rewards
         return infos
 
     @staticmethod
