@@ -13,9 +13,15 @@ id                                         what
                                            :mod:`quadform_env.disturbances` per episode
 ``quadform/FormationRobustResidual-v0``    its residual twin
 ``quadform/FormationGains-v0``             training task, actions scale the law's gains
-                                           inside a certified box (6 per follower)
-``quadform/FormationSetpoint-v0``          training task, actions offset slot, velocity,
+                                           inside the certified ``learning`` box (6 per
+                                           follower, :data:`~quadform_env.control.gain_box.LEARNING_GAIN_BOX`); the
+                                           leader flies one of five references per episode
+                                           (``leader_reference="random"``)
+``quadform/FormationSetpoint-v0``          the same, actions offset slot, velocity,
                                            acceleration and heading before the law (10)
+``quadform/FormationRobustGains-v0``       the gains task in the robust world (one preset
+                                           per episode) with random references
+``quadform/FormationRobustSetpoint-v0``    its setpoint twin
 =========================================  ==============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
@@ -42,8 +48,19 @@ GYMNASIUM_IDS = {
     "quadform/FormationPaper-v0": {"scenario": "paper"},
     "quadform/FormationRobust-v0": {"disturbances": "robust"},
     "quadform/FormationRobustResidual-v0": {"disturbances": "robust", "action_mode": "residual"},
-    "quadform/FormationGains-v0": {"action_mode": "gains"},
-    "quadform/FormationSetpoint-v0": {"action_mode": "setpoint"},
+    "quadform/FormationGains-v0": {"action_mode": "gains", "leader_reference": "random", "gain_box": "learning"},
+    "quadform/FormationSetpoint-v0": {"action_mode": "setpoint", "leader_reference": "random"},
+    "quadform/FormationRobustGains-v0": {
+        "action_mode": "gains",
+        "leader_reference": "random",
+        "disturbances": "robust",
+        "gain_box": "learning",
+    },
+    "quadform/FormationRobustSetpoint-v0": {
+        "action_mode": "setpoint",
+        "leader_reference": "random",
+        "disturbances": "robust",
+    },
 }
 
 

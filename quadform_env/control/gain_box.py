@@ -126,11 +126,27 @@ def segment_stable(p0: np.ndarray, p1: np.ndarray) -> bool:
 #: (worst vertex max Re −0.067 s⁻¹).
 DEFAULT_GAIN_BOX = ((1 / 1.4, 1.4),) * 3 + ((1 / 1.4, 1.0),) + ((1 / 1.4, 1.4),) * 2
 
+#: A wider box for learning (the ``FormationRobustGains-v0`` task): α_p¹ in [1, 4.5], α_p² in
+#: [1, 2], α_p³ in [0.9, 1.4], α_p⁴ in [0.7, 1], α_ψ¹ in [0.5, 4.5], α_ψ² in [0.9, 1.6]. It holds
+#: the gains CMA-ES tuned on the ``standard`` suite (factors 4.0, 1.66, 0.95, 0.73, 4.0, 1.49),
+#: so a policy can reach them. It sits near the edge of stability: with α_p⁴'s floor at 0.6
+#: instead of 0.7 the slowest mode (λ = 0.121) is lost on the α¹ edge at α² × 2, α³ × 0.9.
+#: Certified on the paper's ring at dt = 0.05 s (worst vertex max Re −0.019 s⁻¹).
+LEARNING_GAIN_BOX = ((1.0, 4.5), (1.0, 2.0), (0.9, 1.4), (0.7, 1.0), (0.5, 4.5), (0.9, 1.6))
+
+
+#: Gain boxes by name (the ``gain_box`` option also takes a name).
+NAMED_GAIN_BOXES = {"default": DEFAULT_GAIN_BOX, "learning": LEARNING_GAIN_BOX}
+
 
 def gain_box_factors(box) -> np.ndarray:
-    """(6, 2) [low, high] factors from ``box``: a number s ≥ 1 (every gain in [1/s, s]) or six
-    (low, high) pairs with 0 < low ≤ 1 ≤ high; anything else raises ``ValueError`` naming
-    ``gain_box``."""
+    """(6, 2) [low, high] factors from ``box``: a name of :data:`NAMED_GAIN_BOXES`, a number
+    s ≥ 1 (every gain in [1/s, s]) or six (low, high) pairs with 0 < low ≤ 1 ≤ high; anything
+    else raises ``ValueError`` naming ``gain_box``."""
+    if isinstance(box, str):
+        if box not in NAMED_GAIN_BOXES:
+            raise ValueError(f"unknown gain_box {box!r}; named boxes: {sorted(NAMED_GAIN_BOXES)}")
+        box = NAMED_GAIN_BOXES[box]
     if np.ndim(box) == 0:
         scale = float(box)
         if not (math.isfinite(scale) and scale >= 1.0):
@@ -216,6 +232,8 @@ def _certify(spectrum, gains, factors, dt) -> GainBoxCertificate:
 
 __all__ = [
     "DEFAULT_GAIN_BOX",
+    "LEARNING_GAIN_BOX",
+    "NAMED_GAIN_BOXES",
     "GainBoxCertificate",
     "bilinear",
     "box_edges",

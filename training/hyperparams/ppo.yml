@@ -45,7 +45,33 @@ quadform/FormationResidual-v0: &residual
 # the robust world's task: the nominal world or one disturbance preset per episode
 quadform/FormationRobust-v0: *formation
 quadform/FormationRobustResidual-v0: *residual
-# the law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
-# settings (zero-initialised action layer); not yet searched
-quadform/FormationGains-v0: *residual
-quadform/FormationSetpoint-v0: *residual
+# the law-shaped action modes (gains, setpoint): zero is the law (zero-initialised action
+# layer). Chosen in 10-minute pilots, documented in the README ("Learned policies"): the signal
+# of one step's action in the return is weak (correlation 0.0065 with the return-to-go), so
+# exploration is wide (std 0.6: the law tolerates it, scoring 1.18 under such noise), the
+# advantage is the Monte-Carlo return (gae_lambda 1: no value bootstrap whose errors the policy
+# could chase), batches are large (98 k transitions) and epochs few. Every follower learns
+# from its team's mean reward, which is the score's cost.
+quadform/FormationGains-v0: &law_shaped
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  zero_init_actions: true
+  team_reward: true
+  n_timesteps: 3.0e7
+  n_steps: 2048
+  batch_size: 16384
+  n_epochs: 3
+  learning_rate: 1.0e-4
+  gamma: 0.995
+  gae_lambda: 1.0
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [32, 32]
+    activation_fn: tanh
+    log_std_init: -0.5
+quadform/FormationSetpoint-v0: *law_shaped
+quadform/FormationRobustGains-v0: *law_shaped
+quadform/FormationRobustSetpoint-v0: *law_shaped

@@ -40,3 +40,5 @@ quadform/FormationRobustResidual-v0: *residual
 # settings (zero-initialised action layer); not yet searched
 quadform/FormationGains-v0: *residual
 quadform/FormationSetpoint-v0: *residual
+quadform/FormationRobustGains-v0: *residual
+quadform/FormationRobustSetpoint-v0: *residual
