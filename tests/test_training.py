@@ -49,3 +49,60 @@ def test_short_ppo_run_improves_its_return(tmp_path):
     assert options["num_followers"] == 1 and not team
     result = report(policy, name, "quick", options)
     assert result["score"] is not None and result["score"] > 0
+
+
+def test_leaderboard_scores_final_models_of_several_seeds_reproducibly(tmp_path, capsys):
+    """Two tiny runs in the robust world (gains mode, link ages in the observations) are scored
+    on the nominal quick suite: each seed's number is what `quadform eval` gives its folder,
+    the entry holds their mean and sample std, and a band figure is drawn."""
+    import pytest
+
+    from training.leaderboard import main as leaderboard
+
+    runs = []
+    for seed in (0, 1):
+        run = tmp_path / f"run_s{seed}"
+        args = build_parser().parse_args(
+            ["--env", "quadform/FormationRobustGains-v0", "--timesteps", "1536", "--seed", str(seed),
+             "--run-dir", str(run), "--no-progress", "--eval-freq", "1000000000", "--eval-suite", "quick",
+             "--env-kwargs", "max_cycles=20", "--set", "num_teams=2", "n_steps=64", "batch_size=256", "n_epochs=1"]
+        )  # fmt: skip
+        train(args)
+        runs.append(run)
+    assert yaml.safe_load((runs[0] / "config.yaml").read_text())["env_kwargs"]["link_ages"] is True
+    out = tmp_path / "board" / "leaderboard.json"
+    assert (
+        leaderboard(["--entry", "tiny", *map(str, runs), "--suites", "quick", "--out", str(out), "--no-progress"]) == 0
+    )
+    board = json.loads(out.read_text())
+    entry = board["entries"]["tiny"]
+    assert entry["seeds"] == [0, 1] and entry["budget"]["transitions"]["mean"] >= 1536
+    quick = entry["suites"]["quick"]
+    direct = []
+    for run in runs:
+        policy, name, options, team = resolve_policy(str(run))
+        direct.append(report(policy, name, "quick", options, team)["score"])
+    assert [r["score"] for r in quick["per_seed"]] == pytest.approx(direct, abs=1e-12)
+    assert quick["score"]["mean"] == pytest.approx(np.mean(direct), abs=1e-12)
+    assert quick["score"]["std"] == pytest.approx(np.std(direct, ddof=1), abs=1e-12)
+    assert set(quick["against_best_per_scenario"]) == {"train", "circle"}
+    assert (out.parent / "tiny_learning.png").stat().st_size > 10_000
+    assert "| **tiny** | 2 |" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        leaderboard(["--entry", "nothing", "--out", str(out)])
+
+
+def test_credit_signal_sees_an_action_that_costs_at_once():
+    """Residual actions, a reward of the agent's own effort only, its own reward, exploration
+    around μ = ±0.5: the return falls with |a|, so the noise a − μ correlates with the
+    return-to-go with the sign of −μ, clearly; around μ = 0 there is no slope."""
+    from training.signal import credit_signal
+
+    effort = {"position": 0.0, "velocity": 0.0, "yaw": 0.0, "effort": 1.0}
+    options = {"team_reward": False, "max_cycles": 100, "reward_weights": effort}
+    up = credit_signal("residual", teams=4, std=0.3, gamma=0.5, mean=0.5, **options)
+    down = credit_signal("residual", teams=4, std=0.3, gamma=0.5, mean=-0.5, **options)
+    still = credit_signal("residual", teams=4, std=0.3, gamma=0.5, mean=0.0, **options)
+    assert up["samples"] == 4 * 6 * 100
+    assert all(t < -10 for t in up["t"]) and all(t > 10 for t in down["t"])
+    assert all(abs(t) < 4 for t in still["t"])

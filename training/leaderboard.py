@@ -1,0 +1,249 @@
+"""The leaderboard: learned policies (several seeds each) and the analytic baselines, per suite.
+
+Usage::
+
+    python -m training.leaderboard --entry ppo-gains training/results/ppo_gains_s0 \\
+        training/results/ppo_gains_s1 training/results/ppo_gains_s2 --suites standard robust
+
+Every run folder is scored with its *final* ``model.zip`` (never a checkpoint picked on the
+evaluation seeds) exactly as ``quadform eval --policy <run folder> --suite <suite>`` scores it,
+so any per-seed number is reproduced by that command. For each entry and suite the board holds:
+
+- ``score`` against the paper's law (= 1.0; ``feedforward`` consensus law), per seed and as
+  mean ± sample standard deviation (ddof = 1) over the seeds, overall and per scenario;
+- ``against_best_analytic``: the score divided by that of the suite's best analytic baseline
+  (:mod:`baselines.references`), overall and per scenario;
+- ``against_best_per_scenario``: per scenario, the score divided by the best analytic score
+  *on that scenario* (a stricter test: the best baseline may differ from scenario to scenario);
+- the training budget (follower transitions, wall-clock minutes on the machine that trained
+  it), the seeds and the run folders.
+
+The analytic baselines are listed from the cache (``baselines/analytic_scores.json``), one
+deterministic score each. The result goes to ``training/results/leaderboard.json``, a
+Markdown table (:func:`markdown_table`) to standard output, and each entry's learning curves
+(mean ± std over its seeds, :func:`training.plots.seed_band`) to ``<entry>_learning.png``
+beside the JSON file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "leaderboard.json"
+
+
+def mean_std(values) -> dict:
+    """``{"mean", "std", "n"}`` of finite ``values`` (std with ddof = 1; 0 for one value)."""
+    values = [float(v) for v in values if v is not None and math.isfinite(v)]
+    if not values:
+        return {"mean": None, "std": None, "n": 0}
+    std = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    return {"mean": float(np.mean(values)), "std": std, "n": len(values)}
+
+
+def run_budget(run_dir: Path) -> dict:
+    """The training budget recorded in a run folder's ``config.yaml``."""
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    finished = config.get("finished") or {}
+    return {
+        "seed": config.get("seed"),
+        "env_id": config.get("env_id"),
+        "algo": config.get("algo"),
+        "transitions": finished.get("timesteps_done"),
+        "wall_minutes": None if finished.get("wall_seconds") is None else round(finished["wall_seconds"] / 60.0, 1),
+        "command": config.get("command"),
+    }
+
+
+def score_run(run_dir: Path, suite: str, progress: bool = False) -> dict:
+    """The report of ``quadform eval --policy run_dir --suite suite``, reduced to its scores."""
+    from baselines.evaluation import report
+    from baselines.loading import resolve_policy
+
+    policy, name, options, team = resolve_policy(str(run_dir))
+    result = report(policy, name, suite, options, team, progress=progress)
+    best = result["against_best_analytic"]
+    return {
+        "score": result["score"],
+        "per_scenario": result["score_per_scenario"],
+        "against_best_analytic": best.get("score"),
+        "against_best_analytic_per_scenario": best.get("per_scenario"),
+        "best_analytic": best.get("best"),
+        "formation_rmse_m": {k: v["formation_rmse_m"] for k, v in result["scenarios"].items()},
+        "terminated_fraction": {k: v["terminated_fraction"] for k, v in result["scenarios"].items()},
+    }
+
+
+def best_per_scenario(cache: dict, suite: str) -> dict:
+    """Per scenario of ``suite``: ``(name, score)`` of the best analytic baseline there."""
+    baselines = cache["suites"][suite]["baselines"]
+    scenarios = next(iter(baselines.values()))["score_per_scenario"]
+    return {
+        s: max(((n, b["score_per_scenario"][s]) for n, b in baselines.items()), key=lambda x: x[1]) for s in scenarios
+    }
+
+
+def entry_on_suite(runs: list[dict], suite: str, cache: dict | None) -> dict:
+    """Aggregate the per-seed results ``runs`` of one entry on ``suite``."""
+    scenarios = list(runs[0]["per_scenario"])
+    out = {
+        "score": mean_std(r["score"] for r in runs),
+        "per_scenario": {s: mean_std(r["per_scenario"][s] for r in runs) for s in scenarios},
+        "against_best_analytic": mean_std(r["against_best_analytic"] for r in runs),
+        "best_analytic": runs[0]["best_analytic"],
+        "per_seed": runs,
+    }
+    if all(r["against_best_analytic_per_scenario"] for r in runs):
+        out["against_best_analytic_per_scenario"] = {
+            s: mean_std(r["against_best_analytic_per_scenario"][s] for r in runs) for s in scenarios
+        }
+    if cache is not None and suite in cache["suites"]:
+        best = best_per_scenario(cache, suite)
+        out["against_best_per_scenario"] = {
+            s: {"best": best[s][0], **mean_std(r["per_scenario"][s] / best[s][1] for r in runs)} for s in scenarios
+        }
+    return out
+
+
+def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progress: bool = False) -> dict:
+    """The leaderboard of ``entries`` (name → run folders) on ``suites``, with the analytic baselines."""
+    from baselines.references import load_analytic_scores
+
+    cache = load_analytic_scores()
+    board: dict = {"suites": suites, "entries": {}, "analytic": {}}
+    for name, folders in entries.items():
+        budgets = [run_budget(folder) for folder in folders]
+        seeds = [b["seed"] for b in budgets]
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"entry {name!r}: its runs share seeds {seeds}; each seed must be a separate run")
+        record = {
+            "runs": [str(folder) for folder in folders],
+            "seeds": seeds,
+            "budget": {
+                "transitions": mean_std(b["transitions"] for b in budgets),
+                "wall_minutes": mean_std(b["wall_minutes"] for b in budgets),
+                "per_run": budgets,
+            },
+            "suites": {},
+        }
+        for suite in suites:
+            runs = []
+            for folder in folders:
+                runs.append(score_run(folder, suite, progress) | {"run": str(folder)})
+                if progress:
+                    print(f"{name} {suite} {folder}: {runs[-1]['score']:.3f}", file=sys.stderr)
+            record["suites"][suite] = entry_on_suite(runs, suite, cache)
+        board["entries"][name] = record
+    if cache is not None:
+        for suite in suites:
+            if suite in cache["suites"]:
+                entry = cache["suites"][suite]
+                board["analytic"][suite] = {
+                    "best": entry["best"],
+                    "scores": {n: b["score"] for n, b in entry["baselines"].items()},
+                    "per_scenario": {n: b["score_per_scenario"] for n, b in entry["baselines"].items()},
+                }
+    return board
+
+
+def _cell(stat: dict | None) -> str:
+    if not stat or stat.get("mean") is None:
+        return "–"
+    return f"{stat['mean']:.2f} ± {stat['std']:.2f}"
+
+
+def markdown_table(board: dict) -> str:
+    """Policy × suite (and each scenario of the ``robust`` suite): score against the paper law,
+    with the score against the suite's best analytic baseline in parentheses."""
+    columns = []
+    for suite in board["suites"]:
+        columns.append((suite, None))
+        if suite == "robust":
+            first = next(iter(board["entries"].values()), None)
+            if first is not None:
+                columns += [(suite, s) for s in first["suites"][suite]["per_scenario"]]
+    header = ["policy", "seeds", "budget"] + [s if sc is None else sc for s, sc in columns]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name in ("feedforward", "tuned", "tuned:robust", "tuned-integral:robust"):
+        cells = [f"`{name}` (analytic)", "–", "–"]
+        for suite, scenario in columns:
+            a = board["analytic"].get(suite)
+            if a is None or name not in a["scores"]:
+                cells.append("–")
+            else:
+                value = a["scores"][name] if scenario is None else a["per_scenario"][name][scenario]
+                cells.append(f"{value:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    for name, record in board["entries"].items():
+        budget = record["budget"]
+        transitions = budget["transitions"]["mean"]
+        minutes = budget["wall_minutes"]["mean"]
+        cells = [f"**{name}**", str(len(record["seeds"])), f"{transitions / 1e6:.1f} M, {minutes:.0f} min"]
+        for suite, scenario in columns:
+            s = record["suites"][suite]
+            if scenario is None:
+                cells.append(f"{_cell(s['score'])} ({_cell(s['against_best_analytic'])})")
+            else:
+                per = s.get("against_best_analytic_per_scenario", {}).get(scenario)
+                cells.append(f"{_cell(s['per_scenario'][scenario])} ({_cell(per)})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m training.leaderboard", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--entry", nargs="+", action="append", required=True, metavar=("NAME", "RUN"),
+        help="an entry's name and its run folders (one per seed); repeat for more entries",
+    )  # fmt: skip
+    parser.add_argument("--suites", nargs="+", default=["standard", "robust"], choices=["standard", "quick", "robust"])
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help=f"the JSON file (default {DEFAULT_OUT.name})")
+    parser.add_argument("--no-progress", action="store_true")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    entries = {}
+    for spec in args.entry:
+        if len(spec) < 2:
+            parser.error(f"--entry {spec[0]} names no run folder")
+        folders = [Path(p) for p in spec[1:]]
+        missing = [str(p) for p in folders if not (p / "config.yaml").is_file() or not (p / "model.zip").is_file()]
+        if missing:
+            parser.error(f"--entry {spec[0]}: not a finished run folder (config.yaml and model.zip): {missing}")
+        entries[spec[0]] = folders
+    out = Path(args.out)
+    if out.suffix != ".json":
+        parser.error(f"--out must be a .json file, got {out}")
+    board = build_leaderboard(entries, args.suites, progress=not args.no_progress)
+    board["command"] = (
+        "python -m training.leaderboard "
+        + " ".join(f"--entry {name} {' '.join(str(p) for p in folders)}" for name, folders in entries.items())
+        + f" --suites {' '.join(args.suites)}"
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    from .plots import seed_band
+
+    for name, folders in entries.items():
+        if len(folders) > 1:
+            figure = seed_band(folders, out.parent / f"{name}_learning.png", f"{name}: {len(folders)} seeds")
+            board["entries"][name]["learning_curve"] = figure.name  # beside the JSON file
+    out.write_text(json.dumps(board, indent=1) + "\n")
+    print(markdown_table(board))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
