@@ -72,6 +72,12 @@ quadform/FormationGains-v0: &law_shaped
     net_arch: [32, 32]
     activation_fn: tanh
     log_std_init: -0.5
-quadform/FormationSetpoint-v0: *law_shaped
 quadform/FormationRobustGains-v0: *law_shaped
-quadform/FormationRobustSetpoint-v0: *law_shaped
+# setpoint actions move the slot itself (1 m per unit): exploration std 0.1 (10 cm), not 0.6
+quadform/FormationSetpoint-v0: &setpoint
+  <<: *law_shaped
+  policy_kwargs:
+    net_arch: [32, 32]
+    activation_fn: tanh
+    log_std_init: -2.3
+quadform/FormationRobustSetpoint-v0: *setpoint
