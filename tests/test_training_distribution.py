@@ -147,3 +147,22 @@ def test_learning_ids_train_on_the_robust_world_with_random_references(env_id):
     assert task.scenario.leader.reference.name == "random" and len(task.disturbance_names) == 7
     assert all(isinstance(v, (int, float, np.ndarray, np.generic)) for v in info.values())
     assert math.isfinite(env.step(np.zeros(env.action_space.shape))[1])
+
+
+def test_reused_observation_buffer_gives_the_same_numbers():
+    """step(reuse_observations=True) writes into one buffer of the task (the float32 adapters
+    copy out of it); the numbers are those of a fresh array each step."""
+    fresh, reused = build_task(4), build_task(4)
+    fresh.reset(np.random.default_rng(3)), reused.reset(np.random.default_rng(3))
+    actions = np.random.default_rng(4).uniform(-1, 1, (4, 6, 4))
+    first = reused.step(actions, reuse_observations=True).observations
+    np.testing.assert_array_equal(first, fresh.step(actions).observations)
+    second = reused.step(actions, reuse_observations=True).observations
+    assert second is first  # the buffer itself, overwritten
+    np.testing.assert_array_equal(second, fresh.step(actions).observations)
+    envs = [FormationVecEnv(num_teams=2, seed=1, observation_dtype=d) for d in ("float32", "float64")]
+    for env in envs:
+        env.reset()
+    for _ in range(3):
+        step32, step64 = (env.step(np.full((12, 4), 0.2, np.float32))[0] for env in envs)
+    assert step32.dtype == np.float32 and np.array_equal(step64.astype(np.float32), step32)

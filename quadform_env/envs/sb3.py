@@ -89,7 +89,8 @@ class FormationVecEnv(VecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
-        result = self.task.step(self._actions)
+        reuse = self.observation_dtype is not np.float64  # copied out into float32 below
+        result = self.task.step(self._actions, reuse_observations=reuse)
         self._actions = None
         b, n = self.num_teams, self.num_followers
         done_teams = result.terminated | result.truncated

@@ -60,7 +60,8 @@ class FormationVectorEnv(VectorEnv):
         b, n = self.num_envs, self.task.num_followers
         size = self.task.action_size
         array = check_actions(actions, (b, size * n), "actions", self._locate)
-        result = self.task.step(array.reshape(b, n, size))
+        reuse = self.observation_dtype is not np.float64  # copied out into float32 below
+        result = self.task.step(array.reshape(b, n, size), reuse_observations=reuse)
         follower_rewards = result.rewards  # the task's fresh array: ours to change
         terminated, truncated = result.terminated.copy(), result.truncated.copy()
         obs = result.observations

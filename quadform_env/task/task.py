@@ -281,6 +281,7 @@ class FormationTask:
         #: the observation layout the task returns; the team's own differs when ``link_ages`` asks
         self.layout = team_layout if ages == team_layout.link_age else ObservationLayout(team_layout.max_degree, ages)
         self._relayout = self.layout is not team_layout
+        self._observation_buffer: np.ndarray | None = None  #: see step(reuse_observations=True)
         settings = self.team.settings
         configure_actions(
             settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits,
@@ -341,13 +342,17 @@ class FormationTask:
             )
         return obs
 
-    def step(self, actions: np.ndarray) -> TaskStep:
+    def step(self, actions: np.ndarray, reuse_observations: bool = False) -> TaskStep:
         """Apply normalised actions (B, N, :attr:`action_size`) (finite, real; clipped to [−1, 1])
         to all teams; other shapes, dtypes and NaN/inf raise as in :func:`check_actions`.
 
         Everything returned is finite: a team whose observations, rewards, metrics or
         commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
-        ``Termination.OVERFLOW`` (and the termination penalty), those entries clipped."""
+        ``Termination.OVERFLOW`` (and the termination penalty), those entries clipped.
+
+        ``reuse_observations=True``: the returned observations live in one buffer of the task,
+        overwritten by the next step (no fresh array, whose first touch costs page faults at
+        large batches); for callers that copy them out at once, e.g. into float32."""
         shape = (self.batch_size, self.num_followers, self.action_size)
         if (
             not isinstance(actions, np.ndarray)
@@ -359,7 +364,12 @@ class FormationTask:
             actions = check_actions(actions, shape, "actions", locate)
         if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             actions = np.ascontiguousarray(actions, dtype=np.float64)
-        obs = self._team_observations()
+        if reuse_observations:
+            if self._observation_buffer is None:
+                self._observation_buffer = self._team_observations()
+            obs = self._observation_buffer
+        else:
+            obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
         obs = self._published(obs)
