@@ -44,6 +44,12 @@ def _check_peaks(peaks, what: str) -> None:
             )
 
 
+def tracking_command(ff: np.ndarray, ref: np.ndarray, lam: np.ndarray, S_xy: np.ndarray) -> np.ndarray:
+    """x/y snap [m/s⁴] (..., 2) of a reference's terms: r = ff − Σ_k λ_k (S^k_xy − ref^k), with
+    ``ff`` (..., 2), ``ref`` and the leader's flat x/y state ``S_xy`` (..., 4, 2), ``lam`` (4,)."""
+    return ff - np.einsum("k,...kj->...j", lam, S_xy - ref)
+
+
 class LeaderReference(ABC):
     """How the leader moves in the horizontal plane.
 
@@ -73,8 +79,7 @@ class LeaderReference(ABC):
         Returns:
             (..., 2) snap [m/s⁴].
         """
-        ff, ref, lam = self.xy_terms(np.broadcast_to(t, np.shape(S_xy)[:-2]), gains)
-        return ff - np.einsum("k,...kj->...j", lam, S_xy - ref)
+        return tracking_command(*self.xy_terms(np.broadcast_to(t, np.shape(S_xy)[:-2]), gains), S_xy)
 
     def describe(self) -> str:
         return self.name
@@ -394,7 +399,7 @@ class Leader:
         ``lam`` (4,); see :meth:`LeaderReference.xy_terms`) and the flat vector ``flat`` (..., 14)."""
         S = flat[..., :12].reshape(flat.shape[:-1] + (4, 3))
         r = np.empty(flat.shape[:-1] + (4,))
-        r[..., :2] = ff - np.einsum("k,...kj->...j", lam, S[..., :, :2] - ref)
+        r[..., :2] = tracking_command(ff, ref, lam, S[..., :, :2])
         z = S[..., :, 2].copy()
         z[..., 0] -= self.altitude
         r[..., 2] = -z @ np.asarray(self.gains.altitude)
