@@ -24,3 +24,22 @@ def random_states(rng: np.random.Generator, n: int, params: QuadrotorParams = Qu
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+def largest_frozen_box_radius(box, topology, dt: float, samples: int, seed: int) -> float:
+    """The largest spectral radius of the sampled-data position loop over ``samples`` random
+    frozen gain factors in ``box`` (log-uniform per gain) and every eigenvalue of the topology:
+    < 1 means all of them are stable, an independent check of the gain-box certificate."""
+    from quadform_env.control.certificate import _closed_loop, consensus_spectrum
+    from quadform_env.control.gains import FollowerGains
+
+    box = np.array(box)
+    spectrum = consensus_spectrum(topology).real
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(samples):
+        f = np.exp(rng.uniform(np.log(box[:, 0]), np.log(box[:, 1])))
+        alpha = np.array(FollowerGains().position) * f[:4]
+        for lam in spectrum:
+            worst = max(worst, np.abs(np.linalg.eigvals(_closed_loop("feedforward", lam, alpha, dt, "position"))).max())
+    return worst

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import largest_frozen_box_radius
 
 from baselines.analytic import IntegralPolicy, load_tuned_gains, tuned_gains_path
 from baselines.consensus import ConsensusPolicy
@@ -225,21 +226,13 @@ def test_segment_test_agrees_with_a_dense_grid():
 
 
 def test_gain_box_certificate_accepts_the_default_box_and_samples_confirm_it():
-    from quadform_env.control.certificate import _closed_loop, consensus_spectrum
     from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box
 
     paper = Topology.paper()
     certificate = certify_gain_box(paper, FollowerGains(), DEFAULT_GAIN_BOX, 0.05)
     assert certificate.stable and certificate.exact
-    rng = np.random.default_rng(0)
-    box = np.array(DEFAULT_GAIN_BOX)
-    spectrum = consensus_spectrum(paper).real
-    for _ in range(200):  # random frozen gains inside the box: every mode inside the unit circle
-        f = np.exp(rng.uniform(np.log(box[:, 0]), np.log(box[:, 1])))
-        alpha = np.array(FollowerGains().position) * f[:4]
-        radius = max(np.abs(np.linalg.eigvals(_closed_loop("feedforward", lam, alpha, 0.05, "position"))).max()
-                     for lam in spectrum)  # fmt: skip
-        assert radius < 1.0
+    # random frozen gains inside the box: every mode inside the unit circle
+    assert largest_frozen_box_radius(DEFAULT_GAIN_BOX, paper, 0.05, samples=200, seed=0) < 1.0
 
 
 def test_an_unstable_gain_box_is_rejected_naming_the_option():

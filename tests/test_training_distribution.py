@@ -6,6 +6,7 @@ import math
 import gymnasium
 import numpy as np
 import pytest
+from conftest import largest_frozen_box_radius
 
 import quadform_env  # noqa: F401  (registers the ids)
 from baselines.suites import policy_options
@@ -113,19 +114,10 @@ def test_learning_gain_box_is_certified_and_holds_the_tuned_gains():
     import json
     from pathlib import Path
 
-    from quadform_env.control.certificate import _closed_loop, consensus_spectrum
-
     paper = Topology.paper()
     assert certify_gain_box(paper, FollowerGains(), LEARNING_GAIN_BOX, 0.05).stable
     box = np.array(LEARNING_GAIN_BOX)
-    rng = np.random.default_rng(1)
-    spectrum = consensus_spectrum(paper).real
-    for _ in range(100):
-        f = np.exp(rng.uniform(np.log(box[:, 0]), np.log(box[:, 1])))
-        alpha = np.array(FollowerGains().position) * f[:4]
-        radius = max(np.abs(np.linalg.eigvals(_closed_loop("feedforward", lam, alpha, 0.05, "position"))).max()
-                     for lam in spectrum)  # fmt: skip
-        assert radius < 1.0
+    assert largest_frozen_box_radius(LEARNING_GAIN_BOX, paper, 0.05, samples=100, seed=1) < 1.0
     tuned = json.loads((Path(__file__).parents[1] / "baselines" / "tuned" / "standard.json").read_text())
     factors = np.r_[np.divide(tuned["alpha_p"], FollowerGains().position), np.divide(tuned["alpha_psi"], (0.4, 1.3))]
     assert np.all((box[:, 0] <= factors + 1e-9) & (factors <= box[:, 1] + 1e-9))
