@@ -47,7 +47,7 @@ quadform/FormationRobust-v0: *formation
 quadform/FormationRobustResidual-v0: *residual
 # the law-shaped action modes (gains, setpoint): zero is the law (zero-initialised action
 # layer). Chosen in 10-minute pilots, documented in the README ("Learned policies"): the signal
-# of one step's action in the return is weak (correlation 0.0065 with the return-to-go), so
+# of one step's action in the return is weak (correlation <= 0.005 with the return-to-go), so
 # exploration is wide (std 0.6: the law tolerates it, scoring 1.18 under such noise), the
 # advantage is the Monte-Carlo return (gae_lambda 1: no value bootstrap whose errors the policy
 # could chase), batches are large (98 k transitions) and epochs few. Every follower learns
