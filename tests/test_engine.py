@@ -199,14 +199,16 @@ def test_step_before_reset_is_a_clear_error():
 
 
 @needs_numba
-def test_cached_entry_points_follow_the_types_of_actions_and_copies():
-    """The compiled engine calls a team's compiled overload directly after the first call; a
-    call with actions of another dtype or layout must still get its own overload, and a copy of
-    the team (pickle) must find its own again."""
+def test_cached_entry_points_follow_the_types_of_observations_and_copies():
+    """The compiled engine calls a team's compiled overload directly after the first call. The
+    team hands the kernel float64 C-ordered actions whatever it is given (one overload for
+    every action dtype and layout); observation buffers of another dtype or layout must get
+    their own overload, with the same numbers, and a copy of the team (pickle) must find its
+    own again."""
     import pickle
     from types import SimpleNamespace
 
-    from quadform_env.sim.engine import COMPILED_ENTRIES
+    from quadform_env.sim.engine import COMPILED_ENTRIES, fused_step
 
     scenario = build_scenario("train")
     teams = [Team(scenario, 2, backend=b) for b in ("numba", "numpy")]
@@ -221,10 +223,109 @@ def test_cached_entry_points_follow_the_types_of_actions_and_copies():
         for team in teams:
             team.step(actions)
         assert_same_quantities(*tasks)
-    assert len(teams[0].__dict__[COMPILED_ENTRIES]) == 3  # float64 (as the refresh at reset), float32, F-ordered
+    assert len(teams[0].__dict__[COMPILED_ENTRIES]) == 1  # no observations asked: the placeholder's
+    action_types = {str(signature[4]) for signature in fused_step.serial.signatures}
+    assert action_types == {"array(float64, 3d, C)"}
+    size = teams[0].layout.size
+    for buffer in (np.empty, lambda shape: np.empty(shape, np.float32), lambda shape: np.empty(shape, order="F")):
+        obs = [buffer((2, 6, size)) for _ in teams]
+        for team, out in zip(teams, obs, strict=True):
+            team.step(float64, out)
+        assert_same_quantities(*tasks)
+        tolerance = 1e-6 if obs[0].dtype == np.float32 else 1e-11
+        np.testing.assert_allclose(obs[0], obs[1], rtol=tolerance, atol=tolerance)
+    assert len(teams[0].__dict__[COMPILED_ENTRIES]) == 4  # and float64, float32, F-ordered observations
     copy = pickle.loads(pickle.dumps(teams[0]))
     assert COMPILED_ENTRIES not in copy.__dict__
     for team in (copy, teams[0], teams[1]):
         team.step(float64)
     np.testing.assert_array_equal(copy.arrays.state, teams[0].arrays.state)
     assert_same_quantities(*tasks)
+
+
+OUTPUT_FIELDS = ("commands", "slot_distance", "velocity_distance", "yaw_error", "tilt", "rewards", "state")
+
+
+@needs_numba
+@pytest.mark.parametrize("field", OUTPUT_FIELDS)
+@pytest.mark.parametrize("value", [np.nan, 2e3])
+def test_output_bound_stage_sees_every_output(field, value):
+    """Stage 7: the compiled checks (over all teams, as the serial step runs it, and in pieces of
+    a team's agents, as the threaded one does) and their numpy twin flag exactly the team with
+    a NaN, or a number beyond the bound, in any one returned array; nothing without it."""
+    from quadform_env.sim.stages.outputs import outputs_beyond_numpy, outputs_within, outputs_within_rows
+
+    team = Team(build_scenario("train"), 3)
+    team.reset(np.random.default_rng(0))
+    arrays, bound = team.arrays, 1e3
+
+    def pieces(b):  # agents 0-2 and 3-6 (the leader)
+        return [outputs_within_rows(arrays, bound, b, start, stop) for start, stop in ((0, 3), (3, 7))]
+
+    assert outputs_within(arrays, bound)
+    assert all(pieces(0) + pieces(1) + pieces(2))
+    assert not outputs_beyond_numpy(arrays, None, bound).any()
+    getattr(arrays, field)[1].reshape(-1)[-1] = value  # the last entry of team 1's rows: the leader's or follower 5's
+    assert not outputs_within(arrays, bound)
+    assert pieces(0) == [True, True] and pieces(1) == [True, False] and pieces(2) == [True, True]
+    assert outputs_beyond_numpy(arrays, None, bound).tolist() == [False, True, False]
+
+
+@needs_numba
+@pytest.mark.parametrize("disturbances", [None, "noise"])
+@pytest.mark.parametrize("batch", [3, 256])  # serial, threaded
+def test_observation_stages_check_the_rows_they_write(disturbances, batch):
+    """Two neighbours 1.2 km apart, each 600 m from its slot: under a 1 km output bound every
+    state, metric and command is within it, but the observed relative position is not; the
+    observation stages of both engines, nominal and with sensor noise, say so."""
+    from quadform_env.sim.settings import configure_output_bound
+    from quadform_env.sim.stages.outputs import outputs_beyond_numpy, outputs_within
+
+    scenario = build_scenario("train", topology="ring", disturbances=disturbances, limits={"max_formation_error": 1e4})
+    for backend in ("numba", "numpy"):
+        team = Team(scenario, batch, backend=backend)
+        configure_output_bound(team.settings, 1e3)
+        obs = np.empty((batch, 6, team.layout.size))
+        team.reset(np.random.default_rng(0), observations=obs)
+        assert not team.beyond_bound
+        team.arrays.state[1, 0, layout.POSITION_X] += 600.0
+        team.arrays.state[1, 1, layout.POSITION_X] -= 600.0  # follower 1 is follower 0's neighbour on the ring
+        team.step(np.zeros((batch, 6, 4)), obs)  # a step: with sensors, a refresh measures nothing new
+        assert team.beyond_bound, backend
+        assert outputs_within(team.arrays, 1e3)  # only the observations are beyond
+        assert outputs_beyond_numpy(team.arrays, obs, 1e3).tolist() == [b == 1 for b in range(batch)]
+
+
+@needs_numba
+# serial; threaded with 256 teams of 7 (a team per piece); threaded with one team of 701 (3 pieces)
+@pytest.mark.parametrize(("batch", "followers"), [(3, 6), (256, 6), (2, 700)])
+def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
+    """A team whose follower is 2 km from its slot returns numbers beyond a 1 km output bound:
+    both engines say so after a step, and not before; the task ends exactly that team's
+    episode with OVERFLOW and returns it clipped."""
+    from quadform_env.sim.settings import configure_output_bound
+
+    scenario = build_scenario(
+        "train", num_followers=followers, topology="ring", limits={"max_formation_error": 1e4}
+    )  # no divergence at 2 km
+    tasks = [FormationTask(scenario, batch, backend=b) for b in ("numba", "numpy")]
+    far = followers - 1  # the last follower: in the last piece of a large team
+    for task in tasks:
+        configure_output_bound(task.team.settings, 1e3)
+        task.reset(np.random.default_rng(0))
+        assert not task.team.beyond_bound
+        task.step(np.zeros((batch, followers, 4)))
+        assert not task.team.beyond_bound
+        task.team.arrays.state[1, far, layout.POSITION_X] += 2e3
+        task.team.step(np.zeros((batch, followers, 4)))
+        assert task.team.beyond_bound
+        task.team.arrays.state[1, far, layout.POSITION_X] -= 2e3
+        result = task.step(np.zeros((batch, followers, 4)))
+        assert not task.team.beyond_bound and not result.terminated.any()
+        task.team.arrays.state[1, far, layout.POSITION_X] += 2e3
+        result = task.step(np.zeros((batch, followers, 4)))
+        ended = np.flatnonzero(result.terminated)
+        assert ended.tolist() == [1], ended
+        assert task.team.arrays.termination[1] == Termination.OVERFLOW
+        assert np.abs(result.observations[1]).max() == 1e3  # clipped to the bound
+        assert np.abs(result.observations[0]).max() < 1e3

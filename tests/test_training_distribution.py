@@ -15,8 +15,8 @@ from quadform_env.control.gains import FollowerGains
 from quadform_env.control.graph import Topology
 from quadform_env.envs.sb3 import FormationVecEnv
 from quadform_env.envs.vector import FormationVectorEnv
-from quadform_env.task.config import build_task, explicit_layout
-from quadform_env.task.task import termination_reason
+from quadform_env.task.config import build_scenario, build_task, explicit_layout
+from quadform_env.task.task import FormationTask, termination_reason
 
 
 def test_link_ages_keep_one_layout_in_every_world():
@@ -141,17 +141,33 @@ def test_learning_ids_train_on_the_robust_world_with_random_references(env_id):
     assert math.isfinite(env.step(np.zeros(env.action_space.shape))[1])
 
 
-def test_reused_observation_buffer_gives_the_same_numbers():
-    """step(reuse_observations=True) writes into one buffer of the task (the float32 adapters
-    copy out of it); the numbers are those of a fresh array each step."""
-    fresh, reused = build_task(4), build_task(4)
-    fresh.reset(np.random.default_rng(3)), reused.reset(np.random.default_rng(3))
-    actions = np.random.default_rng(4).uniform(-1, 1, (4, 6, 4))
-    first = reused.step(actions, reuse_observations=True).observations
-    np.testing.assert_array_equal(first, fresh.step(actions).observations)
-    second = reused.step(actions, reuse_observations=True).observations
-    assert second is first  # the buffer itself, overwritten
-    np.testing.assert_array_equal(second, fresh.step(actions).observations)
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("disturbances", [None, "robust"])
+def test_float32_observations_are_the_float64_ones_rounded(backend, disturbances):
+    """The engine writes float32 observations itself: each is its float64 twin rounded once,
+    the physics and the baseline law stay float64 (same states, commands and rewards), and every
+    step returns fresh arrays."""
+    scenario = build_scenario("train", disturbances=disturbances)
+    tasks = [
+        FormationTask(scenario, 4, action_mode="residual", backend=backend, observation_dtype=d)
+        for d in ("float64", "float32")
+    ]
+    first = [task.reset(np.random.default_rng(3)) for task in tasks]
+    assert first[1].dtype == np.float32 and np.array_equal(first[0].astype(np.float32), first[1])
+    rng = np.random.default_rng(4)
+    previous = None
+    for _ in range(5):
+        actions = rng.uniform(-1, 1, (4, 6, 4))
+        step64, step32 = (task.step(actions) for task in tasks)
+        assert step32.observations.dtype == np.float32 and step32.observations is not previous
+        np.testing.assert_array_equal(step64.observations.astype(np.float32), step32.observations)
+        np.testing.assert_array_equal(step64.rewards, step32.rewards)
+        np.testing.assert_array_equal(step64.commands, step32.commands)
+        np.testing.assert_array_equal(tasks[0].team.state, tasks[1].team.state)
+        previous = step32.observations
+
+
+def test_vecenv_float32_observations_match_float64_ones():
     envs = [FormationVecEnv(num_teams=2, seed=1, observation_dtype=d) for d in ("float32", "float64")]
     for env in envs:
         env.reset()

@@ -10,7 +10,7 @@ from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions, follower_locator
 
 from .render import RENDER_MODES, TeamRenderingMixin
-from .spaces import observation_dtype, observation_space
+from .spaces import observation_space
 
 
 class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
@@ -37,8 +37,9 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
     def __init__(self, render_mode: str | None = None, **options) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
-        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
+        options.setdefault("observation_dtype", "float32")
         self.task = build_task(batch_size=1, **options)
+        self.observation_dtype = self.task.observation_dtype
         self.render_mode = render_mode
         n = self.task.num_followers
         self.observation_space = observation_space(self.task, self.observation_dtype, repeat=n)
@@ -49,7 +50,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        obs = self.task.reset(self.np_random)[0].reshape(-1).astype(self.observation_dtype, copy=False)
+        obs = self.task.reset(self.np_random)[0].reshape(-1)
         self._status = "running"
         self._render_after_reset()
         return obs, self._info()
@@ -66,7 +67,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         n, size = self.task.num_followers, self.task.action_size
         array = check_actions(action, (size * n,), "action", self._locate)
         result = self.task.step(array.reshape(1, n, size))
-        obs = result.observations[0].reshape(-1).astype(self.observation_dtype, copy=False)
+        obs = result.observations[0].reshape(-1)
         reward = float(result.rewards[0].mean())
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         if terminated or truncated:

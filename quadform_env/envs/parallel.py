@@ -11,7 +11,7 @@ from quadform_env.task.config import build_task
 from quadform_env.task.task import all_finite, check_actions
 
 from .render import RENDER_MODES, TeamRenderingMixin
-from .spaces import observation_dtype, observation_space
+from .spaces import observation_space
 
 
 def agent_names(num_followers: int) -> list[str]:
@@ -149,8 +149,9 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"unknown render_mode {render_mode!r}; choose one of {list(RENDER_MODES)}")
         self.options = dict(options)
-        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
+        options.setdefault("observation_dtype", "float32")
         self.task = build_task(batch_size=1, **options)
+        self.observation_dtype = self.task.observation_dtype
         self.render_mode = render_mode
         self.possible_agents = agent_names(self.task.num_followers)
         self.agents: list[str] = []
@@ -188,7 +189,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        self._observations = self.task.reset(self._rng)[0].astype(self.observation_dtype, copy=False)
+        self._observations = self.task.reset(self._rng)[0]
         self.agents = self.possible_agents[:]
         self._render_after_reset()
         observations = dict(zip(self.agents, self._observations, strict=True))
@@ -200,7 +201,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
             raise RuntimeError("the episode is over (or reset() was not called): call reset() first")
         array = self._action_array(actions)
         result = self.task.step(array[None])
-        self._observations = result.observations[0].astype(self.observation_dtype, copy=False)
+        self._observations = result.observations[0]
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         agents = self.agents
         observations = dict(zip(agents, self._observations, strict=True))
@@ -273,16 +274,17 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         tilt = metrics["tilt_rad"][0].tolist()
         time = float(metrics["time_s"][0])
         team = {key: metrics[key][0].item() for key in ("leader_reachable", "disturbance") if key in metrics}
+        rows = zip(self.agents, slot, velocity, yaw, tilt, commands, strict=True)
         return {
             agent: {
-                "slot_error_m": slot[i],
-                "velocity_error_mps": velocity[i],
-                "yaw_error_rad": yaw[i],
-                "tilt_rad": tilt[i],
-                "command": commands[i],
+                "slot_error_m": s,
+                "velocity_error_mps": v,
+                "yaw_error_rad": y,
+                "tilt_rad": t,
+                "command": command,
                 "time_s": time,
                 "termination": termination,
                 **team,
             }
-            for i, agent in enumerate(self.agents)
+            for agent, s, v, y, t, command in rows
         }

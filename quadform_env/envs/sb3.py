@@ -11,7 +11,7 @@ from quadform_env._validation import check_count
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions
 
-from .spaces import observation_dtype, observation_space
+from .spaces import observation_space
 
 
 class FormationVecEnv(VecEnv):
@@ -44,8 +44,9 @@ class FormationVecEnv(VecEnv):
         if not isinstance(team_reward, (bool, np.bool_)):
             raise TypeError(f"team_reward must be True or False, got {team_reward!r}")
         self.team_reward = bool(team_reward)
-        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
+        options.setdefault("observation_dtype", "float32")
         self.task = build_task(batch_size=check_count(num_teams, "num_teams"), **options)
+        self.observation_dtype = self.task.observation_dtype
         self.num_teams = self.task.batch_size
         self.num_followers = self.task.num_followers
         self.render_mode = None
@@ -66,38 +67,31 @@ class FormationVecEnv(VecEnv):
         obs = self.task.reset(self._rng)
         self._was_reset = True
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        return obs.reshape(self.num_envs, -1).astype(self.observation_dtype, copy=False)
+        return obs.reshape(self.num_envs, -1)
 
     def step_async(self, actions: np.ndarray) -> None:
         if not self._was_reset:
             raise RuntimeError("call reset() before step()")
         size = self.task.action_size
-        shape = (self.num_teams, self.num_followers, size)
-        array = np.asarray(actions)
-        if (
-            array.shape == (self.num_envs, size)
-            and array.dtype in (np.float32, np.float64)
-            and np.isfinite(array).all()
-        ):
-            self._actions = array.reshape(shape)  # fast path: SB3's (B N, 4) float array
+        if type(actions) is np.ndarray and actions.shape == (self.num_envs, size):
+            array = actions  # SB3's (B N, A) array; the task checks dtype and finiteness
         else:
             n = self.num_followers
             locate = lambda i: f"team {i[0] // n}, follower_{i[0] % n} entry {i[1]}"  # noqa: E731
             array = check_actions(actions, (self.num_envs, size), "actions", locate)
-            self._actions = array.reshape(shape)
+        self._actions = array.reshape(self.num_teams, self.num_followers, size)
 
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
-        reuse = self.observation_dtype is not np.float64  # copied out into float32 below
-        result = self.task.step(self._actions, reuse_observations=reuse)
-        self._actions = None
+        actions, self._actions = self._actions, None
+        result = self.task.step(actions)
         b, n = self.num_teams, self.num_followers
         done_teams = result.terminated | result.truncated
         obs = result.observations
         infos = [{} for _ in range(self.num_envs)]
         if done_teams.any():
-            final = obs.astype(self.observation_dtype)
+            final = obs
             codes = {int(t): int(self.task.team.quantities.termination[t]) for t in np.flatnonzero(done_teams)}
             obs = self.task.reset(self._rng, teams=done_teams)
             for team, code in codes.items():
@@ -108,13 +102,11 @@ class FormationVecEnv(VecEnv):
                         "TimeLimit.truncated": truncated,
                         "termination": code,
                     }
-        dones = np.repeat(done_teams, n)
-        # the task's guard bounds the rewards by OUTPUT_BOUND, so the float32 cast stays finite
-        obs = obs.reshape(b * n, -1).astype(self.observation_dtype, copy=False)
         rewards = result.rewards
         if self.team_reward:
             rewards = np.repeat(rewards.mean(axis=1, keepdims=True), n, axis=1)
-        return obs, rewards.reshape(-1).astype(np.float32), dones, infos
+        # the task's guard bounds the rewards by OUTPUT_BOUND, so the float32 cast stays finite
+        return obs.reshape(b * n, -1), rewards.reshape(-1).astype(np.float32), np.repeat(done_teams, n), infos
 
     def close(self) -> None:
         pass

@@ -46,6 +46,7 @@ from quadform_env.sim.observation import (
     OWN_FLAT,
     ObservationLayout,
 )
+from quadform_env.task.task import OBSERVATION_DTYPES, check_observation_dtype
 
 #: Relative widening of every finite bound, so that values computed at a limit in floating
 #: point (e.g. p̈_z at the largest thrust) are not rounded just outside the box.
@@ -117,30 +118,15 @@ def observation_bounds(task) -> tuple[np.ndarray, np.ndarray]:
 def observation_space(task, dtype=np.float32, repeat: int = 1) -> gymnasium.spaces.Box:
     """The Box of :func:`observation_bounds`, tiled ``repeat`` times (the team env's joint
     observation), of ``dtype``. Rounding to float32 is monotonic, so an observation within a
-    float64 bound stays within the bound rounded to float32."""
-    low, high = (np.tile(bound, repeat).astype(dtype) for bound in observation_bounds(task))
+    float64 bound stays within the bound rounded to float32 (a bound beyond float32's range
+    becomes ±inf, which is wider)."""
+    with np.errstate(over="ignore"):
+        low, high = (np.tile(bound, repeat).astype(dtype) for bound in observation_bounds(task))
     return gymnasium.spaces.Box(low, high, dtype=dtype)
 
 
-#: Observation dtypes of the environments (their ``observation_dtype`` option). The physics and
-#: the task compute in float64 whatever the choice; ``float32`` (default) is what learners
-#: consume, ``float64`` keeps the analytic law exact through observations.
-OBSERVATION_DTYPES = {"float32": np.float32, "float64": np.float64}
-
-
-def observation_dtype(value) -> type:
-    """``np.float32`` or ``np.float64`` from the ``observation_dtype`` option (``"float32"``,
-    ``"float64"`` or one of the two numpy types); anything else raises ``ValueError`` naming it."""
-    if isinstance(value, str) and value in OBSERVATION_DTYPES:
-        return OBSERVATION_DTYPES[value]
-    if isinstance(value, (type, np.dtype)) and not isinstance(value, str):
-        try:
-            dtype = np.dtype(value)
-        except TypeError:
-            dtype = None
-        if dtype in (np.dtype(np.float32), np.dtype(np.float64)):
-            return dtype.type
-    raise ValueError(f"observation_dtype must be one of {list(OBSERVATION_DTYPES)}, got {value!r}")
+#: The ``observation_dtype`` option, as the task checks it.
+observation_dtype = check_observation_dtype
 
 
 __all__ = [

@@ -12,7 +12,7 @@ from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions, follower_locator
 
-from .spaces import observation_dtype, observation_space
+from .spaces import observation_space
 
 
 class FormationVectorEnv(VectorEnv):
@@ -31,8 +31,9 @@ class FormationVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, **options) -> None:
-        self.observation_dtype = observation_dtype(options.pop("observation_dtype", "float32"))
+        options.setdefault("observation_dtype", "float32")
         self.task = build_task(batch_size=check_count(num_envs, "num_envs"), **options)
+        self.observation_dtype = self.task.observation_dtype
         self.num_envs = self.task.batch_size
         n = self.task.num_followers
         self.single_observation_space = observation_space(self.task, self.observation_dtype, repeat=n)
@@ -60,8 +61,7 @@ class FormationVectorEnv(VectorEnv):
         b, n = self.num_envs, self.task.num_followers
         size = self.task.action_size
         array = check_actions(actions, (b, size * n), "actions", self._locate)
-        reuse = self.observation_dtype is not np.float64  # copied out into float32 below
-        result = self.task.step(array.reshape(b, n, size), reuse_observations=reuse)
+        result = self.task.step(array.reshape(b, n, size))
         follower_rewards = result.rewards  # the task's fresh array: ours to change
         terminated, truncated = result.terminated.copy(), result.truncated.copy()
         obs = result.observations
@@ -76,7 +76,7 @@ class FormationVectorEnv(VectorEnv):
         return self._published(obs), rewards, terminated, truncated, self._infos()
 
     def _published(self, obs: np.ndarray) -> np.ndarray:
-        return obs.reshape(self.num_envs, -1).astype(self.observation_dtype, copy=False)
+        return obs.reshape(self.num_envs, -1)
 
     def _infos(self) -> dict:
         infos = dict(self.task.step_infos())

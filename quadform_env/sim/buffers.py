@@ -37,6 +37,8 @@ class TeamArrays(NamedTuple):
         baseline: (B, N, 4) the baseline law's command on the current observations.
         law_terms: (B, N, 5, 4) that law split by gain (``gains`` action mode only; see
             :func:`~quadform_env.control.kernels.consensus_law_terms`).
+        time: (B,) time since each team's reset [s] (a step adds the control period).
+        steps: (B,) int64 control steps since each team's reset.
     """
 
     state: np.ndarray
@@ -55,6 +57,8 @@ class TeamArrays(NamedTuple):
     rewards: np.ndarray
     baseline: np.ndarray
     law_terms: np.ndarray
+    time: np.ndarray
+    steps: np.ndarray
 
 
 def allocate(batch: int, followers: int) -> TeamArrays:
@@ -77,6 +81,8 @@ def allocate(batch: int, followers: int) -> TeamArrays:
         rewards=np.zeros((batch, followers)),
         baseline=np.zeros((batch, followers, L.INPUT_DIM)),
         law_terms=np.zeros((batch, followers, 5, L.INPUT_DIM)),
+        time=np.zeros(batch),
+        steps=np.zeros(batch, dtype=np.int64),
     )
 
 

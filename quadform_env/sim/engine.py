@@ -37,6 +37,7 @@ from .stages.links import (
     sensors_and_links_team,
 )
 from .stages.observations import observe_numpy, observe_team
+from .stages.outputs import OUTPUT_CHECK_ROWS, outputs_beyond_numpy, outputs_within, outputs_within_rows
 from .stages.physics import physics_numpy, plant_physics_numpy
 from .stages.rewards import rewards_numpy, rewards_team
 
@@ -54,16 +55,18 @@ class Engine(ABC):
     name: str
 
     @abstractmethod
-    def refresh(self, team, observations: np.ndarray | None = None) -> None:
+    def refresh(self, team, observations: np.ndarray | None = None) -> bool:
         """Health, flat outputs, slot errors and law (21) of the current states (after a
-        reset), and the observations into ``observations`` (B, N, D) when given."""
+        reset), and the observations into ``observations`` (B, N, D) when given; returns
+        whether some team has an output beyond the settings' output bound (stage 7)."""
 
     @abstractmethod
-    def step(self, team, actions: np.ndarray, mode: int, observations: np.ndarray | None = None) -> None:
-        """One control step of every team in place: ``actions`` (B, N, 4) in action ``mode``
-        (:data:`CONFIGURED_MODE`: the one in the team's settings) to commands, the RK4 step,
-        health, errors, rewards and, when ``observations`` (B, N, D) is given, the observations
-        and the baseline law."""
+    def step(self, team, actions: np.ndarray, mode: int, observations: np.ndarray | None = None) -> bool:
+        """One control step of every team in place: ``actions`` (B, N, 4) float64 in action
+        ``mode`` (:data:`CONFIGURED_MODE`: the one in the team's settings) to commands, the RK4
+        step, health, errors, rewards and, when ``observations`` (B, N, D) is given (float64 or
+        float32), the observations and the baseline law; returns whether some team has an
+        output beyond the settings' output bound (stage 7)."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -89,17 +92,20 @@ class NumpyEngine(Engine):
 
     name = "numpy"
 
-    def refresh(self, team, observations=None) -> None:
+    def refresh(self, team, observations=None) -> bool:
         arrays, scenario, settings = team.arrays, team.scenario, team.settings
         health_numpy(arrays, scenario, settings)
         errors_numpy(arrays, scenario, settings, team.reference_terms())
         _large_team_collisions(team)
         self._sensors_links_observations(team, False, observations)
+        return self._beyond(team, observations)
 
-    def step(self, team, actions, mode, observations=None) -> None:
+    def step(self, team, actions, mode, observations=None) -> bool:
         arrays, scenario, settings, effects = team.arrays, team.scenario, team.settings, team.effects
         if mode == CONFIGURED_MODE:
             mode = int(settings[0]["actions"]["mode"])
+        arrays.time[:] += team.scenario.control_period
+        arrays.steps[:] += 1
         commands_numpy(actions, mode, arrays, settings)
         if effects is None:
             physics_numpy(arrays, scenario)
@@ -112,6 +118,12 @@ class NumpyEngine(Engine):
         rewards_numpy(arrays, settings)
         _large_team_collisions(team)
         self._sensors_links_observations(team, True, observations)
+        return self._beyond(team, observations)
+
+    @staticmethod
+    def _beyond(team, observations) -> bool:
+        bound = float(team.settings[0]["limits"]["output_bound"])
+        return bool(outputs_beyond_numpy(team.arrays, observations, bound).any())
 
     @staticmethod
     def _sensors_links_observations(team, advance: bool, observations) -> None:
@@ -134,6 +146,15 @@ class NumpyEngine(Engine):
             observe_world_numpy(arrays, scenario, settings, team.layout, world, team.links, observations)
 
 
+@njit
+def advance_clock(b, arrays, settings):
+    """Team ``b``'s time by one control period and its step count by one (numpy twin: the first
+    lines of :meth:`NumpyEngine.step`). A function of its own: written inline in the threaded
+    loop, numba's parallel transform dropped these writes."""
+    arrays.time[b] += settings[0].dt
+    arrays.steps[b] += 1
+
+
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
 SOURCES = source_digest("physics", "control", "sim", "disturbances")
 
@@ -154,6 +175,7 @@ def _fused_step(loop, parallel, cache=True):
             if mode == CONFIGURED_MODE:
                 mode = settings[0].actions.mode
             for b in loop(batch):
+                advance_clock(b, arrays, settings)
                 commands_team(b, actions, mode, arrays, settings)
                 for a in range(agents):  # element-wise: an array assignment compiles its shape error path
                     for j in range(L.STATE_DIM):
@@ -183,20 +205,33 @@ def _fused_step(loop, parallel, cache=True):
                             settings[0].physics, world.mass[b, a], world.inertia[b, a], world.force[b, a], rotor,
                             world.rotor_efficiency[b, a], scratch, thrust_scratch,
                         )  # fmt: skip
+        observed_beyond = 0  # teams whose observations are beyond the output bound
         for b in loop(batch):
             health_team(b, arrays, settings)
             errors_team(b, arrays, settings, links, reference)
             if advance:
                 rewards_team(b, arrays, settings)
             if world is None and observe:
-                observe_team(b, arrays, settings, links, observations)
+                if not observe_team(b, arrays, settings, links, observations):
+                    observed_beyond += 1
         if world is not None:
             for b in range(batch):
                 world.active[b] = advance or world.fresh[b]
                 sensors_and_links_team(b, arrays, settings, links, world, effects, advance)
             if observe:
                 for b in loop(batch):
-                    observe_world_team(b, arrays, settings, links, world, observations, with_age)
+                    if not observe_world_team(b, arrays, settings, links, world, observations, with_age):
+                        observed_beyond += 1
+        bound = settings[0].limits.output_bound
+        if not parallel:
+            return observed_beyond > 0 or not outputs_within(arrays, bound)
+        pieces = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS  # per team
+        beyond = observed_beyond
+        for task in loop(batch * pieces):
+            b, start = task // pieces, (task % pieces) * OUTPUT_CHECK_ROWS
+            if not outputs_within_rows(arrays, bound, b, start, start + OUTPUT_CHECK_ROWS):
+                beyond += 1
+        return beyond > 0
 
     return fused_step
 
@@ -221,9 +256,9 @@ COMPILED_ENTRIES = "_compiled_entries"
 
 
 def _array_kind(array: np.ndarray) -> tuple:
-    """What numba's type of ``array`` depends on: dtype, dimensions, layout and flags."""
-    flags = array.flags
-    return array.dtype.num, array.ndim, flags.c_contiguous, flags.f_contiguous, flags.aligned, flags.writeable
+    """What numba's type of ``array`` depends on: dtype, dimensions, and the flags (layout,
+    alignment, writeability; the flag word holds a few more, which only split the key)."""
+    return array.dtype.num, array.ndim, array.flags.num
 
 
 def _entry_point(kernel, args):
@@ -243,36 +278,40 @@ class CompiledEngine(Engine):
         if not AVAILABLE:
             raise RuntimeError("the compiled engine needs numba: pip install numba")
 
-    def _run(self, team, actions, mode, advance, observations) -> None:
+    def _run(self, team, actions, mode, advance, observations) -> bool:
         arrays = team.arrays
         observe = observations is not None
         if not observe:
             observations = team.no_observations
         effects = team.effects
         world, data = (None, None) if effects is None else (effects.world, effects.data)
-        kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
         args = (
-            arrays, team.settings, team.links, team.reference_terms(), actions, mode, advance, observations, observe,
-            world, data, team.layout.link_age,
+            arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
+            observations, observe, world, data, team.layout.link_age,
         )  # fmt: skip
-        # Every argument but the actions and the observations has the same numba type at every call
-        # of a team: after the first call through the dispatcher, call the compiled overload
-        # directly, which skips typing a dozen arguments (about 10 µs, a third of a small step).
-        entries = team.__dict__.setdefault(COMPILED_ENTRIES, {})
-        key = (kernel, _array_kind(actions), _array_kind(observations))
+        # Every argument but the observations has the same numba type at every call of a team
+        # (the team hands over float64 C-contiguous actions): after the first call through the
+        # dispatcher, call the compiled overload directly, which skips typing a dozen arguments
+        # (about 10 µs, a third of a small step).
+        entries = team.__dict__.get(COMPILED_ENTRIES)
+        if entries is None:
+            entries = team.__dict__[COMPILED_ENTRIES] = {}
+        key = _array_kind(observations)
         entry = entries.get(key)
         if entry is None:
-            kernel(*args)
+            kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
+            beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:
-            entry(*args)
+            beyond = entry(*args)
         _large_team_collisions(team)
+        return beyond
 
-    def refresh(self, team, observations=None) -> None:
-        self._run(team, team.no_actions, 0, False, observations)
+    def refresh(self, team, observations=None) -> bool:
+        return self._run(team, team.no_actions, 0, False, observations)
 
-    def step(self, team, actions, mode, observations=None) -> None:
-        self._run(team, actions, mode, True, observations)
+    def step(self, team, actions, mode, observations=None) -> bool:
+        return self._run(team, actions, mode, True, observations)
 
 
 def make_engine(engine: str | Engine = "auto") -> Engine:

@@ -3,7 +3,8 @@ r"""The engine's settings as one structured record with named fields (no bare fl
 Compiled stages read ``settings[0].limits.max_rate``; numpy stages read the same record. One
 record per team batch, built from the :class:`~quadform_env.sim.scenario.Scenario` by
 :func:`step_settings`; the task layer then sets the action mode, the rewards and the baseline
-law (:func:`configure_actions`, :func:`configure_rewards`, :func:`configure_law`).
+law (:func:`configure_actions`, :func:`configure_rewards`, :func:`configure_law`) and the bound
+on returned numbers (:func:`configure_output_bound`).
 
 ==========  ==================================================================================
 field       content
@@ -33,7 +34,9 @@ from .scenario import PAIRWISE_MAX_AGENTS, Scenario
 from .stages.commands import DIRECT
 
 #: Episode-ending bounds: cos(max tilt), thrust range [N], largest |Euler rate| [rad/s],
-#: divergence bound on the slot error [m], collision distance [m] (0: off inside the step).
+#: divergence bound on the slot error [m], collision distance [m] (0: off inside the step),
+#: and the largest magnitude of a returned number (inf unless the task sets one; NaN and inf
+#: are beyond any bound); the step counts the teams with an output beyond it.
 LIMITS_RECORD = np.dtype(
     [
         ("cos_max_tilt", np.float64),
@@ -42,6 +45,7 @@ LIMITS_RECORD = np.dtype(
         ("max_rate", np.float64),
         ("max_slot_error", np.float64),
         ("collision_distance", np.float64),
+        ("output_bound", np.float64),
     ],
     align=True,
 )
@@ -104,6 +108,7 @@ def step_settings(scenario: Scenario) -> np.ndarray:
     record["limits"]["max_rate"] = limits.max_rate
     record["limits"]["max_slot_error"] = limits.max_formation_error
     record["limits"]["collision_distance"] = limits.collision_distance if small_team else 0.0
+    record["limits"]["output_bound"] = np.inf
     record["actions"]["mode"] = DIRECT
     record["actions"]["limits"] = 1.0
     record["actions"]["residual_scale"] = 1.0
@@ -132,6 +137,12 @@ def configure_rewards(settings: np.ndarray, weights, limits) -> None:
     for name in ("position", "velocity", "yaw", "effort", "termination"):
         record[name] = getattr(weights, name)
     record["inverse_limits"] = 1.0 / np.asarray(limits, dtype=np.float64)
+
+
+def configure_output_bound(settings: np.ndarray, bound: float) -> None:
+    """The largest magnitude of a number the step returns (observations, commands, metrics,
+    rewards, state): the engines count the teams with an output beyond it (or NaN/inf)."""
+    settings[0]["limits"]["output_bound"] = bound
 
 
 def configure_law(settings: np.ndarray, variant: str | None, gains) -> None:

@@ -83,6 +83,9 @@ class Team:
         follower_commands: (B, N, 4) the followers' last applied commands.
         leader_command: (B, 4) the leader's command for the coming step (law (21)).
         quantities: :class:`StepQuantities` of the current state.
+        beyond_bound: whether, at the last step, reset or refresh, some team returned a
+            number beyond the settings' output bound or non-finite (stage 7,
+            :mod:`~quadform_env.sim.stages.outputs`).
     """
 
     def __init__(self, scenario: Scenario, batch_size: int = 1, backend: str | Engine = "auto") -> None:
@@ -111,8 +114,6 @@ class Team:
         self.layout = ObservationLayout(
             topology.max_degree, link_age=self.effects is not None and self.effects.link_age
         )
-        self.time = np.zeros(self.batch_size)
-        self.steps = np.zeros(self.batch_size, dtype=np.int64)
         a = self.arrays
         self.quantities = StepQuantities(
             a.slot_error, a.slot_distance, a.velocity_distance, a.yaw_error, a.tilt, a.agent_flags, a.termination
@@ -126,6 +127,7 @@ class Team:
         if isinstance(scenario.leader.reference, ReferenceMixture):
             self.reference_draw = ReferenceDraw(np.zeros(self.batch_size, dtype=np.int64), np.zeros(self.batch_size))
         self._ready = False
+        self.beyond_bound = False
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
@@ -145,6 +147,14 @@ class Team:
     @property
     def flat(self) -> np.ndarray:
         return self.arrays.flat
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.arrays.time
+
+    @property
+    def steps(self) -> np.ndarray:
+        return self.arrays.steps
 
     @property
     def follower_commands(self) -> np.ndarray:
@@ -177,8 +187,8 @@ class Team:
         sc, a = self.scenario, self.arrays
         a.state[index] = sc.initial_state.sample(rng, sc.formation, sc.params, (index.size,))
         a.previous[index] = a.state[index]
-        self.time[index] = 0.0
-        self.steps[index] = 0
+        a.time[index] = 0.0
+        a.steps[index] = 0
         a.commands[index, :-1] = 0.0
         a.own_part[index] = 0.0
         a.rewards[index] = 0.0
@@ -190,20 +200,21 @@ class Team:
         if self.effects is not None:
             self.effects.reset(rng, index, self.arrays)
         self._ready = True
-        self.engine.refresh(self, observations)
+        self.beyond_bound = self.engine.refresh(self, observations)
 
     def refresh(self, observations: np.ndarray | None = None) -> StepQuantities:
         """Recompute the derived quantities of the current states (after changing them by
         hand) and, when a buffer (B, N, D) is given, the observations."""
         if not self._ready:
             raise RuntimeError("call reset() before refreshing the team")
-        self.engine.refresh(self, observations)
+        self.beyond_bound = self.engine.refresh(self, observations)
         return self.quantities
 
     def step(self, actions: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
         """One control step with normalised ``actions`` (B, N, 4) in the configured action mode
-        (see :mod:`~quadform_env.sim.stages.commands`); observations into ``observations``."""
-        return self._step(actions, CONFIGURED_MODE, observations)
+        (see :mod:`~quadform_env.sim.stages.commands`; any real dtype, used as float64);
+        observations into ``observations`` (B, N, D), float64 or float32."""
+        return self._step(np.ascontiguousarray(actions, dtype=np.float64), CONFIGURED_MODE, observations)
 
     def advance(self, follower_commands: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
         """Apply (B, N, 4) follower commands [m/s⁴, rad/s²] and the leader's law for one
@@ -219,23 +230,24 @@ class Team:
     def _step(self, actions, mode, observations) -> StepQuantities:
         if not self._ready:
             raise RuntimeError("call reset() before stepping the team")
-        self.time += self.scenario.control_period
-        self.steps += 1
         if self.effects is not None:
-            self.effects.draw(self._rng, self.time)
-        self.engine.step(self, actions, mode, observations)
+            self.effects.draw(self._rng, self.time + self.scenario.control_period)
+        self.beyond_bound = self.engine.step(self, actions, mode, observations)
         return self.quantities
 
     # ------------------------------------------------------------------- derived
-    def reference_terms(self) -> ReferenceTerms:
-        """The leader reference's terms at the current times (cached when time-invariant)."""
+    def reference_terms(self, ahead: bool = False) -> ReferenceTerms:
+        """The leader reference's terms at the current times, or with ``ahead`` at the end of
+        the coming step (time + control period), where a step evaluates law (21) (cached when
+        time-invariant)."""
         if self._reference_cache is not None:
             return self._reference_cache
         leader = self.scenario.leader
         extra = {} if self.reference_draw is None else {"draw": self.reference_draw}
+        time = self.time + self.scenario.control_period if ahead else self.time
         ff, ref, lam = (
             np.ascontiguousarray(term, dtype=np.float64)
-            for term in leader.reference.xy_terms(self.time, leader.gains, **extra)
+            for term in leader.reference.xy_terms(time, leader.gains, **extra)
         )
         terms = ReferenceTerms(ff, ref, lam)
         if leader.reference.time_invariant:

@@ -49,6 +49,7 @@ TASK_OPTIONS = (
     "gain_box",
     "setpoint_bounds",
     "link_ages",
+    "observation_dtype",
 )
 OPTIONS = SCENARIO_OPTIONS + TASK_OPTIONS
 
@@ -190,6 +191,7 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     ``residual_scale`` (fraction of the limits a residual action spans), ``gain_box`` (the
     ``gains`` mode's factor box), ``setpoint_bounds`` (the ``setpoint`` mode's (Δp, Δv, Δa, Δψ)),
     ``link_ages`` (observations with or without link ages; default: with link effects),
+    ``observation_dtype`` ("float64", the task's default, or "float32"),
     ``limits`` (SafetyLimits or a mapping of its fields, e.g. ``{"max_tilt": 1.0}``),
     ``topology_seed`` (seed of ``random`` and ``geometric`` topologies, default 0),
     ``collision_distance`` [m], ``disturbances`` (a preset name of

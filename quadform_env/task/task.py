@@ -67,8 +67,9 @@ from quadform_env.physics import layout as L
 from quadform_env.sim.engine import Engine
 from quadform_env.sim.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
 from quadform_env.sim.scenario import Scenario
-from quadform_env.sim.settings import configure_actions, configure_law, configure_rewards
+from quadform_env.sim.settings import configure_actions, configure_law, configure_output_bound, configure_rewards
 from quadform_env.sim.stages.commands import ACTION_MODE_CODES, ACTION_SIZES
+from quadform_env.sim.stages.outputs import outputs_beyond_numpy
 from quadform_env.sim.stages.rewards import RewardWeights
 from quadform_env.sim.team import Team, Termination
 
@@ -82,7 +83,7 @@ class TaskStep:
     """Result of one step of B teams (arrays; the adapters turn them into dicts).
 
     Attributes:
-        observations: (B, N, obs_size) float64.
+        observations: (B, N, obs_size) in the task's ``observation_dtype``.
         rewards: (B, N).
         terminated: (B,) the team hit a termination event.
         truncated: (B,) the team reached ``max_cycles`` (and did not terminate).
@@ -101,6 +102,28 @@ class TaskStep:
 #: ``Termination.OVERFLOW``; the entry is returned clipped to ±OUTPUT_BOUND (NaN as 0), so
 #: that float32 casts and squares downstream stay finite.
 OUTPUT_BOUND = 1e18
+
+
+#: Observation dtypes of the task and the environments (their ``observation_dtype`` option).
+#: The physics, the metrics and the baseline law compute in float64 whatever the choice;
+#: ``float32`` (the environments' default) is what learners consume, ``float64`` (the task's
+#: default) keeps the analytic law exact through observations.
+OBSERVATION_DTYPES = {"float32": np.float32, "float64": np.float64}
+
+
+def check_observation_dtype(value) -> type:
+    """``np.float32`` or ``np.float64`` from the ``observation_dtype`` option (``"float32"``,
+    ``"float64"`` or one of the two numpy types); anything else raises ``ValueError`` naming it."""
+    if isinstance(value, str) and value in OBSERVATION_DTYPES:
+        return OBSERVATION_DTYPES[value]
+    if isinstance(value, (type, np.dtype)) and not isinstance(value, str):
+        try:
+            dtype = np.dtype(value)
+        except TypeError:
+            dtype = None
+        if dtype in (np.dtype(np.float32), np.dtype(np.float64)):
+            return dtype.type
+    raise ValueError(f"observation_dtype must be one of {list(OBSERVATION_DTYPES)}, got {value!r}")
 
 
 def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=None) -> np.ndarray:
@@ -162,22 +185,6 @@ def _array_within(array, bound):
     return within
 
 
-@njit(cache=True)
-def _outputs_within(bound, obs, commands, slot, velocity, yaw, tilt, rewards, state):
-    """:func:`_within_bound` of every output at once, in compiled passes (a dozen numpy
-    reductions cost a small step more than its physics, and a large one a temporary each)."""
-    return (
-        _array_within(obs, bound)
-        and _array_within(commands, bound)
-        and _array_within(slot, bound)
-        and _array_within(velocity, bound)
-        and _array_within(yaw, bound)
-        and _array_within(tilt, bound)
-        and _array_within(rewards, bound)
-        and _array_within(state, bound)
-    )
-
-
 def all_finite(array: np.ndarray) -> bool:
     """Whether every entry of a real array is finite (compiled for float32 and float64)."""
     if COMPILED and array.dtype.char in "fd":
@@ -194,10 +201,10 @@ def _team_trouble(array: np.ndarray) -> np.ndarray:
     return ~ok.all(axis=1)
 
 
-def _clip_in_place(array: np.ndarray, teams: np.ndarray) -> None:
+def _clip_in_place(array: np.ndarray, teams: np.ndarray, bound: float) -> None:
     part = array[teams]
-    np.nan_to_num(part, copy=False, nan=0.0, posinf=OUTPUT_BOUND, neginf=-OUTPUT_BOUND)
-    np.clip(part, -OUTPUT_BOUND, OUTPUT_BOUND, out=part)
+    np.nan_to_num(part, copy=False, nan=0.0, posinf=bound, neginf=-bound)
+    np.clip(part, -bound, bound, out=part)
     array[teams] = part
 
 
@@ -223,6 +230,9 @@ class FormationTask:
             ``None`` (default): exactly when a link effect (delay, loss, switching) is on. ``True``
             in a world without link effects gives ages of 0 (fresh data), ``False`` drops them: a
             policy keeps the observation layout it was trained with in every world.
+        observation_dtype: ``"float64"`` (default) or ``"float32"``, the dtype of the observations
+            returned (:data:`OBSERVATION_DTYPES`). The engine writes them in it directly; the
+            physics, the metrics and the baseline law stay float64 either way.
         backend: ``auto`` (the compiled engine when numba is installed), ``numba``, ``numpy``
             or an :class:`~quadform_env.sim.engine.Engine`.
     """
@@ -242,8 +252,10 @@ class FormationTask:
         gain_box=DEFAULT_GAIN_BOX,
         setpoint_bounds=DEFAULT_SETPOINT_BOUNDS,
         link_ages: bool | None = None,
+        observation_dtype="float64",
     ) -> None:
         check_name(action_mode, "action_mode", ACTION_MODES)
+        self.observation_dtype = check_observation_dtype(observation_dtype)
         if link_ages is not None and not isinstance(link_ages, (bool, np.bool_)):
             raise TypeError(f"link_ages must be True, False or None, got {link_ages!r}")
         if baseline_variant not in ("feedforward", "printed"):
@@ -281,8 +293,8 @@ class FormationTask:
         #: the observation layout the task returns; the team's own differs when ``link_ages`` asks
         self.layout = team_layout if ages == team_layout.link_age else ObservationLayout(team_layout.max_degree, ages)
         self._relayout = self.layout is not team_layout
-        self._observation_buffer: np.ndarray | None = None  #: see step(reuse_observations=True)
         settings = self.team.settings
+        configure_output_bound(settings, OUTPUT_BOUND)
         configure_actions(
             settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits,
             self.gain_box, self.setpoint_bounds,
@@ -342,17 +354,15 @@ class FormationTask:
             )
         return obs
 
-    def step(self, actions: np.ndarray, reuse_observations: bool = False) -> TaskStep:
+    def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, :attr:`action_size`) (finite, real; clipped to [−1, 1])
         to all teams; other shapes, dtypes and NaN/inf raise as in :func:`check_actions`.
 
         Everything returned is finite: a team whose observations, rewards, metrics or
         commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
-        ``Termination.OVERFLOW`` (and the termination penalty), those entries clipped.
-
-        ``reuse_observations=True``: the returned observations live in one buffer of the task,
-        overwritten by the next step (no fresh array, whose first touch costs page faults at
-        large batches); for callers that copy them out at once, e.g. into float32."""
+        ``Termination.OVERFLOW`` (and the termination penalty), those entries clipped. The
+        engine counts such teams in its step (stage 7), so a step without them costs no check.
+        The returned arrays are fresh."""
         shape = (self.batch_size, self.num_followers, self.action_size)
         if (
             not isinstance(actions, np.ndarray)
@@ -362,20 +372,15 @@ class FormationTask:
         ):
             locate = follower_locator(self.num_followers, size=self.action_size)
             actions = check_actions(actions, shape, "actions", locate)
-        if actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
-            actions = np.ascontiguousarray(actions, dtype=np.float64)
-        if reuse_observations:
-            if self._observation_buffer is None:
-                self._observation_buffer = self._team_observations()
-            obs = self._observation_buffer
-        else:
-            obs = self._team_observations()
+        obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
         obs = self._published(obs)
         rewards = team.rewards.copy()
-        self._guard_outputs(obs, rewards)
-        terminated = team.arrays.termination != 0
+        if team.beyond_bound:
+            self._end_overflowing(obs, rewards)
+        termination = team.arrays.termination
+        terminated = termination != 0
         return TaskStep(
             observations=obs,
             rewards=rewards,
@@ -389,10 +394,11 @@ class FormationTask:
         obs = self._team_observations()
         self.team.refresh(obs)
         obs = self._published(obs)
-        self._guard_outputs(obs, None)
+        if self.team.beyond_bound:
+            self._end_overflowing(obs, None)
         return obs
 
-    def _guard_outputs(self, obs: np.ndarray, rewards: np.ndarray | None) -> None:
+    def _end_overflowing(self, obs: np.ndarray, rewards: np.ndarray | None) -> None:
         """End the episode of every team with a non-finite or overflowing output (see
         :meth:`step`) and clip those outputs in place."""
         a = self.team.arrays
@@ -402,32 +408,25 @@ class FormationTask:
             outputs.append(rewards)
         # the 14-state is checked too (the global state returns it) but not clipped: the
         # physics keeps it, and the episode ends; global_state() returns it clipped
-        if COMPILED:
-            fine = _outputs_within(OUTPUT_BOUND, *outputs[:6], a.rewards if rewards is None else rewards, a.state)
-        else:
-            fine = all(_within_bound(x) for x in outputs) and _within_bound(a.state)
-        if fine:
-            return
-        trouble = _team_trouble(a.state)
+        bound = float(self.team.settings[0]["limits"]["output_bound"])  # OUTPUT_BOUND unless changed
+        trouble = outputs_beyond_numpy(a, obs, bound)
         for x in outputs:
-            trouble |= _team_trouble(x)
-        for x in outputs:
-            _clip_in_place(x, trouble)
+            _clip_in_place(x, trouble, bound)
         newly = trouble & (a.termination == 0)
         if rewards is not None:
             rewards[newly] -= self.reward_weights.termination
         a.termination[trouble] |= int(Termination.OVERFLOW)
 
     def _team_observations(self) -> np.ndarray:
-        """A buffer for the team's observations (B, N, D_team)."""
-        return np.empty((self.batch_size, self.num_followers, self.team.layout.size))
+        """A buffer for the team's observations (B, N, D_team) in the task's dtype."""
+        return np.empty((self.batch_size, self.num_followers, self.team.layout.size), self.observation_dtype)
 
     def _published(self, obs: np.ndarray) -> np.ndarray:
         """The team's observations in :attr:`layout`: link ages of 0 added (every link carries
         fresh data when no link effect delays it), or the team's link ages dropped."""
         if not self._relayout:
             return obs
-        out = np.zeros((self.batch_size, self.num_followers, self.layout.size))
+        out = np.zeros((self.batch_size, self.num_followers, self.layout.size), self.observation_dtype)
         out[..., :OWN_SIZE] = obs[..., :OWN_SIZE]
         self.layout.links(out)[..., :LINK_SIZE] = self.team.layout.links(obs)[..., :LINK_SIZE]
         return out
@@ -499,10 +498,12 @@ def termination_reason(code: int) -> str:
 
 __all__ = [
     "ACTION_MODES",
+    "OBSERVATION_DTYPES",
     "FormationTask",
     "RewardWeights",
     "TaskStep",
     "all_finite",
     "check_actions",
+    "check_observation_dtype",
     "termination_reason",
 ]

@@ -21,5 +21,12 @@ slot errors, law
 rewards             :func:`.rewards.rewards_numpy`          :func:`.rewards.rewards_team`
 observations and    :func:`.observations.observe_numpy`     :func:`.observations.observe_team`
 the baseline law
+the bound on        :func:`.outputs.outputs_beyond_numpy`   :func:`.outputs.outputs_within` (all
+returned numbers                                            teams), :func:`.outputs.outputs_within_rows`
+                                                            (threaded, in pieces)
 ==================  ======================================  ======================================
+
+The fused step also advances each team's clock (time and step count) as it turns actions into
+commands (:func:`~quadform_env.sim.engine.advance_clock`), so a step needs no array operation
+outside its one compiled call.
 """

@@ -21,6 +21,7 @@ from quadform_env.physics import layout as L
 
 from .. import observation as O
 from .commands import GAINS
+from .outputs import values_within
 
 _LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
 
@@ -64,8 +65,12 @@ def _pack_link(o, base, weight, other, other_offset, own, own_offset, command, c
 @njit
 def observe_team(b, arrays, settings, links, obs):
     """Observations (N, D) of team ``b`` into ``obs[b]`` and, if the settings name a law, its
-    command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`)."""
-    law = settings[0].law
+    command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`). Returns whether
+    they are all finite and within the output bound (stage 7), checked row by row as written,
+    while each row is in cache (a later pass over a large batch's observations would read them
+    from memory again)."""
+    law, bound = settings[0].law, settings[0].limits.output_bound
+    within = True
     flat, commands = arrays.flat, arrays.commands
     n, degree = links.index.shape[0], links.index.shape[1]
     consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
@@ -101,3 +106,5 @@ def observe_team(b, arrays, settings, links, obs):
             consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
             if settings[0].actions.mode == GAINS:
                 consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+        within &= values_within(o, bound)
+    return within

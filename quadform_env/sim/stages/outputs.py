@@ -1,0 +1,82 @@
+r"""Stage 7, the bound on returned numbers: which teams return a number beyond it.
+
+Every number a step hands out (observations, commands, slot and velocity distances, yaw
+errors, tilts, rewards) and the 14-states (the global state returns them) must be finite and
+at most ``settings[0].limits.output_bound`` in magnitude (the task layer sets 1e18; see
+:func:`~quadform_env.sim.settings.configure_output_bound`). The compiled step checks it in the
+same call: the observation stages check each row as they write it, and :func:`outputs_within`
+(serial) or :func:`outputs_within_rows` (threaded) the rest at the end. Only when some number
+is beyond it does the task find the teams (:func:`outputs_beyond_numpy`), end their episodes
+(``Termination.OVERFLOW``) and clip what they return.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadform_env._numba import njit
+
+
+def outputs_beyond_numpy(arrays, observations: np.ndarray | None, bound: float) -> np.ndarray:
+    """numpy twin of :func:`outputs_within`, per team: (B,) True where team ``b``
+    has a non-finite entry, or one above ``bound`` in magnitude, in an output (``observations``
+    (B, N, D) included when given) or its state."""
+    outputs = [
+        arrays.commands, arrays.slot_distance, arrays.velocity_distance, arrays.yaw_error, arrays.tilt,
+        arrays.rewards, arrays.state,
+    ]  # fmt: skip
+    if observations is not None:
+        outputs.append(observations)
+    beyond = np.zeros(arrays.state.shape[0], dtype=bool)
+    for array in outputs:
+        beyond |= ~(np.abs(array.reshape(array.shape[0], -1)) <= bound).all(axis=1)  # NaN compares False
+    return beyond
+
+
+@njit(inline="always")
+def values_within(array, bound):
+    """Whether every entry of ``array`` (C-ordered) is finite and at most ``bound`` in magnitude."""
+    values = array.ravel()  # the engine's arrays are C-ordered: a view
+    within = True
+    for i in range(values.size):  # no early exit: the loop vectorises
+        within &= abs(values[i]) <= bound  # NaN compares False
+    return within
+
+
+@njit
+def outputs_within(arrays, bound):
+    """Whether every team's outputs and states are finite and at most ``bound`` in magnitude
+    (numpy twin: :func:`outputs_beyond_numpy`, which also says which teams are not), in one
+    pass over each whole array (the serial step: per team, the loops over short rows would cost
+    more than the check). The observations are checked by the stages that write them."""
+    return (
+        values_within(arrays.commands, bound)
+        & values_within(arrays.slot_distance, bound)
+        & values_within(arrays.velocity_distance, bound)
+        & values_within(arrays.yaw_error, bound)
+        & values_within(arrays.tilt, bound)
+        & values_within(arrays.rewards, bound)
+        & values_within(arrays.state, bound)
+    )
+
+
+#: Agents per piece of :func:`outputs_within_rows` in the threaded step (a large team is
+#: checked in pieces across the threads, a small one whole in one thread).
+OUTPUT_CHECK_ROWS = 256
+
+
+@njit
+def outputs_within_rows(arrays, bound, b, start, stop):
+    """:func:`outputs_within` for agents ``start`` … ``stop − 1`` of team ``b`` only (the
+    threaded step checks pieces of :data:`OUTPUT_CHECK_ROWS` agents in its threads)."""
+    n = arrays.slot_distance.shape[1]  # followers; the per-agent arrays have n + 1 rows
+    end = min(stop, n)
+    return (
+        values_within(arrays.commands[b, start:stop], bound)
+        & values_within(arrays.tilt[b, start:stop], bound)
+        & values_within(arrays.state[b, start:stop], bound)
+        & values_within(arrays.slot_distance[b, start:end], bound)
+        & values_within(arrays.velocity_distance[b, start:end], bound)
+        & values_within(arrays.yaw_error[b, start:end], bound)
+        & values_within(arrays.rewards[b, start:end], bound)
+    )
