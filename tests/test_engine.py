@@ -329,3 +329,19 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
         assert task.team.arrays.termination[1] == Termination.OVERFLOW
         assert np.abs(result.observations[1]).max() == 1e3  # clipped to the bound
         assert np.abs(result.observations[0]).max() < 1e3
+
+
+@needs_numba
+def test_the_bound_is_exact_for_float32_values():
+    """float32 entries are compared in float32 against the largest float32 at most the bound:
+    0.1 rounds up in float32, so float32(0.1) is beyond a bound of 0.1 and the float32 below it
+    within; 1e18 rounds down, so float32(1e18) is within 1e18."""
+    from quadform_env.sim.stages.outputs import values_within
+
+    tenth = np.float32(0.1)
+    assert float(tenth) > 0.1
+    assert not values_within(np.array([tenth]), 0.1)
+    assert values_within(np.array([np.nextafter(tenth, np.float32(0))]), 0.1)
+    assert values_within(np.array([np.float32(1e18)]), 1e18) == (float(np.float32(1e18)) <= 1e18)
+    assert not values_within(np.array([np.float32(np.nan), 0.0], np.float32), np.inf)
+    assert not values_within(np.array([np.float32(np.inf)]), 1e18)

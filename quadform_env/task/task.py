@@ -379,13 +379,12 @@ class FormationTask:
         rewards = team.rewards.copy()
         if team.beyond_bound:
             self._end_overflowing(obs, rewards)
-        termination = team.arrays.termination
-        terminated = termination != 0
+        terminated = team.arrays.termination != 0
         return TaskStep(
             observations=obs,
             rewards=rewards,
             terminated=terminated,
-            truncated=(team.steps >= self.max_cycles) & ~terminated,
+            truncated=(team.arrays.steps >= self.max_cycles) > terminated,  # reached it, and not terminated
             commands=team.follower_commands.copy(),
         )
 

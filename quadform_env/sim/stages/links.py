@@ -30,7 +30,7 @@ from .. import observation as O
 from ..effects import LINK, SENSOR, effects_at, static_links
 from .commands import GAINS
 from .observations import _pack_link
-from .outputs import values_within
+from .outputs import OBSERVATION_CHECK_ROWS, values_within
 
 _LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
 
@@ -226,9 +226,9 @@ def observe_world_team(b, arrays, settings, links, world, obs, with_age):
     """Observations of team ``b`` from what arrives (own measurement, what each live link
     holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:
     :func:`observe_world_numpy`). Returns whether they are all finite and within the output
-    bound, checked row by row as written (as :func:`~.observations.observe_team` does)."""
+    bound, checked as they are written (as :func:`~.observations.observe_team` does)."""
     law, dt, bound = settings[0].law, settings[0].dt, settings[0].limits.output_bound
-    within = True
+    within, checked = True, 0
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
     stride = O.LINK_SIZE + (1 if with_age else 0)
     consensus = np.empty(L.FLAT_SIZE)
@@ -266,7 +266,9 @@ def observe_world_team(b, arrays, settings, links, world, obs, with_age):
             consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
             if settings[0].actions.mode == GAINS:
                 consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
-        within &= values_within(o, bound)
+        if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
+            within &= values_within(obs[b, checked : i + 1], bound)
+            checked = i + 1
     return within
 
 

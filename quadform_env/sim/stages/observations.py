@@ -21,7 +21,7 @@ from quadform_env.physics import layout as L
 
 from .. import observation as O
 from .commands import GAINS
-from .outputs import values_within
+from .outputs import OBSERVATION_CHECK_ROWS, values_within
 
 _LAW_NAMES = {FEEDFORWARD: "feedforward", PRINTED: "printed"}
 
@@ -66,11 +66,11 @@ def _pack_link(o, base, weight, other, other_offset, own, own_offset, command, c
 def observe_team(b, arrays, settings, links, obs):
     """Observations (N, D) of team ``b`` into ``obs[b]`` and, if the settings name a law, its
     command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`). Returns whether
-    they are all finite and within the output bound (stage 7), checked row by row as written,
-    while each row is in cache (a later pass over a large batch's observations would read them
-    from memory again)."""
+    they are all finite and within the output bound (stage 7), checked every
+    :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a later
+    pass over a large team's observations would read them from memory again)."""
     law, bound = settings[0].law, settings[0].limits.output_bound
-    within = True
+    within, checked = True, 0
     flat, commands = arrays.flat, arrays.commands
     n, degree = links.index.shape[0], links.index.shape[1]
     consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
@@ -106,5 +106,7 @@ def observe_team(b, arrays, settings, links, obs):
             consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
             if settings[0].actions.mode == GAINS:
                 consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
-        within &= values_within(o, bound)
+        if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
+            within &= values_within(obs[b, checked : i + 1], bound)
+            checked = i + 1
     return within

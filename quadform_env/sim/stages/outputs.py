@@ -4,7 +4,7 @@ Every number a step hands out (observations, commands, slot and velocity distanc
 errors, tilts, rewards) and the 14-states (the global state returns them) must be finite and
 at most ``settings[0].limits.output_bound`` in magnitude (the task layer sets 1e18; see
 :func:`~quadform_env.sim.settings.configure_output_bound`). The compiled step checks it in the
-same call: the observation stages check each row as they write it, and :func:`outputs_within`
+same call: the observation stages check their rows as they write them, and :func:`outputs_within`
 (serial) or :func:`outputs_within_rows` (threaded) the rest at the end. Only when some number
 is beyond it does the task find the teams (:func:`outputs_beyond_numpy`), end their episodes
 (``Termination.OVERFLOW``) and clip what they return.
@@ -37,9 +37,14 @@ def outputs_beyond_numpy(arrays, observations: np.ndarray | None, bound: float) 
 def values_within(array, bound):
     """Whether every entry of ``array`` (C-ordered) is finite and at most ``bound`` in magnitude."""
     values = array.ravel()  # the engine's arrays are C-ordered: a view
+    # compare in the array's own type (a float32 row: 2.4x faster than promoting every entry),
+    # against the largest number of that type at most ``bound``, so the answer is exact
+    limit = values.dtype.type(bound)
+    if limit > bound:
+        limit = np.nextafter(limit, values.dtype.type(0))
     within = True
     for i in range(values.size):  # no early exit: the loop vectorises
-        within &= abs(values[i]) <= bound  # NaN compares False
+        within &= abs(values[i]) <= limit  # NaN compares False
     return within
 
 
@@ -58,6 +63,11 @@ def outputs_within(arrays, bound):
         & values_within(arrays.rewards, bound)
         & values_within(arrays.state, bound)
     )
+
+
+#: Observation rows the observation stages write between two checks (a few tens of kB: they
+#: are checked while in cache; one check per row costs more).
+OBSERVATION_CHECK_ROWS = 32
 
 
 #: Agents per piece of :func:`outputs_within_rows` in the threaded step (a large team is
