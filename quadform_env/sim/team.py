@@ -83,9 +83,7 @@ class Team:
         follower_commands: (B, N, 4) the followers' last applied commands.
         leader_command: (B, 4) the leader's command for the coming step (law (21)).
         quantities: :class:`StepQuantities` of the current state.
-        beyond_bound: whether, at the last step, reset or refresh, some team returned a
-            number beyond the settings' output bound or non-finite (stage 7,
-            :mod:`~quadform_env.sim.stages.outputs`).
+        beyond_bound: whether some team's last step, reset or refresh returned a number beyond the output bound.
     """
 
     def __init__(self, scenario: Scenario, batch_size: int = 1, backend: str | Engine = "auto") -> None:
