@@ -69,7 +69,7 @@ from quadform_env.sim.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
 from quadform_env.sim.scenario import Scenario
 from quadform_env.sim.settings import configure_actions, configure_law, configure_output_bound, configure_rewards
 from quadform_env.sim.stages.commands import ACTION_MODE_CODES, ACTION_SIZES
-from quadform_env.sim.stages.outputs import outputs_beyond_numpy
+from quadform_env.sim.stages.outputs import outputs_beyond_numpy, values_within
 from quadform_env.sim.stages.rewards import RewardWeights
 from quadform_env.sim.team import Team, Termination
 
@@ -170,35 +170,19 @@ def follower_locator(num_followers: int, flat: bool = False, batched: bool = Tru
     return locate
 
 
-def _within_bound(array: np.ndarray) -> bool:
-    """Whether every entry is finite and at most OUTPUT_BOUND in magnitude (cheap on success)."""
-    if array.size == 0:
-        return True
-    return bool(np.abs(array).max() <= OUTPUT_BOUND)  # NaN makes the comparison False
-
-
-@njit(cache=True)
-def _array_within(array, bound):
-    within = True
-    for value in array.flat:  # no early exit: the loop vectorises (4x faster on success)
-        within &= abs(value) <= bound  # NaN compares False
-    return within
+#: :func:`~quadform_env.sim.stages.outputs.values_within` compiled on its own (and cached on
+#: disk), for calls from Python
+_values_within = njit(cache=True)(getattr(values_within, "py_func", values_within))
 
 
 def all_finite(array: np.ndarray) -> bool:
     """Whether every entry of a real array is finite (compiled for float32 and float64)."""
     if COMPILED and array.dtype.char in "fd":
-        return _array_within(array, _FLOAT64_MAX)
+        return _values_within(array, _FLOAT64_MAX)
     return bool(np.isfinite(array).all())
 
 
 _FLOAT64_MAX = float(np.finfo(np.float64).max)
-
-
-def _team_trouble(array: np.ndarray) -> np.ndarray:
-    """(B,) teams of ``array`` (B, ...) with an entry that is non-finite or beyond OUTPUT_BOUND."""
-    ok = np.abs(array.reshape(array.shape[0], -1)) <= OUTPUT_BOUND
-    return ~ok.all(axis=1)
 
 
 def _clip_in_place(array: np.ndarray, teams: np.ndarray, bound: float) -> None:
@@ -346,8 +330,8 @@ class FormationTask:
         obs = self._team_observations()
         self.team.reset(rng, teams, obs)
         obs = self._published(obs)
-        if not (_within_bound(obs) and _within_bound(self.team.arrays.commands)):
-            bad = np.flatnonzero(_team_trouble(obs) | _team_trouble(self.team.arrays.commands))
+        if self.team.beyond_bound:
+            bad = np.flatnonzero(outputs_beyond_numpy(self.team.arrays, obs, OUTPUT_BOUND))
             raise ValueError(
                 f"the initial observations of team(s) {bad[:5].tolist()} are not finite or exceed {OUTPUT_BOUND:g}: "
                 "check initial_state and leader_reference"
