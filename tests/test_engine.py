@@ -345,3 +345,16 @@ def test_the_bound_is_exact_for_float32_values():
     assert values_within(np.array([np.float32(1e18)]), 1e18) == (float(np.float32(1e18)) <= 1e18)
     assert not values_within(np.array([np.float32(np.nan), 0.0], np.float32), np.inf)
     assert not values_within(np.array([np.float32(np.inf)]), 1e18)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_reset_refuses_initial_observations_beyond_the_bound(backend):
+    """reset() raises, naming the teams, when the first observations are beyond the output
+    bound (here 1 m, which every scattered start exceeds), and not under the default bound."""
+    from quadform_env.sim.settings import configure_output_bound
+
+    task = FormationTask(build_scenario("train"), 2, backend=backend)
+    task.reset(np.random.default_rng(0))
+    configure_output_bound(task.team.settings, 1.0)
+    with pytest.raises(ValueError, match=r"team\(s\) \[0, 1\] are not finite or exceed 1"):
+        task.reset(np.random.default_rng(0))

@@ -331,9 +331,10 @@ class FormationTask:
         self.team.reset(rng, teams, obs)
         obs = self._published(obs)
         if self.team.beyond_bound:
-            bad = np.flatnonzero(outputs_beyond_numpy(self.team.arrays, obs, OUTPUT_BOUND))
+            bound = self._output_bound
+            bad = np.flatnonzero(outputs_beyond_numpy(self.team.arrays, obs, bound))
             raise ValueError(
-                f"the initial observations of team(s) {bad[:5].tolist()} are not finite or exceed {OUTPUT_BOUND:g}: "
+                f"the initial observations of team(s) {bad[:5].tolist()} are not finite or exceed {bound:g}: "
                 "check initial_state and leader_reference"
             )
         return obs
@@ -391,7 +392,7 @@ class FormationTask:
             outputs.append(rewards)
         # the 14-state is checked too (the global state returns it) but not clipped: the
         # physics keeps it, and the episode ends; global_state() returns it clipped
-        bound = float(self.team.settings[0]["limits"]["output_bound"])  # OUTPUT_BOUND unless changed
+        bound = self._output_bound
         trouble = outputs_beyond_numpy(a, obs, bound)
         for x in outputs:
             _clip_in_place(x, trouble, bound)
@@ -399,6 +400,11 @@ class FormationTask:
         if rewards is not None:
             rewards[newly] -= self.reward_weights.termination
         a.termination[trouble] |= int(Termination.OVERFLOW)
+
+    @property
+    def _output_bound(self) -> float:
+        """The settings' bound on returned numbers (:data:`OUTPUT_BOUND` unless changed)."""
+        return float(self.team.settings[0]["limits"]["output_bound"])
 
     def _team_observations(self) -> np.ndarray:
         """A buffer for the team's observations (B, N, D_team) in the task's dtype."""
