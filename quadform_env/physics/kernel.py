@@ -7,8 +7,9 @@ tests check that both agree to ~1e-12. This module holds
   :func:`thrust_direction` (a, ∂a/∂φ, e_θ), :func:`inner_loop_terms` (w = r − b of eq. 5 and
   the gyroscopic drift), :func:`flat_vector_of` (the flat outputs of one quadrotor);
 - the **nominal RK4 step** of the closed loop in structure-of-arrays blocks
-  (:data:`rk4`, numpy twin :func:`~quadform_env.physics.integrate.step_numpy`): about 600 flops
-  and 12 sine/cosine pairs per quadrotor per RK4 step, no temporaries.
+  (:data:`rk4`, numpy twin :func:`~quadform_env.physics.integrate.step_numpy`): 1,292 flops
+  and 12 sine/cosine pairs per quadrotor per RK4 step (counted by
+  :mod:`quadform_env.benchmarks.flops`), no temporaries.
 
 Layout of the RK4 step: the quadrotors of a call are processed in blocks of :data:`BLOCK` in
 structure-of-arrays form, one lane row per state entry, all rows in one flat scratch at
@@ -225,9 +226,15 @@ def _at(row, i):
     return row * BLOCK + i
 
 
-# error_model="numpy": a division compiles without Python's zero-division check, whose branch
-# would keep the loops scalar; every divisor here is floored away from zero anyway.
-@njit(cache=True, error_model="numpy")
+#: Compiler flags of the RK4 kernel's right-hand side. error_model="numpy": a division compiles
+#: without Python's zero-division check, whose branch would keep the loops scalar (every divisor
+#: is floored away from zero anyway). fastmath "contract" only: a product and a sum may fuse into
+#: one multiply–add, rounded once instead of twice (no reassociation, no finite-math
+#: assumptions); 10–15 % faster, and the agreement with numpy stays at ~1e-12.
+LANE_FLAGS = {"error_model": "numpy", "fastmath": {"contract"}}
+
+
+@njit(cache=True, **LANE_FLAGS)
 def closed_loop_rhs_lanes(s, n, c):
     """Rows :data:`LANE_K` … +13 of the scratch ``s`` ← model(x, inner_loop(x, r)) for the n
     quadrotors whose states are the rows :data:`LANE_STAGE` … +13 and whose commands are the
@@ -290,25 +297,25 @@ def rk4_lanes(n, dt, substeps, c, s):
         for j in range(L.STATE_DIM):
             for i in range(n):
                 s[_at(stage + j, i)] = s[_at(x + j, i)]
-        closed_loop_rhs_lanes(s, n, c)  # k1
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                s[_at(total + j, i)] = s[_at(k + j, i)]
-                s[_at(stage + j, i)] = s[_at(x + j, i)] + 0.5 * h * s[_at(k + j, i)]
-        closed_loop_rhs_lanes(s, n, c)  # k2
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                s[_at(total + j, i)] = s[_at(total + j, i)] + 2.0 * s[_at(k + j, i)]
-                s[_at(stage + j, i)] = s[_at(x + j, i)] + 0.5 * h * s[_at(k + j, i)]
-        closed_loop_rhs_lanes(s, n, c)  # k3
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                s[_at(total + j, i)] = s[_at(total + j, i)] + 2.0 * s[_at(k + j, i)]
-                s[_at(stage + j, i)] = s[_at(x + j, i)] + h * s[_at(k + j, i)]
-        closed_loop_rhs_lanes(s, n, c)  # k4
-        for j in range(L.STATE_DIM):
-            for i in range(n):
-                s[_at(x + j, i)] = s[_at(x + j, i)] + (h / 6.0) * (s[_at(total + j, i)] + s[_at(k + j, i)])
+        # one call site for k1 … k4: each call site would be a copy of the inlined derivative
+        # that LLVM optimises again in every caller (cold-start compile time)
+        for q in range(4):
+            closed_loop_rhs_lanes(s, n, c)
+            if q == 0:
+                for j in range(L.STATE_DIM):
+                    for i in range(n):
+                        s[_at(total + j, i)] = s[_at(k + j, i)]
+                        s[_at(stage + j, i)] = s[_at(x + j, i)] + 0.5 * h * s[_at(k + j, i)]
+            elif q < 3:
+                weight = 0.5 * h if q == 1 else h
+                for j in range(L.STATE_DIM):
+                    for i in range(n):
+                        s[_at(total + j, i)] = s[_at(total + j, i)] + 2.0 * s[_at(k + j, i)]
+                        s[_at(stage + j, i)] = s[_at(x + j, i)] + weight * s[_at(k + j, i)]
+            else:
+                for j in range(L.STATE_DIM):
+                    for i in range(n):
+                        s[_at(x + j, i)] = s[_at(x + j, i)] + (h / 6.0) * (s[_at(total + j, i)] + s[_at(k + j, i)])
 
 
 @njit(cache=True)
@@ -497,6 +504,7 @@ def step_in_place(states: np.ndarray, commands: np.ndarray, dt: float, params: Q
 __all__ = [
     "AVAILABLE",
     "BLOCK",
+    "LANE_FLAGS",
     "PARALLEL_THRESHOLD",
     "PHYSICS_RECORD",
     "SCRATCH_SIZE",
