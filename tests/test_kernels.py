@@ -98,15 +98,16 @@ def test_fused_task_matches_numpy_on_terminations():
 def test_the_closed_loop_is_vectorised_across_quadrotors():
     """The closed-loop right-hand side compiles to packed double-precision arithmetic: divisions
     and multiplications on vectors of doubles in the LLVM IR (a fresh, uncached compile, since
-    numba cannot inspect cached code). An inner loop, an aliasing check per row or Python's
-    zero-division check would each leave the loop scalar."""
+    numba cannot inspect cached code), and on a CPU with AVX2 and FMA, packed fused
+    multiply–adds on 256-bit registers in the machine code. An inner loop, an aliasing check per
+    row or Python's zero-division check would each leave the loop scalar."""
     import re
 
     from numba import njit
 
     from quadform_env.physics.params import QuadrotorParams
 
-    fresh = njit(error_model="numpy")(kernel.closed_loop_rhs_lanes.py_func)
+    fresh = njit(**kernel.LANE_FLAGS)(kernel.closed_loop_rhs_lanes.py_func)
     scratch = np.zeros(kernel.SCRATCH_SIZE)
     rows = scratch.reshape(-1, kernel.BLOCK)
     rows[kernel.LANE_STAGE : kernel.LANE_STAGE + 14] = hover_state(np.zeros(3))[:, None]
@@ -114,8 +115,14 @@ def test_the_closed_loop_is_vectorised_across_quadrotors():
     fresh(scratch, kernel.BLOCK, kernel.constants(QuadrotorParams())[0])
     ir = next(iter(fresh.inspect_llvm().values()))
     # ζ/M, 2ξ/M, u2/ζ and u3/(ζ cos φ) per quadrotor
-    assert len(re.findall(r"fdiv <\d+ x double>", ir)) >= 4
-    assert len(re.findall(r"fmul <\d+ x double>", ir)) > 100
+    assert len(re.findall(r"fdiv (?:contract )?<\d+ x double>", ir)) >= 4
+    assert len(re.findall(r"fmul (?:contract )?<\d+ x double>", ir)) > 100
+    from llvmlite import binding
+
+    features = binding.get_host_cpu_features()
+    if features.get("avx2") and features.get("fma"):
+        assembly = next(iter(fresh.inspect_asm().values()))
+        assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*%ymm", assembly)) > 50
     from quadform_env.physics import layout
 
     derivative = rows[kernel.LANE_K : kernel.LANE_K + 14]
@@ -123,3 +130,94 @@ def test_the_closed_loop_is_vectorised_across_quadrotors():
     np.testing.assert_allclose(derivative[layout.THRUST_RATE], -params.mass)  # at hover ξ' = ū1 = −M r̄_z
     others = np.delete(derivative, layout.THRUST_RATE, axis=0)
     np.testing.assert_allclose(others, 0.0, atol=1e-12)
+
+
+def test_the_flop_counter_counts_each_operation_once():
+    """Counted numbers count +, −, ×, ÷ once per distinct operation and operands (the compiler's
+    common-subexpression elimination; a × b and b × a are one), and not negation."""
+    from quadform_env.benchmarks.flops import Counted, count_calls
+
+    def work(tally):
+        a, b = Counted(2.0, tally), Counted(3.0, tally)
+        product = a * b
+        assert (b * a) is product
+        total = product + a * b - (-a) / 4.0 + 1.0
+        assert total.value == 2.0 * 3.0 + 2.0 * 3.0 + 0.5 + 1.0
+
+    assert count_calls(work) == {"add": 3, "mul": 1, "div": 1, "floor": 0, "flops": 5}
+
+
+def test_the_flop_count_of_the_sine_cosine_polynomial_is_the_hand_count():
+    """:func:`~quadform_env.physics.kernel.sincos`, counted by hand from its source: the
+    quadrant k (1 mul, 1 add, 1 floor), the three-part reduction (3 mul, 3 sub), z = r² (1),
+    sin = r + r z P_s(z) (7 mul, 6 add), hz = z/2 and w = 1 − hz (1, 1), cos = w + ((1 − w) −
+    hz + z² P_c(z)) (7 mul, 9 add), the quadrant number k − 4 floor(k/4) (2 mul, 1 sub, 1 floor):
+    22 multiplications, 21 additions, 2 roundings."""
+    from quadform_env.benchmarks.flops import Counted, count_calls, python_twin
+
+    twin = python_twin(kernel)
+    for angle in (0.3, -2.0, 4.0):
+        result = {}
+
+        def run(tally, angle=angle, result=result):
+            sine, cosine = twin["sincos"](Counted(angle, tally))
+            result["values"] = sine.value, cosine.value
+
+        assert count_calls(run) == {"add": 21, "mul": 22, "div": 0, "floor": 2, "flops": 43}
+        np.testing.assert_allclose(result["values"], (np.sin(angle), np.cos(angle)), rtol=0, atol=2e-16)
+
+
+def test_the_kernel_flop_count_is_the_documented_one():
+    """Per quadrotor and RK4 substep: 4 right-hand sides (each with its 6 sines and cosines, 3
+    sincos pairs of 43 flops) and the RK4 combination, at most 6 mul and 7 add per state
+    entry. The figures are the ones the flops module's docstring states."""
+    from quadform_env.benchmarks import flops
+
+    rhs = flops.per_quadrotor(function="closed_loop_rhs_lanes")
+    substep = flops.per_quadrotor()
+    assert substep == {"add": 542, "mul": 734, "div": 16, "floor": 24, "flops": 1292}
+    assert rhs["div"] == 4 and rhs["floor"] == 6 and rhs["flops"] > 3 * 43
+    combination = {kind: substep[kind] - 4 * rhs[kind] for kind in ("add", "mul", "div")}
+    assert 0 < combination["mul"] <= 6 * 14 and 0 < combination["add"] <= 7 * 14 and combination["div"] == 0
+    assert flops.kernel_flops() == 1292
+    assert "1,292 flops per agent-substep" in flops.__doc__
+
+
+def test_the_peak_loop_is_packed_fused_multiply_adds_with_the_right_results():
+    """The peak loop does what it counts: x ← x m + a, PEAK_DEPTH times per repeat on every
+    entry (against a plain recurrence), and compiles to packed FMAs on 256-bit registers where
+    the CPU has them (a scalar loop would halve the peak and flatter the fraction)."""
+    import re
+
+    from llvmlite import binding
+    from numba import njit
+
+    from quadform_env.benchmarks import flops
+
+    rows = np.linspace(0.5, 1.5, 3 * (flops.PEAK_ROWS + 1) * 8).reshape(3, flops.PEAK_ROWS + 1, 8)
+    expected = rows.copy()
+    for _ in range(5 * flops.PEAK_DEPTH):
+        expected[1, : flops.PEAK_ROWS] = expected[1, : flops.PEAK_ROWS] * 0.9 + 0.01
+    flops.fma_rows(rows, 1, 5, 0.9, 0.01)
+    np.testing.assert_allclose(rows, expected, rtol=1e-14)
+    features = binding.get_host_cpu_features()
+    if features.get("avx2") and features.get("fma"):
+        fresh = njit(error_model="numpy", fastmath={"contract"})(flops.fma_rows.py_func)
+        fresh(rows, 0, 1, 0.9, 0.01)
+        assembly = next(iter(fresh.inspect_asm().values()))
+        assert len(re.findall(r"vfmadd\d+pd\s[^\n]*%ymm", assembly)) >= flops.PEAK_ROWS * flops.PEAK_DEPTH
+
+
+def test_the_bench_divides_each_row_by_the_peak_of_its_threads(monkeypatch):
+    import numba
+
+    from quadform_env.benchmarks import flops, suite
+
+    monkeypatch.setattr(flops, "machine_peak", lambda threads=1: 1.0e9 * threads)
+    monkeypatch.setattr(numba, "get_num_threads", lambda: 2)
+    rows = {"100": {"kernel": 1.0e6}, str(suite.PARALLEL_THRESHOLD): {"kernel": 2.0e6}}
+    peak = suite.bench_peak(rows)
+    assert peak == {"flops_per_agent_substep": 1292, "serial": 1.0e9, "threads": 2, "threaded": 2.0e9}
+    assert rows["100"]["of_peak"] == pytest.approx(1.292)
+    assert rows[str(suite.PARALLEL_THRESHOLD)]["flop_rate"] == pytest.approx(2.584e9)
+    assert rows[str(suite.PARALLEL_THRESHOLD)]["of_peak"] == pytest.approx(1.292)

@@ -3,7 +3,8 @@
 Sections (each a table on stdout and a key of ``bench.json``):
 
 - ``physics``: agent-substeps/s of the RK4 step for 1 … 10⁶ quadrotors, compiled kernel
-  and numpy reference;
+  and numpy reference, and the kernel's flop rate as a fraction of the machine's peak
+  measured in the same run (:mod:`~quadform_env.benchmarks.flops`);
 - ``pettingzoo``: env-steps/s and agent-steps/s of ``formation_v0`` with the paper's team
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
@@ -34,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._numba import PARALLEL_THRESHOLD
 from ..extras import BrokenExtra, MissingExtra
 from .timing import calls_per_second, machine_summary
 
@@ -62,6 +64,22 @@ def bench_physics(counts, min_time: float) -> dict:
             row["numpy"] = rate * count
         rows[str(count)] = row
     return rows
+
+
+def bench_peak(physics: dict) -> dict:
+    """The machine's FMA peak on one thread and on numba's threads, and (in place) each
+    kernel row of ``physics``'s flop rate and fraction of the peak of the threads it ran on."""
+    import numba
+
+    from .flops import kernel_flops, machine_peak
+
+    threads = numba.get_num_threads()
+    peak = {"flops_per_agent_substep": kernel_flops(), "serial": machine_peak(1), "threads": threads}
+    peak["threaded"] = machine_peak(threads) if threads > 1 else peak["serial"]
+    for count, row in physics.items():
+        row["flop_rate"] = row["kernel"] * peak["flops_per_agent_substep"]
+        row["of_peak"] = row["flop_rate"] / peak["serial" if int(count) < PARALLEL_THRESHOLD else "threaded"]
+    return peak
 
 
 def _zero_actions(env):
@@ -342,10 +360,20 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
         result["kernel_first_call_s"] = time.perf_counter() - start
     section("physics")
     result["physics"] = bench_physics(counts, min_time)
+    peak = result["peak"] = bench_peak(result["physics"]) if kernel.AVAILABLE else None
     echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
-    echo(f"{'quadrotors':>12} {'kernel':>12} {'numpy':>12}")
+    echo(f"{'quadrotors':>12} {'kernel':>12} {'numpy':>12}" + (f" {'GFLOP/s':>9} {'of peak':>8}" if peak else ""))
     for count, row in result["physics"].items():
-        echo(f"{count:>12} {_fmt(row.get('kernel')):>12} {_fmt(row.get('numpy')):>12}")
+        line = f"{count:>12} {_fmt(row.get('kernel')):>12} {_fmt(row.get('numpy')):>12}"
+        if peak:
+            line += f" {row['flop_rate'] / 1e9:>9.3g} {row['of_peak']:>8.0%}"
+        echo(line)
+    if peak:
+        echo(
+            f"  {peak['flops_per_agent_substep']} flops per agent-substep (counted); machine peak of a "
+            f"vectorised FMA loop, same compiler: {peak['serial'] / 1e9:.3g} GFLOP/s on 1 thread (rows below "
+            f"{PARALLEL_THRESHOLD} quadrotors), {peak['threaded'] / 1e9:.3g} GFLOP/s on {peak['threads']} threads"
+        )
     section("pettingzoo")
     result["pettingzoo"] = bench_pettingzoo(min_time)
     pz = result["pettingzoo"]
