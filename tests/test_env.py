@@ -84,6 +84,39 @@ def test_same_seed_same_trajectory_and_copies():
         assert all(np.array_equal(got[k], expected[k]) for k in expected)
 
 
+@pytest.mark.parametrize("options", [{}, {"disturbances": "robust"}, {"disturbances": "links"}])
+def test_infos_are_the_task_metrics_of_each_agent(options):
+    """Each agent's info holds its entries of ``task.step_infos()`` as Python numbers (yaw as
+    |error|), its applied command, the team's time and termination code, and, in a mixture of
+    presets or with switching links, the team's entries."""
+    env = formation_v0.parallel_env(max_cycles=30, **options)
+    env.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(12):
+        _, _, _, _, infos = env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
+    metrics = env.task.step_infos()
+    extra = {key for key in ("leader_reachable", "disturbance") if key in metrics}
+    expected = {"robust": {"disturbance", "leader_reachable"}, "links": {"leader_reachable"}}
+    assert extra == expected.get(options.get("disturbances"), set())
+    for i, agent in enumerate(env.possible_agents):
+        info = infos[agent]
+        assert (
+            set(info)
+            == {"slot_error_m", "velocity_error_mps", "yaw_error_rad", "tilt_rad", "command"}
+            | {
+                "time_s",
+                "termination",
+            }
+            | extra
+        )
+        for key in ("slot_error_m", "velocity_error_mps", "yaw_error_rad", "tilt_rad"):
+            assert type(info[key]) is float and info[key] == metrics[key][0, i]
+        assert info["time_s"] == metrics["time_s"][0] > 0 and type(info["termination"]) is int
+        np.testing.assert_array_equal(info["command"], env.task.team.follower_commands[0, i])
+        for key in extra:
+            assert info[key] == metrics[key][0].item()
+
+
 def test_observations_are_local():
     """Changing a non-neighbour (or the leader, for a follower that does not hear it) leaves
     a follower's observation unchanged."""

@@ -364,7 +364,7 @@ class FormationTask:
         rewards = team.rewards.copy()
         if team.beyond_bound:
             self._end_overflowing(obs, rewards)
-        terminated = team.arrays.termination != 0
+        terminated = team.arrays.termination.astype(bool)  # a third of the time of `!= 0`
         return TaskStep(
             observations=obs,
             rewards=rewards,
