@@ -234,6 +234,49 @@ def _at(row, i):
 LANE_FLAGS = {"error_model": "numpy", "fastmath": {"contract"}}
 
 
+@njit(cache=True, inline="always", **LANE_FLAGS)
+def trig_rows(s, n, angles, trig, block):
+    """Rows ``trig`` … +5 of a flat lane scratch ``s`` (rows of ``block``) ← sin, cos of the
+    three angle rows from ``angles`` (φ, θ, ψ): :func:`sincos`, libm beyond
+    :data:`POLY_TRIG_LIMIT` (and for NaN). Inlined with constant rows, so that the loops
+    vectorise without overlap checks."""
+    for row in range(3):
+        angle, sin_row, cos_row = angles + row, trig + 2 * row, trig + 2 * row + 1
+        for i in range(n):
+            sine, cosine = sincos(s[angle * block + i])
+            s[sin_row * block + i] = sine
+            s[cos_row * block + i] = cosine
+        for i in range(n):
+            if not abs(s[angle * block + i]) < POLY_TRIG_LIMIT:  # also NaN
+                s[sin_row * block + i] = np.sin(s[angle * block + i])
+                s[cos_row * block + i] = np.cos(s[angle * block + i])
+
+
+@njit(cache=True, inline="always", **LANE_FLAGS)
+def rk4_update_rows(s, n, q, h, rows, x, stage, k, total, block):
+    """After stage ``q`` (0 … 3) of an RK4 substep of length ``h``: with k_q in the rows ``k``
+    … of a flat lane scratch ``s`` (rows of ``block``), update the running sum k1 + 2 k2 + 2 k3
+    (rows ``total`` …) and the next stage state (rows ``stage`` …), or for q = 3 the state
+    (rows ``x`` …), for ``rows`` entries: x + (h/6)(k1 + 2 k2 + 2 k3 + k4) in that order."""
+    if q == 0:
+        for j in range(rows):
+            for i in range(n):
+                s[(total + j) * block + i] = s[(k + j) * block + i]
+                s[(stage + j) * block + i] = s[(x + j) * block + i] + 0.5 * h * s[(k + j) * block + i]
+    elif q < 3:
+        weight = 0.5 * h if q == 1 else h
+        for j in range(rows):
+            for i in range(n):
+                s[(total + j) * block + i] = s[(total + j) * block + i] + 2.0 * s[(k + j) * block + i]
+                s[(stage + j) * block + i] = s[(x + j) * block + i] + weight * s[(k + j) * block + i]
+    else:
+        for j in range(rows):
+            for i in range(n):
+                s[(x + j) * block + i] = s[(x + j) * block + i] + (h / 6.0) * (
+                    s[(total + j) * block + i] + s[(k + j) * block + i]
+                )
+
+
 @njit(cache=True, **LANE_FLAGS)
 def closed_loop_rhs_lanes(s, n, c):
     """Rows :data:`LANE_K` … +13 of the scratch ``s`` ← model(x, inner_loop(x, r)) for the n
@@ -246,16 +289,7 @@ def closed_loop_rhs_lanes(s, n, c):
     no aliasing checks and vectorises the loops across quadrotors (with one array per row it
     cannot: hundreds of runtime overlap checks). Fixed rows also mean one compiled body."""
     x, k, t, r = LANE_STAGE, LANE_K, LANE_TRIG, LANE_COMMAND
-    for row in range(3):
-        angle, sin_row, cos_row = x + L.ROLL + row, t + 2 * row, t + 2 * row + 1
-        for i in range(n):
-            sine, cosine = sincos(s[_at(angle, i)])
-            s[_at(sin_row, i)] = sine
-            s[_at(cos_row, i)] = cosine
-        for i in range(n):
-            if not abs(s[_at(angle, i)]) < POLY_TRIG_LIMIT:  # also NaN
-                s[_at(sin_row, i)] = np.sin(s[_at(angle, i)])
-                s[_at(cos_row, i)] = np.cos(s[_at(angle, i)])
+    trig_rows(s, n, x + L.ROLL, t, BLOCK)
     m, g = c.mass, c.gravity
     for i in range(n):  # no inner loop here: only innermost loops are vectorised
         zeta, xi = s[_at(x + L.THRUST, i)], s[_at(x + L.THRUST_RATE, i)]
@@ -285,7 +319,7 @@ def closed_loop_rhs_lanes(s, n, c):
         s[_at(k + L.YAW_RATE, i)] = f2 + w4  # f + u4/Izz
 
 
-@njit(cache=True)
+@njit(cache=True, **LANE_FLAGS)
 def rk4_lanes(n, dt, substeps, c, s):
     """RK4 of the n quadrotors held in the flat scratch ``s`` (:data:`SCRATCH_SIZE`,): states in
     rows :data:`LANE_STATE` … +13 (advanced in place), commands in rows :data:`LANE_COMMAND` … +3
@@ -301,21 +335,7 @@ def rk4_lanes(n, dt, substeps, c, s):
         # that LLVM optimises again in every caller (cold-start compile time)
         for q in range(4):
             closed_loop_rhs_lanes(s, n, c)
-            if q == 0:
-                for j in range(L.STATE_DIM):
-                    for i in range(n):
-                        s[_at(total + j, i)] = s[_at(k + j, i)]
-                        s[_at(stage + j, i)] = s[_at(x + j, i)] + 0.5 * h * s[_at(k + j, i)]
-            elif q < 3:
-                weight = 0.5 * h if q == 1 else h
-                for j in range(L.STATE_DIM):
-                    for i in range(n):
-                        s[_at(total + j, i)] = s[_at(total + j, i)] + 2.0 * s[_at(k + j, i)]
-                        s[_at(stage + j, i)] = s[_at(x + j, i)] + weight * s[_at(k + j, i)]
-            else:
-                for j in range(L.STATE_DIM):
-                    for i in range(n):
-                        s[_at(x + j, i)] = s[_at(x + j, i)] + (h / 6.0) * (s[_at(total + j, i)] + s[_at(k + j, i)])
+            rk4_update_rows(s, n, q, h, L.STATE_DIM, x, stage, k, total, BLOCK)
 
 
 @njit(cache=True)
@@ -356,110 +376,168 @@ def rk4_team_block(states, commands, start, stop, dt, substeps, c, scratch):
             states[b, a, j] = scratch[_at(LANE_STATE + j, i)]
 
 
-@njit(cache=True, inline="always")
-def rotor_outputs(zeta, u2, u3, u4, thrusts, on, arm, yaw, lower, upper, lag, efficiency, rates):
-    """The realised wrench (T, τx, τy, τz) of the rotors for the inner loop's (ζ, u2, u3, u4),
-    and the rotors' thrust rates into ``rates`` (4,) (numpy twin:
-    :func:`~quadform_env.physics.actuators.rotor_outputs`; ``thrusts`` (4,) is their state)."""
-    if not on:
-        for k in range(4):
-            rates[k] = 0.0
-        return zeta, u2, u3, u4
-    s4, k4 = 4.0 * (arm / np.sqrt(2.0)), 4.0 * yaw
-    base, twist = 0.25 * zeta, u4 / k4
-    commands = (
-        base + (-u2 + u3) / s4 + twist,
-        base + (u2 - u3) / s4 + twist,
-        base + (u2 + u3) / s4 - twist,
-        base + (-u2 - u3) / s4 - twist,
-    )
-    delivered = np.empty(4)
-    for k in range(4):
-        target = efficiency[k] * min(upper, max(lower, commands[k]))
-        if lag > 0.0:
-            delivered[k] = thrusts[k]
-            rates[k] = (target - thrusts[k]) / lag
-        else:
-            delivered[k] = target
-            rates[k] = 0.0
-    s = arm / np.sqrt(2.0)
-    f0, f1, f2, f3 = delivered[0], delivered[1], delivered[2], delivered[3]
-    return f0 + f1 + f2 + f3, s * (-f0 + f1 + f2 - f3), s * (f0 - f1 + f2 - f3), yaw * (f0 + f1 - f2 - f3)
+#: Quadrotors per block of the plant RK4 (its 99 lane rows of 32 fit the first-level cache).
+PLANT_BLOCK = 32
+#: Lane rows of a plant block's flat scratch, each :data:`PLANT_BLOCK` long: the integrated
+#: state (the 14 states and the 4 rotor thrusts), the held command (4), the stage state (18),
+#: its derivative (18), the running sum (18), the trigonometry (6) and the plant (17:
+#: :data:`PLANT_FIELDS`).
+PLANT_STATE, PLANT_COMMAND, PLANT_STAGE, PLANT_K, PLANT_SUM, PLANT_TRIG, PLANT_PARAMS = 0, 18, 22, 40, 58, 76, 82
+#: Rows of the integrated plant state: Π (14) and the rotor thrusts f (4).
+PLANT_ROWS = L.STATE_DIM + 4
+#: The plant's rows from :data:`PLANT_PARAMS`: M_p [kg], I_p (3) [kg m²], the external force (3)
+#: [N], the rotor model (on, l [m], k_m [m], f_min, f_max [N], τ_m [s]) and the rotors'
+#: efficiencies (4).
+PLANT_MASS, PLANT_INERTIA, PLANT_FORCE, PLANT_ROTOR, PLANT_EFFICIENCY = 0, 1, 4, 7, 13
+#: Length of a plant block's flat scratch (99 rows of :data:`PLANT_BLOCK`).
+PLANT_SCRATCH_SIZE = (PLANT_PARAMS + 17) * PLANT_BLOCK
 
 
 @njit(cache=True, inline="always")
-def plant_rhs(x, thrusts, r, c, mass, inertia, force, rotor, efficiency, out, rates):
-    r"""Π' of one quadrotor whose plant differs from the nominal model the inner loop inverts:
-    ``out`` (14,) = plant_model(x, rotors(inner_loop(x, r; nominal)), M_p, I_p, F) (numpy twin:
-    :func:`~quadform_env.physics.integrate.plant_derivative`). ``mass`` [kg], ``inertia``
-    (3,) [kg m²] and ``force`` (3,) [N] are the plant's; ``rotor`` = (on, l, k_m, f_min,
-    f_max, τ_m) and ``efficiency`` (4,) the rotors' (:func:`rotor_outputs`), whose thrust
-    rates go to ``rates`` (4,)."""
-    s1, c1 = np.sin(x[L.ROLL]), np.cos(x[L.ROLL])
-    s2, c2 = np.sin(x[L.PITCH]), np.cos(x[L.PITCH])
-    s3, c3 = np.sin(x[L.YAW]), np.cos(x[L.YAW])
-    zeta, xi = x[L.THRUST], x[L.THRUST_RATE]
-    eta, beta, gamma = x[L.ROLL_RATE], x[L.PITCH_RATE], x[L.YAW_RATE]
-    w0, w1, w2, w4, _, _, _, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
-        zeta, xi, eta, beta, gamma, r[0], r[1], r[2], r[3], s1, c1, s2, c2, s3, c3, c
-    )
+def _plant_at(row, i):
+    """Index of entry ``i`` of lane row ``row`` in a flat plant scratch (rows of :data:`PLANT_BLOCK`)."""
+    return row * PLANT_BLOCK + i
+
+
+@njit(cache=True, inline="always", **LANE_FLAGS)
+def rotor_thrust(command, efficiency, lower, upper, lag, thrust):
+    """One rotor: its target f* = efficiency · clip(command, f_min, f_max), the thrust it
+    delivers (its state f with a lag τ_m > 0, else f*) and its rate (f* − f)/τ_m (0 without
+    lag), both branches computed and one selected, so that the loop vectorises."""
+    target = efficiency * min(upper, max(lower, command))
+    lagged = lag > 0.0
+    return (thrust if lagged else target), ((target - thrust) / lag if lagged else 0.0)
+
+
+@njit(cache=True, **LANE_FLAGS)
+def plant_rhs_lanes(s, n, c):
+    r"""Rows :data:`PLANT_K` … +17 of a plant scratch ``s`` ← (Π', ḟ) of the n plants whose
+    stage states are the rows :data:`PLANT_STAGE` … +17, for plants that differ from the
+    nominal model the inner loop inverts (numpy twin:
+    :func:`~quadform_env.physics.integrate.plant_derivative`).
+
+    U = inner_loop(Π, r; nominal) as in the nominal kernel; with the rotor model on, the
+    rotors turn (ζ, u2, u3, u4) into the realised wrench: commands f_cmd = M⁻¹ (ζ, τ) of the
+    X configuration (base ζ/4, roll–pitch (±u2 ± u3)/(4 l/√2), yaw ±u4/(4 k_m)), each rotor
+    through :func:`rotor_thrust`, then T = Σ f, τx = (l/√2)(−f0 + f1 + f2 − f3), τy =
+    (l/√2)(f0 − f1 + f2 − f3), τz = k_m (f0 + f1 − f2 − f3); with it off, the wrench passes
+    and ḟ = 0. The plant: v̇ = (F − T a)/M_p + g e3, ω̇ = f_ω(I_p) + τ/I_p."""
+    x, t, r, p, k = PLANT_STAGE, PLANT_TRIG, PLANT_COMMAND, PLANT_PARAMS, PLANT_K
+    trig_rows(s, n, x + L.ROLL, t, PLANT_BLOCK)
     m = c.mass
-    zeta_safe = away_from_zero(zeta, c.thrust_floor)
-    cos_safe = away_from_zero(c1, c.cos_floor)
-    u1 = -m * (a0 * w0 + a1 * w1 + a2 * w2)
-    u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
-    u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
-    u4 = c.inertia_zz * w4
-    thrust, u2, u3, u4 = rotor_outputs(
-        zeta, u2, u3, u4, thrusts, rotor[0], rotor[1], rotor[2], rotor[3], rotor[4], rotor[5], efficiency, rates
-    )
-    ixx, iyy, izz = inertia[0], inertia[1], inertia[2]
-    for k in range(3):
-        out[L.POSITION_X + k] = x[L.VELOCITY_X + k]
-    out[L.VELOCITY_X] = (force[0] - thrust * a0) / mass
-    out[L.VELOCITY_X + 1] = (force[1] - thrust * a1) / mass
-    out[L.VELOCITY_X + 2] = (force[2] - thrust * a2) / mass + c.gravity
-    out[L.THRUST] = xi
-    out[L.THRUST_RATE] = u1
-    out[L.ROLL], out[L.PITCH], out[L.YAW] = eta, beta, gamma
-    out[L.ROLL_RATE] = ((iyy - izz) / ixx) * beta * gamma + u2 / ixx
-    out[L.PITCH_RATE] = ((izz - ixx) / iyy) * eta * gamma + u3 / iyy
-    out[L.YAW_RATE] = ((ixx - iyy) / izz) * eta * beta + u4 / izz
+    for i in range(n):
+        zeta, xi = s[_plant_at(x + L.THRUST, i)], s[_plant_at(x + L.THRUST_RATE, i)]
+        eta, beta = s[_plant_at(x + L.ROLL_RATE, i)], s[_plant_at(x + L.PITCH_RATE, i)]
+        gamma = s[_plant_at(x + L.YAW_RATE, i)]
+        s1, c1, s2, c2 = s[_plant_at(t, i)], s[_plant_at(t + 1, i)], s[_plant_at(t + 2, i)], s[_plant_at(t + 3, i)]
+        s3, c3 = s[_plant_at(t + 4, i)], s[_plant_at(t + 5, i)]
+        w0, w1, w2, w4, _, _, _, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
+            zeta, xi, eta, beta, gamma, s[_plant_at(r, i)], s[_plant_at(r + 1, i)], s[_plant_at(r + 2, i)],
+            s[_plant_at(r + 3, i)], s1, c1, s2, c2, s3, c3, c,
+        )  # fmt: skip
+        zeta_safe = away_from_zero(zeta, c.thrust_floor)
+        cos_safe = away_from_zero(c1, c.cos_floor)
+        u1 = -m * (a0 * w0 + a1 * w1 + a2 * w2)
+        u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
+        u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
+        u4 = c.inertia_zz * w4
+        on = s[_plant_at(p + PLANT_ROTOR, i)] > 0.5
+        arm, yaw = s[_plant_at(p + PLANT_ROTOR + 1, i)], s[_plant_at(p + PLANT_ROTOR + 2, i)]
+        lower, upper = s[_plant_at(p + PLANT_ROTOR + 3, i)], s[_plant_at(p + PLANT_ROTOR + 4, i)]
+        lag = s[_plant_at(p + PLANT_ROTOR + 5, i)]
+        s4, k4 = 4.0 * (arm / np.sqrt(2.0)), 4.0 * yaw
+        base, twist = 0.25 * zeta, u4 / k4
+        f = x + L.STATE_DIM  # the rotor thrusts' rows
+        e = p + PLANT_EFFICIENCY
+        d0, q0 = rotor_thrust(base + (-u2 + u3) / s4 + twist, s[_plant_at(e, i)], lower, upper, lag, s[_plant_at(f, i)])
+        d1, q1 = rotor_thrust(
+            base + (u2 - u3) / s4 + twist, s[_plant_at(e + 1, i)], lower, upper, lag, s[_plant_at(f + 1, i)]
+        )
+        d2, q2 = rotor_thrust(
+            base + (u2 + u3) / s4 - twist, s[_plant_at(e + 2, i)], lower, upper, lag, s[_plant_at(f + 2, i)]
+        )
+        d3, q3 = rotor_thrust(
+            base + (-u2 - u3) / s4 - twist, s[_plant_at(e + 3, i)], lower, upper, lag, s[_plant_at(f + 3, i)]
+        )
+        half = arm / np.sqrt(2.0)
+        thrust = (d0 + d1 + d2 + d3) if on else zeta
+        torque_x = half * (-d0 + d1 + d2 - d3) if on else u2
+        torque_y = half * (d0 - d1 + d2 - d3) if on else u3
+        torque_z = yaw * (d0 + d1 - d2 - d3) if on else u4
+        mass = s[_plant_at(p + PLANT_MASS, i)]
+        ixx, iyy = s[_plant_at(p + PLANT_INERTIA, i)], s[_plant_at(p + PLANT_INERTIA + 1, i)]
+        izz = s[_plant_at(p + PLANT_INERTIA + 2, i)]
+        for j in range(3):
+            s[_plant_at(k + L.POSITION_X + j, i)] = s[_plant_at(x + L.VELOCITY_X + j, i)]
+        s[_plant_at(k + L.VELOCITY_X, i)] = (s[_plant_at(p + PLANT_FORCE, i)] - thrust * a0) / mass
+        s[_plant_at(k + L.VELOCITY_X + 1, i)] = (s[_plant_at(p + PLANT_FORCE + 1, i)] - thrust * a1) / mass
+        s[_plant_at(k + L.VELOCITY_X + 2, i)] = (s[_plant_at(p + PLANT_FORCE + 2, i)] - thrust * a2) / mass + c.gravity
+        s[_plant_at(k + L.THRUST, i)] = xi
+        s[_plant_at(k + L.THRUST_RATE, i)] = u1
+        s[_plant_at(k + L.ROLL, i)] = eta
+        s[_plant_at(k + L.PITCH, i)] = beta
+        s[_plant_at(k + L.YAW, i)] = gamma
+        s[_plant_at(k + L.ROLL_RATE, i)] = ((iyy - izz) / ixx) * beta * gamma + torque_x / ixx
+        s[_plant_at(k + L.PITCH_RATE, i)] = ((izz - ixx) / iyy) * eta * gamma + torque_y / iyy
+        s[_plant_at(k + L.YAW_RATE, i)] = ((ixx - iyy) / izz) * eta * beta + torque_z / izz
+        s[_plant_at(k + L.STATE_DIM, i)] = q0 if on else 0.0
+        s[_plant_at(k + L.STATE_DIM + 1, i)] = q1 if on else 0.0
+        s[_plant_at(k + L.STATE_DIM + 2, i)] = q2 if on else 0.0
+        s[_plant_at(k + L.STATE_DIM + 3, i)] = q3 if on else 0.0
 
 
-#: Rows of the scratch of :func:`plant_rk4`: k1 … k4 and the stage state, for Π (14) and f (4).
-PLANT_SCRATCH_ROWS = 5
+@njit(cache=True, **LANE_FLAGS)
+def plant_rk4_lanes(n, dt, substeps, c, s):
+    """RK4 of the n plants and their rotors held in a flat plant scratch ``s``
+    (:data:`PLANT_SCRATCH_SIZE`,), like :func:`rk4_lanes`: the 18 integrated rows advanced in
+    place, the command and the plant (its force included) held over ``dt`` (numpy twin:
+    :func:`~quadform_env.physics.integrate.plant_step_numpy`)."""
+    h = dt / substeps
+    x, stage, k, total = PLANT_STATE, PLANT_STAGE, PLANT_K, PLANT_SUM
+    for _ in range(substeps):
+        for j in range(PLANT_ROWS):
+            for i in range(n):
+                s[_plant_at(stage + j, i)] = s[_plant_at(x + j, i)]
+        for q in range(4):
+            plant_rhs_lanes(s, n, c)
+            rk4_update_rows(s, n, q, h, PLANT_ROWS, x, stage, k, total, PLANT_BLOCK)
 
 
 @njit(cache=True)
-def plant_rk4(x, thrusts, r, dt, substeps, c, mass, inertia, force, rotor, efficiency, scratch, thrust_scratch):
-    """RK4 of one plant quadrotor ``x`` (14,) and its rotor thrusts (4,) in place, with ``r``
-    (4,) and ``force`` (3,) held over ``dt``; scratches (5, 14) and (5, 4) (numpy twin:
-    :func:`~quadform_env.physics.integrate.plant_step_numpy`)."""
-    k1, k2, k3, k4, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
-    q1, q2, q3, q4, qt = thrust_scratch[0], thrust_scratch[1], thrust_scratch[2], thrust_scratch[3], thrust_scratch[4]
-    h = dt / substeps
-    for _ in range(substeps):
-        plant_rhs(x, thrusts, r, c, mass, inertia, force, rotor, efficiency, k1, q1)
+def plant_rk4_team_block(states, world, commands, start, stop, dt, substeps, c, scratch):
+    """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of B teams, numbered
+    team by team like :func:`rk4_team_block`: ``states`` (B, A, 14), the rotor thrusts
+    ``world.rotor_thrust`` (B, A, 4) in place, ``commands`` (B, A, 4) held, the plant and
+    rotor arrays of ``world`` (:class:`~quadform_env.sim.effects.World`)."""
+    n, agents = stop - start, states.shape[1]
+    for i in range(n):
+        b = (start + i) // agents
+        a = start + i - b * agents
         for j in range(L.STATE_DIM):
-            tmp[j] = x[j] + 0.5 * h * k1[j]
+            scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
         for j in range(4):
-            qt[j] = thrusts[j] + 0.5 * h * q1[j]
-        plant_rhs(tmp, qt, r, c, mass, inertia, force, rotor, efficiency, k2, q2)
+            scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)] = world.rotor_thrust[b, a, j]
+            scratch[_plant_at(PLANT_COMMAND + j, i)] = commands[b, a, j]
+            scratch[_plant_at(PLANT_PARAMS + PLANT_EFFICIENCY + j, i)] = world.rotor_efficiency[b, a, j]
+        scratch[_plant_at(PLANT_PARAMS + PLANT_MASS, i)] = world.mass[b, a]
+        for j in range(3):
+            scratch[_plant_at(PLANT_PARAMS + PLANT_INERTIA + j, i)] = world.inertia[b, a, j]
+            scratch[_plant_at(PLANT_PARAMS + PLANT_FORCE + j, i)] = world.force[b, a, j]
+        rotor = PLANT_PARAMS + PLANT_ROTOR
+        scratch[_plant_at(rotor, i)] = 1.0 if world.rotor_on[b, a] else 0.0
+        scratch[_plant_at(rotor + 1, i)] = world.rotor_arm[b, a]
+        scratch[_plant_at(rotor + 2, i)] = world.rotor_yaw[b, a]
+        scratch[_plant_at(rotor + 3, i)] = world.rotor_min[b, a]
+        scratch[_plant_at(rotor + 4, i)] = world.rotor_max[b, a]
+        scratch[_plant_at(rotor + 5, i)] = world.rotor_lag[b, a]
+    plant_rk4_lanes(n, dt, substeps, c, scratch)
+    for i in range(n):
+        b = (start + i) // agents
+        a = start + i - b * agents
         for j in range(L.STATE_DIM):
-            tmp[j] = x[j] + 0.5 * h * k2[j]
+            states[b, a, j] = scratch[_plant_at(PLANT_STATE + j, i)]
         for j in range(4):
-            qt[j] = thrusts[j] + 0.5 * h * q2[j]
-        plant_rhs(tmp, qt, r, c, mass, inertia, force, rotor, efficiency, k3, q3)
-        for j in range(L.STATE_DIM):
-            tmp[j] = x[j] + h * k3[j]
-        for j in range(4):
-            qt[j] = thrusts[j] + h * q3[j]
-        plant_rhs(tmp, qt, r, c, mass, inertia, force, rotor, efficiency, k4, q4)
-        for j in range(L.STATE_DIM):
-            x[j] = x[j] + (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        for j in range(4):
-            thrusts[j] = thrusts[j] + (h / 6.0) * (q1[j] + 2.0 * q2[j] + 2.0 * q3[j] + q4[j])
+            world.rotor_thrust[b, a, j] = scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)]
 
 
 def _rk4(loop, parallel):
@@ -507,19 +585,22 @@ __all__ = [
     "LANE_FLAGS",
     "PARALLEL_THRESHOLD",
     "PHYSICS_RECORD",
+    "PLANT_BLOCK",
+    "PLANT_SCRATCH_SIZE",
     "SCRATCH_SIZE",
     "closed_loop_rhs_lanes",
     "constants",
     "fill_physics",
     "flat_vector_of",
     "inner_loop_terms",
-    "plant_rhs",
-    "plant_rk4",
+    "plant_rhs_lanes",
+    "plant_rk4_lanes",
+    "plant_rk4_team_block",
     "rk4",
     "rk4_block",
     "rk4_lanes",
     "rk4_team_block",
-    "rotor_outputs",
+    "rotor_thrust",
     "sincos",
     "step_in_place",
     "step_kernel",

@@ -22,7 +22,14 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE, batched, njit, source_digest
 from quadform_env.physics import layout as L
-from quadform_env.physics.kernel import BLOCK, PLANT_SCRATCH_ROWS, SCRATCH_SIZE, plant_rk4, rk4_team_block
+from quadform_env.physics.kernel import (
+    BLOCK,
+    PLANT_BLOCK,
+    PLANT_SCRATCH_SIZE,
+    SCRATCH_SIZE,
+    plant_rk4_team_block,
+    rk4_team_block,
+)
 
 from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_physics
 from .scenario import PAIRWISE_MAX_AGENTS
@@ -192,19 +199,13 @@ def _fused_step(loop, parallel, cache=True):
             else:
                 for b in range(batch):  # one thread: numba cannot hand every effect tuple to threads
                     effects_before_physics(b, world, effects, arrays, settings)
-                for b in loop(batch):
-                    scratch = np.empty((PLANT_SCRATCH_ROWS, L.STATE_DIM))
-                    thrust_scratch = np.empty((PLANT_SCRATCH_ROWS, 4))
-                    for a in range(agents):
-                        rotor = (
-                            world.rotor_on[b, a], world.rotor_arm[b, a], world.rotor_yaw[b, a], world.rotor_min[b, a],
-                            world.rotor_max[b, a], world.rotor_lag[b, a],
-                        )  # fmt: skip
-                        plant_rk4(
-                            arrays.state[b, a], world.rotor_thrust[b, a], arrays.commands[b, a], dt, substeps,
-                            settings[0].physics, world.mass[b, a], world.inertia[b, a], world.force[b, a], rotor,
-                            world.rotor_efficiency[b, a], scratch, thrust_scratch,
-                        )  # fmt: skip
+                total = batch * agents
+                for block in loop((total + PLANT_BLOCK - 1) // PLANT_BLOCK):
+                    start, stop = block * PLANT_BLOCK, min(total, (block + 1) * PLANT_BLOCK)
+                    scratch = np.empty(PLANT_SCRATCH_SIZE)
+                    plant_rk4_team_block(
+                        arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                    )
         observed_beyond = 0  # teams whose observations are beyond the output bound
         for b in loop(batch):
             health_team(b, arrays, settings)

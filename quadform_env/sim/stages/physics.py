@@ -11,8 +11,9 @@ numpy twin. The states before the step are kept in ``arrays.previous`` for the h
 With effects (:mod:`quadform_env.sim.effects`), the RK4 step integrates the plant of each
 quadrotor instead, with its own mass, inertia and the external force of the world, while the
 inner loop inverts the nominal model, and the rotors (when a rotor model is on) stand between
-the inner loop and the dynamics (compiled: :func:`~quadform_env.physics.kernel.plant_rk4` per
-quadrotor; numpy: :func:`plant_physics_numpy`).
+the inner loop and the dynamics (compiled: :func:`~quadform_env.physics.kernel.plant_rk4_team_block`
+per block of :data:`~quadform_env.physics.kernel.PLANT_BLOCK` quadrotors, vectorised like the
+nominal step; numpy: :func:`plant_physics_numpy`).
 """
 
 from __future__ import annotations
