@@ -281,19 +281,17 @@ def _overload_stage(data_type, code, stage) -> None:
 
 
 @njit
-def effects_at(slot, b, world, effects, arrays, settings):
-    """Run the stages of ``effects`` (a tuple of effect data) that belong to ``slot`` for team
-    ``b`` (numpy twin: :meth:`BoundEffects.numpy_stages`)."""
-    for effect in literal_unroll(effects):
-        effect_stage(effect, slot, b, world, arrays, settings)
-
-
-@njit
 def effects_before_physics(b, world, effects, arrays, settings):
-    """Zero team ``b``'s force, then run its force, plant and actuator stages, in slot order."""
+    """Zero team ``b``'s force, then run its force, plant and actuator stages, in slot order.
+    One unrolled loop per slot, each slot a constant (a call of a function per slot cost
+    2.4 µs per team, whether or not a stage ran)."""
     world.force[b] = 0.0
-    for slot in BEFORE_PHYSICS:
-        effects_at(slot, b, world, effects, arrays, settings)
+    for effect in literal_unroll(effects):
+        effect_stage(effect, FORCE, b, world, arrays, settings)
+    for effect in literal_unroll(effects):
+        effect_stage(effect, PLANT, b, world, arrays, settings)
+    for effect in literal_unroll(effects):
+        effect_stage(effect, ACTUATOR, b, world, arrays, settings)
 
 
 def no_stage(data, b, world, arrays, settings):
@@ -434,7 +432,6 @@ __all__ = [
     "World",
     "all_effects",
     "effect_stage",
-    "effects_at",
     "effects_before_physics",
     "make_world",
     "no_stage",

@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import literal_unroll, njit
 from quadform_env.control.consensus import Neighbourhood, consensus_command, consensus_terms
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.physics import layout as L
 
 from .. import observation as O
-from ..effects import LINK, SENSOR, effects_at, static_links
+from ..effects import LINK, SENSOR, effect_stage, static_links
 from .commands import GAINS
 from .observations import _pack_link
 from .outputs import OBSERVATION_CHECK_ROWS, values_within
@@ -137,15 +137,21 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 def sensors_and_links_team(b, arrays, settings, links, world, effects, advance):
     """Steps 1 – 4 of the module docstring for team ``b`` when it steps or starts an episode
     (numpy twin: :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order)."""
-    if not (advance or world.fresh[b]):
-        return
-    world.noise[b] = 0.0
-    effects_at(SENSOR, b, world, effects, arrays, settings)
-    broadcast_team(b, arrays, world, advance)
-    if advance:
-        world.link_received[b] = True
-    effects_at(LINK, b, world, effects, arrays, settings)
-    deliver_team(b, world, links, advance)
+    stepping = advance or world.fresh[b]
+    if stepping:
+        world.noise[b] = 0.0
+    for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
+        if stepping:
+            effect_stage(effect, SENSOR, b, world, arrays, settings)
+    if stepping:
+        broadcast_team(b, arrays, world, advance)
+        if advance:
+            world.link_received[b] = True
+    for effect in literal_unroll(effects):
+        if stepping:
+            effect_stage(effect, LINK, b, world, arrays, settings)
+    if stepping:
+        deliver_team(b, world, links, advance)
 
 
 @njit
