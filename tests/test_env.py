@@ -10,6 +10,7 @@ from pettingzoo.test import max_cycles_test, parallel_api_test, parallel_seed_te
 
 from baselines import ConsensusPolicy, ZeroPolicy
 from quadform_env import formation_v0
+from quadform_env.sim.engine import make_engine
 from quadform_env.sim.scenario import FixedStart, SafetyLimits, paper_scenario
 from quadform_env.sim.simulation import simulate_consensus
 from quadform_env.sim.team import Termination
@@ -90,6 +91,8 @@ def test_infos_are_the_task_metrics_of_each_agent(options):
     |error|), its applied command, the team's time and termination code, and, in a mixture of
     presets or with switching links, the team's entries."""
     env = formation_v0.parallel_env(max_cycles=30, **options)
+    if options:  # the infos do not depend on the engine: spare the suite two compilations
+        env.task.team.engine = make_engine("numpy")
     env.reset(seed=5)
     rng = np.random.default_rng(0)
     for _ in range(12):
