@@ -132,6 +132,30 @@ def test_the_closed_loop_is_vectorised_across_quadrotors():
     np.testing.assert_allclose(others, 0.0, atol=1e-12)
 
 
+def test_the_plant_right_hand_side_is_vectorised_too():
+    """The robust world's plant lanes (own mass, inertia, force and rotor model per lane, the
+    rotor branches as selects) compile to packed divisions in the LLVM IR and, on a CPU with
+    AVX2 and FMA, packed FMAs in the main loop as well as in the sines (an inner loop left in
+    the lane loop kept it scalar: 51 packed FMAs, those of the sines, and no packed division)."""
+    import re
+
+    from llvmlite import binding
+    from numba import njit
+
+    from quadform_env.physics.params import QuadrotorParams
+
+    fresh = njit(**kernel.LANE_FLAGS)(kernel.plant_rhs_lanes.py_func)
+    scratch = np.zeros(kernel.PLANT_SCRATCH_SIZE)
+    fresh(scratch, kernel.PLANT_BLOCK, kernel.constants(QuadrotorParams())[0])
+    ir = next(iter(fresh.inspect_llvm().values()))
+    assert len(re.findall(r"fdiv (?:contract )?<\d+ x double>", ir)) >= 8
+    features = binding.get_host_cpu_features()
+    if features.get("avx2") and features.get("fma"):
+        assembly = next(iter(fresh.inspect_asm().values()))
+        assert len(re.findall(r"vdivpd\s[^\n]*%ymm", assembly)) >= 8
+        assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*%ymm", assembly)) > 80
+
+
 def test_the_flop_counter_counts_each_operation_once():
     """Counted numbers count +, −, ×, ÷ once per distinct operation and operands (the compiler's
     common-subexpression elimination; a × b and b × a are one), and not negation."""

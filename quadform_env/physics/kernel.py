@@ -467,8 +467,9 @@ def plant_rhs_lanes(s, n, c):
         mass = s[_plant_at(p + PLANT_MASS, i)]
         ixx, iyy = s[_plant_at(p + PLANT_INERTIA, i)], s[_plant_at(p + PLANT_INERTIA + 1, i)]
         izz = s[_plant_at(p + PLANT_INERTIA + 2, i)]
-        for j in range(3):
-            s[_plant_at(k + L.POSITION_X + j, i)] = s[_plant_at(x + L.VELOCITY_X + j, i)]
+        s[_plant_at(k + L.POSITION_X, i)] = s[_plant_at(x + L.VELOCITY_X, i)]  # no inner loop: see
+        s[_plant_at(k + L.POSITION_X + 1, i)] = s[_plant_at(x + L.VELOCITY_X + 1, i)]  # closed_loop_rhs_lanes
+        s[_plant_at(k + L.POSITION_X + 2, i)] = s[_plant_at(x + L.VELOCITY_X + 2, i)]
         s[_plant_at(k + L.VELOCITY_X, i)] = (s[_plant_at(p + PLANT_FORCE, i)] - thrust * a0) / mass
         s[_plant_at(k + L.VELOCITY_X + 1, i)] = (s[_plant_at(p + PLANT_FORCE + 1, i)] - thrust * a1) / mass
         s[_plant_at(k + L.VELOCITY_X + 2, i)] = (s[_plant_at(p + PLANT_FORCE + 2, i)] - thrust * a2) / mass + c.gravity
