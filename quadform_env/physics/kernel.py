@@ -230,7 +230,7 @@ def _at(row, i):
 #: without Python's zero-division check, whose branch would keep the loops scalar (every divisor
 #: is floored away from zero anyway). fastmath "contract" only: a product and a sum may fuse into
 #: one multiply–add, rounded once instead of twice (no reassociation, no finite-math
-#: assumptions); 10–15 % faster, and the agreement with numpy stays at ~1e-12.
+#: assumptions); 6–17 % faster, and the agreement with numpy stays at ~1e-12.
 LANE_FLAGS = {"error_model": "numpy", "fastmath": {"contract"}}
 
 
