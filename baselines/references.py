@@ -14,7 +14,9 @@ physics change.
 **Score against the best analytic baseline.** The best baseline B of a suite is the one with the
 highest score there. Scores are ratios of costs to the same reference, so a policy's score
 against B is score(policy) / score(B) = the geometric mean over the scenarios of
-J_B / J_policy: above 1 beats the best analytic baseline. It is reported only when the
+J_B / J_policy: above 1 beats the best analytic baseline. Per scenario, a report gives both the
+ratio to B's score there (``per_scenario``) and the stricter ratio to the best analytic score *on
+that scenario* (``best_per_scenario``, naming that baseline). It is reported only when the
 evaluation's reference costs equal the cached ones (to 1e-6 relative; otherwise the cache is
 stale or the policy's environment options differ), so a stale cache never gives a silent number.
 """
@@ -92,14 +94,36 @@ def against_best(report: dict, cache: dict | None = None) -> dict:
         name: report["score_per_scenario"][name] / best_entry["score_per_scenario"][name]
         for name in report["score_per_scenario"]
     }
+    here = best_per_scenario(cache, report["suite"])
+    strict = {
+        name: {"best": here[name][0], "score": report["score_per_scenario"][name] / here[name][1]}
+        for name in report["score_per_scenario"]
+    }
     score = None if report["score"] is None else report["score"] / best_entry["score"]
-    return {"best": best, "best_score": best_entry["score"], "score": score, "per_scenario": per_scenario}
+    return {
+        "best": best,
+        "best_score": best_entry["score"],
+        "score": score,
+        "per_scenario": per_scenario,
+        "best_per_scenario": strict,
+    }
+
+
+def best_per_scenario(cache: dict, suite: str) -> dict:
+    """Per scenario of ``suite``: ``(name, score)`` of the best analytic baseline *there* (it may
+    differ from scenario to scenario, and from the suite's best)."""
+    baselines = cache["suites"][suite]["baselines"]
+    scenarios = next(iter(baselines.values()))["score_per_scenario"]
+    return {
+        s: max(((n, b["score_per_scenario"][s]) for n, b in baselines.items()), key=lambda x: x[1]) for s in scenarios
+    }
 
 
 __all__ = [
     "ANALYTIC_SCORES_PATH",
     "COST_TOLERANCE",
     "against_best",
+    "best_per_scenario",
     "compute_analytic_scores",
     "load_analytic_scores",
     "write_analytic_scores",

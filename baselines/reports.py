@@ -17,14 +17,21 @@ def text_table(rows: list[tuple[str, ...]]) -> str:
 
 
 def format_report(report: dict) -> str:
-    """A plain-text table of an evaluation report (see :func:`baselines.scoring.report`)."""
+    """A plain-text table of an evaluation report (see :func:`baselines.scoring.report`); with
+    cached analytic scores, a column "vs best here" gives each scenario's score against the best
+    analytic baseline on that scenario (named)."""
+    strict = report.get("against_best_analytic", {}).get("best_per_scenario")
     rows = [("scenario", "score", "cost", "ref cost", "RMSE [m]", "final [m]", "settled", "terminated")]
+    if strict:
+        rows[0] = rows[0][:2] + ("vs best here",) + rows[0][2:]
     for name, summary in report["scenarios"].items():
         reference = report["reference_scenarios"][name]
+        versus = (f"{strict[name]['score']:.3f} ({strict[name]['best']})",) if strict else ()
         rows.append(
             (
                 name,
                 f"{report['score_per_scenario'][name]:.3f}",
+                *versus,
                 f"{summary['cost']:.3f}",
                 f"{reference['cost']:.3f}",
                 f"{summary['formation_rmse_m']:.4f}",

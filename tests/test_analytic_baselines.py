@@ -342,6 +342,15 @@ def test_score_against_the_best_analytic_baseline_from_the_cache():
     best = against_best(report, cache)
     assert best["best"] == "tuned" and best["score"] == pytest.approx(math.sqrt(6.0) / 2.0)
     assert best["per_scenario"] == pytest.approx({"train": 1.2, "circle": 1.25})
+    cache["suites"]["quick"]["baselines"]["integral"] = {
+        "score": 1.5,
+        "score_per_scenario": {"train": 1.1, "circle": 2.0},
+    }
+    strict = against_best(report, cache)["best_per_scenario"]  # the best on circle is not the suite's best
+    assert strict == {
+        "train": {"best": "tuned", "score": pytest.approx(1.2)},
+        "circle": {"best": "integral", "score": 1.0},
+    }
     report["reference_scenarios"]["train"]["cost"] = 10.1  # the law or the suite changed since
     assert "stale" in against_best(report, cache)["unavailable"]
     assert "no cached" in against_best(dict(report, suite="robust"), cache)["unavailable"]
@@ -357,4 +366,7 @@ def test_quadform_eval_reports_the_score_against_the_cached_best_baseline(tmp_pa
     best = report["against_best_analytic"]
     assert "unavailable" not in best, best
     assert best["best"] == "tuned" and best["score"] == pytest.approx(report["score"] / best["best_score"])
-    assert "against the best analytic baseline of the suite (tuned" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "against the best analytic baseline of the suite (tuned" in text and "vs best here" in text
+    train = best["best_per_scenario"]["train"]
+    assert train["best"] == "tuned" and f"{train['score']:.3f} (tuned)" in text

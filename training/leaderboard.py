@@ -39,6 +39,12 @@ import yaml
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "leaderboard.json"
 
 
+def is_finished_run(folder: Path) -> bool:
+    """A run folder with its ``config.yaml`` and a final policy (SB3's ``model.zip``, or the
+    ``policy.npz`` of :mod:`training.ars`)."""
+    return (folder / "config.yaml").is_file() and any((folder / f).is_file() for f in ("model.zip", "policy.npz"))
+
+
 def mean_std(values) -> dict:
     """``{"mean", "std", "n"}`` of finite ``values`` (std with ddof = 1; 0 for one value)."""
     values = [float(v) for v in values if v is not None and math.isfinite(v)]
@@ -81,15 +87,6 @@ def score_run(run_dir: Path, suite: str, progress: bool = False) -> dict:
     }
 
 
-def best_per_scenario(cache: dict, suite: str) -> dict:
-    """Per scenario of ``suite``: ``(name, score)`` of the best analytic baseline there."""
-    baselines = cache["suites"][suite]["baselines"]
-    scenarios = next(iter(baselines.values()))["score_per_scenario"]
-    return {
-        s: max(((n, b["score_per_scenario"][s]) for n, b in baselines.items()), key=lambda x: x[1]) for s in scenarios
-    }
-
-
 def entry_on_suite(runs: list[dict], suite: str, cache: dict | None) -> dict:
     """Aggregate the per-seed results ``runs`` of one entry on ``suite``."""
     scenarios = list(runs[0]["per_scenario"])
@@ -105,6 +102,8 @@ def entry_on_suite(runs: list[dict], suite: str, cache: dict | None) -> dict:
             s: mean_std(r["against_best_analytic_per_scenario"][s] for r in runs) for s in scenarios
         }
     if cache is not None and suite in cache["suites"]:
+        from baselines.references import best_per_scenario
+
         best = best_per_scenario(cache, suite)
         out["against_best_per_scenario"] = {
             s: {"best": best[s][0], **mean_std(r["per_scenario"][s] / best[s][1] for r in runs)} for s in scenarios
@@ -161,7 +160,8 @@ def _cell(stat: dict | None) -> str:
 
 def markdown_table(board: dict) -> str:
     """Policy × suite (and each scenario of the ``robust`` suite): score against the paper law,
-    with the score against the suite's best analytic baseline in parentheses."""
+    in parentheses the score against the suite's best analytic baseline (suite columns) or
+    against the best analytic baseline on that scenario (scenario columns)."""
     columns = []
     for suite in board["suites"]:
         columns.append((suite, None))
@@ -191,7 +191,7 @@ def markdown_table(board: dict) -> str:
             if scenario is None:
                 cells.append(f"{_cell(s['score'])} ({_cell(s['against_best_analytic'])})")
             else:
-                per = s.get("against_best_analytic_per_scenario", {}).get(scenario)
+                per = s.get("against_best_per_scenario", {}).get(scenario)
                 cells.append(f"{_cell(s['per_scenario'][scenario])} ({_cell(per)})")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -219,9 +219,11 @@ def main(argv: list[str] | None = None) -> int:
         if len(spec) < 2:
             parser.error(f"--entry {spec[0]} names no run folder")
         folders = [Path(p) for p in spec[1:]]
-        missing = [str(p) for p in folders if not (p / "config.yaml").is_file() or not (p / "model.zip").is_file()]
+        missing = [str(p) for p in folders if not is_finished_run(p)]
         if missing:
-            parser.error(f"--entry {spec[0]}: not a finished run folder (config.yaml and model.zip): {missing}")
+            parser.error(
+                f"--entry {spec[0]}: not a finished run folder (config.yaml and model.zip or policy.npz): {missing}"
+            )
         entries[spec[0]] = folders
     out = Path(args.out)
     if out.suffix != ".json":
@@ -237,7 +239,13 @@ def main(argv: list[str] | None = None) -> int:
 
     for name, folders in entries.items():
         if len(folders) > 1:
-            figure = seed_band(folders, out.parent / f"{name}_learning.png", f"{name}: {len(folders)} seeds")
+            reference = {}
+            base = yaml.safe_load((folders[0] / "config.yaml").read_text()).get("base")
+            if base:  # random search validates against its base law
+                reference = {"reference": f"base law ({base}) = 1, validation seeds"}
+            figure = seed_band(
+                folders, out.parent / f"{name}_learning.png", f"{name}: {len(folders)} seeds", **reference
+            )
             board["entries"][name]["learning_curve"] = figure.name  # beside the JSON file
     out.write_text(json.dumps(board, indent=1) + "\n")
     print(markdown_table(board))
