@@ -101,6 +101,11 @@ class IntegralPolicy:
         """Zero every accumulator (a new episode)."""
         self._accumulator = None
 
+    @property
+    def accumulator(self) -> np.ndarray | None:
+        """Z (K, 3) [m s] after the last ``predict`` of K rows (None before the first)."""
+        return self._accumulator
+
     def commands(self, obs: np.ndarray, episode_start=None) -> np.ndarray:
         """Virtual inputs (K, 4) [m/s⁴, rad/s²] for observations (K, D); advances Z."""
         obs = np.asarray(obs, dtype=np.float64)
