@@ -7,9 +7,11 @@ import json
 from pathlib import Path
 
 
-def learning_curve(run_dir: str | Path, path: str | Path | None = None) -> Path:
+def learning_curve(
+    run_dir: str | Path, path: str | Path | None = None, reference: str = "consensus law (feedforward) = 1"
+) -> Path:
     """Plot ``progress.csv`` (mean episode return per follower) and ``evaluations.json``
-    (score against the reference law) of a run into ``learning_curve.png``."""
+    (score against the reference law, named by ``reference``) of a run into ``learning_curve.png``."""
     from matplotlib.figure import Figure
 
     run_dir = Path(run_dir)
@@ -26,7 +28,7 @@ def learning_curve(run_dir: str | Path, path: str | Path | None = None) -> Path:
     scored = [e for e in evaluations if e["score"] is not None]
     if scored:
         bottom.plot([e["timesteps"] for e in scored], [e["score"] for e in scored], "o-", color="C1", label="policy")
-    bottom.axhline(1.0, color="black", ls="--", lw=1.0, label="consensus law (feedforward) = 1")
+    bottom.axhline(1.0, color="black", ls="--", lw=1.0, label=reference)
     bottom.set_ylabel("score vs baseline\n(higher is better)")
     bottom.set_xlabel("timesteps (follower transitions)")
     bottom.legend(fontsize=8)
@@ -56,7 +58,9 @@ def _training_returns(run_dir: Path) -> tuple[list[float], list[float]]:
     return steps, returns
 
 
-def seed_band(run_dirs, path: str | Path, title: str = "") -> Path:
+def seed_band(
+    run_dirs, path: str | Path, title: str = "", reference: str = "consensus law (feedforward) = 1 (quick suite)"
+) -> Path:
     """Learning curves of several seeds of one recipe: the mean over the seeds with a band of
     ± one standard deviation (ddof = 1), for the training return (on a common grid of
     timesteps, each seed interpolated, up to the shortest run) and the scores of
@@ -93,8 +97,8 @@ def seed_band(run_dirs, path: str | Path, title: str = "") -> Path:
         mean, std = table.mean(axis=0), table.std(axis=0, ddof=1)
         bottom.plot(common, mean, "o-", color="C1", label="policy (mean)")
         bottom.fill_between(common, mean - std, mean + std, color="C1", alpha=0.25, label="± 1 std")
-    bottom.axhline(1.0, color="black", ls="--", lw=1.0, label="consensus law (feedforward) = 1")
-    bottom.set_ylabel("score vs law during training\n(quick suite, higher is better)")
+    bottom.axhline(1.0, color="black", ls="--", lw=1.0, label=reference)
+    bottom.set_ylabel("score during training\n(higher is better)")
     bottom.set_xlabel("timesteps (follower transitions)")
     bottom.legend(fontsize=8)
     bottom.grid(alpha=0.3)
