@@ -151,7 +151,12 @@ class ResidualPolicy:
         return self.residual_scale * np.tanh(z)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """SB3's protocol: actions (K, 4) for observations (K, D), or (4,) for (D,)."""
+        """SB3's protocol: actions (K, 4) for observations (K, D), (4,) for (D,), or a PettingZoo
+        dict ``{agent: action}`` for ``{agent: observation}``."""
+        if isinstance(observation, dict):
+            agents = list(observation)
+            actions, state = self.predict(np.stack([observation[a] for a in agents]), state, episode_start)
+            return dict(zip(agents, actions, strict=True)), state
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         obs = obs[None] if single else obs

@@ -54,6 +54,16 @@ def test_zero_residual_is_exactly_the_base_law_and_a_population_acts_per_team():
                                 np.ones(features), followers=6)  # fmt: skip
     mixed = [e["cost"] for e in rollout_scenario(population, scenario, options).episodes]
     assert mixed == pytest.approx([changed[0], alone[1]], rel=1e-12)
+    from quadform_env import formation_v0
+
+    env = formation_v0.parallel_env(observation_dtype="float64")
+    observations, _ = env.reset(seed=3)
+    single.base.reset()
+    as_dict, _ = single.predict(observations)
+    single.base.reset()
+    as_rows, _ = single.predict(np.stack(list(observations.values())))
+    assert list(as_dict) == list(observations)
+    np.testing.assert_array_equal(np.stack(list(as_dict.values())), as_rows)
 
 
 def test_errors_features_are_the_mean_consensus_error_and_the_accumulator():

@@ -41,6 +41,9 @@ the best validation score (W = 0, the base law itself, scores 1 by construction,
 policy is never worse there), ``final_policy.npz`` the last W (validated too, also when the
 budget stops the run between validations).
 
+The defaults (α = 5.3e-4, ν = 0.045, P = 8, b = 4, m = 1, ρ = 0.1) are the best of the Optuna
+search of :mod:`training.search` (README, "Random search of a residual").
+
 A run folder holds ``config.yaml`` (``algo: ars``, the base law, options, command, versions),
 ``policy.npz``, ``final_policy.npz``, ``progress.csv`` (per iteration), ``evaluations.json``
 (validation scores against the base law) and ``learning_curve.png``.
@@ -348,11 +351,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--base", default="tuned-integral:robust", help="the analytic law under the residual")
     parser.add_argument("--disturbances", default="robust", help="robust (default), none, or one preset")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--directions", type=int, default=16, help="P, directions (and seeds) per iteration")
+    parser.add_argument("--directions", type=int, default=8, help="P, directions per iteration")
     parser.add_argument("--seeds-per-direction", type=int, default=1, help="m, episodes per direction and sign")
-    parser.add_argument("--top", type=int, default=8, help="b, directions kept per update")
-    parser.add_argument("--step-size", type=float, default=0.002, help="alpha")
-    parser.add_argument("--noise", type=float, default=0.05, help="nu, the exploration in weight space")
+    parser.add_argument("--top", type=int, default=4, help="b, directions kept per update")
+    parser.add_argument("--step-size", type=float, default=0.00053, help="alpha")
+    parser.add_argument("--noise", type=float, default=0.045, help="nu, the exploration in weight space")
     parser.add_argument("--residual-scale", type=float, default=0.1, help="rho, the residual's share of the limits")
     parser.add_argument("--features", default="errors", help="errors (default) or observation")
     parser.add_argument("--iterations", type=int, default=100000)

@@ -12,8 +12,11 @@ biased upwards, and most by the runs that wander most. Optuna's TPE sampler (see
 the trials, ``--jobs`` at a time through its ask-and-tell interface, each in its own process.
 
 Searched: α (``step_size``, log-uniform 3e-4 … 1e-2), ν (``noise``, log-uniform 0.01 … 0.1),
-P (``directions``: 8, 16 or 32, with b = P/2 kept), m (``seeds_per_direction``: 1, 4 or 8) and
-ρ (``residual_scale``: 0.05, 0.1, 0.2).
+P (``directions``: 8 or 16, with b = P/2 kept), m (``seeds_per_direction``: 1, 2 or 4) and
+ρ (``residual_scale``: 0.05, 0.1, 0.2). At most 64 teams per batch (7 quadrotors each): below the
+engine's threading threshold, so each trial runs on one core and ``--jobs`` trials share the
+machine without oversubscribing it (a first search with up to 256 teams per batch spent most
+of its 5-minute trials in threaded steps competing for the two cores: 1–6 iterations each).
 
 Writes ``<out>/search.json`` (every trial: parameters, value, iterations, transitions; the
 best trial; the command) and ``<out>/search.png`` (each trial's value against α and ν), and
@@ -32,8 +35,8 @@ from pathlib import Path
 
 #: The training seed of trial k is SEED_OFFSET + k (the final runs use 0, 1, 2).
 SEED_OFFSET = 500
-DIRECTIONS = (8, 16, 32)
-SEEDS_PER_DIRECTION = (1, 4, 8)
+DIRECTIONS = (8, 16)
+SEEDS_PER_DIRECTION = (1, 2, 4)
 RESIDUAL_SCALES = (0.05, 0.1, 0.2)
 
 
@@ -52,7 +55,10 @@ def suggest(trial) -> dict:
 
 def run_trial(number: int, params: dict, options: dict) -> dict:
     """One short ARS run; returns its record (value: the last W's validation score)."""
+    import numba
     import yaml
+
+    numba.set_num_threads(1)  # the trials share the cores
 
     from .ars import build_parser, train_ars
 
@@ -102,6 +108,7 @@ def search(trials: int, jobs: int, options: dict, seed: int = 0) -> dict:
 def plot(summary: dict, path: Path) -> Path:
     """Each trial's value against α and ν (marker size: P)."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     trials = summary["trials"]
     fig = Figure(figsize=(9.0, 3.8))
@@ -110,15 +117,17 @@ def plot(summary: dict, path: Path) -> Path:
         x = [t["params"][key] for t in trials]
         y = [t["value"] for t in trials]
         sizes = [10 + 2 * t["params"]["directions"] for t in trials]
-        axis.scatter(x, y, s=sizes, c=[t["params"]["residual_scale"] for t in trials], cmap="viridis")
+        points = axis.scatter(x, y, s=sizes, c=[t["params"]["residual_scale"] for t in trials], cmap="viridis",
+                              vmin=min(RESIDUAL_SCALES), vmax=max(RESIDUAL_SCALES))  # fmt: skip
         axis.axhline(1.0, color="black", ls="--", lw=1.0)
         axis.set_xscale("log")
+        axis.xaxis.set_minor_formatter(NullFormatter())  # the minor labels overlap
         axis.set_xlabel(label)
         axis.grid(alpha=0.3)
     axes[0].set_ylabel("validation score of the last W\n(base law = 1)")
+    fig.colorbar(points, ax=axes, label="residual scale ρ")
     fig.suptitle(f"ARS search: {len(trials)} trials of {summary['options']['minutes']} min (colour: ρ, size: P)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     return path
 
 

@@ -1,0 +1,53 @@
+algo: ars
+env_id: quadform/FormationRobust-v0
+base: tuned-integral:robust
+disturbances: robust
+env_kwargs:
+  action_mode: snap
+  link_ages: true
+num_followers: 6
+seed: 502
+hyperparams:
+  directions: 8
+  seeds_per_direction: 2
+  top: 4
+  step_size: 0.0028290679374167807
+  noise: 0.013910837820057887
+  residual_scale: 0.05
+  features: errors
+  feature_count: 17
+  max_cycles: null
+validation:
+  seeds:
+  - 900
+  - 901
+  - 902
+  - 903
+  - 904
+  - 905
+  - 906
+  - 907
+  every: 1000
+max_minutes: 5.0
+iterations: 100000
+command: python -m training.ars --seed 502 --run-dir training/results/ars_search/trials/t002
+  --max-minutes 5.0 --no-progress --disturbances robust --validate-every 1000 --validation-seeds
+  8 --seeds-per-direction 2 --step-size 0.0028290679374167807 --noise 0.013910837820057887
+  --directions 8 --top 4 --residual-scale 0.05
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261216-220806
+finished:
+  wall_seconds: 302.2
+  timesteps_done: 8029212
+  iterations: 70
+  stopped_by_budget: true
+  selected_iteration: 0
+  selected_validation_score: 1.0
+  final_validation_score: 0.9959659513096311
