@@ -155,7 +155,7 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
 def _cell(stat: dict | None) -> str:
     if not stat or stat.get("mean") is None:
         return "–"
-    return f"{stat['mean']:.2f} ± {stat['std']:.2f}"
+    return f"{stat['mean']:.3f} ± {stat['std']:.3f}"
 
 
 def markdown_table(board: dict) -> str:
@@ -179,7 +179,7 @@ def markdown_table(board: dict) -> str:
                 cells.append("–")
             else:
                 value = a["scores"][name] if scenario is None else a["per_scenario"][name][scenario]
-                cells.append(f"{value:.2f}")
+                cells.append(f"{value:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
     for name, record in board["entries"].items():
         budget = record["budget"]
