@@ -27,7 +27,7 @@ from quadform_env.control.consensus import consensus_command, consensus_error
 from quadform_env.control.gains import FollowerGains
 from quadform_env.control.integral import IntegralGains, check_integral_gains
 
-from .consensus import _layout_for
+from .consensus import _layout_for, predict_agents
 
 #: Folder of the shipped tuned gains (one JSON file per suite).
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
@@ -129,9 +129,7 @@ class IntegralPolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's protocol: ``(actions, state)`` (see the class docstring)."""
         if isinstance(observation, dict):
-            agents = list(observation)
-            actions, _ = self.predict(np.stack([observation[a] for a in agents]), state, episode_start)
-            return dict(zip(agents, actions, strict=True)), state
+            return predict_agents(self.predict, observation, state, episode_start)
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         r = self.commands(obs[None] if single else obs, episode_start)

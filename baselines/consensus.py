@@ -102,9 +102,7 @@ class ConsensusPolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's protocol: ``(actions, state)``; see the class docstring for the forms."""
         if isinstance(observation, dict):
-            agents = list(observation)
-            actions, _ = self.predict(np.stack([observation[a] for a in agents]))
-            return dict(zip(agents, actions, strict=True)), state
+            return predict_agents(self.predict, observation, state, episode_start)
         obs = np.asarray(observation, dtype=np.float64)
         own_law = self.variant == self.yaw_variant == self.baseline_variant and self.gains == self.baseline_gains
         if self.action_mode in ("gains", "setpoint"):
@@ -126,6 +124,14 @@ class ConsensusPolicy:
 
     def __repr__(self) -> str:
         return f"ConsensusPolicy(variant={self.variant!r}, yaw_variant={self.yaw_variant!r})"
+
+
+def predict_agents(predict, observation: dict, state=None, episode_start=None):
+    """``predict`` (SB3's protocol on rows (K, D)) applied to a PettingZoo dict ``{agent: obs}``:
+    one batch in the dict's agent order, returned as ``({agent: action}, state)``."""
+    agents = list(observation)
+    actions, _ = predict(np.stack([observation[a] for a in agents]), state, episode_start)
+    return dict(zip(agents, actions, strict=True)), state
 
 
 def _layout_for(size: int, degree: int | None = None) -> ObservationLayout:

@@ -40,7 +40,7 @@ import numpy as np
 
 from quadform_env.control.consensus import consensus_error
 
-from .consensus import _layout_for
+from .consensus import _layout_for, predict_agents
 
 #: The kinds of features (module docstring).
 FEATURE_KINDS = ("errors", "observation")
@@ -154,9 +154,7 @@ class ResidualPolicy:
         """SB3's protocol: actions (K, 4) for observations (K, D), (4,) for (D,), or a PettingZoo
         dict ``{agent: action}`` for ``{agent: observation}``."""
         if isinstance(observation, dict):
-            agents = list(observation)
-            actions, state = self.predict(np.stack([observation[a] for a in agents]), state, episode_start)
-            return dict(zip(agents, actions, strict=True)), state
+            return predict_agents(self.predict, observation, state, episode_start)
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         obs = obs[None] if single else obs

@@ -5,9 +5,11 @@ Usage::
     python -m training.leaderboard --entry ppo-gains training/results/ppo_gains_s0 \\
         training/results/ppo_gains_s1 training/results/ppo_gains_s2 --suites standard robust
 
-Every run folder is scored with its *final* ``model.zip`` (never a checkpoint picked on the
-evaluation seeds) exactly as ``quadform eval --policy <run folder> --suite <suite>`` scores it,
-so any per-seed number is reproduced by that command. For each entry and suite the board holds:
+Every run folder is scored with its *final* ``model.zip``, or for a random-search run
+(:mod:`training.ars`) the ``policy.npz`` its validation on training seeds chose (never a
+checkpoint picked on the evaluation seeds), exactly as ``quadform eval --policy <run folder>
+--suite <suite>`` scores it, so any per-seed number is reproduced by that command. For each
+entry and suite the board holds:
 
 - ``score`` against the paper's law (= 1.0; ``feedforward`` consensus law), per seed and as
   mean ± sample standard deviation (ddof = 1) over the seeds, overall and per scenario;
