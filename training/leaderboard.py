@@ -17,6 +17,8 @@ entry and suite the board holds:
   (:mod:`baselines.references`), overall and per scenario;
 - ``against_best_per_scenario``: per scenario, the score divided by the best analytic score
   *on that scenario* (a stricter test: the best baseline may differ from scenario to scenario);
+  like the suite's, only where the cached analytic costs apply (an entry trained in the
+  ``residual`` mode pays only for its residual's effort, so its costs are not comparable);
 - the training budget (follower transitions, wall-clock minutes on the machine that trained
   it), the seeds and the run folders.
 
@@ -83,13 +85,14 @@ def score_run(run_dir: Path, suite: str, progress: bool = False) -> dict:
         "per_scenario": result["score_per_scenario"],
         "against_best_analytic": best.get("score"),
         "against_best_analytic_per_scenario": best.get("per_scenario"),
+        "against_best_here": best.get("best_per_scenario"),
         "best_analytic": best.get("best"),
         "formation_rmse_m": {k: v["formation_rmse_m"] for k, v in result["scenarios"].items()},
         "terminated_fraction": {k: v["terminated_fraction"] for k, v in result["scenarios"].items()},
     }
 
 
-def entry_on_suite(runs: list[dict], suite: str, cache: dict | None) -> dict:
+def entry_on_suite(runs: list[dict], suite: str) -> dict:
     """Aggregate the per-seed results ``runs`` of one entry on ``suite``."""
     scenarios = list(runs[0]["per_scenario"])
     out = {
@@ -103,12 +106,11 @@ def entry_on_suite(runs: list[dict], suite: str, cache: dict | None) -> dict:
         out["against_best_analytic_per_scenario"] = {
             s: mean_std(r["against_best_analytic_per_scenario"][s] for r in runs) for s in scenarios
         }
-    if cache is not None and suite in cache["suites"]:
-        from baselines.references import best_per_scenario
-
-        best = best_per_scenario(cache, suite)
+    if all(r.get("against_best_here") for r in runs):  # only where the cached costs apply
         out["against_best_per_scenario"] = {
-            s: {"best": best[s][0], **mean_std(r["per_scenario"][s] / best[s][1] for r in runs)} for s in scenarios
+            s: {"best": runs[0]["against_best_here"][s]["best"]}
+            | mean_std(r["against_best_here"][s]["score"] for r in runs)
+            for s in scenarios
         }
     return out
 
@@ -140,7 +142,7 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
                 runs.append(score_run(folder, suite, progress) | {"run": str(folder)})
                 if progress:
                     print(f"{name} {suite} {folder}: {runs[-1]['score']:.3f}", file=sys.stderr)
-            record["suites"][suite] = entry_on_suite(runs, suite, cache)
+            record["suites"][suite] = entry_on_suite(runs, suite)
         board["entries"][name] = record
     if cache is not None:
         for suite in suites:
