@@ -1,0 +1,51 @@
+algo: sac
+env_id: quadform/FormationRobustResidual-v0
+env_kwargs:
+  disturbances: robust
+  action_mode: residual
+  link_ages: true
+policy_sharing: follower
+num_teams: 4
+num_followers: 6
+timesteps: 30000000
+max_minutes: 12.0
+seed: 0
+hyperparams:
+  policy: MlpPolicy
+  num_teams: 4
+  normalize: true
+  zero_init_actions: true
+  n_timesteps: 1.0e6
+  learning_rate: 0.0001
+  buffer_size: 300000
+  batch_size: 512
+  learning_starts: 10000
+  train_freq: 4
+  gradient_steps: 4
+  gamma: 0.99
+  tau: 0.01
+  policy_kwargs:
+    net_arch:
+    - 256
+    - 256
+    log_std_init: -3.0
+eval:
+  suite: quick
+  freq: 1000000000
+command: quadform train --algo sac --env quadform/FormationRobustResidual-v0 --seed
+  0 --max-minutes 12 --timesteps 30000000 --eval-freq 1000000000 --eval-suite quick
+  --run-dir training/results/sac_residual_s0 --no-progress
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261216-232553
+finished:
+  wall_seconds: 730.2
+  timesteps_done: 139128
+  stopped_by_budget: true
+  timesteps_per_second: 190.5
