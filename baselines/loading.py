@@ -219,17 +219,23 @@ def is_team_policy(model, env_options: dict) -> bool:
     return model.observation_space.shape[0] != build_task(**policy_options(env_options)).layout.size
 
 
-def is_residual_run(path: Path, config: dict) -> bool:
+def is_residual_run(path) -> bool:
     """Whether ``path`` is a residual policy trained by random search (``training.ars``): a run
     folder whose ``config.yaml`` says ``algo: ars``, or a ``.npz`` file in one."""
-    return str(config.get("algo", "")).lower() == "ars" and (path.is_dir() or path.suffix == ".npz")
+    path = Path(path)
+    if not (path.is_dir() or path.suffix == ".npz"):
+        return False
+    return str(read_run_config(path if path.is_dir() else path.parent).get("algo", "")).lower() == "ars"
 
 
-def load_residual_run(path: Path, config: dict) -> tuple[object, str, dict, bool]:
-    """``resolve_policy``'s answer for a residual run: its ``policy.npz`` (or the ``.npz`` given)
-    on top of the base law its ``config.yaml`` names, with the options it was trained with."""
+def load_residual_run(path, action_mode: str = "snap") -> tuple[object, dict, bool]:
+    """A residual run's ``(policy, env_options, team_policy)``: its ``policy.npz`` (or the ``.npz``
+    given) on top of the base law its ``config.yaml`` names, with the options it was trained with
+    (snap actions, whatever ``action_mode`` asks: the residual acts on the base law's snap)."""
     from .residual import ResidualPolicy
 
+    path = Path(path)
+    config = read_run_config(path if path.is_dir() else path.parent)
     base_name = config.get("base")
     if base_name not in BUILTIN_POLICIES:
         raise ValueError(f"{path}: config.yaml names no built-in base law (base: {base_name!r})")
@@ -238,7 +244,10 @@ def load_residual_run(path: Path, config: dict) -> tuple[object, str, dict, bool
         raise FileNotFoundError(f"no residual policy at {weights}")
     base, _, base_options, _ = resolve_policy(base_name)
     options = base_options | policy_options(config.get("env_kwargs") or {})
-    return ResidualPolicy.load(weights, base, base_name), str(path), options, False
+    return ResidualPolicy.load(weights, base, base_name), options, False
+
+
+register_policy_format("residual (random search)", is_residual_run, load_residual_run)
 
 
 def tuned_policy(task, suite: str = "standard") -> ConsensusPolicy:
@@ -286,12 +295,7 @@ def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> 
             "needs the [rllib] extra)"
         )
     folder = path if path.is_dir() else path.parent
-    config = read_run_config(folder)
-    if is_residual_run(path, config):
-        if normalization is not None:
-            raise ValueError(f"{path} is a residual policy, which carries its own feature statistics")
-        return load_residual_run(path, config)
     options = {"action_mode": action_mode}
-    options |= policy_options(config.get("env_kwargs") or {})
+    options |= policy_options(read_run_config(folder).get("env_kwargs") or {})
     policy = SB3Policy.load(path, options, normalization)
     return policy, str(path), options, is_team_policy(policy.model, options)

@@ -68,7 +68,7 @@ import yaml
 #: suites use 1000 and up).
 TRAIN_SEEDS = np.arange(0, 900)
 VALIDATION_SEEDS = np.arange(900, 1000)
-#: Worlds of the validation, as in the ``robust`` suite (nominal first).
+#: Columns of ``progress.csv`` (SB3's names where SB3 has one, so the plots read both).
 PROGRESS_FIELDS = (
     "iteration",
     "time/total_timesteps",
