@@ -109,6 +109,7 @@ def test_ars_run_folder_is_complete_and_its_selection_reproduces(tmp_path):
     assert config["algo"] == "ars" and config["base"] == "tuned-integral:robust"
     assert history[0]["score"] == 1.0 and [h["iteration"] for h in history] == [0, 1, 2, 3]
     assert config["finished"]["selected_validation_score"] == max(h["score"] for h in history)
+    assert config["finished"]["selected_validation_score"] > 1.0  # not W = 0: the rescoring below can tell
     assert config["finished"]["timesteps_done"] == 3 * 2 * 4 * 6 * 60
     policy, name, options, team = resolve_policy(str(run))
     assert isinstance(policy, ResidualPolicy) and not team and options["action_mode"] == "snap"
