@@ -15,7 +15,20 @@ paper      the paper's section V (fixed start, 100 s at 0.01 s)         0
 ``combined``), on seeds 3000 … 3009 each (the same initial states in every world).
 
 Evaluation seeds are never training seeds (training uses 0 … 999). ``quick`` is a short
-version of ``standard`` for tests and smoke runs.
+version of ``standard`` for tests and smoke runs; its seeds are evaluation seeds, so it never
+selects a model.
+
+Two suites on *training* seeds (the validation seeds 900 … 999, which no run trains on:
+training teams start from the seeds 0 …) serve what learning itself decides: keeping a run's
+best model, a hyperparameter search's value, a learning curve.
+
+===================  ==========================================================  ===========
+suite                scenarios                                                   seeds
+===================  ==========================================================  ===========
+validation           ``train`` and ``circle`` as in ``standard``                  900 … 911,
+                                                                                 912 … 915
+robust-validation    the ``robust`` suite's worlds                               900 … 907
+===================  ==========================================================  ===========
 """
 
 from __future__ import annotations
@@ -56,20 +69,36 @@ class EvalScenario:
 
 #: Seeds of every scenario of the ``robust`` suite.
 ROBUST_SEEDS = tuple(range(3000, 3010))
+#: Training seeds kept for validation (model selection and searches), never trained on.
+VALIDATION_SEEDS = tuple(range(900, 1000))
+_CIRCLE = Circle(radius=5.0, period=60.0)
+_ROBUST_WORLDS = (("nominal", {}),) + tuple((name, {"disturbances": name}) for name in PRESETS)
 
 SUITES: dict[str, tuple[EvalScenario, ...]] = {
     "standard": (
         EvalScenario("train", {}, tuple(range(1000, 1020))),
-        EvalScenario("circle", {"leader_reference": Circle(radius=5.0, period=60.0)}, tuple(range(2000, 2010))),
+        EvalScenario("circle", {"leader_reference": _CIRCLE}, tuple(range(2000, 2010))),
         EvalScenario("paper", {"scenario": "paper"}, (0,)),
     ),
     "quick": (
         EvalScenario("train", {}, tuple(range(1000, 1006))),
-        EvalScenario("circle", {"leader_reference": Circle(radius=5.0, period=60.0)}, (2000, 2001)),
+        EvalScenario("circle", {"leader_reference": _CIRCLE}, (2000, 2001)),
     ),
-    "robust": (EvalScenario("nominal", {}, ROBUST_SEEDS),)
-    + tuple(EvalScenario(name, {"disturbances": name}, ROBUST_SEEDS) for name in PRESETS),
+    "robust": tuple(EvalScenario(name, options, ROBUST_SEEDS) for name, options in _ROBUST_WORLDS),
+    "validation": (
+        EvalScenario("train", {}, VALIDATION_SEEDS[:12]),
+        EvalScenario("circle", {"leader_reference": _CIRCLE}, VALIDATION_SEEDS[12:16]),
+    ),
+    "robust-validation": tuple(EvalScenario(name, options, VALIDATION_SEEDS[:8]) for name, options in _ROBUST_WORLDS),
 }
+#: The suites on validation seeds, for what training decides (module docstring).
+VALIDATION_SUITES = ("validation", "robust-validation")
+
+
+def validation_suite(env_options: dict) -> str:
+    """The validation suite for a policy trained with ``env_options``: ``robust-validation``
+    if they name disturbances, else ``validation``."""
+    return "robust-validation" if env_options.get("disturbances") else "validation"
 
 
 def suite(name: str) -> tuple[EvalScenario, ...]:

@@ -85,7 +85,11 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
         "--eval-freq", type=positive_int, default=200_000, help="timesteps between scores vs the baseline"
     )
     parser.add_argument(
-        "--eval-suite", default="quick", choices=["quick", "standard"], help="suite of those scores (default: quick)"
+        "--eval-suite",
+        default=None,
+        choices=["validation", "robust-validation"],
+        help="suite of those scores, on validation seeds (never evaluation seeds: it picks best_model.zip); "
+        "default: robust-validation for an env with disturbances, else validation",
     )
     parser.add_argument("--checkpoint-freq", type=positive_int, default=500_000, help="timesteps between checkpoints")
     parser.add_argument(

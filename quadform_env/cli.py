@@ -398,9 +398,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--suite",
         default="standard",
-        choices=["standard", "quick", "robust"],
-        help="standard: 20 training seeds, 10 circling-leader seeds, the paper; quick: 6 + 2, no paper; robust: the "
-        "training task nominal and under each disturbance preset, 10 seeds each",
+        choices=["standard", "quick", "robust", "validation", "robust-validation"],
+        help="standard: the training task on 20 seeds, 10 circling-leader seeds, the paper; quick: 6 + 2, no paper; "
+        "robust: the training task nominal and under each disturbance preset, 10 seeds each; validation, "
+        "robust-validation: the same on training seeds 900 ... (what training selects by)",
     )
     evaluate.add_argument(
         "--action-mode",

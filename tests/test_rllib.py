@@ -205,7 +205,7 @@ def _train(run_dir, address, timesteps, *extra):
     hyperparams = [f"{k}={v!r}" for k, v in tiny_hyperparams(batch).items()]
     argv = ["train", "--backend", "rllib", "--address", address, "--num-env-runners", "2", "--envs-per-runner", "2",
             "--timesteps", str(timesteps), "--seed", "5", "--run-dir", str(run_dir), "--no-progress",
-            "--eval-suite", "quick", "--eval-freq", "1000000", "--checkpoint-freq", "240",
+            "--eval-suite", "validation", "--eval-freq", "1000000", "--checkpoint-freq", "240",
             "--env-kwargs", "max_cycles=50", "--set", *hyperparams, *extra]  # fmt: skip
     assert cli_main(argv) == 0
 

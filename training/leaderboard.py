@@ -243,10 +243,11 @@ def main(argv: list[str] | None = None) -> int:
 
     for name, folders in entries.items():
         if len(folders) > 1:
-            reference = {}
-            base = yaml.safe_load((folders[0] / "config.yaml").read_text()).get("base")
-            if base:  # random search validates against its base law
-                reference = {"reference": f"base law ({base}) = 1, validation seeds"}
+            config = yaml.safe_load((folders[0] / "config.yaml").read_text())
+            suite = config.get("eval", {}).get("suite", "quick")  # runs before the validation suites used quick
+            reference = {"reference": f"consensus law (feedforward) = 1 ({suite} suite)"}
+            if config.get("base"):  # random search validates against its base law
+                reference = {"reference": f"base law ({config['base']}) = 1, validation seeds"}
             figure = seed_band(
                 folders, out.parent / f"{name}_learning.png", f"{name}: {len(folders)} seeds", **reference
             )

@@ -58,9 +58,7 @@ def _training_returns(run_dir: Path) -> tuple[list[float], list[float]]:
     return steps, returns
 
 
-def seed_band(
-    run_dirs, path: str | Path, title: str = "", reference: str = "consensus law (feedforward) = 1 (quick suite)"
-) -> Path:
+def seed_band(run_dirs, path: str | Path, title: str = "", reference: str = "consensus law (feedforward) = 1") -> Path:
     """Learning curves of several seeds of one recipe: the mean over the seeds with a band of
     ± one standard deviation (ddof = 1), for the training return (on a common grid of
     timesteps, each seed interpolated, up to the shortest run) and the scores of

@@ -167,6 +167,7 @@ def train_rllib(args) -> Path:
 
     import quadform_env
     from baselines.evaluation import report
+    from baselines.suites import validation_suite
     from quadform_env.task.config import build_task, explicit_layout
     from training.plots import learning_curve
     from training.train import command_line, load_hyperparams, parse_assignments
@@ -194,6 +195,7 @@ def train_rllib(args) -> Path:
         if resume is None:
             raise ValueError(f"--resume {args.resume}: not an RLlib checkpoint nor a run folder with checkpoint/")
     options = explicit_layout(dict(gymnasium.spec(args.env).kwargs) | parse_assignments(args.env_kwargs or []))
+    args.eval_suite = args.eval_suite or validation_suite(options)
     timesteps = int(float(args.timesteps or hyperparams.get("n_timesteps", 1e6)))
     torch.set_num_threads(args.threads)
     init_ray(args.address, num_cpus=None if args.address else num_env_runners + max(num_learners, 0) + 1)
