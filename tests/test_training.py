@@ -1,6 +1,7 @@
 """Training: a short PPO run improves its return; the run folder is complete and loadable."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -30,7 +31,7 @@ def test_short_ppo_run_improves_its_return(tmp_path):
                    "policy_kwargs={'net_arch': [64, 64], 'log_std_init': 0.0}"]  # fmt: skip
     args = build_parser().parse_args(
         ["--algo", "ppo", "--timesteps", "80000", "--seed", "3", "--run-dir", str(run), "--no-progress",
-         "--eval-freq", "1000000000", "--eval-suite", "quick", "--env-kwargs", *options, "--set", *hyperparams]
+         "--eval-freq", "1000000000", "--eval-suite", "validation", "--env-kwargs", *options, "--set", *hyperparams]
     )  # fmt: skip
     train(args)
     import csv
@@ -64,7 +65,7 @@ def test_leaderboard_scores_final_models_of_several_seeds_reproducibly(tmp_path,
         run = tmp_path / f"run_s{seed}"
         args = build_parser().parse_args(
             ["--env", "quadform/FormationRobustGains-v0", "--timesteps", "1536", "--seed", str(seed),
-             "--run-dir", str(run), "--no-progress", "--eval-freq", "1000000000", "--eval-suite", "quick",
+             "--run-dir", str(run), "--no-progress", "--eval-freq", "1000000000", "--eval-suite", "validation",
              "--env-kwargs", "max_cycles=20", "--set", "num_teams=2", "n_steps=64", "batch_size=256", "n_epochs=1"]
         )  # fmt: skip
         train(args)
@@ -106,3 +107,74 @@ def test_credit_signal_sees_an_action_that_costs_at_once():
     assert up["samples"] == 4 * 6 * 100
     assert all(t < -10 for t in up["t"]) and all(t > 10 for t in down["t"])
     assert all(abs(t) < 4 for t in still["t"])
+
+
+def test_critic_warmup_trains_only_the_critic_until_its_budget():
+    """PPO and SAC: while the warm-up lasts the actor's parameters stay exactly as built and
+    the critic's move; a warm-up shorter than the run lets the actor move after it."""
+    import pytest
+    import torch
+
+    from training.callbacks import CriticWarmup, actor_parameters
+    from training.train import build_model, make_vec_env
+
+    options = {"num_followers": 2, "topology": "ring", "formation": "line", "max_cycles": 40}
+    small = {"ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 2}, "sac": {"learning_starts": 16, "batch_size": 32}}
+    for algo in ("ppo", "sac"):
+        actor = critic = None
+        for warmup, actor_moves in ((10**9, False), (64, True)):
+            env, _ = make_vec_env("quadform/Formation-v0", 2, 0, False, options, 0.99)
+            model = build_model(algo, env, {"policy_kwargs": {"net_arch": [16, 16]}, **small[algo]}, 0, "cpu")
+            actor_ids = {id(p) for p in actor_parameters(model)}
+            critic_params = [p for p in model.policy.parameters() if id(p) not in actor_ids]
+            actor, critic = (
+                [p.detach().clone() for p in actor_parameters(model)],
+                [p.detach().clone() for p in critic_params],
+            )
+            assert actor and critic
+            model.learn(total_timesteps=256, callback=CriticWarmup(warmup))
+            moved = [not torch.equal(a, p) for a, p in zip(actor, actor_parameters(model), strict=True)]
+            assert any(moved) == actor_moves, (algo, warmup)
+            assert any(not torch.equal(c, p) for c, p in zip(critic, critic_params, strict=True)), (algo, warmup)
+            assert all(p.requires_grad for p in actor_parameters(model))  # unfrozen at the end
+    with pytest.raises(ValueError, match="critic_warmup must be an integer >= 0"):
+        from training.train import check_hyperparams
+
+        check_hyperparams("ppo", {"critic_warmup": -1})
+
+
+def test_optuna_search_of_ppo_sets_each_trials_values_over_the_recipe(tmp_path, capsys):
+    """Two tiny PPO trials: each trial's run folder trained with the sampled values over the env
+    id's recipe (network and log std merged into its policy_kwargs, minibatches as batch_size),
+    its value is that run's final validation score, and options of the other learner fail."""
+    import pytest
+
+    pytest.importorskip("optuna")
+    from training.search import NETWORKS
+    from training.search import main as search
+
+    out = tmp_path / "search"
+    argv = ["--algo", "ppo", "--env", "quadform/FormationResidual-v0", "--trials", "2", "--jobs", "1",
+            "--minutes", "0.001", "--max-cycles", "20", "--startup-trials", "1", "--out", str(out)]  # fmt: skip
+    assert search(argv) == 0
+    summary = json.loads((out / "search.json").read_text())
+    recipe = load_hyperparams("ppo", "quadform/FormationResidual-v0")
+    for trial in summary["trials"]:
+        config = yaml.safe_load((Path(trial["run"]) / "config.yaml").read_text())
+        history = json.loads((Path(trial["run"]) / "evaluations.json").read_text())
+        assert config["eval"]["suite"] == "validation" and trial["value"] == history[-1]["score"]
+        p, used = trial["params"], config["hyperparams"]
+        assert used["learning_rate"] == p["learning_rate"] and 3e-6 <= p["learning_rate"] <= 3e-4
+        assert used["batch_size"] == p["n_steps"] * recipe["num_teams"] * 6 // p["minibatches"]
+        assert used["policy_kwargs"] == recipe["policy_kwargs"] | {
+            "net_arch": NETWORKS[p["network"]], "log_std_init": p["log_std_init"],
+        }  # fmt: skip
+        assert used["team_reward"] is p["team_reward"] and used["critic_warmup"] == p["critic_warmup"]
+        assert config["seed"] == 500 + trial["number"]
+    assert (out / "search.png").stat().st_size > 10_000
+    assert search(["--algo", "sac", "--validate-every", "5"]) == 2
+    assert search(["--env", "quadform/Formation-v0"]) == 2
+    assert search(["--algo", "ppo", "--env", "quadform/Nope-v0"]) == 2
+    err = capsys.readouterr().err
+    assert "--validate-every only apply with --algo ars" in err and "--env applies to --algo ppo or sac" in err
+    assert "unknown env id 'quadform/Nope-v0'" in err

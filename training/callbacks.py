@@ -16,6 +16,7 @@ import json
 import time
 from pathlib import Path
 
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from baselines.evaluation import SB3Policy, report
@@ -116,16 +117,63 @@ class WallClockBudget(BaseCallback):
         return True
 
 
+def actor_parameters(model) -> list:
+    """The parameters that set a PPO or SAC model's actions (not its critic's value)."""
+    if hasattr(model, "actor"):  # SAC: the actor has its own features extractor
+        return list(model.actor.parameters())
+    policy = model.policy  # PPO
+    parts = [policy.mlp_extractor.policy_net, policy.action_net]
+    if not policy.share_features_extractor:
+        parts.append(policy.pi_features_extractor)
+    params = [p for part in parts for p in part.parameters()]
+    return params + ([policy.log_std] if isinstance(getattr(policy, "log_std", None), torch.nn.Parameter) else [])
+
+
+class CriticWarmup(BaseCallback):
+    """Critic warm-up: for the first ``timesteps`` transitions only the critic learns.
+
+    The actor's parameters (:func:`actor_parameters`) are frozen (``requires_grad`` off, so
+    the optimiser skips them) while the value function or Q-functions fit the returns of the
+    initial policy, which for a zero-initialised residual is the analytic law itself. Then
+    the first policy updates follow a critic that knows that policy, not a random one, whose
+    errors would move the actor away from the law. PPO updates after each rollout, so the
+    actor starts learning with the first rollout that ends past ``timesteps``."""
+
+    def __init__(self, timesteps: int) -> None:
+        super().__init__()
+        self.timesteps = int(timesteps)
+        self.frozen = False
+
+    def _set(self, frozen: bool) -> None:
+        for parameter in actor_parameters(self.model):
+            parameter.requires_grad_(not frozen)
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        if self.num_timesteps < self.timesteps:
+            self._set(True)
+
+    def _on_step(self) -> bool:
+        if self.frozen and self.num_timesteps >= self.timesteps:
+            self._set(False)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.frozen:
+            self._set(False)
+
+
 class BaselineScore(BaseCallback):
-    """Every ``eval_freq`` timesteps, score the current policy against the reference law on an
-    evaluation suite (``quick`` by default), log ``eval/score``, append to
-    ``evaluations.json`` and keep the best model as ``best_model.zip``."""
+    """Every ``eval_freq`` timesteps, score the current policy against the reference law on a
+    validation suite (:data:`baselines.suites.VALIDATION_SUITES`: training seeds, since it picks
+    ``best_model.zip``), log ``eval/score``, append to ``evaluations.json`` and keep the best
+    model as ``best_model.zip``."""
 
     def __init__(
         self,
         eval_freq: int,
         run_dir: Path,
-        suite: str = "quick",
+        suite: str = "validation",
         env_options: dict | None = None,
         team_policy: bool = False,
     ) -> None:

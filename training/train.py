@@ -39,7 +39,7 @@ from quadform_env.arguments import TRAIN_ALGORITHMS
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 ALGORITHMS = TRAIN_ALGORITHMS
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "gelu": "GELU"}
-RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_actions", "team_reward")
+RUN_KEYS = ("num_teams", "normalize", "n_timesteps", "policy", "zero_init_actions", "team_reward", "critic_warmup")
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict:
@@ -95,6 +95,8 @@ def check_hyperparams(algo: str, hyperparams: dict) -> None:
                 check_real(value, key)
             elif key in COUNT_HYPERPARAMS:
                 check_count(value, key)
+            elif key == "critic_warmup":
+                check_count(value, key, minimum=0)
             elif key in FLAG_HYPERPARAMS and not isinstance(value, bool):
                 raise ValueError(f"{key} must be true or false, got {value!r}")
             elif key == "ent_coef" and not (isinstance(value, str) and value.startswith("auto")):
@@ -253,7 +255,7 @@ def train(args: argparse.Namespace) -> Path:
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
 
-    from .callbacks import BaselineScore, ProgressBar, WallClockBudget
+    from .callbacks import BaselineScore, CriticWarmup, ProgressBar, WallClockBudget
     from .plots import learning_curve
 
     if args.algo not in ALGORITHMS:
@@ -284,6 +286,9 @@ def train(args: argparse.Namespace) -> Path:
         float(hyperparams.get("gamma", 0.99)),
         bool(hyperparams.get("team_reward", False)),
     )
+    from baselines.suites import validation_suite
+
+    args.eval_suite = args.eval_suite or validation_suite(options)
     config = {
         "algo": args.algo,
         "env_id": args.env,
@@ -312,6 +317,8 @@ def train(args: argparse.Namespace) -> Path:
         ),
         BaselineScore(args.eval_freq, run_dir, args.eval_suite, options),
     ]
+    if hyperparams.get("critic_warmup"):
+        callbacks.append(CriticWarmup(hyperparams["critic_warmup"]))
     budget = None
     if args.max_minutes:
         budget = WallClockBudget(60.0 * args.max_minutes)
