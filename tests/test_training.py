@@ -146,7 +146,8 @@ def test_critic_warmup_trains_only_the_critic_until_its_budget():
 def test_optuna_search_of_ppo_sets_each_trials_values_over_the_recipe(tmp_path, capsys):
     """Two tiny PPO trials: each trial's run folder trained with the sampled values over the env
     id's recipe (network and log std merged into its policy_kwargs, minibatches as batch_size),
-    its value is that run's final validation score, and options of the other learner fail."""
+    its value is that run's final validation score, the residual mode's span ρ went to the env,
+    and options of the other learner fail."""
     import pytest
 
     pytest.importorskip("optuna")
@@ -171,6 +172,7 @@ def test_optuna_search_of_ppo_sets_each_trials_values_over_the_recipe(tmp_path, 
         }  # fmt: skip
         assert used["team_reward"] is p["team_reward"] and used["critic_warmup"] == p["critic_warmup"]
         assert config["seed"] == 500 + trial["number"]
+        assert config["env_kwargs"]["residual_scale"] == p["residual_scale"] and "residual_scale" not in used
     assert (out / "search.png").stat().st_size > 10_000
     assert search(["--algo", "sac", "--validate-every", "5"]) == 2
     assert search(["--env", "quadform/Formation-v0"]) == 2

@@ -39,7 +39,9 @@ PPO: the learning rate (log-uniform 3e-6 … 3e-4), ``n_steps`` (512, 2048), min
 epoch (4, 8), ``n_epochs`` (3, 5, 10), γ (0.99, 0.995, 0.999), λ (0.9, 0.95, 0.99, 1.0),
 ``clip_range`` (0.02, 0.05, 0.1, 0.2), the initial log std (−4, −3, −2), the network (64-64 or
 128-128), ``team_reward`` (each follower's own reward or its team's mean) and
-``critic_warmup`` (0 or 200 000 transitions).
+``critic_warmup`` (0 or 200 000 transitions). In the residual mode both also search the
+residual's span ρ (the env option ``residual_scale``: 0.05, 0.1, 0.25; the env's default is
+0.25), which sets how far a residual can move the law.
 
 Writes ``<out>/search.json`` (every trial: parameters, value, transitions; the best trial; the
 command) and ``<out>/search.png`` (each trial's value against its step size), and prints the
@@ -120,6 +122,17 @@ def suggest_ppo(trial) -> dict:
 
 
 SUGGEST = {"ars": suggest, "ppo": suggest_ppo, "sac": suggest_sac}
+#: ρ of the PPO and SAC trials in the residual mode (an env option: the span of a residual).
+SB3_RESIDUAL_SCALES = (0.05, 0.1, 0.25)
+
+
+def suggest_trial(trial, options: dict) -> dict:
+    """The values of one trial: the learner's (:data:`SUGGEST`) and, for a PPO or SAC trial in
+    the residual mode, the residual scale ρ."""
+    params = SUGGEST[options.get("algo", "ars")](trial)
+    if options.get("action_mode") == "residual":
+        params["residual_scale"] = trial.suggest_categorical("residual_scale", SB3_RESIDUAL_SCALES)
+    return params
 
 
 def sb3_settings(algo: str, env_id: str, params: dict) -> dict:
@@ -129,7 +142,9 @@ def sb3_settings(algo: str, env_id: str, params: dict) -> dict:
     from .train import load_hyperparams
 
     recipe = load_hyperparams(algo, env_id)
-    settings = {k: v for k, v in params.items() if k not in ("network", "log_std_init", "minibatches")}
+    settings = {
+        k: v for k, v in params.items() if k not in ("network", "log_std_init", "minibatches", "residual_scale")
+    }
     settings["policy_kwargs"] = dict(recipe.get("policy_kwargs") or {}) | {
         "net_arch": NETWORKS[params["network"]], "log_std_init": params["log_std_init"],
     }  # fmt: skip
@@ -161,8 +176,11 @@ def run_sb3_trial(number: int, params: dict, options: dict) -> dict:
     argv = ["--algo", algo, "--env", env_id, "--seed", str(SEED_OFFSET + number), "--threads", "1"]
     argv += ["--run-dir", str(Path(options["out"]) / "trials" / f"t{number:03d}"), "--no-progress"]
     argv += ["--max-minutes", str(options["minutes"]), "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12)]
-    if options.get("max_cycles"):
-        argv += ["--env-kwargs", f"max_cycles={options['max_cycles']}"]
+    env_kwargs = [f"max_cycles={options['max_cycles']}"] if options.get("max_cycles") else []
+    if "residual_scale" in params:
+        env_kwargs.append(f"residual_scale={params['residual_scale']}")
+    if env_kwargs:
+        argv += ["--env-kwargs", *env_kwargs]
     argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.train " + shlex.join(argv)
@@ -229,7 +247,7 @@ def search(trials: int, jobs: int, options: dict, seed: int = 0, startup_trials:
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         while len(records) < trials:
             batch = [study.ask() for _ in range(min(jobs, trials - len(records)))]
-            futures = [pool.submit(runner, t.number, SUGGEST[algo](t), options) for t in batch]
+            futures = [pool.submit(runner, t.number, suggest_trial(t, options), options) for t in batch]
             for trial, future in zip(batch, futures, strict=True):
                 record = future.result()
                 study.tell(trial, record["value"])
@@ -353,6 +371,7 @@ def check_options(args: argparse.Namespace) -> dict:
     if options["env"] not in GYMNASIUM_IDS:
         raise ValueError(f"--env: unknown env id {options['env']!r}; registered: {sorted(GYMNASIUM_IDS)}")
     load_hyperparams(args.algo, options["env"])  # the recipe the trials start from must exist
+    options["action_mode"] = GYMNASIUM_IDS[options["env"]].get("action_mode", "snap")
     return options
 
 
