@@ -44,7 +44,31 @@ quadform/FormationResidual-v0: &residual
 
 # the robust world's task: the nominal world or one disturbance preset per episode
 quadform/FormationRobust-v0: *formation
-quadform/FormationRobustResidual-v0: *residual
+# Found by the Optuna search (python -m training.search --algo ppo, training/results/ppo_search,
+# trial 3 of 6: validation score 1.010 after 6 minutes), with the env option residual_scale=0.1
+# (train with --env-kwargs residual_scale=0.1). batch_size: 4 minibatches of a rollout of
+# 512 steps x 48 followers. See the README.
+quadform/FormationRobustResidual-v0:
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  zero_init_actions: true
+  team_reward: true
+  critic_warmup: 200000
+  n_timesteps: 3.0e7
+  n_steps: 512
+  batch_size: 6144
+  n_epochs: 3
+  learning_rate: 8.124107528147297e-05
+  gamma: 0.999
+  gae_lambda: 0.99
+  clip_range: 0.05
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [128, 128]
+    activation_fn: tanh
+    log_std_init: -2.0
 # the law-shaped action modes (gains, setpoint): zero is the law (zero-initialised action
 # layer). Chosen in 10-minute pilots, documented in the README ("Learned policies"): the signal
 # of one step's action in the return is weak (correlation <= 0.005 with the return-to-go), so

@@ -35,7 +35,28 @@ quadform/FormationResidual-v0: &residual
 
 # the robust world's task: the nominal world or one disturbance preset per episode
 quadform/FormationRobust-v0: *formation
-quadform/FormationRobustResidual-v0: *residual
+# Found by the Optuna search (python -m training.search --algo sac, training/results/sac_search,
+# trial 3 of 6: validation score 0.950 after 6 minutes), with the env option residual_scale=0.1
+# (train with --env-kwargs residual_scale=0.1). Every trial drifted below the law; this is the
+# one that drifted least (slow updates of a large network). See the README.
+quadform/FormationRobustResidual-v0:
+  policy: MlpPolicy
+  num_teams: 4
+  normalize: true
+  zero_init_actions: true
+  n_timesteps: 1.0e6
+  learning_rate: 6.737922153052581e-05
+  buffer_size: 300000
+  batch_size: 512
+  learning_starts: 5000
+  train_freq: 4
+  gradient_steps: 4
+  gamma: 0.99
+  tau: 0.005
+  target_entropy: -8.0
+  policy_kwargs:
+    net_arch: [256, 256]
+    log_std_init: -4.0
 # the law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
 # settings (zero-initialised action layer); not yet searched
 quadform/FormationGains-v0: *residual
