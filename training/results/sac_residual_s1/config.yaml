@@ -3,6 +3,7 @@ env_id: quadform/FormationRobustResidual-v0
 env_kwargs:
   disturbances: robust
   action_mode: residual
+  residual_scale: 0.1
   link_ages: true
 policy_sharing: follower
 num_teams: 4
@@ -16,25 +17,26 @@ hyperparams:
   normalize: true
   zero_init_actions: true
   n_timesteps: 1.0e6
-  learning_rate: 0.0001
+  learning_rate: 6.737922153052581e-05
   buffer_size: 300000
   batch_size: 512
-  learning_starts: 10000
+  learning_starts: 5000
   train_freq: 4
   gradient_steps: 4
   gamma: 0.99
-  tau: 0.01
+  tau: 0.005
+  target_entropy: -8.0
   policy_kwargs:
     net_arch:
     - 256
     - 256
-    log_std_init: -3.0
+    log_std_init: -4.0
 eval:
-  suite: quick
+  suite: robust-validation
   freq: 1000000000
-command: quadform train --algo sac --env quadform/FormationRobustResidual-v0 --seed
-  1 --max-minutes 12 --timesteps 30000000 --eval-freq 1000000000 --eval-suite quick
-  --run-dir training/results/sac_residual_s1 --no-progress
+command: python -m training.train --algo sac --env quadform/FormationRobustResidual-v0
+  --seed 1 --max-minutes 12 --timesteps 30000000 --eval-freq 1000000000 --run-dir
+  training/results/sac_residual_s1 --no-progress --env-kwargs residual_scale=0.1
 versions:
   quadform_env: 0.1.0
   stable_baselines3: 2.9.2
@@ -43,9 +45,9 @@ versions:
   pettingzoo: 1.28.0
   numpy: 2.4.6
   python: 3.11.7
-started: 20261216-232553
+started: 20261217-013856
 finished:
-  wall_seconds: 729.6
-  timesteps_done: 139704
+  wall_seconds: 741.4
+  timesteps_done: 180600
   stopped_by_budget: true
-  timesteps_per_second: 191.5
+  timesteps_per_second: 243.6
