@@ -4,8 +4,8 @@ SB3's PPO and SAC (:mod:`training.train`).
 Usage::
 
     python -m training.search --trials 10 --jobs 2 --minutes 5 --out training/results/ars_search
-    python -m training.search --algo sac --env quadform/FormationRobustResidual-v0 --trials 10 \
-        --minutes 5 --startup-trials 5 --out training/results/sac_search
+    python -m training.search --algo sac --env quadform/FormationRobustResidual-v0 --trials 6 \
+        --minutes 6 --startup-trials 3 --out training/results/sac_search
 
 Each trial is a short run (``--minutes`` of wall clock, its own training seed 500 + trial
 number, never a seed of the final runs) scored on validation seeds (900 … 999, training seeds
