@@ -22,13 +22,12 @@ Two suites on *training* seeds (the validation seeds 900 … 999, which no run t
 training teams start from the seeds 0 …) serve what learning itself decides: keeping a run's
 best model, a hyperparameter search's value, a learning curve.
 
-===================  ==========================================================  ===========
-suite                scenarios                                                   seeds
-===================  ==========================================================  ===========
-validation           ``train`` and ``circle`` as in ``standard``                  900 … 911,
-                                                                                 912 … 915
-robust-validation    the ``robust`` suite's worlds                               900 … 907
-===================  ==========================================================  ===========
+===================  ========================================================  ==================
+suite                scenarios                                                 seeds
+===================  ========================================================  ==================
+validation           ``train`` and ``circle`` as in ``standard``               900 … 911; 912 … 915
+robust-validation    the ``robust`` suite's worlds                             900 … 907 each
+===================  ========================================================  ==================
 """
 
 from __future__ import annotations
