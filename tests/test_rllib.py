@@ -229,11 +229,11 @@ def test_cluster_training_checkpoint_restore_resume(cluster, tmp_path, monkeypat
         assert (run / name).exists(), name
     assert config["finished"]["timesteps_done"] == 480
 
-    # scored through the standard suite, the loaded checkpoint is the policy trained last
+    # scored on the validation suite, the loaded checkpoint is the policy trained last
     register()
     policy, name, options, team = resolve_policy(str(run))
     assert isinstance(policy, RLlibPolicy) and options["action_mode"] == "snap" and not team
-    result = report(policy, name, "quick", options)
+    result = report(policy, name, "validation", options)
     history = json.loads((run / "evaluations.json").read_text())
     assert [e["timesteps"] for e in history] == [0, 480]
     assert result["score"] == pytest.approx(history[-1]["score"], rel=1e-12)
