@@ -180,3 +180,19 @@ def test_optuna_search_of_ppo_sets_each_trials_values_over_the_recipe(tmp_path, 
     err = capsys.readouterr().err
     assert "--validate-every only apply with --algo ars" in err and "--env applies to --algo ppo or sac" in err
     assert "unknown env id 'quadform/Nope-v0'" in err
+
+
+def test_training_selects_only_on_validation_seeds():
+    """--eval-suite offers exactly the validation suites, whose seeds are training seeds that no
+    evaluation suite uses, and the default follows the env's world."""
+
+    from baselines.suites import SUITES, VALIDATION_SEEDS, VALIDATION_SUITES, validation_suite
+
+    (action,) = [a for a in build_parser()._actions if a.dest == "eval_suite"]
+    assert tuple(action.choices) == VALIDATION_SUITES and action.default is None
+    evaluation = {s for name in ("standard", "quick", "robust") for scenario in SUITES[name] for s in scenario.seeds}
+    for name in VALIDATION_SUITES:
+        seeds = {s for scenario in SUITES[name] for s in scenario.seeds}
+        assert seeds <= set(VALIDATION_SEEDS) and not seeds & evaluation
+    assert validation_suite({"disturbances": "robust"}) == "robust-validation"
+    assert validation_suite({"action_mode": "gains"}) == "validation"
