@@ -185,7 +185,6 @@ def test_optuna_search_of_ppo_sets_each_trials_values_over_the_recipe(tmp_path, 
 def test_training_selects_only_on_validation_seeds():
     """--eval-suite offers exactly the validation suites, whose seeds are training seeds that no
     evaluation suite uses, and the default follows the env's world."""
-
     from baselines.suites import SUITES, VALIDATION_SEEDS, VALIDATION_SUITES, validation_suite
 
     (action,) = [a for a in build_parser()._actions if a.dest == "eval_suite"]
