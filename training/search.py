@@ -174,7 +174,7 @@ def run_sb3_trial(number: int, params: dict, options: dict) -> dict:
     algo, env_id = options["algo"], options["env"]
     settings = sb3_settings(algo, env_id, params)
     argv = ["--algo", algo, "--env", env_id, "--seed", str(SEED_OFFSET + number), "--threads", "1"]
-    argv += ["--run-dir", str(Path(options["out"]) / "trials" / f"t{number:03d}"), "--no-progress"]
+    argv += ["--run-dir", trial_folder(options, number), "--no-progress"]
     argv += ["--max-minutes", str(options["minutes"]), "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12)]
     env_kwargs = [f"max_cycles={options['max_cycles']}"] if options.get("max_cycles") else []
     if "residual_scale" in params:
@@ -197,6 +197,11 @@ def run_sb3_trial(number: int, params: dict, options: dict) -> dict:
     }
 
 
+def trial_folder(options: dict, number: int) -> str:
+    """The run folder of trial ``number``: ``<out>/trials/t000`` …"""
+    return str(Path(options["out"]) / "trials" / f"t{number:03d}")
+
+
 def yaml_load(path: Path) -> dict:
     import yaml
 
@@ -206,13 +211,12 @@ def yaml_load(path: Path) -> dict:
 def run_trial(number: int, params: dict, options: dict) -> dict:
     """One short ARS run; returns its record (value: the last W's validation score)."""
     import numba
-    import yaml
 
     numba.set_num_threads(1)  # the trials share the cores
 
     from .ars import build_parser, train_ars
 
-    argv = ["--seed", str(SEED_OFFSET + number), "--run-dir", str(Path(options["out"]) / "trials" / f"t{number:03d}")]
+    argv = ["--seed", str(SEED_OFFSET + number), "--run-dir", trial_folder(options, number)]
     argv += ["--max-minutes", str(options["minutes"]), "--no-progress", "--disturbances", options["disturbances"]]
     argv += ["--validate-every", str(options["validate_every"]), "--validation-seeds", str(options["validation_seeds"])]
     if options.get("max_cycles"):
@@ -222,7 +226,7 @@ def run_trial(number: int, params: dict, options: dict) -> dict:
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.ars " + shlex.join(argv)
     run_dir = train_ars(args)
-    finished = yaml.safe_load((run_dir / "config.yaml").read_text())["finished"]
+    finished = yaml_load(run_dir / "config.yaml")["finished"]
     return {
         "number": number,
         "params": params,
