@@ -127,6 +127,11 @@ def test_critic_warmup_trains_only_the_critic_until_its_budget():
             model = build_model(algo, env, {"policy_kwargs": {"net_arch": [16, 16]}, **small[algo]}, 0, "cpu")
             actor_ids = {id(p) for p in actor_parameters(model)}
             critic_params = [p for p in model.policy.parameters() if id(p) not in actor_ids]
+            others = [n for n, p in model.policy.named_parameters() if id(p) not in actor_ids]
+            critic_prefixes = (
+                ("critic.", "critic_target.") if algo == "sac" else ("value_net.", "mlp_extractor.value_net.")
+            )
+            assert all(n.startswith(critic_prefixes) for n in others), (algo, others)  # nothing of the actor left out
             actor, critic = (
                 [p.detach().clone() for p in actor_parameters(model)],
                 [p.detach().clone() for p in critic_params],
