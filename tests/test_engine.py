@@ -251,9 +251,15 @@ OUTPUT_FIELDS = ("commands", "slot_distance", "velocity_distance", "yaw_error", 
 @pytest.mark.parametrize("value", [np.nan, 2e3])
 def test_output_bound_stage_sees_every_output(field, value):
     """Stage 7: the compiled checks (over all teams, as the serial step runs it, and in pieces of
-    a team's agents, as the threaded one does) and their numpy twin flag exactly the team with
-    a NaN, or a number beyond the bound, in any one returned array; nothing without it."""
-    from quadform_env.sim.stages.outputs import outputs_beyond_numpy, outputs_within, outputs_within_rows
+    a team's agents or of several teams, as the threaded one does) and their numpy twin flag
+    exactly the team with a NaN, or a number beyond the bound, in any one returned array;
+    nothing without it."""
+    from quadform_env.sim.stages.outputs import (
+        outputs_beyond_numpy,
+        outputs_within,
+        outputs_within_rows,
+        outputs_within_teams,
+    )
 
     team = Team(build_scenario("train"), 3)
     team.reset(np.random.default_rng(0))
@@ -262,12 +268,16 @@ def test_output_bound_stage_sees_every_output(field, value):
     def pieces(b):  # agents 0-2 and 3-6 (the leader)
         return [outputs_within_rows(arrays, bound, b, start, stop) for start, stop in ((0, 3), (3, 7))]
 
+    def teams(lo, hi):  # whole teams lo … hi − 1
+        return outputs_within_teams(arrays, bound, lo, hi)
+
     assert outputs_within(arrays, bound)
-    assert all(pieces(0) + pieces(1) + pieces(2))
+    assert all(pieces(0) + pieces(1) + pieces(2)) and teams(0, 3)
     assert not outputs_beyond_numpy(arrays, None, bound).any()
     getattr(arrays, field)[1].reshape(-1)[-1] = value  # the last entry of team 1's rows: the leader's or follower 5's
     assert not outputs_within(arrays, bound)
     assert pieces(0) == [True, True] and pieces(1) == [True, False] and pieces(2) == [True, True]
+    assert teams(0, 1) and not teams(0, 2) and not teams(1, 3) and teams(2, 3)
     assert outputs_beyond_numpy(arrays, None, bound).tolist() == [False, True, False]
 
 
@@ -297,7 +307,7 @@ def test_observation_stages_check_the_rows_they_write(disturbances, batch):
 
 
 @needs_numba
-# serial; threaded with 256 teams of 7 (a team per piece); threaded with one team of 701 (3 pieces)
+# serial; threaded with 256 teams of 7 (36 teams per piece); threaded with two teams of 701 (3 pieces each)
 @pytest.mark.parametrize(("batch", "followers"), [(3, 6), (256, 6), (2, 700)])
 def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
     """A team whose follower is 2 km from its slot returns numbers beyond a 1 km output bound:

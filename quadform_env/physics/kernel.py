@@ -194,30 +194,32 @@ def away_from_zero(x, floor):
 
 
 @njit(cache=True, inline="always")
-def flat_vector_of(x, c, out):
-    r"""The flat vector [p, ṗ, p̈, p''', ψ, ψ̇] of one state ``x`` (14,) into ``out`` (14,)
-    (numpy twin: :func:`~quadform_env.physics.flat_outputs`):
-    p̈ = g e3 − (ζ/M) a, p''' = −(ξ/M) a − (ζ/M) J ω. Uses libm's sine and cosine."""
-    s1, c1 = np.sin(x[L.ROLL]), np.cos(x[L.ROLL])
-    s2, c2 = np.sin(x[L.PITCH]), np.cos(x[L.PITCH])
-    s3, c3 = np.sin(x[L.YAW]), np.cos(x[L.YAW])
+def flat_vector_of(states, b, a, c, flat):
+    r"""The flat vector [p, ṗ, p̈, p''', ψ, ψ̇] of quadrotor ``a`` of team ``b``, from ``states``
+    (B, A, 14) into ``flat`` (B, A, 14) (numpy twin: :func:`~quadform_env.physics.flat_outputs`):
+    p̈ = g e3 − (ζ/M) a, p''' = −(ξ/M) a − (ζ/M) J ω. Indexed in place, without array views
+    (each view costs a reference count taken and dropped, atomically); the sines and cosines
+    by :func:`sincos` (within 1 ulp of libm's, and cheaper)."""
+    s1, c1 = sincos(states[b, a, L.ROLL])
+    s2, c2 = sincos(states[b, a, L.PITCH])
+    s3, c3 = sincos(states[b, a, L.YAW])
     a0, a1, a2, p0, p1, p2, _, _, _ = thrust_direction(s1, c1, s2, c2, s3, c3)
-    zm, xm = x[L.THRUST] / c.mass, x[L.THRUST_RATE] / c.mass
+    zm, xm = states[b, a, L.THRUST] / c.mass, states[b, a, L.THRUST_RATE] / c.mass
     # ∂a/∂θ as (cφ cθ) cψ, (cφ cθ) sψ, −cφ sθ: the operation order of the released kernels
     jw0, jw1, jw2 = jacobian_times(
-        a0, a1, p0, p1, p2, a2 * c3, a2 * s3, -c1 * s2, x[L.ROLL_RATE], x[L.PITCH_RATE], x[L.YAW_RATE]
-    )
+        a0, a1, p0, p1, p2, a2 * c3, a2 * s3, -c1 * s2,
+        states[b, a, L.ROLL_RATE], states[b, a, L.PITCH_RATE], states[b, a, L.YAW_RATE],
+    )  # fmt: skip
     for k in range(3):
-        out[L.FLAT_POSITION + k] = x[L.POSITION_X + k]
-        out[L.FLAT_VELOCITY + k] = x[L.VELOCITY_X + k]
-    out[L.FLAT_ACCELERATION], out[L.FLAT_ACCELERATION + 1] = -zm * a0, -zm * a1
-    out[L.FLAT_ACCELERATION + 2] = -zm * a2 + c.gravity
-    out[L.FLAT_JERK], out[L.FLAT_JERK + 1], out[L.FLAT_JERK + 2] = (
-        -xm * a0 - zm * jw0,
-        -xm * a1 - zm * jw1,
-        -xm * a2 - zm * jw2,
-    )
-    out[L.FLAT_YAW], out[L.FLAT_YAW_RATE] = x[L.YAW], x[L.YAW_RATE]
+        flat[b, a, L.FLAT_POSITION + k] = states[b, a, L.POSITION_X + k]
+        flat[b, a, L.FLAT_VELOCITY + k] = states[b, a, L.VELOCITY_X + k]
+    flat[b, a, L.FLAT_ACCELERATION] = -zm * a0
+    flat[b, a, L.FLAT_ACCELERATION + 1] = -zm * a1
+    flat[b, a, L.FLAT_ACCELERATION + 2] = -zm * a2 + c.gravity
+    flat[b, a, L.FLAT_JERK] = -xm * a0 - zm * jw0
+    flat[b, a, L.FLAT_JERK + 1] = -xm * a1 - zm * jw1
+    flat[b, a, L.FLAT_JERK + 2] = -xm * a2 - zm * jw2
+    flat[b, a, L.FLAT_YAW], flat[b, a, L.FLAT_YAW_RATE] = states[b, a, L.YAW], states[b, a, L.YAW_RATE]
 
 
 @njit(cache=True, inline="always")

@@ -281,17 +281,19 @@ def _overload_stage(data_type, code, stage) -> None:
 
 
 @njit
-def effects_before_physics(b, world, effects, arrays, settings):
-    """Zero team ``b``'s force, then run its force, plant and actuator stages, in slot order.
-    One unrolled loop per slot, each slot a constant (a call of a function per slot cost
-    2.4 µs per team, whether or not a stage ran)."""
-    world.force[b] = 0.0
-    for effect in literal_unroll(effects):
-        effect_stage(effect, FORCE, b, world, arrays, settings)
-    for effect in literal_unroll(effects):
-        effect_stage(effect, PLANT, b, world, arrays, settings)
-    for effect in literal_unroll(effects):
-        effect_stage(effect, ACTUATOR, b, world, arrays, settings)
+def effects_before_physics(lo, hi, world, effects, arrays, settings):
+    """For each of teams ``lo`` … ``hi − 1``: zero its force, then run its force, plant and
+    actuator stages, in slot order. One unrolled loop per slot, each slot a constant (a call of
+    a function per slot cost 2.4 µs per team, whether or not a stage ran), and one call per
+    range of teams (see :func:`~quadform_env.sim.stages.health.health_teams`)."""
+    for b in range(lo, hi):
+        world.force[b] = 0.0
+        for effect in literal_unroll(effects):
+            effect_stage(effect, FORCE, b, world, arrays, settings)
+        for effect in literal_unroll(effects):
+            effect_stage(effect, PLANT, b, world, arrays, settings)
+        for effect in literal_unroll(effects):
+            effect_stage(effect, ACTUATOR, b, world, arrays, settings)
 
 
 def no_stage(data, b, world, arrays, settings):

@@ -33,20 +33,26 @@ from quadform_env.physics.kernel import (
 
 from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_physics
 from .scenario import PAIRWISE_MAX_AGENTS
-from .stages.commands import commands_numpy, commands_team
-from .stages.errors import errors_numpy, errors_team
-from .stages.health import COLLISION, colliding, health_numpy, health_team
+from .stages.commands import commands_numpy, commands_teams
+from .stages.errors import errors_numpy, errors_teams
+from .stages.health import COLLISION, colliding, health_numpy, health_teams
 from .stages.links import (
     broadcast_numpy,
     deliver_numpy,
     observe_world_numpy,
-    observe_world_team,
-    sensors_and_links_team,
+    observe_world_teams,
+    sensors_and_links_teams,
 )
-from .stages.observations import observe_numpy, observe_team
-from .stages.outputs import OUTPUT_CHECK_ROWS, outputs_beyond_numpy, outputs_within, outputs_within_rows
+from .stages.observations import observe_numpy, observe_teams
+from .stages.outputs import (
+    OUTPUT_CHECK_ROWS,
+    outputs_beyond_numpy,
+    outputs_within,
+    outputs_within_rows,
+    outputs_within_teams,
+)
 from .stages.physics import physics_numpy, plant_physics_numpy
-from .stages.rewards import rewards_numpy, rewards_team
+from .stages.rewards import rewards_numpy, rewards_teams
 
 ENGINES = ("auto", "numba", "numpy")
 
@@ -153,13 +159,28 @@ class NumpyEngine(Engine):
             observe_world_numpy(arrays, scenario, settings, team.layout, world, team.links, observations)
 
 
+#: Agents per call of a stage in the fused step (whole teams: at least one). A stage runs once
+#: per range of teams, not once per team: binding the team's arrays to a function's arguments
+#: takes a reference to each of them, atomically (about 0.4 µs per stage and call, more than a
+#: small team's work); large teams still get a piece, and a thread, each.
+PIECE_AGENTS = 256
+
+
 @njit
-def advance_clock(b, arrays, settings):
-    """Team ``b``'s time by one control period and its step count by one (numpy twin: the first
-    lines of :meth:`NumpyEngine.step`). A function of its own: written inline in the threaded
-    loop, numba's parallel transform dropped these writes."""
-    arrays.time[b] += settings[0].dt
-    arrays.steps[b] += 1
+def prepare_teams(lo, hi, actions, mode, arrays, settings):
+    """Teams ``lo`` … ``hi − 1`` before physics: the clock by one control period, the step count
+    by one, the states kept as the previous ones (for the rollback of stage 3), and the commands
+    from the actions (numpy twin: the first lines of :meth:`NumpyEngine.step`). A function of
+    its own, called from the fused step's loop: written inline in the threaded loop, numba's
+    parallel transform dropped the clock's writes."""
+    agents = arrays.state.shape[1]
+    for b in range(lo, hi):
+        arrays.time[b] += settings[0].dt
+        arrays.steps[b] += 1
+        for a in range(agents):  # element-wise: an array assignment compiles its shape error path
+            for j in range(L.STATE_DIM):
+                arrays.previous[b, a, j] = arrays.state[b, a, j]
+    commands_teams(lo, hi, actions, mode, arrays, settings)
 
 
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
@@ -178,15 +199,14 @@ def _fused_step(loop, parallel, cache=True):
         ``with_age``: the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
         batch, agents = arrays.state.shape[0], arrays.state.shape[1]
+        per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
+        pieces = (batch + per_piece - 1) // per_piece
         if advance:
             if mode == CONFIGURED_MODE:
                 mode = settings[0].actions.mode
-            for b in loop(batch):
-                advance_clock(b, arrays, settings)
-                commands_team(b, actions, mode, arrays, settings)
-                for a in range(agents):  # element-wise: an array assignment compiles its shape error path
-                    for j in range(L.STATE_DIM):
-                        arrays.previous[b, a, j] = arrays.state[b, a, j]
+            for piece in loop(pieces):
+                lo = piece * per_piece
+                prepare_teams(lo, min(batch, lo + per_piece), actions, mode, arrays, settings)
             dt, substeps = settings[0].dt, settings[0].substeps
             if world is None:
                 total = batch * agents
@@ -196,9 +216,8 @@ def _fused_step(loop, parallel, cache=True):
                     rk4_team_block(
                         arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
                     )
-            else:
-                for b in range(batch):  # one thread: numba cannot hand every effect tuple to threads
-                    effects_before_physics(b, world, effects, arrays, settings)
+            else:  # one thread: numba cannot hand every effect tuple to threads
+                effects_before_physics(0, batch, world, effects, arrays, settings)
                 total = batch * agents
                 for block in loop((total + PLANT_BLOCK - 1) // PLANT_BLOCK):
                     start, stop = block * PLANT_BLOCK, min(total, (block + 1) * PLANT_BLOCK)
@@ -207,30 +226,36 @@ def _fused_step(loop, parallel, cache=True):
                         arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
                     )
         observed_beyond = 0  # teams whose observations are beyond the output bound
-        for b in loop(batch):
-            health_team(b, arrays, settings)
-            errors_team(b, arrays, settings, links, reference)
+        for piece in loop(pieces):
+            lo = piece * per_piece
+            hi = min(batch, lo + per_piece)
+            health_teams(lo, hi, arrays, settings)
+            errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
-                rewards_team(b, arrays, settings)
+                rewards_teams(lo, hi, arrays, settings)
             if world is None and observe:
-                if not observe_team(b, arrays, settings, links, observations):
-                    observed_beyond += 1
+                observed_beyond += observe_teams(lo, hi, arrays, settings, links, observations)
         if world is not None:
-            for b in range(batch):
-                world.active[b] = advance or world.fresh[b]
-                sensors_and_links_team(b, arrays, settings, links, world, effects, advance)
+            sensors_and_links_teams(0, batch, arrays, settings, links, world, effects, advance)
             if observe:
-                for b in loop(batch):
-                    if not observe_world_team(b, arrays, settings, links, world, observations, with_age):
-                        observed_beyond += 1
+                for piece in loop(pieces):
+                    lo = piece * per_piece
+                    observed_beyond += observe_world_teams(
+                        lo, min(batch, lo + per_piece), arrays, settings, links, world, observations, with_age
+                    )
         bound = settings[0].limits.output_bound
         if not parallel:
             return observed_beyond > 0 or not outputs_within(arrays, bound)
-        pieces = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS  # per team
+        rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS  # pieces per team
         beyond = observed_beyond
-        for task in loop(batch * pieces):
-            b, start = task // pieces, (task % pieces) * OUTPUT_CHECK_ROWS
-            if not outputs_within_rows(arrays, bound, b, start, start + OUTPUT_CHECK_ROWS):
+        for task in loop(pieces if rows == 1 else batch * rows):
+            if rows == 1:  # whole teams, a piece at a time
+                lo = task * per_piece
+                within = outputs_within_teams(arrays, bound, lo, min(batch, lo + per_piece))
+            else:  # a large team in pieces of its agents
+                start = (task % rows) * OUTPUT_CHECK_ROWS
+                within = outputs_within_rows(arrays, bound, task // rows, start, start + OUTPUT_CHECK_ROWS)
+            if not within:
                 beyond += 1
         return beyond > 0
 

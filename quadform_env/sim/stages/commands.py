@@ -73,64 +73,68 @@ def commands_numpy(actions: np.ndarray, mode: int, arrays, settings: np.ndarray)
 
 
 @njit
-def commands_team(b, actions, mode, arrays, settings):
-    """Commands of team ``b`` from its actions (B, N, 4) in ``mode`` (:data:`DIRECT`,
-    :data:`SNAP` or :data:`RESIDUAL`), into ``arrays.commands`` and ``arrays.own_part``
-    (numpy twin: :func:`commands_numpy`)."""
+def commands_teams(lo, hi, actions, mode, arrays, settings):
+    """Commands of teams ``lo`` … ``hi − 1`` from their actions (B, N, 4) in ``mode``
+    (:data:`DIRECT`, :data:`SNAP` or :data:`RESIDUAL`; :data:`GAINS` and :data:`SETPOINT` go to
+    :func:`_law_action_teams`), into ``arrays.commands`` and ``arrays.own_part`` (numpy twin:
+    :func:`commands_numpy`), one call per range of teams (see
+    :func:`~quadform_env.sim.stages.health.health_teams`)."""
+    if mode == GAINS or mode == SETPOINT:
+        _law_action_teams(lo, hi, actions, mode, arrays, settings)
+        return
     s = settings[0].actions
     n = arrays.own_part.shape[1]
-    if mode == GAINS or mode == SETPOINT:
-        _law_action_team(b, actions, mode, arrays, settings)
-        return
-    for i in range(n):
-        for k in range(L.INPUT_DIM):
-            if mode == DIRECT:
-                value = actions[b, i, k]
-                own = value
-            else:
-                a = min(1.0, max(-1.0, actions[b, i, k]))
-                limit = s.limits[k]
-                if mode == RESIDUAL:
-                    base = arrays.baseline[b, i, k]
-                    value = min(limit, max(-limit, base + a * (s.residual_scale * limit)))
-                    own = value - base
-                else:
-                    value = a * limit
+    for b in range(lo, hi):
+        for i in range(n):
+            for k in range(L.INPUT_DIM):
+                if mode == DIRECT:
+                    value = actions[b, i, k]
                     own = value
-            arrays.commands[b, i, k] = value
-            arrays.own_part[b, i, k] = own
+                else:
+                    a = min(1.0, max(-1.0, actions[b, i, k]))
+                    limit = s.limits[k]
+                    if mode == RESIDUAL:
+                        base = arrays.baseline[b, i, k]
+                        value = min(limit, max(-limit, base + a * (s.residual_scale * limit)))
+                        own = value - base
+                    else:
+                        value = a * limit
+                        own = value
+                arrays.commands[b, i, k] = value
+                arrays.own_part[b, i, k] = own
 
 
 @njit
-def _law_action_team(b, actions, mode, arrays, settings):
-    """The :data:`GAINS` and :data:`SETPOINT` modes of team ``b`` (module docstring)."""
+def _law_action_teams(lo, hi, actions, mode, arrays, settings):
+    """The :data:`GAINS` and :data:`SETPOINT` modes of teams ``lo`` … ``hi − 1`` (module docstring)."""
     s, law = settings[0].actions, settings[0].law
     n = arrays.own_part.shape[1]
     raw = np.empty(L.INPUT_DIM)
-    for i in range(n):
-        if mode == GAINS:
-            terms = arrays.law_terms[b, i]
-            for j in range(L.INPUT_DIM):
-                raw[j] = terms[0, j]
-            for k in range(6):
-                a = min(1.0, max(-1.0, actions[b, i, k]))
-                f = np.exp(a * s.gain_log_high[k]) if a >= 0.0 else np.exp(-a * s.gain_log_low[k])
-                if k < 4:
+    for b in range(lo, hi):
+        for i in range(n):
+            if mode == GAINS:
+                terms = arrays.law_terms
+                for j in range(L.INPUT_DIM):
+                    raw[j] = terms[b, i, 0, j]
+                for k in range(6):
+                    a = min(1.0, max(-1.0, actions[b, i, k]))
+                    f = np.exp(a * s.gain_log_high[k]) if a >= 0.0 else np.exp(-a * s.gain_log_low[k])
+                    if k < 4:
+                        for axis in range(3):
+                            raw[axis] += f * terms[b, i, k + 1, axis]
+                    else:
+                        raw[3] += f * terms[b, i, k - 3, 3]
+            else:
+                for j in range(L.INPUT_DIM):
+                    raw[j] = arrays.baseline[b, i, j]
+                for level in range(3):
+                    bound = s.setpoint_bounds[level]
                     for axis in range(3):
-                        raw[axis] += f * terms[k + 1, axis]
-                else:
-                    raw[3] += f * terms[k - 3, 3]
-        else:
+                        offset = bound * min(1.0, max(-1.0, actions[b, i, 3 * level + axis]))
+                        raw[axis] += law.alpha_p[level] * offset
+                raw[3] += law.alpha_psi[0] * s.setpoint_bounds[3] * min(1.0, max(-1.0, actions[b, i, 9]))
             for j in range(L.INPUT_DIM):
-                raw[j] = arrays.baseline[b, i, j]
-            for level in range(3):
-                bound = s.setpoint_bounds[level]
-                for axis in range(3):
-                    offset = bound * min(1.0, max(-1.0, actions[b, i, 3 * level + axis]))
-                    raw[axis] += law.alpha_p[level] * offset
-            raw[3] += law.alpha_psi[0] * s.setpoint_bounds[3] * min(1.0, max(-1.0, actions[b, i, 9]))
-        for j in range(L.INPUT_DIM):
-            limit = s.limits[j]
-            value = min(limit, max(-limit, raw[j]))
-            arrays.commands[b, i, j] = value
-            arrays.own_part[b, i, j] = value
+                limit = s.limits[j]
+                value = min(limit, max(-limit, raw[j]))
+                arrays.commands[b, i, j] = value
+                arrays.own_part[b, i, j] = value

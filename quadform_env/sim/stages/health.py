@@ -77,41 +77,45 @@ def health_numpy(arrays, scenario, settings: np.ndarray) -> None:
 
 
 @njit
-def health_team(b, arrays, settings):
-    """Rollback, per-agent termination bits and tilts of team ``b`` (numpy twin: :func:`health_numpy`)."""
+def health_teams(lo, hi, arrays, settings):
+    """Rollback, per-agent termination bits and tilts of teams ``lo`` … ``hi − 1`` (numpy twin:
+    :func:`health_numpy`). One call per range of teams, not per team: binding ``arrays`` to a
+    function's argument takes a reference to each of its arrays, atomically."""
     s = settings[0]
+    limits, c = s.limits, s.physics
     state = arrays.state
     agents = state.shape[1]
-    finite = True
-    for a in range(agents):
-        for j in range(L.STATE_DIM):
-            if not np.isfinite(state[b, a, j]):
-                finite = False
-    if not finite:
+    for b in range(lo, hi):
+        finite = True
         for a in range(agents):
             for j in range(L.STATE_DIM):
-                state[b, a, j] = arrays.previous[b, a, j]
-        arrays.nonfinite[b] = True
-    limits, c = s.limits, s.physics
-    for a in range(agents):
-        x = state[b, a]
-        cos_roll = np.cos(x[L.ROLL])
-        cos_tilt = cos_roll * np.cos(x[L.PITCH])
-        singular = not (abs(x[L.THRUST]) >= c.thrust_floor) or not (abs(cos_roll) >= c.cos_floor)
-        for j in range(L.STATE_DIM):
-            if not np.isfinite(x[j]):
-                singular = True
-        bits = SINGULARITY if singular else 0
-        if cos_tilt < limits.cos_max_tilt:
-            bits |= TILT
-        if x[L.THRUST] < limits.thrust_low or x[L.THRUST] > limits.thrust_high:
-            bits |= THRUST
-        if max(abs(x[L.ROLL_RATE]), abs(x[L.PITCH_RATE]), abs(x[L.YAW_RATE])) > limits.max_rate:
-            bits |= RATE
-        if arrays.nonfinite[b]:
-            bits |= NONFINITE
-        arrays.tilt[b, a] = np.arccos(min(1.0, max(-1.0, cos_tilt)))
-        arrays.agent_flags[b, a] = bits
+                if not np.isfinite(state[b, a, j]):
+                    finite = False
+        if not finite:
+            for a in range(agents):
+                for j in range(L.STATE_DIM):
+                    state[b, a, j] = arrays.previous[b, a, j]
+            arrays.nonfinite[b] = True
+        for a in range(agents):  # indexed in place: a view per agent costs a reference count
+            cos_roll = np.cos(state[b, a, L.ROLL])
+            cos_tilt = cos_roll * np.cos(state[b, a, L.PITCH])
+            singular = not (abs(state[b, a, L.THRUST]) >= c.thrust_floor) or not (abs(cos_roll) >= c.cos_floor)
+            for j in range(L.STATE_DIM):
+                if not np.isfinite(state[b, a, j]):
+                    singular = True
+            bits = SINGULARITY if singular else 0
+            if cos_tilt < limits.cos_max_tilt:
+                bits |= TILT
+            thrust = state[b, a, L.THRUST]
+            if thrust < limits.thrust_low or thrust > limits.thrust_high:
+                bits |= THRUST
+            rate = max(abs(state[b, a, L.ROLL_RATE]), abs(state[b, a, L.PITCH_RATE]), abs(state[b, a, L.YAW_RATE]))
+            if rate > limits.max_rate:
+                bits |= RATE
+            if arrays.nonfinite[b]:
+                bits |= NONFINITE
+            arrays.tilt[b, a] = np.arccos(min(1.0, max(-1.0, cos_tilt)))
+            arrays.agent_flags[b, a] = bits
 
 
 def colliding(positions: np.ndarray, distance: float) -> np.ndarray:

@@ -134,24 +134,28 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 
 # ------------------------------------------------------------------------ compiled stages
 @njit
-def sensors_and_links_team(b, arrays, settings, links, world, effects, advance):
-    """Steps 1 – 4 of the module docstring for team ``b`` when it steps or starts an episode
-    (numpy twin: :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order)."""
-    stepping = advance or world.fresh[b]
-    if stepping:
-        world.noise[b] = 0.0
-    for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
+def sensors_and_links_teams(lo, hi, arrays, settings, links, world, effects, advance):
+    """Steps 1 – 4 of the module docstring for each of teams ``lo`` … ``hi − 1`` that steps or
+    starts an episode, which it marks in ``world.active`` (numpy twin:
+    :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order); one call
+    per range of teams (see :func:`~quadform_env.sim.stages.health.health_teams`)."""
+    for b in range(lo, hi):
+        stepping = advance or world.fresh[b]
+        world.active[b] = stepping
         if stepping:
-            effect_stage(effect, SENSOR, b, world, arrays, settings)
-    if stepping:
-        broadcast_team(b, arrays, world, advance)
-        if advance:
-            world.link_received[b] = True
-    for effect in literal_unroll(effects):
+            world.noise[b] = 0.0
+        for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
+            if stepping:
+                effect_stage(effect, SENSOR, b, world, arrays, settings)
         if stepping:
-            effect_stage(effect, LINK, b, world, arrays, settings)
-    if stepping:
-        deliver_team(b, world, links, advance)
+            broadcast_team(b, arrays, world, advance)
+            if advance:
+                world.link_received[b] = True
+        for effect in literal_unroll(effects):
+            if stepping:
+                effect_stage(effect, LINK, b, world, arrays, settings)
+        if stepping:
+            deliver_team(b, world, links, advance)
 
 
 @njit
@@ -228,54 +232,59 @@ def leader_reachable_team(b, world, links):
 
 
 @njit
-def observe_world_team(b, arrays, settings, links, world, obs, with_age):
-    """Observations of team ``b`` from what arrives (own measurement, what each live link
-    holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:
-    :func:`observe_world_numpy`). Returns whether they are all finite and within the output
-    bound, checked as they are written (as :func:`~.observations.observe_team` does)."""
+def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
+    """Observations of teams ``lo`` … ``hi − 1`` from what arrives (own measurement, what each
+    live link holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:
+    :func:`observe_world_numpy`). Returns how many of the teams have an observation that is not
+    finite or beyond the output bound, checked as they are written (as
+    :func:`~.observations.observe_teams` does)."""
     law, dt, bound = settings[0].law, settings[0].dt, settings[0].limits.output_bound
-    within, checked = True, 0
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
     stride = O.LINK_SIZE + (1 if with_age else 0)
     consensus = np.empty(L.FLAT_SIZE)
     feed = np.empty(L.INPUT_DIM)
     no_offset = np.zeros(3)
-    for i in range(n):
-        o = obs[b, i]
-        own = world.measured[b, i]
-        for j in range(L.FLAT_SIZE):
-            o[O.OWN_FLAT_START + j] = own[j]
-            consensus[j] = 0.0
-        for j in range(L.INPUT_DIM):
-            o[O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
-            feed[j] = 0.0
-        k_norm = 0.0
-        for s in range(slots):
-            base = O.OWN_SIZE + stride * s
-            if s == O.LEADER_SLOT:
-                weight, other_offset = links.access[i], no_offset
-            else:
-                weight, other_offset = links.weight[i, s - 1], links.offsets[links.index[i, s - 1]]
-            message = world.link_message[b, i, s]
-            if weight > 0.0 and world.link_up[b, i, s]:
-                _pack_link(
-                    o, base, weight, message[: L.FLAT_SIZE], other_offset, own, links.offsets[i],
-                    message[L.FLAT_SIZE :], consensus, feed,
-                )  # fmt: skip
-                if with_age:
-                    o[base + O.LINK_AGE] = world.link_age[b, i, s] * dt
-                k_norm += weight
-            else:
-                for j in range(stride):
-                    o[base + j] = 0.0
-        if law.variant != NO_LAW:
-            consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
-            if settings[0].actions.mode == GAINS:
-                consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
-        if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
-            within &= values_within(obs[b, checked : i + 1], bound)
-            checked = i + 1
-    return within
+    beyond = 0
+    for b in range(lo, hi):
+        within, checked = True, 0
+        for i in range(n):
+            o = obs[b, i]
+            own = world.measured[b, i]
+            for j in range(L.FLAT_SIZE):
+                o[O.OWN_FLAT_START + j] = own[j]
+                consensus[j] = 0.0
+            for j in range(L.INPUT_DIM):
+                o[O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
+                feed[j] = 0.0
+            k_norm = 0.0
+            for s in range(slots):
+                base = O.OWN_SIZE + stride * s
+                if s == O.LEADER_SLOT:
+                    weight, other_offset = links.access[i], no_offset
+                else:
+                    weight, other_offset = links.weight[i, s - 1], links.offsets[links.index[i, s - 1]]
+                message = world.link_message[b, i, s]
+                if weight > 0.0 and world.link_up[b, i, s]:
+                    _pack_link(
+                        o, base, weight, message[: L.FLAT_SIZE], other_offset, own, links.offsets[i],
+                        message[L.FLAT_SIZE :], consensus, feed,
+                    )  # fmt: skip
+                    if with_age:
+                        o[base + O.LINK_AGE] = world.link_age[b, i, s] * dt
+                    k_norm += weight
+                else:
+                    for j in range(stride):
+                        o[base + j] = 0.0
+            if law.variant != NO_LAW:
+                consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+                if settings[0].actions.mode == GAINS:
+                    consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+            if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
+                within &= values_within(obs[b, checked : i + 1], bound)
+                checked = i + 1
+        if not within:
+            beyond += 1
+    return beyond
 
 
 __all__ = [
@@ -285,7 +294,7 @@ __all__ = [
     "deliver_team",
     "leader_reachable_numpy",
     "observe_world_numpy",
-    "observe_world_team",
-    "sensors_and_links_team",
+    "observe_world_teams",
+    "sensors_and_links_teams",
     "static_links",
 ]

@@ -63,50 +63,55 @@ def _pack_link(o, base, weight, other, other_offset, own, own_offset, command, c
 
 
 @njit
-def observe_team(b, arrays, settings, links, obs):
-    """Observations (N, D) of team ``b`` into ``obs[b]`` and, if the settings name a law, its
-    command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`). Returns whether
-    they are all finite and within the output bound (stage 7), checked every
-    :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a later
-    pass over a large team's observations would read them from memory again)."""
+def observe_teams(lo, hi, arrays, settings, links, obs):
+    """Observations (N, D) of teams ``lo`` … ``hi − 1`` into ``obs[b]`` and, if the settings
+    name a law, its command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`),
+    one call per range of teams (see :func:`~.health.health_teams`). Returns how many of the
+    teams have an observation that is not finite or beyond the output bound (stage 7), checked
+    every :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a
+    later pass over a large team's observations would read them from memory again)."""
     law, bound = settings[0].law, settings[0].limits.output_bound
-    within, checked = True, 0
     flat, commands = arrays.flat, arrays.commands
     n, degree = links.index.shape[0], links.index.shape[1]
     consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
     feed = np.empty(L.INPUT_DIM)
     no_offset = np.zeros(3)  # the leader's slot is the origin of the formation
-    for i in range(n):
-        o = obs[b, i]
-        own = flat[b, i]
-        for j in range(L.FLAT_SIZE):
-            o[O.OWN_FLAT_START + j] = own[j]
-            consensus[j] = 0.0
-        for j in range(L.INPUT_DIM):
-            o[O.OWN_COMMAND_START + j] = commands[b, i, j]
-            feed[j] = 0.0
-        k_norm = 0.0
-        for slot in range(degree + 1):
-            base = O.OWN_SIZE + O.LINK_SIZE * slot
-            if slot == O.LEADER_SLOT:
-                weight, other_index, other_offset = links.access[i], n, no_offset
-            else:
-                other_index = links.index[i, slot - 1]
-                weight, other_offset = links.weight[i, slot - 1], links.offsets[other_index]
-            if weight > 0.0:
-                _pack_link(
-                    o, base, weight, flat[b, other_index], other_offset, own, links.offsets[i],
-                    commands[b, other_index], consensus, feed,
-                )  # fmt: skip
-                k_norm += weight
-            else:
-                for j in range(O.LINK_SIZE):
-                    o[base + j] = 0.0
-        if law.variant != NO_LAW:
-            consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
-            if settings[0].actions.mode == GAINS:
-                consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
-        if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
-            within &= values_within(obs[b, checked : i + 1], bound)
-            checked = i + 1
-    return within
+    beyond = 0
+    for b in range(lo, hi):
+        within, checked = True, 0
+        for i in range(n):
+            o = obs[b, i]
+            own = flat[b, i]
+            for j in range(L.FLAT_SIZE):
+                o[O.OWN_FLAT_START + j] = own[j]
+                consensus[j] = 0.0
+            for j in range(L.INPUT_DIM):
+                o[O.OWN_COMMAND_START + j] = commands[b, i, j]
+                feed[j] = 0.0
+            k_norm = 0.0
+            for slot in range(degree + 1):
+                base = O.OWN_SIZE + O.LINK_SIZE * slot
+                if slot == O.LEADER_SLOT:
+                    weight, other_index, other_offset = links.access[i], n, no_offset
+                else:
+                    other_index = links.index[i, slot - 1]
+                    weight, other_offset = links.weight[i, slot - 1], links.offsets[other_index]
+                if weight > 0.0:
+                    _pack_link(
+                        o, base, weight, flat[b, other_index], other_offset, own, links.offsets[i],
+                        commands[b, other_index], consensus, feed,
+                    )  # fmt: skip
+                    k_norm += weight
+                else:
+                    for j in range(O.LINK_SIZE):
+                        o[base + j] = 0.0
+            if law.variant != NO_LAW:
+                consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+                if settings[0].actions.mode == GAINS:
+                    consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+            if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
+                within &= values_within(obs[b, checked : i + 1], bound)
+                checked = i + 1
+        if not within:
+            beyond += 1
+    return beyond

@@ -49,20 +49,27 @@ def values_within(array, bound):
 
 
 @njit
-def outputs_within(arrays, bound):
-    """Whether every team's outputs and states are finite and at most ``bound`` in magnitude
-    (numpy twin: :func:`outputs_beyond_numpy`, which also says which teams are not), in one
-    pass over each whole array (the serial step: per team, the loops over short rows would cost
-    more than the check). The observations are checked by the stages that write them."""
+def outputs_within_teams(arrays, bound, lo, hi):
+    """Whether the outputs and states of teams ``lo`` … ``hi − 1`` are finite and at most
+    ``bound`` in magnitude (numpy twin: :func:`outputs_beyond_numpy`, which also says which teams
+    are not), in one pass over each array's rows of those teams, which are contiguous. The
+    observations are checked by the stages that write them."""
     return (
-        values_within(arrays.commands, bound)
-        & values_within(arrays.slot_distance, bound)
-        & values_within(arrays.velocity_distance, bound)
-        & values_within(arrays.yaw_error, bound)
-        & values_within(arrays.tilt, bound)
-        & values_within(arrays.rewards, bound)
-        & values_within(arrays.state, bound)
+        values_within(arrays.commands[lo:hi], bound)
+        & values_within(arrays.slot_distance[lo:hi], bound)
+        & values_within(arrays.velocity_distance[lo:hi], bound)
+        & values_within(arrays.yaw_error[lo:hi], bound)
+        & values_within(arrays.tilt[lo:hi], bound)
+        & values_within(arrays.rewards[lo:hi], bound)
+        & values_within(arrays.state[lo:hi], bound)
     )
+
+
+@njit
+def outputs_within(arrays, bound):
+    """:func:`outputs_within_teams` for every team (the serial step: per team, the loops over
+    short rows would cost more than the check)."""
+    return outputs_within_teams(arrays, bound, 0, arrays.state.shape[0])
 
 
 #: Observation rows the observation stages write between two checks (a few tens of kB: they
@@ -70,15 +77,16 @@ def outputs_within(arrays, bound):
 OBSERVATION_CHECK_ROWS = 32
 
 
-#: Agents per piece of :func:`outputs_within_rows` in the threaded step (a large team is
-#: checked in pieces across the threads, a small one whole in one thread).
+#: Agents per piece of :func:`outputs_within_rows` in the threaded step: a large team is
+#: checked in pieces across the threads; small teams whole, several per piece
+#: (:func:`outputs_within_teams`).
 OUTPUT_CHECK_ROWS = 256
 
 
 @njit
 def outputs_within_rows(arrays, bound, b, start, stop):
-    """:func:`outputs_within` for agents ``start`` … ``stop − 1`` of team ``b`` only (the
-    threaded step checks pieces of :data:`OUTPUT_CHECK_ROWS` agents in its threads)."""
+    """:func:`outputs_within_teams` for agents ``start`` … ``stop − 1`` of team ``b`` only (the
+    threaded step checks a large team in pieces of :data:`OUTPUT_CHECK_ROWS` agents)."""
     n = arrays.slot_distance.shape[1]  # followers; the per-agent arrays have n + 1 rows
     end = min(stop, n)
     return (

@@ -62,21 +62,23 @@ def rewards_numpy(arrays, settings: np.ndarray) -> None:
 
 
 @njit
-def rewards_team(b, arrays, settings):
-    """Rewards (N,) of team ``b`` (numpy twin: :func:`rewards_numpy`)."""
+def rewards_teams(lo, hi, arrays, settings):
+    """Rewards (N,) of teams ``lo`` … ``hi − 1`` (numpy twin: :func:`rewards_numpy`), one call
+    per range of teams (see :func:`~.health.health_teams`)."""
     s = settings[0]
     w = s.rewards
     if not w.enabled:
         return
-    penalty = w.termination if arrays.termination[b] != 0 else 0.0
-    for i in range(arrays.rewards.shape[1]):
-        effort = 0.0
-        for k in range(L.INPUT_DIM):
-            effort += (arrays.own_part[b, i, k] * w.inverse_limits[k]) ** 2
-        cost = (
-            w.position * arrays.slot_distance[b, i]
-            + w.velocity * arrays.velocity_distance[b, i]
-            + w.yaw * abs(arrays.yaw_error[b, i])
-            + w.effort * effort
-        )
-        arrays.rewards[b, i] = -s.dt * cost - penalty
+    for b in range(lo, hi):
+        penalty = w.termination if arrays.termination[b] != 0 else 0.0
+        for i in range(arrays.rewards.shape[1]):
+            effort = 0.0
+            for k in range(L.INPUT_DIM):
+                effort += (arrays.own_part[b, i, k] * w.inverse_limits[k]) ** 2
+            cost = (
+                w.position * arrays.slot_distance[b, i]
+                + w.velocity * arrays.velocity_distance[b, i]
+                + w.yaw * abs(arrays.yaw_error[b, i])
+                + w.effort * effort
+            )
+            arrays.rewards[b, i] = -s.dt * cost - penalty
