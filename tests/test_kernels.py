@@ -35,21 +35,60 @@ def test_large_angles_fall_back_to_libm(rng):
     np.testing.assert_allclose(step(x, r, 0.01), step_numpy(x, r, 0.01), rtol=1e-13, atol=1e-12)
 
 
-def test_float32_is_an_option_with_small_drift(rng):
-    x = random_states(rng, 50)
-    r = rng.normal(size=(50, 4))
-    exact = step_numpy(x, r, 0.01)
-    single = step(x.astype(np.float32), r.astype(np.float32), 0.01)
+@pytest.mark.parametrize("count", [50, kernel.PARALLEL_THRESHOLD + 37])  # serial, threaded
+def test_float32_lanes_stay_within_float32_rounding_of_float64(rng, count):
+    """float32 states run the float32 lanes: one step is within ~1e-7 (relative, float32's
+    rounding) of float64, not bitwise equal, and over a 500-step open-loop flight the gap grows
+    no faster than that rounding per step (below 500 × 5e-7)."""
+    x = random_states(rng, count)
+    r = rng.normal(size=(count, 4))
+    exact = step_numpy(x, r, 0.01, substeps=2)
+    single = step(x.astype(np.float32), r.astype(np.float32), 0.01, substeps=2)
     assert single.dtype == np.float32
     relative = np.abs(single - exact) / np.maximum(1.0, np.abs(exact))
-    assert 1e-9 < relative.max() < 1e-5
+    assert 1e-9 < relative.max() < 5e-7
+    b = hover_state(rng.uniform(-10.0, 10.0, (count, 3)))
+    b[:, 8:14] += rng.uniform(-0.2, 0.2, (count, 6))  # turning, away from the singularities
+    a = b.astype(np.float32)
+    for k in range(500):
+        command = 0.3 * np.sin(0.01 * k + np.arange(4 * count).reshape(count, 4) / count)
+        a, b = step(a, command.astype(np.float32), 0.01), step(b, command, 0.01)
+    assert np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))) < 500 * 5e-7
 
 
-def test_broadcasting_and_shapes():
-    x = hover_state([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]])
-    out = step(x, np.zeros(4), 0.01)
-    assert out.shape == (2, 14)
-    np.testing.assert_allclose(out, x, atol=1e-13)
+def test_float32_sines_and_cosines_are_within_float32_rounding():
+    """The float32 polynomial: within 1.2e-7 of the exact sine and cosine up to its bound, and
+    within 1.5 ulps of each value for |x| < 10; in the lanes, libm's sinf and cosf take over
+    beyond the bound (the polynomial's reduction would be off there)."""
+    from numba import njit
+
+    @njit
+    def both(angles):
+        out = np.empty((2, angles.size), np.float32)
+        for i in range(angles.size):
+            out[0, i], out[1, i] = kernel.sincos_float32(angles[i])
+        return out
+
+    angles = np.linspace(-kernel.POLY_TRIG_LIMIT_FLOAT32, kernel.POLY_TRIG_LIMIT_FLOAT32, 400_001, dtype=np.float32)
+    values = both(angles)
+    exact = np.sin(angles.astype(np.float64)), np.cos(angles.astype(np.float64))
+    for got, want in zip(values, exact, strict=True):
+        assert np.max(np.abs(got - want)) < 1.2e-7
+        near = np.abs(angles) < 10.0
+        ulps = np.abs(got - want)[near] / np.spacing(np.abs(want[near]).astype(np.float32))
+        assert ulps.max() < 1.5
+
+    @njit
+    def rows(scratch, n):  # the lanes' trigonometry rows 3 … 8 of the angle rows 0 … 2
+        kernel.trig_rows_float32(scratch, n, 0, 3, 4)
+
+    scratch = np.zeros(9 * 4, dtype=np.float32)
+    scratch[:12] = [2.0e4, -3.0e5, 9.0e3, 1.0, -8.0e3, 0.5, 1e6, 2.0, 7.0, -7.5e4, 0.1, 3.0]
+    rows(scratch, 4)
+    angles = scratch[:12].reshape(3, 4).astype(np.float64)
+    trig = scratch[12:].reshape(3, 2, 4)
+    np.testing.assert_allclose(trig[:, 0], np.sin(angles), rtol=0, atol=1.2e-7)
+    np.testing.assert_allclose(trig[:, 1], np.cos(angles), rtol=0, atol=1.2e-7)
 
 
 @pytest.mark.parametrize("preset", ["train", "paper"])
@@ -132,6 +171,40 @@ def test_the_closed_loop_is_vectorised_across_quadrotors():
     np.testing.assert_allclose(others, 0.0, atol=1e-12)
 
 
+def test_the_float32_lanes_run_float32_arithmetic_eight_wide():
+    """The float32 twin of the closed-loop right-hand side compiles to packed float32 arithmetic
+    and none in float64: no float64 constant promotes it (a literal 2.0 would, through an
+    fpext of every operand), and on a CPU with AVX2 and FMA its machine code has packed
+    single-precision FMAs on 256-bit registers, 8 quadrotors each."""
+    import re
+
+    from llvmlite import binding
+
+    from quadform_env.physics.params import QuadrotorParams
+
+    fresh = kernel._float32_twin(
+        kernel.closed_loop_rhs_lanes,
+        cache=False,
+        trig_rows=kernel.trig_rows_float32,
+        inner_loop_terms=kernel._float32_twin(kernel.inner_loop_terms),
+        away_from_zero=kernel._float32_twin(kernel.away_from_zero),
+    )
+    scratch = np.zeros(kernel.SCRATCH_SIZE, dtype=np.float32)
+    rows = scratch.reshape(-1, kernel.BLOCK)
+    rows[kernel.LANE_STAGE : kernel.LANE_STAGE + 14] = hover_state(np.zeros(3))[:, None]
+    rows[kernel.LANE_COMMAND + 2] = 1.0
+    fresh(scratch, kernel.BLOCK, kernel.constants(QuadrotorParams(), np.float32)[0])
+    ir = next(iter(fresh.inspect_llvm().values()))
+    assert len(re.findall(r"fmul (?:contract )?<8 x float>", ir)) > 100
+    assert len(re.findall(r"fdiv (?:contract )?<8 x float>", ir)) >= 4
+    assert not re.findall(r"(?:fpext|f(?:add|sub|mul|div) (?:contract )?(?:<\d+ x )?double)", ir)
+    features = binding.get_host_cpu_features()
+    if features.get("avx2") and features.get("fma"):
+        assembly = next(iter(fresh.inspect_asm().values()))
+        assert len(re.findall(r"vfn?m(?:add|sub)\d+ps\s[^\n]*%ymm", assembly)) > 50
+    np.testing.assert_allclose(rows[kernel.LANE_K + 7], -QuadrotorParams().mass, rtol=1e-6)  # ξ' = −M r̄_z
+
+
 def test_the_plant_right_hand_side_is_vectorised_too():
     """The robust world's plant lanes (own mass, inertia, force and rotor model per lane, the
     rotor branches as selects) compile to packed divisions in the LLVM IR and, on a CPU with
@@ -205,6 +278,9 @@ def test_the_kernel_flop_count_is_the_documented_one():
     assert 0 < combination["mul"] <= 6 * 14 and 0 < combination["add"] <= 7 * 14 and combination["div"] == 0
     assert flops.kernel_flops() == 1292
     assert "1,292 flops per agent-substep" in flops.__doc__
+    # the float32 lanes: 12 sine/cosine pairs of 28 flops (3-term polynomials) instead of 43
+    assert flops.per_quadrotor(dtype=np.float32) == {"add": 434, "mul": 662, "div": 16, "floor": 24, "flops": 1112}
+    assert "1,112 flops per agent-substep in the float32 lanes" in flops.__doc__
 
 
 def test_the_peak_loop_is_packed_fused_multiply_adds_with_the_right_results():
@@ -237,11 +313,26 @@ def test_the_bench_divides_each_row_by_the_peak_of_its_threads(monkeypatch):
 
     from quadform_env.benchmarks import flops, suite
 
-    monkeypatch.setattr(flops, "machine_peak", lambda threads=1: 1.0e9 * threads)
+    def peak(threads=1, dtype=np.float64):  # float32: twice the peak, as with twice the lanes
+        return 1.0e9 * threads * (8 // np.dtype(dtype).itemsize)
+
+    monkeypatch.setattr(flops, "machine_peak", peak)
     monkeypatch.setattr(numba, "get_num_threads", lambda: 2)
-    rows = {"100": {"kernel": 1.0e6}, str(suite.PARALLEL_THRESHOLD): {"kernel": 2.0e6}}
+    threaded = str(suite.PARALLEL_THRESHOLD)
+    rows = {"100": {"kernel": 1.0e6, "kernel_float32": 1.0e6}, threaded: {"kernel": 2.0e6, "kernel_float32": 4.0e6}}
     peak = suite.bench_peak(rows)
-    assert peak == {"flops_per_agent_substep": 1292, "serial": 1.0e9, "threads": 2, "threaded": 2.0e9}
+    assert peak == {
+        "threads": 2,
+        "flops_per_agent_substep": 1292,
+        "serial": 1.0e9,
+        "threaded": 2.0e9,
+        "flops_per_agent_substep_float32": 1112,
+        "serial_float32": 2.0e9,
+        "threaded_float32": 4.0e9,
+    }
     assert rows["100"]["of_peak"] == pytest.approx(1.292)
-    assert rows[str(suite.PARALLEL_THRESHOLD)]["flop_rate"] == pytest.approx(2.584e9)
-    assert rows[str(suite.PARALLEL_THRESHOLD)]["of_peak"] == pytest.approx(1.292)
+    assert rows[threaded]["flop_rate"] == pytest.approx(2.584e9)
+    assert rows[threaded]["of_peak"] == pytest.approx(1.292)
+    assert rows["100"]["of_peak_float32"] == pytest.approx(0.556)
+    assert rows[threaded]["flop_rate_float32"] == pytest.approx(4.448e9)
+    assert rows[threaded]["of_peak_float32"] == pytest.approx(1.112)

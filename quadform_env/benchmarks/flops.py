@@ -14,12 +14,14 @@ not flops; the roundings of the sine/cosine reduction are counted apart (``floor
 With the paper's quadrotor: 734 multiplications, 542 additions and subtractions and
 16 divisions, **1,292 flops per agent-substep**: 4 right-hand sides of 278 flops (3
 sine/cosine pairs of 43 each among them) and the RK4 combination of 180; plus 24 roundings.
+The float32 lanes run the same code with a shorter sine/cosine (28 flops a pair): 662 mul,
+434 add and 16 div, **1,112 flops per agent-substep in the float32 lanes**.
 
 **The peak.** :func:`machine_peak` times a loop of fused multiply–adds that the compiler
 vectorises (``x ← x m + a`` on six independent rows, four deep per element, 64 elements per
 row: the chains hide the FMA latency and the rows stay in the first-level cache), on one
-thread and on every thread numba runs. It is the peak of this compiler on this machine, not
-the datasheet's.
+thread and on every thread numba runs, in float64 and in float32 (twice the lanes per
+vector). It is the peak of this compiler on this machine, not the datasheet's.
 
 **The fraction.** ``kernel flop rate / peak`` = agent-substeps/s × :func:`kernel_flops` ÷
 (the peak on the threads the row ran on: one below
@@ -176,10 +178,12 @@ def count_calls(call) -> dict:
     return counts
 
 
-def _count_rk4(params, quadrotors: int, function: str = "rk4_lanes") -> dict:
+def _count_rk4(params, quadrotors: int, function: str = "rk4_lanes", dtype=np.float64) -> dict:
     from quadform_env.physics import hover_state, kernel
 
     twin = python_twin(kernel)
+    if np.dtype(dtype) == np.float32:  # the float32 lanes: the same code but the sine/cosine
+        twin["sincos"] = twin["sincos_float32"]
     record = kernel.constants(params)[0]
     physics = types.SimpleNamespace(**{name: float(record[name]) for name in kernel.PHYSICS_FIELDS})
     rng = np.random.default_rng(0)
@@ -206,21 +210,23 @@ def _count_rk4(params, quadrotors: int, function: str = "rk4_lanes") -> dict:
     return count_calls(run)
 
 
-def per_quadrotor(params=None, function: str = "rk4_lanes") -> dict:
+def per_quadrotor(params=None, function: str = "rk4_lanes", dtype=np.float64) -> dict:
     """Operations by kind (``add``, ``mul``, ``div``, ``floor``, and ``flops``, the sum of the
     first three) that ``function`` of the kernel does per quadrotor: one RK4 substep
-    (``rk4_lanes``) or one right-hand side (``closed_loop_rhs_lanes``)."""
+    (``rk4_lanes``) or one right-hand side (``closed_loop_rhs_lanes``), in the float64 lanes or
+    (``dtype=np.float32``) the float32 ones, whose sine/cosine polynomials are shorter."""
     from quadform_env.physics import QuadrotorParams
 
     params = QuadrotorParams() if params is None else params
-    one, two = _count_rk4(params, 1, function), _count_rk4(params, 2, function)
+    one, two = _count_rk4(params, 1, function, dtype), _count_rk4(params, 2, function, dtype)
     return {kind: two[kind] - one.get(kind, 0) for kind in two}
 
 
-@functools.lru_cache(maxsize=1)
-def kernel_flops() -> int:
-    """Flops of the RK4 kernel per agent-substep with the paper's quadrotor (module docstring)."""
-    return per_quadrotor()["flops"]
+@functools.lru_cache(maxsize=2)
+def kernel_flops(dtype=np.float64) -> int:
+    """Flops of the RK4 kernel per agent-substep with the paper's quadrotor, in the float64
+    lanes (1,292, module docstring) or the float32 ones."""
+    return per_quadrotor(dtype=dtype)["flops"]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
@@ -239,13 +245,15 @@ def fma_rows(rows, t, repeats, m, a):
             rows[t, 3, i], rows[t, 4, i], rows[t, 5, i] = x3, x4, x5
 
 
-def machine_peak(threads: int = 1, seconds: float = 0.2, rounds: int = 3) -> float:
+def machine_peak(threads: int = 1, seconds: float = 0.2, rounds: int = 3, dtype=np.float64) -> float:
     """The best of ``rounds`` timings of the FMA loop, in flop/s, on ``threads`` threads side by
-    side (1, or numba's thread count for the threaded rows), each round about ``seconds`` long."""
+    side (1, or numba's thread count for the threaded rows), each round about ``seconds`` long,
+    in ``dtype`` (float32: twice the lanes per vector)."""
     if not AVAILABLE:
         raise RuntimeError("the machine peak is measured with numba: pip install numba")
-    rows = np.ones((threads, PEAK_ROWS + 1, PEAK_LENGTH))  # a row of padding: no cache line shared by threads
-    m, a = 0.999, 1.0e-3  # x → a/(1 − m) = 1: no overflow, no subnormals
+    kind = np.dtype(dtype).type
+    rows = np.ones((threads, PEAK_ROWS + 1, PEAK_LENGTH), dtype=kind)  # padding row: no cache line shared
+    m, a = kind(0.999), kind(1.0e-3)  # x → a/(1 − m) = 1: no overflow, no subnormals
     per_repeat = 2 * PEAK_DEPTH * PEAK_ROWS * PEAK_LENGTH * threads
 
     def timed(repeats):

@@ -1,6 +1,7 @@
 """Throughput of the closed-loop RK4 step: agent-substeps per second against the batch size,
-for the compiled kernel and the numpy reference, and the kernel's flop rate as a fraction of
-the machine's peak measured in the same run (:mod:`~quadform_env.benchmarks.flops`).
+for the compiled kernel (float64, and its float32 lanes) and the numpy reference, and each
+kernel's flop rate as a fraction of the machine's peak in its precision, measured in the same
+run (:mod:`~quadform_env.benchmarks.flops`).
 
 Run: ``python -m quadform_env.benchmarks.physics [--counts 1 10 100 ...]``.
 """
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from .suite import PHYSICS_COUNTS, bench_peak, bench_physics
+from .suite import PHYSICS_COUNTS, bench_peak, bench_physics, echo_physics
 from .timing import machine_summary
 
 
@@ -22,21 +23,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"# {machine_summary()}")
     rows = bench_physics(args.counts, args.min_time)
     peak = bench_peak(rows) if all("kernel" in row for row in rows.values()) else None
-    print(
-        f"{'quadrotors':>12} {'kernel':>16} {'numpy':>16}   (agent-substeps/s)"
-        + (f" {'GFLOP/s':>9} {'of peak':>8}" if peak else "")
-    )
-    for count, row in rows.items():
-        kernel, numpy = row.get("kernel"), row.get("numpy")
-        line = f"{count:>12} {kernel or float('nan'):>16.3g} {numpy or float('nan'):>16.3g}"
-        if peak:
-            line += f"{'':>22} {row['flop_rate'] / 1e9:>9.3g} {row['of_peak']:>8.0%}"
-        print(line)
-    if peak:
-        print(
-            f"# {peak['flops_per_agent_substep']} flops per agent-substep; FMA peak {peak['serial'] / 1e9:.3g} GFLOP/s "
-            f"on 1 thread, {peak['threaded'] / 1e9:.3g} GFLOP/s on {peak['threads']}"
-        )
+    print("agent-substeps/s")
+    echo_physics(rows, peak)
 
 
 if __name__ == "__main__":

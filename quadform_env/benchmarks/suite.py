@@ -3,8 +3,9 @@
 Sections (each a table on stdout and a key of ``bench.json``):
 
 - ``physics``: agent-substeps/s of the RK4 step for 1 … 10⁶ quadrotors, compiled kernel
-  and numpy reference, and the kernel's flop rate as a fraction of the machine's peak
-  measured in the same run (:mod:`~quadform_env.benchmarks.flops`);
+  (float64, and its float32 lanes) and numpy reference, and each kernel's flop rate as a
+  fraction of the machine's peak in its precision, measured in the same run
+  (:mod:`~quadform_env.benchmarks.flops`);
 - ``pettingzoo``: env-steps/s and agent-steps/s of ``formation_v0`` with the paper's team
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
@@ -59,6 +60,10 @@ def bench_physics(counts, min_time: float) -> dict:
             work = state.copy()
             rate = calls_per_second(lambda w=work, r=r: kernel.step_in_place(w, r, 0.01, params), min_time)
             row["kernel"] = rate * count
+            single, single_r = state.astype(np.float32), r.astype(np.float32)
+            args = (single, single_r, np.float32(0.01), 1, kernel.constants(params, np.float32))
+            run = kernel.rk4_float32.pick(count)
+            row["kernel_float32"] = calls_per_second(lambda run=run, args=args: run(*args), min_time) * count
         if count <= 100_000:  # beyond, the numpy temporaries take gigabytes and minutes
             rate = calls_per_second(lambda s=state, r=r: step(s, r, 0.01, params, backend="numpy"), min_time, repeats=3)
             row["numpy"] = rate * count
@@ -67,18 +72,25 @@ def bench_physics(counts, min_time: float) -> dict:
 
 
 def bench_peak(physics: dict) -> dict:
-    """The machine's FMA peak on one thread and on numba's threads, and (in place) each
-    kernel row of ``physics``'s flop rate and fraction of the peak of the threads it ran on."""
+    """The machine's FMA peak on one thread and on numba's threads, in float64 and float32, and
+    (in place) each kernel row of ``physics``'s flop rate and fraction of the peak of the
+    threads it ran on, for the float64 kernel and (``…_float32``) the float32 one."""
     import numba
 
     from .flops import kernel_flops, machine_peak
 
     threads = numba.get_num_threads()
-    peak = {"flops_per_agent_substep": kernel_flops(), "serial": machine_peak(1), "threads": threads}
-    peak["threaded"] = machine_peak(threads) if threads > 1 else peak["serial"]
+    peak = {"threads": threads}
+    for suffix, dtype in (("", np.float64), ("_float32", np.float32)):
+        peak["flops_per_agent_substep" + suffix] = kernel_flops(dtype)
+        peak["serial" + suffix] = machine_peak(1, dtype=dtype)
+        peak["threaded" + suffix] = machine_peak(threads, dtype=dtype) if threads > 1 else peak["serial" + suffix]
     for count, row in physics.items():
-        row["flop_rate"] = row["kernel"] * peak["flops_per_agent_substep"]
-        row["of_peak"] = row["flop_rate"] / peak["serial" if int(count) < PARALLEL_THRESHOLD else "threaded"]
+        threads_key = "serial" if int(count) < PARALLEL_THRESHOLD else "threaded"
+        for suffix in ("", "_float32"):
+            rate = row["kernel" + suffix] * peak["flops_per_agent_substep" + suffix]
+            row["flop_rate" + suffix] = rate
+            row["of_peak" + suffix] = rate / peak[threads_key + suffix]
     return peak
 
 
@@ -362,18 +374,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["physics"] = bench_physics(counts, min_time)
     peak = result["peak"] = bench_peak(result["physics"]) if kernel.AVAILABLE else None
     echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
-    echo(f"{'quadrotors':>12} {'kernel':>12} {'numpy':>12}" + (f" {'GFLOP/s':>9} {'of peak':>8}" if peak else ""))
-    for count, row in result["physics"].items():
-        line = f"{count:>12} {_fmt(row.get('kernel')):>12} {_fmt(row.get('numpy')):>12}"
-        if peak:
-            line += f" {row['flop_rate'] / 1e9:>9.3g} {row['of_peak']:>8.0%}"
-        echo(line)
-    if peak:
-        echo(
-            f"  {peak['flops_per_agent_substep']} flops per agent-substep (counted); machine peak of a "
-            f"vectorised FMA loop, same compiler: {peak['serial'] / 1e9:.3g} GFLOP/s on 1 thread (rows below "
-            f"{PARALLEL_THRESHOLD} quadrotors), {peak['threaded'] / 1e9:.3g} GFLOP/s on {peak['threads']} threads"
-        )
+    echo_physics(result["physics"], peak, echo)
     section("pettingzoo")
     result["pettingzoo"] = bench_pettingzoo(min_time)
     pz = result["pettingzoo"]
@@ -449,6 +450,30 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
         path.write_text(json.dumps(result, indent=2) + "\n")
         echo(f"\nwrote {path}")
     return result
+
+
+def echo_physics(rows: dict, peak: dict | None, echo=print) -> None:
+    """Print the ``physics`` section: per size the float64 kernel (its flop rate and fraction of
+    the float64 peak), the float32 lanes (their speed-up and fraction of the float32 peak) and
+    the numpy reference."""
+    head = f"{'quadrotors':>12} {'kernel':>10} {'numpy':>10}"
+    if peak:
+        head += f" {'GFLOP/s':>8} {'of peak':>8}   {'float32':>10} {'speed-up':>8} {'of peak':>8}"
+    echo(head)
+    for count, row in rows.items():
+        line = f"{count:>12} {_fmt(row.get('kernel')):>10} {_fmt(row.get('numpy')):>10}"
+        if peak:
+            line += f" {row['flop_rate'] / 1e9:>8.3g} {row['of_peak']:>8.0%}   {_fmt(row['kernel_float32']):>10}"
+            line += f" {row['kernel_float32'] / row['kernel']:>7.2f}x {row['of_peak_float32']:>8.0%}"
+        echo(line)
+    if peak:
+        echo(
+            f"  {peak['flops_per_agent_substep']} flops per agent-substep in float64, "
+            f"{peak['flops_per_agent_substep_float32']} in float32 (counted); machine peak of a vectorised FMA loop, "
+            f"same compiler: {peak['serial'] / 1e9:.3g} GFLOP/s on 1 thread (rows below {PARALLEL_THRESHOLD} "
+            f"quadrotors), {peak['threaded'] / 1e9:.3g} GFLOP/s on {peak['threads']} threads; in float32 "
+            f"{peak['serial_float32'] / 1e9:.3g} and {peak['threaded_float32'] / 1e9:.3g} GFLOP/s"
+        )
 
 
 def bench_path(out) -> Path:

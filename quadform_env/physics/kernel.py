@@ -9,7 +9,11 @@ tests check that both agree to ~1e-12. This module holds
 - the **nominal RK4 step** of the closed loop in structure-of-arrays blocks
   (:data:`rk4`, numpy twin :func:`~quadform_env.physics.integrate.step_numpy`): 1,292 flops
   and 12 sine/cosine pairs per quadrotor per RK4 step (counted by
-  :mod:`quadform_env.benchmarks.flops`), no temporaries.
+  :mod:`quadform_env.benchmarks.flops`), no temporaries;
+- its **float32 lanes** (:data:`rk4_float32`, taken by :func:`step_kernel` for float32 states):
+  the same code compiled again with float32 constants (:data:`FLOAT32_CONSTANTS`) and a
+  float32 sine/cosine (:func:`sincos_float32`), so that every operation is float32, 8
+  quadrotors per 256-bit vector; ~1e-7 from float64 per step (relative).
 
 Layout of the RK4 step: the quadrotors of a call are processed in blocks of :data:`BLOCK` in
 structure-of-arrays form, one lane row per state entry, all rows in one flat scratch at
@@ -27,10 +31,11 @@ fields named as in :class:`~quadform_env.physics.QuadrotorParams`), never as a b
 from __future__ import annotations
 
 import functools
+import types
 
 import numpy as np
 
-from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD, batched, njit
+from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD, Batched, batched, njit
 
 from . import layout as L
 from .dynamics import MIN_COS_ROLL, MIN_THRUST_FRACTION
@@ -40,6 +45,11 @@ from .params import QuadrotorParams
 BLOCK = 64
 #: Beyond this |angle| [rad] the polynomial sine/cosine gives way to libm.
 POLY_TRIG_LIMIT = 1.0e5
+#: The numbers written in the functions that have float32 twins (:data:`FLOAT32_CONSTANTS`),
+#: by name: a float literal is a float64 constant, which would promote float32 arithmetic.
+ZERO, HALF, TWO, SIX = 0.0, 0.5, 2.0, 6.0
+#: The float type of the lanes: a cast that changes nothing in float64.
+FLOAT = np.float64
 #: Lane rows of an RK4 block's flat scratch, each :data:`BLOCK` long: the state (14 rows), the
 #: held command (4), the stage state (14), its derivative k (14), the running sum
 #: k1 + 2 k2 + 2 k3 (14) and the trigonometry (6).
@@ -174,10 +184,10 @@ def inner_loop_terms(zeta, xi, eta, beta, gamma, r0, r1, r2, r3, s1, c1, s2, c2,
     ee, bb, gg = eta * eta, beta * beta, gamma * gamma
     eb, eg, bg = eta * beta, eta * gamma, beta * gamma
     # (dJ/dt) ω
-    h0 = -a0 * ee + (-c1 * s2 * c3) * bb + (-a0) * gg + 2.0 * ((-s1 * c2 * c3) * eb + (-p1) * eg + (-t1) * bg)
-    h1 = -a1 * ee + (-c1 * s2 * s3) * bb + (-a1) * gg + 2.0 * ((-s1 * c2 * s3) * eb + p0 * eg + t0 * bg)
-    h2 = -a2 * ee + (-c1 * c2) * bb + 2.0 * ((s1 * s2) * eb)
-    zm, xm = zeta / m, 2.0 * xi / m
+    h0 = -a0 * ee + (-c1 * s2 * c3) * bb + (-a0) * gg + TWO * ((-s1 * c2 * c3) * eb + (-p1) * eg + (-t1) * bg)
+    h1 = -a1 * ee + (-c1 * s2 * s3) * bb + (-a1) * gg + TWO * ((-s1 * c2 * s3) * eb + p0 * eg + t0 * bg)
+    h2 = -a2 * ee + (-c1 * c2) * bb + TWO * ((s1 * s2) * eb)
+    zm, xm = zeta / m, TWO * xi / m
     w4 = r3 - f2
     w0 = r0 + xm * jw0 + zm * (h0 + jf0) + zm * (-a1) * w4
     w1 = r1 + xm * jw1 + zm * (h1 + jf1) + zm * a0 * w4
@@ -189,7 +199,7 @@ def inner_loop_terms(zeta, xi, eta, beta, gamma, r0, r1, r2, r3, s1, c1, s2, c2,
 def away_from_zero(x, floor):
     """``x`` with its magnitude raised to at least ``floor``, sign kept (0 maps to +floor)."""
     if abs(x) < floor:
-        return -floor if x < 0.0 else floor
+        return -floor if x < ZERO else floor
     return x
 
 
@@ -264,17 +274,17 @@ def rk4_update_rows(s, n, q, h, rows, x, stage, k, total, block):
         for j in range(rows):
             for i in range(n):
                 s[(total + j) * block + i] = s[(k + j) * block + i]
-                s[(stage + j) * block + i] = s[(x + j) * block + i] + 0.5 * h * s[(k + j) * block + i]
+                s[(stage + j) * block + i] = s[(x + j) * block + i] + HALF * h * s[(k + j) * block + i]
     elif q < 3:
-        weight = 0.5 * h if q == 1 else h
+        weight = HALF * h if q == 1 else h
         for j in range(rows):
             for i in range(n):
-                s[(total + j) * block + i] = s[(total + j) * block + i] + 2.0 * s[(k + j) * block + i]
+                s[(total + j) * block + i] = s[(total + j) * block + i] + TWO * s[(k + j) * block + i]
                 s[(stage + j) * block + i] = s[(x + j) * block + i] + weight * s[(k + j) * block + i]
     else:
         for j in range(rows):
             for i in range(n):
-                s[(x + j) * block + i] = s[(x + j) * block + i] + (h / 6.0) * (
+                s[(x + j) * block + i] = s[(x + j) * block + i] + (h / SIX) * (
                     s[(total + j) * block + i] + s[(k + j) * block + i]
                 )
 
@@ -327,7 +337,7 @@ def rk4_lanes(n, dt, substeps, c, s):
     rows :data:`LANE_STATE` … +13 (advanced in place), commands in rows :data:`LANE_COMMAND` … +3
     (held over ``dt``, zero-order hold); the other rows are work space. The stages keep the
     sum k1 + 2 k2 + 2 k3 as they go, in the order of x + (h/6)(k1 + 2 k2 + 2 k3 + k4)."""
-    h = dt / substeps
+    h = FLOAT(dt / substeps)
     x, stage, k, total = LANE_STATE, LANE_STAGE, LANE_K, LANE_SUM
     for _ in range(substeps):
         for j in range(L.STATE_DIM):
@@ -560,12 +570,96 @@ def _rk4(loop, parallel):
 rk4 = batched(_rk4)
 
 
+# --------------------------------------------------------------------------- float32 lanes
+# Cephes' sinf/cosf: π/2 in three float32 parts (k · part exact for |k| < 2¹⁶), and the
+# minimax polynomials of sin and cos on [−π/4, π/4] in float32.
+_F32 = np.float32
+_PIO2_1F, _PIO2_2F, _PIO2_3F = _F32(1.5703125), _F32(4.837512969970703125e-4), _F32(7.54978995489188216e-8)
+_TWO_OVER_PI_F = _F32(6.36619772367581382433e-01)
+_S1F, _S2F, _S3F = _F32(-1.6666654611e-1), _F32(8.3321608736e-3), _F32(-1.9515295891e-4)
+_C1F, _C2F, _C3F = _F32(4.166664568298827e-2), _F32(-1.388731625493765e-3), _F32(2.443315711809948e-5)
+_ZERO_F, _QUARTER_F, _HALF_F, _ONE_F, _TWO_F, _THREE_F, _FOUR_F = (_F32(v) for v in (0, 0.25, 0.5, 1, 2, 3, 4))
+#: Beyond this |angle| [rad] the float32 polynomial gives way to libm (Cephes' bound for sinf).
+POLY_TRIG_LIMIT_FLOAT32 = 8192.0
+
+
+@njit(cache=True, inline="always", **LANE_FLAGS)
+def sincos_float32(x):
+    """(sin x, cos x) of a float32 ``x`` in float32 arithmetic, branch-free like :func:`sincos`:
+    within 1.2e-7 of the exact values (about one float32 ulp of 1) for |x| <
+    :data:`POLY_TRIG_LIMIT_FLOAT32` (tested), and within 1.5 ulps of each value for |x| < 10."""
+    k = np.floor(x * _TWO_OVER_PI_F + _HALF_F)
+    r = ((x - k * _PIO2_1F) - k * _PIO2_2F) - k * _PIO2_3F
+    z = r * r
+    s = r + r * z * (_S1F + z * (_S2F + z * _S3F))
+    c = (_ONE_F - _HALF_F * z) + z * z * (_C1F + z * (_C2F + z * _C3F))
+    q = k - _FOUR_F * np.floor(_QUARTER_F * k)  # quadrant 0 … 3
+    odd = (q == _ONE_F) | (q == _THREE_F)
+    a = c if odd else s
+    b = s if odd else c
+    return (-a if q >= _TWO_F else a), (-b if (q == _ONE_F) | (q == _TWO_F) else b)
+
+
+#: What the float32 twins of the lane functions see instead of the float64 names: the numbers
+#: they write by name, the lanes' float type, and the float32 sine/cosine and its bound.
+FLOAT32_CONSTANTS = {
+    "ZERO": _ZERO_F,
+    "HALF": _HALF_F,
+    "TWO": _TWO_F,
+    "SIX": _F32(6.0),
+    "FLOAT": np.float32,
+    "sincos": sincos_float32,
+    "POLY_TRIG_LIMIT": _F32(POLY_TRIG_LIMIT_FLOAT32),
+}
+
+
+def _float32_twin(dispatcher, cache=True, **names):
+    """The float32 twin of a compiled lane function: the same Python code, compiled with the
+    same options, reading :data:`FLOAT32_CONSTANTS` and ``names`` (the twins of the functions it
+    calls) instead of the float64 globals; its own name (``…_float32``) keeps its machine code
+    apart in numba's cache (``cache=False``: a fresh compile, whose IR can be inspected)."""
+    source = dispatcher.py_func
+    namespace = dict(source.__globals__, **FLOAT32_CONSTANTS, **names)
+    twin = types.FunctionType(
+        source.__code__, namespace, source.__name__ + "_float32", source.__defaults__, source.__closure__
+    )
+    twin.__qualname__ = source.__qualname__ + "_float32"
+    twin.__doc__ = f"float32 twin of :func:`{source.__name__}` (see :func:`_float32_twin`)."
+    options = {key: value for key, value in dispatcher.targetoptions.items() if key not in ("nopython", "boundscheck")}
+    return njit(cache=cache, **options)(twin)
+
+
+if AVAILABLE:
+    trig_rows_float32 = _float32_twin(trig_rows)
+    rk4_update_rows_float32 = _float32_twin(rk4_update_rows)
+    closed_loop_rhs_lanes_float32 = _float32_twin(
+        closed_loop_rhs_lanes,
+        trig_rows=trig_rows_float32,
+        inner_loop_terms=_float32_twin(inner_loop_terms),
+        away_from_zero=_float32_twin(away_from_zero),
+    )
+    rk4_lanes_float32 = _float32_twin(
+        rk4_lanes, closed_loop_rhs_lanes=closed_loop_rhs_lanes_float32, rk4_update_rows=rk4_update_rows_float32
+    )
+    rk4_block_float32 = _float32_twin(rk4_block, rk4_lanes=rk4_lanes_float32)
+    #: :data:`rk4` in float32 lanes: float32 states, commands, step and physics record, and
+    #: float32 arithmetic throughout (no float64 constant promotes it; checked in the IR by
+    #: ``tests/test_kernels.py``).
+    rk4_float32 = Batched(
+        _float32_twin(rk4.serial, rk4_block=rk4_block_float32),
+        _float32_twin(rk4.parallel, rk4_block=rk4_block_float32),
+    )
+else:  # pragma: no cover - without numba the numpy reference serves float32 too
+    rk4_float32 = None
+
+
 def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Compiled RK4 step of states (..., 14) with commands (..., 4); returns a new array.
 
-    float64 by default; float32 input stays float32: half the memory and ~2e-7 relative drift
-    per step, but only ~8 % faster, since the arithmetic is promoted to float64 by the float64
-    literals of the kernel (an option, never the default).
+    float64 by default. float32 states run the float32 lanes (:data:`rk4_float32`): float32
+    arithmetic and constants throughout, 8 quadrotors per 256-bit vector instead of 4, half the
+    memory; one step of the paper's hover-and-turn states drifts ~1e-7 (relative) from
+    float64 (``tests/test_kernels.py`` bounds it). An option, never the default.
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
@@ -573,7 +667,8 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
     flat_commands = np.ascontiguousarray(np.broadcast_to(commands, batch + (L.INPUT_DIM,)), dtype=dtype).reshape(
         -1, L.INPUT_DIM
     )
-    rk4.pick(result.shape[0])(result, flat_commands, dtype(dt), int(substeps), constants(params, dtype))
+    kernel = rk4_float32 if dtype is np.float32 else rk4
+    kernel.pick(result.shape[0])(result, flat_commands, dtype(dt), int(substeps), constants(params, dtype))
     return result.reshape(batch + (L.STATE_DIM,))
 
 
@@ -601,10 +696,12 @@ __all__ = [
     "plant_rk4_team_block",
     "rk4",
     "rk4_block",
+    "rk4_float32",
     "rk4_lanes",
     "rk4_team_block",
     "rotor_thrust",
     "sincos",
+    "sincos_float32",
     "step_in_place",
     "step_kernel",
     "thrust_direction",
