@@ -128,11 +128,15 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
 
     render = {"size": [640, 480], "followers": 6, "frames_per_s": 1.0, "env_step_render_per_s": 1.0}
     render |= {"gif_frames_per_s": 1.0, "mp4_frames_per_s": None, "frame_mb": 0.9}
-    monkeypatch.setattr(suite, "bench_physics", stub("physics", {"1": {"kernel": 1.0}}))
+    monkeypatch.setattr(suite, "bench_physics", stub("physics", {"1": {"kernel": 1.0, "kernel_float32": 1.5}}))
 
     def peak(rows):
-        rows["1"] |= {"flop_rate": 2.0e9, "of_peak": 0.25}
-        return {"flops_per_agent_substep": 1292, "serial": 8.0e9, "threads": 2, "threaded": 1.6e10}
+        rows["1"] |= {"flop_rate": 2.0e9, "of_peak": 0.25, "flop_rate_float32": 2.5e9, "of_peak_float32": 0.16}
+        return {
+            "threads": 2,
+            **{"flops_per_agent_substep": 1292, "serial": 8.0e9, "threaded": 1.6e10},
+            **{"flops_per_agent_substep_float32": 1112, "serial_float32": 1.6e10, "threaded_float32": 3.2e10},
+        }
 
     monkeypatch.setattr(suite, "bench_peak", peak)
     monkeypatch.setattr(
@@ -158,8 +162,12 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     assert any("render, paper team" in p and "mp4 - (no video extra)" in p for p in printed)
     assert any("B =   16: nominal 6 (+0%)" in p for p in printed)
     assert any("first reset + step 2.50 s (2.00 s of CPU)" in p for p in printed)
-    assert any(p.split() == ["1", "1", "-", "2", "25%"] for p in printed)
-    assert any("1292 flops per agent-substep" in p and "16 GFLOP/s on 2 threads" in p for p in printed)
+    assert any(p.split() == ["1", "1", "-", "2", "25%", "1.5", "1.50x", "16%"] for p in printed)
+    assert any(
+        "1292 flops per agent-substep in float64, 1112 in float32" in p
+        and "16 GFLOP/s on 2 threads; in float32 16 and 32 GFLOP/s" in p
+        for p in printed
+    )
 
 
 def test_training_progress_counts_to_the_first_limit():
