@@ -571,8 +571,8 @@ rk4 = batched(_rk4)
 
 
 # --------------------------------------------------------------------------- float32 lanes
-# Cephes' sinf/cosf: π/2 in three float32 parts (k · part exact for |k| < 2¹⁶), and the
-# minimax polynomials of sin and cos on [−π/4, π/4] in float32.
+# Cephes' sinf/cosf: π/2 in three float32 parts (the first of 8 bits, so that k times it is
+# exact for |k| < 2¹⁶), and the minimax polynomials of sin and cos on [−π/4, π/4] in float32.
 _F32 = np.float32
 _PIO2_1F, _PIO2_2F, _PIO2_3F = _F32(1.5703125), _F32(4.837512969970703125e-4), _F32(7.54978995489188216e-8)
 _TWO_OVER_PI_F = _F32(6.36619772367581382433e-01)
@@ -658,8 +658,8 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
 
     float64 by default. float32 states run the float32 lanes (:data:`rk4_float32`): float32
     arithmetic and constants throughout, 8 quadrotors per 256-bit vector instead of 4, half the
-    memory; one step of the paper's hover-and-turn states drifts ~1e-7 (relative) from
-    float64 (``tests/test_kernels.py`` bounds it). An option, never the default.
+    memory; one step is within 5e-7 (relative) of float64 (``tests/test_kernels.py``). An
+    option, never the default.
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
