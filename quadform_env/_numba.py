@@ -25,6 +25,13 @@ from typing import NamedTuple
 
 #: Quadrotors per call above which batched kernels run on all cores.
 PARALLEL_THRESHOLD = 600
+#: Options of a compiled function that only compiled code calls (the fused step's stages and
+#: the kernels' inner functions): numba builds no Python or C entry point for it, whose code
+#: would unbox each of a team's arrays from Python objects. Without them the first step of a
+#: fresh install compiled in 0.90 of the time (22.6 s against 25.2 s, the means of three
+#: fresh-cache runs each, alternating, on a 2-core machine); the function cannot be called
+#: from Python.
+COMPILED_ONLY = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 try:  # pragma: no cover - whichever branch this machine takes
     if os.environ.get("QUADFORM_DISABLE_NUMBA", "") not in ("", "0"):
@@ -79,4 +86,14 @@ def source_digest(*folders: str) -> str:
     return digest.hexdigest()
 
 
-__all__ = ["AVAILABLE", "PARALLEL_THRESHOLD", "Batched", "batched", "literal_unroll", "njit", "prange", "source_digest"]
+__all__ = [
+    "AVAILABLE",
+    "COMPILED_ONLY",
+    "PARALLEL_THRESHOLD",
+    "Batched",
+    "batched",
+    "literal_unroll",
+    "njit",
+    "prange",
+    "source_digest",
+]

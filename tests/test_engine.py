@@ -1,5 +1,7 @@
 """The engine: both implementations agree on every stage and path; the extension point works."""
 
+import functools
+
 import numpy as np
 import pytest
 from effect_example import DragData, LinearDrag
@@ -246,6 +248,21 @@ def test_cached_entry_points_follow_the_types_of_observations_and_copies():
 OUTPUT_FIELDS = ("commands", "slot_distance", "velocity_distance", "yaw_error", "tilt", "rewards", "state")
 
 
+@functools.cache
+def _python_entry(stage, arity: int):
+    """A compiled function of ``arity`` arguments that calls ``stage`` (one per stage, compiled
+    once): the engine's stages are compiled only for compiled callers (``COMPILED_ONLY``) and
+    have no Python entry point."""
+    from numba import njit
+
+    callers = {
+        2: lambda a, b: stage(a, b),
+        4: lambda a, b, c, d: stage(a, b, c, d),
+        5: lambda a, b, c, d, e: stage(a, b, c, d, e),
+    }
+    return njit(callers[arity])
+
+
 @needs_numba
 @pytest.mark.parametrize("field", OUTPUT_FIELDS)
 @pytest.mark.parametrize("value", [np.nan, 2e3])
@@ -254,12 +271,12 @@ def test_output_bound_stage_sees_every_output(field, value):
     a team's agents or of several teams, as the threaded one does) and their numpy twin flag
     exactly the team with a NaN, or a number beyond the bound, in any one returned array;
     nothing without it."""
-    from quadform_env.sim.stages.outputs import (
-        outputs_beyond_numpy,
-        outputs_within,
-        outputs_within_rows,
-        outputs_within_teams,
-    )
+    from quadform_env.sim.stages import outputs
+
+    outputs_beyond_numpy = outputs.outputs_beyond_numpy
+    outputs_within = _python_entry(outputs.outputs_within, 2)
+    outputs_within_rows = _python_entry(outputs.outputs_within_rows, 5)
+    outputs_within_teams = _python_entry(outputs.outputs_within_teams, 4)
 
     team = Team(build_scenario("train"), 3)
     team.reset(np.random.default_rng(0))
@@ -289,7 +306,9 @@ def test_observation_stages_check_the_rows_they_write(disturbances, batch):
     state, metric and command is within it, but the observed relative position is not; the
     observation stages of both engines, nominal and with sensor noise, say so."""
     from quadform_env.sim.settings import configure_output_bound
-    from quadform_env.sim.stages.outputs import outputs_beyond_numpy, outputs_within
+    from quadform_env.sim.stages import outputs
+
+    outputs_beyond_numpy, outputs_within = outputs.outputs_beyond_numpy, _python_entry(outputs.outputs_within, 2)
 
     scenario = build_scenario("train", topology="ring", disturbances=disturbances, limits={"max_formation_error": 1e4})
     for backend in ("numba", "numpy"):

@@ -185,6 +185,7 @@ def test_the_float32_lanes_run_float32_arithmetic_eight_wide():
     fresh = kernel._float32_twin(
         kernel.closed_loop_rhs_lanes,
         cache=False,
+        python_entry=True,
         trig_rows=kernel.trig_rows_float32,
         inner_loop_terms=kernel._float32_twin(kernel.inner_loop_terms),
         away_from_zero=kernel._float32_twin(kernel.away_from_zero),

@@ -35,7 +35,7 @@ import types
 
 import numpy as np
 
-from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD, Batched, batched, njit
+from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, Batched, batched, njit
 
 from . import layout as L
 from .dynamics import MIN_COS_ROLL, MIN_THRUST_FRACTION
@@ -289,7 +289,7 @@ def rk4_update_rows(s, n, q, h, rows, x, stage, k, total, block):
                 )
 
 
-@njit(cache=True, **LANE_FLAGS)
+@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
 def closed_loop_rhs_lanes(s, n, c):
     """Rows :data:`LANE_K` … +13 of the scratch ``s`` ← model(x, inner_loop(x, r)) for the n
     quadrotors whose states are the rows :data:`LANE_STAGE` … +13 and whose commands are the
@@ -331,7 +331,7 @@ def closed_loop_rhs_lanes(s, n, c):
         s[_at(k + L.YAW_RATE, i)] = f2 + w4  # f + u4/Izz
 
 
-@njit(cache=True, **LANE_FLAGS)
+@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
 def rk4_lanes(n, dt, substeps, c, s):
     """RK4 of the n quadrotors held in the flat scratch ``s`` (:data:`SCRATCH_SIZE`,): states in
     rows :data:`LANE_STATE` … +13 (advanced in place), commands in rows :data:`LANE_COMMAND` … +3
@@ -350,7 +350,7 @@ def rk4_lanes(n, dt, substeps, c, s):
             rk4_update_rows(s, n, q, h, L.STATE_DIM, x, stage, k, total, BLOCK)
 
 
-@njit(cache=True)
+@njit(cache=True, **COMPILED_ONLY)
 def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
     """RK4 of quadrotors start … stop−1 (at most :data:`BLOCK`) of ``states`` (n, 14) in place
     with the commands (n, 4) held; ``scratch`` is a flat (:data:`SCRATCH_SIZE`,) work array."""
@@ -367,7 +367,7 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
             states[start + i, j] = scratch[_at(LANE_STATE + j, i)]
 
 
-@njit(cache=True)
+@njit(cache=True, **COMPILED_ONLY)
 def rk4_team_block(states, commands, start, stop, dt, substeps, c, scratch):
     """:func:`rk4_block` for the quadrotors of B teams, ``states`` (B, A, 14) and ``commands``
     (B, A, 4), numbered team by team (k = b A + a): the fused step's blocks span teams without
@@ -421,7 +421,7 @@ def rotor_thrust(command, efficiency, lower, upper, lag, thrust):
     return (thrust if lagged else target), ((target - thrust) / lag if lagged else 0.0)
 
 
-@njit(cache=True, **LANE_FLAGS)
+@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
 def plant_rhs_lanes(s, n, c):
     r"""Rows :data:`PLANT_K` … +17 of a plant scratch ``s`` ← (Π', ḟ) of the n plants whose
     stage states are the rows :data:`PLANT_STAGE` … +17, for plants that differ from the
@@ -499,7 +499,7 @@ def plant_rhs_lanes(s, n, c):
         s[_plant_at(k + L.STATE_DIM + 3, i)] = q3 if on else 0.0
 
 
-@njit(cache=True, **LANE_FLAGS)
+@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
 def plant_rk4_lanes(n, dt, substeps, c, s):
     """RK4 of the n plants and their rotors held in a flat plant scratch ``s``
     (:data:`PLANT_SCRATCH_SIZE`,), like :func:`rk4_lanes`: the 18 integrated rows advanced in
@@ -516,7 +516,7 @@ def plant_rk4_lanes(n, dt, substeps, c, s):
             rk4_update_rows(s, n, q, h, PLANT_ROWS, x, stage, k, total, PLANT_BLOCK)
 
 
-@njit(cache=True)
+@njit(cache=True, **COMPILED_ONLY)
 def plant_rk4_team_block(states, world, commands, start, stop, dt, substeps, c, scratch):
     """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of B teams, numbered
     team by team like :func:`rk4_team_block`: ``states`` (B, A, 14), the rotor thrusts
@@ -613,11 +613,12 @@ FLOAT32_CONSTANTS = {
 }
 
 
-def _float32_twin(dispatcher, cache=True, **names):
+def _float32_twin(dispatcher, cache=True, python_entry=False, **names):
     """The float32 twin of a compiled lane function: the same Python code, compiled with the
     same options, reading :data:`FLOAT32_CONSTANTS` and ``names`` (the twins of the functions it
     calls) instead of the float64 globals; its own name (``…_float32``) keeps its machine code
-    apart in numba's cache (``cache=False``: a fresh compile, whose IR can be inspected)."""
+    apart in numba's cache (``cache=False``: a fresh compile, whose IR can be inspected;
+    ``python_entry``: callable from Python even where the original is compiled-only)."""
     source = dispatcher.py_func
     namespace = dict(source.__globals__, **FLOAT32_CONSTANTS, **names)
     twin = types.FunctionType(
@@ -625,7 +626,8 @@ def _float32_twin(dispatcher, cache=True, **names):
     )
     twin.__qualname__ = source.__qualname__ + "_float32"
     twin.__doc__ = f"float32 twin of :func:`{source.__name__}` (see :func:`_float32_twin`)."
-    options = {key: value for key, value in dispatcher.targetoptions.items() if key not in ("nopython", "boundscheck")}
+    dropped = ("nopython", "boundscheck") + (tuple(COMPILED_ONLY) if python_entry else ())
+    options = {key: value for key, value in dispatcher.targetoptions.items() if key not in dropped}
     return njit(cache=cache, **options)(twin)
 
 

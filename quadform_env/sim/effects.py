@@ -53,7 +53,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from quadform_env._numba import AVAILABLE, literal_unroll, njit
+from quadform_env._numba import AVAILABLE, COMPILED_ONLY, literal_unroll, njit
 from quadform_env.physics import layout as L
 
 SLOTS = ("force", "plant", "actuator", "sensor", "link")
@@ -280,7 +280,7 @@ def _overload_stage(data_type, code, stage) -> None:
         return None
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def effects_before_physics(lo, hi, world, effects, arrays, settings):
     """For each of teams ``lo`` … ``hi − 1``: zero its force, then run its force, plant and
     actuator stages, in slot order. One unrolled loop per slot, each slot a constant (a call of

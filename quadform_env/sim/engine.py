@@ -20,7 +20,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from quadform_env._numba import AVAILABLE, batched, njit, source_digest
+from quadform_env._numba import AVAILABLE, COMPILED_ONLY, batched, njit, source_digest
 from quadform_env.physics import layout as L
 from quadform_env.physics.kernel import (
     BLOCK,
@@ -166,7 +166,7 @@ class NumpyEngine(Engine):
 PIECE_AGENTS = 256
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def prepare_teams(lo, hi, actions, mode, arrays, settings):
     """Teams ``lo`` … ``hi − 1`` before physics: the clock by one control period, the step count
     by one, the states kept as the previous ones (for the rollback of stage 3), and the commands

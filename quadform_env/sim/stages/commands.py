@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import COMPILED_ONLY, njit
 from quadform_env.physics import layout as L
 
 DIRECT, SNAP, RESIDUAL, GAINS, SETPOINT = 0, 1, 2, 3, 4
@@ -72,7 +72,7 @@ def commands_numpy(actions: np.ndarray, mode: int, arrays, settings: np.ndarray)
     arrays.own_part[:] = own
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def commands_teams(lo, hi, actions, mode, arrays, settings):
     """Commands of teams ``lo`` … ``hi − 1`` from their actions (B, N, 4) in ``mode``
     (:data:`DIRECT`, :data:`SNAP` or :data:`RESIDUAL`; :data:`GAINS` and :data:`SETPOINT` go to
@@ -104,7 +104,7 @@ def commands_teams(lo, hi, actions, mode, arrays, settings):
                 arrays.own_part[b, i, k] = own
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def _law_action_teams(lo, hi, actions, mode, arrays, settings):
     """The :data:`GAINS` and :data:`SETPOINT` modes of teams ``lo`` … ``hi − 1`` (module docstring)."""
     s, law = settings[0].actions, settings[0].law

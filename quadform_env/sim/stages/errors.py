@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import COMPILED_ONLY, njit
 from quadform_env.control.consensus import flat_vector
 from quadform_env.control.kernels import leader_command_of
 from quadform_env.physics import layout as L
@@ -38,7 +38,7 @@ def errors_numpy(arrays, scenario, settings: np.ndarray, reference) -> None:
     arrays.commands[:, -1] = scenario.leader.command_from_terms(arrays.flat[:, -1], *reference)
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def errors_teams(lo, hi, arrays, settings, links, reference):
     """Flat vectors, slot errors, the bounds, the team's termination bits and law (21) of teams
     ``lo`` … ``hi − 1`` (numpy twin: :func:`errors_numpy`), one call per range of teams (see

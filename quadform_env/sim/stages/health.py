@@ -14,7 +14,7 @@ import enum
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import COMPILED_ONLY, njit
 from quadform_env.physics import layout as L
 from quadform_env.physics import singularity_flags
 
@@ -76,7 +76,7 @@ def health_numpy(arrays, scenario, settings: np.ndarray) -> None:
     arrays.agent_flags[:] = flags
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def health_teams(lo, hi, arrays, settings):
     """Rollback, per-agent termination bits and tilts of teams ``lo`` … ``hi − 1`` (numpy twin:
     :func:`health_numpy`). One call per range of teams, not per team: binding ``arrays`` to a

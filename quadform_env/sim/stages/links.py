@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import literal_unroll, njit
+from quadform_env._numba import COMPILED_ONLY, literal_unroll, njit
 from quadform_env.control.consensus import Neighbourhood, consensus_command, consensus_terms
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.physics import layout as L
@@ -133,7 +133,7 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 
 
 # ------------------------------------------------------------------------ compiled stages
-@njit
+@njit(**COMPILED_ONLY)
 def sensors_and_links_teams(lo, hi, arrays, settings, links, world, effects, advance):
     """Steps 1 – 4 of the module docstring for each of teams ``lo`` … ``hi − 1`` that steps or
     starts an episode, which it marks in ``world.active`` (numpy twin:
@@ -158,7 +158,7 @@ def sensors_and_links_teams(lo, hi, arrays, settings, links, world, effects, adv
             deliver_team(b, world, links, advance)
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def broadcast_team(b, arrays, world, advance):
     """Measurements and the broadcast of team ``b`` (numpy twin: :func:`broadcast_numpy`)."""
     if not (advance or world.fresh[b]):
@@ -182,7 +182,7 @@ def broadcast_team(b, arrays, world, advance):
                         world.history[d, b, a, j] = world.history[head, b, a, j]
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def deliver_team(b, world, links, advance):
     """What each link of team ``b`` holds after this step (numpy twin: :func:`deliver_numpy`)."""
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
@@ -207,7 +207,7 @@ def deliver_team(b, world, links, advance):
     world.fresh[b] = False
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def leader_reachable_team(b, world, links):
     """Lemma 1 on the live links of team ``b`` (numpy twin: :func:`leader_reachable_numpy`)."""
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
@@ -231,7 +231,7 @@ def leader_reachable_team(b, world, links):
     return True
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
     """Observations of teams ``lo`` … ``hi − 1`` from what arrives (own measurement, what each
     live link holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import COMPILED_ONLY, njit
 from quadform_env.control.consensus import consensus_command, consensus_terms, team_neighbourhood
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.physics import layout as L
@@ -62,7 +62,7 @@ def _pack_link(o, base, weight, other, other_offset, own, own_offset, command, c
         feed[j] += weight * command[j]
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def observe_teams(lo, hi, arrays, settings, links, obs):
     """Observations (N, D) of teams ``lo`` … ``hi − 1`` into ``obs[b]`` and, if the settings
     name a law, its command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`),

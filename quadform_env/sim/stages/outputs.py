@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import COMPILED_ONLY, njit
 
 
 def outputs_beyond_numpy(arrays, observations: np.ndarray | None, bound: float) -> np.ndarray:
@@ -48,7 +48,7 @@ def values_within(array, bound):
     return within
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def outputs_within_teams(arrays, bound, lo, hi):
     """Whether the outputs and states of teams ``lo`` … ``hi − 1`` are finite and at most
     ``bound`` in magnitude (numpy twin: :func:`outputs_beyond_numpy`, which also says which teams
@@ -65,7 +65,7 @@ def outputs_within_teams(arrays, bound, lo, hi):
     )
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def outputs_within(arrays, bound):
     """:func:`outputs_within_teams` for every team (the serial step: per team, the loops over
     short rows would cost more than the check)."""
@@ -83,7 +83,7 @@ OBSERVATION_CHECK_ROWS = 32
 OUTPUT_CHECK_ROWS = 256
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def outputs_within_rows(arrays, bound, b, start, stop):
     """:func:`outputs_within_teams` for agents ``start`` … ``stop − 1`` of team ``b`` only (the
     threaded step checks a large team in pieces of :data:`OUTPUT_CHECK_ROWS` agents)."""

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadform_env._numba import njit
+from quadform_env._numba import COMPILED_ONLY, njit
 from quadform_env._validation import check_nonnegative
 from quadform_env.physics import layout as L
 
@@ -61,7 +61,7 @@ def rewards_numpy(arrays, settings: np.ndarray) -> None:
     arrays.rewards[:] = -s["dt"] * cost - np.where(arrays.termination != 0, w["termination"], 0.0)[:, None]
 
 
-@njit
+@njit(**COMPILED_ONLY)
 def rewards_teams(lo, hi, arrays, settings):
     """Rewards (N,) of teams ``lo`` … ``hi − 1`` (numpy twin: :func:`rewards_numpy`), one call
     per range of teams (see :func:`~.health.health_teams`)."""
