@@ -87,6 +87,37 @@ def test_vecenv_matches_the_pettingzoo_env_follower_by_follower():
     assert episodes == 2
 
 
+def test_vecenv_infos_of_teams_that_go_on_are_empty_and_read_only():
+    """Followers whose team goes on get one shared, empty, read-only info; a finished team's
+    followers get dicts of their own that can be written (SB3's wrappers write into them)."""
+    import copy
+    import pickle
+
+    from quadform_env.envs.sb3 import NoNews
+
+    env = FormationVecEnv(num_teams=2, seed=0, max_cycles=3)
+    env.reset()
+    _, _, dones, infos = env.step(np.zeros((12, 4)))
+    assert not dones.any() and all(type(info) is NoNews and info == {} for info in infos)
+    for change in (
+        lambda i: i.__setitem__("x", 1),
+        lambda i: i.update(x=1),
+        lambda i: i.setdefault("x", 1),
+        lambda i: i.pop("x", None),
+        lambda i: i.clear(),
+    ):
+        with pytest.raises(TypeError, match=r"read-only; copy it to change it: dict\(info\)"):
+            change(infos[0])
+    mine = dict(infos[0])
+    mine["x"] = 1
+    assert infos[1] == {} and copy.deepcopy(infos[0]) == {} and pickle.loads(pickle.dumps(infos[0])) == {}
+    for _ in range(2):
+        _, _, dones, infos = env.step(np.zeros((12, 4)))
+    assert dones.all() and len({id(info) for info in infos}) == 12
+    infos[0]["episode"] = {"l": 3}
+    assert "terminal_observation" in infos[1] and "episode" not in infos[1]
+
+
 def test_vecenv_under_vecnormalize_and_vecmonitor():
     env = VecNormalize(VecMonitor(FormationVecEnv(num_teams=3, seed=0, max_cycles=10)))
     obs = env.reset()

@@ -14,6 +14,28 @@ from quadform_env.task.task import check_actions
 from .spaces import observation_space
 
 
+class NoNews(dict):
+    """The info of a follower whose team goes on: an empty dict, read-only, and one object
+    shared by all such followers of a step. Building 6 144 empty dicts a step took 0.5 ms of
+    a 3.3 ms step of 1 024 teams; SB3 and its wrappers only read these infos (they write into
+    the infos of finished episodes, which are dicts of their own). Copy one to change it:
+    ``dict(info)``."""
+
+    __slots__ = ()
+
+    def _read_only(self, *args, **kwargs):
+        raise TypeError(
+            "the info of a follower whose team goes on is one empty dict shared by all of them, and "
+            "read-only; copy it to change it: dict(info)"
+        )
+
+    __setitem__ = __delitem__ = __ior__ = clear = pop = popitem = setdefault = update = _read_only
+
+
+#: The one :class:`NoNews` every step hands out.
+NO_NEWS = NoNews()
+
+
 class FormationVecEnv(VecEnv):
     """B teams × N followers = B N sub-environments, stepped in one batched call.
 
@@ -24,7 +46,8 @@ class FormationVecEnv(VecEnv):
     once (SB3's auto-reset): ``infos[k]["terminal_observation"]`` holds the last observation,
     ``infos[k]["TimeLimit.truncated"]`` tells truncation from termination, and
     ``infos[k]["termination"]`` the :class:`~quadform_env.sim.team.Termination` bits as an int
-    (:func:`~quadform_env.task.task.termination_reason` names them). Observations are float32
+    (:func:`~quadform_env.task.task.termination_reason` names them). The infos of the followers
+    whose team goes on are :data:`NO_NEWS`, one empty, read-only dict. Observations are float32
     unless ``observation_dtype="float64"``. Works under ``VecNormalize`` and ``VecMonitor``.
 
     Actions must have exactly the shape (B N, 4) (nothing is reshaped); stepping before
@@ -89,7 +112,7 @@ class FormationVecEnv(VecEnv):
         b, n = self.num_teams, self.num_followers
         done_teams = result.terminated | result.truncated
         obs = result.observations
-        infos = [{} for _ in range(self.num_envs)]
+        infos = [NO_NEWS] * self.num_envs
         if done_teams.any():
             final = obs
             codes = {int(t): int(self.task.team.quantities.termination[t]) for t in np.flatnonzero(done_teams)}
