@@ -35,6 +35,24 @@ def test_large_angles_fall_back_to_libm(rng):
     np.testing.assert_allclose(step(x, r, 0.01), step_numpy(x, r, 0.01), rtol=1e-13, atol=1e-12)
 
 
+def test_flat_vectors_of_teams_match_numpy_across_blocks_and_at_large_angles(rng):
+    """The errors stage's flat vectors (teams lo … hi − 1 of 30 teams of 7, in blocks of 64
+    quadrotors that split teams) equal numpy's to ~1e-15, libm's sines beyond the polynomial's
+    bound included; the teams outside the range are left alone."""
+    from numba import njit
+
+    from quadform_env.control.consensus import flat_vector
+    from quadform_env.physics.params import QuadrotorParams
+
+    fill = njit(lambda states, lo, hi, c, flat: kernel.flat_vectors_teams(states, lo, hi, c, flat))
+    states = random_states(rng, 30 * 7).reshape(30, 7, 14)
+    states[3, 2, 10], states[20, 6, 8], states[28, 0, 9] = 3.3e9 + 0.7, -1e12 - 0.5, 1.7e15  # polynomial: 1e-8 … 0.08 off
+    flat = np.full((30, 7, 14), np.nan)
+    fill(states, 2, 29, kernel.constants(QuadrotorParams())[0], flat)
+    np.testing.assert_allclose(flat[2:29], flat_vector(states[2:29]), rtol=1e-14, atol=1e-13)
+    assert np.isnan(flat[:2]).all() and np.isnan(flat[29:]).all()
+
+
 @pytest.mark.parametrize("count", [50, kernel.PARALLEL_THRESHOLD + 37])  # serial, threaded
 def test_float32_lanes_stay_within_float32_rounding_of_float64(rng, count):
     """float32 states run the float32 lanes: one step is within ~1e-7 (relative, float32's

@@ -5,7 +5,8 @@ tests check that both agree to ~1e-12. This module holds
 
 - the **scalar helpers** every compiled stage calls (inlined): :func:`sincos`,
   :func:`thrust_direction` (a, ∂a/∂φ, e_θ), :func:`inner_loop_terms` (w = r − b of eq. 5 and
-  the gyroscopic drift), :func:`flat_vector_of` (the flat outputs of one quadrotor);
+  the gyroscopic drift), :func:`flat_vector_of` (the flat outputs of one quadrotor) and
+  :func:`flat_vectors_teams` (those of whole teams, their sines and cosines vectorised);
 - the **nominal RK4 step** of the closed loop in structure-of-arrays blocks
   (:data:`rk4`, numpy twin :func:`~quadform_env.physics.integrate.step_numpy`): 1,292 flops
   and 12 sine/cosine pairs per quadrotor per RK4 step (counted by
@@ -204,15 +205,12 @@ def away_from_zero(x, floor):
 
 
 @njit(cache=True, inline="always")
-def flat_vector_of(states, b, a, c, flat):
+def flat_vector_of(states, b, a, c, flat, s1, c1, s2, c2, s3, c3):
     r"""The flat vector [p, ṗ, p̈, p''', ψ, ψ̇] of quadrotor ``a`` of team ``b``, from ``states``
-    (B, A, 14) into ``flat`` (B, A, 14) (numpy twin: :func:`~quadform_env.physics.flat_outputs`):
+    (B, A, 14) and the sines and cosines of its roll, pitch and yaw (``s1``, ``c1`` …), into
+    ``flat`` (B, A, 14) (numpy twin: :func:`~quadform_env.physics.flat_outputs`):
     p̈ = g e3 − (ζ/M) a, p''' = −(ξ/M) a − (ζ/M) J ω. Indexed in place, without array views
-    (each view costs a reference count taken and dropped, atomically); the sines and cosines
-    by :func:`sincos` (within 1 ulp of libm's, and cheaper)."""
-    s1, c1 = sincos(states[b, a, L.ROLL])
-    s2, c2 = sincos(states[b, a, L.PITCH])
-    s3, c3 = sincos(states[b, a, L.YAW])
+    (each view costs a reference count taken and dropped, atomically)."""
     a0, a1, a2, p0, p1, p2, _, _, _ = thrust_direction(s1, c1, s2, c2, s3, c3)
     zm, xm = states[b, a, L.THRUST] / c.mass, states[b, a, L.THRUST_RATE] / c.mass
     # ∂a/∂θ as (cφ cθ) cψ, (cφ cθ) sψ, −cφ sθ: the operation order of the released kernels
@@ -262,6 +260,44 @@ def trig_rows(s, n, angles, trig, block):
             if not abs(s[angle * block + i]) < POLY_TRIG_LIMIT:  # also NaN
                 s[sin_row * block + i] = np.sin(s[angle * block + i])
                 s[cos_row * block + i] = np.cos(s[angle * block + i])
+
+
+#: Lane rows of :func:`flat_vectors_teams`' scratch, each :data:`BLOCK` long: the angles (3)
+#: and their sines and cosines (6).
+FLAT_ANGLES, FLAT_TRIG = 0, 3
+
+
+@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
+def flat_vectors_teams(states, lo, hi, c, flat):
+    """:func:`flat_vector_of` for every quadrotor of teams ``lo`` … ``hi − 1``, in blocks of
+    :data:`BLOCK` quadrotors numbered team by team: each block's roll, pitch and yaw gathered
+    into lane rows, their sines and cosines by :func:`trig_rows` (vectorised, libm beyond
+    :data:`POLY_TRIG_LIMIT`), then each quadrotor's flat vector. One quadrotor at a time, with
+    its team and index divided out of a running number, the errors stage took 0.62 ms for
+    1 024 teams of 7 on one thread; this way 0.48 ms."""
+    agents = states.shape[1]
+    total = (hi - lo) * agents
+    s = np.empty((FLAT_TRIG + 6) * BLOCK)
+    t = FLAT_TRIG
+    b, a = lo, 0  # the block's first quadrotor, counted on rather than divided out
+    for start in range(0, total, BLOCK):
+        n = min(BLOCK, total - start)
+        gather_b, gather_a = b, a
+        for i in range(n):
+            for j in range(3):
+                s[_at(FLAT_ANGLES + j, i)] = states[gather_b, gather_a, L.ROLL + j]
+            gather_a += 1
+            if gather_a == agents:
+                gather_b, gather_a = gather_b + 1, 0
+        trig_rows(s, n, FLAT_ANGLES, t, BLOCK)
+        for i in range(n):
+            flat_vector_of(
+                states, b, a, c, flat, s[_at(t, i)], s[_at(t + 1, i)], s[_at(t + 2, i)], s[_at(t + 3, i)],
+                s[_at(t + 4, i)], s[_at(t + 5, i)],
+            )  # fmt: skip
+            a += 1
+            if a == agents:
+                b, a = b + 1, 0
 
 
 @njit(cache=True, inline="always", **LANE_FLAGS)
@@ -692,6 +728,7 @@ __all__ = [
     "constants",
     "fill_physics",
     "flat_vector_of",
+    "flat_vectors_teams",
     "inner_loop_terms",
     "plant_rhs_lanes",
     "plant_rk4_lanes",

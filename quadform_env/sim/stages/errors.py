@@ -16,7 +16,7 @@ from quadform_env.control.consensus import flat_vector
 from quadform_env.control.kernels import leader_command_of
 from quadform_env.physics import layout as L
 from quadform_env.physics.angles import wrap_angle, wrap_angle_scalar
-from quadform_env.physics.kernel import flat_vector_of
+from quadform_env.physics.kernel import flat_vectors_teams
 
 from .health import COLLISION, DIVERGENCE, colliding
 
@@ -48,9 +48,8 @@ def errors_teams(lo, hi, arrays, settings, links, reference):
     agents = state.shape[1]
     n = agents - 1
     distance = s.limits.collision_distance
+    flat_vectors_teams(state, lo, hi, s.physics, flat)
     for b in range(lo, hi):
-        for a in range(agents):
-            flat_vector_of(state, b, a, s.physics, flat)
         for i in range(n):  # indexed in place: a view per agent costs an atomic reference count
             d2 = 0.0
             v2 = 0.0
