@@ -243,40 +243,42 @@ def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
     stride = O.LINK_SIZE + (1 if with_age else 0)
     consensus = np.empty(L.FLAT_SIZE)
     feed = np.empty(L.INPUT_DIM)
-    no_offset = np.zeros(3)
+    own = np.empty(L.FLAT_SIZE)  # a copy (see observations._pack_link)
+    command = np.empty(L.INPUT_DIM)
     beyond = 0
     for b in range(lo, hi):
         within, checked = True, 0
         for i in range(n):
-            o = obs[b, i]
-            own = world.measured[b, i]
+            messages = world.link_message[b, i]  # (slots, 18): flat vector and command per link
             for j in range(L.FLAT_SIZE):
-                o[O.OWN_FLAT_START + j] = own[j]
+                own[j] = world.measured[b, i, j]
+                obs[b, i, O.OWN_FLAT_START + j] = own[j]
                 consensus[j] = 0.0
             for j in range(L.INPUT_DIM):
-                o[O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
+                obs[b, i, O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
                 feed[j] = 0.0
             k_norm = 0.0
             for s in range(slots):
                 base = O.OWN_SIZE + stride * s
                 if s == O.LEADER_SLOT:
-                    weight, other_offset = links.access[i], no_offset
+                    weight, source = links.access[i], n
                 else:
-                    weight, other_offset = links.weight[i, s - 1], links.offsets[links.index[i, s - 1]]
-                message = world.link_message[b, i, s]
+                    weight, source = links.weight[i, s - 1], links.index[i, s - 1]
                 if weight > 0.0 and world.link_up[b, i, s]:
                     _pack_link(
-                        o, base, weight, message[: L.FLAT_SIZE], other_offset, own, links.offsets[i],
-                        message[L.FLAT_SIZE :], consensus, feed,
+                        obs, b, i, base, weight, messages, s, messages, s, L.FLAT_SIZE, links.offsets, source, own,
+                        consensus, feed,
                     )  # fmt: skip
                     if with_age:
-                        o[base + O.LINK_AGE] = world.link_age[b, i, s] * dt
+                        obs[b, i, base + O.LINK_AGE] = world.link_age[b, i, s] * dt
                     k_norm += weight
                 else:
                     for j in range(stride):
-                        o[base + j] = 0.0
+                        obs[b, i, base + j] = 0.0
             if law.variant != NO_LAW:
-                consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+                consensus_law(consensus, feed, k_norm, own, law, command)
+                for j in range(L.INPUT_DIM):
+                    arrays.baseline[b, i, j] = command[j]
                 if settings[0].actions.mode == GAINS:
                     consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
             if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache

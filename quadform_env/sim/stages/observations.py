@@ -46,20 +46,30 @@ def observe_numpy(arrays, scenario, settings: np.ndarray, layout, obs: np.ndarra
 
 
 @njit(inline="always")
-def _pack_link(o, base, weight, other, other_offset, own, own_offset, command, consensus, feed):
-    """One link block at ``o[base:]``: mask, weight, other − own (offsets removed on positions),
-    the other's command; accumulates C_i and the weighted commands."""
-    o[base + O.LINK_MASK], o[base + O.LINK_WEIGHT] = 1.0, weight
+def _pack_link(obs, b, i, base, weight, senders, row, commands, command_row, command_start, offsets, source, own,
+               consensus, feed):  # fmt: skip
+    """One link block at ``obs[b, i, base:]``: mask, weight, other − own (the slot offsets
+    ``offsets`` (N, 3) of follower ``i`` and of the sender ``source`` removed on positions; the
+    leader, ``source`` = N, has none), the other's command; accumulates C_i and the weighted
+    commands. The sender's flat vector is ``senders[row, :14]`` and its command
+    ``commands[command_row, command_start:]``; ``own`` (14,) is the follower's flat vector (a
+    copy). Rows of 2-D arrays rather than a view per link: each view took and dropped a
+    reference to its array, atomically (the observations took 0.95 ms instead of 0.81 ms for
+    1 024 teams of 7 on one thread)."""
+    n = offsets.shape[0]
+    obs[b, i, base + O.LINK_MASK], obs[b, i, base + O.LINK_WEIGHT] = 1.0, weight
     for j in range(L.FLAT_SIZE):
         if j < L.FLAT_VELOCITY:  # positions: offsets removed
-            rel = (other[j] - other_offset[j]) - (own[j] - own_offset[j])
+            other_offset = offsets[source, j] if source < n else 0.0
+            rel = (senders[row, j] - other_offset) - (own[j] - offsets[i, j])
         else:
-            rel = other[j] - own[j]
-        o[base + O.LINK_RELATIVE_START + j] = rel
+            rel = senders[row, j] - own[j]
+        obs[b, i, base + O.LINK_RELATIVE_START + j] = rel
         consensus[j] -= weight * rel
     for j in range(L.INPUT_DIM):
-        o[base + O.LINK_COMMAND_START + j] = command[j]
-        feed[j] += weight * command[j]
+        command = commands[command_row, command_start + j]
+        obs[b, i, base + O.LINK_COMMAND_START + j] = command
+        feed[j] += weight * command
 
 
 @njit(**COMPILED_ONLY)
@@ -75,38 +85,40 @@ def observe_teams(lo, hi, arrays, settings, links, obs):
     n, degree = links.index.shape[0], links.index.shape[1]
     consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
     feed = np.empty(L.INPUT_DIM)
-    no_offset = np.zeros(3)  # the leader's slot is the origin of the formation
+    own = np.empty(L.FLAT_SIZE)  # the follower's flat vector, a copy (see _pack_link)
+    command = np.empty(L.INPUT_DIM)
     beyond = 0
     for b in range(lo, hi):
         within, checked = True, 0
+        team_flat, team_commands = flat[b], commands[b]  # (A, 14), (A, 4)
         for i in range(n):
-            o = obs[b, i]
-            own = flat[b, i]
             for j in range(L.FLAT_SIZE):
-                o[O.OWN_FLAT_START + j] = own[j]
+                own[j] = flat[b, i, j]
+                obs[b, i, O.OWN_FLAT_START + j] = own[j]
                 consensus[j] = 0.0
             for j in range(L.INPUT_DIM):
-                o[O.OWN_COMMAND_START + j] = commands[b, i, j]
+                obs[b, i, O.OWN_COMMAND_START + j] = commands[b, i, j]
                 feed[j] = 0.0
             k_norm = 0.0
             for slot in range(degree + 1):
                 base = O.OWN_SIZE + O.LINK_SIZE * slot
                 if slot == O.LEADER_SLOT:
-                    weight, other_index, other_offset = links.access[i], n, no_offset
+                    weight, source = links.access[i], n
                 else:
-                    other_index = links.index[i, slot - 1]
-                    weight, other_offset = links.weight[i, slot - 1], links.offsets[other_index]
+                    weight, source = links.weight[i, slot - 1], links.index[i, slot - 1]
                 if weight > 0.0:
                     _pack_link(
-                        o, base, weight, flat[b, other_index], other_offset, own, links.offsets[i],
-                        commands[b, other_index], consensus, feed,
+                        obs, b, i, base, weight, team_flat, source, team_commands, source, 0, links.offsets, source,
+                        own, consensus, feed,
                     )  # fmt: skip
                     k_norm += weight
                 else:
                     for j in range(O.LINK_SIZE):
-                        o[base + j] = 0.0
+                        obs[b, i, base + j] = 0.0
             if law.variant != NO_LAW:
-                consensus_law(consensus, feed, k_norm, own, law, arrays.baseline[b, i])
+                consensus_law(consensus, feed, k_norm, own, law, command)
+                for j in range(L.INPUT_DIM):
+                    arrays.baseline[b, i, j] = command[j]
                 if settings[0].actions.mode == GAINS:
                     consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
             if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
