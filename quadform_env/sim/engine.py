@@ -196,18 +196,46 @@ def _fused_step(loop, parallel, cache=True):
     ):
         """The control step of B teams in one call: the compiled stages in data-flow order;
         ``world`` and ``effects`` are None in the nominal world (those branches compile away);
-        ``with_age``: the observations carry link ages."""
+        ``with_age``: the observations carry link ages.
+
+        Nominal teams of at most :data:`PIECE_AGENTS` agents go through every stage a piece of
+        teams at a time (commands, physics, health, errors, rewards, observations, the output
+        check), so that a piece's arrays (about 0.2 MB) stay in the core's cache from one stage
+        to the next instead of the whole batch's streaming through memory once per stage.
+        Larger teams, and the robust world, run each stage over the whole batch in turn."""
         sources  # noqa: B018 - part of the cache key
         batch, agents = arrays.state.shape[0], arrays.state.shape[1]
         per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
         pieces = (batch + per_piece - 1) // per_piece
+        if advance and mode == CONFIGURED_MODE:
+            mode = settings[0].actions.mode
+        dt, substeps, bound = settings[0].dt, settings[0].substeps, settings[0].limits.output_bound
+        if world is None and agents <= PIECE_AGENTS:  # small teams: every stage of a piece in turn
+            flagged = 0  # teams whose observations or outputs are beyond the output bound
+            for piece in loop(pieces):
+                lo = piece * per_piece
+                hi = min(batch, lo + per_piece)
+                if advance:
+                    prepare_teams(lo, hi, actions, mode, arrays, settings)
+                    scratch = np.empty(SCRATCH_SIZE)
+                    for start in range(lo * agents, hi * agents, BLOCK):
+                        stop = min(hi * agents, start + BLOCK)
+                        rk4_team_block(
+                            arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                        )
+                health_teams(lo, hi, arrays, settings)
+                errors_teams(lo, hi, arrays, settings, links, reference)
+                if advance:
+                    rewards_teams(lo, hi, arrays, settings)
+                if observe:
+                    flagged += observe_teams(lo, hi, arrays, settings, links, observations)
+                if not outputs_within_teams(arrays, bound, lo, hi):
+                    flagged += 1
+            return flagged > 0
         if advance:
-            if mode == CONFIGURED_MODE:
-                mode = settings[0].actions.mode
             for piece in loop(pieces):
                 lo = piece * per_piece
                 prepare_teams(lo, min(batch, lo + per_piece), actions, mode, arrays, settings)
-            dt, substeps = settings[0].dt, settings[0].substeps
             if world is None:
                 total = batch * agents
                 for block in loop((total + BLOCK - 1) // BLOCK):
@@ -243,7 +271,6 @@ def _fused_step(loop, parallel, cache=True):
                     observed_beyond += observe_world_teams(
                         lo, min(batch, lo + per_piece), arrays, settings, links, world, observations, with_age
                     )
-        bound = settings[0].limits.output_bound
         if not parallel:
             return observed_beyond > 0 or not outputs_within(arrays, bound)
         rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS  # pieces per team
