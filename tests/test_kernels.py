@@ -46,7 +46,8 @@ def test_flat_vectors_of_teams_match_numpy_across_blocks_and_at_large_angles(rng
 
     fill = njit(lambda states, lo, hi, c, flat: kernel.flat_vectors_teams(states, lo, hi, c, flat))
     states = random_states(rng, 30 * 7).reshape(30, 7, 14)
-    states[3, 2, 10], states[20, 6, 8], states[28, 0, 9] = 3.3e9 + 0.7, -1e12 - 0.5, 1.7e15  # polynomial: 1e-8 … 0.08 off
+    # where the polynomial alone is 1e-8 … 0.08 off
+    states[3, 2, 10], states[20, 6, 8], states[28, 0, 9] = 3.3e9 + 0.7, -1e12 - 0.5, 1.7e15
     flat = np.full((30, 7, 14), np.nan)
     fill(states, 2, 29, kernel.constants(QuadrotorParams())[0], flat)
     np.testing.assert_allclose(flat[2:29], flat_vector(states[2:29]), rtol=1e-14, atol=1e-13)
