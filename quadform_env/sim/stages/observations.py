@@ -54,8 +54,8 @@ def _pack_link(obs, b, i, base, weight, senders, row, commands, command_row, com
     commands. The sender's flat vector is ``senders[row, :14]`` and its command
     ``commands[command_row, command_start:]``; ``own`` (14,) is the follower's flat vector (a
     copy). Rows of 2-D arrays rather than a view per link: each view took and dropped a
-    reference to its array, atomically (the observations took 0.95 ms instead of 0.81 ms for
-    1 024 teams of 7 on one thread)."""
+    reference to its array, atomically (the observations of 1 024 teams of 7 on one thread
+    took 0.95–0.97 ms that way, against 0.78–0.80 ms)."""
     n = offsets.shape[0]
     obs[b, i, base + O.LINK_MASK], obs[b, i, base + O.LINK_WEIGHT] = 1.0, weight
     for j in range(L.FLAT_SIZE):
