@@ -266,7 +266,7 @@ def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
                     weight, source = links.weight[i, s - 1], links.index[i, s - 1]
                 if weight > 0.0 and world.link_up[b, i, s]:
                     _pack_link(
-                        obs, b, i, base, weight, messages, s, messages, s, L.FLAT_SIZE, links.offsets, source, own,
+                        obs, b, i, base, weight, messages, messages, s, L.FLAT_SIZE, links.offsets, source, own,
                         consensus, feed,
                     )  # fmt: skip
                     if with_age:

@@ -46,13 +46,12 @@ def observe_numpy(arrays, scenario, settings: np.ndarray, layout, obs: np.ndarra
 
 
 @njit(inline="always")
-def _pack_link(obs, b, i, base, weight, senders, row, commands, command_row, command_start, offsets, source, own,
-               consensus, feed):  # fmt: skip
+def _pack_link(obs, b, i, base, weight, senders, commands, row, command_start, offsets, source, own, consensus, feed):
     """One link block at ``obs[b, i, base:]``: mask, weight, other − own (the slot offsets
     ``offsets`` (N, 3) of follower ``i`` and of the sender ``source`` removed on positions; the
     leader, ``source`` = N, has none), the other's command; accumulates C_i and the weighted
     commands. The sender's flat vector is ``senders[row, :14]`` and its command
-    ``commands[command_row, command_start:]``; ``own`` (14,) is the follower's flat vector (a
+    ``commands[row, command_start:]``; ``own`` (14,) is the follower's flat vector (a
     copy). Rows of 2-D arrays rather than a view per link: each view took and dropped a
     reference to its array, atomically (the observations of 1 024 teams of 7 on one thread
     took 0.95–0.97 ms that way, against 0.78–0.80 ms)."""
@@ -67,7 +66,7 @@ def _pack_link(obs, b, i, base, weight, senders, row, commands, command_row, com
         obs[b, i, base + O.LINK_RELATIVE_START + j] = rel
         consensus[j] -= weight * rel
     for j in range(L.INPUT_DIM):
-        command = commands[command_row, command_start + j]
+        command = commands[row, command_start + j]
         obs[b, i, base + O.LINK_COMMAND_START + j] = command
         feed[j] += weight * command
 
@@ -93,11 +92,11 @@ def observe_teams(lo, hi, arrays, settings, links, obs):
         team_flat, team_commands = flat[b], commands[b]  # (A, 14), (A, 4)
         for i in range(n):
             for j in range(L.FLAT_SIZE):
-                own[j] = flat[b, i, j]
+                own[j] = team_flat[i, j]
                 obs[b, i, O.OWN_FLAT_START + j] = own[j]
                 consensus[j] = 0.0
             for j in range(L.INPUT_DIM):
-                obs[b, i, O.OWN_COMMAND_START + j] = commands[b, i, j]
+                obs[b, i, O.OWN_COMMAND_START + j] = team_commands[i, j]
                 feed[j] = 0.0
             k_norm = 0.0
             for slot in range(degree + 1):
@@ -108,8 +107,8 @@ def observe_teams(lo, hi, arrays, settings, links, obs):
                     weight, source = links.weight[i, slot - 1], links.index[i, slot - 1]
                 if weight > 0.0:
                     _pack_link(
-                        obs, b, i, base, weight, team_flat, source, team_commands, source, 0, links.offsets, source,
-                        own, consensus, feed,
+                        obs, b, i, base, weight, team_flat, team_commands, source, 0, links.offsets, source, own,
+                        consensus, feed,
                     )  # fmt: skip
                     k_norm += weight
                 else:
