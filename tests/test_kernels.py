@@ -37,7 +37,7 @@ def test_large_angles_fall_back_to_libm(rng):
 
 def test_flat_vectors_of_teams_match_numpy_across_blocks_and_at_large_angles(rng):
     """The errors stage's flat vectors (teams lo … hi − 1 of 30 teams of 7, in blocks of 64
-    quadrotors that split teams) equal numpy's to ~1e-15, libm's sines beyond the polynomial's
+    quadrotors that split teams) equal numpy's to 1e-14, libm's sines beyond the polynomial's
     bound included; the teams outside the range are left alone."""
     from numba import njit
 
