@@ -170,6 +170,94 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     )
 
 
+def test_rates_in_turn_alternate_the_order_and_time_each_call_alone(monkeypatch):
+    from quadform_env.benchmarks import timing
+
+    clock, order = [0.0], []
+
+    def costs(name, seconds):  # a call that takes ``seconds`` on a fake clock
+        def call():
+            order.append(name)
+            clock[0] += seconds
+
+        return call
+
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: clock[0])
+    rates = timing.rates_in_turn({"a": costs("a", 0.01), "b": costs("b", 0.04)}, min_time=0.1, rounds=3)
+    assert rates["a"] == pytest.approx([100.0] * 3) and rates["b"] == pytest.approx([25.0] * 3)
+    runs = [name for k, name in enumerate(order) if k == 0 or order[k - 1] != name]
+    assert runs == ["a", "b", "a", "b", "a", "b"]  # warm-up a b, round 1 a b, round 2 b a, round 3 a b
+    assert order[:2] == ["a", "b"] and order[-3:] == ["b", "b", "b"]
+    assert timing.median([3.0, 1.0, 2.0]) == 2.0 and timing.median([4.0, 1.0, 2.0, 3.0]) == 2.5
+    with pytest.raises(ValueError, match="rounds must be at least 1"):
+        timing.rates_in_turn({"a": costs("a", 0.01)}, rounds=0)
+
+
+class _FakeSpace:
+    def seed(self, seed):
+        pass
+
+    def sample(self):
+        return 0
+
+
+class _FakeSpread:
+    """An env with simple_spread's PettingZoo surface whose steps cost nothing."""
+
+    def __init__(self, N, **kwargs):
+        self.agents = [f"agent_{k}" for k in range(N)]
+
+    def reset(self, seed=None):
+        return {}, {}
+
+    def action_space(self, agent):
+        return _FakeSpace()
+
+    def step(self, actions):
+        pass
+
+    def make_env(self, *args, num_envs, **kwargs):  # VMAS's entry point
+        return self
+
+
+def test_peer_ratios_are_medians_of_the_rounds_timed_in_turn(monkeypatch):
+    """Each round's ratio compares rates of that round (against the faster of MPE2's two action
+    modes); the reported ratio is their median, with its range."""
+    from types import SimpleNamespace
+
+    from quadform_env.benchmarks import suite
+
+    fake = SimpleNamespace(parallel_env=_FakeSpread)
+    monkeypatch.setattr(suite, "simple_spread_module", lambda: ("simple_spread_v4", fake))
+    rates = {"formation_v0": [100.0, 200.0, 300.0], "discrete": [10.0, 10.0, 10.0], "continuous": [5.0, 20.0, 10.0]}
+    seen = {}
+
+    def stub(calls, min_time, rounds):
+        seen["names"], seen["rounds"] = list(calls), rounds
+        for call in calls.values():
+            call()  # each is a working step of its env
+        return {name: rates[name] for name in calls}
+
+    monkeypatch.setattr(suite, "rates_in_turn", stub)
+    mpe = suite.bench_mpe2(0.01, rounds=3)
+    assert seen == {"names": ["formation_v0", "discrete", "continuous"], "rounds": 3}
+    # ours 600, 1200, 1800 agent-steps/s; theirs 7 × the faster mode: 70, 140, 70
+    assert mpe["ratio_rounds"] == pytest.approx([600 / 70, 1200 / 140, 1800 / 70])
+    assert mpe["ratio"] == pytest.approx(600 / 70) and mpe["ratio_max"] == pytest.approx(1800 / 70)
+    assert mpe["agent_steps_per_s"] == pytest.approx(70.0) and mpe["ours_agent_steps_per_s"] == pytest.approx(1200.0)
+    assert mpe["continuous"]["agent_steps_per_s"] == pytest.approx(70.0)
+
+    pytest.importorskip("torch")
+    monkeypatch.setattr(suite, "vmas_module", lambda: _FakeSpread(0))
+    rates = {"quadform": [1.0, 3.0, 2.0], "vmas": [1.0, 1.0, 1.0]}
+    rows = suite.bench_vmas((2,), 0.01, rounds=3)
+    assert seen["names"] == ["quadform", "vmas"]
+    row = rows["2"]  # ours: 12 followers × 1, 3, 2 steps/s; VMAS: 14 agents × 1 step/s
+    assert row["ours_agents"] == 12 and row["agents"] == 14
+    assert row["ratio_rounds"] == pytest.approx([12 / 14, 36 / 14, 24 / 14]) and row["ratio"] == pytest.approx(24 / 14)
+    assert (row["ratio_min"], row["ratio_max"]) == pytest.approx((12 / 14, 36 / 14))
+
+
 def test_training_progress_counts_to_the_first_limit():
     pytest.importorskip("stable_baselines3")
     from training.callbacks import ProgressBar

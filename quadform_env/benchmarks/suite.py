@@ -17,9 +17,13 @@ Sections (each a table on stdout and a key of ``bench.json``):
   when the kernels compile;
 - ``render``: frames/s of the renderer for the paper's team at 640×480 (``rgb_array``,
   headless), of ``env.step`` + ``env.render()``, and of streaming them to GIF and MP4;
-- ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7 agents and VMAS
-  ``simple_spread`` with 7 agents at the VecEnv's batch sizes, measured in the same run;
-  ratios under ``vs_mpe2_simple_spread`` and ``vs_vmas``.
+- ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7
+  agents against ``formation_v0``'s paper team, and VMAS ``simple_spread`` with 7 agents against
+  the VecEnv at its batch sizes; ratios under ``vs_mpe2_simple_spread`` and ``vs_vmas``. Each
+  peer is timed in turn with our env, round by round (the order reversed every other round),
+  and a ratio is the median of the rounds' ratios: a shared machine's load moves over minutes,
+  and ratios of rates timed in different sections moved with it (16× and 26× MPE2 in two runs
+  of one day).
 
 Every figure is a median of repeated timing rounds; ratios compare numbers of this run only.
 """
@@ -38,11 +42,13 @@ import numpy as np
 
 from .._numba import PARALLEL_THRESHOLD
 from ..extras import BrokenExtra, MissingExtra
-from .timing import calls_per_second, machine_summary
+from .timing import calls_per_second, machine_summary, median, rates_in_turn
 
 PHYSICS_COUNTS = (1, 10, 100, 1_000, 10_000, 100_000, 1_000_000)
 VEC_TEAMS = (1, 16, 256, 1024)
-QUICK = {"physics": (1, 100, 10_000, 100_000), "teams": (1, 64, 512), "min_time": 0.1, "large_n": 10_000}
+QUICK = {"physics": (1, 100, 10_000, 100_000), "teams": (1, 64, 512), "min_time": 0.1, "large_n": 10_000, "rounds": 3}
+#: Rounds of the peer comparisons, each peer timed in turn with our env.
+ROUNDS = 7
 
 
 def bench_physics(counts, min_time: float) -> dict:
@@ -98,7 +104,9 @@ def _zero_actions(env):
     return {agent: np.zeros(4) for agent in env.possible_agents}
 
 
-def bench_pettingzoo(min_time: float) -> dict:
+def _paper_team_stepper():
+    """``formation_v0`` with the paper's team and zero actions: a call steps it once (and
+    resets it when the episode ends), as :func:`bench_pettingzoo` and :func:`bench_mpe2` time it."""
     from quadform_env import formation_v0
 
     env = formation_v0.parallel_env(scenario="paper")
@@ -110,7 +118,11 @@ def bench_pettingzoo(min_time: float) -> dict:
         if not env.agents:
             env.reset()
 
-    rate = calls_per_second(one_step, max(min_time, 0.5), repeats=5)
+    return one_step
+
+
+def bench_pettingzoo(min_time: float) -> dict:
+    rate = calls_per_second(_paper_team_stepper(), max(min_time, 0.5), repeats=5)
     return {"followers": 6, "env_steps_per_s": rate, "agent_steps_per_s": rate * 6, "us_per_step": 1e6 / rate}
 
 
@@ -226,24 +238,41 @@ def simple_spread_module():
     raise BrokenExtra(f"MPE2 {version} ships none of {SIMPLE_SPREAD_VERSIONS}: the bench needs updating")
 
 
-def bench_mpe2(min_time: float) -> dict | None:
+def _ratios(ours: list[float], theirs: list[float]) -> dict:
+    """Per-round ratios of agent-step rates timed in turn, their median and range."""
+    rounds = [a / b for a, b in zip(ours, theirs, strict=True)]
+    return {"ratio": median(rounds), "ratio_min": min(rounds), "ratio_max": max(rounds), "ratio_rounds": rounds}
+
+
+def bench_mpe2(min_time: float, rounds: int = ROUNDS) -> dict | None:
     """MPE2's ``simple_spread`` (whichever version is installed) with 7 agents, default
-    (discrete) and continuous actions; ``None`` when MPE2 is not installed."""
+    (discrete) and continuous actions, timed in turn with ``formation_v0``'s paper team
+    (:func:`~quadform_env.benchmarks.timing.rates_in_turn`, ``rounds`` rounds); ``None`` when
+    MPE2 is not installed.
+
+    Agent-steps/s are medians over the rounds. ``ratio`` is the median over the rounds of our
+    agent-step rate over the faster of MPE2's two modes in the same round (conservative for
+    us), with its range over the rounds."""
     found = simple_spread_module()
     if found is None:
         return None
     name, simple_spread = found
-    out = {"agents": 7, "env": name}
+    calls = {"formation_v0": _paper_team_stepper()}
     for label, continuous in (("discrete", False), ("continuous", True)):
         env = simple_spread.parallel_env(N=7, max_cycles=10**9, continuous_actions=continuous)
         env.reset(seed=0)
         env.action_space(env.agents[0]).seed(0)
         actions = {agent: env.action_space(agent).sample() for agent in env.agents}
-        rate = calls_per_second(lambda e=env, a=actions: e.step(a), max(min_time, 0.5), repeats=5)
-        out[label] = {"env_steps_per_s": rate, "agent_steps_per_s": rate * 7}
-    # the faster of the two is the comparison (conservative for us)
-    out["agent_steps_per_s"] = max(out["discrete"]["agent_steps_per_s"], out["continuous"]["agent_steps_per_s"])
-    return out
+        calls[label] = lambda e=env, a=actions: e.step(a)
+    rates = rates_in_turn(calls, max(min_time, 0.5), rounds)
+    ours = [6 * rate for rate in rates["formation_v0"]]
+    theirs = [7 * max(d, c) for d, c in zip(rates["discrete"], rates["continuous"], strict=True)]
+    out = {"agents": 7, "env": name, "rounds": rounds}
+    for label in ("discrete", "continuous"):
+        out[label] = {"env_steps_per_s": median(rates[label]), "agent_steps_per_s": 7 * median(rates[label])}
+    out["agent_steps_per_s"] = median(theirs)
+    out["ours_agent_steps_per_s"] = median(ours)
+    return out | _ratios(ours, theirs)
 
 
 def vmas_module():
@@ -262,13 +291,19 @@ def vmas_module():
     return vmas
 
 
-def bench_vmas(teams, min_time: float) -> dict | None:
-    """VMAS ``simple_spread`` with 7 agents at batch sizes ``teams``; ``None`` when VMAS is not
-    installed."""
+def bench_vmas(teams, min_time: float, rounds: int = ROUNDS) -> dict | None:
+    """VMAS ``simple_spread`` with 7 agents at batch sizes ``teams``, each timed in turn with
+    our SB3 VecEnv of as many teams (:func:`~quadform_env.benchmarks.timing.rates_in_turn`,
+    ``rounds`` rounds); ``None`` when VMAS is not installed.
+
+    Per batch size: VMAS's agent-steps/s and ours (medians over the rounds), and the median
+    over the rounds of their ratio in the same round, with its range."""
     vmas = vmas_module()
     if vmas is None:
         return None
     import torch
+
+    from quadform_env.envs.sb3 import FormationVecEnv
 
     rows = {}
     torch.set_num_threads(os.cpu_count() or 1)
@@ -276,8 +311,22 @@ def bench_vmas(teams, min_time: float) -> dict | None:
         env = vmas.make_env("simple_spread", num_envs=b, device="cpu", continuous_actions=True, n_agents=7, seed=0)
         env.reset()
         actions = [torch.zeros((b, 2)) for _ in range(7)]
-        rate = calls_per_second(lambda e=env, a=actions: e.step(a), min_time)
-        rows[str(b)] = {"agents": 7 * b, "agent_steps_per_s": rate * 7 * b, "steps_per_s": rate}
+        vec = FormationVecEnv(num_teams=b, seed=0)
+        vec.reset()
+        zeros = np.zeros((vec.num_envs, 4), dtype=np.float32)
+        rates = rates_in_turn(
+            {"quadform": lambda v=vec, a=zeros: v.step(a), "vmas": lambda e=env, a=actions: e.step(a)}, min_time, rounds
+        )
+        ours = [vec.num_envs * rate for rate in rates["quadform"]]
+        theirs = [7 * b * rate for rate in rates["vmas"]]
+        rows[str(b)] = {
+            "agents": 7 * b,
+            "agent_steps_per_s": median(theirs),
+            "steps_per_s": median(rates["vmas"]),
+            "ours_agents": vec.num_envs,
+            "ours_agent_steps_per_s": median(ours),
+        } | _ratios(ours, theirs)
+        vec.close()
     return rows
 
 
@@ -384,6 +433,10 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     )
     section("vecenv")
     result["vecenv"] = bench_vecenv(teams, min_time)
+    echo("\nSB3 VecEnv (one sub-env per follower), agent-steps/s against teams B")
+    echo(f"{'B':>6} {'agents':>8} {'quadform':>12}")
+    for b, row in result["vecenv"].items():
+        echo(f"{b:>6} {row['agents']:>8} {_fmt(row['agent_steps_per_s']):>12}")
     section("large_n")
     result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
     section("disturbances")
@@ -398,32 +451,32 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["render"] = bench_render(min_time)
     echo_render(result["render"], echo)
     section("peers")
+    rounds = QUICK["rounds"] if quick else ROUNDS
     broken = {}  # peer -> its import error (installed but not importable)
     try:
-        mpe = bench_mpe2(min_time)
+        mpe = bench_mpe2(min_time, rounds)
     except BrokenExtra as error:
         mpe, broken["mpe2"] = None, str(error)
     try:
-        vmas_rows = bench_vmas(teams, min_time)
+        vmas_rows = bench_vmas(teams, min_time, rounds)
     except BrokenExtra as error:
         vmas_rows, broken["vmas"] = None, str(error)
     result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows, "import_errors": broken}
     if mpe:
-        result["vs_mpe2_simple_spread"] = pz["agent_steps_per_s"] / mpe["agent_steps_per_s"]
+        result["vs_mpe2_simple_spread"] = mpe["ratio"]
     if vmas_rows:
-        result["vs_vmas"] = {
-            b: result["vecenv"][b]["agent_steps_per_s"] / vmas_rows[b]["agent_steps_per_s"] for b in vmas_rows
-        }
-    echo(
-        "\nSB3 VecEnv (one sub-env per follower), agent-steps/s against teams B"
-        + (" vs VMAS (7 agents)" if vmas_rows else "")
-    )
-    echo(f"{'B':>6} {'agents':>8} {'quadform':>12}" + (f" {'vmas':>12} {'ratio':>7}" if vmas_rows else ""))
-    for b, row in result["vecenv"].items():
-        line = f"{b:>6} {row['agents']:>8} {_fmt(row['agent_steps_per_s']):>12}"
-        if vmas_rows:
-            line += f" {_fmt(vmas_rows[b]['agent_steps_per_s']):>12} {result['vs_vmas'][b]:>6.1f}x"
-        echo(line)
+        result["vs_vmas"] = {b: row["ratio"] for b, row in vmas_rows.items()}
+    if vmas_rows:
+        echo(
+            f"\nVMAS simple_spread (7 agents) against the VecEnv, timed in turn ({rounds} rounds; medians, "
+            "the ratio's median and range over the rounds)"
+        )
+        echo(f"{'B':>6} {'quadform':>12} {'vmas':>12} {'ratio':>7} {'range':>13}")
+        for b, row in vmas_rows.items():
+            echo(
+                f"{b:>6} {_fmt(row['ours_agent_steps_per_s']):>12} {_fmt(row['agent_steps_per_s']):>12} "
+                f"{row['ratio']:>6.1f}x {row['ratio_min']:>5.1f}-{row['ratio_max']:.1f}x"
+            )
     echo("\nlarge teams (one team, one step for all followers)")
     for name, row in result["large_n"].items():
         echo(
@@ -436,8 +489,9 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
         echo(f"  B = {b:>4}: {cells}")
     if mpe:
         echo(
-            f"\nMPE2 {mpe['env']} (7 agents): {mpe['agent_steps_per_s']:.4g} agent-steps/s; "
-            f"formation_v0 is {result['vs_mpe2_simple_spread']:.1f}x per agent-step"
+            f"\nMPE2 {mpe['env']} (7 agents), timed in turn with formation_v0 ({rounds} rounds): "
+            f"{mpe['agent_steps_per_s']:.4g} agent-steps/s against {mpe['ours_agent_steps_per_s']:.4g}; "
+            f"formation_v0 is {mpe['ratio']:.1f}x per agent-step ({mpe['ratio_min']:.1f}-{mpe['ratio_max']:.1f}x)"
         )
     for peer, label in (("mpe2", "MPE2"), ("vmas", "VMAS")):
         if peer in broken:
