@@ -66,3 +66,45 @@ def drag_stage(data, b, world, arrays, settings):
 
 
 register_effect(LinearDrag, DragData, drag_stage)
+
+
+# ------------------------------------------------------- a per-team stage in the sensor slot
+@dataclass(frozen=True)
+class CountedBias(Effect):
+    """A constant bias b [m] on every agent's measured x position, which counts the steps its
+    stage ran per team: the fused step must call a per-team sensor stage for the teams that
+    step or start an episode only (``world.active``), as the numpy stage does.
+
+    Attributes:
+        bias: b [m].
+    """
+
+    bias: float = 0.01
+    slot: ClassVar[str] = "sensor"
+
+    def bind(self, scenario, batch_size: int) -> BiasData:
+        return BiasData(np.ones(batch_size, dtype=bool), np.full(batch_size, self.bias), np.zeros(batch_size, np.int64))
+
+    def numpy_stage(self, data, world, arrays, settings) -> None:
+        on = world.active & data.active
+        world.noise[on, :, L.FLAT_POSITION] += data.bias[on, None]
+        data.calls[on] += 1
+
+
+class BiasData(NamedTuple):
+    active: np.ndarray  #: (B,) the teams it acts on
+    bias: np.ndarray  #: (B,) b per team [m]
+    calls: np.ndarray  #: (B,) int64, how often the stage ran for each team
+
+
+@njit
+def bias_stage(data, b, world, arrays, settings):
+    """Bias of team ``b`` (numpy twin: :meth:`CountedBias.numpy_stage`)."""
+    if not data.active[b]:
+        return
+    for a in range(world.noise.shape[1]):
+        world.noise[b, a, L.FLAT_POSITION] += data.bias[b]
+    data.calls[b] += 1
+
+
+register_effect(CountedBias, BiasData, bias_stage)

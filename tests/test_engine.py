@@ -4,7 +4,7 @@ import functools
 
 import numpy as np
 import pytest
-from effect_example import DragData, LinearDrag
+from effect_example import CountedBias, DragData, LinearDrag
 
 from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD
 from quadform_env.control.formation import Formation
@@ -127,6 +127,32 @@ def test_example_effect_agrees_between_engines(batch):
         np.testing.assert_allclose(fused.team.effects.world.force, reference.team.effects.world.force, atol=1e-12)
 
 
+@needs_numba
+def test_a_per_team_sensor_stage_runs_for_the_teams_that_step_or_start_only():
+    """The fused step calls a stage for a range of teams; a per-team stage (the form of
+    ``register_effect`` without ``teams=True``) is called for each team of the range, and in
+    the sensor and link slots only for the teams that step or start an episode."""
+    scenario = build_scenario("train").replace(disturbances=(CountedBias(0.02),))
+    tasks = [FormationTask(scenario, 4, action_mode="residual", backend=b) for b in ("numba", "numpy")]
+    rng = np.random.default_rng(3)
+    for task in tasks:
+        task.reset(np.random.default_rng(0))
+    for k in range(8):
+        actions = rng.uniform(-0.3, 0.3, (4, 6, 4))
+        obs = [task.step(actions).observations for task in tasks]
+        np.testing.assert_allclose(obs[0], obs[1], rtol=1e-11, atol=1e-11)
+        if k == 4:  # teams 1 and 3 start new episodes: only they are measured by that refresh
+            obs = [task.reset(np.random.default_rng(1), teams=np.array([1, 3])) for task in tasks]
+            np.testing.assert_allclose(obs[0], obs[1], rtol=1e-11, atol=1e-11)
+    calls = [task.team.effects.data[0].calls for task in tasks]
+    np.testing.assert_array_equal(calls[0], [9, 10, 9, 10])  # the first reset, 8 steps, one more reset
+    np.testing.assert_array_equal(calls[1], calls[0])
+    measured = tasks[0].team.effects.world.measured
+    flat = tasks[0].team.arrays.flat
+    np.testing.assert_allclose(measured[..., 0] - flat[..., 0], 0.02, atol=1e-12)
+    np.testing.assert_array_equal(measured[..., 1:], flat[..., 1:])
+
+
 def test_example_effect_is_the_physics_it_claims():
     """Over one short step from a state with velocity v, the drag changes the velocity by
     −c v dt / M relative to the nominal world (to O(dt²)), and it spares the leader."""
@@ -174,6 +200,8 @@ def test_registration_is_validated():
 
     with pytest.raises(ValueError, match="slot must be one of"):
         register_effect(Sideways, DragData, None)
+    with pytest.raises(TypeError, match="teams must be True or False"):
+        register_effect(LinearDrag, DragData, None, teams="yes")
 
 
 def test_unregistered_effect_and_bad_disturbances_are_refused():

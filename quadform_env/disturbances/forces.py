@@ -78,13 +78,17 @@ class ForceData(NamedTuple):
 
 
 @njit
-def constant_force_stage(data, b, world, arrays, settings):
-    """Adds team ``b``'s constant force (numpy twin: :meth:`ConstantForce.numpy_stage`)."""
-    if data.active[b]:
-        world.force[b] += data.force[b]
+def constant_force_stage(data, lo, hi, world, arrays, settings):
+    """Adds the constant forces of teams ``lo`` … ``hi − 1`` (numpy twin:
+    :meth:`ConstantForce.numpy_stage`)."""
+    for b in range(lo, hi):
+        if data.active[b]:
+            for a in range(world.force.shape[1]):
+                for k in range(3):
+                    world.force[b, a, k] += data.force[b, a, k]
 
 
-register_effect(ConstantForce, ForceData, constant_force_stage)
+register_effect(ConstantForce, ForceData, constant_force_stage, teams=True)
 
 
 # --------------------------------------------------------------------------------- wind
@@ -289,33 +293,34 @@ class WindData(NamedTuple):
 
 
 @njit
-def wind_stage(data, b, world, arrays, settings):
-    """Gusts and wind force of team ``b`` (numpy twin: :meth:`Wind.numpy_stage`)."""
-    if not data.active[b]:
-        return
-    x, n = data.gust_state[b], data.normals[b]
-    x[0] = data.along[0] * x[0] + data.along[1] * n[0]
+def wind_stage(data, lo, hi, world, arrays, settings):
+    """Gusts and wind forces of teams ``lo`` … ``hi − 1`` (numpy twin: :meth:`Wind.numpy_stage`)."""
     components = np.empty(3)
-    components[0] = x[0]
-    for k in range(2):
-        a_d, q_chol = data.filters[k, 0], data.filters[k, 1]
-        s0, s1 = x[1 + 2 * k], x[2 + 2 * k]
-        n0, n1 = n[1 + 2 * k], n[2 + 2 * k]
-        x[1 + 2 * k] = a_d[0, 0] * s0 + a_d[0, 1] * s1 + (q_chol[0, 0] * n0 + q_chol[0, 1] * n1)
-        x[2 + 2 * k] = a_d[1, 0] * s0 + a_d[1, 1] * s1 + (q_chol[1, 0] * n0 + q_chol[1, 1] * n1)
-        components[1 + k] = x[1 + 2 * k] * data.outputs[k, 0] + x[2 + 2 * k] * data.outputs[k, 1]
-    for i in range(3):
-        value = 0.0
-        for j in range(3):
-            value += data.axes[b, i, j] * (data.sigma[j] * components[j])
-        data.gust[b, i] = value
-    for a in range(world.force.shape[1]):
-        for k in range(3):
-            air = data.mean[b, k] + data.gust[b, k]
-            drag = data.drag[b] * (air - arrays.state[b, a, L.VELOCITY_X + k])
-            world.force[b, a, k] += drag * data.affected[a] + data.impulses[b, a, k]
+    for b in range(lo, hi):
+        if not data.active[b]:
+            continue
+        x, n = data.gust_state, data.normals
+        x[b, 0] = data.along[0] * x[b, 0] + data.along[1] * n[b, 0]
+        components[0] = x[b, 0]
+        for k in range(2):
+            s0, s1 = x[b, 1 + 2 * k], x[b, 2 + 2 * k]
+            n0, n1 = n[b, 1 + 2 * k], n[b, 2 + 2 * k]
+            f = data.filters  # [k, 0]: A_d, [k, 1]: chol(Q_d), indexed in place (no views)
+            x[b, 1 + 2 * k] = f[k, 0, 0, 0] * s0 + f[k, 0, 0, 1] * s1 + (f[k, 1, 0, 0] * n0 + f[k, 1, 0, 1] * n1)
+            x[b, 2 + 2 * k] = f[k, 0, 1, 0] * s0 + f[k, 0, 1, 1] * s1 + (f[k, 1, 1, 0] * n0 + f[k, 1, 1, 1] * n1)
+            components[1 + k] = x[b, 1 + 2 * k] * data.outputs[k, 0] + x[b, 2 + 2 * k] * data.outputs[k, 1]
+        for i in range(3):
+            value = 0.0
+            for j in range(3):
+                value += data.axes[b, i, j] * (data.sigma[j] * components[j])
+            data.gust[b, i] = value
+        for a in range(world.force.shape[1]):
+            for k in range(3):
+                air = data.mean[b, k] + data.gust[b, k]
+                drag = data.drag[b] * (air - arrays.state[b, a, L.VELOCITY_X + k])
+                world.force[b, a, k] += drag * data.affected[a] + data.impulses[b, a, k]
 
 
-register_effect(Wind, WindData, wind_stage)
+register_effect(Wind, WindData, wind_stage, teams=True)
 
 __all__ = ["ConstantForce", "Wind", "dryden_filters", "dryden_scales", "wind_axes"]

@@ -145,17 +145,19 @@ class LossData(NamedTuple):
 
 
 @njit
-def packet_loss_stage(data, b, world, arrays, settings):
-    """Lost packets of team ``b`` (numpy twin: :meth:`PacketLoss.numpy_stage`)."""
-    if not data.active[b]:
-        return
-    for i in range(data.lost.shape[1]):
-        for s in range(data.lost.shape[2]):
-            if data.lost[b, i, s]:
-                world.link_received[b, i, s] = False
+def packet_loss_stage(data, lo, hi, world, arrays, settings):
+    """Lost packets of the stepping teams of ``lo`` … ``hi − 1`` (numpy twin:
+    :meth:`PacketLoss.numpy_stage`)."""
+    for b in range(lo, hi):
+        if not (data.active[b] and world.active[b]):
+            continue
+        for i in range(data.lost.shape[1]):
+            for s in range(data.lost.shape[2]):
+                if data.lost[b, i, s]:
+                    world.link_received[b, i, s] = False
 
 
-register_effect(PacketLoss, LossData, packet_loss_stage)
+register_effect(PacketLoss, LossData, packet_loss_stage, teams=True)
 
 
 # ---------------------------------------------------------------------- switching links
@@ -283,16 +285,18 @@ class SwitchingData(NamedTuple):
 
 
 @njit
-def switching_stage(data, b, world, arrays, settings):
-    """The live links of team ``b`` (numpy twin: :meth:`SwitchingTopology.numpy_stage`)."""
-    if not data.active[b]:
-        return
-    for i in range(data.edge_of.shape[0]):
-        for s in range(data.edge_of.shape[1]):
-            edge = data.edge_of[i, s]
-            world.link_up[b, i, s] = edge >= 0 and data.live[b, edge]
+def switching_stage(data, lo, hi, world, arrays, settings):
+    """The live links of the stepping teams of ``lo`` … ``hi − 1`` (numpy twin:
+    :meth:`SwitchingTopology.numpy_stage`)."""
+    for b in range(lo, hi):
+        if not (data.active[b] and world.active[b]):
+            continue
+        for i in range(data.edge_of.shape[0]):
+            for s in range(data.edge_of.shape[1]):
+                edge = data.edge_of[i, s]
+                world.link_up[b, i, s] = edge >= 0 and data.live[b, edge]
 
 
-register_effect(SwitchingTopology, SwitchingData, switching_stage)
+register_effect(SwitchingTopology, SwitchingData, switching_stage, teams=True)
 
 __all__ = ["LinkDelay", "LinkOutage", "PacketLoss", "SwitchingTopology"]

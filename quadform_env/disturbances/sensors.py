@@ -99,12 +99,16 @@ class NoiseData(NamedTuple):
 
 
 @njit
-def sensor_noise_stage(data, b, world, arrays, settings):
-    """Measurement errors of team ``b`` (numpy twin: :meth:`SensorNoise.numpy_stage`)."""
-    if data.active[b]:
-        world.noise[b] += data.sigma[b] * data.normals[b]
+def sensor_noise_stage(data, lo, hi, world, arrays, settings):
+    """Measurement errors of the stepping teams of ``lo`` … ``hi − 1`` (numpy twin:
+    :meth:`SensorNoise.numpy_stage`)."""
+    for b in range(lo, hi):
+        if data.active[b] and world.active[b]:
+            for a in range(world.noise.shape[1]):
+                for j in range(world.noise.shape[2]):
+                    world.noise[b, a, j] += data.sigma[b, a, j] * data.normals[b, a, j]
 
 
-register_effect(SensorNoise, NoiseData, sensor_noise_stage)
+register_effect(SensorNoise, NoiseData, sensor_noise_stage, teams=True)
 
 __all__ = ["LEVELS", "SensorNoise"]

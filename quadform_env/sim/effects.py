@@ -30,7 +30,9 @@ nominal model; without effects the step is the nominal one, bit for bit.
    numpy, from the team's seeded generator, so both engines consume the same draws);
 3. its numpy reference, :meth:`Effect.numpy_stage` (whole batch), and its compiled stage, an
    ``@njit`` function ``stage(data, b, world, arrays, settings)`` for team ``b`` whose docstring
-   names its numpy twin;
+   names its numpy twin (or, registered with ``teams=True``, ``stage(data, lo, hi, world,
+   arrays, settings)`` for teams ``lo`` … ``hi − 1``, which saves a call per team: see
+   :func:`register_effect`);
 4. one registration: ``register_effect(MyEffect, MyData, stage)``.
 
 Then ``Scenario(disturbances=(MyEffect(...),))`` (or the env option ``disturbances``) runs it
@@ -40,9 +42,9 @@ inside the fused step, and an agreement test compares the two engines on the sam
 
 How the fused step calls it: the team's effect data form a tuple, unrolled at compile time
 (``numba.literal_unroll``); :func:`effect_stage` is overloaded once per registered data type,
-so each call compiles to a direct call of that effect's stage (no dispatch at run time). A
-team batch with a new combination of effect types compiles the fused step once for it (cached
-on disk like every kernel).
+so each call compiles to a direct call of that effect's stage for a range of teams (no
+dispatch at run time). A team batch with a new combination of effect types compiles the fused
+step once for it (cached on disk like every kernel).
 """
 
 from __future__ import annotations
@@ -217,13 +219,25 @@ class Effect(ABC):
         """The numpy reference of the compiled stage, for the whole batch."""
 
 
-# data type -> (effect class, slot code, compiled stage, cacheable)
-_REGISTRY: dict[type, tuple[type, int, object, bool]] = {}
+# data type -> (effect class, slot code, compiled stage, cacheable, stage takes a range of teams)
+_REGISTRY: dict[type, tuple[type, int, object, bool, bool]] = {}
 
 
-def register_effect(effect_type: type, data_type: type, stage, cache: bool | None = None) -> None:
-    """Register ``stage(data, b, world, arrays, settings)`` as the compiled stage of effects
-    of ``effect_type``, whose :meth:`Effect.bind` returns ``data_type`` tuples.
+def register_effect(effect_type: type, data_type: type, stage, cache: bool | None = None, teams: bool = False) -> None:
+    """Register ``stage`` as the compiled stage of effects of ``effect_type``, whose
+    :meth:`Effect.bind` returns ``data_type`` tuples.
+
+    ``stage(data, b, world, arrays, settings)`` runs team ``b``; with ``teams=True`` it is
+    ``stage(data, lo, hi, world, arrays, settings)`` and runs teams ``lo`` … ``hi − 1`` in one
+    call. The fused step calls a stage for a range of teams; a per-team stage is called once
+    per team of it, and each call binds the data, the world and the team's arrays to its
+    arguments, taking a reference to each (the ``robust`` mixture's force stages per team took
+    1.2 ms a step of 256 teams on one thread, over ranges 0.04 ms), so the package's own stages
+    take ranges. A sensor or
+    link stage acts only on the teams with ``world.active[b]`` set (stepping, or starting an
+    episode): a per-team one is called for those only, a range one must skip the others. Force,
+    plant and actuator stages act on every team of the range. Either kind skips the teams its
+    data's ``active`` leaves out.
 
     ``cache``: whether the fused step compiled for this effect may be cached on disk. numba's
     cache index records the argument types, so every later process that loads it must be able
@@ -239,14 +253,16 @@ def register_effect(effect_type: type, data_type: type, stage, cache: bool | Non
         )
     if not (isinstance(data_type, type) and issubclass(data_type, tuple) and hasattr(data_type, "_fields")):
         raise TypeError(f"data_type must be a typing.NamedTuple class, got {data_type!r}")
+    if not isinstance(teams, bool):
+        raise TypeError(f"teams must be True or False, got {teams!r}")
     if data_type in _REGISTRY:
         raise ValueError(f"{data_type.__name__} is already registered for {_REGISTRY[data_type][0].__name__}")
     code = SLOTS.index(effect_type.slot)
     if cache is None:
         cache = data_type.__module__.split(".")[0] == __name__.split(".")[0]
-    _REGISTRY[data_type] = (effect_type, code, stage, bool(cache))
+    _REGISTRY[data_type] = (effect_type, code, stage, bool(cache), teams)
     if AVAILABLE:
-        _overload_stage(data_type, code, stage)
+        _overload_stage(data_type, code, stage, teams)
 
 
 def cacheable(data: tuple) -> bool:
@@ -254,50 +270,86 @@ def cacheable(data: tuple) -> bool:
     return all(_REGISTRY[type(item)][3] for item in data)
 
 
-def effect_stage(data, slot, b, world, arrays, settings):
-    """Run the stage of the effect whose data is ``data`` if it belongs to ``slot``.
+def effect_stage(data, slot, lo, hi, world, arrays, settings):
+    """Run the stage of the effect whose data is ``data`` for teams ``lo`` … ``hi − 1`` if it
+    belongs to ``slot`` (see :func:`register_effect` for which teams a stage acts on).
 
     Compiled code resolves this at compile time (one overload per registered data type); this
     Python body serves numba-free runs."""
-    _, code, stage, _ = _REGISTRY[type(data)]
-    if slot == code:
-        stage(data, b, world, arrays, settings)
+    _, code, stage, _, teams = _REGISTRY[type(data)]
+    if slot != code:
+        return
+    if teams:
+        stage(data, lo, hi, world, arrays, settings)
+        return
+    for b in range(lo, hi):
+        if code < SENSOR or world.active[b]:
+            stage(data, b, world, arrays, settings)
 
 
-def _overload_stage(data_type, code, stage) -> None:
+def _overload_stage(data_type, code, stage, teams) -> None:
     from numba import types
     from numba.extending import overload
 
     @overload(effect_stage, inline="always")
-    def _effect_stage(data, slot, b, world, arrays, settings):
-        if isinstance(data, types.BaseNamedTuple) and data.instance_class is data_type:
+    def _effect_stage(data, slot, lo, hi, world, arrays, settings):
+        if not (isinstance(data, types.BaseNamedTuple) and data.instance_class is data_type):
+            return None
+        if stage is no_stage:
 
-            def run(data, slot, b, world, arrays, settings):
+            def run(data, slot, lo, hi, world, arrays, settings):
+                pass
+
+        elif teams:
+
+            def run(data, slot, lo, hi, world, arrays, settings):
                 if slot == code:
-                    stage(data, b, world, arrays, settings)
+                    stage(data, lo, hi, world, arrays, settings)
 
-            return run
-        return None
+        elif code < SENSOR:
+
+            def run(data, slot, lo, hi, world, arrays, settings):
+                if slot == code:
+                    for b in range(lo, hi):
+                        stage(data, b, world, arrays, settings)
+
+        else:
+
+            def run(data, slot, lo, hi, world, arrays, settings):
+                if slot == code:
+                    for b in range(lo, hi):
+                        if world.active[b]:
+                            stage(data, b, world, arrays, settings)
+
+        return run
 
 
 @njit(**COMPILED_ONLY)
 def effects_before_physics(lo, hi, world, effects, arrays, settings):
-    """For each of teams ``lo`` … ``hi − 1``: zero its force, then run its force, plant and
-    actuator stages, in slot order. One unrolled loop per slot, each slot a constant (a call of
-    a function per slot cost 2.4 µs per team, whether or not a stage ran), and one call per
-    range of teams (see :func:`~quadform_env.sim.stages.health.health_teams`)."""
+    """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then every force,
+    plant and actuator stage over the range, in slot order. One unrolled loop per slot over the
+    effects (each slot a constant), each stage called once for the range. Iterating over the
+    effect tuple once per team instead took 9.8 ms a step of 256 teams on one thread under the
+    ``robust`` mixture, and 1.3 ms under the ``links`` preset, none of whose effects has a stage
+    here (once per range: 1.2 ms with per-team stages, 0.007 ms); most likely each item taken
+    from the tuple takes a reference to each of its arrays. A team's stages touch only its own
+    rows, so this order gives the numbers of one team at a time."""
+    agents = world.force.shape[1]
     for b in range(lo, hi):
-        world.force[b] = 0.0
-        for effect in literal_unroll(effects):
-            effect_stage(effect, FORCE, b, world, arrays, settings)
-        for effect in literal_unroll(effects):
-            effect_stage(effect, PLANT, b, world, arrays, settings)
-        for effect in literal_unroll(effects):
-            effect_stage(effect, ACTUATOR, b, world, arrays, settings)
+        for a in range(agents):
+            for k in range(3):
+                world.force[b, a, k] = 0.0
+    for effect in literal_unroll(effects):
+        effect_stage(effect, FORCE, lo, hi, world, arrays, settings)
+    for effect in literal_unroll(effects):
+        effect_stage(effect, PLANT, lo, hi, world, arrays, settings)
+    for effect in literal_unroll(effects):
+        effect_stage(effect, ACTUATOR, lo, hi, world, arrays, settings)
 
 
 def no_stage(data, b, world, arrays, settings):
-    """The compiled stage of an effect that only sets the world at each reset."""
+    """The compiled stage of an effect that only sets the world at each reset (the fused step
+    calls nothing for it)."""
 
 
 if AVAILABLE:

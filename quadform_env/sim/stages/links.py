@@ -4,16 +4,16 @@ Runs after the rewards, before the observations, and only with effects
 (:mod:`quadform_env.sim.effects`; the nominal world packs the true flat vectors directly):
 
 1. the sensor effects add their measurement errors to ``world.noise``;
-2. :func:`broadcast_team`: each agent measures ``measured = flat + noise`` and broadcasts the
+2. :func:`broadcast_teams`: each agent measures ``measured = flat + noise`` and broadcasts the
    message [measured flat vector, last command] into its history of the last D messages;
 3. the link effects mark the links that are down (``link_up``) and the packets that are lost
    (``link_received``), and set each link's delay in steps (``link_delay``);
-4. :func:`deliver_team`: every live link that received this step holds the message its source
+4. :func:`deliver_teams`: every live link that received this step holds the message its source
    broadcast ``link_delay`` steps ago, with that age; a lost packet keeps the last message
    (hold-last-value) and its age grows by one step; a team that starts an episode fills its
    history with its first message (age 0).
 
-The observation (:func:`observe_world_team`) then holds the follower's own measurement and
+The observation (:func:`observe_world_teams`) then holds the follower's own measurement and
 what each live link holds, and the baseline law acts on exactly that.
 """
 
@@ -49,7 +49,7 @@ def link_weights(links) -> np.ndarray:
 
 # --------------------------------------------------------------------------- numpy twins
 def broadcast_numpy(arrays, world, fresh: np.ndarray, advance: bool) -> None:
-    """numpy twin of :func:`broadcast_team` for the teams in the mask ``fresh`` (first
+    """numpy twin of :func:`broadcast_teams` for the teams in the mask ``fresh`` (first
     message of an episode) and, if ``advance``, all the others."""
     message = np.concatenate([arrays.flat + world.noise, arrays.commands], axis=-1)
     world.measured[:] = np.where((fresh | advance)[:, None, None], message[..., : L.FLAT_SIZE], world.measured)
@@ -63,7 +63,7 @@ def broadcast_numpy(arrays, world, fresh: np.ndarray, advance: bool) -> None:
 
 
 def deliver_numpy(world, links, fresh: np.ndarray, advance: bool) -> None:
-    """numpy twin of :func:`deliver_team`."""
+    """numpy twin of :func:`deliver_teams`."""
     sources, depth = link_sources(links), world.history.shape[0]
     b = np.arange(world.head.size)[:, None, None]
     slot = (world.head[:, None, None] - world.link_delay) % depth
@@ -121,7 +121,7 @@ def world_neighbourhood(world, links, layout, dt: float):
 
 
 def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -> None:
-    """numpy twin of :func:`observe_world_team` for all B teams."""
+    """numpy twin of :func:`observe_world_teams` for all B teams."""
     n = links.index.shape[0]
     view, ages = world_neighbourhood(world, links, layout, scenario.control_period)
     layout.pack(view, arrays.commands[:, :n], out=obs, ages=ages if layout.link_age else None)
@@ -135,83 +135,97 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 # ------------------------------------------------------------------------ compiled stages
 @njit(**COMPILED_ONLY)
 def sensors_and_links_teams(lo, hi, arrays, settings, links, world, effects, advance):
-    """Steps 1 – 4 of the module docstring for each of teams ``lo`` … ``hi − 1`` that steps or
-    starts an episode, which it marks in ``world.active`` (numpy twin:
-    :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order); one call
-    per range of teams (see :func:`~quadform_env.sim.stages.health.health_teams`)."""
+    """Steps 1 – 4 of the module docstring for the teams of ``lo`` … ``hi − 1`` that step or
+    start an episode, which it marks in ``world.active`` (numpy twin:
+    :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order): each step
+    over the whole range before the next, each effect stage called once for it (see
+    :func:`~quadform_env.sim.effects.effects_before_physics`). A team's steps touch only its
+    own rows, so this order gives the numbers of one team at a time."""
+    agents = world.noise.shape[1]
+    n, slots = world.link_received.shape[1], world.link_received.shape[2]
     for b in range(lo, hi):
         stepping = advance or world.fresh[b]
         world.active[b] = stepping
         if stepping:
-            world.noise[b] = 0.0
-        for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
-            if stepping:
-                effect_stage(effect, SENSOR, b, world, arrays, settings)
-        if stepping:
-            broadcast_team(b, arrays, world, advance)
-            if advance:
-                world.link_received[b] = True
-        for effect in literal_unroll(effects):
-            if stepping:
-                effect_stage(effect, LINK, b, world, arrays, settings)
-        if stepping:
-            deliver_team(b, world, links, advance)
+            for a in range(agents):
+                for j in range(L.FLAT_SIZE):
+                    world.noise[b, a, j] = 0.0
+    for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
+        effect_stage(effect, SENSOR, lo, hi, world, arrays, settings)
+    broadcast_teams(lo, hi, arrays, world, advance)
+    if advance:
+        for b in range(lo, hi):
+            for i in range(n):
+                for s in range(slots):
+                    world.link_received[b, i, s] = True
+    for effect in literal_unroll(effects):
+        effect_stage(effect, LINK, lo, hi, world, arrays, settings)
+    deliver_teams(lo, hi, world, links, advance)
 
 
 @njit(**COMPILED_ONLY)
-def broadcast_team(b, arrays, world, advance):
-    """Measurements and the broadcast of team ``b`` (numpy twin: :func:`broadcast_numpy`)."""
-    if not (advance or world.fresh[b]):
-        return
+def broadcast_teams(lo, hi, arrays, world, advance):
+    """Measurements and the broadcast of the teams of ``lo`` … ``hi − 1`` that step or start an
+    episode (numpy twin: :func:`broadcast_numpy`)."""
     agents, depth = arrays.flat.shape[1], world.history.shape[0]
-    if not world.fresh[b]:
-        world.head[b] = (world.head[b] + 1) % depth
-    head = world.head[b]
-    for a in range(agents):
-        for j in range(L.FLAT_SIZE):
-            value = arrays.flat[b, a, j] + world.noise[b, a, j]
-            world.measured[b, a, j] = value
-            world.history[head, b, a, j] = value
-        for j in range(L.INPUT_DIM):
-            world.history[head, b, a, L.FLAT_SIZE + j] = arrays.commands[b, a, j]
-    if world.fresh[b]:
-        for d in range(depth):
-            if d != head:
-                for a in range(agents):
-                    for j in range(world.history.shape[3]):
-                        world.history[d, b, a, j] = world.history[head, b, a, j]
+    for b in range(lo, hi):
+        if not (advance or world.fresh[b]):
+            continue
+        if not world.fresh[b]:
+            world.head[b] = (world.head[b] + 1) % depth
+        head = world.head[b]
+        for a in range(agents):
+            for j in range(L.FLAT_SIZE):
+                value = arrays.flat[b, a, j] + world.noise[b, a, j]
+                world.measured[b, a, j] = value
+                world.history[head, b, a, j] = value
+            for j in range(L.INPUT_DIM):
+                world.history[head, b, a, L.FLAT_SIZE + j] = arrays.commands[b, a, j]
+        if world.fresh[b]:
+            for d in range(depth):
+                if d != head:
+                    for a in range(agents):
+                        for j in range(world.history.shape[3]):
+                            world.history[d, b, a, j] = world.history[head, b, a, j]
 
 
 @njit(**COMPILED_ONLY)
-def deliver_team(b, world, links, advance):
-    """What each link of team ``b`` holds after this step (numpy twin: :func:`deliver_numpy`)."""
+def deliver_teams(lo, hi, world, links, advance):
+    """What each link of the teams of ``lo`` … ``hi − 1`` that step or start an episode holds
+    after this step (numpy twin: :func:`deliver_numpy`)."""
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
     depth = world.history.shape[0]
-    fresh = world.fresh[b]
-    for i in range(n):
-        for s in range(slots):
-            source = n if s == O.LEADER_SLOT else links.index[i, s - 1]
-            if fresh:
-                row, age = world.head[b], 0
-            elif advance and world.link_up[b, i, s] and world.link_received[b, i, s]:
-                row, age = (world.head[b] - world.link_delay[b, i, s]) % depth, world.link_delay[b, i, s]
-            else:
-                if advance:
-                    world.link_age[b, i, s] += 1
-                continue
-            for j in range(world.link_message.shape[3]):
-                world.link_message[b, i, s, j] = world.history[row, b, source, j]
-            world.link_age[b, i, s] = age
-    if world.check_leader_reachable[0]:
-        world.leader_reachable[b] = leader_reachable_team(b, world, links)
-    world.fresh[b] = False
+    reached = np.empty(n + 1, dtype=np.bool_)  # work space of Lemma 1
+    for b in range(lo, hi):
+        fresh = world.fresh[b]
+        if not (advance or fresh):
+            continue
+        for i in range(n):
+            for s in range(slots):
+                source = n if s == O.LEADER_SLOT else links.index[i, s - 1]
+                if fresh:
+                    row, age = world.head[b], 0
+                elif advance and world.link_up[b, i, s] and world.link_received[b, i, s]:
+                    row, age = (world.head[b] - world.link_delay[b, i, s]) % depth, world.link_delay[b, i, s]
+                else:
+                    if advance:
+                        world.link_age[b, i, s] += 1
+                    continue
+                for j in range(world.link_message.shape[3]):
+                    world.link_message[b, i, s, j] = world.history[row, b, source, j]
+                world.link_age[b, i, s] = age
+        if world.check_leader_reachable[0]:
+            world.leader_reachable[b] = leader_reachable_team(b, world, links, reached)
+        world.fresh[b] = False
 
 
 @njit(**COMPILED_ONLY)
-def leader_reachable_team(b, world, links):
-    """Lemma 1 on the live links of team ``b`` (numpy twin: :func:`leader_reachable_numpy`)."""
+def leader_reachable_team(b, world, links, reached):
+    """Lemma 1 on the live links of team ``b`` (numpy twin: :func:`leader_reachable_numpy`);
+    ``reached`` (N + 1,) bool is work space."""
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
-    reached = np.zeros(n + 1, dtype=np.bool_)
+    for i in range(n):
+        reached[i] = False
     reached[n] = True
     changed = True
     while changed:
@@ -291,9 +305,9 @@ def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
 
 __all__ = [
     "broadcast_numpy",
-    "broadcast_team",
+    "broadcast_teams",
     "deliver_numpy",
-    "deliver_team",
+    "deliver_teams",
     "leader_reachable_numpy",
     "observe_world_numpy",
     "observe_world_teams",
