@@ -691,6 +691,55 @@ else:  # pragma: no cover - without numba the numpy reference serves float32 too
     rk4_float32 = None
 
 
+#: Which groups of inner functions :func:`load_inner_functions` has loaded in this process.
+_LOADED_INNER: set = set()
+
+
+def load_inner_functions(dtype=np.float64, world=None) -> None:
+    """Load (or compile) the kernels' inner functions, each from its own library, before any
+    function that calls them is loaded: the nominal lanes of ``dtype`` (float64 or float32)
+    and, given a :class:`~quadform_env.sim.effects.World`, the plant lanes for its type. Once
+    per process and group; the engine and :func:`step_kernel` call it before their first
+    compiled call.
+
+    Why: a process that compiles a kernel builds each inner function's own library first, and
+    its callers' calls resolve to those; a process that loads the kernel from numba's cache
+    loaded only the caller, whose calls went to the copies linked into it, optimised again
+    with the caller, where products and sums fuse into multiply–adds differently (the lanes
+    compile with ``fastmath={"contract"}``). The two processes' results differed in the last
+    bits (up to 7e-15 after 80 steps of 64 teams). Loading the inner functions first makes a
+    loading process call the same copies as a compiling one."""
+    if not AVAILABLE:
+        return
+    from numba import typeof
+    from numba import types as nb
+
+    single = np.dtype(dtype) == np.float32
+    group = "float32" if single else "float64"
+    real = nb.float32 if single else nb.float64
+    row, rows, team = nb.Array(real, 1, "C"), nb.Array(real, 2, "C"), nb.Array(real, 3, "C")
+    record = typeof(constants(QuadrotorParams(), np.float32 if single else np.float64)[0])
+    if group not in _LOADED_INNER:
+        if single:
+            rhs, lanes, block = closed_loop_rhs_lanes_float32, rk4_lanes_float32, rk4_block_float32
+        else:
+            rhs, lanes, block = closed_loop_rhs_lanes, rk4_lanes, rk4_block
+        rhs.compile((row, nb.int64, record))
+        lanes.compile((nb.int64, real, nb.int64, record, row))
+        block.compile((rows, rows, nb.int64, nb.int64, real, nb.int64, record, row))
+        if not single:  # the fused step's
+            rk4_team_block.compile((team, team, nb.int64, nb.int64, real, nb.int64, record, row))
+            flat_vectors_teams.compile((team, nb.int64, nb.int64, record, team))
+        _LOADED_INNER.add(group)
+    if world is not None and not single:
+        world_type = typeof(world)
+        if world_type not in _LOADED_INNER:
+            plant_rhs_lanes.compile((row, nb.int64, record))
+            plant_rk4_lanes.compile((nb.int64, real, nb.int64, record, row))
+            plant_rk4_team_block.compile((team, world_type, team, nb.int64, nb.int64, real, nb.int64, record, row))
+            _LOADED_INNER.add(world_type)
+
+
 def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Compiled RK4 step of states (..., 14) with commands (..., 4); returns a new array.
 
@@ -700,6 +749,8 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
     option, never the default.
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
+    if dtype.__name__ not in _LOADED_INNER:
+        load_inner_functions(dtype)
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
     result = np.array(np.broadcast_to(states, batch + (L.STATE_DIM,)), dtype=dtype, order="C").reshape(-1, L.STATE_DIM)
     flat_commands = np.ascontiguousarray(np.broadcast_to(commands, batch + (L.INPUT_DIM,)), dtype=dtype).reshape(
@@ -712,6 +763,8 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
 
 def step_in_place(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Hot-path form: advance C-contiguous float64 states (n, 14) in place with (n, 4) commands."""
+    if "float64" not in _LOADED_INNER:
+        load_inner_functions()
     rk4.pick(states.shape[0])(states, commands, float(dt), int(substeps), constants(params, np.float64))
 
 
@@ -730,6 +783,7 @@ __all__ = [
     "flat_vector_of",
     "flat_vectors_teams",
     "inner_loop_terms",
+    "load_inner_functions",
     "plant_rhs_lanes",
     "plant_rk4_lanes",
     "plant_rk4_team_block",

@@ -27,6 +27,7 @@ from quadform_env.physics.kernel import (
     PLANT_BLOCK,
     PLANT_SCRATCH_SIZE,
     SCRATCH_SIZE,
+    load_inner_functions,
     plant_rk4_team_block,
     rk4_team_block,
 )
@@ -352,6 +353,7 @@ class CompiledEngine(Engine):
         key = _array_kind(observations)
         entry = entries.get(key)
         if entry is None:
+            load_inner_functions(world=world)  # before the fused step loads: see its docstring
             kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
             beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
