@@ -466,7 +466,6 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
         result["vs_mpe2_simple_spread"] = mpe["ratio"]
     if vmas_rows:
         result["vs_vmas"] = {b: row["ratio"] for b, row in vmas_rows.items()}
-    if vmas_rows:
         echo(
             f"\nVMAS simple_spread (7 agents) against the VecEnv, timed in turn ({rounds} rounds; medians, "
             "the ratio's median and range over the rounds)"

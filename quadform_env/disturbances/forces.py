@@ -296,16 +296,15 @@ class WindData(NamedTuple):
 def wind_stage(data, lo, hi, world, arrays, settings):
     """Gusts and wind forces of teams ``lo`` … ``hi − 1`` (numpy twin: :meth:`Wind.numpy_stage`)."""
     components = np.empty(3)
+    x, n, f = data.gust_state, data.normals, data.filters  # f[k, 0]: A_d, f[k, 1]: chol(Q_d)
     for b in range(lo, hi):
         if not data.active[b]:
             continue
-        x, n = data.gust_state, data.normals
         x[b, 0] = data.along[0] * x[b, 0] + data.along[1] * n[b, 0]
         components[0] = x[b, 0]
         for k in range(2):
             s0, s1 = x[b, 1 + 2 * k], x[b, 2 + 2 * k]
             n0, n1 = n[b, 1 + 2 * k], n[b, 2 + 2 * k]
-            f = data.filters  # [k, 0]: A_d, [k, 1]: chol(Q_d), indexed in place (no views)
             x[b, 1 + 2 * k] = f[k, 0, 0, 0] * s0 + f[k, 0, 0, 1] * s1 + (f[k, 1, 0, 0] * n0 + f[k, 1, 0, 1] * n1)
             x[b, 2 + 2 * k] = f[k, 0, 1, 0] * s0 + f[k, 0, 1, 1] * s1 + (f[k, 1, 1, 0] * n0 + f[k, 1, 1, 1] * n1)
             components[1 + k] = x[b, 1 + 2 * k] * data.outputs[k, 0] + x[b, 2 + 2 * k] * data.outputs[k, 1]

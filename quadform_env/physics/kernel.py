@@ -714,8 +714,8 @@ def load_inner_functions(dtype=np.float64, world=None) -> None:
     from numba import typeof
     from numba import types as nb
 
-    single = np.dtype(dtype) == np.float32
-    group = "float32" if single else "float64"
+    group = np.dtype(dtype).name  # "float64" or "float32"
+    single = group == "float32"
     real = nb.float32 if single else nb.float64
     row, rows, team = nb.Array(real, 1, "C"), nb.Array(real, 2, "C"), nb.Array(real, 3, "C")
     record = typeof(constants(QuadrotorParams(), np.float32 if single else np.float64)[0])
@@ -749,7 +749,7 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
     option, never the default.
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
-    if dtype.__name__ not in _LOADED_INNER:
+    if np.dtype(dtype).name not in _LOADED_INNER:
         load_inner_functions(dtype)
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
     result = np.array(np.broadcast_to(states, batch + (L.STATE_DIM,)), dtype=dtype, order="C").reshape(-1, L.STATE_DIM)

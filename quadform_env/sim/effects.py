@@ -233,11 +233,10 @@ def register_effect(effect_type: type, data_type: type, stage, cache: bool | Non
     per team of it, and each call binds the data, the world and the team's arrays to its
     arguments, taking a reference to each (the ``robust`` mixture's force stages per team took
     1.2 ms a step of 256 teams on one thread, over ranges 0.04 ms), so the package's own stages
-    take ranges. A sensor or
-    link stage acts only on the teams with ``world.active[b]`` set (stepping, or starting an
-    episode): a per-team one is called for those only, a range one must skip the others. Force,
-    plant and actuator stages act on every team of the range. Either kind skips the teams its
-    data's ``active`` leaves out.
+    take ranges. A sensor or link stage acts only on the teams with ``world.active[b]`` set
+    (stepping, or starting an episode): a per-team one is called for those only, a range one
+    must skip the others. Force, plant and actuator stages act on every team of the range.
+    Either kind skips the teams its data's ``active`` leaves out.
 
     ``cache``: whether the fused step compiled for this effect may be cached on disk. numba's
     cache index records the argument types, so every later process that loads it must be able
@@ -306,19 +305,12 @@ def _overload_stage(data_type, code, stage, teams) -> None:
                 if slot == code:
                     stage(data, lo, hi, world, arrays, settings)
 
-        elif code < SENSOR:
+        else:  # a per-team stage; in the sensor and link slots (code is a constant) for the active teams
 
             def run(data, slot, lo, hi, world, arrays, settings):
                 if slot == code:
                     for b in range(lo, hi):
-                        stage(data, b, world, arrays, settings)
-
-        else:
-
-            def run(data, slot, lo, hi, world, arrays, settings):
-                if slot == code:
-                    for b in range(lo, hi):
-                        if world.active[b]:
+                        if code < SENSOR or world.active[b]:
                             stage(data, b, world, arrays, settings)
 
         return run
