@@ -284,7 +284,6 @@ def _python_entry(stage, arity: int):
     from numba import njit
 
     callers = {
-        2: lambda a, b: stage(a, b),
         4: lambda a, b, c, d: stage(a, b, c, d),
         5: lambda a, b, c, d, e: stage(a, b, c, d, e),
     }
@@ -295,14 +294,13 @@ def _python_entry(stage, arity: int):
 @pytest.mark.parametrize("field", OUTPUT_FIELDS)
 @pytest.mark.parametrize("value", [np.nan, 2e3])
 def test_output_bound_stage_sees_every_output(field, value):
-    """Stage 7: the compiled checks (over all teams, as the serial step runs it, and in pieces of
-    a team's agents or of several teams, as the threaded one does) and their numpy twin flag
+    """Stage 7: the compiled checks (in pieces of several teams, as both steps run them, and in
+    pieces of a team's agents, as the threaded one checks a large team) and their numpy twin flag
     exactly the team with a NaN, or a number beyond the bound, in any one returned array;
     nothing without it."""
     from quadform_env.sim.stages import outputs
 
     outputs_beyond_numpy = outputs.outputs_beyond_numpy
-    outputs_within = _python_entry(outputs.outputs_within, 2)
     outputs_within_rows = _python_entry(outputs.outputs_within_rows, 5)
     outputs_within_teams = _python_entry(outputs.outputs_within_teams, 4)
 
@@ -316,11 +314,9 @@ def test_output_bound_stage_sees_every_output(field, value):
     def teams(lo, hi):  # whole teams lo … hi − 1
         return outputs_within_teams(arrays, bound, lo, hi)
 
-    assert outputs_within(arrays, bound)
     assert all(pieces(0) + pieces(1) + pieces(2)) and teams(0, 3)
     assert not outputs_beyond_numpy(arrays, None, bound).any()
     getattr(arrays, field)[1].reshape(-1)[-1] = value  # the last entry of team 1's rows: the leader's or follower 5's
-    assert not outputs_within(arrays, bound)
     assert pieces(0) == [True, True] and pieces(1) == [True, False] and pieces(2) == [True, True]
     assert teams(0, 1) and not teams(0, 2) and not teams(1, 3) and teams(2, 3)
     assert outputs_beyond_numpy(arrays, None, bound).tolist() == [False, True, False]
@@ -336,7 +332,8 @@ def test_observation_stages_check_the_rows_they_write(disturbances, batch):
     from quadform_env.sim.settings import configure_output_bound
     from quadform_env.sim.stages import outputs
 
-    outputs_beyond_numpy, outputs_within = outputs.outputs_beyond_numpy, _python_entry(outputs.outputs_within, 2)
+    outputs_beyond_numpy = outputs.outputs_beyond_numpy
+    outputs_within_teams = _python_entry(outputs.outputs_within_teams, 4)
 
     scenario = build_scenario("train", topology="ring", disturbances=disturbances, limits={"max_formation_error": 1e4})
     for backend in ("numba", "numpy"):
@@ -349,7 +346,7 @@ def test_observation_stages_check_the_rows_they_write(disturbances, batch):
         team.arrays.state[1, 1, layout.POSITION_X] -= 600.0  # follower 1 is follower 0's neighbour on the ring
         team.step(np.zeros((batch, 6, 4)), obs)  # a step: with sensors, a refresh measures nothing new
         assert team.beyond_bound, backend
-        assert outputs_within(team.arrays, 1e3)  # only the observations are beyond
+        assert outputs_within_teams(team.arrays, 1e3, 0, batch)  # only the observations are beyond
         assert outputs_beyond_numpy(team.arrays, obs, 1e3).tolist() == [b == 1 for b in range(batch)]
 
 

@@ -695,12 +695,15 @@ else:  # pragma: no cover - without numba the numpy reference serves float32 too
 _LOADED_INNER: set = set()
 
 
-def load_inner_functions(dtype=np.float64, world=None) -> None:
+def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False) -> None:
     """Load (or compile) the kernels' inner functions, each from its own library, before any
-    function that calls them is loaded: the nominal lanes of ``dtype`` (float64 or float32)
-    and, given a :class:`~quadform_env.sim.effects.World`, the plant lanes for its type. Once
-    per process and group; the engine and :func:`step_kernel` call it before their first
-    compiled call.
+    function that calls them is loaded: the nominal lanes of ``dtype`` (float64 or float32),
+    then the block level of the caller: :func:`rk4_block` for :func:`step_kernel` and
+    :func:`step_in_place`, or with ``fused_step`` (float64 only) :func:`rk4_team_block` and
+    :func:`flat_vectors_teams` and, given a :class:`~quadform_env.sim.effects.World`, the plant
+    lanes for its type. Once per process and group; the engine and :func:`step_kernel` call it
+    before their first compiled call, each loading only the group it calls (the fused step
+    does not call :func:`rk4_block`: compiling it took 2 s of a fresh install's first step).
 
     Why: a process that compiles a kernel builds each inner function's own library first, and
     its callers' calls resolve to those; a process that loads the kernel from numba's cache
@@ -714,24 +717,28 @@ def load_inner_functions(dtype=np.float64, world=None) -> None:
     from numba import typeof
     from numba import types as nb
 
-    group = np.dtype(dtype).name  # "float64" or "float32"
-    single = group == "float32"
+    lanes_group = np.dtype(dtype).name  # "float64" or "float32"
+    single = lanes_group == "float32"
+    if single and (fused_step or world is not None):
+        raise ValueError("the fused step's inner functions are float64 only")
+    block_group = lanes_group + ("/fused" if fused_step else "/block")
     real = nb.float32 if single else nb.float64
     row, rows, team = nb.Array(real, 1, "C"), nb.Array(real, 2, "C"), nb.Array(real, 3, "C")
     record = typeof(constants(QuadrotorParams(), np.float32 if single else np.float64)[0])
-    if group not in _LOADED_INNER:
-        if single:
-            rhs, lanes, block = closed_loop_rhs_lanes_float32, rk4_lanes_float32, rk4_block_float32
-        else:
-            rhs, lanes, block = closed_loop_rhs_lanes, rk4_lanes, rk4_block
+    if lanes_group not in _LOADED_INNER:
+        rhs, lanes = (closed_loop_rhs_lanes_float32, rk4_lanes_float32) if single else (closed_loop_rhs_lanes, rk4_lanes)
         rhs.compile((row, nb.int64, record))
         lanes.compile((nb.int64, real, nb.int64, record, row))
-        block.compile((rows, rows, nb.int64, nb.int64, real, nb.int64, record, row))
-        if not single:  # the fused step's
+        _LOADED_INNER.add(lanes_group)
+    if block_group not in _LOADED_INNER:
+        if fused_step:
             rk4_team_block.compile((team, team, nb.int64, nb.int64, real, nb.int64, record, row))
             flat_vectors_teams.compile((team, nb.int64, nb.int64, record, team))
-        _LOADED_INNER.add(group)
-    if world is not None and not single:
+        else:
+            block = rk4_block_float32 if single else rk4_block
+            block.compile((rows, rows, nb.int64, nb.int64, real, nb.int64, record, row))
+        _LOADED_INNER.add(block_group)
+    if world is not None:
         world_type = typeof(world)
         if world_type not in _LOADED_INNER:
             plant_rhs_lanes.compile((row, nb.int64, record))
@@ -749,7 +756,7 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
     option, never the default.
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
-    if np.dtype(dtype).name not in _LOADED_INNER:
+    if np.dtype(dtype).name + "/block" not in _LOADED_INNER:
         load_inner_functions(dtype)
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
     result = np.array(np.broadcast_to(states, batch + (L.STATE_DIM,)), dtype=dtype, order="C").reshape(-1, L.STATE_DIM)
@@ -763,7 +770,7 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
 
 def step_in_place(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Hot-path form: advance C-contiguous float64 states (n, 14) in place with (n, 4) commands."""
-    if "float64" not in _LOADED_INNER:
+    if "float64/block" not in _LOADED_INNER:
         load_inner_functions()
     rk4.pick(states.shape[0])(states, commands, float(dt), int(substeps), constants(params, np.float64))
 

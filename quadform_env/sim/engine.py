@@ -48,7 +48,6 @@ from .stages.observations import observe_numpy, observe_teams
 from .stages.outputs import (
     OUTPUT_CHECK_ROWS,
     outputs_beyond_numpy,
-    outputs_within,
     outputs_within_rows,
     outputs_within_teams,
 )
@@ -254,7 +253,9 @@ def _fused_step(loop, parallel, cache=True):
                     plant_rk4_team_block(
                         arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
                     )
-        observed_beyond = 0  # teams whose observations are beyond the output bound
+        # the threaded step checks a large team's outputs in pieces of its agents, after the loop
+        rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS if parallel else 1  # pieces per team
+        beyond = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
             hi = min(batch, lo + per_piece)
@@ -263,28 +264,22 @@ def _fused_step(loop, parallel, cache=True):
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
             if world is None and observe:
-                observed_beyond += observe_teams(lo, hi, arrays, settings, links, observations)
+                beyond += observe_teams(lo, hi, arrays, settings, links, observations)
+            if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
+                beyond += 1
         if world is not None:
             sensors_and_links_teams(0, batch, arrays, settings, links, world, effects, advance)
             if observe:
                 for piece in loop(pieces):
                     lo = piece * per_piece
-                    observed_beyond += observe_world_teams(
+                    beyond += observe_world_teams(
                         lo, min(batch, lo + per_piece), arrays, settings, links, world, observations, with_age
                     )
-        if not parallel:
-            return observed_beyond > 0 or not outputs_within(arrays, bound)
-        rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS  # pieces per team
-        beyond = observed_beyond
-        for task in loop(pieces if rows == 1 else batch * rows):
-            if rows == 1:  # whole teams, a piece at a time
-                lo = task * per_piece
-                within = outputs_within_teams(arrays, bound, lo, min(batch, lo + per_piece))
-            else:  # a large team in pieces of its agents
+        if rows > 1:
+            for task in loop(batch * rows):
                 start = (task % rows) * OUTPUT_CHECK_ROWS
-                within = outputs_within_rows(arrays, bound, task // rows, start, start + OUTPUT_CHECK_ROWS)
-            if not within:
-                beyond += 1
+                if not outputs_within_rows(arrays, bound, task // rows, start, start + OUTPUT_CHECK_ROWS):
+                    beyond += 1
         return beyond > 0
 
     return fused_step
@@ -353,7 +348,7 @@ class CompiledEngine(Engine):
         key = _array_kind(observations)
         entry = entries.get(key)
         if entry is None:
-            load_inner_functions(world=world)  # before the fused step loads: see its docstring
+            load_inner_functions(world=world, fused_step=True)  # before the fused step loads: see its docstring
             kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
             beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)

@@ -176,9 +176,10 @@ _values_within = njit(cache=True)(getattr(values_within, "py_func", values_withi
 
 
 def all_finite(array: np.ndarray) -> bool:
-    """Whether every entry of a real array is finite (compiled for float32 and float64)."""
+    """Whether every entry of a real array is finite (compiled for float32 and float64, on the
+    entries as one row: one specialisation per dtype whatever the shape)."""
     if COMPILED and array.dtype.char in "fd":
-        return _values_within(array, _FLOAT64_MAX)
+        return _values_within(array.reshape(-1), _FLOAT64_MAX)
     return bool(np.isfinite(array).all())
 
 

@@ -23,9 +23,10 @@ slot errors, law
 rewards             :func:`.rewards.rewards_numpy`          :func:`.rewards.rewards_teams`
 observations and    :func:`.observations.observe_numpy`     :func:`.observations.observe_teams`
 the baseline law
-the bound on        :func:`.outputs.outputs_beyond_numpy`   :func:`.outputs.outputs_within` (all
-returned numbers                                            teams), :func:`.outputs.outputs_within_rows`
-                                                            (threaded, in pieces)
+the bound on        :func:`.outputs.outputs_beyond_numpy`   :func:`.outputs.outputs_within_teams`
+returned numbers                                            (pieces of teams),
+                                                            :func:`.outputs.outputs_within_rows`
+                                                            (threaded, pieces of a large team)
 ==================  ======================================  ======================================
 
 The fused step also advances each team's clock (time and step count) as it turns actions into

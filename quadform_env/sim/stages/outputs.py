@@ -4,8 +4,10 @@ Every number a step hands out (observations, commands, slot and velocity distanc
 errors, tilts, rewards) and the 14-states (the global state returns them) must be finite and
 at most ``settings[0].limits.output_bound`` in magnitude (the task layer sets 1e18; see
 :func:`~quadform_env.sim.settings.configure_output_bound`). The compiled step checks it in the
-same call: the observation stages check their rows as they write them, and :func:`outputs_within`
-(serial) or :func:`outputs_within_rows` (threaded) the rest at the end. Only when some number
+same call: the observation stages check their rows as they write them, and
+:func:`outputs_within_teams` the rest of a piece of teams once its last stage has written them
+(the threaded step checks a team of more than :data:`OUTPUT_CHECK_ROWS` agents in pieces of its
+agents at the end, :func:`outputs_within_rows`). Only when some number
 is beyond it does the task find the teams (:func:`outputs_beyond_numpy`), end their episodes
 (``Termination.OVERFLOW``) and clip what they return.
 """
@@ -18,7 +20,7 @@ from quadform_env._numba import COMPILED_ONLY, njit
 
 
 def outputs_beyond_numpy(arrays, observations: np.ndarray | None, bound: float) -> np.ndarray:
-    """numpy twin of :func:`outputs_within`, per team: (B,) True where team ``b``
+    """numpy twin of :func:`outputs_within_teams`, per team: (B,) True where team ``b``
     has a non-finite entry, or one above ``bound`` in magnitude, in an output (``observations``
     (B, N, D) included when given) or its state."""
     outputs = [
@@ -63,13 +65,6 @@ def outputs_within_teams(arrays, bound, lo, hi):
         & values_within(arrays.rewards[lo:hi], bound)
         & values_within(arrays.state[lo:hi], bound)
     )
-
-
-@njit(**COMPILED_ONLY)
-def outputs_within(arrays, bound):
-    """:func:`outputs_within_teams` for every team (the serial step: per team, the loops over
-    short rows would cost more than the check)."""
-    return outputs_within_teams(arrays, bound, 0, arrays.state.shape[0])
 
 
 #: Observation rows the observation stages write between two checks (a few tens of kB: they
