@@ -726,7 +726,9 @@ def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False)
     row, rows, team = nb.Array(real, 1, "C"), nb.Array(real, 2, "C"), nb.Array(real, 3, "C")
     record = typeof(constants(QuadrotorParams(), np.float32 if single else np.float64)[0])
     if lanes_group not in _LOADED_INNER:
-        rhs, lanes = (closed_loop_rhs_lanes_float32, rk4_lanes_float32) if single else (closed_loop_rhs_lanes, rk4_lanes)
+        rhs, lanes = closed_loop_rhs_lanes, rk4_lanes
+        if single:
+            rhs, lanes = closed_loop_rhs_lanes_float32, rk4_lanes_float32
         rhs.compile((row, nb.int64, record))
         lanes.compile((nb.int64, real, nb.int64, record, row))
         _LOADED_INNER.add(lanes_group)
