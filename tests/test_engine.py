@@ -238,7 +238,7 @@ def test_cached_entry_points_follow_the_types_of_observations_and_copies():
     import pickle
     from types import SimpleNamespace
 
-    from quadform_env.sim.engine import COMPILED_ENTRIES, fused_step
+    from quadform_env.sim.engine import COMPILED_ENTRIES, fused_step_pieces
 
     scenario = build_scenario("train")
     teams = [Team(scenario, 2, backend=b) for b in ("numba", "numpy")]
@@ -254,7 +254,7 @@ def test_cached_entry_points_follow_the_types_of_observations_and_copies():
             team.step(actions)
         assert_same_quantities(*tasks)
     assert len(teams[0].__dict__[COMPILED_ENTRIES]) == 1  # no observations asked: the placeholder's
-    action_types = {str(signature[4]) for signature in fused_step.serial.signatures}
+    action_types = {str(signature[4]) for signature in fused_step_pieces.serial.signatures}
     assert action_types == {"array(float64, 3d, C)"}
     size = teams[0].layout.size
     for buffer in (np.empty, lambda shape: np.empty(shape, np.float32), lambda shape: np.empty(shape, order="F")):

@@ -187,22 +187,16 @@ def prepare_teams(lo, hi, actions, mode, arrays, settings):
 SOURCES = source_digest("physics", "control", "sim", "disturbances")
 
 
-def _fused_step(loop, parallel, cache=True):
+def _fused_step_pieces(loop, parallel):
     sources = SOURCES
 
-    @njit(cache=cache, parallel=parallel)
-    def fused_step(
-        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, effects, with_age
-    ):
-        """The control step of B teams in one call: the compiled stages in data-flow order;
-        ``world`` and ``effects`` are None in the nominal world (those branches compile away);
-        ``with_age``: the observations carry link ages.
-
-        Nominal teams of at most :data:`PIECE_AGENTS` agents go through every stage a piece of
-        teams at a time (commands, physics, health, errors, rewards, observations, the output
-        check), so that a piece's arrays (about 0.2 MB) stay in the core's cache from one stage
-        to the next instead of the whole batch's streaming through memory once per stage.
-        Larger teams, and the robust world, run each stage over the whole batch in turn."""
+    @njit(cache=True, parallel=parallel)
+    def fused_step_pieces(arrays, settings, links, reference, actions, mode, advance, observations, observe):
+        """The control step of B nominal teams of at most :data:`PIECE_AGENTS` agents in one
+        call: every stage of a piece of teams in turn (commands, physics, health, errors,
+        rewards, observations, the output check), so that a piece's arrays (about 0.2 MB) stay
+        in the core's cache from one stage to the next instead of the whole batch's streaming
+        through memory once per stage."""
         sources  # noqa: B018 - part of the cache key
         batch, agents = arrays.state.shape[0], arrays.state.shape[1]
         per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
@@ -210,28 +204,48 @@ def _fused_step(loop, parallel, cache=True):
         if advance and mode == CONFIGURED_MODE:
             mode = settings[0].actions.mode
         dt, substeps, bound = settings[0].dt, settings[0].substeps, settings[0].limits.output_bound
-        if world is None and agents <= PIECE_AGENTS:  # small teams: every stage of a piece in turn
-            flagged = 0  # teams whose observations or outputs are beyond the output bound
-            for piece in loop(pieces):
-                lo = piece * per_piece
-                hi = min(batch, lo + per_piece)
-                if advance:
-                    prepare_teams(lo, hi, actions, mode, arrays, settings)
-                    scratch = np.empty(SCRATCH_SIZE)
-                    for start in range(lo * agents, hi * agents, BLOCK):
-                        stop = min(hi * agents, start + BLOCK)
-                        rk4_team_block(
-                            arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                        )
-                health_teams(lo, hi, arrays, settings)
-                errors_teams(lo, hi, arrays, settings, links, reference)
-                if advance:
-                    rewards_teams(lo, hi, arrays, settings)
-                if observe:
-                    flagged += observe_teams(lo, hi, arrays, settings, links, observations)
-                if not outputs_within_teams(arrays, bound, lo, hi):
-                    flagged += 1
-            return flagged > 0
+        flagged = 0  # teams whose observations or outputs are beyond the output bound
+        for piece in loop(pieces):
+            lo = piece * per_piece
+            hi = min(batch, lo + per_piece)
+            if advance:
+                prepare_teams(lo, hi, actions, mode, arrays, settings)
+                scratch = np.empty(SCRATCH_SIZE)
+                for start in range(lo * agents, hi * agents, BLOCK):
+                    stop = min(hi * agents, start + BLOCK)
+                    rk4_team_block(
+                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                    )
+            health_teams(lo, hi, arrays, settings)
+            errors_teams(lo, hi, arrays, settings, links, reference)
+            if advance:
+                rewards_teams(lo, hi, arrays, settings)
+            if observe:
+                flagged += observe_teams(lo, hi, arrays, settings, links, observations)
+            if not outputs_within_teams(arrays, bound, lo, hi):
+                flagged += 1
+        return flagged > 0
+
+    return fused_step_pieces
+
+
+def _fused_step_staged(loop, parallel, cache=True):
+    sources = SOURCES
+
+    @njit(cache=cache, parallel=parallel)
+    def fused_step_staged(
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, effects, with_age
+    ):
+        """The control step of B teams in one call, each stage over the whole batch in turn
+        (large teams, and the robust world); ``world`` and ``effects`` are None in the nominal
+        world (those branches compile away); ``with_age``: the observations carry link ages."""
+        sources  # noqa: B018 - part of the cache key
+        batch, agents = arrays.state.shape[0], arrays.state.shape[1]
+        per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
+        pieces = (batch + per_piece - 1) // per_piece
+        if advance and mode == CONFIGURED_MODE:
+            mode = settings[0].actions.mode
+        dt, substeps, bound = settings[0].dt, settings[0].substeps, settings[0].limits.output_bound
         if advance:
             for piece in loop(pieces):
                 lo = piece * per_piece
@@ -282,22 +296,37 @@ def _fused_step(loop, parallel, cache=True):
                     beyond += 1
         return beyond > 0
 
-    return fused_step
+    return fused_step_staged
 
 
-#: The fused step, serial and threaded (see :mod:`quadform_env._numba`).
-fused_step = batched(_fused_step)
-_uncached_fused_step: list = []
+#: The fused step's two forms, each serial and threaded (see :mod:`quadform_env._numba`): a
+#: piece of teams through every stage (:data:`fused_step_pieces`: nominal teams of at most
+#: :data:`PIECE_AGENTS` agents), or each stage over the whole batch (:data:`fused_step_staged`:
+#: larger teams and the robust world). Two functions rather than one with both branches: a
+#: team compiles only the form it runs, and numba's threaded form compiles each of its loops
+#: as a function of its own that links every stage it calls (the first step of 128 teams
+#: compiled for 51 s with both forms in one function).
+fused_step_pieces = batched(_fused_step_pieces)
+fused_step_staged = batched(_fused_step_staged)
+_uncached_fused_step_staged: list = []
 
 
-def _fused_for(effects):
-    """The fused step to call: the cached one, or for effects that may not be cached (see
-    :func:`~quadform_env.sim.effects.register_effect`) one compiled once per process."""
+def _runs_staged(team) -> bool:
+    """Whether a team runs the staged form of the fused step (else the piece form)."""
+    return team.effects is not None or team.arrays.state.shape[1] > PIECE_AGENTS
+
+
+def _fused_for(effects, staged: bool):
+    """The form of the fused step to call: the piece form, or the staged one, cached, or for
+    effects that may not be cached (see :func:`~quadform_env.sim.effects.register_effect`)
+    compiled once per process."""
+    if not staged:
+        return fused_step_pieces
     if effects is None or effects.cacheable:
-        return fused_step
-    if not _uncached_fused_step:
-        _uncached_fused_step.append(batched(functools.partial(_fused_step, cache=False)))
-    return _uncached_fused_step[0]
+        return fused_step_staged
+    if not _uncached_fused_step_staged:
+        _uncached_fused_step_staged.append(batched(functools.partial(_fused_step_staged, cache=False)))
+    return _uncached_fused_step_staged[0]
 
 
 #: Attribute of a team holding its compiled entry points (dropped when the team is pickled).
@@ -334,13 +363,16 @@ class CompiledEngine(Engine):
             observations = team.no_observations
         effects = team.effects
         world, data = (None, None) if effects is None else (effects.world, effects.data)
+        staged = _runs_staged(team)
         args = (
             arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
-            observations, observe, world, data, team.layout.link_age,
+            observations, observe,
         )  # fmt: skip
+        if staged:
+            args += (world, data, team.layout.link_age)
         # Every argument but the observations has the same numba type at every call of a team
         # (the team hands over float64 C-contiguous actions): after the first call through the
-        # dispatcher, call the compiled overload directly, which skips typing a dozen arguments
+        # dispatcher, call the compiled overload directly, which skips typing nine or twelve arguments
         # (about 10 µs, a third of a small step).
         entries = team.__dict__.get(COMPILED_ENTRIES)
         if entries is None:
@@ -349,7 +381,7 @@ class CompiledEngine(Engine):
         entry = entries.get(key)
         if entry is None:
             load_inner_functions(world=world, fused_step=True)  # before the fused step loads: see its docstring
-            kernel = _fused_for(effects).pick(arrays.state.shape[0] * arrays.state.shape[1])
+            kernel = _fused_for(effects, staged).pick(arrays.state.shape[0] * arrays.state.shape[1])
             beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:
