@@ -148,6 +148,7 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     nominal = {"steps_per_s": 1.0, "agent_steps_per_s": 6.0, "overhead": 0.0}
     monkeypatch.setattr(suite, "bench_disturbances", stub("disturbances", {"16": {"nominal": nominal}}))
     cold = {"import_s": 1.0, "import_cpu_s": 1.0, "first_step_s": 2.5, "first_step_cpu_s": 2.0}
+    cold |= {"threaded_teams": 128, "threaded_first_step_s": 4.25, "threaded_first_step_cpu_s": 4.0}
     monkeypatch.setattr(suite, "bench_cold_start", stub("cold_start", cold))
     monkeypatch.setattr(suite, "bench_render", stub("render", render))
     monkeypatch.setattr(suite, "bench_mpe2", stub("peers", None))
@@ -162,12 +163,35 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     assert any("render, paper team" in p and "mp4 - (no video extra)" in p for p in printed)
     assert any("B =   16: nominal 6 (+0%)" in p for p in printed)
     assert any("first reset + step 2.50 s (2.00 s of CPU)" in p for p in printed)
+    assert any("VecEnv of 128 teams" in p and "first reset + step 4.25 s (4.00 s of CPU)" in p for p in printed)
     assert any(p.split() == ["1", "1", "-", "2", "25%", "1.5", "1.50x", "16%"] for p in printed)
     assert any(
         "1292 flops per agent-substep in float64, 1112 in float32" in p
         and "16 GFLOP/s on 2 threads; in float32 16 and 32 GFLOP/s" in p
         for p in printed
     )
+
+
+def test_cold_start_runs_the_threaded_vecenv_in_a_process_of_its_own(monkeypatch):
+    """Each cold start is a script of its own (a fresh process, an empty cache); the threaded one
+    steps a VecEnv above the threads' threshold, and its figures are kept apart."""
+    from quadform_env._numba import PARALLEL_THRESHOLD
+    from quadform_env.benchmarks import suite
+
+    scripts = []
+
+    def fresh(script):
+        scripts.append(script)
+        return {"import_s": 1.0, "first_step_s": 2.0} if len(scripts) == 1 else {"first_step_s": 7.0}
+
+    monkeypatch.setattr(suite, "_fresh_process", fresh)
+    assert suite.bench_cold_start(threaded=False) == {"import_s": 1.0, "first_step_s": 2.0}
+    assert len(scripts) == 1 and "formation_v0" in scripts[0]
+    scripts.clear()
+    result = suite.bench_cold_start()
+    assert result == {"import_s": 1.0, "first_step_s": 2.0, "threaded_teams": 128, "threaded_first_step_s": 7.0}
+    assert f"FormationVecEnv(num_teams={suite.COLD_START_TEAMS}," in scripts[1]
+    assert suite.COLD_START_TEAMS * 7 >= PARALLEL_THRESHOLD  # the paper's six followers and the leader
 
 
 def test_rates_in_turn_alternate_the_order_and_time_each_call_alone(monkeypatch):

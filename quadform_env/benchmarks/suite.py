@@ -14,7 +14,8 @@ Sections (each a table on stdout and a key of ``bench.json``):
   preset, with each preset's overhead measured in the same run;
 - ``cold_start``: a fresh process with an empty compilation cache: seconds (wall and CPU) to
   import the package, and to make, reset and step ``formation_v0`` the first time, which is
-  when the kernels compile;
+  when the kernels compile; and (not with ``--quick``) the same for a VecEnv of 128 teams,
+  which compiles the threaded step;
 - ``render``: frames/s of the renderer for the paper's team at 640×480 (``rgb_array``,
   headless), of ``env.step`` + ``env.render()``, and of streaming them to GIF and MP4;
 - ``peers`` (with the ``bench`` extra): MPE2 ``simple_spread`` (v4, or v3 before MPE2 1.2) with 7
@@ -376,18 +377,44 @@ t2, c2 = time.perf_counter(), time.process_time()
 print(json.dumps({"import_s": t1 - t0, "import_cpu_s": c1 - c0, "first_step_s": t2 - t1, "first_step_cpu_s": c2 - c1}))
 """
 
+#: Teams of the threaded cold start: 896 quadrotors, above the threads' threshold.
+COLD_START_TEAMS = 128
 
-def bench_cold_start() -> dict:
-    """Cold start of a fresh install: a new process with an empty numba cache makes, resets and
-    steps ``formation_v0`` once; seconds of wall clock and of CPU for the import and for that
-    first step (most of it compiling the fused step)."""
+_COLD_START_THREADED = """
+import json, time
+import numpy as np
+from quadform_env.envs.sb3 import FormationVecEnv
+t1, c1 = time.perf_counter(), time.process_time()
+env = FormationVecEnv(num_teams=%d, seed=0)
+env.reset()
+env.step(np.zeros((env.num_envs, 4), dtype=np.float32))
+t2, c2 = time.perf_counter(), time.process_time()
+print(json.dumps({"first_step_s": t2 - t1, "first_step_cpu_s": c2 - c1}))
+"""
+
+
+def _fresh_process(script: str) -> dict:
+    """The JSON line that ``script`` prints, run in a new process with an empty numba cache."""
     import subprocess
     import tempfile
 
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        done = subprocess.run([sys.executable, "-c", _COLD_START], env=env, capture_output=True, text=True, check=True)
+        done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def bench_cold_start(threaded: bool = True) -> dict:
+    """Cold start of a fresh install: a new process with an empty numba cache makes, resets and
+    steps ``formation_v0`` once; seconds of wall clock and of CPU for the import and for that
+    first step (most of it compiling the fused step). With ``threaded``, another such process
+    does the same with a VecEnv of :data:`COLD_START_TEAMS` teams, which compiles the threaded
+    form (``threaded_first_step_s``, ``threaded_first_step_cpu_s``)."""
+    result = _fresh_process(_COLD_START)
+    if threaded:
+        vec = _fresh_process(_COLD_START_THREADED % COLD_START_TEAMS)
+        result |= {"threaded_teams": COLD_START_TEAMS} | {f"threaded_{key}": value for key, value in vec.items()}
+    return result
 
 
 def run(quick: bool = False, out: Path | None = None, echo=print, progress=None) -> dict:
@@ -442,11 +469,16 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     section("disturbances")
     result["disturbances"] = bench_disturbances(min_time)
     section("cold_start")
-    result["cold_start"] = cold = bench_cold_start()
+    result["cold_start"] = cold = bench_cold_start(threaded=not quick)
     echo(
         f"\ncold start (fresh process, empty compilation cache): import {cold['import_s']:.2f} s, first reset + "
         f"step {cold['first_step_s']:.2f} s ({cold['first_step_cpu_s']:.2f} s of CPU)"
     )
+    if "threaded_first_step_s" in cold:
+        echo(
+            f"  threaded (SB3 VecEnv of {cold['threaded_teams']} teams, another fresh process): first reset + "
+            f"step {cold['threaded_first_step_s']:.2f} s ({cold['threaded_first_step_cpu_s']:.2f} s of CPU)"
+        )
     section("render")
     result["render"] = bench_render(min_time)
     echo_render(result["render"], echo)
