@@ -194,6 +194,17 @@ def test_cold_start_runs_the_threaded_vecenv_in_a_process_of_its_own(monkeypatch
     assert suite.COLD_START_TEAMS * 7 >= PARALLEL_THRESHOLD  # the paper's six followers and the leader
 
 
+def test_the_bench_names_the_cpu_generation_from_cpuinfo():
+    """Two virtual machines both called "AMD EPYC" differ in family (Zen 1: 23, Zen 3: 25); the
+    first processor's block is read, and a file without a model name gives nothing."""
+    from quadform_env.benchmarks.timing import cpu_description
+
+    block = "processor\t: {k}\nvendor_id\t: AuthenticAMD\ncpu family\t: {f}\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n"
+    cpuinfo = block.format(k=0, f=25) + "\n" + block.format(k=1, f=23)
+    assert cpu_description(cpuinfo) == "AMD EPYC (family 25, model 1)"
+    assert cpu_description("processor\t: 0\nBogoMIPS\t: 50.00\n") == ""
+
+
 def test_rates_in_turn_alternate_the_order_and_time_each_call_alone(monkeypatch):
     from quadform_env.benchmarks import timing
 
