@@ -386,6 +386,35 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
 
 
 @needs_numba
+def test_a_team_compiles_only_the_form_of_the_fused_step_it_runs():
+    """Nominal teams of at most ``PIECE_AGENTS`` agents run the piece form, larger teams and the
+    robust world the staged one, serial or threaded by size: each team's compiled entry point
+    is an overload of exactly that function (the teams of the test above: nothing new to
+    compile)."""
+    from quadform_env.sim.engine import COMPILED_ENTRIES, PIECE_AGENTS, _runs_staged
+    from quadform_env.sim.engine import fused_step_pieces as pieces
+    from quadform_env.sim.engine import fused_step_staged as staged
+
+    def entry_of(scenario, batch):
+        task = FormationTask(scenario, batch, backend="numba")
+        task.reset(np.random.default_rng(0))
+        (entry,) = task.team.__dict__[COMPILED_ENTRIES].values()
+        return entry
+
+    def entries(kernel):
+        return {overload.entry_point for overload in kernel.overloads.values()}
+
+    small = build_scenario("train", topology="ring", limits={"max_formation_error": 1e4})
+    large = build_scenario("train", num_followers=700, topology="ring", limits={"max_formation_error": 1e4})
+    assert entry_of(small, 3) in entries(pieces.serial) - entries(staged.serial)
+    assert entry_of(small, 256) in entries(pieces.parallel) - entries(staged.parallel)
+    assert entry_of(large, 2) in entries(staged.parallel) - entries(pieces.parallel)
+    assert 700 + 1 > PIECE_AGENTS
+    assert _runs_staged(Team(build_scenario("train", disturbances="noise"), 3))
+    assert not _runs_staged(Team(small, 3))
+
+
+@needs_numba
 def test_the_bound_is_exact_for_float32_values():
     """float32 entries are compared in float32 against the largest float32 at most the bound:
     0.1 rounds up in float32, so float32(0.1) is beyond a bound of 0.1 and the float32 below it
