@@ -199,8 +199,8 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     def step(self, actions: dict):
         if not self.agents:
             raise RuntimeError("the episode is over (or reset() was not called): call reset() first")
-        array = self._action_array(actions)
-        result = self.task.step(array[None])
+        array = self._action_array(actions)  # checked: float64 (N, A), finite
+        result = self.task.step_checked(array[None])
         self._observations = result.observations[0]
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         agents = self.agents

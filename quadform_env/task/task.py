@@ -358,6 +358,13 @@ class FormationTask:
         ):
             locate = follower_locator(self.num_followers, size=self.action_size)
             actions = check_actions(actions, shape, "actions", locate)
+        return self.step_checked(actions)
+
+    def step_checked(self, actions: np.ndarray) -> TaskStep:
+        """:meth:`step` for actions an adapter has already checked: a real numpy array of shape
+        (B, N, :attr:`action_size`), every entry finite (the PettingZoo env checks each
+        agent's action as it stacks them; checking the stack again took 4 µs of a 100 µs
+        step). Anything else is undefined behaviour: call :meth:`step`."""
         obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
