@@ -187,6 +187,21 @@ def prepare_teams(lo, hi, actions, mode, arrays, settings):
 SOURCES = source_digest("physics", "control", "sim", "disturbances")
 
 
+@njit(**COMPILED_ONLY)
+def _step_sizes(arrays, settings, mode, advance):
+    """What both forms of the fused step start from: teams B, agents per team, teams per piece
+    (:data:`PIECE_AGENTS` agents, at least one team), pieces, the action mode (the configured
+    one for :data:`CONFIGURED_MODE`), the control period [s], the RK4 substeps and the output
+    bound."""
+    batch, agents = arrays.state.shape[0], arrays.state.shape[1]
+    per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
+    pieces = (batch + per_piece - 1) // per_piece
+    if advance and mode == CONFIGURED_MODE:
+        mode = settings[0].actions.mode
+    s = settings[0]
+    return batch, agents, per_piece, pieces, mode, s.dt, s.substeps, s.limits.output_bound
+
+
 def _fused_step_pieces(loop, parallel):
     sources = SOURCES
 
@@ -198,12 +213,7 @@ def _fused_step_pieces(loop, parallel):
         in the core's cache from one stage to the next instead of the whole batch's streaming
         through memory once per stage."""
         sources  # noqa: B018 - part of the cache key
-        batch, agents = arrays.state.shape[0], arrays.state.shape[1]
-        per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
-        pieces = (batch + per_piece - 1) // per_piece
-        if advance and mode == CONFIGURED_MODE:
-            mode = settings[0].actions.mode
-        dt, substeps, bound = settings[0].dt, settings[0].substeps, settings[0].limits.output_bound
+        batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
@@ -240,12 +250,7 @@ def _fused_step_staged(loop, parallel, cache=True):
         (large teams, and the robust world); ``world`` and ``effects`` are None in the nominal
         world (those branches compile away); ``with_age``: the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
-        batch, agents = arrays.state.shape[0], arrays.state.shape[1]
-        per_piece = max(1, PIECE_AGENTS // agents)  # teams per call of a stage
-        pieces = (batch + per_piece - 1) // per_piece
-        if advance and mode == CONFIGURED_MODE:
-            mode = settings[0].actions.mode
-        dt, substeps, bound = settings[0].dt, settings[0].substeps, settings[0].limits.output_bound
+        batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         if advance:
             for piece in loop(pieces):
                 lo = piece * per_piece
