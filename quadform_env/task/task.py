@@ -364,7 +364,7 @@ class FormationTask:
         """:meth:`step` for actions an adapter has already checked: a real numpy array of shape
         (B, N, :attr:`action_size`), every entry finite (the PettingZoo env checks each
         agent's action as it stacks them; checking the stack again took 4 µs of a 100 µs
-        step). Anything else is undefined behaviour: call :meth:`step`."""
+        step). Nothing is checked here: for any other actions call :meth:`step`."""
         obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
