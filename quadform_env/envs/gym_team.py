@@ -66,7 +66,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
             )
         n, size = self.task.num_followers, self.task.action_size
         array = check_actions(action, (size * n,), "action", self._locate)
-        result = self.task.step(array.reshape(1, n, size))
+        result = self.task.step_checked(array.reshape(1, n, size))
         obs = result.observations[0].reshape(-1)
         reward = float(result.rewards[0].mean())
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])

@@ -143,7 +143,7 @@ class FormationTorchRLEnv(EnvBase):
         if not np.isfinite(array).all():
             bad = np.argwhere(~np.isfinite(array))[:5].tolist()
             raise ValueError(f"('{GROUP}', 'action') has NaN or inf entries at {bad}")
-        result = self.task.step(array)
+        result = self.task.step_checked(array)
         terminated = torch.from_numpy(result.terminated[:, None])
         truncated = torch.from_numpy(result.truncated[:, None])
         done = {"done": terminated | truncated, "terminated": terminated, "truncated": truncated}

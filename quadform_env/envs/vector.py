@@ -61,7 +61,7 @@ class FormationVectorEnv(VectorEnv):
         b, n = self.num_envs, self.task.num_followers
         size = self.task.action_size
         array = check_actions(actions, (b, size * n), "actions", self._locate)
-        result = self.task.step(array.reshape(b, n, size))
+        result = self.task.step_checked(array.reshape(b, n, size))
         follower_rewards = result.rewards  # the task's fresh array: ours to change
         terminated, truncated = result.terminated.copy(), result.truncated.copy()
         obs = result.observations

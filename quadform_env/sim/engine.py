@@ -367,18 +367,18 @@ class CompiledEngine(Engine):
         if not observe:
             observations = team.no_observations
         effects = team.effects
-        world, data = (None, None) if effects is None else (effects.world, effects.data)
+        world = None if effects is None else effects.world
         staged = _runs_staged(team)
         args = (
             arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
             observations, observe,
         )  # fmt: skip
         if staged:
-            args += (world, data, team.layout.link_age)
+            args += (world, None if effects is None else effects.data, team.layout.link_age)
         # Every argument but the observations has the same numba type at every call of a team
         # (the team hands over float64 C-contiguous actions): after the first call through the
-        # dispatcher, call the compiled overload directly, which skips typing nine or twelve arguments
-        # (about 10 µs, a third of a small step).
+        # dispatcher, call the compiled overload directly, which skips typing its nine (piece
+        # form) or twelve (staged form) arguments (about 10 µs, a third of a small step).
         entries = team.__dict__.get(COMPILED_ENTRIES)
         if entries is None:
             entries = team.__dict__[COMPILED_ENTRIES] = {}

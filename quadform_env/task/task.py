@@ -362,9 +362,11 @@ class FormationTask:
 
     def step_checked(self, actions: np.ndarray) -> TaskStep:
         """:meth:`step` for actions an adapter has already checked: a real numpy array of shape
-        (B, N, :attr:`action_size`), every entry finite (the PettingZoo env checks each
-        agent's action as it stacks them; checking the stack again took 4 µs of a 100 µs
-        step). Nothing is checked here: for any other actions call :meth:`step`."""
+        (B, N, :attr:`action_size`), every entry finite. The PettingZoo, Gymnasium team,
+        Gymnasium vector and TorchRL adapters check their actions in their own terms (naming
+        the agent, the entry or the tensor key) and call this; checking them again took 4 µs
+        of a 100 µs PettingZoo step. Nothing is checked here: for any other actions call
+        :meth:`step`."""
         obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
