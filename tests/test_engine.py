@@ -386,11 +386,11 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
 
 
 @needs_numba
-def test_a_team_compiles_only_the_form_of_the_fused_step_it_runs():
+def test_a_team_runs_the_form_of_the_fused_step_for_its_size_and_world():
     """Nominal teams of at most ``PIECE_AGENTS`` agents run the piece form, larger teams and the
     robust world the staged one, serial or threaded by size: each team's compiled entry point
-    is an overload of exactly that function (the teams of the test above: nothing new to
-    compile)."""
+    is an overload of that function and not of the other (the teams of the test above: nothing
+    new to compile)."""
     from quadform_env.sim.engine import COMPILED_ENTRIES, PIECE_AGENTS, _runs_staged
     from quadform_env.sim.engine import fused_step_pieces as pieces
     from quadform_env.sim.engine import fused_step_staged as staged
