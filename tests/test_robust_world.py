@@ -189,10 +189,49 @@ def test_dryden_gusts_have_the_specified_variance_and_correlation():
     assert correlation == pytest.approx(np.exp(-2.0 * lag * dt / lengths[0]), abs=0.03)
 
 
+@pytest.mark.parametrize(
+    "effect",
+    [
+        Wind(impulse_probability=0.3, impulse_force=2.0),
+        SensorNoise(),
+        PacketLoss(0.2),
+        PacketLoss(0.3, 4.0),
+        SwitchingTopology(drop_probability=0.2, return_probability=0.3, schedule=(LinkOutage(0.2, 0.4, 0, "leader"),)),
+    ],
+    ids=["wind", "noise", "loss", "bursts", "switching"],
+)
+def test_an_effect_draws_for_the_teams_it_acts_on_only(effect):
+    """Per-step draws of a batch whose teams the effect acts on in part (as in a mixture) are
+    those of a batch of just those teams: the other teams consume no random numbers, and with
+    every team active the draws are the whole batch's. Would fail if an effect drew for every
+    team, or put an active team's draws at another team's place."""
+    scenario = build_scenario("train")
+    active = np.array([True, False, True, True, False])  # 5 teams: no other axis of the data is 5 long
+    some, only = effect.bind(scenario, active.size), effect.bind(scenario, np.count_nonzero(active))
+    some.active[:], only.active[:] = active, True
+    rng_some, rng_only = np.random.default_rng(7), np.random.default_rng(7)
+    effect.reset(some, rng_some, np.flatnonzero(active), None, None, scenario)
+    effect.reset(only, rng_only, np.arange(np.count_nonzero(active)), None, None, scenario)
+    drawn = [name for name in some._fields[1:] if getattr(some, name).shape[:1] == active.shape]  # per-team fields
+    changed = set()
+    for step in range(6):
+        time = np.full(active.size, 0.1 * step)
+        before = {name: getattr(some, name)[active].copy() for name in drawn}
+        effect.draw(some, rng_some, time)
+        effect.draw(only, rng_only, time[: np.count_nonzero(active)])
+        for name in drawn:
+            np.testing.assert_array_equal(getattr(some, name)[active], getattr(only, name), err_msg=name)
+            if not np.array_equal(before[name], getattr(some, name)[active]):
+                changed.add(name)
+        assert rng_some.random() == rng_only.random()  # the same numbers consumed
+    assert changed  # the draws do refresh the data
+
+
 def test_packet_loss_has_the_specified_rate_and_bursts():
     for probability, burst, expected in ((0.2, None, 1.0 / 0.8), (0.3, 4.0, 4.0)):
         loss = PacketLoss(probability, burst)
         data = loss.bind(build_scenario("train"), 200)
+        data.active[:] = True  # as a team's reset marks the teams an effect acts on
         rng = np.random.default_rng(1)
         loss.reset(data, rng, np.arange(200), None, None, None)
         lost = np.empty((2000,) + data.lost.shape, dtype=bool)

@@ -238,14 +238,15 @@ class Wind(Effect):
         data.impulses[teams] = 0.0
 
     def draw(self, data, rng, time) -> None:
-        b, agents = data.impulses.shape[:2]
-        data.normals[:] = rng.standard_normal((b, 5))
+        on = data.active
+        teams, agents = np.count_nonzero(on), data.impulses.shape[1]
+        data.normals[on] = rng.standard_normal((teams, 5))
         data.impulses[:] = 0.0
         if self.impulse_probability > 0.0 and self.impulse_force > 0.0:
-            hit = rng.random((b, agents)) < self.impulse_probability
-            direction = rng.standard_normal((b, agents, 3))
+            hit = rng.random((teams, agents)) < self.impulse_probability
+            direction = rng.standard_normal((teams, agents, 3))
             direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
-            data.impulses[:] = np.where(hit[..., None], self.impulse_force * direction, 0.0) * data.affected[:, None]
+            data.impulses[on] = np.where(hit[..., None], self.impulse_force * direction, 0.0) * data.affected[:, None]
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = data.active

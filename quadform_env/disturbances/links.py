@@ -126,12 +126,13 @@ class PacketLoss(Effect):
         data.lost[teams] = False
 
     def draw(self, data, rng, time) -> None:
-        u = rng.random(data.bad.shape)
+        on = data.active
+        u = rng.random((np.count_nonzero(on),) + data.bad.shape[1:])
         if self.mean_burst is None:
-            data.lost[:] = u < self.probability
+            data.lost[on] = u < self.probability
             return
-        data.bad[:] = np.where(data.bad, u >= self.bad_to_good, u < self.good_to_bad)
-        data.lost[:] = data.bad
+        data.bad[on] = np.where(data.bad[on], u >= self.bad_to_good, u < self.good_to_bad)
+        data.lost[on] = data.bad[on]
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active
@@ -250,10 +251,11 @@ class SwitchingTopology(Effect):
         self._apply_schedule(data, np.zeros(data.up.shape[0]), teams)
 
     def draw(self, data, rng, time) -> None:
-        u = rng.random(data.up.shape)
-        data.up[:] = np.where(data.up, u >= self.drop_probability, u < self.return_probability)
-        data.live[:] = data.up
-        self._apply_schedule(data, time, slice(None))
+        on = data.active
+        u = rng.random((np.count_nonzero(on), data.up.shape[1]))
+        data.up[on] = np.where(data.up[on], u >= self.drop_probability, u < self.return_probability)
+        data.live[on] = data.up[on]
+        self._apply_schedule(data, time, on)
 
     @staticmethod
     def _apply_schedule(data, time, teams) -> None:

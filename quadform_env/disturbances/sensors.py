@@ -85,7 +85,8 @@ class SensorNoise(Effect):
         data.normals[teams] = rng.standard_normal((teams.size,) + data.normals.shape[1:])  # the first measurement
 
     def draw(self, data, rng, time) -> None:
-        data.normals[:] = rng.standard_normal(data.normals.shape)
+        on = data.active
+        data.normals[on] = rng.standard_normal((np.count_nonzero(on),) + data.normals.shape[1:])
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active

@@ -26,8 +26,9 @@ nominal model; without effects the step is the nominal one, bit for bit.
    bool (the teams it acts on this episode; its stages skip the others), plus per-episode
    values, state and per-step random draws. :meth:`Effect.bind` allocates it for a team
    batch, :meth:`Effect.reset` fills it for the teams that start an episode and
-   :meth:`Effect.draw` refreshes it before each step (random numbers are drawn here, with
-   numpy, from the team's seeded generator, so both engines consume the same draws);
+   :meth:`Effect.draw` refreshes it before each step for the teams it is active on (random
+   numbers are drawn here, with numpy, from the team's seeded generator, so both engines
+   consume the same draws);
 3. its numpy reference, :meth:`Effect.numpy_stage` (whole batch), and its compiled stage, an
    ``@njit`` function ``stage(data, b, world, arrays, settings)`` for team ``b`` whose docstring
    names its numpy twin (or, registered with ``teams=True``, ``stage(data, lo, hi, world,
@@ -212,7 +213,12 @@ class Effect(ABC):
 
     def draw(self, data: tuple, rng: np.random.Generator, time: np.ndarray) -> None:  # noqa: B027
         """Per-step random numbers, drawn before each step at the teams' times ``time`` (B,)
-        [s] (the end of the coming step), the same for both engines (default: none)."""
+        [s] (the end of the coming step), the same for both engines (default: none).
+
+        Draw them for the teams of ``data.active`` only, in team order: the stages skip the
+        others, and in an :class:`EpisodeMixture` most teams are inactive for any one effect
+        (each of the ``robust`` mixture's effects acts on about one team in seven). With every
+        team active the draws are those of the whole batch."""
 
     @abstractmethod
     def numpy_stage(self, data: tuple, world: World, arrays, settings: np.ndarray) -> None:
