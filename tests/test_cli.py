@@ -139,6 +139,8 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
         }
 
     monkeypatch.setattr(suite, "bench_peak", peak)
+    turn = {"quadrotors": 10_000, "rounds": 3, "of_peak": 0.31, "of_peak_min": 0.27, "of_peak_max": 0.36}
+    monkeypatch.setattr(suite, "bench_peak_in_turn", stub("peak_in_turn", turn))
     monkeypatch.setattr(
         suite, "bench_pettingzoo", stub("pettingzoo", {"env_steps_per_s": 1, "agent_steps_per_s": 6, "us_per_step": 1})
     )
@@ -170,6 +172,8 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
         and "16 GFLOP/s on 2 threads; in float32 16 and 32 GFLOP/s" in p
         for p in printed
     )
+    assert result["peak"]["in_turn"] is turn
+    assert any("kernel at 10000 quadrotors: 31% of the peak (27%-36% over the rounds)" in p for p in printed)
 
 
 def test_cold_start_runs_the_threaded_vecenv_in_a_process_of_its_own(monkeypatch):

@@ -368,6 +368,42 @@ def test_the_peak_loop_is_packed_fused_multiply_adds_with_the_right_results():
         assert len(re.findall(r"vfmadd\d+pd\s[^\n]*%ymm", assembly)) >= flops.PEAK_ROWS * flops.PEAK_DEPTH
 
 
+def test_the_bench_times_the_kernel_in_turn_with_the_peak_and_divides_round_by_round(monkeypatch):
+    """Each round's fraction is that round's kernel flop rate over that round's peak; the
+    median and the range are over the rounds; the kernel's threads are the peak's (numba's
+    above the threads' threshold, one below). Would fail if the rates of different rounds
+    were paired, or the peak taken on the wrong number of threads."""
+    import numba
+
+    from quadform_env.benchmarks import flops, suite
+
+    threads_asked = []
+
+    def peak_call(threads=1, seconds=0.05, dtype=np.float64):
+        threads_asked.append(threads)
+        return (lambda: None), 1.0e8  # flops per call
+
+    def in_turn(calls, min_time, rounds):
+        assert set(calls) == {"kernel", "peak"} and rounds == 3
+        return {"kernel": [100.0, 200.0, 50.0], "peak": [10.0, 40.0, 10.0]}  # calls/s
+
+    monkeypatch.setattr(flops, "peak_call", peak_call)
+    monkeypatch.setattr(suite, "rates_in_turn", in_turn)
+    monkeypatch.setattr(numba, "get_num_threads", lambda: 2)
+    result = suite.bench_peak_in_turn(1000, 0.1, 3)
+    # kernel flops per call: 1 000 quadrotors × 1 292; the peak's: 1e8 per call
+    fractions = [100 * 1.292e6 / 1e9, 200 * 1.292e6 / 4e9, 50 * 1.292e6 / 1e9]  # 0.1292, 0.0646, 0.0646
+    assert result == {
+        "quadrotors": 1000,
+        "rounds": 3,
+        "of_peak": pytest.approx(0.0646),
+        "of_peak_min": pytest.approx(min(fractions)),
+        "of_peak_max": pytest.approx(0.1292),
+    }
+    suite.bench_peak_in_turn(100, 0.1, 3)
+    assert threads_asked == [2, 1]
+
+
 def test_the_bench_divides_each_row_by_the_peak_of_its_threads(monkeypatch):
     import numba
 

@@ -245,10 +245,11 @@ def fma_rows(rows, t, repeats, m, a):
             rows[t, 3, i], rows[t, 4, i], rows[t, 5, i] = x3, x4, x5
 
 
-def machine_peak(threads: int = 1, seconds: float = 0.2, rounds: int = 3, dtype=np.float64) -> float:
-    """The best of ``rounds`` timings of the FMA loop, in flop/s, on ``threads`` threads side by
-    side (1, or numba's thread count for the threaded rows), each round about ``seconds`` long,
-    in ``dtype`` (float32: twice the lanes per vector)."""
+def peak_call(threads: int = 1, seconds: float = 0.05, dtype=np.float64) -> tuple:
+    """The FMA loop as one call of about ``seconds`` on ``threads`` threads side by side (1, or
+    numba's thread count for the threaded rows), in ``dtype`` (float32: twice the lanes per
+    vector): returns ``(call, flops)``, the call and the flops each call does. Compiled (or
+    loaded) and warmed up here."""
     if not AVAILABLE:
         raise RuntimeError("the machine peak is measured with numba: pip install numba")
     kind = np.dtype(dtype).type
@@ -256,13 +257,16 @@ def machine_peak(threads: int = 1, seconds: float = 0.2, rounds: int = 3, dtype=
     m, a = kind(0.999), kind(1.0e-3)  # x → a/(1 − m) = 1: no overflow, no subnormals
     per_repeat = 2 * PEAK_DEPTH * PEAK_ROWS * PEAK_LENGTH * threads
 
-    def timed(repeats):
-        start = time.perf_counter()
+    def run(repeats):
         if threads == 1:
             fma_rows(rows, 0, repeats, m, a)
         else:
             with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(lambda t: fma_rows(rows, t, repeats, m, a), range(threads)))
+
+    def timed(repeats):
+        start = time.perf_counter()
+        run(repeats)
         return time.perf_counter() - start
 
     timed(1)  # compile (or load) and warm up
@@ -270,7 +274,19 @@ def machine_peak(threads: int = 1, seconds: float = 0.2, rounds: int = 3, dtype=
     while timed(repeats) < 0.02:
         repeats *= 4
     repeats = max(1, int(repeats * seconds / max(timed(repeats), 1e-9)))
-    return max(per_repeat * repeats / timed(repeats) for _ in range(rounds))
+    return (lambda: run(repeats)), per_repeat * repeats
+
+
+def machine_peak(threads: int = 1, seconds: float = 0.2, rounds: int = 3, dtype=np.float64) -> float:
+    """The best of ``rounds`` timings of the FMA loop (:func:`peak_call`), in flop/s, on
+    ``threads`` threads side by side, each round about ``seconds`` long, in ``dtype``."""
+    call, flops = peak_call(threads, seconds, dtype)
+    best = 0.0
+    for _ in range(rounds):
+        start = time.perf_counter()
+        call()
+        best = max(best, flops / (time.perf_counter() - start))
+    return best
 
 
 __all__ = [
@@ -284,6 +300,7 @@ __all__ = [
     "fma_rows",
     "kernel_flops",
     "machine_peak",
+    "peak_call",
     "per_quadrotor",
     "python_twin",
 ]

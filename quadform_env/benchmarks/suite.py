@@ -5,7 +5,8 @@ Sections (each a table on stdout and a key of ``bench.json``):
 - ``physics``: agent-substeps/s of the RK4 step for 1 … 10⁶ quadrotors, compiled kernel
   (float64, and its float32 lanes) and numpy reference, and each kernel's flop rate as a
   fraction of the machine's peak in its precision, measured in the same run
-  (:mod:`~quadform_env.benchmarks.flops`);
+  (:mod:`~quadform_env.benchmarks.flops`), and the float64 kernel at 10⁴ quadrotors timed in
+  turn with the peak's loop, round by round (``peak["in_turn"]``);
 - ``pettingzoo``: env-steps/s and agent-steps/s of ``formation_v0`` with the paper's team
   (six followers, the paper scenario, zero actions);
 - ``vecenv``: agent-steps/s of the shared-policy SB3 VecEnv against the number of teams B;
@@ -99,6 +100,48 @@ def bench_peak(physics: dict) -> dict:
             row["flop_rate" + suffix] = rate
             row["of_peak" + suffix] = rate / peak[threads_key + suffix]
     return peak
+
+
+#: Quadrotors of the kernel timed in turn with the FMA loop: the peak target's smallest size.
+PEAK_IN_TURN_QUADROTORS = 10_000
+
+
+def bench_peak_in_turn(count: int = PEAK_IN_TURN_QUADROTORS, min_time: float = 0.3, rounds: int = ROUNDS) -> dict:
+    """The float64 kernel on ``count`` quadrotors and the FMA loop on the threads the kernel runs
+    on, timed in turn (:func:`~quadform_env.benchmarks.timing.rates_in_turn`, ``rounds`` rounds
+    of ≥ ``min_time`` s each): the kernel's fraction of the peak per round, both timed with the
+    machine in the same state. The ``physics`` rows divide by a peak timed once, after them,
+    and on this shared machine the peak read 43.5 GFLOP/s in one run against 54–62 in four
+    others of the same day.
+
+    Returns ``quadrotors``, ``rounds``, ``of_peak`` (the median over the rounds),
+    ``of_peak_min`` and ``of_peak_max``."""
+    import numba
+
+    from quadform_env.physics import QuadrotorParams, hover_state, kernel
+
+    from .flops import kernel_flops, peak_call
+
+    params = QuadrotorParams()
+    rng = np.random.default_rng(0)
+    state = hover_state(rng.uniform(-10.0, 10.0, (count, 3)), params=params)
+    state[:, 8:11] += rng.uniform(-0.2, 0.2, (count, 3))
+    commands = rng.normal(scale=0.1, size=(count, 4))
+    threads = numba.get_num_threads() if count >= PARALLEL_THRESHOLD else 1
+    fma, fma_flops = peak_call(threads)
+    calls = {"kernel": lambda: kernel.step_in_place(state, commands, 0.01, params), "peak": fma}
+    rates = rates_in_turn(calls, min_time, rounds)
+    kernel_flops_per_call = count * kernel_flops(np.float64)
+    fractions = [
+        k * kernel_flops_per_call / (p * fma_flops) for k, p in zip(rates["kernel"], rates["peak"], strict=True)
+    ]
+    return {
+        "quadrotors": count,
+        "rounds": rounds,
+        "of_peak": median(fractions),
+        "of_peak_min": min(fractions),
+        "of_peak_max": max(fractions),
+    }
 
 
 def _zero_actions(env):
@@ -449,6 +492,8 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     section("physics")
     result["physics"] = bench_physics(counts, min_time)
     peak = result["peak"] = bench_peak(result["physics"]) if kernel.AVAILABLE else None
+    if peak is not None:
+        peak["in_turn"] = bench_peak_in_turn(PEAK_IN_TURN_QUADROTORS, min_time, QUICK["rounds"] if quick else ROUNDS)
     echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
     echo_physics(result["physics"], peak, echo)
     section("pettingzoo")
@@ -559,6 +604,13 @@ def echo_physics(rows: dict, peak: dict | None, echo=print) -> None:
             f"quadrotors), {peak['threaded'] / 1e9:.3g} GFLOP/s on {peak['threads']} threads; in float32 "
             f"{peak['serial_float32'] / 1e9:.3g} and {peak['threaded_float32'] / 1e9:.3g} GFLOP/s"
         )
+        turn = peak.get("in_turn")
+        if turn:
+            echo(
+                f"  timed in turn with the FMA loop ({turn['rounds']} rounds), the float64 kernel at "
+                f"{turn['quadrotors']} quadrotors: {turn['of_peak']:.0%} of the peak "
+                f"({turn['of_peak_min']:.0%}-{turn['of_peak_max']:.0%} over the rounds)"
+            )
 
 
 def bench_path(out) -> Path:
