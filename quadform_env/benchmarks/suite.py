@@ -53,16 +53,24 @@ QUICK = {"physics": (1, 100, 10_000, 100_000), "teams": (1, 64, 512), "min_time"
 ROUNDS = 7
 
 
+def _kernel_inputs(count: int, params, rng: np.random.Generator) -> tuple:
+    """States (count, 14) near hover at random positions, with attitudes of up to 0.2 rad, and
+    commands (count, 4): what the bench times the kernel on."""
+    from quadform_env.physics import hover_state
+
+    state = hover_state(rng.uniform(-10.0, 10.0, (count, 3)), params=params)
+    state[:, 8:11] += rng.uniform(-0.2, 0.2, (count, 3))
+    return state, rng.normal(scale=0.1, size=(count, 4))
+
+
 def bench_physics(counts, min_time: float) -> dict:
-    from quadform_env.physics import QuadrotorParams, hover_state, kernel, step
+    from quadform_env.physics import QuadrotorParams, kernel, step
 
     rows = {}
     params = QuadrotorParams()
     rng = np.random.default_rng(0)
     for count in counts:
-        state = hover_state(rng.uniform(-10.0, 10.0, (count, 3)), params=params)
-        state[:, 8:11] += rng.uniform(-0.2, 0.2, (count, 3))
-        r = rng.normal(scale=0.1, size=(count, 4))
+        state, r = _kernel_inputs(count, params, rng)
         row = {}
         if kernel.AVAILABLE:
             work = state.copy()
@@ -118,15 +126,12 @@ def bench_peak_in_turn(count: int = PEAK_IN_TURN_QUADROTORS, min_time: float = 0
     ``of_peak_min`` and ``of_peak_max``."""
     import numba
 
-    from quadform_env.physics import QuadrotorParams, hover_state, kernel
+    from quadform_env.physics import QuadrotorParams, kernel
 
     from .flops import kernel_flops, peak_call
 
     params = QuadrotorParams()
-    rng = np.random.default_rng(0)
-    state = hover_state(rng.uniform(-10.0, 10.0, (count, 3)), params=params)
-    state[:, 8:11] += rng.uniform(-0.2, 0.2, (count, 3))
-    commands = rng.normal(scale=0.1, size=(count, 4))
+    state, commands = _kernel_inputs(count, params, np.random.default_rng(0))
     threads = numba.get_num_threads() if count >= PARALLEL_THRESHOLD else 1
     fma, fma_flops = peak_call(threads)
     calls = {"kernel": lambda: kernel.step_in_place(state, commands, 0.01, params), "peak": fma}
@@ -475,6 +480,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     min_time = QUICK["min_time"] if quick else 0.3
     counts = QUICK["physics"] if quick else PHYSICS_COUNTS
     teams = QUICK["teams"] if quick else VEC_TEAMS
+    rounds = QUICK["rounds"] if quick else ROUNDS
     command = "quadform bench" + (" --quick" if quick else "") + (f" --out {out}" if out else "")
     echo(f"# {command}\n# {machine_summary()}")
     result: dict = {"command": command, "machine": machine_summary(), "python": platform.python_version()}
@@ -493,7 +499,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["physics"] = bench_physics(counts, min_time)
     peak = result["peak"] = bench_peak(result["physics"]) if kernel.AVAILABLE else None
     if peak is not None:
-        peak["in_turn"] = bench_peak_in_turn(PEAK_IN_TURN_QUADROTORS, min_time, QUICK["rounds"] if quick else ROUNDS)
+        peak["in_turn"] = bench_peak_in_turn(PEAK_IN_TURN_QUADROTORS, min_time, rounds)
     echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
     echo_physics(result["physics"], peak, echo)
     section("pettingzoo")
@@ -528,7 +534,6 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     result["render"] = bench_render(min_time)
     echo_render(result["render"], echo)
     section("peers")
-    rounds = QUICK["rounds"] if quick else ROUNDS
     broken = {}  # peer -> its import error (installed but not importable)
     try:
         mpe = bench_mpe2(min_time, rounds)
