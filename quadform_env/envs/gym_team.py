@@ -30,6 +30,12 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     The action must have exactly the shape (4 N,) (a (N, 4) array is refused, not reshaped).
     Stepping before :meth:`reset`, or after the episode ended, raises ``RuntimeError``.
+    ``num_followers`` is N.
+
+    ``pickle`` and ``copy.deepcopy`` (of this env or of ``gymnasium.make``'s wrapped one) copy
+    the full state, mid-episode included, with ``np_random``: under the same actions the copy
+    returns the same values bit for bit, through later resets without a seed (the renderer and
+    a video being recorded are not copied; see :class:`~quadform_env.envs.FormationParallelEnv`).
     """
 
     metadata = {"render_modes": list(RENDER_MODES)}
@@ -41,7 +47,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         self.task = build_task(batch_size=1, **options)
         self.observation_dtype = self.task.observation_dtype
         self.render_mode = render_mode
-        n = self.task.num_followers
+        n = self.num_followers = self.task.num_followers
         self.observation_space = observation_space(self.task, self.observation_dtype, repeat=n)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size * n,), np.float32)
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))

@@ -118,6 +118,17 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     agents closer than ``collision_distance`` (0.2 m in training). Truncation after
     ``max_cycles`` control steps (600 in training, 10 000 in the paper scenario).
 
+    ## Copies
+
+    ``pickle`` and ``copy.deepcopy`` copy the whole environment at any point, mid-episode
+    included: the teams' states, step counters, last commands and the random generator of the
+    initial states (and of the disturbances' per-step draws). The copy shares nothing with the
+    original and, given the same actions, returns the same observations, rewards, flags and
+    infos bit for bit, through later resets without a seed. Not copied: the window and the
+    trail of the renderer (rebuilt at the next frame) and a video being recorded (the copy
+    records none until its own :meth:`start_video`). The AEC view (``formation_v0.env()``)
+    copies the same way, with its turn order.
+
     ## Arguments
 
     ``scenario`` ("train", "paper" or a Scenario), ``num_followers``, ``topology`` (name or

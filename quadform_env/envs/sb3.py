@@ -55,6 +55,10 @@ class FormationVecEnv(VecEnv):
     every output by ``OUTPUT_BOUND`` (far inside float32's range), ending the episode of a
     team that exceeds it, so the cast never produces inf.
 
+    ``pickle`` and ``copy.deepcopy`` copy the full state of all teams, mid-episode included,
+    with the random generator of the resets (and of the disturbances' per-step draws): the
+    copy goes on bit for bit like the original under the same actions.
+
     Args:
         num_teams: B.
         seed: seed of the initial-state sampler (``VecEnv.seed`` also works).

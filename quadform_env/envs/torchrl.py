@@ -27,6 +27,9 @@ Resets follow TorchRL's convention: ``reset()`` with a partial ``"_reset"`` mask
 ``step_and_maybe_reset``, collectors and ``rollout(break_when_any_done=False)`` send it,
 draws new initial states for the masked teams only. Seeding: ``set_seed(seed)`` (or
 ``seed=`` in the constructor) reseeds the initial-state sampler.
+
+``pickle`` and ``copy.deepcopy`` copy the full state, mid-episode included, with the random
+generator: the copy goes on bit for bit like the original under the same actions and resets.
 """
 
 from __future__ import annotations

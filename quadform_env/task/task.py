@@ -53,6 +53,7 @@ returns do not depend on the control period.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 
@@ -159,15 +160,15 @@ def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=
 def follower_locator(num_followers: int, flat: bool = False, batched: bool = True, size: int = 4):
     """``locate`` for :func:`check_actions`: the team and follower of an index into actions
     shaped (B, N, A), (B, A N) (``flat``), (N, A) or (A N,) (``batched=False``), A = ``size``
-    entries per follower."""
+    entries per follower. A partial of a module-level function, so that the envs holding it pickle."""
+    return functools.partial(_locate_follower, flat=bool(flat), batched=bool(batched), size=int(size))
 
-    def locate(index: tuple) -> str:
-        team, rest = (index[0], index[1:]) if batched else (None, index)
-        follower, entry = (rest[0] // size, rest[0] % size) if flat else (rest[0], rest[1])
-        prefix = "" if team is None else f"team {team}, "
-        return f"{prefix}follower_{follower} entry {entry}"
 
-    return locate
+def _locate_follower(index: tuple, flat: bool, batched: bool, size: int) -> str:
+    team, rest = (index[0], index[1:]) if batched else (None, index)
+    follower, entry = (rest[0] // size, rest[0] % size) if flat else (rest[0], rest[1])
+    prefix = "" if team is None else f"team {team}, "
+    return f"{prefix}follower_{follower} entry {entry}"
 
 
 #: :func:`~quadform_env.sim.stages.outputs.values_within` compiled on its own (and cached on
