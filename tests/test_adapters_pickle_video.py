@@ -317,3 +317,38 @@ def test_autoreset_mode_is_checked_by_name():
         FormationVectorEnv(num_envs=1, autoreset_mode=AutoresetMode.DISABLED)
     with pytest.raises(ValueError, match="unknown autoreset_mode 'same'"):
         FormationVectorEnv(num_envs=1, autoreset_mode="same")
+
+
+# ---------------------------------------------------------------------- video through make()
+def _fly(env, steps: int) -> None:
+    env.reset(seed=1)
+    for _ in range(steps):
+        env.step(np.full(env.action_space.shape, 0.8, np.float32))
+
+
+def test_a_video_through_gymnasium_make_writes_its_frames(tmp_path):
+    """Gymnasium 1.x wrappers forward no attributes, so ``gymnasium.make``'s env reaches the
+    video through ``env.unwrapped`` (or ``env.get_wrapper_attr``): an MP4 (the ``video``
+    extra) and a GIF hold the reset's frame and every second step's, of a team that moves."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="the video extra is not installed")
+    from PIL import Image
+
+    env = gymnasium.make("quadform/Formation-v0", max_cycles=50)
+    assert isinstance(env, gymnasium.Wrapper)  # the wrappers are in the way
+    env.unwrapped.configure_rendering(size=(160, 120))
+    video = env.unwrapped.start_video(tmp_path / "team.mp4", frame_skip=2)
+    _fly(env, 8)
+    assert env.unwrapped.stop_video() == tmp_path / "team.mp4" and video.frames_written == 5
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "team.mp4"))
+    assert next(reader)["size"] == (160, 120)
+    mp4_frames = [np.frombuffer(frame, np.uint8).reshape(120, 160, 3) for frame in reader]
+    assert len(mp4_frames) == 5 and np.abs(mp4_frames[0].astype(int) - mp4_frames[-1]).max() > 50
+
+    env.get_wrapper_attr("start_video")(tmp_path / "team.gif", frame_skip=2)
+    _fly(env, 8)
+    env.get_wrapper_attr("stop_video")()
+    with Image.open(tmp_path / "team.gif") as gif:
+        assert gif.n_frames == 5 and gif.size == (160, 120)
+        first = np.asarray(gif.convert("RGB"), dtype=int)
+        gif.seek(4)
+        assert np.abs(np.asarray(gif.convert("RGB"), dtype=int) - first).max() > 50

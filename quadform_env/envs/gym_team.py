@@ -30,7 +30,8 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     The action must have exactly the shape (4 N,) (a (N, 4) array is refused, not reshaped).
     Stepping before :meth:`reset`, or after the episode ended, raises ``RuntimeError``.
-    ``num_followers`` is N.
+    ``num_followers`` is N. Video: ``env.unwrapped.start_video(path)`` on ``gymnasium.make``'s
+    env (see :meth:`~quadform_env.envs.render.TeamRenderingMixin.start_video`).
 
     ``pickle`` and ``copy.deepcopy`` (of this env or of ``gymnasium.make``'s wrapped one) copy
     the full state, mid-episode included, with ``np_random``: under the same actions the copy

@@ -691,6 +691,11 @@ class TeamRenderingMixin:
 
         Returns:
             The :class:`~quadform_env.envs.video.VideoWriter` (``frames_written`` counts).
+
+        Gymnasium's wrappers (1.x) forward no attributes: on an env from ``gymnasium.make``
+        call ``env.unwrapped.start_video(path)`` and ``env.unwrapped.stop_video()`` (or
+        ``env.get_wrapper_attr("start_video")(path)``); the frames follow the steps taken
+        through the wrappers.
         """
         from .video import VideoWriter, check_frame_skip
 

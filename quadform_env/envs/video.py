@@ -11,6 +11,13 @@ Example::
     ...                                          # reset and step as usual
     env.stop_video()
 
+Through Gymnasium's wrappers, which forward no attributes, on the env itself::
+
+    env = gymnasium.make("quadform/Formation-v0")
+    env.unwrapped.start_video("team.mp4")        # or env.get_wrapper_attr("start_video")("team.mp4")
+    ...                                          # reset and step the wrapped env as usual
+    env.unwrapped.stop_video()
+
 or, frame by frame::
 
     with VideoWriter("episode.gif", fps=20) as video:
