@@ -27,6 +27,16 @@ def installed(module: str) -> bool:
         return False
 
 
+def raise_missing(error: ModuleNotFoundError, modules: tuple[str, ...], purpose: str, install: str):
+    """Raise for ``error``, met while importing an extra's ``modules``: :class:`MissingExtra`
+    ("<purpose> needs <module>: <install>") when the module not found is one of them (or
+    inside one), ``error`` itself when it is another (a broken install)."""
+    name = (error.name or "").split(".")[0]
+    if name in modules:
+        raise MissingExtra(f"{purpose} needs {name}: {install}") from error
+    raise error
+
+
 def require(module: str, purpose: str, install: str):
     """Import ``module``; raise :class:`MissingExtra` ("<purpose> needs <module>: <install>")
     when it is not installed, :class:`BrokenExtra` with the real error when it is installed

@@ -2,8 +2,12 @@
 Gymnasium's wrappers, same-step autoreset, the message of a missing extra."""
 
 import copy
+import os
 import pickle
 import struct
+import subprocess
+import sys
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -352,3 +356,70 @@ def test_a_video_through_gymnasium_make_writes_its_frames(tmp_path):
         first = np.asarray(gif.convert("RGB"), dtype=int)
         gif.seek(4)
         assert np.abs(np.asarray(gif.convert("RGB"), dtype=int) - first).max() > 50
+
+
+# -------------------------------------------------------------------------- a missing extra
+#: The checkout under test, put first on the path of the subprocesses.
+ROOT = Path(__file__).resolve().parents[1]
+
+HIDE_AND_IMPORT = """
+import sys
+
+class Hidden:  # the packages of an extra that is not installed
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in {hidden!r}:
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+
+sys.meta_path.insert(0, Hidden())
+try:
+    import {module}
+except ImportError as error:
+    print(type(error).__name__, error, sep=": ")
+"""
+
+
+@pytest.mark.parametrize(
+    ("module", "hidden", "message"),
+    [
+        (
+            "quadform_env.envs.torchrl",
+            ("tensordict",),
+            "MissingExtra: quadform_env.envs.torchrl needs tensordict: pip install 'quadform-env[torchrl]'",
+        ),
+        (
+            "quadform_env.envs.torchrl",
+            ("torchrl", "tensordict"),
+            "MissingExtra: quadform_env.envs.torchrl needs tensordict: pip install 'quadform-env[torchrl]'",
+        ),
+        (
+            "quadform_env.envs.benchmarl",
+            ("benchmarl",),
+            "MissingExtra: quadform_env.envs.benchmarl needs benchmarl: pip install 'quadform-env[benchmarl]'",
+        ),
+    ],
+)
+def test_importing_an_adapter_without_its_extra_names_the_extra(module, hidden, message):
+    """With the extra's packages hidden, the import raises MissingExtra (an ImportError, so
+    ``except ImportError`` still catches it) whose message names the extra to install."""
+    code = HIDE_AND_IMPORT.format(hidden=set(hidden), module=module)
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+        env=os.environ | {"PYTHONPATH": path},
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == message
+
+
+def test_a_module_missing_inside_an_installed_extra_is_not_blamed_on_the_extra():
+    """A broken install (some other module missing) raises its own error, unchanged."""
+    from quadform_env.extras import MissingExtra, raise_missing
+
+    inner = ModuleNotFoundError("No module named 'packaging'", name="packaging")
+    with pytest.raises(ModuleNotFoundError) as caught:
+        raise_missing(inner, ("torchrl", "tensordict"), "x", "pip install x")
+    assert caught.value is inner and not isinstance(caught.value, MissingExtra)

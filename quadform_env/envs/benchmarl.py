@@ -25,7 +25,8 @@ task's preset; unknown ones raise when the env is built. BenchMARL's ``num_envs`
 of teams B, one ``EnvBase`` of batch size B, so BenchMARL counts a *frame* as one team-step (N
 follower transitions). The package ships no YAML in BenchMARL's ``conf`` folder, so the hydra
 command line (``benchmarl/run.py task=…``) does not list these tasks; use the Python API.
-Needs the ``[benchmarl]`` extra.
+Needs the ``[benchmarl]`` extra; without it the import raises
+:class:`~quadform_env.extras.MissingExtra` (an ``ImportError``) that names it.
 """
 
 from __future__ import annotations
@@ -35,9 +36,20 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
-from benchmarl.environments.common import Task, TaskClass
-from torchrl.data import Composite
-from torchrl.envs import EnvBase
+
+from quadform_env.extras import raise_missing
+
+try:
+    from benchmarl.environments.common import Task, TaskClass
+    from torchrl.data import Composite
+    from torchrl.envs import EnvBase
+except ModuleNotFoundError as error:  # name the extra, not the first package that is missing
+    raise_missing(
+        error,
+        ("benchmarl", "torch", "tensordict", "torchrl"),
+        "quadform_env.envs.benchmarl",
+        "pip install 'quadform-env[benchmarl]'",
+    )
 
 from .torchrl import GROUP, FormationTorchRLEnv
 

@@ -3,7 +3,9 @@ r"""A native batched TorchRL environment: B teams of the formation task in one `
 Like VMAS's ``VmasEnv``, the batch is the environment's own (``batch_size = [B]``), the
 followers form one agent group and every ``step`` is one call of the fused engine for all B
 (N + 1) quadrotors; no per-team Python loop and no wrapper over the PettingZoo env. Needs the
-``[torchrl]`` extra (``torchrl`` and ``tensordict``); importing this module imports torch.
+``[torchrl]`` extra (``torchrl`` and ``tensordict``); importing this module imports torch, and
+without the extra raises :class:`~quadform_env.extras.MissingExtra` (an ``ImportError``) that
+names it.
 
 Tensordict layout (shapes with the batch ``B``, ``N`` followers, ``D`` observation entries and
 ``S = 14 (N + 1) + 4 N + 4`` global-state entries; all floats are float32):
@@ -35,12 +37,19 @@ generator: the copy goes on bit for bit like the original under the same actions
 from __future__ import annotations
 
 import numpy as np
-import torch
-from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Bounded, Categorical, Composite, Unbounded
-from torchrl.envs import EnvBase
 
+from quadform_env.extras import raise_missing
 from quadform_env.task.config import build_task
+
+try:
+    import torch
+    from tensordict import TensorDict, TensorDictBase
+    from torchrl.data import Bounded, Categorical, Composite, Unbounded
+    from torchrl.envs import EnvBase
+except ModuleNotFoundError as error:  # name the extra, not the first package that is missing
+    raise_missing(
+        error, ("torch", "tensordict", "torchrl"), "quadform_env.envs.torchrl", "pip install 'quadform-env[torchrl]'"
+    )
 
 from .parallel import agent_names
 from .spaces import observation_bounds
