@@ -13,6 +13,7 @@ TINY = os.environ.get("QUADFORM_EXAMPLE_BUDGET") == "tiny"  # CI runs every exam
 
 env = formation_v0.parallel_env(scenario="paper", max_cycles=50 if TINY else 3000)  # 0.5 s or 30 s at 100 Hz
 policy = ConsensusPolicy.from_env(env)  # the feedforward law, from observations only
+print("The first reset compiles: up to a minute when not cached", flush=True)
 observations, infos = env.reset(seed=0)
 print(f"{len(env.agents)} followers, observation {env.observation_space(env.agents[0]).shape}, action (4,)")
 print(f"t = 0 s: largest slot error {max(info['slot_error_m'] for info in infos.values()):.3f} m")

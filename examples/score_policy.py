@@ -16,6 +16,7 @@ suite = "quick" if TINY else "standard"  # quick: 8 episodes; standard: 31, with
 
 law = ConsensusPolicy.for_task(build_task(), "joint")  # the centralised oracle
 for name, policy in (("joint", law), ("zero", ZeroPolicy())):
-    result = report(policy, name, suite)
+    print(f"scoring {name} on the {suite} suite (a progress bar on stderr)", flush=True)
+    result = report(policy, name, suite, progress=True)
     print(f"\n{name}: score {result['score']:.3f}")
     print(format_report(result))
