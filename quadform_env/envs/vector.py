@@ -22,8 +22,11 @@ class FormationVectorEnv(VectorEnv):
     ``infos`` holds arrays: the per-follower metrics (B, N), ``follower_rewards`` (B, N) (each
     follower's own reward; the reward is their mean) and ``termination`` (B,), the
     :class:`~quadform_env.sim.team.Termination` bits (:meth:`describe` names them).
-    ``num_followers`` is N; observations are (B, N D) and actions (B, 4 N), follower ``i``'s
-    entries at ``[:, i D : (i + 1) D]`` and ``[:, 4 i : 4 i + 4]``.
+    ``num_followers`` is N; observations are (B, N D) and actions (B, A N) (A = 4, or 6 and 10
+    in the ``gains`` and ``setpoint`` modes), follower ``i``'s entries at ``[:, i D : (i + 1) D]``
+    and ``[:, i A : (i + 1) A]``. Observations are float32 unless ``observation_dtype="float64"``.
+    Actions must have exactly the shape of ``action_space``; stepping before :meth:`reset`
+    raises ``RuntimeError``.
 
     Autoreset (``autoreset_mode``, an :class:`~gymnasium.vector.AutoresetMode` or its value;
     ``metadata["autoreset_mode"]`` tells which), as Gymnasium's ``SyncVectorEnv`` does it:
@@ -42,8 +45,6 @@ class FormationVectorEnv(VectorEnv):
     ``gymnasium.make_vec(id, num_envs=B, autoreset_mode=AutoresetMode.SAME_STEP)`` passes it
     through (``vector_kwargs`` are for Gymnasium's own vector envs and refused by its
     ``vector_entry_point`` route).
-    Observations are float32 unless ``observation_dtype="float64"``. Actions must have exactly the shape
-    (B, 4 N) of ``action_space``; stepping before :meth:`reset` raises ``RuntimeError``.
 
     ``pickle`` and ``copy.deepcopy`` copy the full state of all B teams, mid-episode included:
     the pending autoresets and the random generator (initial states, disturbances' per-step
