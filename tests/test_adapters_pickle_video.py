@@ -423,3 +423,13 @@ def test_a_module_missing_inside_an_installed_extra_is_not_blamed_on_the_extra()
     with pytest.raises(ModuleNotFoundError) as caught:
         raise_missing(inner, ("torchrl", "tensordict"), "x", "pip install x")
     assert caught.value is inner and not isinstance(caught.value, MissingExtra)
+
+
+def test_the_vector_and_team_envs_name_their_follower_count():
+    """``num_followers`` without ``.unwrapped.task``, through make_vec and make too."""
+    vector = gymnasium.make_vec("quadform/Formation-v0", num_envs=2, num_followers=3, topology="path")
+    assert vector.num_followers == 3 and vector.single_action_space.shape == (12,)
+    setpoint = FormationVectorEnv(num_envs=2, action_mode="setpoint")
+    assert setpoint.num_followers == 6 and setpoint.single_action_space.shape == (60,)
+    team = gymnasium.make("quadform/Formation-v0", num_followers=3, topology="path")
+    assert team.unwrapped.num_followers == team.get_wrapper_attr("num_followers") == 3
