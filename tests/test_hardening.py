@@ -21,6 +21,7 @@ from quadform_env.envs.gym_team import FormationTeamEnv
 from quadform_env.envs.sb3 import FormationVecEnv
 from quadform_env.envs.vector import FormationVectorEnv
 from quadform_env.sim.scenario import FixedStart, SafetyLimits, Scenario
+from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
 from quadform_env.task.task import OUTPUT_BOUND, termination_reason
 
@@ -533,3 +534,70 @@ def test_fuzz_options_and_actions_give_a_clean_error_or_finite_outputs(options, 
         assert all(np.isfinite(np.asarray(v, dtype=np.float64)).all() for v in numbers)
         if terminated or truncated:
             break
+
+
+#: Limits opened wide (tilt to 0.999 π, thrust 1e-9 … 1e9 M g, rates and formation errors to 1e9):
+#: with a snap limit of tens of m/s⁴, bang-bang actions drive some of 256 teams to states near
+#: 1e290 within twenty-odd steps, while the other teams go on and are reset on their own.
+WIDE_OPEN_LIMITS = SafetyLimits(
+    max_tilt=0.999 * math.pi, thrust_range=(1e-9, 1e9), max_rate=1e9, max_formation_error=1e9
+)
+
+
+@pytest.fixture(scope="module")
+def wide_open_batches():
+    """Vector and SB3 envs of 256 teams with :data:`WIDE_OPEN_LIMITS`, built once per snap limit."""
+    built = {}
+
+    def batch(adapter: str, snap_limit: float):
+        if (adapter, snap_limit) not in built:
+            options = {"snap_limit": snap_limit, "limits": WIDE_OPEN_LIMITS}
+            env = (
+                FormationVectorEnv(num_envs=256, **options) if adapter == "vector" else FormationVecEnv(256, **options)
+            )
+            built[adapter, snap_limit] = env
+        return built[adapter, snap_limit]
+
+    return batch
+
+
+@settings(
+    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
+@given(
+    adapter=st.sampled_from(("vector", "sb3")),
+    seed=st.integers(0, 2**16),
+    snap_limit=st.sampled_from((10.0, 20.0, 40.0)),
+    flip=st.floats(0.0, 0.1),
+)
+def test_fuzz_wide_open_limits_partial_resets_of_256_teams_never_raise(
+    wide_open_batches, adapter, seed, snap_limit, flip
+):
+    """Defect class of issue 32: teams that overflow (states near 1e290) and the partial resets
+    of other teams in the same batch. Every step goes through, every returned number is finite
+    and within OUTPUT_BOUND, and a team that ended on an overflowing output says so."""
+    env = wide_open_batches(adapter, snap_limit)
+    rng = np.random.default_rng(seed)
+    if adapter == "vector":
+        env.reset(seed=seed)
+        actions = rng.choice([-1.0, 1.0], size=(256, 24)).astype(np.float32)
+    else:
+        env.seed(seed)
+        env.reset()
+        actions = rng.choice([-1.0, 1.0], size=(256 * N, 4)).astype(np.float32)
+    for _ in range(30):
+        actions[rng.random(actions.shape) < flip] *= -1
+        if adapter == "vector":
+            obs, rewards, terminated, _, infos = env.step(actions.copy())
+            numbers = [obs, rewards, *(v for v in infos.values())]
+            codes = infos["termination"]
+            beyond = np.abs(env.task.team.state.reshape(256, -1)).max(axis=1) > OUTPUT_BOUND
+            assert (terminated[beyond] & (codes[beyond] & Termination.OVERFLOW > 0)).all()  # ended on it, and says so
+        else:
+            obs, rewards, _, infos = env.step(actions.copy())
+            numbers = [obs, rewards, *(info["terminal_observation"] for info in infos if info)]
+            codes = np.array([info["termination"] for info in infos if info], dtype=np.int64)
+        for values in numbers:
+            values = np.asarray(values, dtype=np.float64)
+            assert np.isfinite(values).all() and np.abs(values).max(initial=0.0) <= OUTPUT_BOUND
+        assert not (codes & ~sum(Termination)).any()  # termination bits that each name a reason

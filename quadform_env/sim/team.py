@@ -173,15 +173,18 @@ class Team:
         return self.arrays.nonfinite
 
     # ------------------------------------------------------------------ lifecycle
-    def reset(self, rng: np.random.Generator, teams=None, observations: np.ndarray | None = None) -> None:
+    def reset(self, rng: np.random.Generator, teams=None, observations: np.ndarray | None = None) -> np.ndarray:
         """Draw new initial states for ``teams`` (indices or a boolean mask; default all) and
-        recompute the derived quantities (and the observations, when a buffer is given).
+        recompute the derived quantities of every team (and the observations, when a buffer is
+        given); returns the indices of the teams reset (sorted, int64).
 
         The effects draw their per-episode values for ``teams`` from ``rng``, and their
         per-step random numbers from it until the next reset."""
         index = np.arange(self.batch_size) if teams is None else np.flatnonzero(_as_mask(teams, self.batch_size))
         if index.size == 0 and self._ready:
-            return
+            if observations is not None:  # nothing to draw, but the buffer is to be filled
+                self.beyond_bound = self.engine.refresh(self, observations)
+            return index
         sc, a = self.scenario, self.arrays
         a.state[index] = sc.initial_state.sample(rng, sc.formation, sc.params, (index.size,))
         a.previous[index] = a.state[index]
@@ -199,6 +202,7 @@ class Team:
             self.effects.reset(rng, index, self.arrays)
         self._ready = True
         self.beyond_bound = self.engine.refresh(self, observations)
+        return index
 
     def refresh(self, observations: np.ndarray | None = None) -> StepQuantities:
         """Recompute the derived quantities of the current states (after changing them by

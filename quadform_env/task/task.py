@@ -322,22 +322,34 @@ class FormationTask:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
-        """New initial states for ``teams`` (default all); returns all observations (B, N, D).
+        """New initial states for ``teams`` (indices or a boolean mask; default all); returns all
+        observations (B, N, D).
+
+        Only the teams reset are judged: the other teams keep their states, and one that ended
+        its episode on an output beyond :data:`OUTPUT_BOUND` (its state near 1e290, say) keeps
+        ``Termination.OVERFLOW`` and has its outputs returned clipped, as :meth:`step` returned
+        them (the refresh of the batch recomputes them from its state).
 
         Raises:
-            ValueError: the initial observations are not finite (an initial state or a leader
-                reference beyond what can be represented).
+            ValueError: the initial observations of a team reset are not finite or beyond
+                :data:`OUTPUT_BOUND` (an initial state or a leader reference beyond what can be
+                represented).
         """
         obs = self._team_observations()
-        self.team.reset(rng, teams, obs)
+        reset = self.team.reset(rng, teams, obs)
         obs = self._published(obs)
         if self.team.beyond_bound:
             bound = self._output_bound
-            bad = np.flatnonzero(outputs_beyond_numpy(self.team.arrays, obs, bound))
-            raise ValueError(
-                f"the initial observations of team(s) {bad[:5].tolist()} are not finite or exceed {bound:g}: "
-                "check initial_state and leader_reference"
-            )
+            beyond = outputs_beyond_numpy(self.team.arrays, obs, bound)
+            bad = np.flatnonzero(beyond[reset])
+            if bad.size:
+                raise ValueError(
+                    f"the initial observations of team(s) {reset[bad[:5]].tolist()} are not finite or exceed "
+                    f"{bound:g}: check initial_state and leader_reference"
+                )
+            # teams not reset whose last step overflowed: the refresh recomputed their outputs from
+            # their states and dropped their OVERFLOW bit; clip those outputs again and set the bit
+            self._end_overflowing(obs, None)
         return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
