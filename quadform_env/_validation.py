@@ -69,6 +69,24 @@ def check_name(value, name: str, choices, alternative: str = "") -> str:
     return value
 
 
+def real_array(value, name: str, allow_bool: bool = False):
+    """``value`` (a number, an array or a nested sequence of real numbers) as a float64 array,
+    or a ``ValueError`` that names ``name``: strings (``"abcd"``, also ``"1.5"``: not coerced),
+    ``None``, bools (unless ``allow_bool``), complex numbers, objects and ragged lists are
+    refused, where numpy alone said "could not convert string to float" without the option.
+    Shape and finiteness are the caller's to check."""
+    import numpy as np
+
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        array = None
+    kinds = "fiub" if allow_bool else "fiu"
+    if array is None or array.dtype.kind not in kinds:
+        raise ValueError(f"{name} must be real numbers, got {value!r}")
+    return array.astype(np.float64)
+
+
 def physical_memory() -> int:
     """Bytes of physical memory of this machine (16 GiB where the platform does not say)."""
     try:

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from quadform_env._validation import check_count, check_positive
+from quadform_env._validation import check_count, check_positive, real_array
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -30,7 +30,7 @@ class Formation:
     """
 
     def __init__(self, offsets, name: str = "custom", min_separation: float = 1e-6) -> None:
-        offsets = np.array(offsets, dtype=np.float64)
+        offsets = real_array(offsets, "formation offsets")  # a fresh array: made read-only below
         if offsets.ndim != 2 or offsets.shape[1] != 3 or offsets.shape[0] < 1:
             raise ValueError(f"formation offsets must have shape (N, 3) with N >= 1, got {offsets.shape}")
         if not np.all(np.isfinite(offsets)):

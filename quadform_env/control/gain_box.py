@@ -46,6 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._validation import real_array
+
 from .certificate import _closed_loop, consensus_spectrum
 from .gains import FollowerGains
 from .graph import Topology
@@ -147,12 +149,12 @@ def gain_box_factors(box) -> np.ndarray:
         if box not in NAMED_GAIN_BOXES:
             raise ValueError(f"unknown gain_box {box!r}; named boxes: {sorted(NAMED_GAIN_BOXES)}")
         box = NAMED_GAIN_BOXES[box]
-    if np.ndim(box) == 0:
-        scale = float(box)
+    factors = real_array(box, "gain_box")  # a name, a number or six pairs: nothing else
+    if factors.ndim == 0:
+        scale = float(factors)
         if not (math.isfinite(scale) and scale >= 1.0):
             raise ValueError(f"gain_box must be a number >= 1 or six (low, high) factor pairs, got {box!r}")
         return np.tile([1.0 / scale, scale], (6, 1))
-    factors = np.asarray(box, dtype=np.float64)
     if factors.shape != (6, 2) or not np.all(np.isfinite(factors)):
         raise ValueError(
             f"gain_box needs six (low, high) factor pairs (alpha_p^1..4, alpha_psi^1..2), got shape {factors.shape}"

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._validation import real_array
+
 
 class NotHurwitzError(ValueError):
     """A gain vector whose characteristic polynomial has a root with non-negative real part."""
@@ -72,7 +74,7 @@ def is_hurwitz(gains) -> bool:
 
 def check_hurwitz(gains, name: str) -> tuple[float, ...]:
     """Return ``gains`` as a tuple, or raise :class:`NotHurwitzError` naming the polynomial."""
-    values = tuple(float(g) for g in np.asarray(gains, dtype=np.float64).ravel())
+    values = tuple(float(g) for g in real_array(gains, name).ravel())
     if not values or not all(math.isfinite(v) for v in values):
         raise ValueError(f"{name} must be a non-empty vector of finite numbers, got {gains!r}")
     column = routh_first_column(characteristic_polynomial(values))

@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
-from quadform_env._validation import check_count, check_memory, check_name, check_positive
+from quadform_env._validation import check_count, check_memory, check_name, check_positive, real_array
 
 
 def _as_csr(adjacency) -> sp.csr_array:
@@ -42,7 +42,7 @@ def _as_csr(adjacency) -> sp.csr_array:
     if sp.issparse(adjacency):
         matrix = sp.csr_array(adjacency, dtype=np.float64)
     else:
-        dense = np.asarray(adjacency, dtype=np.float64)
+        dense = real_array(adjacency, "adjacency", allow_bool=True)  # a bool matrix: unit weights
         if dense.ndim != 2 or dense.shape[0] != dense.shape[1]:
             raise ValueError(f"adjacency must be a square (N, N) matrix, got shape {dense.shape}")
         matrix = sp.csr_array(dense)
@@ -81,7 +81,7 @@ class Topology:
         loops = np.flatnonzero(matrix.diagonal())
         if loops.size:
             raise ValueError(f"adjacency has self-loops at followers {loops.tolist()}; the diagonal must be zero")
-        access = np.asarray(leader_access, dtype=np.float64)
+        access = real_array(leader_access, "leader_access", allow_bool=True)
         if access.shape != (n,):
             raise ValueError(f"leader_access must have shape ({n},) to match the adjacency, got {access.shape}")
         if not np.all(np.isfinite(access)) or np.any(access < 0.0):

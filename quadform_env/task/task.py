@@ -60,7 +60,7 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE as COMPILED
 from quadform_env._numba import njit
-from quadform_env._validation import check_count, check_name, check_positive
+from quadform_env._validation import check_count, check_name, check_positive, real_array
 from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box, gain_box_factors
 from quadform_env.physics import layout as L
@@ -258,7 +258,7 @@ class FormationTask:
         self.action_size = ACTION_SIZES[action_mode]
         self.baseline_variant = baseline_variant
         self.gain_box = gain_box_factors(gain_box)
-        bounds = np.asarray(setpoint_bounds, dtype=np.float64)
+        bounds = real_array(setpoint_bounds, "setpoint_bounds")
         if bounds.shape != (4,) or not np.all(np.isfinite(bounds)) or np.any(bounds <= 0):
             raise ValueError(
                 f"setpoint_bounds must be four finite numbers > 0 (dp [m], dv [m/s], da [m/s^2], dpsi [rad]), "
