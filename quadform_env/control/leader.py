@@ -24,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from quadform_env._validation import check_positive
+from quadform_env._validation import check_positive, real_array
 
 from .gains import LeaderGains
 
@@ -33,15 +33,21 @@ from .gains import LeaderGains
 MAX_REFERENCE_DERIVATIVE = 1e6
 
 
-def _check_peaks(peaks, what: str) -> None:
+def _check_peaks(peaks, what: str, remedy: str = "lengthen it") -> None:
     """``peaks`` (4,): the largest |velocity|, |acceleration|, |jerk|, |snap| of a reference."""
     names = ("velocity", "acceleration", "jerk", "snap")
     for name, peak in zip(names, peaks, strict=True):
         if not peak <= MAX_REFERENCE_DERIVATIVE:
             raise ValueError(
-                f"{what} asks for a peak {name} of {peak:.3g} (SI units), above {MAX_REFERENCE_DERIVATIVE:g}; "
-                "lengthen it"
+                f"{what} asks for a peak {name} of {peak:.3g} (SI units), above {MAX_REFERENCE_DERIVATIVE:g}; {remedy}"
             )
+
+
+def _powers(base: float, scale: float = 1.0) -> list[float]:
+    """``scale · base^k`` for k = 1 … 4 in float64, inf where it overflows (Python's own ``**``
+    raises ``OverflowError`` instead: a period of 1e-300 s gives ω⁴ ≈ 1.6e1203)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return [float(np.float64(scale) * np.float64(base) ** k) for k in range(1, 5)]
 
 
 def tracking_command(ff: np.ndarray, ref: np.ndarray, lam: np.ndarray, S_xy: np.ndarray) -> np.ndarray:
@@ -93,9 +99,10 @@ class ConstantSnap(LeaderReference):
     """
 
     def __init__(self, snap=(0.0002, 0.0)) -> None:
-        snap = np.asarray(snap, dtype=np.float64)
+        snap = real_array(snap, "snap")
         if snap.shape != (2,) or not np.all(np.isfinite(snap)):
             raise ValueError(f"snap must be two finite numbers [m/s^4], got {snap!r}")
+        _check_peaks([0.0, 0.0, 0.0, float(np.abs(snap).max())], f"the constant snap {snap.tolist()} m/s^4", "lower it")
         self.snap = snap
         self.name = "hover" if not np.any(snap) else "constant_snap"
         self.time_invariant = True
@@ -141,9 +148,8 @@ class Circle(TrajectoryReference):
         self.radius = check_positive(radius, "radius")
         self.period = check_positive(period, "period")
         self.name = "circle"
-        with np.errstate(over="ignore", divide="ignore"):
-            omega = 2.0 * math.pi / self.period
-            _check_peaks([self.radius * omega**k for k in range(1, 5)], f"the circle period {period} s")
+        omega = 2.0 * math.pi / self.period  # inf for a subnormal period
+        _check_peaks(_powers(omega, self.radius), f"the circle period {period} s")
 
     def derivatives(self, t):
         omega = 2.0 * math.pi / self.period
@@ -187,7 +193,7 @@ class Waypoints(TrajectoryReference):
     """
 
     def __init__(self, points, segment_time: float = 20.0, loop: bool = False) -> None:
-        points = np.array(points, dtype=np.float64)
+        points = real_array(points, "waypoints")
         if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
             raise ValueError(f"waypoints must have shape (K, 2) with K >= 2, got {points.shape}")
         if not np.all(np.isfinite(points)):
@@ -198,9 +204,10 @@ class Waypoints(TrajectoryReference):
         self.loop = bool(loop)
         self.points = np.vstack([points, points[:1]]) if self.loop else points
         self.name = "waypoints"
-        longest = float(np.max(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
-        with np.errstate(over="ignore", divide="ignore"):
-            peaks = [longest * _SMOOTHSTEP_PEAKS[k] / self.segment_time**k if longest else 0.0 for k in range(1, 5)]
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # inf: refused just below
+            longest = float(np.max(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
+            inverse = _powers(1.0 / self.segment_time)  # (1/T)^k: no OverflowError from T^k at T = 1e200
+            peaks = [longest * _SMOOTHSTEP_PEAKS[k] * inverse[k - 1] if longest else 0.0 for k in range(1, 5)]
         _check_peaks(peaks, f"segment_time={segment_time} s over {longest:.3g} m")
 
     def derivatives(self, t):
@@ -239,10 +246,10 @@ class FigureEight(TrajectoryReference):
         self.size = check_positive(size, "size")
         self.period = check_positive(period, "period")
         self.name = "figure8"
-        with np.errstate(over="ignore", divide="ignore"):
-            omega = 2.0 * math.pi / self.period
-            # x has A ω^k, y has (A/2)(2ω)^k
-            peaks = [0.5 * self.size * max(omega**k, 0.5 * (2.0 * omega) ** k) for k in range(1, 5)]
+        omega = 2.0 * math.pi / self.period  # inf for a subnormal period
+        # x has A ω^k, y has (A/2)(2ω)^k
+        x, y = _powers(omega, 0.5 * self.size), _powers(2.0 * omega, 0.25 * self.size)
+        peaks = [max(a, b) for a, b in zip(x, y, strict=True)]
         _check_peaks(peaks, f"the figure eight period {period} s")
 
     def derivatives(self, t):
@@ -299,7 +306,7 @@ class ReferenceMixture(LeaderReference):
                     f"(with a derivatives method), got {type(option).__name__}"
                 )
         self.options = options
-        weights = np.full(len(options), 1.0) if weights is None else np.asarray(weights, dtype=np.float64)
+        weights = np.full(len(options), 1.0) if weights is None else real_array(weights, "ReferenceMixture.weights")
         if weights.shape != (len(options),) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
             raise ValueError(f"ReferenceMixture.weights must be {len(options)} finite numbers >= 0, got {weights!r}")
         if not weights.sum() > 0:
