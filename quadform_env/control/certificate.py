@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from quadform_env._validation import check_memory
 
@@ -57,19 +58,37 @@ def check_spectrum_size(num_followers: int) -> None:
 
 
 def consensus_spectrum(topology: Topology) -> np.ndarray:
-    """Eigenvalues λ of P = K⁻¹(L + H̄), sorted by real part (real for undirected graphs)."""
+    """Eigenvalues λ of P = K⁻¹(L + H̄), sorted by real part (real for undirected graphs).
+
+    P does not change when every weight is scaled by one factor c > 0 (K and L + H̄ both scale
+    by c), so it is computed from the weights divided by the largest: any finite weights give
+    finite sums (weights of 1e308 overflowed K to inf, and the eigensolver failed to converge).
+
+    Raises:
+        ValueError: the eigenvalue problem failed anyway; the message names the topology's
+            weights (numpy's ``LinAlgError`` never leaves the certificate).
+    """
     n = topology.num_followers
     if n > DENSE_SPECTRUM_LIMIT:
         raise ValueError(
             f"the certificate needs the whole spectrum of K^-1 (L + H): N = {n} exceeds {DENSE_SPECTRUM_LIMIT}"
         )
-    k = topology.normaliser
     check_spectrum_size(topology.num_followers)
-    matrix = topology.grounded_laplacian().toarray()
-    if not topology.directed:
-        scale = 1.0 / np.sqrt(k)  # similar to the symmetric K^-1/2 (L + H) K^-1/2
-        return np.sort(np.linalg.eigvalsh(scale[:, None] * matrix * scale[None, :])).astype(np.complex128)
-    values = np.linalg.eigvals(matrix / k[:, None])
+    adjacency, access = topology.adjacency, topology.leader_access
+    largest = max(float(adjacency.data.max(initial=0.0)), float(access.max()))  # > 0: some follower hears the leader
+    adjacency, access = adjacency / largest, access / largest
+    k = np.asarray(adjacency.sum(axis=1)).ravel() + access  # K_i / largest
+    matrix = (sp.diags_array(k) - adjacency).toarray()  # (L + H̄) / largest = diag(K) − A
+    try:
+        if not topology.directed:
+            scale = 1.0 / np.sqrt(k)  # similar to the symmetric K^-1/2 (L + H) K^-1/2
+            return np.sort(np.linalg.eigvalsh(scale[:, None] * matrix * scale[None, :])).astype(np.complex128)
+        values = np.linalg.eigvals(matrix / k[:, None])
+    except np.linalg.LinAlgError as error:
+        raise ValueError(
+            f"the spectrum of K^-1 (L + H) of topology {topology.name!r} cannot be computed ({error}): check the "
+            f"topology's weights (adjacency and leader_access; largest {largest:g})"
+        ) from None
     return values[np.argsort(values.real)]
 
 
@@ -261,12 +280,20 @@ def stability_certificate(
     if delay_steps and "joint" in (variant, yaw_variant):
         raise ValueError("the joint law is centralised: it has no link delay (delay_steps must be 0)")
     spectrum = consensus_spectrum(topology)
+    try:
+        position = _channel(variant, spectrum, np.asarray(gains.position), dt, "position", int(delay_steps))
+        yaw = _channel(yaw_variant, spectrum, np.asarray(gains.yaw), dt, "yaw", int(delay_steps))
+    except np.linalg.LinAlgError as error:
+        raise ValueError(
+            f"the closed-loop modes on topology {topology.name!r} cannot be computed ({error}): check the "
+            f"topology's weights, the gains and dt={dt}"
+        ) from None
     return Certificate(
         topology=topology.name,
         dt=float(dt),
         spectrum=spectrum,
-        position=_channel(variant, spectrum, np.asarray(gains.position), dt, "position", int(delay_steps)),
-        yaw=_channel(yaw_variant, spectrum, np.asarray(gains.yaw), dt, "yaw", int(delay_steps)),
+        position=position,
+        yaw=yaw,
         delay_steps=int(delay_steps),
     )
 

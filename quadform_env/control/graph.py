@@ -90,7 +90,8 @@ class Topology:
         self._leader_access = access
         self._leader_access.flags.writeable = False
         self.name = str(name)
-        self.directed = bool((abs(matrix - matrix.T)).sum() > 1e-12 * max(1.0, matrix.sum()))
+        unit = matrix / matrix.data.max() if matrix.nnz else matrix  # sums of weights near 1e308 overflow
+        self.directed = bool((abs(unit - unit.T)).sum() > 1e-12 * max(1.0, unit.sum()))
         cut_off = self.unreachable_followers()
         if cut_off.size:
             rule = (

@@ -280,6 +280,7 @@ class FormationTask:
         self._relayout = self.layout is not team_layout
         settings = self.team.settings
         configure_output_bound(settings, OUTPUT_BOUND)
+        self._check_representable()
         configure_actions(
             settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits,
             self.gain_box, self.setpoint_bounds,
@@ -291,6 +292,43 @@ class FormationTask:
             self._certify_gain_box()
         elif action_mode != "snap":
             self._warn_if_baseline_unstable()
+
+    def _check_representable(self) -> None:
+        """Refuse link weights and slot offsets that cannot give outputs within the bound B on
+        returned numbers (:data:`OUTPUT_BOUND` = 1e18), at construction and naming the option,
+        rather than at the first reset (which blamed ``initial_state`` and ``leader_reference``):
+
+        - ``topology``: every weight a_ij and H_a^i must be at most B. Each is returned as is, in
+          the ``link.weight`` entry of the observations (:mod:`~quadform_env.sim.observation`).
+        - ``formation``: every component of every slot offset d_iL must be at most B [m] in
+          magnitude. The observations return the follower's position p_i (``own.flat``), which in
+          formation is p_L + d_iL, and every start puts the leader at the initial state's
+          ``leader_position`` (the origin by default): a larger offset is an output beyond B
+          there, and in formation around any leader position within B of the origin.
+        """
+        bound = self._output_bound
+        topology = self.scenario.topology
+        adjacency, access = topology.adjacency, topology.leader_access
+        largest = max(float(adjacency.data.max(initial=0.0)), float(access.max()))
+        if not largest <= bound:
+            if float(access.max()) >= float(adjacency.data.max(initial=0.0)):
+                where = f"H_a of follower_{int(np.argmax(access))}"
+            else:
+                k = int(np.argmax(adjacency.data))
+                row = int(np.searchsorted(adjacency.indptr, k, side="right") - 1)
+                where = f"a_ij of follower_{row} from follower_{int(adjacency.indices[k])}"
+            raise ValueError(
+                f"topology: link weights must be at most {bound:g} (observations return each weight, and every "
+                f"returned number is bounded by {bound:g}), got {largest:g} ({where})"
+            )
+        offsets = self.scenario.formation.offsets
+        worst = np.unravel_index(int(np.argmax(np.abs(offsets))), offsets.shape)
+        if not abs(float(offsets[worst])) <= bound:
+            raise ValueError(
+                f"formation: slot offsets must be at most {bound:g} m per axis (observations return each "
+                f"follower's position, p_L + d_iL in formation, and every returned number is bounded by {bound:g}), "
+                f"got {float(offsets[worst]):g} m (slot of follower_{int(worst[0])}, axis {'xyz'[int(worst[1])]})"
+            )
 
     def _certify_gain_box(self) -> None:
         """Reject a gain box whose frozen members are not all stable (see the module docstring)."""
