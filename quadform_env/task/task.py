@@ -127,17 +127,19 @@ def check_observation_dtype(value) -> type:
 
 
 def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=None) -> np.ndarray:
-    """``actions`` as a float64 array of exactly ``shape``: nothing is reshaped or coerced.
+    """``actions`` as a native float64 array of exactly ``shape``: nothing is reshaped or coerced
+    (an array in the other byte order, ``">f4"`` say, is converted to native order: the same values).
 
     Args:
-        actions: an array or nested list of real numbers (float or integer dtype).
+        actions: an array or nested list of real numbers (float or integer dtype; a list holding a
+            Python or numpy bool is refused like a bool array, not read as 0 or 1).
         shape: the required shape.
         what: the name in messages (``"action of follower_2"``, ``"actions"``).
         locate: ``index tuple -> text`` naming the agent of an entry (e.g. ``"team 0,
             follower 3"``); by default the index itself.
 
     Raises:
-        TypeError: complex, bool, object or string entries.
+        TypeError: complex, bool, object or string entries (a bool in a list named where).
         ValueError: another shape, or NaN/inf entries (the message names where).
     """
     try:
@@ -148,12 +150,32 @@ def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=
         raise TypeError(f"{what} must hold real numbers (a float or integer array), got dtype {array.dtype}")
     if array.shape != tuple(shape):
         raise ValueError(f"{what} must have shape {tuple(shape)}, got {array.shape}")
+    if not isinstance(actions, np.ndarray):
+        index = _bool_entry(actions)  # np.asarray reads [True, 0.5] as [1.0, 0.5]
+        if index is not None:
+            where = locate(index) if locate else str(index)
+            raise TypeError(f"{what} must hold real numbers (a float or integer array), got a bool at {where}")
     array = array.astype(np.float64, copy=False)
     if not np.isfinite(array).all():
         bad = [tuple(int(i) for i in index) for index in np.argwhere(~np.isfinite(array))[:3]]
         where = ", ".join(locate(index) if locate else str(index) for index in bad)
         raise ValueError(f"{what} has NaN or inf entries at {where}")
     return array
+
+
+def _bool_entry(value, index: tuple = ()) -> tuple | None:
+    """The index of the first bool (Python or numpy, or a bool array's entry) in a nested list
+    or tuple of actions, or None."""
+    if isinstance(value, (bool, np.bool_)):
+        return index
+    if isinstance(value, np.ndarray):
+        return index + (0,) * value.ndim if value.dtype == np.bool_ and value.size else None
+    if isinstance(value, (list, tuple)):
+        for i, entry in enumerate(value):
+            found = _bool_entry(entry, index + (i,))
+            if found is not None:
+                return found
+    return None
 
 
 def follower_locator(num_followers: int, flat: bool = False, batched: bool = True, size: int = 4):
@@ -176,9 +198,10 @@ _values_within = njit(cache=True)(getattr(values_within, "py_func", values_withi
 
 
 def all_finite(array: np.ndarray) -> bool:
-    """Whether every entry of a real array is finite (compiled for float32 and float64, on the
-    entries as one row: one specialisation per dtype whatever the shape)."""
-    if COMPILED and array.dtype.char in "fd":
+    """Whether every entry of a real array is finite (compiled for float32 and float64 in native
+    byte order, on the entries as one row: one specialisation per dtype whatever the shape;
+    numpy for the rest, big-endian arrays included, which numba cannot type)."""
+    if COMPILED and array.dtype.char in "fd" and array.dtype.isnative:
         return _values_within(array.reshape(-1), _FLOAT64_MAX)
     return bool(np.isfinite(array).all())
 
@@ -393,6 +416,8 @@ class FormationTask:
     def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, :attr:`action_size`) (finite, real; clipped to [−1, 1])
         to all teams; other shapes, dtypes and NaN/inf raise as in :func:`check_actions`.
+        Arrays in either byte order are accepted (big-endian ones are converted to native order,
+        which keeps every value).
 
         Everything returned is finite: a team whose observations, rewards, metrics or
         commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
@@ -404,6 +429,7 @@ class FormationTask:
             not isinstance(actions, np.ndarray)
             or actions.shape != shape
             or actions.dtype.kind not in "fiu"
+            or not actions.dtype.isnative
             or not all_finite(actions)
         ):
             locate = follower_locator(self.num_followers, size=self.action_size)
