@@ -34,6 +34,20 @@ def check_count(value, name: str = "num_followers", minimum: int = 1) -> int:
     return int(value)
 
 
+def check_seed(value, name: str = "seed") -> int | None:
+    """``value`` as a seed: ``None`` (fresh entropy) or an ``int`` ≥ 0, the seeds numpy's and
+    Gymnasium's generators take. Every environment adapter checks its seeds with it.
+
+    Raises:
+        TypeError: a bool (``True`` is not the seed 1), a float, a string or another type; the
+            message names ``name``.
+        ValueError: a negative integer.
+    """
+    if value is None:
+        return None
+    return check_count(value, name, minimum=0)
+
+
 def check_real(value, name: str) -> float:
     """``value`` as a finite ``float``; non-numbers raise ``TypeError``, NaN/inf ``ValueError``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):

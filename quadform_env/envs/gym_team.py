@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 
+from quadform_env._validation import check_seed
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions, follower_locator
 
@@ -49,7 +50,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         self._status = "not reset"  # "running" between reset() and the episode's end, then "ended"
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=check_seed(seed))  # an int >= 0 or None: True is not the seed 1
         obs = self.task.reset(self.np_random)[0].reshape(-1)
         self._status = "running"
         self._render_after_reset()

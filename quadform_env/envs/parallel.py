@@ -6,7 +6,7 @@ import gymnasium
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from quadform_env._validation import check_count
+from quadform_env._validation import check_count, check_seed
 from quadform_env.task.config import build_task
 from quadform_env.task.task import all_finite, check_actions
 
@@ -187,7 +187,9 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     # ---------------------------------------------------------------- dynamics
     def reset(self, seed: int | None = None, options: dict | None = None):
-        if seed is not None:
+        """New episode; ``seed`` (an int >= 0, or None to go on with the current generator)
+        reseeds the initial-state sampler (a bool, a float or a negative int raise, naming it)."""
+        if check_seed(seed) is not None:
             self._rng = np.random.default_rng(seed)
         self._observations = self.task.reset(self._rng)[0]
         self.agents = self.possible_agents[:]

@@ -7,7 +7,7 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from quadform_env._validation import check_count
+from quadform_env._validation import check_count, check_seed
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions
 
@@ -76,11 +76,14 @@ class FormationVecEnv(VecEnv):
         action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size,), np.float32)
         space = observation_space(self.task, self.observation_dtype)
         super().__init__(self.num_teams * self.num_followers, space, action_space)
-        if seed is not None:
-            check_count(seed, "seed", minimum=0)
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
         self._actions: np.ndarray | None = None
         self._was_reset = False
+
+    def seed(self, seed: int | None = None) -> list:
+        """Seed the next :meth:`reset` (SB3's ``VecEnv.seed``): ``seed`` an int >= 0 or None
+        (a bool, a float or a negative int raise, naming it)."""
+        return super().seed(check_seed(seed))
 
     def reset(self):
         if self._seeds[0] is not None:

@@ -37,6 +37,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from quadform_env._validation import check_seed
 from quadform_env.task.config import build_task
 
 from .parallel import agent_names
@@ -79,7 +80,7 @@ class FormationTorchRLEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([self.num_teams]))
         self.agent_names = agent_names(self.num_followers)
         self.group_map = {GROUP: list(self.agent_names)}
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -116,7 +117,7 @@ class FormationTorchRLEnv(EnvBase):
 
     # --------------------------------------------------------------- dynamics
     def _set_seed(self, seed: int | None) -> None:
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None

@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from quadform_env._validation import check_count
+from quadform_env._validation import check_count, check_seed
 from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
 from quadform_env.task.task import check_actions, follower_locator
@@ -46,8 +46,13 @@ class FormationVectorEnv(VectorEnv):
         self._locate = follower_locator(n, flat=True, size=self.task.action_size)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        if isinstance(seed, (list, tuple)):
-            seed = seed[0]
+        if isinstance(seed, (list, tuple)):  # one seed per team: the batch draws from the first
+            if not seed:
+                raise ValueError("seed must be an int >= 0, None or a non-empty list of them, got []")
+            seeds = [check_seed(s, f"seed[{k}]") for k, s in enumerate(seed)]
+            seed = seeds[0]
+        else:
+            seed = check_seed(seed)  # an int >= 0 or None: True is not the seed 1
         if seed is not None or self._np_random is None:
             self._np_random, self._np_random_seed = gymnasium.utils.seeding.np_random(seed)
         obs = self.task.reset(self._np_random)
