@@ -189,6 +189,10 @@ def _seeded_adapters():
     yield "make_vec", lambda seed: gymnasium.make_vec("quadform/Formation-v0", num_envs=2).reset(seed=seed)
     yield "sb3", lambda seed: FormationVecEnv(num_teams=1, seed=seed)
     yield "sb3.seed", lambda seed: FormationVecEnv(num_teams=1).seed(seed)
+    from training.rllib.envs import BatchedTeams
+
+    yield "rllib", lambda seed: BatchedTeams(1, seed)
+    yield "rllib.seed", lambda seed: BatchedTeams(1).seed(seed)
     if importlib.util.find_spec("torchrl") is not None:
         from quadform_env.envs.torchrl import FormationTorchRLEnv
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadform_env._validation import check_seed
 from quadform_env.envs.parallel import agent_names
 from quadform_env.task.config import build_task
 
@@ -80,8 +81,9 @@ class BatchedTeams:
         self.seed(seed)
 
     def seed(self, seed: int | None) -> None:
-        """Restart the initial-state generator from ``seed``."""
-        self._rng = np.random.default_rng(seed)
+        """Restart the initial-state generator from ``seed`` (an int >= 0 or None; a bool, a float
+        or a negative int raise, naming it)."""
+        self._rng = np.random.default_rng(check_seed(seed))
 
     def reset(self) -> np.ndarray:
         """New episodes for all teams; observations (B, N, D) float64."""
