@@ -34,6 +34,20 @@ def check_count(value, name: str = "num_followers", minimum: int = 1) -> int:
     return int(value)
 
 
+def check_seed(value, name: str = "seed") -> int | None:
+    """``value`` as a seed: ``None`` (fresh entropy) or an ``int`` ≥ 0, the seeds numpy's and
+    Gymnasium's generators take. Every environment adapter checks its seeds with it.
+
+    Raises:
+        TypeError: a bool (``True`` is not the seed 1), a float, a string or another type; the
+            message names ``name``.
+        ValueError: a negative integer.
+    """
+    if value is None:
+        return None
+    return check_count(value, name, minimum=0)
+
+
 def check_real(value, name: str) -> float:
     """``value`` as a finite ``float``; non-numbers raise ``TypeError``, NaN/inf ``ValueError``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -67,6 +81,24 @@ def check_name(value, name: str, choices, alternative: str = "") -> str:
     if value not in choices:
         raise ValueError(f"unknown {name} {value!r}; choose one of {sorted(choices)}")
     return value
+
+
+def real_array(value, name: str, allow_bool: bool = False):
+    """``value`` (a number, an array or a nested sequence of real numbers) as a float64 array,
+    or a ``ValueError`` that names ``name``: strings (``"abcd"``, also ``"1.5"``: not coerced),
+    ``None``, bools (unless ``allow_bool``), complex numbers, objects and ragged lists are
+    refused, where numpy alone said "could not convert string to float" without the option.
+    Shape and finiteness are the caller's to check."""
+    import numpy as np
+
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        array = None
+    kinds = "fiub" if allow_bool else "fiu"
+    if array is None or array.dtype.kind not in kinds:
+        raise ValueError(f"{name} must be real numbers, got {value!r}")
+    return array.astype(np.float64)
 
 
 def physical_memory() -> int:

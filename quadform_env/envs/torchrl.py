@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadform_env._validation import check_seed
 from quadform_env.extras import raise_missing
 from quadform_env.task.config import build_task
 
@@ -91,7 +92,7 @@ class FormationTorchRLEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([self.num_teams]))
         self.agent_names = agent_names(self.num_followers)
         self.group_map = {GROUP: list(self.agent_names)}
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -128,7 +129,7 @@ class FormationTorchRLEnv(EnvBase):
 
     # --------------------------------------------------------------- dynamics
     def _set_seed(self, seed: int | None) -> None:
-        self._rng = np.random.default_rng(seed)
+        self._rng = np.random.default_rng(check_seed(seed))
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None

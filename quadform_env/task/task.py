@@ -61,7 +61,7 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE as COMPILED
 from quadform_env._numba import njit
-from quadform_env._validation import check_count, check_name, check_positive
+from quadform_env._validation import check_count, check_name, check_positive, real_array
 from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.gain_box import DEFAULT_GAIN_BOX, certify_gain_box, gain_box_factors
 from quadform_env.physics import layout as L
@@ -128,17 +128,19 @@ def check_observation_dtype(value) -> type:
 
 
 def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=None) -> np.ndarray:
-    """``actions`` as a float64 array of exactly ``shape``: nothing is reshaped or coerced.
+    """``actions`` as a native float64 array of exactly ``shape``: nothing is reshaped or coerced
+    (an array in the other byte order, ``">f4"`` say, is converted to native order: the same values).
 
     Args:
-        actions: an array or nested list of real numbers (float or integer dtype).
+        actions: an array or nested list of real numbers (float or integer dtype; a list holding a
+            Python or numpy bool is refused like a bool array, not read as 0 or 1).
         shape: the required shape.
         what: the name in messages (``"action of follower_2"``, ``"actions"``).
         locate: ``index tuple -> text`` naming the agent of an entry (e.g. ``"team 0,
             follower 3"``); by default the index itself.
 
     Raises:
-        TypeError: complex, bool, object or string entries.
+        TypeError: complex, bool, object or string entries (a bool in a list named where).
         ValueError: another shape, or NaN/inf entries (the message names where).
     """
     try:
@@ -149,12 +151,32 @@ def check_actions(actions, shape: tuple[int, ...], what: str = "action", locate=
         raise TypeError(f"{what} must hold real numbers (a float or integer array), got dtype {array.dtype}")
     if array.shape != tuple(shape):
         raise ValueError(f"{what} must have shape {tuple(shape)}, got {array.shape}")
+    if not isinstance(actions, np.ndarray):
+        index = _bool_entry(actions)  # np.asarray reads [True, 0.5] as [1.0, 0.5]
+        if index is not None:
+            where = locate(index) if locate else str(index)
+            raise TypeError(f"{what} must hold real numbers (a float or integer array), got a bool at {where}")
     array = array.astype(np.float64, copy=False)
     if not np.isfinite(array).all():
         bad = [tuple(int(i) for i in index) for index in np.argwhere(~np.isfinite(array))[:3]]
         where = ", ".join(locate(index) if locate else str(index) for index in bad)
         raise ValueError(f"{what} has NaN or inf entries at {where}")
     return array
+
+
+def _bool_entry(value, index: tuple = ()) -> tuple | None:
+    """The index of the first bool (Python or numpy, or a bool array's entry) in a nested list
+    or tuple of actions, or None."""
+    if isinstance(value, (bool, np.bool_)):
+        return index
+    if isinstance(value, np.ndarray):
+        return index + (0,) * value.ndim if value.dtype == np.bool_ and value.size else None
+    if isinstance(value, (list, tuple)):
+        for i, entry in enumerate(value):
+            found = _bool_entry(entry, index + (i,))
+            if found is not None:
+                return found
+    return None
 
 
 def follower_locator(num_followers: int, flat: bool = False, batched: bool = True, size: int = 4):
@@ -177,9 +199,10 @@ _values_within = njit(cache=True)(getattr(values_within, "py_func", values_withi
 
 
 def all_finite(array: np.ndarray) -> bool:
-    """Whether every entry of a real array is finite (compiled for float32 and float64, on the
-    entries as one row: one specialisation per dtype whatever the shape)."""
-    if COMPILED and array.dtype.char in "fd":
+    """Whether every entry of a real array is finite (compiled for float32 and float64 in native
+    byte order, on the entries as one row: one specialisation per dtype whatever the shape;
+    numpy for the rest, big-endian arrays included, which numba cannot type)."""
+    if COMPILED and array.dtype.char in "fd" and array.dtype.isnative:
         return _values_within(array.reshape(-1), _FLOAT64_MAX)
     return bool(np.isfinite(array).all())
 
@@ -259,7 +282,7 @@ class FormationTask:
         self.action_size = ACTION_SIZES[action_mode]
         self.baseline_variant = baseline_variant
         self.gain_box = gain_box_factors(gain_box)
-        bounds = np.asarray(setpoint_bounds, dtype=np.float64)
+        bounds = real_array(setpoint_bounds, "setpoint_bounds")
         if bounds.shape != (4,) or not np.all(np.isfinite(bounds)) or np.any(bounds <= 0):
             raise ValueError(
                 f"setpoint_bounds must be four finite numbers > 0 (dp [m], dv [m/s], da [m/s^2], dpsi [rad]), "
@@ -281,6 +304,7 @@ class FormationTask:
         self._relayout = self.layout is not team_layout
         settings = self.team.settings
         configure_output_bound(settings, OUTPUT_BOUND)
+        self._check_representable()
         configure_actions(
             settings, ACTION_MODE_CODES[action_mode], self.residual_scale, self.command_limits,
             self.gain_box, self.setpoint_bounds,
@@ -292,6 +316,43 @@ class FormationTask:
             self._certify_gain_box()
         elif action_mode != "snap":
             self._warn_if_baseline_unstable()
+
+    def _check_representable(self) -> None:
+        """Refuse link weights and slot offsets that cannot give outputs within the bound B on
+        returned numbers (:data:`OUTPUT_BOUND` = 1e18), at construction and naming the option,
+        rather than at the first reset (which blamed ``initial_state`` and ``leader_reference``):
+
+        - ``topology``: every weight a_ij and H_a^i must be at most B. Each is returned as is, in
+          the ``link.weight`` entry of the observations (:mod:`~quadform_env.sim.observation`).
+        - ``formation``: every component of every slot offset d_iL must be at most B [m] in
+          magnitude. The observations return the follower's position p_i (``own.flat``), which in
+          formation is p_L + d_iL, and every start puts the leader at the initial state's
+          ``leader_position`` (the origin by default): a larger offset is an output beyond B
+          there, and in formation around any leader position within B of the origin.
+        """
+        bound = self._output_bound
+        topology = self.scenario.topology
+        adjacency, access = topology.adjacency, topology.leader_access
+        largest = max(float(adjacency.data.max(initial=0.0)), float(access.max()))
+        if not largest <= bound:
+            if float(access.max()) >= float(adjacency.data.max(initial=0.0)):
+                where = f"H_a of follower_{int(np.argmax(access))}"
+            else:
+                k = int(np.argmax(adjacency.data))
+                row = int(np.searchsorted(adjacency.indptr, k, side="right") - 1)
+                where = f"a_ij of follower_{row} from follower_{int(adjacency.indices[k])}"
+            raise ValueError(
+                f"topology: link weights must be at most {bound:g} (observations return each weight, and every "
+                f"returned number is bounded by {bound:g}), got {largest:g} ({where})"
+            )
+        offsets = self.scenario.formation.offsets
+        worst = np.unravel_index(int(np.argmax(np.abs(offsets))), offsets.shape)
+        if not abs(float(offsets[worst])) <= bound:
+            raise ValueError(
+                f"formation: slot offsets must be at most {bound:g} m per axis (observations return each "
+                f"follower's position, p_L + d_iL in formation, and every returned number is bounded by {bound:g}), "
+                f"got {float(offsets[worst]):g} m (slot of follower_{int(worst[0])}, axis {'xyz'[int(worst[1])]})"
+            )
 
     def _certify_gain_box(self) -> None:
         """Reject a gain box whose frozen members are not all stable (see the module docstring)."""
@@ -323,27 +384,41 @@ class FormationTask:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
-        """New initial states for ``teams`` (default all); returns all observations (B, N, D).
+        """New initial states for ``teams`` (indices or a boolean mask; default all); returns all
+        observations (B, N, D).
+
+        Only the teams reset are judged: the other teams keep their states, and one that ended
+        its episode on an output beyond :data:`OUTPUT_BOUND` (its state near 1e290, say) keeps
+        ``Termination.OVERFLOW`` and has its outputs returned clipped, as :meth:`step` returned
+        them (the refresh of the batch recomputes them from its state).
 
         Raises:
-            ValueError: the initial observations are not finite (an initial state or a leader
-                reference beyond what can be represented).
+            ValueError: the initial observations of a team reset are not finite or beyond
+                :data:`OUTPUT_BOUND` (an initial state or a leader reference beyond what can be
+                represented).
         """
         obs = self._team_observations()
-        self.team.reset(rng, teams, obs)
+        reset = self.team.reset(rng, teams, obs)
         obs = self._published(obs)
         if self.team.beyond_bound:
             bound = self._output_bound
-            bad = np.flatnonzero(outputs_beyond_numpy(self.team.arrays, obs, bound))
-            raise ValueError(
-                f"the initial observations of team(s) {bad[:5].tolist()} are not finite or exceed {bound:g}: "
-                "check initial_state and leader_reference"
-            )
+            beyond = outputs_beyond_numpy(self.team.arrays, obs, bound)
+            bad = np.flatnonzero(beyond[reset])
+            if bad.size:
+                raise ValueError(
+                    f"the initial observations of team(s) {reset[bad[:5]].tolist()} are not finite or exceed "
+                    f"{bound:g}: check initial_state and leader_reference"
+                )
+            # teams not reset whose last step overflowed: the refresh recomputed their outputs from
+            # their states and dropped their OVERFLOW bit; clip those outputs again and set the bit
+            self._end_overflowing(obs, None)
         return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, :attr:`action_size`) (finite, real; clipped to [−1, 1])
         to all teams; other shapes, dtypes and NaN/inf raise as in :func:`check_actions`.
+        Arrays in either byte order are accepted (big-endian ones are converted to native order,
+        which keeps every value).
 
         Everything returned is finite: a team whose observations, rewards, metrics or
         commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
@@ -355,6 +430,7 @@ class FormationTask:
             not isinstance(actions, np.ndarray)
             or actions.shape != shape
             or actions.dtype.kind not in "fiu"
+            or not actions.dtype.isnative
             or not all_finite(actions)
         ):
             locate = follower_locator(self.num_followers, size=self.action_size)
