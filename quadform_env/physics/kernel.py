@@ -758,23 +758,47 @@ def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: Qua
     option, never the default.
     """
     dtype = np.float32 if states.dtype == np.float32 else np.float64
-    if np.dtype(dtype).name + "/block" not in _LOADED_INNER:
-        load_inner_functions(dtype)
     batch = np.broadcast_shapes(states.shape[:-1], commands.shape[:-1])
     result = np.array(np.broadcast_to(states, batch + (L.STATE_DIM,)), dtype=dtype, order="C").reshape(-1, L.STATE_DIM)
     flat_commands = np.ascontiguousarray(np.broadcast_to(commands, batch + (L.INPUT_DIM,)), dtype=dtype).reshape(
         -1, L.INPUT_DIM
     )
-    kernel = rk4_float32 if dtype is np.float32 else rk4
-    kernel.pick(result.shape[0])(result, flat_commands, dtype(dt), int(substeps), constants(params, dtype))
+    kernel = (rk4_float32 if dtype is np.float32 else rk4).pick(result.shape[0])
+    arguments = (result, flat_commands, dtype(dt), int(substeps), constants(params, dtype))
+    if kernel in _CALLED:
+        kernel(*arguments)
+    else:
+        _first_call(kernel, dtype, arguments)
     return result.reshape(batch + (L.STATE_DIM,))
 
 
 def step_in_place(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):
     """Hot-path form: advance C-contiguous float64 states (n, 14) in place with (n, 4) commands."""
-    if "float64/block" not in _LOADED_INNER:
-        load_inner_functions()
-    rk4.pick(states.shape[0])(states, commands, float(dt), int(substeps), constants(params, np.float64))
+    kernel = rk4.pick(states.shape[0])
+    arguments = (states, commands, float(dt), int(substeps), constants(params, np.float64))
+    if kernel in _CALLED:
+        kernel(*arguments)
+    else:
+        _first_call(kernel, np.float64, arguments)
+
+
+#: The variants of :data:`rk4` and :data:`rk4_float32` called once in this process.
+_CALLED: set = set()
+
+
+def _first_call(kernel, dtype, arguments) -> None:
+    """The first call of an RK4 variant: its inner functions loaded first (see
+    :func:`load_inner_functions`), and the first-compile line printed if numba compiles
+    (:mod:`quadform_env._first_compile`)."""
+    from quadform_env._first_compile import KERNEL_COMPILE_SECONDS, announcing
+
+    threaded = "threaded" if kernel in (rk4.parallel, getattr(rk4_float32, "parallel", None)) else "serial"
+    what = f"the RK4 kernel of quadform_env.physics ({np.dtype(dtype).name}, {threaded})"
+    with announcing(what, KERNEL_COMPILE_SECONDS, kernel):
+        if np.dtype(dtype).name + "/block" not in _LOADED_INNER:
+            load_inner_functions(dtype)
+        kernel(*arguments)
+    _CALLED.add(kernel)
 
 
 __all__ = [

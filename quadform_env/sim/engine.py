@@ -20,7 +20,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from quadform_env._numba import AVAILABLE, COMPILED_ONLY, batched, njit, source_digest
+from quadform_env._first_compile import STEP_COMPILE_SECONDS, announcing
+from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, batched, njit, source_digest
 from quadform_env.physics import layout as L
 from quadform_env.physics.kernel import (
     BLOCK,
@@ -352,6 +353,23 @@ def _entry_point(kernel, args):
     return getattr(overload, "entry_point", None) or kernel
 
 
+def describe_step(scenario, threaded: bool) -> str:
+    """What the fused step of ``scenario``'s teams is, in words, for the first-compile line:
+    its world (nominal, the effects' types, or the names of an episode mixture's options) and
+    whether it is the threaded form."""
+    from .effects import EpisodeMixture
+
+    parts = []
+    for item in scenario.disturbances:
+        if isinstance(item, EpisodeMixture):
+            parts.append("a mixture of " + ", ".join(item.names))
+        elif type(item).__name__ not in parts:
+            parts.append(type(item).__name__)
+    world = "the nominal world" if not parts else "a world with " + ", ".join(parts)
+    form = f"threaded: {PARALLEL_THRESHOLD} quadrotors or more per call" if threaded else "serial"
+    return f"the environment step ({world}; {form})"
+
+
 class CompiledEngine(Engine):
     """The compiled stages in one call per control step (numba)."""
 
@@ -385,9 +403,12 @@ class CompiledEngine(Engine):
         key = _array_kind(observations)
         entry = entries.get(key)
         if entry is None:
-            load_inner_functions(world=world, fused_step=True)  # before the fused step loads: see its docstring
-            kernel = _fused_for(effects, staged).pick(arrays.state.shape[0] * arrays.state.shape[1])
-            beyond = kernel(*args)
+            quadrotors = arrays.state.shape[0] * arrays.state.shape[1]
+            kernel = _fused_for(effects, staged).pick(quadrotors)
+            what = functools.partial(describe_step, team.scenario, quadrotors >= PARALLEL_THRESHOLD)
+            with announcing(what, STEP_COMPILE_SECONDS, kernel):  # the first-compile line, if numba compiles
+                load_inner_functions(world=world, fused_step=True)  # before the fused step loads: see its docstring
+                beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:
             beyond = entry(*args)
