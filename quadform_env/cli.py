@@ -40,6 +40,11 @@ NORMALIZATION_HELP = (
     "observation statistics of an SB3 model: a vecnormalize.pkl, or none (default: the run folder's "
     "vecnormalize.pkl; a warning when there is none)"
 )
+#: ``quadform warmup --worlds`` (quadform_env.warmup.WORLDS + EXTRA_WORLDS) and its forms and dtypes.
+WARMUP_WORLDS = ("nominal",) + DISTURBANCE_PRESETS
+WARMUP_EXTRA_WORLDS = ("large-teams",)
+WARMUP_FORMS = ("serial", "threaded")
+WARMUP_OBSERVATIONS = ("float32", "float64")
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
 VIDEO_SCENARIOS = ("train", "circle", "paper")
 VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this rate
@@ -330,6 +335,47 @@ def _bench(args) -> int:
     return 0
 
 
+def _warmup(args) -> int:
+    import time
+
+    from quadform_env import warmup
+
+    items = warmup.plan(args.worlds, args.forms, args.observations, physics=not args.no_physics)
+    if args.plan:
+        print(f"quadform warmup would compile {len(items)} kernels:")
+        for item in items:
+            print(f"  {item.label}")
+        print(f"cache: {warmup.where()}")
+        return 0
+    _stderr_line(
+        f"quadform warmup: {len(items)} kernels, each 15-30 s on 2 cores when it compiles (about a second when it "
+        f"is in the cache); cache: {warmup.where()}"
+    )
+    bar = None
+    if not args.no_progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(items), desc="warmup", unit="kernel")
+
+    def starting(item) -> None:
+        if bar is not None:
+            bar.set_postfix_str(item.label)
+
+    def advance(outcome) -> None:
+        if bar is not None:
+            bar.update(1)
+
+    start = time.perf_counter()
+    try:
+        outcomes = warmup.warm_up(items, on_item=advance, on_start=starting)
+    finally:
+        if bar is not None:
+            bar.close()
+    for line in warmup.summary(outcomes, time.perf_counter() - start):
+        print(line)
+    return 0
+
+
 def _version() -> str:
     from quadform_env import __version__
 
@@ -530,6 +576,38 @@ def build_parser() -> argparse.ArgumentParser:
         "%(default)s); checked before the bench runs",
     )
     bench.set_defaults(func=_bench)
+
+    warm = commands.add_parser(
+        "warmup",
+        help="compile every kernel ahead of time, so that no first step waits on numba",
+        description="Compile the environments' step for every world (nominal, each disturbance preset, the robust "
+        "mixture), serial and threaded, with float32 and float64 observations, and the RK4 kernels of "
+        "quadform_env.physics, into numba's on-disk cache (NUMBA_CACHE_DIR when set, else next to the sources). "
+        "Each kernel takes 15-30 s on 2 cores the first time; a second run finds them all in the cache.",
+    )
+    warm.add_argument(
+        "--worlds",
+        nargs="+",
+        default=list(WARMUP_WORLDS),
+        choices=WARMUP_WORLDS + WARMUP_EXTRA_WORLDS,
+        help="worlds to compile the step of (default: all but large-teams, the step of teams of more than 256 agents)",
+    )
+    warm.add_argument(
+        "--forms", nargs="+", default=list(WARMUP_FORMS), choices=WARMUP_FORMS, help="forms of the step (default: both)"
+    )
+    warm.add_argument(
+        "--observations",
+        nargs="+",
+        default=list(WARMUP_OBSERVATIONS),
+        choices=WARMUP_OBSERVATIONS,
+        help="observation dtypes (default: both; the adapters return float32, the task float64)",
+    )
+    warm.add_argument(
+        "--no-physics", action="store_true", help="skip the standalone RK4 kernels of quadform_env.physics"
+    )
+    warm.add_argument("--plan", action="store_true", help="list what would be compiled, and compile nothing")
+    warm.add_argument("--no-progress", action="store_true", help="no progress bar")
+    warm.set_defaults(func=_warmup)
     return parser
 
 

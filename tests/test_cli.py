@@ -31,6 +31,7 @@ def test_every_option_of_every_subcommand_has_help():
         "robustness",
         "tune",
         "references",
+        "warmup",
     }
     for name, sub in [("quadform", parser), *commands.items()]:
         for action in sub._actions:
@@ -68,6 +69,8 @@ def test_building_the_parser_imports_neither_training_nor_the_heavy_stack():
         (["video", "--policy", "zero", "--out", "x.gif", "--frame-skip", "0"], "expected an integer >= 1"),
         (["video", "--policy", "zero", "--out", "x.gif", "--size", "big"], "--size must look like 640x480"),
         (["certificate", "--followers", "5"], "the paper topology has 6 followers, not 5"),
+        (["warmup", "--worlds", "moon"], "argument --worlds: invalid choice: 'moon'"),
+        (["warmup", "--forms"], "argument --forms: expected at least one argument"),
     ],
 )
 def test_user_errors_are_one_line_on_stderr(argv, message, tmp_path):

@@ -1,0 +1,196 @@
+"""A first run that says it is compiling, and ``quadform warmup``.
+
+Every process here runs with ``NUMBA_CACHE_DIR`` set to a fresh temporary folder, so what it
+compiles and loads is known. Compiling the environment step from an empty cache takes 15-30 s
+on 2 cores: the module compiles it twice in all (once through ``quadform warmup`` with float64
+observations, once through a first step with float32 ones), and the full warm-up plan is tested
+by its list, not by compiling it.
+"""
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("numba")
+
+from quadform_env import _first_compile, cli, warmup
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: A user's first step; prints its time [s] and numba's cache hits and misses of the step.
+FIRST_STEP = """
+import json, time
+start = time.perf_counter()
+import numpy as np, gymnasium, quadform_env
+env = gymnasium.make("quadform/Formation-v0")
+env.reset(seed=0)
+env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+seconds = time.perf_counter() - start
+from quadform_env.sim.engine import fused_step_pieces
+stats = fused_step_pieces.serial.stats
+print(json.dumps({"seconds": seconds, "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values())}))
+"""
+
+#: The physics RK4 kernel on float64 states (and float32 ones with ``both``); prints numba's
+#: cache misses of each variant it called.
+PHYSICS_STEP = """
+import json, sys
+import numpy as np
+from quadform_env.physics import QuadrotorParams
+from quadform_env.physics.kernel import rk4, rk4_float32, step_kernel
+dtypes = (np.float64, np.float32) if sys.argv[1] == "both" else (np.float64,)
+for dtype in dtypes:
+    step_kernel(np.zeros((2, 14), dtype=dtype), np.zeros((2, 4), dtype=dtype), 0.01, QuadrotorParams())
+print(json.dumps([sum(k.serial.stats.cache_misses.values()) for k in (rk4, rk4_float32)]))
+"""
+
+NOMINAL_WARMUP = ["warmup", "--worlds", "nominal", "--forms", "serial", "--observations", "float64", "--no-physics"]
+
+
+def _python(args, cache, quiet=None, timeout=300):
+    """Run ``python args`` in the repository (its code imported) with ``cache`` as numba's cache."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    for name in (_first_compile.QUIET_VARIABLE, "QUADFORM_DISABLE_NUMBA", "QUADFORM_DEBUG"):
+        env.pop(name, None)
+    if quiet is not None:
+        env[_first_compile.QUIET_VARIABLE] = quiet
+    run = subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, cwd=ROOT, env=env, timeout=timeout, check=False
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    return run
+
+
+def _notices(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.startswith(_first_compile.PREFIX)]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """In one fresh cache, in turn: a warm-up of the nominal serial step (float64
+    observations), a first step (float32 observations: compiles), a second process's first
+    step (loads), and the same warm-up again."""
+    cache = tmp_path_factory.mktemp("numba_cache")
+    return {
+        "cache": cache,
+        "warmup": _python(["-m", "quadform_env.cli", *NOMINAL_WARMUP, "--no-progress"], cache),
+        "first": _python(["-c", FIRST_STEP], cache),
+        "second": _python(["-c", FIRST_STEP], cache),
+        "warmup_again": _python(["-m", "quadform_env.cli", *NOMINAL_WARMUP, "--no-progress"], cache),
+    }
+
+
+def test_the_first_compile_prints_one_line_on_stderr_that_names_the_cache(runs):
+    first = runs["first"]
+    result = json.loads(first.stdout)  # stdout holds the script's output only
+    assert result["misses"] >= 1 and result["hits"] == 0  # numba did compile the step
+    notices = _notices(first.stderr)
+    assert len(notices) == 1, first.stderr
+    line = notices[0]
+    assert "the environment step (the nominal world; serial)" in line
+    assert "once per machine" in line and "15-25 s" in line
+    assert f"{runs['cache']} (NUMBA_CACHE_DIR)" in line
+    assert "quadform warmup" in line and "QUADFORM_QUIET_COMPILE=1" in line
+    assert _first_compile.PREFIX not in first.stdout
+
+
+def test_a_second_process_loads_the_step_from_the_cache_and_says_nothing(runs):
+    first, second = json.loads(runs["first"].stdout), json.loads(runs["second"].stdout)
+    assert second["misses"] == 0 and second["hits"] >= 1  # numba's own account: loaded, not compiled
+    assert _notices(runs["second"].stderr) == []
+    assert second["seconds"] < first["seconds"]  # a sanity check only: loading beats compiling
+
+
+def test_warmup_compiles_what_it_lists_and_names_the_cache(runs):
+    run = runs["warmup"]
+    lines = run.stdout.splitlines()
+    step = [line for line in lines if "nominal world, serial, float64 observations" in line]
+    assert len(step) == 1 and re.search(r"  compiled \(\d+\.\d s\)$", step[0]), run.stdout
+    assert any("finiteness check of actions" in line for line in lines)
+    assert not any("threaded" in line or "float32 observations" in line for line in lines)
+    assert lines[-2].startswith("compiled ") and lines[-2].endswith(" in all"), run.stdout
+    assert lines[-1] == f"cache: {runs['cache']} (NUMBA_CACHE_DIR)"
+    assert _notices(run.stderr) == []  # the warm-up reports on stdout; its own header goes to stderr
+    assert run.stderr.startswith("quadform warmup: 2 kernels")
+
+
+def test_a_second_warmup_finds_everything_in_the_cache(runs):
+    lines = runs["warmup_again"].stdout.splitlines()
+    items = lines[:-2]
+    assert len(items) == 2 and all(re.search(r"  from the cache \(\d+\.\d s\)$", line) for line in items), lines
+    assert lines[-2].startswith("all 2 kernels were in the cache already: nothing compiled")
+
+
+@pytest.mark.parametrize("quiet", ["1", "0"])
+def test_the_quiet_variable_silences_the_line_and_the_line_comes_once(quiet, tmp_path):
+    both = quiet == "0"  # two kernels compile: the line still comes once
+    run = _python(["-c", PHYSICS_STEP, "both" if both else "one"], tmp_path, quiet=quiet)
+    misses = json.loads(run.stdout)
+    assert misses[0] >= 1 and (misses[1] >= 1) == both  # numba compiled each kernel called
+    notices = _notices(run.stderr)
+    if quiet == "1":
+        assert notices == [], run.stderr
+    else:
+        assert len(notices) == 1, run.stderr
+        assert "the RK4 kernel of quadform_env.physics (float64, serial)" in notices[0]
+        assert f"{tmp_path} (NUMBA_CACHE_DIR)" in notices[0]
+
+
+def test_the_full_plan_covers_every_world_form_and_dtype(tmp_path):
+    from quadform_env.disturbances import PRESETS
+
+    items = warmup.plan()
+    steps = [item for item in items if item.kind == "env"]
+    worlds = ("nominal", *PRESETS, "robust")
+    assert {(i.world, i.form, i.dtype) for i in steps} == {
+        (w, f, d) for w in worlds for f in ("serial", "threaded") for d in ("float32", "float64")
+    }
+    assert len(steps) == len(worlds) * 4
+    physics = {(i.form, i.dtype) for i in items if i.kind == "physics"}
+    assert physics == {(f, d) for f in ("serial", "threaded") for d in ("float32", "float64")}
+    assert items[-1].kind == "checks" and len(items) == len(steps) + 5
+    run = _python(["-m", "quadform_env.cli", "warmup", "--plan"], tmp_path, timeout=120)
+    listed = run.stdout.splitlines()
+    assert listed[0] == f"quadform warmup would compile {len(items)} kernels:"
+    assert listed[1:-1] == [f"  {item.label}" for item in items]
+    assert listed[-1] == f"cache: {tmp_path} (NUMBA_CACHE_DIR)"
+    assert list(tmp_path.rglob("*.nbi")) == []  # the plan compiles nothing
+
+
+def test_the_plan_checks_its_names():
+    with pytest.raises(ValueError, match=r"unknown worlds \['moon'\]"):
+        warmup.plan(worlds=["nominal", "moon"])
+    with pytest.raises(TypeError, match="forms must be a list of names"):
+        warmup.plan(forms="serial")
+    with pytest.raises(ValueError, match="observations must name at least one"):
+        warmup.plan(observations=[])
+    small = warmup.plan(worlds=["wind", "wind"], forms=["threaded"], observations=["float32"], physics=False)
+    assert [item.label for item in small] == [
+        "wind world, threaded, float32 observations",
+        "finiteness check of actions, float32 and float64",
+    ]
+
+
+def test_the_cli_copies_of_the_warmup_names_are_current():
+    assert cli.WARMUP_WORLDS == warmup.WORLDS
+    assert cli.WARMUP_EXTRA_WORLDS == warmup.EXTRA_WORLDS
+    assert cli.WARMUP_FORMS == warmup.FORMS
+    assert cli.WARMUP_OBSERVATIONS == warmup.OBSERVATION_DTYPES
+
+
+def test_a_kernel_that_cannot_be_cached_says_every_process_compiles_it():
+    from numba import njit
+
+    def identity(x):
+        return x
+
+    uncached, cached = njit(cache=False)(identity), njit(cache=True)(identity)
+    assert not _first_compile.cacheable(uncached) and _first_compile.cacheable(cached)
+    assert "every process compiles it" in _first_compile.notice("a step", "1 s", uncached)
+    assert "once per machine" in _first_compile.notice("a step", "1 s", cached)
