@@ -68,8 +68,10 @@ def cache_location(dispatcher=None) -> str:
     """Where numba keeps the compiled kernels, in words: ``NUMBA_CACHE_DIR``'s folder when set,
     else the folder of ``dispatcher``'s cache (numba's in-tree ``__pycache__`` or its user-wide
     fallback), else the package's ``__pycache__`` folders."""
-    from numba.core import config
-
+    try:
+        from numba.core import config
+    except ImportError:
+        return "nowhere (numba is not installed)"
     if config.CACHE_DIR:
         return f"{config.CACHE_DIR} (NUMBA_CACHE_DIR)"
     cache = getattr(dispatcher, "_cache", None)

@@ -347,6 +347,8 @@ def _warmup(args) -> int:
             print(f"  {item.label}")
         print(f"cache: {warmup.where()}")
         return 0
+    if not warmup.compiled():
+        raise UserError(warmup.NOT_COMPILED)
     _stderr_line(
         f"quadform warmup: {len(items)} kernels, each 15-30 s on 2 cores when it compiles (about a second when it "
         f"is in the cache); cache: {warmup.where()}"

@@ -18,6 +18,10 @@ cores); a second warm-up compiles nothing and reports every item as taken from t
 Whether an item compiled is numba's own account: the ``numba:compile`` events it fired
 (:class:`~quadform_env._first_compile.CompileCounter`).
 
+Without a warm-up, the first compile of a process prints one line on stderr (what compiles,
+about how long, that it happens once per machine, and where the cache is;
+``QUADFORM_QUIET_COMPILE=1`` silences it): see :mod:`quadform_env._first_compile`.
+
 Teams of more than :data:`~quadform_env.sim.engine.PIECE_AGENTS` agents run another form of the
 step; the world ``large-teams`` (not in the default plan) compiles it.
 """
@@ -154,6 +158,16 @@ def _run_checks(item: Item) -> None:
             raise RuntimeError(f"the finiteness check rejected zeros of {np.dtype(dtype).name}")
 
 
+NOT_COMPILED = "numba is not available (not installed, or QUADFORM_DISABLE_NUMBA is set): nothing to compile"
+
+
+def compiled() -> bool:
+    """Whether this process runs compiled kernels (numba installed and not disabled)."""
+    from quadform_env._numba import AVAILABLE
+
+    return AVAILABLE
+
+
 RUNNERS = {"env": _run_env, "physics": _run_physics, "checks": _run_checks}
 
 
@@ -164,10 +178,8 @@ def warm_up(
 ) -> list[Outcome]:
     """Run every item (the first-compile line silenced: the caller reports); ``on_start`` is
     told of each item as it starts, ``on_item`` of its outcome as it ends."""
-    from quadform_env._numba import AVAILABLE
-
-    if not AVAILABLE:
-        raise RuntimeError("numba is not available (not installed, or QUADFORM_DISABLE_NUMBA is set): nothing compiles")
+    if not compiled():
+        raise RuntimeError(NOT_COMPILED)
     outcomes = []
     with silenced():
         for item in items:
@@ -216,10 +228,12 @@ def _duration(seconds: float) -> str:
 __all__ = [
     "EXTRA_WORLDS",
     "FORMS",
+    "NOT_COMPILED",
     "OBSERVATION_DTYPES",
     "WORLDS",
     "Item",
     "Outcome",
+    "compiled",
     "plan",
     "summary",
     "warm_up",

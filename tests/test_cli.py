@@ -1,6 +1,7 @@
 """The command line: help on every option, lazy imports, one-line errors, video, bench progress."""
 
 import argparse
+import os
 import subprocess
 import sys
 
@@ -81,6 +82,19 @@ def test_user_errors_are_one_line_on_stderr(argv, message, tmp_path):
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
     assert lines[0].startswith("quadform") and message in lines[0]
+
+
+def test_warmup_without_numba_is_a_one_line_error(tmp_path):
+    env = dict(os.environ, QUADFORM_DISABLE_NUMBA="1")
+    run = subprocess.run(
+        [sys.executable, "-m", "quadform_env.cli", "warmup", "--no-progress"],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120,
+    )  # fmt: skip
+    assert run.returncode == 2 and run.stdout == ""
+    assert run.stderr.splitlines() == [
+        "quadform warmup: error: numba is not available (not installed, or QUADFORM_DISABLE_NUMBA is set): "
+        "nothing to compile"
+    ]
 
 
 def test_mp4_without_the_video_extra_is_a_one_line_error(tmp_path, monkeypatch, capsys):
