@@ -1,7 +1,8 @@
 """The line a process prints on stderr when it really starts compiling one of quadform's kernels.
 
 A fresh install's first reset compiles the environment's step with numba: 15–25 s on a 2-core
-machine (measured from an empty cache), once per machine, after which every process loads the
+machine in the nominal world (measured from an empty cache; up to 90 s with disturbances, see
+:data:`STEP_COMPILE_SECONDS`), once per machine, after which every process loads the
 machine code from numba's on-disk cache in about a second. So that the first run does not look
 hung, the first compilation of a process prints one line on **stderr** (stdout stays the
 user's and the command line's JSON), for example::
@@ -47,9 +48,17 @@ from collections.abc import Callable, Iterator
 
 #: Environment variable that silences the first-compile line (any value but empty or ``0``).
 QUIET_VARIABLE = "QUADFORM_QUIET_COMPILE"
-#: How long the environment step's first compile takes: the first reset and step of
-#: ``gymnasium.make("quadform/Formation-v0")`` from an empty cache on a 2-core machine.
-STEP_COMPILE_SECONDS = "15-25 s"
+#: How long the environment step's first compile takes, by (world, form): the first reset and
+#: step of a ``FormationVectorEnv`` from an empty cache on a 2-core machine (one team, or 86
+#: for the threaded form; wall and CPU seconds of one run each: nominal 20.2 and 15.4, threaded
+#: 35.7 and 23.7; ``wind`` 39.5 and 36.2, threaded 80.7 and 55.0; ``robust`` 88.3 and 53.5,
+#: threaded 81.8 and 74.7).
+STEP_COMPILE_SECONDS = {
+    ("nominal", "serial"): "15-25 s",
+    ("nominal", "threaded"): "25-40 s",
+    ("disturbed", "serial"): "35-90 s",
+    ("disturbed", "threaded"): "55-90 s",
+}
 #: The same for the standalone RK4 kernel of :mod:`quadform_env.physics` (``step_kernel``).
 KERNEL_COMPILE_SECONDS = "5-10 s"
 #: Start of the line (tests and users can look for it).

@@ -350,8 +350,8 @@ def _warmup(args) -> int:
     if not warmup.compiled():
         raise UserError(warmup.NOT_COMPILED)
     _stderr_line(
-        f"quadform warmup: {len(items)} kernels, each 15-30 s on 2 cores when it compiles (about a second when it "
-        f"is in the cache); cache: {warmup.where()}"
+        f"quadform warmup: {len(items)} kernels, up to 90 s each on 2 cores when it compiles (minutes in all from an "
+        f"empty cache), under a second each from the cache; cache: {warmup.where()}"
     )
     bar = None
     if not args.no_progress:
@@ -585,7 +585,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Compile the environments' step for every world (nominal, each disturbance preset, the robust "
         "mixture), serial and threaded, with float32 and float64 observations, and the RK4 kernels of "
         "quadform_env.physics, into numba's on-disk cache (NUMBA_CACHE_DIR when set, else next to the sources). "
-        "Each kernel takes 15-30 s on 2 cores the first time; a second run finds them all in the cache.",
+        "Each kernel takes up to 90 s on 2 cores the first time (minutes in all); a second run finds them all in the "
+        "cache.",
     )
     warm.add_argument(
         "--worlds",

@@ -405,8 +405,12 @@ class CompiledEngine(Engine):
         if entry is None:
             quadrotors = arrays.state.shape[0] * arrays.state.shape[1]
             kernel = _fused_for(effects, staged).pick(quadrotors)
-            what = functools.partial(describe_step, team.scenario, quadrotors >= PARALLEL_THRESHOLD)
-            with announcing(what, STEP_COMPILE_SECONDS, kernel):  # the first-compile line, if numba compiles
+            threaded = quadrotors >= PARALLEL_THRESHOLD
+            what = functools.partial(describe_step, team.scenario, threaded)
+            seconds = STEP_COMPILE_SECONDS[
+                "nominal" if effects is None else "disturbed", "threaded" if threaded else "serial"
+            ]
+            with announcing(what, seconds, kernel):  # the first-compile line, if numba compiles
                 load_inner_functions(world=world, fused_step=True)  # before the fused step loads: see its docstring
                 beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
