@@ -1,6 +1,7 @@
 """The command line: help on every option, lazy imports, one-line errors, video, bench progress."""
 
 import argparse
+import os
 import subprocess
 import sys
 
@@ -31,6 +32,7 @@ def test_every_option_of_every_subcommand_has_help():
         "robustness",
         "tune",
         "references",
+        "warmup",
     }
     for name, sub in [("quadform", parser), *commands.items()]:
         for action in sub._actions:
@@ -68,6 +70,8 @@ def test_building_the_parser_imports_neither_training_nor_the_heavy_stack():
         (["video", "--policy", "zero", "--out", "x.gif", "--frame-skip", "0"], "expected an integer >= 1"),
         (["video", "--policy", "zero", "--out", "x.gif", "--size", "big"], "--size must look like 640x480"),
         (["certificate", "--followers", "5"], "the paper topology has 6 followers, not 5"),
+        (["warmup", "--worlds", "moon"], "argument --worlds: invalid choice: 'moon'"),
+        (["warmup", "--forms"], "argument --forms: expected at least one argument"),
     ],
 )
 def test_user_errors_are_one_line_on_stderr(argv, message, tmp_path):
@@ -78,6 +82,19 @@ def test_user_errors_are_one_line_on_stderr(argv, message, tmp_path):
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in run.stderr, run.stderr
     assert lines[0].startswith("quadform") and message in lines[0]
+
+
+def test_warmup_without_numba_is_a_one_line_error(tmp_path):
+    env = dict(os.environ, QUADFORM_DISABLE_NUMBA="1")
+    run = subprocess.run(
+        [sys.executable, "-m", "quadform_env.cli", "warmup", "--no-progress"],
+        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120,
+    )  # fmt: skip
+    assert run.returncode == 2 and run.stdout == ""
+    assert run.stderr.splitlines() == [
+        "quadform warmup: error: numba is not available (not installed, or QUADFORM_DISABLE_NUMBA is set): "
+        "nothing to compile"
+    ]
 
 
 def test_mp4_without_the_video_extra_is_a_one_line_error(tmp_path, monkeypatch, capsys):
