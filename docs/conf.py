@@ -1,6 +1,7 @@
-"""Sphinx configuration: the API reference is generated from the docstrings (autodoc,
-autosummary over whole packages, so new modules appear by themselves; napoleon for the
-Google-style "Args:" sections; MathJax for ``.. math::``)."""
+"""Sphinx configuration: the user guide is Markdown (MyST, ``docs/guide/*.md``); the API
+reference is generated from the docstrings (autodoc, autosummary over whole packages, so new
+modules appear by themselves; napoleon for the Google-style "Args:" sections; MathJax for
+``.. math::`` and MyST's ``$...$``)."""
 
 import os
 import re
@@ -24,9 +25,18 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "sphinx-mathjax-offline",  # MathJax copied into the build: the maths render without a network
+    "myst_parser",  # the guide's Markdown pages
 ]
 templates_path = ["_templates"]
-exclude_patterns = ["_build"]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+# results/: the JSON the tables are generated from; generated_names.md: the list of generated
+# blocks, a note for whoever edits the docs, not a page
+exclude_patterns = ["_build", "results", "figures", "generated_names.md"]
+
+# MyST: ::: fences for admonitions, definition lists for options, $...$ / $$...$$ maths, and
+# anchors for headings down to ### so that README-style links (page.md#some-heading) resolve.
+myst_enable_extensions = ["colon_fence", "deflist", "dollarmath", "amsmath"]
+myst_heading_anchors = 3
 
 autosummary_generate = True
 # The [rllib] and [benchmarl] extras live in their own environments (conflicting pins): their
