@@ -9,7 +9,8 @@ the reference law's cost per scenario. It is written by
     quadform references --suites quick standard robust
 
 which re-runs them (minutes); run it again whenever the law, the suites, the tuned gains or the
-physics change.
+physics change. The file also records the ``command`` that wrote it, the ``machine`` and the
+``date`` (UTC).
 
 **Score against the best analytic baseline.** The best baseline B of a suite is the one with the
 highest score there. Scores are ratios of costs to the same reference, so a policy's score

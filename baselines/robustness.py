@@ -51,18 +51,24 @@ def sweep(families=tuple(PRESETS), severities=SEVERITIES, variants=VARIANTS, see
     return result
 
 
-def write_robustness(result: dict, out: str | Path) -> tuple[Path, Path]:
-    """``robustness.json`` and ``robustness.png`` in the folder ``out``."""
+def write_robustness(result: dict, out: str | Path, command: str) -> tuple[Path, Path]:
+    """``robustness.json`` and ``robustness.png`` in the folder ``out``.
+
+    The JSON holds ``command`` (the command line that ran the sweep), ``machine``, ``date``
+    (UTC) and ``families``: the :func:`sweep` result."""
+    from quadform_env.provenance import provenance
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = out / "robustness.json"
-    data.write_text(json.dumps(result, indent=2) + "\n")
+    data.write_text(json.dumps(provenance(command) | {"families": result}, indent=2) + "\n")
     figure = plot_robustness(result, out / "robustness.png")
     return data, figure
 
 
 def plot_robustness(result: dict, path: str | Path) -> Path:
-    """RMSE (log scale) and terminated fraction against severity, per family and law."""
+    """RMSE (log scale) and terminated fraction against severity, per family and law, from a
+    :func:`sweep` result (``robustness.json``'s ``families``)."""
     import matplotlib
 
     matplotlib.use("Agg")

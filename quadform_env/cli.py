@@ -195,7 +195,14 @@ def _eval(args) -> int:
     policy, name, env_options, team = _policy(args)
     result = report(policy, name, args.suite, env_options, team, progress=not args.no_progress)
     print(format_report(result))
-    write_report(result, out)
+    from quadform_env.provenance import provenance
+
+    command = f"quadform eval --policy {args.policy} --suite {args.suite}"
+    if args.action_mode != "snap":
+        command += f" --action-mode {args.action_mode}"
+    if getattr(args, "normalization", None) is not None:
+        command += f" --normalization {args.normalization}"
+    write_report(result | provenance(command + (f" --out {args.out}" if args.out else "")), out)
     print(f"wrote {out}")
     return 0
 
@@ -229,7 +236,10 @@ def _references(args) -> int:
     for suite_name, entry in data["suites"].items():
         cells = ", ".join(f"{name} {b['score']:.3f}" for name, b in entry["baselines"].items())
         print(f"{suite_name:<9} {cells}; best: {entry['best']}")
-    out = write_analytic_scores(data, args.out or ANALYTIC_SCORES_PATH)
+    from quadform_env.provenance import provenance
+
+    command = "quadform references --suites " + " ".join(args.suites) + (f" --out {args.out}" if args.out else "")
+    out = write_analytic_scores(data | provenance(command), args.out or ANALYTIC_SCORES_PATH)
     print(f"wrote {out}")
     return 0
 
@@ -311,7 +321,12 @@ def _robustness(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    data, figure = write_robustness(result, out)
+    command = "quadform robustness"
+    if args.families:
+        command += " --families " + " ".join(families)
+    if args.severities:
+        command += " --severities " + " ".join(f"{s:g}" for s in severities)
+    data, figure = write_robustness(result, out, command + f" --out {args.out}")
     for family, laws in result.items():
         cells = ", ".join(
             f"{s:g}: {r:.3f} m"

@@ -10,6 +10,7 @@ from quadform_env.control.certificate import stability_certificate
 from quadform_env.control.consensus import VARIANTS
 from quadform_env.control.graph import Topology
 from quadform_env.plots import paper_figures, plot_error_comparison
+from quadform_env.provenance import provenance
 from quadform_env.sim.metrics import scenario_metrics
 from quadform_env.sim.scenario import paper_scenario
 from quadform_env.sim.simulation import simulate_consensus
@@ -40,6 +41,10 @@ def run_demo(
 ) -> dict:
     """Fly the paper scenario with each law, print a table, write ``metrics.json`` and figures.
 
+    ``metrics.json`` holds ``command`` (the ``quadform demo`` command line that does the same:
+    :func:`demo_command`), ``machine``, ``date`` (UTC) and ``variants``: the metrics keyed by
+    variant.
+
     Args:
         out_dir: folder for ``metrics.json``, ``scenario.json`` and the PNG figures.
         topology: a name accepted by :meth:`Topology.named` with six followers.
@@ -52,7 +57,7 @@ def run_demo(
             (the presets are calibrated for the training task; here they act at 0.01 s).
 
     Returns:
-        The metrics, keyed by variant (as written to ``metrics.json``).
+        The metrics, keyed by variant (``metrics.json``'s ``variants``).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -83,7 +88,9 @@ def run_demo(
         trajectories.append(trajectory)
     if bar is not None:
         bar.close()
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    command = demo_command(out_dir, topology, variants, horizon, figures, disturbances)
+    record = provenance(command) | {"variants": metrics}
+    (out_dir / "metrics.json").write_text(json.dumps(record, indent=2) + "\n")
     (out_dir / "scenario.json").write_text(json.dumps(describe_scenario(scenario), indent=2) + "\n")
     written = []
     if figures:
@@ -93,6 +100,24 @@ def run_demo(
     echo(format_table(metrics))
     echo(f"\nwrote {out_dir / 'metrics.json'} and {len(written)} figures to {out_dir}/")
     return metrics
+
+
+def demo_command(out_dir, topology="paper", variants=VARIANTS, horizon=None, figures=True, disturbances=None) -> str:
+    """The ``quadform demo`` command line that flies what :func:`run_demo` flies with these
+    arguments (options at their defaults left out)."""
+    parts = ["quadform demo"]
+    if topology != "paper":
+        parts.append(f"--topology {topology}")
+    if tuple(variants) != tuple(VARIANTS):
+        parts.append("--variants " + " ".join(variants))
+    if horizon is not None:
+        parts.append(f"--horizon {float(horizon):g}")
+    if not figures:
+        parts.append("--no-figures")
+    if disturbances is not None:
+        parts.append(f"--disturbances {disturbances}")
+    parts.append(f"--out {out_dir}")
+    return " ".join(parts)
 
 
 def format_table(metrics: dict) -> str:

@@ -137,7 +137,10 @@ def test_leaderboard_takes_random_search_runs(tmp_path, capsys):
     assert (
         leaderboard(["--entry", "ars", *map(str, runs), "--suites", "quick", "--out", str(out), "--no-progress"]) == 0
     )
-    entry = json.loads(out.read_text())["entries"]["ars"]
+    board = json.loads(out.read_text())
+    assert board["command"] == f"python -m training.leaderboard --entry ars {runs[0]} {runs[1]} --suites quick"
+    assert "cores" in board["machine"] and board["date"].endswith("Z")  # the machine and date beside the command
+    entry = board["entries"]["ars"]
     direct = [report(*resolve_policy(str(run))[:2], "quick", resolve_policy(str(run))[2])["score"] for run in runs]
     assert [r["score"] for r in entry["suites"]["quick"]["per_seed"]] == pytest.approx(direct, abs=1e-12)
     assert entry["budget"]["per_run"][0]["algo"] == "ars"
@@ -168,6 +171,8 @@ def test_optuna_search_records_each_trial_as_its_run_folder_says(tmp_path, capsy
             "--validation-seeds", "2", "--out", str(out)]  # fmt: skip
     assert search(argv) == 0
     summary = json.loads((out / "search.json").read_text())
+    assert summary["command"] == "python -m training.search " + " ".join(argv)
+    assert "cores" in summary["machine"] and summary["date"].endswith("Z")
     assert [t["number"] for t in summary["trials"]] == [0, 1]
     for trial in summary["trials"]:
         finished = yaml.safe_load((tmp_path / trial["run"] / "config.yaml").read_text())["finished"]

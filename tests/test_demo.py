@@ -23,7 +23,10 @@ KEYS = {
 
 def test_demo_writes_metrics_and_figures(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--horizon", "12", "--no-progress"]) == 0
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    record = json.loads((tmp_path / "metrics.json").read_text())
+    assert record["command"] == f"quadform demo --horizon 12 --out {tmp_path}"
+    assert "cores" in record["machine"] and record["date"].endswith("Z")
+    metrics = record["variants"]
     assert set(metrics) == {"feedforward", "joint", "printed"}
     for variant, values in metrics.items():
         assert KEYS <= set(values), variant
@@ -59,7 +62,11 @@ def test_demo_other_topology_and_bad_option(tmp_path, capsys):
         )
         == 0
     )
-    assert set(json.loads((tmp_path / "metrics.json").read_text())) == {"feedforward"}
+    record = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(record["variants"]) == {"feedforward"}
+    assert record["command"] == (
+        f"quadform demo --topology complete --variants feedforward --horizon 2 --no-figures --out {tmp_path}"
+    )
     with pytest.raises(SystemExit):
         main(["demo", "--topology", "torus"])
 

@@ -63,5 +63,7 @@ def test_eval_command_writes_json(tmp_path, capsys):
     assert main(["eval", "--policy", "zero", "--suite", "quick", "--out", str(out), "--no-progress"]) == 0
     data = json.loads(out.read_text())
     assert data["policy"] == "zero" and data["score"] < 1.0
+    assert data["command"] == f"quadform eval --policy zero --suite quick --out {out}"
+    assert "cores" in data["machine"] and data["date"].endswith("Z")
     assert "score" in capsys.readouterr().out
     assert main(["eval", "--policy", "no/such/model.zip"]) == 2

@@ -436,7 +436,10 @@ def test_the_robust_suite_and_the_robustness_sweep(tmp_path):
         main(["robustness", "--families", "noise", "--severities", "0", "2", "--out", str(tmp_path), "--no-progress"])
         == 0
     )
-    result = json.loads((tmp_path / "robustness.json").read_text())
+    record = json.loads((tmp_path / "robustness.json").read_text())
+    assert record["command"] == f"quadform robustness --families noise --severities 0 2 --out {tmp_path}"
+    assert "cores" in record["machine"] and record["date"].endswith("Z")
+    result = record["families"]
     feedforward = result["noise"]["feedforward"]
     assert feedforward["rmse_m"][1] > 1.5 * feedforward["rmse_m"][0]  # noise degrades the law
     assert result["noise"]["printed"]["terminated"] == [1.0, 1.0]  # eq. (10) blows up either way

@@ -22,6 +22,9 @@ entry and suite the board holds:
 - the training budget (follower transitions, wall-clock minutes on the machine that trained
   it), the seeds and the run folders.
 
+The board also records the ``command`` that built it, the ``machine`` that scored it and the
+``date`` (UTC).
+
 The analytic baselines are listed from the cache (``baselines/analytic_scores.json``), one
 deterministic score each. The result goes to ``training/results/leaderboard.json``, a
 Markdown table (:func:`markdown_table`) to standard output, and each entry's learning curves
@@ -238,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
         + " ".join(f"--entry {name} {' '.join(str(p) for p in folders)}" for name, folders in entries.items())
         + f" --suites {' '.join(args.suites)}"
     )
+    from quadform_env.provenance import provenance
+
+    board |= provenance(board["command"])  # the machine and the date beside the command
     out.parent.mkdir(parents=True, exist_ok=True)
     from .plots import seed_band
 

@@ -389,7 +389,9 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(options["out"])
     out.mkdir(parents=True, exist_ok=True)
     summary = search(args.trials, args.jobs, options, args.seed, args.startup_trials)
-    summary["command"] = "python -m training.search " + shlex.join(sys.argv[1:] if argv is None else argv)
+    from quadform_env.provenance import provenance
+
+    summary |= provenance("python -m training.search " + shlex.join(sys.argv[1:] if argv is None else argv))
     (out / "search.json").write_text(json.dumps(summary, indent=1) + "\n")
     (plot if args.algo == "ars" else plot_sb3)(summary, out / "search.png")
     from baselines.reports import text_table

@@ -13,17 +13,22 @@ counted as unexpected.
 
 Usage::
 
-    python -m quadform_env.benchmarks.fuzz --minutes 8 --seed 0
+    python -m quadform_env.benchmarks.fuzz --minutes 8 --seed 0 --out fuzz.json
+
+``--out`` writes the summary (:meth:`Counts.summary`) as JSON, with the command, the machine
+and the date (UTC).
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import json
 import math
 import sys
 import time
 import traceback
+from pathlib import Path
 
 import numpy as np
 
@@ -108,6 +113,22 @@ class Counts:
         self.nonfinite = 0
         self.beyond_float32 = 0  # finite values that a float32 cast would turn into inf
         self.terminations = collections.Counter()
+        self.elapsed_s = 0.0  # wall-clock seconds fuzzed
+
+    def summary(self) -> dict:
+        """The counts as JSON-ready numbers (the first five unexpected errors in full)."""
+        return {
+            "minutes": self.elapsed_s / 60.0,
+            "configurations": self.configurations,
+            "refused_at_construction": dict(self.rejected),
+            "agent_steps": self.agent_steps,
+            "values_checked": self.values_checked,
+            "nonfinite": self.nonfinite,
+            "beyond_float32": self.beyond_float32,
+            "unexpected_errors": len(self.unexpected),
+            "unexpected_first": self.unexpected[:5],
+            "terminations": dict(self.terminations.most_common()),
+        }
 
     def check(self, *arrays) -> None:
         for array in arrays:
@@ -140,6 +161,14 @@ def _infos_numbers(infos) -> list:
     return out
 
 
+def _reason(termination) -> str:
+    """A termination as its reason: the infos carry the code (the bits of
+    :class:`~quadform_env.sim.team.Termination`), the task describes it already."""
+    from quadform_env.task.task import termination_reason
+
+    return termination if isinstance(termination, str) else termination_reason(int(termination))
+
+
 def fuzz_task(task, rng, counts: Counts, steps: int) -> None:
     b, n = task.batch_size, task.num_followers
     counts.check(task.reset(rng), task.global_state())
@@ -168,7 +197,7 @@ def fuzz_sb3(env, rng, counts: Counts, steps: int) -> None:
                 counts.check(info["terminal_observation"])
         for k in np.flatnonzero(dones)[:: env.num_followers]:
             if not infos[k]["TimeLimit.truncated"]:
-                counts.terminations[infos[k]["termination"]] += 1
+                counts.terminations[_reason(infos[k]["termination"])] += 1
 
 
 def fuzz_parallel(env, rng, counts: Counts, steps: int, seed: int) -> None:
@@ -183,7 +212,7 @@ def fuzz_parallel(env, rng, counts: Counts, steps: int, seed: int) -> None:
         counts.agent_steps += len(obs)
         counts.check(*obs.values(), list(rewards.values()), *_infos_numbers(infos), env.state())
         if any(terminations.values()):
-            counts.terminations[next(iter(infos.values()))["termination"]] += 1
+            counts.terminations[_reason(next(iter(infos.values()))["termination"])] += 1
 
 
 def run(minutes: float, seed: int, echo=print) -> Counts:
@@ -224,7 +253,8 @@ def run(minutes: float, seed: int, echo=print) -> Counts:
         if time.monotonic() - last_report > 60.0:
             last_report = time.monotonic()
             echo(counts.line(last_report - start))
-    echo(counts.line(time.monotonic() - start))
+    counts.elapsed_s = time.monotonic() - start
+    echo(counts.line(counts.elapsed_s))
     if counts.rejected:
         echo(f"refused at construction: {dict(counts.rejected)}")
     echo("terminations: " + ", ".join(f"{reason} {count}" for reason, count in counts.terminations.most_common()))
@@ -241,8 +271,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--minutes", type=float, default=8.0, help="how long to fuzz (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the configurations and actions (default: 0)")
+    parser.add_argument("--out", default=None, help="write the summary to this .json file (default: none)")
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.minutes) and args.minutes > 0):
+        parser.error(f"--minutes must be a positive number, got {args.minutes}")
+    out = None if args.out is None else Path(args.out)
+    if out is not None and (out.suffix.lower() != ".json" or out.is_dir()):
+        parser.error(f"--out must name a .json file, got {out}")
     counts = run(args.minutes, args.seed, echo=lambda line: print(line, flush=True))
+    if out is not None:
+        from quadform_env.provenance import provenance
+
+        command = f"python -m quadform_env.benchmarks.fuzz --minutes {args.minutes:g} --seed {args.seed} --out {out}"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        record = provenance(command) | {"seed": args.seed} | counts.summary()
+        out.write_text(json.dumps(record, indent=2) + "\n")
+        print(f"wrote {out}", flush=True)
     return 0 if counts.nonfinite == 0 and counts.beyond_float32 == 0 and not counts.unexpected else 1
 
 

@@ -483,7 +483,14 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     rounds = QUICK["rounds"] if quick else ROUNDS
     command = "quadform bench" + (" --quick" if quick else "") + (f" --out {out}" if out else "")
     echo(f"# {command}\n# {machine_summary()}")
-    result: dict = {"command": command, "machine": machine_summary(), "python": platform.python_version()}
+    from ..provenance import utc_now
+
+    result: dict = {
+        "command": command,
+        "machine": machine_summary(),
+        "date": utc_now(),
+        "python": platform.python_version(),
+    }
     from quadform_env.physics import kernel
 
     if kernel.AVAILABLE:
