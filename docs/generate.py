@@ -1,0 +1,1092 @@
+"""Tables and figures of the docs, generated from the JSON files the project's commands write.
+
+Any Markdown file (``README.md``, ``docs/**/*.md``) may hold blocks::
+
+    <!-- generated: NAME -->
+    ...written by this script...
+    <!-- end generated -->
+
+each marker on a line of its own. ``python docs/generate.py`` rewrites every block from its
+source (:data:`BLOCKS`: NAME → the JSON files and the function that renders them);
+``python docs/generate.py --check`` rewrites nothing and exits with status 1, naming each block
+that differs from what its JSON gives. An unknown NAME, an opening marker without its end or a
+JSON without its provenance (``command``, ``machine``, ``date`` at its top level) is an error
+(status 2). Every table ends with a line naming the command, the machine and the date that
+produced its JSON.
+
+``--figures`` redraws the figures that come from committed JSON (``docs/figures/board.png``,
+``speed.png``, ``robustness.png``); ``--paper`` reruns ``quadform demo`` (about 1.5 min) and
+copies its ``metrics.json`` to ``docs/results/demo_metrics.json`` and its figures to
+``docs/figures/paper_*.png``; ``--episode`` records ``docs/figures/episode.gif`` with
+``quadform video``. The Sphinx build (``docs/conf.py``) runs the check and fails on a stale
+block.
+
+Run from anywhere; paths are relative to the repository root.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+FIGURES = ROOT / "docs" / "figures"
+
+OPEN = re.compile(r"^<!-- generated: (?P<name>[A-Za-z0-9_.-]+) -->$")
+CLOSE = "<!-- end generated -->"
+#: Anything that looks like a marker but is not one of the two forms above (a typo must not
+#: leave a table unchecked).
+MARKER_LIKE = re.compile(r"^\s*<!--\s*(generated\b|end generated\b)")
+
+
+class GenerateError(Exception):
+    """A malformed block, an unknown name or a source without what its table needs."""
+
+
+# ----------------------------------------------------------------------------------- sources
+
+
+def load(relative: str) -> dict:
+    """The JSON file at ``relative`` (to the repository root), with its provenance checked."""
+    path = ROOT / relative
+    if not path.is_file():
+        raise GenerateError(f"{relative}: no such file (the source of a generated block)")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise GenerateError(f"{relative}: not valid JSON ({error})") from None
+    missing = [key for key in ("command", "machine", "date") if not data.get(key)]
+    if missing:
+        raise GenerateError(f"{relative}: no {', '.join(missing)} at its top level (the provenance of its tables)")
+    return data
+
+
+def provenance_line(relative: str, data: dict) -> str:
+    """``Produced by `command`; machine: …; date: …; source: `file`.``, with the note on how the
+    provenance was recovered where the file carries one."""
+    line = (
+        f"Produced by `{compact_command(data['command'])}`; machine: {data['machine']}; "
+        f"date: {_date(data['date'])}; source: `{relative}`."
+    )
+    if data.get("provenance_note"):
+        note = data["provenance_note"]
+        line += f" Provenance: {note[0].upper() + note[1:]}."
+    return line
+
+
+def compact_command(command: str) -> str:
+    """``command`` with runs of arguments that differ only in a trailing number written as a
+    shell brace expansion (``…_s0 …_s1 …_s2`` → ``…_s{0,1,2}``), which the shell expands back."""
+    words, out, k = command.split(" "), [], 0
+    while k < len(words):
+        match = re.fullmatch(r"(.*?)(\d+)", words[k])
+        run = [words[k]]
+        if match:
+            stem = match[1]
+            while k + len(run) < len(words) and re.fullmatch(re.escape(stem) + r"\d+", words[k + len(run)]):
+                run.append(words[k + len(run)])
+        if len(run) > 1 and match[1] and not re.search(r"[{},\s]", match[1]):
+            out.append(match[1] + "{" + ",".join(w[len(match[1]) :] for w in run) + "}")
+        else:
+            out.extend(run)
+        k += len(run)
+    return " ".join(out)
+
+
+def _date(stamp: str) -> str:
+    """``2026-12-23T20:01:51Z`` → ``2026-12-23 20:01 UTC``; a bare date stays as it is."""
+    match = re.fullmatch(r"(\d{4}-\d{2}-\d{2})T(\d{2}:\d{2})(:\d{2})?Z", stamp)
+    return f"{match[1]} {match[2]} UTC" if match else stamp
+
+
+# -------------------------------------------------------------------------------- formatting
+
+
+def _cell(text) -> str:
+    """A Markdown table cell: pipes escaped."""
+    return str(text).replace("|", "\\|")
+
+
+def table(header: list[str], rows: list[list]) -> str:
+    lines = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def fixed(value, digits: int = 3) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
+def mean_std(stat: dict | None, digits: int = 3) -> str:
+    """``mean ± std`` of a ``{"mean", "std", "n"}`` record; ``–`` where there is none."""
+    if not stat or stat.get("mean") is None:
+        return "–"
+    return f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}"
+
+
+def rate(value) -> str:
+    """A rate with an SI prefix: 2.37 M, 519, 8.5 k."""
+    if value is None:
+        return "–"
+    for factor, prefix in ((1e9, " G"), (1e6, " M"), (1e3, " k")):
+        if abs(value) >= factor:
+            return f"{value / factor:.3g}{prefix}"
+    return f"{value:.3g}"
+
+
+def percent(value, digits: int = 0) -> str:
+    return "–" if value is None else f"{100 * value:.{digits}f} %"
+
+
+def ratio(row: dict) -> str:
+    """``26.7× (15.9–36.0×)``: a peer ratio's median and range over the rounds."""
+    return f"{row['ratio']:.1f}× ({row['ratio_min']:.1f}–{row['ratio_max']:.1f}×)"
+
+
+# ---------------------------------------------------------------------------- the paper demo
+
+DEMO = "docs/results/demo_metrics.json"
+#: Rows of the paper scenario's table: metrics.json key, label, format.
+PAPER_ROWS = (
+    ("status", "status", None),
+    ("final_error_m", "final formation error [m]", "{:.3e}"),
+    ("settle_time_5cm_s", "below 5 cm from [s]", "{:.2f}"),
+    ("settle_time_1cm_s", "below 1 cm from [s]", "{:.2f}"),
+    ("final_yaw_error_rad", "final yaw error [rad]", "{:.3e}"),
+    ("leader_altitude_error_m", "leader |z − h_d| [m]", "{:.3e}"),
+    ("leader_yaw_error_rad", "leader |ψ − ψ_d| [rad]", "{:.3e}"),
+    ("max_tilt_rad", "max tilt [rad]", "{:.4f}"),
+    ("thrust_min_N", "thrust min [N]", "{:.3f}"),
+    ("thrust_max_N", "thrust max [N]", "{:.3f}"),
+)
+
+
+def _status(status: str) -> str:
+    return status.replace("terminated at t = ", "ended at ").replace(" s: ", " s: ")
+
+
+def paper_metrics() -> str:
+    data = load(DEMO)
+    variants = data["variants"]
+    rows = []
+    for key, label, fmt in PAPER_ROWS:
+        cells = []
+        for metrics in variants.values():
+            value = metrics[key]
+            cells.append("–" if value is None else _status(value) if fmt is None else fmt.format(value))
+        rows.append([label, *cells])
+    for channel in ("position", "yaw"):
+        rows.append(
+            [f"certificate, {channel} [1/s]", *(f"{m['certificate'][channel]:+.4f}" for m in variants.values())]
+        )
+    header = ["", *(f"`{name}`" for name in variants)]
+    return table(header, rows) + "\n\n" + provenance_line(DEMO, data)
+
+
+def paper_summary() -> str:
+    data = load(DEMO)
+    variants = data["variants"]
+    sentences = []
+    stable = [name for name, m in variants.items() if m["status"] == "ok"]
+    for name in stable:
+        m = variants[name]
+        sentences.append(
+            f"`{name}`: formation error {m['final_error_m']:.1e} m at the end, below 5 cm from "
+            f"{m['settle_time_5cm_s']:.1f} s and below 1 cm from {m['settle_time_1cm_s']:.1f} s "
+            f"(certificate {m['certificate']['position']:+.3f} 1/s)."
+        )
+    for name, m in variants.items():
+        if name not in stable:
+            sentences.append(
+                f"`{name}`: {_status(m['status'])} (certificate {m['certificate']['position']:+.4f} 1/s: unstable)."
+            )
+    return "\n".join(f"- {s}" for s in sentences) + "\n\n" + provenance_line(DEMO, data)
+
+
+# ------------------------------------------------------------------------ analytic baselines
+
+ANALYTIC = "baselines/analytic_scores.json"
+
+
+def analytic_scores() -> str:
+    data = load(ANALYTIC)
+    rows = []
+    for suite, entry in data["suites"].items():
+        best = entry["baselines"][entry["best"]]["score"]
+        for name, baseline in entry["baselines"].items():
+            score = f"**{baseline['score']:.3f}**" if name == entry["best"] else f"{baseline['score']:.3f}"
+            against = "1.000 (best)" if name == entry["best"] else f"{baseline['score'] / best:.3f}"
+            rows.append([suite, f"`{name}`", score, against])
+    header = ["suite", "policy", "score against the paper's law", "against the suite's best analytic baseline"]
+    note = f"Action mode `{data['action_mode']}`; the best baseline of each suite in bold."
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(ANALYTIC, data)
+
+
+def analytic_worlds() -> str:
+    data = load(ANALYTIC)
+    entry = data["suites"]["robust"]
+    worlds = list(entry["reference_cost"])
+    rows = []
+    for name, baseline in entry["baselines"].items():
+        per = baseline["score_per_scenario"]
+        best_here = {w: max(b["score_per_scenario"][w] for b in entry["baselines"].values()) for w in worlds}
+        rows.append([f"`{name}`", *(_bold_if(per[w], per[w] == best_here[w]) for w in worlds)])
+    note = "Score against the paper's law per world of the `robust` suite; the best baseline of each world in bold."
+    return table(["policy", *(f"`{w}`" for w in worlds)], rows) + "\n\n" + note + " " + provenance_line(ANALYTIC, data)
+
+
+def _bold_if(value: float, bold: bool, digits: int = 3) -> str:
+    return f"**{value:.{digits}f}**" if bold else f"{value:.{digits}f}"
+
+
+def builtin_scores() -> str:
+    rows, sources = [], []
+    for name, label in BUILTIN_POLICIES:
+        relative = f"docs/results/eval_{name}.json"
+        data = load(relative)
+        scenarios = list(data["score_per_scenario"])
+        terminated = " / ".join(percent(data["scenarios"][s]["terminated_fraction"]) for s in scenarios)
+        rows.append(
+            [f"`{name}` ({label})", fixed(data["score"]), *(fixed(data["score_per_scenario"][s]) for s in scenarios)]
+            + [terminated]
+        )
+        sources.append((relative, data))
+    suites = {data["suite"] for _, data in sources}
+    if len(suites) != 1:
+        raise GenerateError(f"builtin-scores: the eval reports are of different suites {sorted(suites)}")
+    header = ["policy", "score", *scenarios, f"terminated ({' / '.join(scenarios)})"]
+    lines = [provenance_line(relative, data) for relative, data in sources]
+    return table(header, rows) + "\n\n" + "\n".join(f"- {line}" for line in lines)
+
+
+#: The built-in policies of ``builtin-scores``, each scored by ``quadform eval``.
+BUILTIN_POLICIES = (
+    ("feedforward", "reference"),
+    ("joint", "centralised oracle"),
+    ("printed", "eqs. 9–10 as printed"),
+    ("zero", "zero snap"),
+    ("random", "uniform actions"),
+)
+
+
+# ------------------------------------------------------------------------------ leaderboard
+
+BOARD = "training/results/leaderboard.json"
+#: The analytic baselines that the zero action of an action mode equals, where one does: the
+#: ``gains`` and ``setpoint`` modes act through the feed-forward law, and pay the whole command.
+ZERO_ACTION_OF = {"feedforward": "the zero action of the `gains` and `setpoint` modes"}
+
+
+@dataclass
+class BoardRow:
+    name: str
+    analytic: bool
+    against: dict  # suite -> {"mean", "std", "n"} against the suite's best analytic baseline
+    score: dict  # suite -> {"mean", "std", "n"} against the paper's law
+    seeds: int | None = None
+    budget: str = "–"
+
+    @property
+    def standing(self) -> float | None:
+        """Geometric mean over the suites of the mean score against each suite's best analytic
+        baseline; ``None`` when a suite has none (the residual mode's costs are not comparable)."""
+        values = [self.against[s]["mean"] if self.against.get(s) else None for s in self.against]
+        if not values or any(v is None or v <= 0 for v in values):
+            return None
+        return math.exp(sum(math.log(v) for v in values) / len(values))
+
+    def label(self) -> str:
+        if not self.analytic:
+            return f"**{self.name}**"
+        extra = ZERO_ACTION_OF.get(self.name)
+        return f"`{self.name}` (analytic{'; ' + extra if extra else ''})"
+
+
+def board_rows(data: dict) -> list[BoardRow]:
+    """Every entry and every analytic baseline of the board, best first (by
+    :attr:`BoardRow.standing`); rows without a standing follow, in the board's order."""
+    suites = data["suites"]
+    rows = []
+    for name in next(iter(data["analytic"].values()))["scores"]:
+        against, score = {}, {}
+        for suite in suites:
+            entry = data["analytic"][suite]
+            value = entry["scores"][name]
+            score[suite] = {"mean": value, "std": 0.0, "n": 1}
+            against[suite] = {"mean": value / entry["scores"][entry["best"]], "std": 0.0, "n": 1}
+        rows.append(BoardRow(name, True, against, score))
+    for name, record in data["entries"].items():
+        budget = record["budget"]
+        rows.append(
+            BoardRow(
+                name,
+                False,
+                {s: record["suites"][s]["against_best_analytic"] for s in suites},
+                {s: record["suites"][s]["score"] for s in suites},
+                seeds=len(record["seeds"]),
+                budget=f"{budget['transitions']['mean'] / 1e6:.1f} M, {budget['wall_minutes']['mean']:.0f} min",
+            )
+        )
+    ranked = sorted((r for r in rows if r.standing is not None), key=lambda r: -r.standing)
+    return ranked + [r for r in rows if r.standing is None]
+
+
+def _suite_cell(row: BoardRow, suite: str) -> str:
+    if row.analytic:
+        return f"{row.against[suite]['mean']:.3f} ({row.score[suite]['mean']:.3f})"
+    return f"{mean_std(row.against[suite])} ({mean_std(row.score[suite])})"
+
+
+def board() -> str:
+    data = load(BOARD)
+    suites = data["suites"]
+    rows = board_rows(data)
+    header = ["rank", "policy", "seeds", "budget", *(f"`{s}`" for s in suites)]
+    body = []
+    for k, row in enumerate(rows, start=1):
+        rank = str(k) if row.standing is not None else "–"
+        seeds = "–" if row.seeds is None else str(row.seeds)
+        body.append([rank, row.label(), seeds, row.budget, *(_suite_cell(row, s) for s in suites)])
+    best = ", ".join(f"`{data['analytic'][s]['best']}` on `{s}`" for s in suites)
+    note = (
+        "Each suite's cell: the score against the suite's best analytic baseline "
+        f"({best}), in parentheses against the paper's law; learned entries as mean ± std over their seeds. "
+        "Ranked by the geometric mean of the first number over the suites; entries without it (the `residual` "
+        "mode, whose costs charge only the residual's effort) are not ranked. Budget: follower transitions and "
+        "wall-clock minutes per run."
+    )
+    return table(header, body) + "\n\n" + note + "\n\n" + board_worlds(data) + "\n\n" + provenance_line(BOARD, data)
+
+
+def board_worlds(data: dict, suite: str = "robust") -> str:
+    """Per world of ``suite``: each learned entry's score against the best analytic baseline on
+    that world (mean ± std over seeds), and each analytic baseline's."""
+    if suite not in data["suites"]:
+        return ""
+    analytic = data["analytic"][suite]
+    worlds = list(next(iter(analytic["per_scenario"].values())))
+    best_here = {w: max(analytic["per_scenario"].values(), key=lambda p: p[w])[w] for w in worlds}
+    names_here = {w: max(analytic["per_scenario"], key=lambda n: analytic["per_scenario"][n][w]) for w in worlds}
+    rows = []
+    for name, per in analytic["per_scenario"].items():
+        rows.append([f"`{name}` (analytic)", *(f"{per[w] / best_here[w]:.3f}" for w in worlds)])
+    for name, record in data["entries"].items():
+        per = record["suites"][suite].get("against_best_per_scenario") or {}
+        rows.append([f"**{name}**", *(mean_std(per.get(w)) for w in worlds)])
+    best = ", ".join(f"`{w}`: `{names_here[w]}`" for w in worlds)
+    note = f"Per world of the `{suite}` suite, the score against the best analytic baseline on that world ({best})."
+    return table(["policy", *(f"`{w}`" for w in worlds)], rows) + "\n\n" + note
+
+
+def board_summary(top: int = 3) -> str:
+    data = load(BOARD)
+    suites = data["suites"]
+    rows = board_rows(data)
+    learned = [r for r in rows if not r.analytic and r.standing is not None][:top]
+    shown = [r for r in rows if r.analytic or r in learned]
+    body = [
+        [str(rows.index(r) + 1), r.label(), *(_suite_cell(r, s) for s in suites)]
+        for r in sorted(shown, key=lambda r: rows.index(r))
+    ]
+    note = (
+        f"The top {len(learned)} learned entries of {len(data['entries'])} and the analytic baselines; each cell the "
+        "score against the suite's best analytic baseline, in parentheses against the paper's law."
+    )
+    header = ["rank", "policy", *(f"`{s}`" for s in suites)]
+    return table(header, body) + "\n\n" + note + " " + provenance_line(BOARD, data)
+
+
+def ars_seeds(entry: str = "ars-residual", suite: str = "robust") -> str:
+    data = load(BOARD)
+    record = data["entries"][entry]["suites"][suite]
+    seeds = data["entries"][entry]["seeds"]
+    per_seed = record["per_seed"]
+    worlds = list(per_seed[0]["against_best_analytic_per_scenario"])
+    rows = [[f"`{w}`", *(f"{r['against_best_analytic_per_scenario'][w]:.4f}" for r in per_seed)] for w in worlds]
+    note = (
+        f"`{entry}` on the `{suite}` suite, per world and seed: the score against the suite's best analytic baseline "
+        f"(`{record['best_analytic']}`) on that world."
+    )
+    return table(["world", *(f"seed {s}" for s in seeds)], rows) + "\n\n" + note + " " + provenance_line(BOARD, data)
+
+
+# --------------------------------------------------------------------------------- searches
+
+
+def _net(params: dict) -> str:
+    sizes = {"small": "64-64", "medium": "128-128", "large": "256-256"}
+    return sizes.get(params["network"], params["network"])
+
+
+def _transitions(value: float) -> str:
+    return f"{value / 1e6:.1f} M" if value >= 1e6 else f"{value / 1e3:.0f} k"
+
+
+def _search(relative: str, columns: list[tuple[str, Callable[[dict], str]]]) -> str:
+    data = load(relative)
+    trials = sorted(data["trials"], key=lambda t: -t["value"])
+    rows = [[str(t["number"]), *(fn(t) for _, fn in columns)] for t in trials]
+    note = f"{len(trials)} trials, best first; sampler: {data['sampler']}."
+    return table(["trial", *(c for c, _ in columns)], rows) + "\n\n" + note + " " + provenance_line(relative, data)
+
+
+def _p(key: str, fmt: str = "{}") -> Callable[[dict], str]:
+    return lambda t: fmt.format(t["params"][key])
+
+
+def _entropy(t: dict) -> str:
+    value = t["params"]["target_entropy"]
+    return value if isinstance(value, str) else f"{value:g}".replace("-", "−")
+
+
+def ppo_search() -> str:
+    return _search(
+        "training/results/ppo_search/search.json",
+        [
+            ("lr", _p("learning_rate", "{:.1e}")),
+            ("n_steps", _p("n_steps")),
+            ("minibatches", _p("minibatches")),
+            ("epochs", _p("n_epochs")),
+            ("γ", _p("gamma", "{:g}")),
+            ("λ", _p("gae_lambda", "{:g}")),
+            ("clip", _p("clip_range", "{:g}")),
+            ("log σ₀", lambda t: f"{t['params']['log_std_init']:g}".replace("-", "−")),
+            ("net", lambda t: _net(t["params"])),
+            ("team reward", lambda t: "yes" if t["params"]["team_reward"] else "no"),
+            ("warm-up", _p("critic_warmup")),
+            ("ρ", _p("residual_scale", "{:g}")),
+            ("transitions", lambda t: _transitions(t["transitions"])),
+            ("score", lambda t: f"{t['value']:.3f}"),
+        ],
+    )
+
+
+def sac_search() -> str:
+    return _search(
+        "training/results/sac_search/search.json",
+        [
+            ("lr", _p("learning_rate", "{:.1e}")),
+            ("batch", _p("batch_size")),
+            ("grad steps", _p("gradient_steps")),
+            ("γ", _p("gamma", "{:g}")),
+            ("τ", _p("tau", "{:g}")),
+            ("starts", _p("learning_starts")),
+            ("H target", _entropy),
+            ("log σ₀", lambda t: f"{t['params']['log_std_init']:g}".replace("-", "−")),
+            ("net", lambda t: _net(t["params"])),
+            ("warm-up", _p("critic_warmup")),
+            ("ρ", _p("residual_scale", "{:g}")),
+            ("transitions", lambda t: _transitions(t["transitions"])),
+            ("score", lambda t: f"{t['value']:.3f}"),
+        ],
+    )
+
+
+def ars_search() -> str:
+    return _search(
+        "training/results/ars_search/search.json",
+        [
+            ("α", _p("step_size", "{:.2e}")),
+            ("ν", _p("noise", "{:.3f}")),
+            ("P", _p("directions")),
+            ("m", _p("seeds_per_direction")),
+            ("ρ", _p("residual_scale", "{:g}")),
+            ("iterations", lambda t: str(t["iterations"])),
+            ("last W", lambda t: f"{t['value']:.4f}"),
+            ("best W", lambda t: f"{t['best_validation_score']:.4f}"),
+        ],
+    )
+
+
+# ------------------------------------------------------------------------------- robustness
+
+ROBUSTNESS = "docs/figures/robustness.json"
+
+
+def robustness() -> str:
+    data = load(ROBUSTNESS)
+    families = data["families"]
+    severities = next(iter(next(iter(families.values())).values()))["severity"]
+    rows = []
+    for family, laws in families.items():
+        for law, series in laws.items():
+            if series["severity"] != severities:
+                raise GenerateError(f"{ROBUSTNESS}: {family}/{law} has other severities than the first family")
+            cells = [f"{r:.3f} ({percent(t)})" for r, t in zip(series["rmse_m"], series["terminated"], strict=True)]
+            rows.append([f"`{family}`", f"`{law}`", *cells])
+    header = ["family", "law", *(f"severity {s:g}" for s in severities)]
+    note = "Formation RMSE [m] and, in parentheses, the fraction of episodes that ended early."
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(ROBUSTNESS, data)
+
+
+# ------------------------------------------------------------------------------------ bench
+
+BENCH = "docs/results/bench.json"
+
+
+def bench() -> str:
+    data = load(BENCH)
+    parts = [_bench_physics(data), _bench_envs(data), _bench_peers(data), _bench_robust(data), _bench_rest(data)]
+    return "\n\n".join(p for p in parts if p) + "\n\n" + provenance_line(BENCH, data)
+
+
+def _bench_physics(data: dict) -> str:
+    peak = data.get("peak")
+    header = ["quadrotors", "kernel (float64)", "kernel (float32)", "numpy"]
+    if peak:
+        header += ["GFLOP/s (float64)", "of peak (float64)", "of peak (float32)"]
+    rows = []
+    for count, row in data["physics"].items():
+        cells = [f"{int(count):,}".replace(",", " "), rate(row.get("kernel")), rate(row.get("kernel_float32"))]
+        cells.append(rate(row.get("numpy")))
+        if peak:
+            cells += [f"{row['flop_rate'] / 1e9:.3g}", percent(row["of_peak"]), percent(row["of_peak_float32"])]
+        rows.append(cells)
+    text = "Physics: agent-substeps/s of the RK4 step (the inner loop in every stage).\n\n" + table(header, rows)
+    if peak:
+        text += (
+            f"\n\nMachine peak of a vectorised FMA loop: {peak['serial'] / 1e9:.3g} GFLOP/s on one thread, "
+            f"{peak['threaded'] / 1e9:.3g} on {peak['threads']} (float32: {peak['serial_float32'] / 1e9:.3g} and "
+            f"{peak['threaded_float32'] / 1e9:.3g}); {peak['flops_per_agent_substep']} flops per agent-substep in "
+            f"float64, {peak['flops_per_agent_substep_float32']} in float32."
+        )
+        turn = peak.get("in_turn")
+        if turn:
+            text += (
+                f" Timed in turn with the FMA loop ({turn['rounds']} rounds), the float64 kernel at "
+                f"{turn['quadrotors']:,} quadrotors runs at {percent(turn['of_peak'])} of the peak "
+                f"({percent(turn['of_peak_min'])}–{percent(turn['of_peak_max'])} over the rounds)."
+            ).replace(",", " ")
+    return text
+
+
+def _bench_envs(data: dict) -> str:
+    pz = data["pettingzoo"]
+    text = (
+        f"PettingZoo `formation_v0`, the paper's team ({pz['followers']} followers): "
+        f"{rate(pz['env_steps_per_s'])} env-steps/s, {rate(pz['agent_steps_per_s'])} agent-steps/s "
+        f"({pz['us_per_step']:.1f} µs per step).\n\n"
+    )
+    rows = [[b, str(row["agents"]), rate(row["agent_steps_per_s"])] for b, row in data["vecenv"].items()]
+    text += "SB3 `FormationVecEnv` (one sub-env per follower) against the number of teams B:\n\n"
+    text += table(["B", "followers", "agent-steps/s"], rows)
+    large = data.get("large_n") or {}
+    if large:
+        rows = [
+            [f"`{name}`", f"{row['followers']:,}".replace(",", " "), str(row["edges"]), f"{row['steps_per_s']:.3g}"]
+            + [rate(row["agent_steps_per_s"])]
+            for name, row in large.items()
+        ]
+        text += "\n\nOne team of many followers:\n\n"
+        text += table(["graph", "followers", "directed links", "steps/s", "agent-steps/s"], rows)
+    return text
+
+
+def _bench_peers(data: dict) -> str:
+    peers = data.get("peers") or {}
+    mpe, vmas = peers.get("mpe2_simple_spread"), peers.get("vmas_simple_spread")
+    lines = []
+    if vmas:
+        rows = [
+            [b, rate(row["ours_agent_steps_per_s"]), rate(row["agent_steps_per_s"]), ratio(row)]
+            for b, row in vmas.items()
+        ]
+        lines.append(
+            "VMAS `simple_spread` (7 agents per env) against the VecEnv at the same B, timed in turn "
+            "(agent-steps/s, medians over the rounds; the ratio's median and range):\n\n"
+            + table(["B", "quadform", "VMAS", "quadform / VMAS"], rows)
+        )
+    if mpe:
+        lines.append(
+            f"MPE2 `{mpe['env']}` ({mpe['agents']} agents), timed in turn with `formation_v0` "
+            f"({mpe['rounds']} rounds): "
+            f"{rate(mpe['agent_steps_per_s'])} agent-steps/s against {rate(mpe['ours_agent_steps_per_s'])}; "
+            f"`formation_v0` is {ratio(mpe)} faster per agent-step."
+        )
+    missing = [label for label, row in (("MPE2", mpe), ("VMAS", vmas)) if not row]
+    for peer, error in (peers.get("import_errors") or {}).items():
+        lines.append(f"{peer}: {error}")
+    if missing:
+        lines.append(f"{' and '.join(missing)}: not installed when this JSON was written (no comparison).")
+    return "\n\n".join(lines)
+
+
+def _bench_robust(data: dict) -> str:
+    rows_in = data.get("disturbances") or {}
+    if not rows_in:
+        return ""
+    worlds = list(next(iter(rows_in.values())))
+    rows = [
+        [b, *(f"{rate(r['agent_steps_per_s'])} ({r['overhead']:+.0%})" for r in row.values())]
+        for b, row in rows_in.items()
+    ]
+    return (
+        "The training task (residual actions) in the nominal world and under each disturbance preset: "
+        "agent-steps/s and, in parentheses, the time overhead over nominal in the same run.\n\n"
+        + table(["B", *(f"`{w}`" for w in worlds)], rows)
+    )
+
+
+def _bench_rest(data: dict) -> str:
+    lines = []
+    cold = data.get("cold_start")
+    if cold:
+        line = (
+            f"Cold start (a fresh process, empty compilation cache): import {cold['import_s']:.2f} s; first reset and "
+            f"step {cold['first_step_s']:.1f} s ({cold['first_step_cpu_s']:.1f} s of CPU)"
+        )
+        if "threaded_first_step_s" in cold:
+            line += (
+                f"; a VecEnv of {cold['threaded_teams']} teams, which compiles the threaded step: "
+                f"{cold['threaded_first_step_s']:.1f} s"
+            )
+        lines.append(line + ".")
+    render = data.get("render")
+    if render:
+        width, height = render["size"]
+        encoders = ", ".join(
+            f"{name.upper()} {render[f'{name}_frames_per_s']:.0f}"
+            for name in ("gif", "mp4")
+            if render.get(f"{name}_frames_per_s")
+        )
+        lines.append(
+            f"Rendering, the paper's team at {width}×{height} (`rgb_array`, headless): {render['frames_per_s']:.0f} "
+            f"frames/s; `env.step` + `env.render()` {render['env_step_render_per_s']:.0f}/s; streaming to file "
+            f"{encoders or '–'} frames/s."
+        )
+    return "\n\n".join(lines)
+
+
+def bench_summary() -> str:
+    data = load(BENCH)
+    peers = data.get("peers") or {}
+    mpe, vmas = peers.get("mpe2_simple_spread"), peers.get("vmas_simple_spread")
+    rows = []
+    if mpe:
+        rows.append(
+            [
+                "PettingZoo, the paper's team",
+                "1",
+                rate(mpe["ours_agent_steps_per_s"]),
+                f"MPE2 `{mpe['env']}`",
+                rate(mpe["agent_steps_per_s"]),
+                ratio(mpe),
+            ]
+        )
+    else:
+        pz = data["pettingzoo"]
+        rows.append(["PettingZoo, the paper's team", "1", rate(pz["agent_steps_per_s"]), "MPE2", "–", "–"])
+    if vmas:
+        for b, row in vmas.items():
+            rows.append(
+                [
+                    "SB3 VecEnv",
+                    b,
+                    rate(row["ours_agent_steps_per_s"]),
+                    "VMAS `simple_spread`",
+                    rate(row["agent_steps_per_s"]),
+                    ratio(row),
+                ]
+            )
+    else:
+        for b, row in data["vecenv"].items():
+            rows.append(["SB3 VecEnv", b, rate(row["agent_steps_per_s"]), "VMAS", "–", "–"])
+    header = ["quadform", "B", "agent-steps/s", "peer", "agent-steps/s", "quadform / peer"]
+    missing = [label for label, row in (("MPE2", mpe), ("VMAS", vmas)) if not row]
+    note = "Peers timed in turn with our env, round by round; a ratio is the median of the rounds' (range)."
+    if missing:
+        note += f" {' and '.join(missing)} not installed for this run: no ratio."
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(BENCH, data)
+
+
+# ------------------------------------------------------------------------------------- fuzz
+
+FUZZ = "docs/results/fuzz.json"
+
+
+def fuzz() -> str:
+    data = load(FUZZ)
+    refused = sum(data["refused_at_construction"].values())
+    kinds = ", ".join(f"{n} {kind}" for kind, n in data["refused_at_construction"].items())
+    rows = [
+        [
+            f"{data['minutes']:.1f}",
+            _spaced(data["agent_steps"]),
+            f"{_spaced(data['configurations'])} ({refused} refused at construction{': ' + kinds if kinds else ''})",
+            _spaced(data["values_checked"]),
+            str(data["nonfinite"]),
+            str(data["beyond_float32"]),
+            str(data["unexpected_errors"]),
+        ]
+    ]
+    header = ["minutes", "agent-steps", "configurations", "values checked", "non-finite", "beyond float32"]
+    text = table(header + ["unexpected errors"], rows)
+    terminations = sorted(data["terminations"].items(), key=lambda kv: -kv[1])
+    if terminations:
+        text += "\n\nTeam episodes that ended early, by reason: " + "; ".join(
+            f"{reason} {_spaced(n)}" for reason, n in terminations
+        )
+        text += "."
+    return text + "\n\n" + provenance_line(FUZZ, data)
+
+
+def _spaced(n: int) -> str:
+    return f"{n:,}".replace(",", " ")
+
+
+# ---------------------------------------------------------------------------------- blocks
+
+#: NAME → (its JSON sources, relative to the repository root; the renderer).
+BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
+    "paper-metrics": ((DEMO,), paper_metrics),
+    "paper-summary": ((DEMO,), paper_summary),
+    "analytic-scores": ((ANALYTIC,), analytic_scores),
+    "analytic-worlds": ((ANALYTIC,), analytic_worlds),
+    "builtin-scores": (tuple(f"docs/results/eval_{n}.json" for n, _ in BUILTIN_POLICIES), builtin_scores),
+    "board": ((BOARD,), board),
+    "board-summary": ((BOARD,), board_summary),
+    "ars-seeds": ((BOARD,), ars_seeds),
+    "ppo-search": (("training/results/ppo_search/search.json",), ppo_search),
+    "sac-search": (("training/results/sac_search/search.json",), sac_search),
+    "ars-search": (("training/results/ars_search/search.json",), ars_search),
+    "robustness": ((ROBUSTNESS,), robustness),
+    "bench": ((BENCH,), bench),
+    "bench-summary": ((BENCH,), bench_summary),
+    "fuzz": ((FUZZ,), fuzz),
+}
+
+
+@dataclass
+class Block:
+    path: Path
+    name: str
+    start: int  # index of the opening marker's line
+    end: int  # index of the closing marker's line
+    body: str  # the lines between, joined with newlines and ending with one
+
+
+def markdown_files(root: Path = ROOT) -> list[Path]:
+    """README.md and every Markdown file under docs/ (the build folder left out)."""
+    docs = [p for p in sorted((root / "docs").rglob("*.md")) if "_build" not in p.relative_to(root).parts]
+    return [root / "README.md", *docs]
+
+
+def find_blocks(path: Path, text: str) -> list[Block]:
+    """The generated blocks of a Markdown file; raises :class:`GenerateError` on a malformed
+    marker, an opening without its end, a nested block or an unknown name."""
+    lines = text.split("\n")
+    blocks, k = [], 0
+    while k < len(lines):
+        line = lines[k]
+        opening = OPEN.match(line)
+        if opening is None:
+            if line == CLOSE:
+                raise GenerateError(f"{_rel(path)}:{k + 1}: '{CLOSE}' without an opening marker")
+            if MARKER_LIKE.match(line):
+                raise GenerateError(f"{_rel(path)}:{k + 1}: malformed marker {line.strip()!r}")
+            k += 1
+            continue
+        name = opening["name"]
+        if name not in BLOCKS:
+            raise GenerateError(f"{_rel(path)}:{k + 1}: unknown generated block {name!r} (known: {', '.join(BLOCKS)})")
+        end = k + 1
+        while end < len(lines) and lines[end] != CLOSE:
+            if OPEN.match(lines[end]):
+                raise GenerateError(f"{_rel(path)}:{end + 1}: block {name!r} (line {k + 1}) is not closed")
+            end += 1
+        if end == len(lines):
+            raise GenerateError(f"{_rel(path)}:{k + 1}: block {name!r} has no '{CLOSE}'")
+        body = "\n".join(lines[k + 1 : end])
+        blocks.append(Block(path, name, k, end, body + "\n" if end > k + 1 else ""))
+        k = end + 1
+    return blocks
+
+
+def rendered_body(name: str, cache: dict | None = None) -> str:
+    """What block ``name`` holds between its markers: a blank line, the rendered content, a
+    blank line."""
+    if cache is not None and name in cache:
+        return cache[name]
+    try:
+        content = BLOCKS[name][1]().strip("\n")
+    except (KeyError, IndexError, TypeError, StopIteration) as error:
+        sources = ", ".join(BLOCKS[name][0])
+        problem = f"{type(error).__name__}: {error}"
+        raise GenerateError(f"block {name!r}: {sources} lacks what the table needs ({problem})") from None
+    body = "\n" + content + "\n\n"
+    if cache is not None:
+        cache[name] = body
+    return body
+
+
+def update_text(path: Path, text: str, cache: dict | None = None) -> tuple[str, list[Block]]:
+    """``text`` with every block rendered, and the blocks that were stale."""
+    lines = text.split("\n")
+    stale = []
+    for block in reversed(find_blocks(path, text)):
+        body = rendered_body(block.name, cache)
+        if block.body != body:
+            stale.append(block)
+            lines[block.start + 1 : block.end] = body[:-1].split("\n")
+    return "\n".join(lines), list(reversed(stale))
+
+
+def stale_blocks(files: list[Path] | None = None) -> list[Block]:
+    """Every block of ``files`` (default: :func:`markdown_files`) that differs from its JSON."""
+    cache: dict = {}
+    stale = []
+    for path in files or markdown_files():
+        if path.is_file():
+            stale += update_text(path, path.read_text(), cache)[1]
+    return stale
+
+
+def describe(block: Block) -> str:
+    sources = ", ".join(BLOCKS[block.name][0])
+    return f"{_rel(block.path)}:{block.start + 1}: block {block.name!r} differs from {sources}"
+
+
+def _rel(path: Path) -> str:
+    try:
+        return str(path.relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+# ---------------------------------------------------------------------------------- figures
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "svg.hashsalt": "quadform", "path.simplify": True})
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    """PNG at a fixed size and dpi, without the Matplotlib version in its metadata."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, metadata={"Software": None})
+    return path
+
+
+def board_figure(path: Path = FIGURES / "board.png") -> Path:
+    """The whole board: per suite, each row's score against the suite's best analytic baseline
+    (learned entries: mean ± std over their seeds as error bars), analytic baselines and the
+    rows equal to an action mode's zero action marked apart; residual-mode entries, which have
+    no such score, are listed under the axes."""
+    plt = _pyplot()
+    data = load(BOARD)
+    suites = data["suites"]
+    rows = [r for r in board_rows(data) if r.standing is not None]
+    unranked = [r.name for r in board_rows(data) if r.standing is None]
+    fig, axes = plt.subplots(1, len(suites), figsize=(9.0, 0.42 * len(rows) + 1.6), sharey=True, squeeze=False)
+    y = list(range(len(rows)))[::-1]
+    colours = {"learned": "C0", "analytic": "C7", "zero": "C1"}
+    for ax, suite in zip(axes[0], suites, strict=True):
+        for yk, row in zip(y, rows, strict=True):
+            kind = "zero" if row.name in ZERO_ACTION_OF else "analytic" if row.analytic else "learned"
+            stat = row.against[suite]
+            hatch = "//" if row.analytic else None
+            ax.barh(yk, stat["mean"], color=colours[kind], edgecolor="0.25", lw=0.5, height=0.65, hatch=hatch)
+            if not row.analytic:
+                ax.errorbar(stat["mean"], yk, xerr=stat["std"], color="black", capsize=3, lw=1)
+            ax.text(stat["mean"] + stat["std"] + 0.015, yk, f"{stat['mean']:.3f}", va="center", fontsize=7)
+        ax.axvline(1.0, color="black", lw=0.8, ls="--")
+        ax.set_title(f"{suite} suite (best analytic: {data['analytic'][suite]['best']})", fontsize=9)
+        ax.set_xlabel("score against the suite's best analytic baseline")
+        ax.set_xlim(0, 1.18)
+    axes[0, 0].set_yticks(y, [r.name for r in rows])
+    handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colours["learned"], edgecolor="0.25", lw=0.5)]
+    handles += [
+        plt.Rectangle((0, 0), 1, 1, facecolor=colours[k], edgecolor="0.25", lw=0.5, hatch="//")
+        for k in ("analytic", "zero")
+    ]
+    labels = ["learned (mean ± std over seeds)", "analytic baseline", "analytic = zero action of gains/setpoint modes"]
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    title = "Leaderboard, ranked by the geometric mean over the suites"
+    if unranked:
+        title += f"\n(not ranked, residual-mode costs: {', '.join(unranked)})"
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    out = _save(fig, path)
+    plt.close(fig)
+    return out
+
+
+def speed_figure(path: Path = FIGURES / "speed.png") -> Path:
+    """Agent-steps/s against the batch size B, log-log, from ``bench.json``: the SB3 VecEnv
+    (its own section, and timed in turn with VMAS where VMAS ran), VMAS ``simple_spread``, and at
+    B = 1 the PettingZoo env and MPE2 ``simple_spread``; a peer missing from the JSON is named in
+    the title."""
+    plt = _pyplot()
+    data = load(BENCH)
+    peers = data.get("peers") or {}
+    mpe, vmas = peers.get("mpe2_simple_spread"), peers.get("vmas_simple_spread")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    vec = data["vecenv"]
+    ax.plot([int(b) for b in vec], [r["agent_steps_per_s"] for r in vec.values()], "o-", color="C0",
+            label="quadform SB3 VecEnv")  # fmt: skip
+    if vmas:
+        bs = [int(b) for b in vmas]
+        ax.plot(bs, [r["ours_agent_steps_per_s"] for r in vmas.values()], "o--", color="C0", alpha=0.6,
+                label="quadform VecEnv, timed in turn with VMAS")  # fmt: skip
+        ax.plot(bs, [r["agent_steps_per_s"] for r in vmas.values()], "s-", color="C3", label="VMAS simple_spread")
+    pz = data["pettingzoo"]
+    ax.plot([1], [pz["agent_steps_per_s"]], "D", color="C2", label="quadform PettingZoo (paper team)")
+    if mpe:
+        ax.plot([1], [mpe["agent_steps_per_s"]], "^", color="C1", label=f"MPE2 {mpe['env']}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("batch size B (teams; VMAS: environments)")
+    ax.set_ylabel("agent-steps/s")
+    missing = [label for label, row in (("MPE2", mpe), ("VMAS", vmas)) if not row]
+    title = "Speed against the batch size"
+    if missing:
+        title += f" ({' and '.join(missing)} not in this bench run)"
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.text(0.01, 0.01, data["machine"], fontsize=6, color="0.4")
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    out = _save(fig, path)
+    plt.close(fig)
+    return out
+
+
+def robustness_figure(path: Path = FIGURES / "robustness.png") -> Path:
+    sys.path.insert(0, str(ROOT))
+    from baselines.robustness import plot_robustness
+
+    return plot_robustness(load(ROBUSTNESS)["families"], path)
+
+
+#: The paper scenario's figures as ``quadform demo`` names them, and their names in the docs.
+PAPER_FIGURES = {
+    "feedforward_fig4_paths.png": "paper_paths.png",
+    "feedforward_fig5_velocity.png": "paper_velocity.png",
+    "feedforward_fig6_acceleration.png": "paper_acceleration.png",
+    "feedforward_fig7_jerk.png": "paper_jerk.png",
+    "feedforward_fig8_yaw.png": "paper_yaw.png",
+    "printed_fig4_paths.png": "paper_printed_paths.png",
+    "errors.png": "paper_errors.png",
+}
+PAPER_OUT = "quadform_out/demo"  # relative, so that the command metrics.json records names no machine's path
+
+
+def run_paper() -> None:
+    """``quadform demo --no-progress --out quadform_out/demo`` from the repository root; its
+    ``metrics.json`` becomes ``docs/results/demo_metrics.json``, its figures ``docs/figures/paper_*.png``."""
+    subprocess.run(
+        [sys.executable, "-m", "quadform_env.cli", "demo", "--no-progress", "--out", PAPER_OUT], cwd=ROOT, check=True
+    )
+    copy_paper(ROOT / PAPER_OUT)
+
+
+def copy_paper(out: Path) -> None:
+    """The results and figures of a ``quadform demo`` run in ``out`` into the docs."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(out / "metrics.json", ROOT / DEMO)
+    for source, target in PAPER_FIGURES.items():
+        shutil.copyfile(out / source, FIGURES / target)
+
+
+EPISODE = FIGURES / "episode.gif"
+EPISODE_MAX_BYTES = 2_000_000
+
+
+def run_episode() -> Path:
+    """``quadform video`` of the reference law on the paper's scenario (:data:`EPISODE_OPTIONS`:
+    its first 30 s, the formation converging, at twice real time and 400×300 pixels), written to
+    ``docs/figures/episode.gif`` (checked to stay under 2 MB)."""
+    with tempfile.TemporaryDirectory() as folder:
+        gif = Path(folder) / "episode.gif"
+        subprocess.run(
+            [sys.executable, "-m", "quadform_env.cli", "video", *EPISODE_OPTIONS, "--out", str(gif)],
+            cwd=ROOT,
+            check=True,
+        )
+        size = gif.stat().st_size
+        if size > EPISODE_MAX_BYTES:
+            raise GenerateError(f"episode.gif is {size / 1e6:.1f} MB, over {EPISODE_MAX_BYTES / 1e6:.0f} MB")
+        shutil.copyfile(gif, EPISODE)
+    return EPISODE
+
+
+#: ``quadform video`` options of the front page's episode.
+EPISODE_OPTIONS = (
+    "--policy", "feedforward", "--scenario", "paper", "--seconds", "30", "--frame-skip", "20", "--fps", "10",
+    "--size", "400x300", "--no-progress",
+)  # fmt: skip
+
+
+def figures() -> list[Path]:
+    """Redraw the figures that come from committed JSON."""
+    return [board_figure(), speed_figure(), robustness_figure()]
+
+
+# ------------------------------------------------------------------------------------- main
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python docs/generate.py", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--check", action="store_true", help="rewrite nothing; exit 1 naming each stale block")
+    parser.add_argument("--figures", action="store_true", help="also redraw board.png, speed.png, robustness.png")
+    parser.add_argument("--paper", action="store_true", help="first rerun quadform demo (results and paper figures)")
+    parser.add_argument("--episode", action="store_true", help="also record docs/figures/episode.gif")
+    parser.add_argument("--list", action="store_true", help="print each block's name and sources, and exit")
+    args = parser.parse_args(argv)
+    if args.check and (args.figures or args.paper or args.episode):
+        parser.error("--check writes nothing: it cannot be combined with --figures, --paper or --episode")
+    if args.list:
+        for name, (sources, _) in BLOCKS.items():
+            print(f"{name}: {', '.join(sources)}")
+        return 0
+    try:
+        if args.paper:
+            run_paper()
+        if args.check:
+            stale = stale_blocks()
+            for block in stale:
+                print(describe(block), file=sys.stderr)
+            if stale:
+                print(f"{len(stale)} stale block(s): run python docs/generate.py", file=sys.stderr)
+                return 1
+            return 0
+        cache: dict = {}
+        for path in markdown_files():
+            if not path.is_file():
+                continue
+            text, stale = update_text(path, path.read_text(), cache)
+            if stale:
+                path.write_text(text)
+                for block in stale:
+                    print(f"rewrote {_rel(path)}: {block.name}")
+        if args.figures:
+            for figure in figures():
+                print(f"drew {_rel(figure)}")
+        if args.episode:
+            print(f"recorded {_rel(run_episode())}")
+    except GenerateError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
