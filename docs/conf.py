@@ -3,6 +3,7 @@ reference is generated from the docstrings (autodoc, autosummary over whole pack
 modules appear by themselves; napoleon for the Google-style "Args:" sections; MathJax for
 ``.. math::`` and MyST's ``$...$``)."""
 
+import importlib.util
 import os
 import re
 import sys
@@ -80,5 +81,33 @@ def _absolute_values(app, what, name, obj, options, lines) -> None:
             lines[k] = _escape_bars(line)
 
 
+def _load_generator():
+    spec = importlib.util.spec_from_file_location("quadform_docs_generate", ROOT / "docs" / "generate.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _check_generated(app, config) -> None:
+    """Fail the build when a generated table differs from its JSON (``docs/generate.py``).
+
+    The build checks and does not regenerate: the tables live in the committed Markdown (the
+    README is read on the repository's front page, not through this site), so rewriting them
+    here would let a stale committed table pass; a stale one must be regenerated and
+    committed."""
+    from sphinx.errors import ConfigError
+
+    generator = _load_generator()
+    try:
+        stale = generator.stale_blocks()
+    except generator.GenerateError as error:
+        raise ConfigError(f"generated blocks: {error}") from None
+    if stale:
+        lines = "\n".join(generator.describe(block) for block in stale)
+        raise ConfigError(f"stale generated blocks (run python docs/generate.py):\n{lines}")
+
+
 def setup(app) -> None:
     app.connect("autodoc-process-docstring", _absolute_values)
+    app.connect("config-inited", _check_generated)

@@ -547,7 +547,7 @@ def _bench_physics(data: dict) -> str:
         header += ["GFLOP/s (float64)", "of peak (float64)", "of peak (float32)"]
     rows = []
     for count, row in data["physics"].items():
-        cells = [f"{int(count):,}".replace(",", " "), rate(row.get("kernel")), rate(row.get("kernel_float32"))]
+        cells = [_spaced(int(count)), rate(row.get("kernel")), rate(row.get("kernel_float32"))]
         cells.append(rate(row.get("numpy")))
         if peak:
             cells += [f"{row['flop_rate'] / 1e9:.3g}", percent(row["of_peak"]), percent(row["of_peak_float32"])]
@@ -564,9 +564,9 @@ def _bench_physics(data: dict) -> str:
         if turn:
             text += (
                 f" Timed in turn with the FMA loop ({turn['rounds']} rounds), the float64 kernel at "
-                f"{turn['quadrotors']:,} quadrotors runs at {percent(turn['of_peak'])} of the peak "
+                f"{_spaced(turn['quadrotors'])} quadrotors runs at {percent(turn['of_peak'])} of the peak "
                 f"({percent(turn['of_peak_min'])}–{percent(turn['of_peak_max'])} over the rounds)."
-            ).replace(",", " ")
+            )
     return text
 
 
@@ -583,7 +583,7 @@ def _bench_envs(data: dict) -> str:
     large = data.get("large_n") or {}
     if large:
         rows = [
-            [f"`{name}`", f"{row['followers']:,}".replace(",", " "), str(row["edges"]), f"{row['steps_per_s']:.3g}"]
+            [f"`{name}`", _spaced(row["followers"]), _spaced(row["edges"]), f"{row['steps_per_s']:.3g}"]
             + [rate(row["agent_steps_per_s"])]
             for name, row in large.items()
         ]
@@ -627,7 +627,7 @@ def _bench_robust(data: dict) -> str:
         return ""
     worlds = list(next(iter(rows_in.values())))
     rows = [
-        [b, *(f"{rate(r['agent_steps_per_s'])} ({r['overhead']:+.0%})" for r in row.values())]
+        [b, *(f"{rate(r['agent_steps_per_s'])} ({100 * r['overhead']:+.0f} %)" for r in row.values())]
         for b, row in rows_in.items()
     ]
     return (
@@ -960,7 +960,7 @@ def speed_figure(path: Path = FIGURES / "speed.png") -> Path:
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.text(0.01, 0.01, data["machine"], fontsize=6, color="0.4")
+    fig.text(0.01, 0.01, f"{data['command']}; {data['machine']}; {_date(data['date'])}", fontsize=6, color="0.4")
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     out = _save(fig, path)
     plt.close(fig)
