@@ -714,6 +714,10 @@ def bench_summary() -> str:
 FUZZ = "docs/results/fuzz.json"
 
 
+#: How many termination reasons (or combinations of them) the fuzz block names; the rest are summed.
+FUZZ_REASONS_SHOWN = 6
+
+
 def fuzz() -> str:
     data = load(FUZZ)
     refused = sum(data["refused_at_construction"].values())
@@ -733,9 +737,13 @@ def fuzz() -> str:
     text = table(header + ["unexpected errors"], rows)
     terminations = sorted(data["terminations"].items(), key=lambda kv: -kv[1])
     if terminations:
-        text += "\n\nTeam episodes that ended early, by reason: " + "; ".join(
-            f"{reason} {_spaced(n)}" for reason, n in terminations
+        shown, rest = terminations[:FUZZ_REASONS_SHOWN], terminations[FUZZ_REASONS_SHOWN:]
+        text += "\n\nTeam episodes that ended early, by reason (the most frequent): " + "; ".join(
+            f"{reason} {_spaced(n)}" for reason, n in shown
         )
+        if rest:
+            count = sum(n for _, n in rest)
+            text += f"; {len(rest)} other combinations of reasons {_spaced(count)}"
         text += "."
     return text + "\n\n" + provenance_line(FUZZ, data)
 
