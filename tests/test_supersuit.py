@@ -1,7 +1,7 @@
 """SuperSuit's PettingZoo → SB3 recipe on formation_v0: what works, and what it gets wrong.
 
 The recipe (``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1`` + PPO) runs, but (checked
-against the installed SuperSuit; these tests fail when a release changes it, and the README's
+against the installed SuperSuit; these tests fail when a release changes it, and the user guide's
 note must then change too):
 
 - ``PPO(seed=...)`` crashes: SB3 seeds its VecEnv and ``ConcatVecEnv`` has no ``seed``;

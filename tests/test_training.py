@@ -23,7 +23,7 @@ def test_hyperparameter_files_cover_every_registered_id():
 def test_short_ppo_run_improves_its_return(tmp_path):
     """One follower, 5 s episodes, a wide initial policy (std 1) and a reward of control
     effort only: PPO must learn to command less, so the training return rises clearly. (With
-    the slot-error terms a run this short does not improve: see the README's results.)"""
+    the slot-error terms a run this short does not improve: see docs/guide/leaderboard.md.)"""
     run = tmp_path / "run"
     options = ["num_followers=1", "topology='ring'", "formation='line'", "max_cycles=100",
                "reward_weights={'position': 0.0, 'velocity': 0.0, 'yaw': 0.0, 'effort': 1.0}"]  # fmt: skip

@@ -11,8 +11,8 @@ nominal world or one preset per episode, as ``quadform/FormationRobust-v0``), an
 
 **Why random search.** The per-step credit signal of an action is at the noise floor (the
 correlation of one step's exploration with the return-to-go is ≤ 0.005, ``python -m
-training.signal``), and policy-gradient learners drift away from the law (README, "Learned
-policies"). Random search in weight space needs no per-step credit: it compares whole episodes.
+training.signal``), and policy-gradient learners drift away from the law (user guide,
+docs/guide/leaderboard.md). Random search in weight space needs no per-step credit: it compares whole episodes.
 It is ARS V2-t (Mania, Guy & Recht, "Simple random search provides a competitive approach to
 reinforcement learning", NeurIPS 2018) with common random numbers:
 
@@ -42,7 +42,7 @@ policy is never worse there), ``final_policy.npz`` the last W (validated too, al
 budget stops the run between validations).
 
 The defaults (α = 5.3e-4, ν = 0.045, P = 8, b = 4, m = 1, ρ = 0.1) are the best of the Optuna
-search of :mod:`training.search` (README, "Random search of a residual").
+search of :mod:`training.search` (user guide, docs/guide/leaderboard.md).
 
 A run folder holds ``config.yaml`` (``algo: ars``, the base law, options, command, versions),
 ``policy.npz``, ``final_policy.npz``, ``progress.csv`` (per iteration), ``evaluations.json``

@@ -7,7 +7,7 @@ Every preset is a family with a ``severity`` (1 = the preset; 0 = the nominal wo
 plant, the noise and the links, and still air with the rotor drag left on for the wind; larger
 is harsher), which ``quadform robustness`` sweeps. The calibration is a property of the
 training task (0.05 s control period, six followers on the paper's ring, a hovering leader);
-see the README for the measured table.
+see the user guide's robust-world page (docs/guide/robust-world.md) for the measured table.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def combined(severity: float = 1.0) -> tuple:
     """All five families at once, each at 0.3 of its preset's severity (their effects add up),
     the links delayed and lossy but not switching: with sensor noise, a team that loses the
     leader (Lemma 1 fails while its links are down) drifts away from it as a random walk, which
-    dominates every other effect (see the README)."""
+    dominates every other effect (see docs/guide/robust-world.md)."""
     part = 0.3 * float(severity)
     delay_and_loss = tuple(effect for effect in links(part) if not isinstance(effect, SwitchingTopology))
     return wind(part) + mismatch(part) + rotors(part) + noise(part) + delay_and_loss

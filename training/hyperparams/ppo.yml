@@ -47,7 +47,7 @@ quadform/FormationRobust-v0: *formation
 # Found by the Optuna search (python -m training.search --algo ppo, training/results/ppo_search,
 # trial 3 of 6: validation score 1.010 after 6 minutes), with the env option residual_scale=0.1
 # (train with --env-kwargs residual_scale=0.1). batch_size: 4 minibatches of a rollout of
-# 512 steps x 48 followers. See the README.
+# 512 steps x 48 followers. See docs/guide/leaderboard.md.
 quadform/FormationRobustResidual-v0:
   policy: MlpPolicy
   num_teams: 8
@@ -70,7 +70,7 @@ quadform/FormationRobustResidual-v0:
     activation_fn: tanh
     log_std_init: -2.0
 # the law-shaped action modes (gains, setpoint): zero is the law (zero-initialised action
-# layer). Chosen in 10-minute pilots, documented in the README ("Learned policies"): the signal
+# layer). Chosen in 10-minute pilots, documented in docs/guide/notes/gains-pilots.md: the signal
 # of one step's action in the return is weak (correlation <= 0.005 with the return-to-go), so
 # exploration is wide (std 0.6: the law tolerates it, scoring 1.18 under such noise), the
 # advantage is the Monte-Carlo return (gae_lambda 1: no value bootstrap whose errors the policy

@@ -38,7 +38,7 @@ quadform/FormationRobust-v0: *formation
 # Found by the Optuna search (python -m training.search --algo sac, training/results/sac_search,
 # trial 3 of 6: validation score 0.950 after 6 minutes), with the env option residual_scale=0.1
 # (train with --env-kwargs residual_scale=0.1). Every trial drifted below the law; this is the
-# one that drifted least (slow updates of a large network). See the README.
+# one that drifted least (slow updates of a large network). See docs/guide/leaderboard.md.
 quadform/FormationRobustResidual-v0:
   policy: MlpPolicy
   num_teams: 4
