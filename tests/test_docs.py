@@ -239,12 +239,23 @@ OPTIONAL_MODULES = ("ray", "benchmarl", "torchrl", "tensordict", "vmas", "mpe2")
 MISSING_OPTIONAL = re.compile(r"ModuleNotFoundError: No module named '(" + "|".join(OPTIONAL_MODULES) + r")[.']")
 
 
+#: A snippet that imports one of these packages gets the marker of its extra, whose CI environment
+#: runs it (``pytest tests/test_docs.py -m rllib``); in the main environment it is skipped.
+EXTRA_OF_SNIPPET = {
+    "rllib": re.compile(r"^\s*(import ray\b|from ray\b|from training\.rllib\b|import training\.rllib\b)", re.M),
+    "benchmarl": re.compile(r"^\s*(import benchmarl\b|from benchmarl\b|from quadform_env\.envs\.benchmarl\b)", re.M),
+}
+
+
 def python_snippets() -> list:
     params = []
     for path in guide_files():
         for k, match in enumerate(PYTHON_BLOCK.finditer(path.read_text())):
             rel = path.relative_to(ROOT)
-            params.append(pytest.param(rel, match[1], id=f"{rel}[{k}]"))
+            marks = [
+                getattr(pytest.mark, extra) for extra, imports in EXTRA_OF_SNIPPET.items() if imports.search(match[1])
+            ]
+            params.append(pytest.param(rel, match[1], id=f"{rel}[{k}]", marks=marks))
     return params
 
 
@@ -268,6 +279,19 @@ def test_the_snippet_runner_finds_blocks_and_skips_only_missing_extras():
     assert MISSING_OPTIONAL.search("ModuleNotFoundError: No module named 'torchrl.envs'")
     assert not MISSING_OPTIONAL.search("ModuleNotFoundError: No module named 'rayon'")
     assert not MISSING_OPTIONAL.search("ModuleNotFoundError: No module named 'quadform_env.nope'")
+    assert EXTRA_OF_SNIPPET["rllib"].search("import numpy\nimport ray\n")
+    assert EXTRA_OF_SNIPPET["rllib"].search("from training.rllib.config import build_config\n")
+    assert not EXTRA_OF_SNIPPET["rllib"].search("import rayon\n# ray.init() in a comment\n")
+    assert EXTRA_OF_SNIPPET["benchmarl"].search("from quadform_env.envs.benchmarl import QuadformTask\n")
+
+
+def test_every_extra_environment_has_snippets_to_run():
+    """The RLlib and BenchMARL quick starts exist and are marked for their CI environments."""
+    marked = {extra: 0 for extra in EXTRA_OF_SNIPPET}
+    for param in python_snippets():
+        for mark in param.marks:
+            marked[mark.name] += 1
+    assert all(count >= 1 for count in marked.values()), marked
 
 
 # --------------------------------------------------------------------------- the front page
