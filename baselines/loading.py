@@ -19,14 +19,18 @@ from .simple import RandomPolicy, ZeroPolicy
 from .suites import policy_options
 
 #: Built-in policies by name: the three consensus laws, the law with integral action, the law with
-#: the gains tuned on the ``standard`` (``tuned``) or ``robust`` suite (``tuned:robust``), and two
-#: trivial ones.
+#: the gains tuned on the ``standard`` (``tuned``) or ``robust`` suite (``tuned:robust``), two trivial
+#: ones, and the centralised ``mpc`` oracle (:mod:`baselines.mpc`: the board's ceiling, never an
+#: analytic baseline).
 BUILTIN_POLICIES = (
     "feedforward", "joint", "printed", "integral", "tuned", "tuned:robust", "tuned-integral:robust", "zero", "random",
+    "mpc",
 )  # fmt: skip
 
 #: The analytic baselines ``quadform eval`` compares every policy with (best of them per suite).
 ANALYTIC_BASELINES = ("feedforward", "integral", "tuned", "tuned:robust", "tuned-integral:robust")
+#: Centralised oracles scored apart, as the board's ceiling (:mod:`baselines.mpc`); never a baseline.
+CEILING_POLICIES = ("mpc",)
 
 #: Other saved-policy formats: name → (detects(path) -> bool, load(path, action_mode) ->
 #: (policy, env_options, team_policy)). Training back ends register theirs (layers above this
@@ -258,6 +262,15 @@ def tuned_policy(task, suite: str = "standard") -> ConsensusPolicy:
     return policy
 
 
+def _mpc_policy(action_mode: str):
+    """The ``mpc`` ceiling (:class:`~baselines.mpc.MPCPolicy`), which acts in snap mode only."""
+    if action_mode != "snap":
+        raise ValueError(f"the mpc ceiling acts in snap mode, got action_mode {action_mode!r}")
+    from .mpc import MPCPolicy
+
+    return MPCPolicy()
+
+
 def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> tuple[object, str, dict, bool]:
     """``(policy, name, env_options, team_policy)`` for a policy name (:data:`BUILTIN_POLICIES`)
     or the path of a trained model or run folder (which contributes the options it was
@@ -275,6 +288,7 @@ def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> 
     builtin["tuned-integral:robust"] = lambda: IntegralPolicy.for_task(
         task, load_tuned_gains(tuned_gains_path("robust", "integral"))
     )
+    builtin["mpc"] = lambda: _mpc_policy(action_mode)
     if spec in builtin:
         return builtin[spec](), spec, {"action_mode": action_mode}, False
     path = Path(spec)

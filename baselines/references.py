@@ -19,6 +19,18 @@ ratio to B's score there (``per_scenario``) and the stricter ratio to the best a
 that scenario* (``best_per_scenario``, naming that baseline). It is reported only when the
 evaluation's reference costs equal the cached ones (to 1e-6 relative; otherwise the cache is
 stale or the policy's environment options differ), so a stale cache never gives a silent number.
+
+**The ceiling.** The file's ``ceiling`` section (beside ``suites``, never inside it) holds the
+scores of the centralised oracles (:data:`~baselines.loading.CEILING_POLICIES`: ``mpc``,
+:mod:`baselines.mpc`) with their headroom over ``tuned`` (score_mpc / score_tuned, per suite and
+per scenario). An oracle reads the whole true state and the leader's law, so it is not a
+decentralised law: it never takes part in the choice of the best analytic baseline. It is
+written by
+
+    quadform references --ceiling --suites quick standard robust
+
+which adds to the file (the analytic rows stay as they are); ``quadform references`` without
+``--ceiling`` keeps each suite's ceiling while its reference costs still match.
 """
 
 from __future__ import annotations
@@ -57,6 +69,94 @@ def compute_analytic_scores(suites, progress: bool = False) -> dict:
         best = max(baselines, key=lambda n: baselines[n]["score"] or 0.0)
         out[suite_name] = {"reference_cost": reference_cost, "baselines": baselines, "best": best}
     return {"version": __version__, "action_mode": "snap", "suites": out}
+
+
+def compute_ceiling_scores(suites, cache: dict | None, progress: bool = False) -> dict:
+    """Reports of the ceiling oracles on ``suites``: ``{suite: {"reference_cost": {scenario: J},
+    "policies": {name: {"score", "score_per_scenario", "cost", "wall_s", "headroom_over_tuned",
+    "headroom_over_tuned_per_scenario"}}}}``. The headroom is the score over ``tuned``'s cached
+    score (None where ``cache`` has no ``tuned`` row for the suite with the same reference costs)."""
+    import time
+
+    from .loading import CEILING_POLICIES, resolve_policy
+    from .scoring import report
+
+    out = {}
+    for suite_name in suites:
+        policies = {}
+        reference_cost = None
+        for name in CEILING_POLICIES:
+            policy, _, options, team = resolve_policy(name)
+            start = time.perf_counter()
+            result = report(policy, name, suite_name, options, team, progress=progress)
+            wall_s = time.perf_counter() - start
+            reference_cost = {k: v["cost"] for k, v in result["reference_scenarios"].items()}
+            tuned = _cached_tuned(cache, suite_name, reference_cost)
+            per_scenario = result["score_per_scenario"]
+            policies[name] = {
+                "score": result["score"],
+                "score_per_scenario": per_scenario,
+                "cost": {k: v["cost"] for k, v in result["scenarios"].items()},
+                "collisions": {k: v["collisions"] for k, v in result["scenarios"].items()},
+                "terminated_fraction": {k: v["terminated_fraction"] for k, v in result["scenarios"].items()},
+                "wall_s": wall_s,
+                "headroom_over_tuned": None
+                if tuned is None or result["score"] is None
+                else result["score"] / tuned["score"],
+                "headroom_over_tuned_per_scenario": None
+                if tuned is None
+                else {k: v / tuned["score_per_scenario"][k] for k, v in per_scenario.items()},
+            }
+        out[suite_name] = {"reference_cost": reference_cost, "policies": policies}
+    return out
+
+
+def _cached_tuned(cache: dict | None, suite: str, reference_cost: dict) -> dict | None:
+    """``tuned``'s cached entry on ``suite`` when the cache's reference costs equal ``reference_cost``."""
+    entry = (cache or {}).get("suites", {}).get(suite)
+    if entry is None or "tuned" not in entry["baselines"] or not _same_costs(entry["reference_cost"], reference_cost):
+        return None
+    return entry["baselines"]["tuned"]
+
+
+def _same_costs(a: dict | None, b: dict | None) -> bool:
+    if not a or not b or set(a) != set(b):
+        return False
+    return all(math.isclose(a[k], b[k], rel_tol=COST_TOLERANCE) for k in a)
+
+
+def merge_ceiling(cache: dict, ceiling: dict) -> dict:
+    """``cache`` with the suites of ``ceiling`` (:func:`compute_ceiling_scores`) set in its
+    ``ceiling`` section (the other suites' ceiling kept)."""
+    merged = dict(cache)
+    section = dict(merged.get("ceiling") or {})
+    suites = dict(section.get("suites") or {})
+    suites.update(ceiling)
+    section["note"] = CEILING_NOTE
+    section["suites"] = suites
+    merged["ceiling"] = section
+    return merged
+
+
+def kept_ceiling(old: dict | None, new: dict) -> dict:
+    """``new`` analytic scores with the ceiling of ``old`` for each suite whose reference costs
+    are unchanged (a ceiling scored against other reference costs is dropped)."""
+    section = (old or {}).get("ceiling")
+    if not section:
+        return new
+    kept = {
+        suite: entry
+        for suite, entry in section.get("suites", {}).items()
+        if suite in new["suites"] and _same_costs(entry["reference_cost"], new["suites"][suite]["reference_cost"])
+    }
+    return merge_ceiling(new, kept) if kept else new
+
+
+#: What the ``ceiling`` section is (written into the file beside it).
+CEILING_NOTE = (
+    "centralised oracles (mpc: receding-horizon optimum of the score's own cost on the linearised model, with the "
+    "whole true state and the leader's law); not decentralised laws, never the best analytic baseline"
+)
 
 
 def write_analytic_scores(data: dict, path: str | Path = ANALYTIC_SCORES_PATH) -> Path:
@@ -121,10 +221,14 @@ def best_per_scenario(cache: dict, suite: str) -> dict:
 
 __all__ = [
     "ANALYTIC_SCORES_PATH",
+    "CEILING_NOTE",
     "COST_TOLERANCE",
     "against_best",
     "best_per_scenario",
     "compute_analytic_scores",
+    "compute_ceiling_scores",
+    "kept_ceiling",
     "load_analytic_scores",
+    "merge_ceiling",
     "write_analytic_scores",
 ]

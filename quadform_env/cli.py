@@ -33,8 +33,8 @@ TOPOLOGIES = ("paper", "ring", "path", "star", "complete", "directed_path", "ran
 DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combined")
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
 BUILTIN_POLICIES = (
-    "feedforward, joint, printed, integral, tuned, tuned:robust, tuned-integral:robust, zero, random or PATH (a "
-    "trained run folder or model.zip)"
+    "feedforward, joint, printed, integral, tuned, tuned:robust, tuned-integral:robust, zero, random, mpc (the "
+    "centralised ceiling) or PATH (a trained run folder or model.zip)"
 )
 NORMALIZATION_HELP = (
     "observation statistics of an SB3 model: a vecnormalize.pkl, or none (default: the run folder's "
@@ -223,13 +223,34 @@ def _tune(args) -> int:
 
 
 def _references(args) -> int:
-    from baselines.references import ANALYTIC_SCORES_PATH, compute_analytic_scores, write_analytic_scores
+    from baselines.references import (
+        ANALYTIC_SCORES_PATH,
+        compute_analytic_scores,
+        compute_ceiling_scores,
+        kept_ceiling,
+        load_analytic_scores,
+        merge_ceiling,
+        write_analytic_scores,
+    )
 
-    data = compute_analytic_scores(args.suites, progress=not args.no_progress)
-    for suite_name, entry in data["suites"].items():
-        cells = ", ".join(f"{name} {b['score']:.3f}" for name, b in entry["baselines"].items())
-        print(f"{suite_name:<9} {cells}; best: {entry['best']}")
-    out = write_analytic_scores(data, args.out or ANALYTIC_SCORES_PATH)
+    path = args.out or ANALYTIC_SCORES_PATH
+    old = load_analytic_scores(path)
+    if args.ceiling:
+        if old is None:
+            raise UserError(f"--ceiling adds to the analytic scores, and {path} has none: run `quadform references`")
+        ceiling = compute_ceiling_scores(args.suites, old, progress=not args.no_progress)
+        for suite_name, entry in ceiling.items():
+            for name, c in entry["policies"].items():
+                headroom = c["headroom_over_tuned"]
+                over = "–" if headroom is None else f"{headroom:.3f}"
+                print(f"{suite_name:<9} {name} (ceiling) {c['score']:.3f}; over tuned {over}; {c['wall_s']:.0f} s")
+        data = merge_ceiling(load_analytic_scores(path), ceiling)  # read again: another suite may have landed
+    else:
+        data = kept_ceiling(old, compute_analytic_scores(args.suites, progress=not args.no_progress))
+        for suite_name, entry in data["suites"].items():
+            cells = ", ".join(f"{name} {b['score']:.3f}" for name, b in entry["baselines"].items())
+            print(f"{suite_name:<9} {cells}; best: {entry['best']}")
+    out = write_analytic_scores(data, path)
     print(f"wrote {out}")
     return 0
 
@@ -458,6 +479,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="suites to score the baselines on (default: all three)",
     )
     refs.add_argument("--out", default=None, help="JSON file (default: baselines/analytic_scores.json)")
+    refs.add_argument(
+        "--ceiling",
+        action="store_true",
+        help="score the centralised mpc oracle instead and add it to the file's ceiling section (never a baseline; "
+        "slow: minutes per suite)",
+    )
     refs.add_argument("--no-progress", action="store_true", help="no progress bar")
     refs.set_defaults(func=_references)
 

@@ -149,9 +149,9 @@ def check_arguments(args: argparse.Namespace) -> None:
     from quadform_env._validation import check_count
     from quadform_env.disturbances import PRESETS
 
-    if args.base not in BUILTIN_POLICIES or args.base in ("zero", "random", "joint"):
+    if args.base not in BUILTIN_POLICIES or args.base in ("zero", "random", "joint", "mpc"):
         raise ValueError(
-            f"--base must be an analytic law of {sorted(set(BUILTIN_POLICIES) - {'zero', 'random', 'joint'})}"
+            f"--base must be an analytic law of {sorted(set(BUILTIN_POLICIES) - {'zero', 'random', 'joint', 'mpc'})}"
         )
     from baselines.residual import FEATURE_KINDS
 

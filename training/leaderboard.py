@@ -23,7 +23,10 @@ entry and suite the board holds:
   it), the seeds and the run folders.
 
 The analytic baselines are listed from the cache (``baselines/analytic_scores.json``), one
-deterministic score each. The result goes to ``training/results/leaderboard.json``, a
+deterministic score each; the ceiling (the centralised ``mpc`` oracle, :mod:`baselines.mpc`) from
+the same file's ``ceiling`` section, under the board's own ``ceiling`` key with its headroom over
+``tuned``: it is not a decentralised law and never the best analytic baseline. The result goes
+to ``training/results/leaderboard.json``, a
 Markdown table (:func:`markdown_table`) to standard output, and each entry's learning curves
 (mean ± std over its seeds, :func:`training.plots.seed_band`) to ``<entry>_learning.png``
 beside the JSON file.
@@ -120,7 +123,7 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
     from baselines.references import load_analytic_scores
 
     cache = load_analytic_scores()
-    board: dict = {"suites": suites, "entries": {}, "analytic": {}}
+    board: dict = {"suites": suites, "entries": {}, "analytic": {}, "ceiling": {}}
     for name, folders in entries.items():
         budgets = [run_budget(folder) for folder in folders]
         seeds = [b["seed"] for b in budgets]
@@ -153,7 +156,28 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
                     "scores": {n: b["score"] for n, b in entry["baselines"].items()},
                     "per_scenario": {n: b["score_per_scenario"] for n, b in entry["baselines"].items()},
                 }
+        board["ceiling"] = ceiling_rows(cache, suites)
     return board
+
+
+def ceiling_rows(cache: dict, suites: list[str]) -> dict:
+    """The cache's ceiling (centralised oracles) on ``suites``: ``{suite: {"scores", "per_scenario",
+    "headroom_over_tuned", "headroom_over_tuned_per_scenario"}}`` keyed by oracle name inside each."""
+    section = (cache.get("ceiling") or {}).get("suites", {})
+    out = {}
+    for suite in suites:
+        if suite in section:
+            policies = section[suite]["policies"]
+            out[suite] = {
+                key: {n: p[source] for n, p in policies.items()}
+                for key, source in (
+                    ("scores", "score"),
+                    ("per_scenario", "score_per_scenario"),
+                    ("headroom_over_tuned", "headroom_over_tuned"),
+                    ("headroom_over_tuned_per_scenario", "headroom_over_tuned_per_scenario"),
+                )
+            }
+    return out
 
 
 def _cell(stat: dict | None) -> str:
@@ -165,7 +189,8 @@ def _cell(stat: dict | None) -> str:
 def markdown_table(board: dict) -> str:
     """Policy × suite (and each scenario of the ``robust`` suite): score against the paper law,
     in parentheses the score against the suite's best analytic baseline (suite columns) or
-    against the best analytic baseline on that scenario (scenario columns)."""
+    against the best analytic baseline on that scenario (scenario columns); the ceiling row
+    gives its headroom over ``tuned`` in parentheses."""
     columns = []
     for suite in board["suites"]:
         columns.append((suite, None))
@@ -184,6 +209,22 @@ def markdown_table(board: dict) -> str:
             else:
                 value = a["scores"][name] if scenario is None else a["per_scenario"][name][scenario]
                 cells.append(f"{value:.3f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    ceiling = board.get("ceiling", {})
+    for name in sorted({n for c in ceiling.values() for n in c["scores"]}):
+        cells = [f"`{name}` (ceiling: centralised oracle)", "–", "–"]
+        for suite, scenario in columns:
+            c = ceiling.get(suite)
+            if c is None or name not in c["scores"]:
+                cells.append("–")
+                continue
+            value = c["scores"][name] if scenario is None else c["per_scenario"][name][scenario]
+            headroom = (
+                c["headroom_over_tuned"][name]
+                if scenario is None
+                else (c["headroom_over_tuned_per_scenario"][name] or {}).get(scenario)
+            )
+            cells.append(f"{value:.3f}" + ("" if headroom is None else f" ({headroom:.2f}× tuned)"))
         lines.append("| " + " | ".join(cells) + " |")
     for name, record in board["entries"].items():
         budget = record["budget"]
