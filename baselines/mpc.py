@@ -60,6 +60,9 @@ factorisation). Iterative refinement is off: a third faster, objectives equal to
 **Robust worlds.** The oracle plans with the nominal model (it does not know the wind, the
 mass error, the rotor faults or the sensor noise) and re-plans every step from the *true*
 state; it reads no link, so link delay and loss do not reach it.
+
+**Not modelled:** collisions between followers (the cost has no term for them; the scores
+record any), the tilt and thrust limits of the nonlinear plant, and the termination penalty.
 """
 
 from __future__ import annotations

@@ -277,3 +277,12 @@ def test_board_shows_the_ceiling_apart_with_its_headroom():
     board = {"suites": ["quick"], "entries": {}, "analytic": {"quick": {"scores": {"tuned": 2.2}}}, "ceiling": rows}
     table = markdown_table(board)
     assert "| `mpc` (ceiling: centralised oracle) | – | – | 4.000 (1.80× tuned) |" in table
+
+
+def test_references_ceiling_needs_the_analytic_scores(tmp_path, capsys):
+    from quadform_env import cli
+
+    missing = tmp_path / "none.json"
+    assert cli.main(["references", "--ceiling", "--suites", "quick", "--out", str(missing), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--ceiling adds to the analytic scores" in err[0] and not missing.exists()
