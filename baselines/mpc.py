@@ -287,6 +287,11 @@ class MPCPolicy:
     Args:
         horizon_s: planning horizon [s].
         fine_s: span of the one-control-step blocks at the start [s].
+        replan_s: time between re-plans [s] (rounded to whole control steps, at least one);
+            ``None`` (default): every control step. In between, the follower flies its last
+            plan (the inputs of the blocks those steps fall in); in the nominal world the plan
+            is exact, so this costs only the horizon's recession; under disturbances it is a
+            slower feedback.
 
     ``bind(task)`` (called by the scorer before each scenario) adopts the task's control period,
     command limits, reward weights, formation and leader and builds the program once; every
@@ -295,9 +300,15 @@ class MPCPolicy:
     r/ℓ (B N, 4) in [−1, 1]. Teams whose episode has ended get zeros.
     """
 
-    def __init__(self, horizon_s: float = DEFAULT_HORIZON_S, fine_s: float = DEFAULT_FINE_S) -> None:
+    def __init__(
+        self, horizon_s: float = DEFAULT_HORIZON_S, fine_s: float = DEFAULT_FINE_S, replan_s: float | None = None
+    ) -> None:
         self.horizon_s = _positive(horizon_s, "horizon_s")
         self.fine_s = _nonnegative(fine_s, "fine_s")
+        self.replan_s = None if replan_s is None else _positive(replan_s, "replan_s")
+        self.replan_steps = 1
+        self._plans: np.ndarray | None = None  # (B, N, M, 4) the last plans
+        self._planned_at: np.ndarray | None = None  # (B,) the team's step count at its last plan
         self.task = None
         self.program: FollowerProgram | None = None
         self._solvers: list = []
@@ -323,6 +334,9 @@ class MPCPolicy:
             self._solvers.append(self.program.new_solver())
         self.task = task
         self._offsets = np.asarray(sc.formation.offsets, dtype=np.float64)
+        self.replan_steps = 1 if self.replan_s is None else max(1, round(self.replan_s / dt))
+        self._plans = np.zeros((task.batch_size, task.num_followers, self.program.num_blocks, 4))
+        self._planned_at = np.full(task.batch_size, -1, dtype=np.int64)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's protocol: actions (B N, 4) for the bound task's current state (class docstring)."""
@@ -339,18 +353,27 @@ class MPCPolicy:
         return self.commands().reshape(b * n, 4) / task.command_limits, state
 
     def commands(self) -> np.ndarray:
-        """The planned first inputs r (B, N, 4) [m/s⁴, rad/s²] of every follower of the bound task."""
+        """The inputs r (B, N, 4) [m/s⁴, rad/s²] of every follower of the bound task for the coming
+        step: the first of a new plan, or between re-plans (``replan_s``) the last plan's."""
         task, prog = self.task, self.program
         b, n = task.batch_size, task.num_followers
         ends = prog.block_ends_steps
-        leader_p, leader_v, leader_yaw = self.leader_prediction(ends)  # (B, M, 3), (B, M, 3), (B, M)
-        flat = np.array(task.team.flat)
+        steps = np.asarray(task.team.steps, dtype=np.int64)
+        since = steps - self._planned_at
+        replan = (self._planned_at < 0) | (since < 0) | (since >= self.replan_steps)
         alive = task.team.arrays.termination == 0
         out = np.zeros((b, n, 4))
+        for team in np.flatnonzero(alive & ~replan):  # fly the last plan: the block step `since` falls in
+            out[team] = self._plans[team, :, np.searchsorted(ends, since[team], side="right")]
+        if not np.any(alive & replan):
+            return out
+        leader_p, leader_v, leader_yaw = self.leader_prediction(ends)  # (B, M, 3), (B, M, 3), (B, M)
+        flat = np.array(task.team.flat)
         objective = np.full((b, n), np.nan)
         for team in range(b):
-            if not alive[team]:
+            if not (alive[team] and replan[team]):
                 continue
+            self._planned_at[team] = steps[team]
             leader_yaw0 = flat[team, -1, 12]
             for i in range(n):
                 yaw = flat[team, i, 12:14].copy()
@@ -363,7 +386,8 @@ class MPCPolicy:
                     leader_yaw[team],
                 )
                 u, objective[team, i] = prog.solve(self._solvers[team * n + i], bvec)
-                out[team, i] = np.clip(u[0], -task.command_limits, task.command_limits)
+                self._plans[team, i] = np.clip(u, -task.command_limits, task.command_limits)
+                out[team, i] = self._plans[team, i, 0]
         self.last_objective = objective
         return out
 
@@ -400,8 +424,12 @@ class MPCPolicy:
                 command = leader.command_from_terms(flat, *terms)
         return p, v, yaw
 
+    def config(self) -> dict:
+        """The settings that shape the plans (recorded beside the ceiling's scores)."""
+        return {"horizon_s": self.horizon_s, "fine_s": self.fine_s, "replan_s": self.replan_s, "solver": "clarabel"}
+
     def __repr__(self) -> str:
-        return f"MPCPolicy(horizon_s={self.horizon_s}, fine_s={self.fine_s})"
+        return f"MPCPolicy(horizon_s={self.horizon_s}, fine_s={self.fine_s}, replan_s={self.replan_s})"
 
 
 def _positive(value, name: str) -> float:

@@ -71,11 +71,13 @@ def compute_analytic_scores(suites, progress: bool = False) -> dict:
     return {"version": __version__, "action_mode": "snap", "suites": out}
 
 
-def compute_ceiling_scores(suites, cache: dict | None, progress: bool = False) -> dict:
+def compute_ceiling_scores(suites, cache: dict | None, progress: bool = False, replan_s: float | None = None) -> dict:
     """Reports of the ceiling oracles on ``suites``: ``{suite: {"reference_cost": {scenario: J},
-    "policies": {name: {"score", "score_per_scenario", "cost", "wall_s", "headroom_over_tuned",
-    "headroom_over_tuned_per_scenario"}}}}``. The headroom is the score over ``tuned``'s cached
-    score (None where ``cache`` has no ``tuned`` row for the suite with the same reference costs)."""
+    "policies": {name: {"score", "score_per_scenario", "cost", "wall_s", "config",
+    "headroom_over_tuned", "headroom_over_tuned_per_scenario"}}}}``. The headroom is the score
+    over ``tuned``'s cached score (None where ``cache`` has no ``tuned`` row for the suite with the
+    same reference costs). ``replan_s``: the oracle's time between re-plans
+    (:class:`~baselines.mpc.MPCPolicy`; ``None``: every control step)."""
     import time
 
     from .loading import CEILING_POLICIES, resolve_policy
@@ -87,6 +89,8 @@ def compute_ceiling_scores(suites, cache: dict | None, progress: bool = False) -
         reference_cost = None
         for name in CEILING_POLICIES:
             policy, _, options, team = resolve_policy(name)
+            if replan_s is not None:
+                policy = type(policy)(replan_s=replan_s)
             start = time.perf_counter()
             result = report(policy, name, suite_name, options, team, progress=progress)
             wall_s = time.perf_counter() - start
@@ -100,6 +104,7 @@ def compute_ceiling_scores(suites, cache: dict | None, progress: bool = False) -
                 "collisions": {k: v["collisions"] for k, v in result["scenarios"].items()},
                 "terminated_fraction": {k: v["terminated_fraction"] for k, v in result["scenarios"].items()},
                 "wall_s": wall_s,
+                "config": policy.config(),
                 "headroom_over_tuned": None
                 if tuned is None or result["score"] is None
                 else result["score"] / tuned["score"],

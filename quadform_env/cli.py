@@ -235,10 +235,12 @@ def _references(args) -> int:
 
     path = args.out or ANALYTIC_SCORES_PATH
     old = load_analytic_scores(path)
+    if args.replan_s is not None and not args.ceiling:
+        raise UserError("--replan-s applies to --ceiling only")
     if args.ceiling:
         if old is None:
             raise UserError(f"--ceiling adds to the analytic scores, and {path} has none: run `quadform references`")
-        ceiling = compute_ceiling_scores(args.suites, old, progress=not args.no_progress)
+        ceiling = compute_ceiling_scores(args.suites, old, progress=not args.no_progress, replan_s=args.replan_s)
         for suite_name, entry in ceiling.items():
             for name, c in entry["policies"].items():
                 headroom = c["headroom_over_tuned"]
@@ -484,6 +486,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="score the centralised mpc oracle instead and add it to the file's ceiling section (never a baseline; "
         "slow: minutes per suite)",
+    )
+    refs.add_argument(
+        "--replan-s",
+        type=positive_float,
+        default=None,
+        help="with --ceiling: the oracle's time between re-plans [s] (default: every control step)",
     )
     refs.add_argument("--no-progress", action="store_true", help="no progress bar")
     refs.set_defaults(func=_references)
