@@ -286,3 +286,27 @@ def test_references_ceiling_needs_the_analytic_scores(tmp_path, capsys):
     assert cli.main(["references", "--ceiling", "--suites", "quick", "--out", str(missing), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--ceiling adds to the analytic scores" in err[0] and not missing.exists()
+
+
+def test_replanning_period_flies_the_plan_in_between(monkeypatch):
+    """With ``replan_s`` = 4 control steps the oracle solves once per 4 steps, flies the plan's
+    inputs in between, and in the nominal world costs within 1 % of re-planning every step."""
+    scenario = EvalScenario("train", {"max_cycles": 40}, (1000,))
+    original = FollowerProgram.solve
+    calls = []
+
+    def counting(self, solver, b):
+        calls.append(1)
+        return original(self, solver, b)
+
+    monkeypatch.setattr(FollowerProgram, "solve", counting)
+    costs, solves = {}, {}
+    for replan_s in (None, 4 * DT):
+        calls.clear()
+        policy = MPCPolicy(4.0, replan_s=replan_s)
+        costs[replan_s] = rollout_scenario(policy, scenario, {"action_mode": "snap"}).total_cost
+        solves[replan_s] = len(calls)
+    assert solves[None] == 40 * 6 and solves[4 * DT] == 10 * 6
+    assert costs[4 * DT] == pytest.approx(costs[None], rel=0.01) and costs[4 * DT] != costs[None]
+    with pytest.raises(ValueError, match="replan_s"):
+        MPCPolicy(replan_s=0.0)
