@@ -44,7 +44,7 @@ reward wraps it.
 **Grid** (:func:`prediction_grid`): blocks of one control step up to ``fine_s`` (default
 0.2 s), then blocks of 0.2 s up to 1 s, 0.5 s up to 3 s and 1 s up to ``horizon_s`` (default
 8 s), each rounded to whole control steps: 17 blocks at dt = 0.05 s, 33 at 0.01 s (the paper
-scenario). On one axis with a 1 m error and |u| ≤ 1 m/s⁴ the closed loop on this grid costs
+scenario). On one axis with a 1 m error and −1 ≤ u ≤ 1 m/s⁴ the closed loop on this grid costs
 2.174 m·s over 20 s against the open-loop optimum of 2.165 m·s (every step its own input; the
 test in ``tests/test_mpc.py``).
 
@@ -125,7 +125,7 @@ class FollowerProgram:
     grows linearly with M). Per block j, 21 variables: u_j (4), the follower's chain states at
     T_{j+1}, X_j (3 axes × (p, ṗ, p̈, p''')) and Y_j = (ψ, ψ̇), and the epigraphs t^p_j, t^v_j,
     t^ψ_j. Rows: the dynamics X_j = A(h_j) X_{j−1} + B(h_j) u_j (zero cone; X_{−1} the measured
-    state, which enters b), then the yaw epigraphs and the box |u| ≤ ℓ (nonnegative cone), then
+    state, which enters b), then the yaw epigraphs and the box −ℓ ≤ u ≤ ℓ (nonnegative cone), then
     the cones (t^p_j, p_j − p_L(T_{j+1}) − d_iL) and (t^v_j, ṗ_j − ṗ_L(T_{j+1})) (second-order,
     dimension 4). Only b changes between solves: the measured state and the leader's prediction.
     """
