@@ -310,3 +310,26 @@ def test_replanning_period_flies_the_plan_in_between(monkeypatch):
     assert costs[4 * DT] == pytest.approx(costs[None], rel=0.01) and costs[4 * DT] != costs[None]
     with pytest.raises(ValueError, match="replan_s"):
         MPCPolicy(replan_s=0.0)
+
+
+def test_shipped_ceiling_lies_above_every_analytic_baseline_and_is_never_the_best():
+    """The committed ``ceiling`` section: one per suite, scored against the same reference costs as
+    the analytic rows, above each of them, with its headroom over ``tuned``."""
+    from baselines.references import load_analytic_scores
+
+    cache = load_analytic_scores()
+    ceiling = cache["ceiling"]["suites"]
+    assert set(ceiling) == {"quick", "standard", "robust"}
+    for suite, section in ceiling.items():
+        entry = cache["suites"][suite]
+        assert entry["best"] in ANALYTIC_BASELINES and "mpc" not in entry["baselines"]
+        assert section["reference_cost"] == pytest.approx(entry["reference_cost"], rel=1e-9)
+        mpc = section["policies"]["mpc"]
+        assert mpc["score"] > max(b["score"] for b in entry["baselines"].values())
+        tuned = entry["baselines"]["tuned"]
+        assert mpc["headroom_over_tuned"] == pytest.approx(mpc["score"] / tuned["score"])
+        for scenario, score in mpc["score_per_scenario"].items():
+            assert mpc["headroom_over_tuned_per_scenario"][scenario] == pytest.approx(
+                score / tuned["score_per_scenario"][scenario]
+            )
+        assert mpc["config"]["solver"] == "clarabel" and mpc["wall_s"] > 0
