@@ -61,6 +61,12 @@ factorisation). Iterative refinement is off: a third faster, objectives equal to
 mass error, the rotor faults or the sensor noise) and re-plans every step from the *true*
 state; it reads no link, so link delay and loss do not reach it.
 
+**Cost of scoring.** Re-planning every step costs one solve per follower and step; where a
+suite would take too long, ``quadform references --ceiling --replan-s 0.25`` re-plans every
+0.25 s and flies the plan in between (in the nominal world the plan is exact, so this costs
+little; under disturbances it is slower feedback). Each suite's settings are recorded beside
+its scores (``config``).
+
 **Not modelled:** collisions between followers (the cost has no term for them; the scores
 record any), the tilt and thrust limits of the nonlinear plant, and the termination penalty.
 """
