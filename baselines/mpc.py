@@ -69,6 +69,9 @@ its scores (``config``).
 
 **Not modelled:** collisions between followers (the cost has no term for them; the scores
 record any), the tilt and thrust limits of the nonlinear plant, and the termination penalty.
+So where the nominal model is wrong (rotor faults, a mass error) the plans, which use the whole
+snap authority, can bring followers into collision: there the oracle is no ceiling, and its
+score falls below the tuned laws'.
 """
 
 from __future__ import annotations
