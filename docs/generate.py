@@ -398,12 +398,111 @@ def board_summary(top: int = 3) -> str:
         [str(rows.index(r) + 1), r.label(), *(_suite_cell(r, s) for s in suites)]
         for r in sorted(shown, key=lambda r: rows.index(r))
     ]
+    ceiling_suites = _ceiling_suites()
+    if all(s in ceiling_suites for s in suites):
+        analytic = load(ANALYTIC)["suites"]
+        cells = []
+        for s in suites:
+            c = ceiling_suites[s]["policies"]["mpc"]
+            best = analytic[s]["baselines"][analytic[s]["best"]]["score"]
+            cells.append(f"{c['score'] / best:.3f} ({c['score']:.3f})")
+        body.insert(0, ["–", "`mpc` (ceiling: centralised oracle, not ranked)", *cells])
     note = (
-        f"The top {len(learned)} learned entries of {len(data['entries'])} and the analytic baselines; each cell the "
-        "score against the suite's best analytic baseline, in parentheses against the paper's law."
+        f"The top {len(learned)} learned entries of {len(data['entries'])}, the analytic baselines and the `mpc` "
+        "ceiling; each cell the score against the suite's best analytic baseline, in parentheses against the "
+        "paper's law."
     )
     header = ["rank", "policy", *(f"`{s}`" for s in suites)]
-    return table(header, body) + "\n\n" + note + " " + provenance_line(BOARD, data)
+    tail = (
+        " " + _ceiling_provenance({s: ceiling_suites[s] for s in suites})
+        if all(s in ceiling_suites for s in suites)
+        else ""
+    )
+    return table(header, body) + "\n\n" + note + " " + provenance_line(BOARD, data) + tail
+
+
+def _ceiling_suites() -> dict:
+    """The ``ceiling`` section's suites of the analytic scores (``{}`` where there is none)."""
+    return (load(ANALYTIC).get("ceiling") or {}).get("suites", {})
+
+
+def _ceiling_provenance(suites: dict) -> str:
+    """One line for the ceiling's runs: each suite's command and date, the machine(s), the source."""
+    runs, machines, notes = [], [], []
+    for suite, entry in suites.items():
+        missing = [key for key in ("command", "machine", "date") if not entry.get(key)]
+        if missing:
+            raise GenerateError(f"{ANALYTIC}: the ceiling of suite {suite!r} has no {', '.join(missing)}")
+        runs.append(f"`{compact_command(entry['command'])}` ({_date(entry['date'])})")
+        machines += [entry["machine"]] if entry["machine"] not in machines else []
+        notes += ["recovered"] if entry.get("provenance_note") else []
+    line = f"Ceiling produced by {', '.join(runs)}; machine: {'; '.join(machines)}; source: `{ANALYTIC}` (`ceiling`)."
+    if notes:
+        line += " Provenance: the dates are those of the commits that wrote each suite's ceiling."
+    return line
+
+
+def ceiling() -> str:
+    """The ``mpc`` ceiling per suite: its score against the paper's law and against the suite's
+    best analytic baseline, its headroom over ``tuned`` and over the best learned entry, and its
+    collisions, per scenario."""
+    analytic = load(ANALYTIC)
+    board_data = load(BOARD)
+    suites = _ceiling_suites()
+    if not suites:
+        raise GenerateError(f"{ANALYTIC}: no ceiling section (run `quadform references --ceiling`)")
+    rows = []
+    for suite, entry in suites.items():
+        cached = analytic["suites"][suite]
+        best = cached["best"]
+        best_score = cached["baselines"][best]["score"]
+        learned = [
+            (name, record["suites"][suite]["score"]["mean"])
+            for name, record in board_data["entries"].items()
+            if suite in board_data["suites"] and record["suites"].get(suite, {}).get("score")
+        ]
+        top_learned = max(learned, key=lambda kv: kv[1]) if learned else None
+        for name, c in entry["policies"].items():
+            collisions = sum(c["collisions"].values())
+            episodes_with = ", ".join(f"{w} {n}" for w, n in c["collisions"].items() if n) or "none"
+            rows.append(
+                [
+                    f"`{suite}`",
+                    f"`{name}`",
+                    f"{c['score']:.3f}",
+                    f"{c['score'] / best_score:.3f} (`{best}`)",
+                    fixed(c["headroom_over_tuned"]),
+                    "–" if top_learned is None else f"{c['score'] / top_learned[1]:.3f} (`{top_learned[0]}`)",
+                    f"{collisions} ({episodes_with})",
+                ]
+            )
+    header = ["suite", "oracle", "score", "× best analytic", "× `tuned`", "× best learned", "collisions"]
+    note = (
+        "The centralised oracle's score against the paper's law, and its ratio to the suite's best analytic "
+        "baseline, to `tuned` and to the learned entry with the highest mean score on the board (where the board "
+        "scores that suite); collisions: episodes that ended in one, by scenario. It reads the whole true state and "
+        "plans with the nominal model, so it is no bound where the model is wrong (see the text)."
+    )
+    sources = provenance_line(ANALYTIC, analytic) + " " + provenance_line(BOARD, board_data)
+    return table(header, rows) + "\n\n" + note + " " + _ceiling_provenance(suites) + " " + sources
+
+
+def ceiling_worlds(suite: str = "robust") -> str:
+    """The ceiling's score per scenario of ``suite`` and its headroom over ``tuned`` there."""
+    entry = _ceiling_suites().get(suite)
+    if entry is None:
+        raise GenerateError(f"{ANALYTIC}: no ceiling for suite {suite!r}")
+    rows = []
+    for name, c in entry["policies"].items():
+        over = c["headroom_over_tuned_per_scenario"] or {}
+        rows.append([f"`{name}`", *(f"{v:.3f} ({fixed(over.get(w))}×)" for w, v in c["score_per_scenario"].items())])
+    worlds = list(next(iter(entry["policies"].values()))["score_per_scenario"])
+    note = (
+        f"Per scenario of `{suite}`: the score against the paper's law, in parentheses the ratio to `tuned` (whose "
+        "scores are the analytic scores')."
+    )
+    sources = _ceiling_provenance({suite: entry}) + " " + provenance_line(ANALYTIC, load(ANALYTIC))
+    return table(["oracle", *(f"`{w}`" for w in worlds)], rows) + "\n\n" + note + " " + sources
 
 
 def ars_seeds(entry: str = "ars-residual", suite: str = "robust") -> str:
@@ -771,6 +870,8 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "bench": ((BENCH,), bench),
     "bench-summary": ((BENCH,), bench_summary),
     "fuzz": ((FUZZ,), fuzz),
+    "ceiling": ((ANALYTIC, BOARD), ceiling),
+    "ceiling-worlds": ((ANALYTIC,), ceiling_worlds),
 }
 
 

@@ -356,3 +356,28 @@ def test_no_sentence_speaks_of_the_development_process():
             for match in pattern.finditer(line):
                 found.append(f"{path.relative_to(ROOT)}:{number}: {match[0]!r} in {line.strip()[:100]!r}")
     assert not found, "\n".join(found)
+
+
+# ------------------------------------------------------------------------------ the ceiling
+
+
+def test_the_ceiling_rows_are_the_oracles_scores_over_the_best_analytic_law():
+    """Each suite's row of the ceiling block holds the mpc score of the JSON and its ratio to that
+    suite's best analytic baseline; the README's board summary carries the same ratios."""
+    scores = json.loads((ROOT / "baselines" / "analytic_scores.json").read_text())
+    text, summary = generator.ceiling(), generator.board_summary()
+    for suite, entry in scores["ceiling"]["suites"].items():
+        mpc = entry["policies"]["mpc"]["score"]
+        best = scores["suites"][suite]["best"]
+        ratio = mpc / scores["suites"][suite]["baselines"][best]["score"]
+        row = next(line for line in text.splitlines() if line.startswith(f"| `{suite}` | `mpc`"))
+        assert f"| {mpc:.3f} |" in row and f"| {ratio:.3f} (`{best}`) |" in row
+        if suite in ("standard", "robust"):
+            assert f"{ratio:.3f} ({mpc:.3f})" in summary
+        assert ratio > 1.0  # the oracle is above every decentralised law on each suite's overall score
+
+
+def test_a_ceiling_without_its_provenance_is_refused(monkeypatch):
+    suites = {"quick": {"command": "quadform references --ceiling --suites quick", "machine": "m", "policies": {}}}
+    with pytest.raises(generator.GenerateError, match="ceiling of suite 'quick' has no date"):
+        generator._ceiling_provenance(suites)
