@@ -253,11 +253,17 @@ def tune(
     )
 
 
-def write_tuning(result: TuningResult, path: str | Path) -> Path:
-    """Write a :class:`TuningResult` as JSON (what ``--policy tuned`` loads)."""
+def write_tuning(result: TuningResult, path: str | Path, command: str | None = None) -> Path:
+    """Write a :class:`TuningResult` as JSON (what ``--policy tuned`` loads); with ``command``,
+    the file also records the command, the machine and the date that produced it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
+    data = result.to_dict()
+    if command is not None:
+        from quadform_env.provenance import provenance
+
+        data |= provenance(command)
+    path.write_text(json.dumps(data, indent=2) + "\n")
     return path
 
 

@@ -223,7 +223,9 @@ def _tune(args) -> int:
     except ImportError as error:
         raise UserError("quadform tune needs the cma package: pip install 'quadform-env[tune]'") from error
     result = tune(args.suite, budget_s=args.budget, seed=args.seed, progress=not args.no_progress, law=args.law)
-    out = write_tuning(result, Path(args.out))
+    command = f"quadform tune --suite {args.suite} --law {args.law} --budget {args.budget:g} --seed {args.seed}"
+    command += f" --out {args.out}"
+    out = write_tuning(result, Path(args.out), command)
     print(
         f"suite {args.suite}: alpha_p = {[round(v, 5) for v in result.alpha_p]}, "
         f"alpha_psi = {[round(v, 5) for v in result.alpha_psi]}; tuning score {math.exp(-result.objective):.4f} "

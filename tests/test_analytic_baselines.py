@@ -4,6 +4,7 @@ the gain-box certificate, and the ``gains`` and ``setpoint`` modes through the e
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -370,3 +371,30 @@ def test_quadform_eval_reports_the_score_against_the_cached_best_baseline(tmp_pa
     assert "against the best analytic baseline of the suite (tuned" in text and "vs best here" in text
     train = best["best_per_scenario"]["train"]
     assert train["best"] == "tuned" and f"{train['score']:.3f} (tuned)" in text
+
+
+def test_a_tuning_file_records_the_command_machine_and_date_it_came_from(tmp_path):
+    """``write_tuning`` with a command writes the provenance the docs' tuned-gains table names,
+    and the file still loads as gains."""
+    from baselines.tuning import TuningResult, write_tuning
+
+    result = TuningResult(
+        suite="quick",
+        law="feedforward",
+        alpha_p=(0.1, 0.8, 2.2, 2.5),
+        alpha_psi=(0.4, 1.3),
+        objective=-0.5,
+        per_scenario={"train": 1.6, "circle": 1.7},
+        evaluations=3,
+        wall_s=1.0,
+        seed=1,
+        budget_s=1.0,
+        max_real_part=-0.2,
+    )
+    path = write_tuning(result, tmp_path / "gains.json", "quadform tune --suite quick --out gains.json")
+    data = json.loads(path.read_text())
+    assert data["command"] == "quadform tune --suite quick --out gains.json"
+    assert data["machine"] and re.fullmatch(r"\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z", data["date"])
+    assert list(load_tuned_gains(path).position) == [0.1, 0.8, 2.2, 2.5]
+    plain = json.loads(write_tuning(result, tmp_path / "plain.json").read_text())
+    assert "command" not in plain and plain["tuning_score"] == pytest.approx(math.exp(0.5))
