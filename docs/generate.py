@@ -281,6 +281,42 @@ BUILTIN_POLICIES = (
 
 # ------------------------------------------------------------------------------ leaderboard
 
+#: The shipped tuned gains, by the name of the baseline that flies them.
+TUNED = {
+    "tuned": "baselines/tuned/standard.json",
+    "tuned:robust": "baselines/tuned/robust.json",
+    "tuned-integral:robust": "baselines/tuned/robust_integral.json",
+}
+
+
+def _gains(values: list[float]) -> str:
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+
+
+def tuned_gains() -> str:
+    """The gains of each shipped tuned baseline, with its search: candidates, wall time, the
+    tuning score and the certificate's largest real part."""
+    rows, lines = [], []
+    for name, relative in TUNED.items():
+        data = load(relative)
+        rows.append(
+            [
+                f"`{name}` ({data['law']} law, `{data['suite']}` suite)",
+                f"α_p = {_gains(data['alpha_p'])}, α_ψ = {_gains(data['alpha_psi'])}",
+                f"{_spaced(data['evaluations'])} candidates in {data['wall_s'] / 60:.0f} min",
+                f"{math.exp(-data['objective']):.3f}",
+                f"{data['certificate_max_real_part']:+.3f}",
+            ]
+        )
+        lines.append(provenance_line(relative, data))
+    header = ["baseline", "gains", "search", "tuning score", "certificate max Re [1/s]"]
+    note = (
+        "The tuning score is the geometric mean over the suite's scenarios of J_ref/J on the tuning seeds; the "
+        "certificate's largest real part is at the suite's control periods."
+    )
+    return table(header, rows) + "\n\n" + note + " " + " ".join(lines)
+
+
 BOARD = "training/results/leaderboard.json"
 #: The analytic baselines that the zero action of an action mode equals, where one does: the
 #: ``gains`` and ``setpoint`` modes act through the feed-forward law, and pay the whole command.
@@ -871,6 +907,7 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "bench-summary": ((BENCH,), bench_summary),
     "fuzz": ((FUZZ,), fuzz),
     "ceiling": ((ANALYTIC, BOARD), ceiling),
+    "tuned-gains": (tuple(TUNED.values()), tuned_gains),
     "ceiling-worlds": ((ANALYTIC,), ceiling_worlds),
 }
 
