@@ -1032,8 +1032,8 @@ def _save(fig, path: Path) -> Path:
 def board_figure(path: Path = FIGURES / "board.png") -> Path:
     """The whole board: per suite, each row's score against the suite's best analytic baseline
     (learned entries: mean ± std over their seeds as error bars), analytic baselines and the
-    rows equal to an action mode's zero action marked apart; residual-mode entries, which have
-    no such score, are listed under the axes."""
+    rows equal to an action mode's zero action marked apart, and the ``mpc`` ceiling as a dotted
+    line; residual-mode entries, which have no such score, are listed under the axes."""
     plt = _pyplot()
     data = load(BOARD)
     suites = data["suites"]
@@ -1052,9 +1052,18 @@ def board_figure(path: Path = FIGURES / "board.png") -> Path:
                 ax.errorbar(stat["mean"], yk, xerr=stat["std"], color="black", capsize=3, lw=1)
             ax.text(stat["mean"] + stat["std"] + 0.015, yk, f"{stat['mean']:.3f}", va="center", fontsize=7)
         ax.axvline(1.0, color="black", lw=0.8, ls="--")
+        right = 1.18
+        ceiling = _ceiling_suites().get(suite)
+        if ceiling is not None:
+            analytic = load(ANALYTIC)["suites"][suite]
+            level = ceiling["policies"]["mpc"]["score"] / analytic["baselines"][analytic["best"]]["score"]
+            ax.axvline(level, color="C3", lw=1.2, ls=":")
+            ax.text(level, y[0] + 0.6, f"mpc ceiling {level:.3f} ", color="C3", fontsize=7, va="bottom", ha="right")
+            right = max(right, 1.1 * level)
         ax.set_title(f"{suite} suite (best analytic: {data['analytic'][suite]['best']})", fontsize=9)
         ax.set_xlabel("score against the suite's best analytic baseline")
-        ax.set_xlim(0, 1.18)
+        ax.set_xlim(0, right)
+        ax.set_ylim(-0.6, y[0] + 1.4)
     axes[0, 0].set_yticks(y, [r.name for r in rows])
     handles = [plt.Rectangle((0, 0), 1, 1, facecolor=colours["learned"], edgecolor="0.25", lw=0.5)]
     handles += [
