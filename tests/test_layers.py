@@ -18,6 +18,8 @@ LAYERS = (
             "quadform_env.registration",
             "quadform_env.extras",
             "quadform_env.arguments",
+            "quadform_env.provenance",
+            "quadform_env._first_compile",
         ),
     ),
     ("physics", ("quadform_env.physics",)),
@@ -27,7 +29,16 @@ LAYERS = (
     ("envs", ("quadform_env.envs", "quadform_env.formation_v0")),
     ("baselines", ("baselines",)),
     ("training", ("training",)),
-    ("tools", ("quadform_env.demo", "quadform_env.plots", "quadform_env.cli", "quadform_env.benchmarks")),
+    (
+        "tools",
+        (
+            "quadform_env.demo",
+            "quadform_env.plots",
+            "quadform_env.cli",
+            "quadform_env.benchmarks",
+            "quadform_env.warmup",
+        ),
+    ),
 )
 ENTRY = "quadform_env"  # the package's __init__: only the registration
 

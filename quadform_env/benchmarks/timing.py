@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-import platform
 import time
 from collections.abc import Callable
+
+# the machine line lives with the results files' provenance; the benches import it from here too
+from quadform_env.provenance import cpu_description, machine_summary  # noqa: F401
 
 
 def calls_per_second(fn: Callable[[], object], min_time: float = 0.2, repeats: int = 3) -> float:
@@ -59,36 +61,3 @@ def median(values) -> float:
     ordered = sorted(values)
     middle = len(ordered) // 2
     return float(ordered[middle]) if len(ordered) % 2 else 0.5 * (ordered[middle - 1] + ordered[middle])
-
-
-def cpu_description(cpuinfo: str | None = None) -> str:
-    """The processor as Linux names it (``/proc/cpuinfo``: model name, family and model, which
-    tell CPU generations apart where a virtual machine's name does not: an "AMD EPYC" of family
-    23 is Zen 1, of family 25 Zen 3, whose floating-point units are twice as wide); ``""``
-    elsewhere."""
-    if cpuinfo is None:
-        try:
-            with open("/proc/cpuinfo", encoding="utf-8") as file:
-                cpuinfo = file.read()
-        except OSError:
-            return ""
-    fields: dict[str, str] = {}
-    for line in cpuinfo.splitlines():
-        if not line.strip():
-            break  # the first processor's block
-        key, _, value = line.partition(":")
-        fields.setdefault(key.strip(), value.strip())
-    name = fields.get("model name", "")
-    if name and "cpu family" in fields and "model" in fields:
-        name += f" (family {fields['cpu family']}, model {fields['model']})"
-    return name
-
-
-def machine_summary() -> str:
-    import os
-
-    cpu = cpu_description()
-    return (
-        f"{platform.processor() or platform.machine()}{', ' + cpu if cpu else ''}, {os.cpu_count()} cores, "
-        f"Python {platform.python_version()}"
-    )
