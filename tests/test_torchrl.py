@@ -1,5 +1,7 @@
 """The native batched TorchRL env: specs, agreement with the task, partial resets, seeding."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -143,17 +145,27 @@ def test_seeding_reproduces_rollouts_and_bad_actions_raise():
     assert INFO_KEYS[0] == "slot_error_m"
 
 
-def test_the_route_benchmark_runs_both_routes(capsys):
+def test_the_route_benchmark_runs_both_routes(capsys, tmp_path):
     """The benchmark script itself (timings are its output, not asserted here): TorchRL's own
     PettingZoo wrapper takes the env as it is (numbers-only infos, float32 observations, the
     termination code as a number leaf); float64 observations need DoubleToFloat."""
     from quadform_env.benchmarks import torchrl_route
 
-    assert torchrl_route.main(["--teams", "1", "2", "--wrapper-teams", "1", "--min-time", "0.01"]) == 0
+    out = tmp_path / "route.json"
+    argv = ["--teams", "1", "2", "--wrapper-teams", "1", "--min-time", "0.01", "--out", str(out)]
+    assert torchrl_route.main(argv) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("command: python -m quadform_env.benchmarks.torchrl_route --teams 1 2")
     routes = [line.split()[0] for line in lines[3:9]]
     assert routes == ["task", "native", "task", "native", "wrapper", "wrapper+float64"]
+    data = json.loads(out.read_text())  # what the guide's generated table reads
+    assert data["command"] == lines[0].removeprefix("command: ") and data["machine"] and data["date"]
+    assert [(r["route"], r["teams"]) for r in data["rows"]] == [
+        ("task", 1), ("native", 1), ("task", 2), ("native", 2), ("wrapper", 1), ("wrapper+float64", 1)
+    ]  # fmt: skip
+    assert all(r["env_steps_per_s"] > 0 for r in data["rows"]) and data["followers"] == 6
+    with pytest.raises(SystemExit):
+        torchrl_route.main(["--out", str(tmp_path / "route.txt")])
     _, env = torchrl_route.wrapper(1, float64=False)
     td = env.rollout(2)
     group = env.action_keys[0][0]

@@ -13,15 +13,19 @@ Routes, all on the default training task (six followers) with zero actions, step
 
 An env-step is one team stepped once; agent-steps count the followers (6 per env-step).
 
-Run: ``python -m quadform_env.benchmarks.torchrl_route [--teams 1 16 256 1024] [--wrapper-teams 1 16]``.
+Run: ``python -m quadform_env.benchmarks.torchrl_route [--teams 1 16 256 1024] [--wrapper-teams 1 16]
+[--out PATH.json]``; ``--out`` also writes the rows as JSON, with the command, the machine and the
+date (the user guide's table is generated from that file).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import warnings
+from pathlib import Path
 
 from .timing import calls_per_second, machine_summary
 
@@ -107,13 +111,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--teams", type=int, nargs="+", default=[1, 16, 256, 1024], help="native batch sizes B")
     parser.add_argument("--wrapper-teams", type=int, nargs="+", default=[1, 16], help="teams in the wrapper route")
     parser.add_argument("--min-time", type=float, default=0.5, help="seconds per timing round (3 rounds, median)")
+    parser.add_argument("--out", default=None, help="also write the rows to this .json file")
     args = parser.parse_args(argv)
     for name in ("teams", "wrapper_teams"):
         if any(b < 1 for b in getattr(args, name)):
             parser.error(f"--{name.replace('_', '-')} must be positive integers")
+    if args.out is not None and not args.out.lower().endswith(".json"):
+        parser.error(f"--out must name a .json file, got {args.out!r}")
     rows = run(args.teams, args.wrapper_teams, args.min_time)
     followers = 6
-    print(f"command: python -m quadform_env.benchmarks.torchrl_route {shlex.join(argv or sys.argv[1:])}".rstrip())
+    command = f"python -m quadform_env.benchmarks.torchrl_route {shlex.join(argv or sys.argv[1:])}".rstrip()
+    print(f"command: {command}")
     print(f"machine: {machine_summary()}, torch threads 1")
     print(f"{'route':<16}{'teams':>7}{'env-steps/s':>14}{'agent-steps/s':>15}{'µs per call':>13}")
     for row in rows:
@@ -134,6 +142,18 @@ def main(argv: list[str] | None = None) -> int:
         slowest = min(wrappers)
         fastest = max(native_rate, key=native_rate.get)
         print(f"native at {fastest} teams / slowest wrapper route: {native_rate[fastest] / slowest:.0f}x")
+    if args.out is not None:
+        import torch
+        import torchrl
+
+        from quadform_env.provenance import provenance
+
+        versions = {"torch": torch.__version__, "torchrl": torchrl.__version__, "torch_threads": 1}
+        data = provenance(command) | {"followers": followers, "versions": versions, "rows": rows}
+        path = Path(args.out)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2) + "\n")
+        print(f"wrote {path}")
     return 0
 
 
