@@ -281,6 +281,54 @@ BUILTIN_POLICIES = (
 
 # ------------------------------------------------------------------------------ leaderboard
 
+TORCHRL_ROUTE = "docs/results/torchrl_route.json"
+
+
+def torchrl_route() -> str:
+    """The TorchRL routes side by side (``python -m quadform_env.benchmarks.torchrl_route``): env-
+    and agent-steps/s and µs per call of each route and batch, then the native env's ratios to the
+    wrapper routes and to the task step alone."""
+    data = load(TORCHRL_ROUTE)
+    followers = data["followers"]
+    rows = []
+    for row in data["rows"]:
+        rate = row["env_steps_per_s"]
+        rows.append(
+            [
+                f"`{row['route']}`",
+                str(row["teams"]),
+                f"{rate:.4g}",
+                f"{followers * rate:.4g}",
+                f"{1e6 * row['teams'] / rate:.1f}",
+            ]
+        )
+    native = {r["teams"]: r["env_steps_per_s"] for r in data["rows"] if r["route"] == "native"}
+    task = {r["teams"]: r["env_steps_per_s"] for r in data["rows"] if r["route"] == "task"}
+    wrappers = [r for r in data["rows"] if r["route"].startswith("wrapper")]
+    lines = []
+    for row in wrappers:
+        if row["teams"] in native:
+            ratio = native[row["teams"]] / row["env_steps_per_s"]
+            lines.append(f"{ratio:.1f}× `{row['route']}` at {row['teams']} team(s)")
+    text = table(["route", "teams", "env-steps/s", "agent-steps/s", "µs per call"], rows)
+    if lines:
+        text += "\n\nThe native env's speed: " + "; ".join(lines)
+        if native:
+            largest = max(native)
+            slowest = min(r["env_steps_per_s"] for r in wrappers)
+            text += f"; at {largest} teams {native[largest] / slowest:.0f}× the slowest wrapper route"
+        text += "."
+    if task:
+        shares = [f"{task[b] / native[b]:.2f}× at {b}" for b in sorted(task) if b in native]
+        text += " Its time per step over the task step's alone (TorchRL's own machinery): " + ", ".join(shares) + "."
+    versions = data["versions"]
+    text += (
+        f" torch {versions['torch']}, torchrl {versions['torchrl']}, {versions['torch_threads']} torch thread; "
+        "zero actions with auto-reset on the training task."
+    )
+    return text + "\n\n" + provenance_line(TORCHRL_ROUTE, data)
+
+
 #: The shipped tuned gains, by the name of the baseline that flies them.
 TUNED = {
     "tuned": "baselines/tuned/standard.json",
@@ -908,6 +956,7 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "fuzz": ((FUZZ,), fuzz),
     "ceiling": ((ANALYTIC, BOARD), ceiling),
     "tuned-gains": (tuple(TUNED.values()), tuned_gains),
+    "torchrl-route": ((TORCHRL_ROUTE,), torchrl_route),
     "ceiling-worlds": ((ANALYTIC,), ceiling_worlds),
 }
 
