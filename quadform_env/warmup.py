@@ -36,9 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadform_env._first_compile import CompileCounter, cache_location, silenced
+from quadform_env.disturbances import PRESETS
 
 #: The worlds of the default plan: the nominal one, each preset, the robust mixture.
-WORLDS = ("nominal", "wind", "mismatch", "rotors", "noise", "links", "combined", "robust")
+WORLDS = ("nominal", *PRESETS, "robust")
 #: Worlds compiled only when asked for: the nominal step of teams above the piece size.
 EXTRA_WORLDS = ("large-teams",)
 FORMS = ("serial", "threaded")
