@@ -112,7 +112,7 @@ def rollout_scenario(
         bind(task)
     b, n = task.batch_size, task.num_followers
     for team, seed in enumerate(scenario.seeds):
-        task.reset(np.random.default_rng(seed), teams=[team])
+        task.reset([seed], teams=[team])
     obs = task.observations()
     steps = task.max_cycles
     slot = np.zeros((steps, b, n))

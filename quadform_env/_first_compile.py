@@ -54,10 +54,8 @@ QUIET_VARIABLE = "QUADFORM_QUIET_COMPILE"
 #: 35.7 and 23.7; ``wind`` 39.5 and 36.2, threaded 80.7 and 55.0; ``robust`` 88.3 and 53.5,
 #: threaded 81.8 and 74.7).
 STEP_COMPILE_SECONDS = {
-    ("nominal", "serial"): "15-25 s",
-    ("nominal", "threaded"): "25-40 s",
-    ("disturbed", "serial"): "35-90 s",
-    ("disturbed", "threaded"): "55-90 s",
+    "serial": "20-40 s",
+    "threaded": "30-60 s",
 }
 #: The same for the standalone RK4 kernel of :mod:`quadform_env.physics` (``step_kernel``).
 KERNEL_COMPILE_SECONDS = "5-10 s"

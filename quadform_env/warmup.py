@@ -1,19 +1,21 @@
 """Compile every kernel ahead of time (``quadform warmup``), so that no first step waits on numba.
 
 The environments' step is one compiled call (the fused step of
-:mod:`quadform_env.sim.engine`), specialised by numba for the types of its arguments: the world
-(the nominal one, each disturbance preset of :mod:`quadform_env.disturbances`, the ``robust``
-mixture), the form (serial, or threaded from
-:data:`~quadform_env._numba.PARALLEL_THRESHOLD` quadrotors per call) and the dtype of the
-observations (float32, what the adapters return, or float64, the task's default). The plan
-(:func:`plan`) holds one item per combination, plus the standalone RK4 kernels of
+:mod:`quadform_env.sim.engine`), specialised by numba for the types of its arguments: the form
+(serial, or threaded from :data:`~quadform_env._numba.PARALLEL_THRESHOLD` quadrotors per call)
+and the dtype of the observations (float32, what the adapters return, or float64, the task's
+default). Every world of built-in effects (the nominal one, each disturbance preset of
+:mod:`quadform_env.disturbances`, the ``robust`` mixture, any list of built-in effects) runs
+the same specialisation, so the default plan (:func:`plan`) compiles the nominal world's, one
+item per form and dtype; naming more worlds checks that they find it compiled. The plan also
+holds the standalone RK4 kernels of
 :mod:`quadform_env.physics` (``step_kernel``, float64 and float32, serial and threaded) and the
 finiteness check every adapter runs on its actions (float32 and float64).
 
 Each item runs what a user's first call runs: a :class:`~quadform_env.envs.vector.FormationVectorEnv`
 of enough teams for the form is reset and stepped once with zero actions (the physics items
 call ``step_kernel``). numba keeps what it compiles in its on-disk cache, so the environments
-of every later process load it (about a second) instead of compiling it (15–25 s per item on 2
+of every later process load it (about a second) instead of compiling it (20–60 s per item on 2
 cores); a second warm-up compiles nothing and reports every item as taken from the cache.
 Whether an item compiled is numba's own account: the ``numba:compile`` events it fired
 (:class:`~quadform_env._first_compile.CompileCounter`).
@@ -38,8 +40,10 @@ import numpy as np
 from quadform_env._first_compile import CompileCounter, cache_location, silenced
 from quadform_env.disturbances import PRESETS
 
-#: The worlds of the default plan: the nominal one, each preset, the robust mixture.
+#: The worlds a plan may name: the nominal one, each preset, the robust mixture.
 WORLDS = ("nominal", *PRESETS, "robust")
+#: The worlds of the default plan (every world of built-in effects runs the same step).
+DEFAULT_WORLDS = ("nominal",)
 #: Worlds compiled only when asked for: the nominal step of teams above the piece size.
 EXTRA_WORLDS = ("large-teams",)
 FORMS = ("serial", "threaded")
@@ -84,7 +88,7 @@ class Outcome:
 
 
 def plan(
-    worlds: Sequence[str] = WORLDS,
+    worlds: Sequence[str] = DEFAULT_WORLDS,
     forms: Sequence[str] = FORMS,
     observations: Sequence[str] = OBSERVATION_DTYPES,
     physics: bool = True,
@@ -227,6 +231,7 @@ def _duration(seconds: float) -> str:
 
 
 __all__ = [
+    "DEFAULT_WORLDS",
     "EXTRA_WORLDS",
     "FORMS",
     "NOT_COMPILED",

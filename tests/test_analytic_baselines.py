@@ -101,7 +101,7 @@ def test_integral_gains_that_break_the_decentralised_law_are_rejected():
 
 def settle(policy, options, seconds=90.0, seed=5):
     task = build_task(**options)
-    obs = task.reset(np.random.default_rng(seed))
+    obs = task.reset(seed)
     start = np.ones(task.num_followers, dtype=bool)
     for _ in range(round(seconds / task.scenario.control_period)):
         actions, _ = policy.predict(obs[0], None, start)
@@ -139,7 +139,7 @@ def test_integral_law_removes_the_offset_of_a_mass_mismatch():
 
 def test_integral_policy_resets_its_accumulator_on_episode_start():
     task = build_task()
-    obs = task.reset(np.random.default_rng(0))[0]
+    obs = task.reset(0)[0]
     policy = IntegralPolicy.for_task(task)
     first, _ = policy.predict(obs, None, np.ones(6, dtype=bool))
     policy.predict(obs, None, np.zeros(6, dtype=bool))
@@ -290,7 +290,7 @@ def test_law_modes_through_every_adapter(mode, size):
 def test_a_constant_setpoint_offset_moves_the_steady_errors_by_the_inverse_consensus_operator():
     task = build_task(action_mode="setpoint", max_cycles=5000)
     topology = task.scenario.topology
-    task.reset(np.random.default_rng(2))
+    task.reset(2)
     action = np.zeros((1, 6, 10))
     action[0, :, 0] = np.linspace(-0.6, 0.6, 6)  # δp_x per follower [Δp = 1 m]
     action[0, :, 1] = 0.3

@@ -74,7 +74,7 @@ def test_errors_features_are_the_mean_consensus_error_and_the_accumulator():
 
     base, _ = _base()
     task = build_task(batch_size=1)
-    task.reset(np.random.default_rng(4))
+    task.reset(4)
     obs = task.observations().reshape(6, -1)
     policy = ResidualPolicy(base, np.zeros((4, 17)), np.zeros(17), np.ones(17))
     policy.bind(task)

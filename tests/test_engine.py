@@ -24,7 +24,7 @@ needs_numba = pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
 def run_both(scenario, batch, steps, mode="snap", seed=0, scale=0.5, **task_options):
     """Step a compiled and a numpy task side by side on the same actions; yield both each step."""
     tasks = [FormationTask(scenario, batch, action_mode=mode, backend=b, **task_options) for b in ("numba", "numpy")]
-    first = [task.reset(np.random.default_rng(seed)) for task in tasks]
+    first = [task.reset(seed) for task in tasks]
     yield tasks, first
     rng = np.random.default_rng(seed + 1)
     for _ in range(steps):
@@ -105,7 +105,7 @@ def test_observation_layout_names():
     # the names follow the packing: the own flat block holds the flat vector
     scenario = build_scenario("paper")
     task = FormationTask(scenario)
-    obs = task.reset(np.random.default_rng(0))[0]
+    obs = task.reset(0)[0]
     own = dict(zip(task.layout.names(), obs[1], strict=True))
     np.testing.assert_allclose([own["own.x"], own["own.y"], own["own.z"]], [3.5, -1.0, -1.5])
     assert own["leader.mask"] == 0.0 and own["neighbour1.mask"] == 1.0  # follower 1 does not hear the leader
@@ -136,13 +136,13 @@ def test_a_per_team_sensor_stage_runs_for_the_teams_that_step_or_start_only():
     tasks = [FormationTask(scenario, 4, action_mode="residual", backend=b) for b in ("numba", "numpy")]
     rng = np.random.default_rng(3)
     for task in tasks:
-        task.reset(np.random.default_rng(0))
+        task.reset(0)
     for k in range(8):
         actions = rng.uniform(-0.3, 0.3, (4, 6, 4))
         obs = [task.step(actions).observations for task in tasks]
         np.testing.assert_allclose(obs[0], obs[1], rtol=1e-11, atol=1e-11)
         if k == 4:  # teams 1 and 3 start new episodes: only they are measured by that refresh
-            obs = [task.reset(np.random.default_rng(1), teams=np.array([1, 3])) for task in tasks]
+            obs = [task.reset(1, teams=np.array([1, 3])) for task in tasks]
             np.testing.assert_allclose(obs[0], obs[1], rtol=1e-11, atol=1e-11)
     calls = [task.team.effects.data[0].calls for task in tasks]
     np.testing.assert_array_equal(calls[0], [9, 10, 9, 10])  # the first reset, 8 steps, one more reset
@@ -162,7 +162,7 @@ def test_example_effect_is_the_physics_it_claims():
     teams = [Team(s) for s in (nominal, dragged)]
     v = np.array([1.0, -2.0, 0.5])
     for team in teams:
-        team.reset(np.random.default_rng(0))
+        team.reset(0)
         team.state[:, :, layout.VELOCITY] = v
         team.advance(np.zeros((1, 6, 4)))
     difference = teams[1].state[0, :, layout.VELOCITY] - teams[0].state[0, :, layout.VELOCITY]
@@ -178,7 +178,7 @@ def test_zero_effect_is_the_nominal_world():
     zero = nominal.replace(disturbances=(LinearDrag(0.0, leader=True),))
     tasks = [FormationTask(s, 4, action_mode="residual") for s in (nominal, zero)]
     for task in tasks:
-        task.reset(np.random.default_rng(7))
+        task.reset(7)
     rng = np.random.default_rng(8)
     for _ in range(100):
         actions = rng.uniform(-0.3, 0.3, (4, 6, 4))
@@ -244,7 +244,7 @@ def test_cached_entry_points_follow_the_types_of_observations_and_copies():
     teams = [Team(scenario, 2, backend=b) for b in ("numba", "numpy")]
     tasks = [SimpleNamespace(team=team) for team in teams]
     for team in teams:
-        team.reset(np.random.default_rng(0))
+        team.reset(0)
     rng = np.random.default_rng(1)
     float64 = rng.uniform(-1, 1, (2, 6, 4))
     float32 = float64.astype(np.float32)
@@ -305,7 +305,7 @@ def test_output_bound_stage_sees_every_output(field, value):
     outputs_within_teams = _python_entry(outputs.outputs_within_teams, 4)
 
     team = Team(build_scenario("train"), 3)
-    team.reset(np.random.default_rng(0))
+    team.reset(0)
     arrays, bound = team.arrays, 1e3
 
     def pieces(b):  # agents 0-2 and 3-6 (the leader)
@@ -340,7 +340,7 @@ def test_observation_stages_check_the_rows_they_write(disturbances, batch):
         team = Team(scenario, batch, backend=backend)
         configure_output_bound(team.settings, 1e3)
         obs = np.empty((batch, 6, team.layout.size))
-        team.reset(np.random.default_rng(0), observations=obs)
+        team.reset(0, observations=obs)
         assert not team.beyond_bound
         team.arrays.state[1, 0, layout.POSITION_X] += 600.0
         team.arrays.state[1, 1, layout.POSITION_X] -= 600.0  # follower 1 is follower 0's neighbour on the ring
@@ -366,7 +366,7 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
     far = followers - 1  # the last follower: in the last piece of a large team
     for task in tasks:
         configure_output_bound(task.team.settings, 1e3)
-        task.reset(np.random.default_rng(0))
+        task.reset(0)
         assert not task.team.beyond_bound
         task.step(np.zeros((batch, followers, 4)))
         assert not task.team.beyond_bound
@@ -386,18 +386,17 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
 
 
 @needs_numba
-def test_a_team_runs_the_form_of_the_fused_step_for_its_size_and_world():
-    """Nominal teams of at most ``PIECE_AGENTS`` agents run the piece form, larger teams and the
-    robust world the staged one, serial or threaded by size: each team's compiled entry point
-    is an overload of that function and not of the other (the teams of the test above: nothing
-    new to compile)."""
+def test_a_team_runs_the_form_of_the_fused_step_for_its_size():
+    """Teams of at most ``PIECE_AGENTS`` agents run the piece form in every world, larger teams
+    the staged one, serial or threaded by size: each team's compiled entry point is an overload
+    of that function and not of the other."""
     from quadform_env.sim.engine import COMPILED_ENTRIES, PIECE_AGENTS, _runs_staged
     from quadform_env.sim.engine import fused_step_pieces as pieces
     from quadform_env.sim.engine import fused_step_staged as staged
 
     def entry_of(scenario, batch):
         task = FormationTask(scenario, batch, backend="numba")
-        task.reset(np.random.default_rng(0))
+        task.reset(0)
         (entry,) = task.team.__dict__[COMPILED_ENTRIES].values()
         return entry
 
@@ -410,8 +409,40 @@ def test_a_team_runs_the_form_of_the_fused_step_for_its_size_and_world():
     assert entry_of(small, 256) in entries(pieces.parallel) - entries(staged.parallel)
     assert entry_of(large, 2) in entries(staged.parallel) - entries(pieces.parallel)
     assert 700 + 1 > PIECE_AGENTS
-    assert _runs_staged(Team(build_scenario("train", disturbances="noise"), 3))
+    assert not _runs_staged(Team(build_scenario("train", disturbances="noise"), 3))
     assert not _runs_staged(Team(small, 3))
+    assert _runs_staged(Team(large, 1))
+
+
+@needs_numba
+def test_every_world_of_built_in_effects_runs_one_specialisation():
+    """The nominal world, every preset, the robust mixture and a user list of built-in effects
+    (one option's longer outage schedule than another's included) call the same compiled
+    overload of the fused step, serial and threaded: switching worlds compiles nothing. A
+    second effect of one type in a world (outside the built-in layout) gets its own."""
+    from quadform_env.disturbances import PRESETS, LinkOutage, SwitchingTopology, Wind
+    from quadform_env.sim.effects import EpisodeMixture
+    from quadform_env.sim.engine import COMPILED_ENTRIES
+    from quadform_env.sim.engine import fused_step_pieces as pieces
+
+    user = [Wind(mean=(1.0, 0.0, 0.0)), SwitchingTopology(schedule=(LinkOutage(0.1, 0.2, 0, "leader"),))]
+    mixture = EpisodeMixture(options=((), (SwitchingTopology(),), tuple(user)), names=("a", "b", "c"))
+    worlds = [None, *PRESETS, "robust", user, [mixture]]
+
+    def entry(world, batch):
+        scenario = build_scenario("train", **({} if world is None else {"disturbances": world}))
+        task = FormationTask(scenario, batch, backend="numba")
+        task.reset(0)
+        task.step(np.zeros((batch, task.num_followers, 4)))
+        return set(task.team.__dict__[COMPILED_ENTRIES].values())
+
+    for batch in (3, 120):  # serial, and threaded (840 quadrotors)
+        before = len(pieces.serial.overloads) + len(pieces.parallel.overloads)
+        found = set().union(*(entry(world, batch) for world in worlds))
+        assert len(found) == 1, found
+        assert len(pieces.serial.overloads) + len(pieces.parallel.overloads) <= before + 1
+    twice = entry([Wind(), Wind(drag=0.3)], 3)
+    assert twice.isdisjoint(entry(None, 3))
 
 
 @needs_numba
@@ -437,7 +468,7 @@ def test_reset_refuses_initial_observations_beyond_the_bound(backend):
     from quadform_env.sim.settings import configure_output_bound
 
     task = FormationTask(build_scenario("train"), 2, backend=backend)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     configure_output_bound(task.team.settings, 1.0)
     with pytest.raises(ValueError, match=r"team\(s\) \[0, 1\] are not finite or exceed 1"):
-        task.reset(np.random.default_rng(0))
+        task.reset(0)

@@ -116,9 +116,7 @@ def test_fused_task_matches_numpy_task(preset, mode):
     scenario = build_scenario(preset, leader_reference=Circle() if preset == "train" else None)
     fused = FormationTask(scenario, batch_size=3, action_mode=mode, backend="numba")
     reference = FormationTask(scenario, batch_size=3, action_mode=mode, backend="numpy")
-    np.testing.assert_allclose(
-        fused.reset(np.random.default_rng(0)), reference.reset(np.random.default_rng(0)), atol=1e-12
-    )
+    np.testing.assert_allclose(fused.reset(0), reference.reset(0), atol=1e-12)
     rng = np.random.default_rng(1)
     for _ in range(150):
         actions = rng.uniform(-0.5, 0.5, (3, scenario.num_followers, 4))
@@ -140,8 +138,8 @@ def test_fused_task_matches_numpy_on_terminations():
     scenario = build_scenario("train", collision_distance=0.6)
     fused = FormationTask(scenario, batch_size=8, backend="numba", snap_limit=20.0)
     reference = FormationTask(scenario, batch_size=8, backend="numpy", snap_limit=20.0)
-    fused.reset(np.random.default_rng(3))
-    reference.reset(np.random.default_rng(3))
+    fused.reset(3)
+    reference.reset(3)
     rng = np.random.default_rng(4)
     seen = 0
     for _ in range(60):

@@ -137,7 +137,7 @@ def test_random_references_in_a_team_match_each_option_flown_alone():
     scenario = build_scenario(leader_reference="random")
     mixture = scenario.leader.reference
     team = Team(scenario, batch_size=12)
-    team.reset(np.random.default_rng(11))
+    team.reset(11)
     for _ in range(200):
         team.advance(np.zeros((12, 6, 4)))
     draw = team.reference_draw
@@ -146,7 +146,7 @@ def test_random_references_in_a_team_match_each_option_flown_alone():
         option = mixture.options[draw.choice[b]]
         leader = Leader(ReferenceMixture([option], rotate=False), 0.0, 0.0, scenario.leader.gains)
         single = Team(scenario.replace(leader=leader), batch_size=1)
-        single.reset(np.random.default_rng(0))
+        single.reset(0)
         for _ in range(200):
             single.advance(np.zeros((1, 6, 4)))
         c, s = math.cos(draw.angle[b]), math.sin(draw.angle[b])

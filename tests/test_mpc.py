@@ -177,7 +177,7 @@ def test_program_solution_against_scipy_on_random_instances(seed):
 def _task(batch: int, **options):
     task = build_task(batch_size=batch, **options)
     for team in range(batch):
-        task.reset(np.random.default_rng(1000 + team), teams=[team])
+        task.reset(1000 + team, teams=[team])
     return task
 
 

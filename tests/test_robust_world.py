@@ -25,6 +25,7 @@ from quadform_env.physics import layout
 from quadform_env.physics.actuators import mixer, rotor_commands, rotor_outputs
 from quadform_env.sim.observation import OWN_FLAT
 from quadform_env.sim.simulation import simulate_consensus
+from quadform_env.sim.team import Team
 from quadform_env.task.config import build_scenario
 from quadform_env.task.task import FormationTask
 
@@ -45,7 +46,7 @@ EVERYTHING = (
 
 def both_engines(scenario, batch, steps, seed=0, mode="residual"):
     tasks = [FormationTask(scenario, batch, action_mode=mode, backend=b) for b in ("numba", "numpy")]
-    first = [task.reset(np.random.default_rng(seed)) for task in tasks]
+    first = [task.reset(seed) for task in tasks]
     np.testing.assert_allclose(first[0], first[1], rtol=1e-12, atol=1e-12)
     rng = np.random.default_rng(seed + 1)
     for _ in range(steps):
@@ -170,15 +171,18 @@ def test_dryden_gusts_have_the_specified_variance_and_correlation():
     wind.reset(data, rng, teams, None, None, scenario)
     data.active[:] = True
 
-    class World:  # the stage only adds forces
+    class World:  # the stage adds forces and draws from the teams' streams
         force = np.zeros((batch, 7, 3))
+        stream_seed = np.arange(batch, dtype=np.uint64)
+        stream_episode = np.zeros(batch, dtype=np.int64)
 
     class Arrays:
         state = np.zeros((batch, 7, 14))
+        steps = np.zeros(batch, dtype=np.int64)
 
     gusts = np.empty((steps, batch, 3))
     for t in range(steps):
-        wind.draw(data, rng, None)
+        Arrays.steps[:] = t + 1
         wind.numpy_stage(data, World, Arrays, None)
         gusts[t] = data.gust
     lengths, sigma = dryden_scales(20.0, 6.0)
@@ -201,30 +205,34 @@ def test_dryden_gusts_have_the_specified_variance_and_correlation():
     ids=["wind", "noise", "loss", "bursts", "switching"],
 )
 def test_an_effect_draws_for_the_teams_it_acts_on_only(effect):
-    """Per-step draws of a batch whose teams the effect acts on in part (as in a mixture) are
-    those of a batch of just those teams: the other teams consume no random numbers, and with
-    every team active the draws are the whole batch's. Would fail if an effect drew for every
-    team, or put an active team's draws at another team's place."""
-    scenario = build_scenario("train")
-    active = np.array([True, False, True, True, False])  # 5 teams: no other axis of the data is 5 long
-    some, only = effect.bind(scenario, active.size), effect.bind(scenario, np.count_nonzero(active))
-    some.active[:], only.active[:] = active, True
-    rng_some, rng_only = np.random.default_rng(7), np.random.default_rng(7)
-    effect.reset(some, rng_some, np.flatnonzero(active), None, None, scenario)
-    effect.reset(only, rng_only, np.arange(np.count_nonzero(active)), None, None, scenario)
-    drawn = [name for name in some._fields[1:] if getattr(some, name).shape[:1] == active.shape]  # per-team fields
-    changed = set()
-    for step in range(6):
-        time = np.full(active.size, 0.1 * step)
-        before = {name: getattr(some, name)[active].copy() for name in drawn}
-        effect.draw(some, rng_some, time)
-        effect.draw(only, rng_only, time[: np.count_nonzero(active)])
-        for name in drawn:
-            np.testing.assert_array_equal(getattr(some, name)[active], getattr(only, name), err_msg=name)
-            if not np.array_equal(before[name], getattr(some, name)[active]):
-                changed.add(name)
-        assert rng_some.random() == rng_only.random()  # the same numbers consumed
-    assert changed  # the draws do refresh the data
+    """The step's stages of a batch whose teams the effect acts on in part (as in a mixture)
+    give its active teams what a batch of just those teams with the same streams gives, compiled
+    and numpy, and leave the other teams' data alone. Would fail if a stage drew from a
+    batch-wide stream, or put an active team's draws at another team's place."""
+    scenario = build_scenario("train", disturbances=[effect])
+    active = np.array([True, False, True, True, False])
+    count = np.count_nonzero(active)
+    seeds, episodes = np.array([11, 5, 12, 13, 6]), np.array([2, 0, 0, 1, 4])
+    results = {}
+    for backend in ("numba", "numpy") if AVAILABLE else ("numpy",):
+        for name, mask in (("some", active), ("only", np.ones(count, bool))):
+            team = Team(scenario, mask.size, backend=backend)
+            picked = seeds[active] if name == "only" else seeds
+            team.reset(picked.tolist())
+            team.streams.episodes[:] = episodes[active] if name == "only" else episodes
+            data = team.bound.data[0]
+            data.active[:] = mask
+            idle = {f: getattr(data, f)[~mask].copy() for f in data._fields if getattr(data, f).shape[:1] == mask.shape}
+            trace = []
+            for step in range(6):
+                team.step(np.full((mask.size, team.num_followers, 4), 0.1))
+                trace.append(team.state[mask].copy())
+                for field, value in idle.items():
+                    np.testing.assert_array_equal(getattr(data, field)[~mask], value, err_msg=field)
+            results[backend, name] = np.stack(trace)
+        np.testing.assert_array_equal(results[backend, "some"], results[backend, "only"])
+    if AVAILABLE:
+        np.testing.assert_allclose(results["numba", "some"], results["numpy", "some"], rtol=0, atol=1e-9)
 
 
 def test_packet_loss_has_the_specified_rate_and_bursts():
@@ -232,11 +240,22 @@ def test_packet_loss_has_the_specified_rate_and_bursts():
         loss = PacketLoss(probability, burst)
         data = loss.bind(build_scenario("train"), 200)
         data.active[:] = True  # as a team's reset marks the teams an effect acts on
-        rng = np.random.default_rng(1)
-        loss.reset(data, rng, np.arange(200), None, None, None)
+        loss.reset(data, np.random.default_rng(1), np.arange(200), None, None, None)
+
+        class World:
+            stream_seed = np.arange(200, dtype=np.uint64)
+            stream_episode = np.zeros(200, dtype=np.int64)
+            active = np.ones(200, dtype=bool)
+            fresh = np.zeros(200, dtype=bool)
+            link_received = np.ones(data.lost.shape, dtype=bool)
+
+        class Arrays:
+            steps = np.zeros(200, dtype=np.int64)
+
         lost = np.empty((2000,) + data.lost.shape, dtype=bool)
         for t in range(lost.shape[0]):
-            loss.draw(data, rng, None)
+            Arrays.steps[:] = t + 1
+            loss.numpy_stage(data, World, Arrays, None)
             lost[t] = data.lost
         assert lost.mean() == pytest.approx(probability, abs=0.01)
         starts = lost[1:] & ~lost[:-1]
@@ -248,7 +267,7 @@ def test_delayed_lossy_links_deliver_old_data_with_its_age():
     and losses, every live block equals a past measurement of its source, age ≥ 3."""
     scenario = build_scenario("train", disturbances=[LinkDelay(steps=3), PacketLoss(0.4, 2.0)])
     task = FormationTask(scenario, 2, backend="numba" if AVAILABLE else "numpy")
-    obs = task.reset(np.random.default_rng(0))
+    obs = task.reset(0)
     layout_ = task.layout
     history = [task.team.flat.copy()]
     rng = np.random.default_rng(1)
@@ -281,7 +300,7 @@ def test_switching_links_and_the_lemma_1_report():
     outages = (LinkOutage(1.0, 2.0, 0, "leader"), LinkOutage(1.0, 2.0, 3, "leader"))
     scenario = build_scenario("train", disturbances=[SwitchingTopology(0.0, 0.0, schedule=outages)])
     task = FormationTask(scenario, 2)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     for step in range(1, 60):
         result = task.step(np.zeros((2, 6, 4)))
         time = step * scenario.control_period
@@ -298,7 +317,7 @@ def test_sensor_noise_has_its_sigma_and_the_plant_stays_true():
     sigma = dict(position=0.1, velocity=0.05, acceleration=0.2, jerk=0.3, yaw=0.02, yaw_rate=0.04)
     scenario = build_scenario("train", disturbances=[SensorNoise(**sigma)])
     task = FormationTask(scenario, 50)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     errors = []
     for _ in range(20):
         obs = task.step(np.zeros((50, 6, 4))).observations
@@ -331,7 +350,7 @@ def test_motor_lag_delays_the_thrust_and_saturation_caps_it():
     climb = np.tile([0.0, 0.0, -1.0, 0.0], (1, 6, 1))  # snap up (z points down)
     lagged = build_scenario("train", disturbances=[Rotors(thrust_to_weight=2.0, time_constant=0.1)])
     task = FormationTask(lagged, 1)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     world = task.team.effects.world
     start = world.rotor_thrust.copy()
     np.testing.assert_allclose(start[0, :6], task.team.state[0, :6, layout.THRUST, None] / 4.0 * np.ones(4))
@@ -342,7 +361,7 @@ def test_motor_lag_delays_the_thrust_and_saturation_caps_it():
     assert np.all(delivered > start[0, :6].sum(axis=1)) and np.all(delivered < asked)  # lagging behind
     weak = build_scenario("train", disturbances=[Rotors(thrust_to_weight=1.1, time_constant=0.02)])
     task = FormationTask(weak, 1)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     for _ in range(40):
         task.step(climb)
     world = task.team.effects.world
@@ -457,5 +476,5 @@ def test_every_preset_builds_at_every_severity_of_the_sweep(name):
         effects = preset(name, severity)
         scenario = build_scenario("train").replace(disturbances=effects)
         task = FormationTask(scenario, batch_size=2)
-        task.reset(np.random.default_rng(0))
+        task.reset(0)
         assert np.all(np.isfinite(task.step(np.zeros((2, 6, 4))).observations))

@@ -54,7 +54,7 @@ def test_every_observation_of_a_state_within_the_limits_is_inside_the_box(option
     task = build_task(batch_size=32, **options)
     low, high = observation_bounds(task)
     rng = np.random.default_rng(1)
-    obs = task.reset(rng)
+    obs = task.reset(1)
     assert ((obs >= low) & (obs <= high)).all()
     live_seen = terminated_seen = 0
     for step in range(task.max_cycles):
@@ -67,7 +67,7 @@ def test_every_observation_of_a_state_within_the_limits_is_inside_the_box(option
         terminated_seen += int(result.terminated.sum())
         done = result.terminated | result.truncated
         if done.any():
-            task.reset(rng, teams=done)
+            task.reset(teams=done)
     assert live_seen > 1000
     if not options:
         assert terminated_seen > 0  # random snaps end episodes: the terminal states were checked too
@@ -78,7 +78,7 @@ def test_the_observation_that_ends_an_episode_may_leave_the_box():
     rate limit within one control step; that step's observation shows the rate."""
     task = build_task(yaw_accel_limit=50.0)
     low, high = observation_bounds(task)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     action = np.zeros((1, task.num_followers, 4))
     action[..., 3] = 1.0
     for _ in range(10):

@@ -57,8 +57,7 @@ def test_steps_match_the_task_stepped_directly():
     """The same seed and actions give the task's float64 results, rounded to float32."""
     env = FormationTorchRLEnv(num_teams=4, seed=7)
     task = build_task(batch_size=4)
-    rng = np.random.default_rng(7)
-    expected = task.reset(rng)
+    expected = task.reset(7)
     td = env.reset()
     assert np.array_equal(td[GROUP, "observation"].numpy(), expected.astype(np.float32))
     actions = np.random.default_rng(3).uniform(-0.3, 0.3, (5, 4, 6, 4)).astype(np.float32)

@@ -94,12 +94,13 @@ def test_leaderboard_scores_final_models_of_several_seeds_reproducibly(tmp_path,
 
 
 def test_credit_signal_sees_an_action_that_costs_at_once():
-    """Residual actions, a reward of the agent's own effort only, its own reward, exploration
+    """Residual actions, a reward of the agent's own effort only (no termination penalty: a
+    collision of the scattered start would dominate the sums), its own reward, exploration
     around μ = ±0.5: the return falls with |a|, so the noise a − μ correlates with the
     return-to-go with the sign of −μ, clearly; around μ = 0 there is no slope."""
     from training.signal import credit_signal
 
-    effort = {"position": 0.0, "velocity": 0.0, "yaw": 0.0, "effort": 1.0}
+    effort = {"position": 0.0, "velocity": 0.0, "yaw": 0.0, "effort": 1.0, "termination": 0.0}
     options = {"team_reward": False, "max_cycles": 100, "reward_weights": effort}
     up = credit_signal("residual", teams=4, std=0.3, gamma=0.5, mean=0.5, **options)
     down = credit_signal("residual", teams=4, std=0.3, gamma=0.5, mean=-0.5, **options)

@@ -25,7 +25,7 @@ def test_link_ages_keep_one_layout_in_every_world():
     actions = np.random.default_rng(5).uniform(-0.3, 0.3, (3, 6, 4))
     plain, aged = build_task(3), build_task(3, link_ages=True)
     assert (plain.layout.size, aged.layout.size) == (78, 81)
-    a, b = plain.reset(np.random.default_rng(1)), aged.reset(np.random.default_rng(1))
+    a, b = plain.reset(1), aged.reset(1)
     for _ in range(4):
         a, b = plain.step(actions).observations, aged.step(actions).observations
     np.testing.assert_array_equal(b[..., :18], a[..., :18])
@@ -34,7 +34,7 @@ def test_link_ages_keep_one_layout_in_every_world():
 
     delayed, dropped = build_task(3, disturbances="links"), build_task(3, disturbances="links", link_ages=False)
     assert (delayed.layout.size, dropped.layout.size) == (81, 78)
-    a, b = delayed.reset(np.random.default_rng(2)), dropped.reset(np.random.default_rng(2))
+    a, b = delayed.reset(2), dropped.reset(2)
     for _ in range(30):
         a, b = delayed.step(actions).observations, dropped.step(actions).observations
     assert delayed.layout.ages(a).max() > 0  # the links really delayed something
@@ -56,10 +56,10 @@ def test_training_records_the_layout_so_evaluation_rebuilds_it():
 
 def test_random_reference_task_draws_several_references_per_batch():
     task = build_task(16, leader_reference="random")
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     first = task.team.reference_draw.choice.copy()
     assert len(set(first.tolist())) >= 4
-    task.reset(np.random.default_rng(1), teams=[0, 1, 2, 3])
+    task.reset(1, teams=[0, 1, 2, 3])
     assert np.array_equal(task.team.reference_draw.choice[4:], first[4:])  # only the reset teams redraw
 
 
@@ -152,7 +152,7 @@ def test_float32_observations_are_the_float64_ones_rounded(backend, disturbances
         FormationTask(scenario, 4, action_mode="residual", backend=backend, observation_dtype=d)
         for d in ("float64", "float32")
     ]
-    first = [task.reset(np.random.default_rng(3)) for task in tasks]
+    first = [task.reset(3) for task in tasks]
     assert first[1].dtype == np.float32 and np.array_equal(first[0].astype(np.float32), first[1])
     rng = np.random.default_rng(4)
     previous = None

@@ -93,7 +93,7 @@ def test_the_first_compile_prints_one_line_on_stderr_that_names_the_cache(runs):
     notices = _notices(first.stderr)
     assert len(notices) == 1, first.stderr
     line = notices[0]
-    assert "the environment step (the nominal world; serial)" in line
+    assert "the environment step (every world of built-in effects; serial)" in line
     assert "once per machine" in line and "15-25 s" in line
     assert f"{runs['cache']} (NUMBA_CACHE_DIR)" in line
     assert "quadform warmup" in line and "QUADFORM_QUIET_COMPILE=1" in line
@@ -142,16 +142,15 @@ def test_the_quiet_variable_silences_the_line_and_the_line_comes_once(quiet, tmp
         assert f"{tmp_path} (NUMBA_CACHE_DIR)" in notices[0]
 
 
-def test_the_full_plan_covers_every_world_form_and_dtype(tmp_path):
-    from quadform_env.disturbances import PRESETS
-
+def test_the_full_plan_covers_every_form_and_dtype(tmp_path):
+    """One world suffices (every world of built-in effects runs the same step), in both forms
+    and both observation dtypes."""
     items = warmup.plan()
     steps = [item for item in items if item.kind == "env"]
-    worlds = ("nominal", *PRESETS, "robust")
     assert {(i.world, i.form, i.dtype) for i in steps} == {
-        (w, f, d) for w in worlds for f in ("serial", "threaded") for d in ("float32", "float64")
+        ("nominal", f, d) for f in ("serial", "threaded") for d in ("float32", "float64")
     }
-    assert len(steps) == len(worlds) * 4
+    assert len(steps) == 4
     physics = {(i.form, i.dtype) for i in items if i.kind == "physics"}
     assert physics == {(f, d) for f in ("serial", "threaded") for d in ("float32", "float64")}
     assert items[-1].kind == "checks" and len(items) == len(steps) + 5

@@ -171,7 +171,7 @@ def _reason(termination) -> str:
 
 def fuzz_task(task, rng, counts: Counts, steps: int) -> None:
     b, n = task.batch_size, task.num_followers
-    counts.check(task.reset(rng), task.global_state())
+    counts.check(task.reset(int(rng.integers(2**32))), task.global_state())
     for _ in range(steps):
         result = task.step(draw_actions(rng, (b, n, 4)))
         counts.agent_steps += b * n
@@ -181,7 +181,7 @@ def fuzz_task(task, rng, counts: Counts, steps: int) -> None:
         for team in np.flatnonzero(result.terminated):
             counts.terminations[task.describe_termination(int(team))] += 1
         if done.any():
-            counts.check(task.reset(rng, teams=done))
+            counts.check(task.reset(teams=done))
 
 
 def fuzz_sb3(env, rng, counts: Counts, steps: int) -> None:

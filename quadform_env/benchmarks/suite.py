@@ -199,7 +199,7 @@ def bench_large_n(followers: int, min_time: float) -> dict:
         ("random_geometric", Topology.random_geometric(followers, mean_degree=6.0, seed=0)),
     ):
         task = build_task(num_followers=followers, topology=topology, formation=Formation.grid(followers, 1.5))
-        task.reset(np.random.default_rng(0))
+        task.reset(0)
         actions = np.zeros((1, followers, 4))
         rate = calls_per_second(lambda t=task, a=actions: t.step(a), min_time, repeats=3)
         rows[name] = {
@@ -397,13 +397,13 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS) -> dict:
         for name in ("nominal", *PRESETS, "robust"):
             options = {} if name == "nominal" else {"disturbances": name}
             task = build_task(batch_size=b, action_mode="residual", **options)
-            task.reset(np.random.default_rng(0))
+            task.reset(0)
             actions = np.zeros((b, task.num_followers, 4))
 
             def one_step(t=task, a=actions):
                 result = t.step(a)
                 if (result.terminated | result.truncated).any():
-                    t.reset(np.random.default_rng(1), teams=result.terminated | result.truncated)
+                    t.reset(teams=result.terminated | result.truncated)
 
             rate = calls_per_second(one_step, min_time)
             row[name] = {"steps_per_s": rate, "agent_steps_per_s": rate * b * task.num_followers}

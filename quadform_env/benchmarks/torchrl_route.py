@@ -52,14 +52,14 @@ def bare_task(teams: int):
     from quadform_env.task.config import build_task
 
     task = build_task(batch_size=teams)
-    task.reset(np.random.default_rng(0))
+    task.reset(0)
     zeros = np.zeros((teams, task.num_followers, 4), np.float32)
 
     def step():
         result = task.step(zeros)
         done = result.terminated | result.truncated
         if done.any():
-            task.reset(np.random.default_rng(1), teams=done)
+            task.reset(teams=done)
 
     return step
 

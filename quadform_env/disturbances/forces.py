@@ -26,6 +26,7 @@ import scipy.linalg
 from quadform_env._numba import njit
 from quadform_env.physics import layout as L
 from quadform_env.sim.effects import Effect, register_effect
+from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, affected_agents, check_probability
 
@@ -200,68 +201,88 @@ class Wind(Effect):
 
     def bind(self, scenario, batch_size: int):
         b, agents = batch_size, scenario.num_followers + 1
-        lengths, sigma = dryden_scales(float(self.altitude), float(self.wind_at_20ft))
-        speed = np.linalg.norm(self._mean.high if self._mean.fixed is None else self._mean.fixed)
-        airspeed = float(self.airspeed) if self.airspeed is not None else max(float(speed), 1.0)
-        (a_u, b_u), second = dryden_filters(lengths, airspeed, scenario.control_period)
-        filters = np.zeros((2, 3, 2, 2))  # (v, w) × (A_d, chol Q_d, chol P)
-        outputs = np.zeros((2, 2))
-        for k, (a_d, q_chol, c, p_chol) in enumerate(second):
-            filters[k] = (a_d, q_chol, p_chol)
-            outputs[k] = c
-        affected = np.zeros(agents)
-        affected[: affected_agents(scenario.num_followers, self.leader)] = 1.0
         return WindData(
             active=np.zeros(b, dtype=bool),
+            purpose=np.zeros(1, dtype=np.uint64),
             mean=np.zeros((b, 3)),
             drag=np.zeros(b),
             axes=np.zeros((b, 3, 3)),
-            sigma=np.asarray(sigma, dtype=np.float64),
-            along=np.array([a_u, b_u]),
-            filters=filters,
-            outputs=outputs,
+            sigma=np.zeros((b, 3)),
+            along=np.zeros((b, 2)),
+            filters=np.zeros((b, 2, 3, 2, 2)),
+            outputs=np.zeros((b, 2, 2)),
             gust_state=np.zeros((b, 5)),
             gust=np.zeros((b, 3)),
-            affected=affected,
-            normals=np.zeros((b, 5)),
-            impulses=np.zeros((b, agents, 3)),
+            affected=np.zeros((b, agents)),
+            impulse=np.zeros((b, 2)),
         )
 
+    def _filters(self, control_period: float):
+        """σ (3,), the u recursion (2,), the v and w filters (2, 3, 2, 2) and outputs (2, 2)
+        of this wind at ``control_period`` (computed once per control period)."""
+        cache = self.__dict__.setdefault("_filter_cache", {})
+        if control_period not in cache:
+            lengths, sigma = dryden_scales(float(self.altitude), float(self.wind_at_20ft))
+            speed = np.linalg.norm(self._mean.high if self._mean.fixed is None else self._mean.fixed)
+            airspeed = float(self.airspeed) if self.airspeed is not None else max(float(speed), 1.0)
+            (a_u, b_u), second = dryden_filters(lengths, airspeed, control_period)
+            filters = np.zeros((2, 3, 2, 2))  # (v, w) × (A_d, chol Q_d, chol P)
+            outputs = np.zeros((2, 2))
+            for k, (a_d, q_chol, c, p_chol) in enumerate(second):
+                filters[k] = (a_d, q_chol, p_chol)
+                outputs[k] = c
+            cache[control_period] = (np.asarray(sigma, dtype=np.float64), np.array([a_u, b_u]), filters, outputs)
+        return cache[control_period]
+
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
+        sigma, along, filters, outputs = self._filters(scenario.control_period)
+        data.sigma[teams], data.along[teams], data.filters[teams], data.outputs[teams] = sigma, along, filters, outputs
+        data.affected[teams] = 0.0
+        data.affected[teams, : affected_agents(scenario.num_followers, self.leader)] = 1.0
+        data.impulse[teams] = (self.impulse_probability, self.impulse_force)
         data.mean[teams] = self._mean.draw(rng, teams.size, 1)[:, 0]
         data.drag[teams] = self._drag.draw(rng, teams.size, 1)[:, 0]
         data.axes[teams] = wind_axes(data.mean[teams])
         start = rng.standard_normal((teams.size, 5))  # the stationary distribution
         data.gust_state[teams, 0] = start[:, 0]
         for k in range(2):
-            data.gust_state[teams, 1 + 2 * k : 3 + 2 * k] = start[:, 1 + 2 * k : 3 + 2 * k] @ data.filters[k, 2].T
-        data.impulses[teams] = 0.0
-
-    def draw(self, data, rng, time) -> None:
-        on = data.active
-        teams, agents = np.count_nonzero(on), data.impulses.shape[1]
-        data.normals[on] = rng.standard_normal((teams, 5))
-        data.impulses[:] = 0.0
-        if self.impulse_probability > 0.0 and self.impulse_force > 0.0:
-            hit = rng.random((teams, agents)) < self.impulse_probability
-            direction = rng.standard_normal((teams, agents, 3))
-            direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
-            data.impulses[on] = np.where(hit[..., None], self.impulse_force * direction, 0.0) * data.affected[:, None]
+            data.gust_state[teams, 1 + 2 * k : 3 + 2 * k] = start[:, 1 + 2 * k : 3 + 2 * k] @ filters[k, 2].T
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = data.active
+        b, agents = on.size, data.affected.shape[1]
+        normals = np.zeros((b, 5))
+        draws_numpy(world, arrays.steps, data.purpose[0], on, normals, True)
         x = data.gust_state
-        x[on, 0] = data.along[0] * x[on, 0] + data.along[1] * data.normals[on, 0]
+        x[on, 0] = data.along[on, 0] * x[on, 0] + data.along[on, 1] * normals[on, 0]
         for k in range(2):
             state = x[on, 1 + 2 * k : 3 + 2 * k]
-            noise = data.normals[on, 1 + 2 * k : 3 + 2 * k]
-            x[on, 1 + 2 * k : 3 + 2 * k] = state @ data.filters[k, 0].T + noise @ data.filters[k, 1].T
-        components = np.stack([x[:, 0], x[:, 1:3] @ data.outputs[0], x[:, 3:5] @ data.outputs[1]], axis=-1)
+            noise = normals[on, 1 + 2 * k : 3 + 2 * k]
+            x[on, 1 + 2 * k : 3 + 2 * k] = np.einsum("bij,bj->bi", data.filters[on, k, 0], state) + np.einsum(
+                "bij,bj->bi", data.filters[on, k, 1], noise
+            )
+        components = np.stack(
+            [
+                x[:, 0],
+                np.einsum("bj,bj->b", x[:, 1:3], data.outputs[:, 0]),
+                np.einsum("bj,bj->b", x[:, 3:5], data.outputs[:, 1]),
+            ],
+            axis=-1,
+        )
         gust = np.einsum("bij,bj->bi", data.axes, data.sigma * components)
         data.gust[on] = gust[on]
         air = data.mean + data.gust  # (B, 3)
         drag = data.drag[:, None, None] * (air[:, None, :] - arrays.state[..., L.VELOCITY])
-        force = drag * data.affected[None, :, None] + data.impulses
+        impulses = np.zeros((b, agents, 3))
+        kicked = on & (data.impulse[:, 0] > 0.0) & (data.impulse[:, 1] > 0.0)
+        if kicked.any():
+            u, direction = np.zeros((b, agents)), np.ones((b, agents, 3))
+            draws_numpy(world, arrays.steps, data.purpose[0] + np.uint64(1), kicked, u, False)
+            draws_numpy(world, arrays.steps, data.purpose[0] + np.uint64(2), kicked, direction, True)
+            direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+            hit = (u < data.impulse[:, :1]) & kicked[:, None]
+            impulses = np.where(hit[..., None], data.impulse[:, 1, None, None] * direction, 0.0)
+        force = (drag + impulses) * data.affected[:, :, None]
         world.force[on] += force[on]
 
 
@@ -279,46 +300,64 @@ def wind_axes(mean: np.ndarray) -> np.ndarray:
 
 class WindData(NamedTuple):
     active: np.ndarray  #: (B,)
+    purpose: np.ndarray  #: (1,) uint64 the purpose word of its draws (normals; + 1 impulse hits, + 2 directions)
     mean: np.ndarray  #: (B, 3) w̄ [m/s]
     drag: np.ndarray  #: (B,) c_d [N s/m]
     axes: np.ndarray  #: (B, 3, 3) along-wind, cross-wind, vertical unit vectors (columns)
-    sigma: np.ndarray  #: (3,) σ_u, σ_v, σ_w [m/s]
-    along: np.ndarray  #: (2,) the u recursion's (a, b)
-    filters: np.ndarray  #: (2, 3, 2, 2) v and w: A_d, chol(Q_d), chol(P)
-    outputs: np.ndarray  #: (2, 2) v and w: C (unit stationary variance)
+    sigma: np.ndarray  #: (B, 3) σ_u, σ_v, σ_w [m/s]
+    along: np.ndarray  #: (B, 2) the u recursion's (a, b)
+    filters: np.ndarray  #: (B, 2, 3, 2, 2) v and w: A_d, chol(Q_d), chol(P)
+    outputs: np.ndarray  #: (B, 2, 2) v and w: C (unit stationary variance)
     gust_state: np.ndarray  #: (B, 5) u, then the v and w filter states
     gust: np.ndarray  #: (B, 3) the gust velocity of the step [m/s]
-    affected: np.ndarray  #: (A,) 1 where the agent feels the wind
-    normals: np.ndarray  #: (B, 5) the step's standard normal draws
-    impulses: np.ndarray  #: (B, A, 3) the step's impulse forces [N]
+    affected: np.ndarray  #: (B, A) 1 where the agent feels the wind
+    impulse: np.ndarray  #: (B, 2) impulse probability per agent and step, impulse force [N]
 
 
 @njit
 def wind_stage(data, lo, hi, world, arrays, settings):
-    """Gusts and wind forces of teams ``lo`` … ``hi − 1`` (numpy twin: :meth:`Wind.numpy_stage`)."""
-    components = np.empty(3)
-    x, n, f = data.gust_state, data.normals, data.filters  # f[k, 0]: A_d, f[k, 1]: chol(Q_d)
+    """Gusts and wind forces of teams ``lo`` … ``hi − 1``, with the step's draws from each
+    team's stream (numpy twin: :meth:`Wind.numpy_stage`)."""
+    agents = world.force.shape[1]
+    components, normals = np.empty(3), np.empty(5)
+    hits, directions = np.empty(agents), np.empty(3 * agents)
+    x, f = data.gust_state, data.filters  # f[b, k, 0]: A_d, f[b, k, 1]: chol(Q_d)
     for b in range(lo, hi):
         if not data.active[b]:
             continue
-        x[b, 0] = data.along[0] * x[b, 0] + data.along[1] * n[b, 0]
+        seed, episode, step = world.stream_seed[b], world.stream_episode[b], arrays.steps[b]
+        team_draws(seed, episode, step, data.purpose[0], normals, True)
+        kicked = data.impulse[b, 0] > 0.0 and data.impulse[b, 1] > 0.0
+        if kicked:
+            team_draws(seed, episode, step, data.purpose[0] + np.uint64(1), hits, False)
+            team_draws(seed, episode, step, data.purpose[0] + np.uint64(2), directions, True)
+        x[b, 0] = data.along[b, 0] * x[b, 0] + data.along[b, 1] * normals[0]
         components[0] = x[b, 0]
         for k in range(2):
             s0, s1 = x[b, 1 + 2 * k], x[b, 2 + 2 * k]
-            n0, n1 = n[b, 1 + 2 * k], n[b, 2 + 2 * k]
-            x[b, 1 + 2 * k] = f[k, 0, 0, 0] * s0 + f[k, 0, 0, 1] * s1 + (f[k, 1, 0, 0] * n0 + f[k, 1, 0, 1] * n1)
-            x[b, 2 + 2 * k] = f[k, 0, 1, 0] * s0 + f[k, 0, 1, 1] * s1 + (f[k, 1, 1, 0] * n0 + f[k, 1, 1, 1] * n1)
-            components[1 + k] = x[b, 1 + 2 * k] * data.outputs[k, 0] + x[b, 2 + 2 * k] * data.outputs[k, 1]
+            n0, n1 = normals[1 + 2 * k], normals[2 + 2 * k]
+            x[b, 1 + 2 * k] = (
+                f[b, k, 0, 0, 0] * s0 + f[b, k, 0, 0, 1] * s1 + (f[b, k, 1, 0, 0] * n0 + f[b, k, 1, 0, 1] * n1)
+            )
+            x[b, 2 + 2 * k] = (
+                f[b, k, 0, 1, 0] * s0 + f[b, k, 0, 1, 1] * s1 + (f[b, k, 1, 1, 0] * n0 + f[b, k, 1, 1, 1] * n1)
+            )
+            components[1 + k] = x[b, 1 + 2 * k] * data.outputs[b, k, 0] + x[b, 2 + 2 * k] * data.outputs[b, k, 1]
         for i in range(3):
             value = 0.0
             for j in range(3):
-                value += data.axes[b, i, j] * (data.sigma[j] * components[j])
+                value += data.axes[b, i, j] * (data.sigma[b, j] * components[j])
             data.gust[b, i] = value
-        for a in range(world.force.shape[1]):
+        for a in range(agents):
+            scale = 0.0
+            if kicked and hits[a] < data.impulse[b, 0]:
+                d0, d1, d2 = directions[3 * a], directions[3 * a + 1], directions[3 * a + 2]
+                scale = data.impulse[b, 1] / np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             for k in range(3):
                 air = data.mean[b, k] + data.gust[b, k]
                 drag = data.drag[b] * (air - arrays.state[b, a, L.VELOCITY_X + k])
-                world.force[b, a, k] += drag * data.affected[a] + data.impulses[b, a, k]
+                kick = scale * directions[3 * a + k] if scale > 0.0 else 0.0
+                world.force[b, a, k] += (drag + kick) * data.affected[b, a]
 
 
 register_effect(Wind, WindData, wind_stage, teams=True)

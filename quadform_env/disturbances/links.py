@@ -21,6 +21,7 @@ import numpy as np
 
 from quadform_env._numba import njit
 from quadform_env.sim.effects import Effect, no_stage, register_effect, static_links
+from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, check_probability
 
@@ -118,42 +119,74 @@ class PacketLoss(Effect):
         return float(self.probability) / (1.0 - float(self.probability)) * self.bad_to_good
 
     def bind(self, scenario, batch_size: int):
-        shape = (batch_size, scenario.num_followers, scenario.topology.max_degree + 1)
-        return LossData(np.zeros(batch_size, dtype=bool), np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool))
+        b = batch_size
+        shape = (b, scenario.num_followers, scenario.topology.max_degree + 1)
+        return LossData(
+            active=np.zeros(b, dtype=bool),
+            purpose=np.zeros(1, dtype=np.uint64),
+            channel=np.zeros((b, 3)),
+            bursts=np.zeros(b, dtype=bool),
+            bad=np.zeros(shape, dtype=bool),
+            lost=np.zeros(shape, dtype=bool),
+        )
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
+        bursts = self.mean_burst is not None
+        data.channel[teams] = (
+            self.probability,
+            self.bad_to_good if bursts else 0.0,
+            self.good_to_bad if bursts else 0.0,
+        )
+        data.bursts[teams] = bursts
         data.bad[teams] = rng.random((teams.size,) + data.bad.shape[1:]) < self.probability
         data.lost[teams] = False
 
-    def draw(self, data, rng, time) -> None:
-        on = data.active
-        u = rng.random((np.count_nonzero(on),) + data.bad.shape[1:])
-        if self.mean_burst is None:
-            data.lost[on] = u < self.probability
-            return
-        data.bad[on] = np.where(data.bad[on], u >= self.bad_to_good, u < self.good_to_bad)
-        data.lost[on] = data.bad[on]
-
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active
+        stepping = on & ~world.fresh
+        u = np.zeros(data.bad.shape)
+        draws_numpy(world, arrays.steps, data.purpose[0], stepping, u, False)
+        p, to_good, to_bad = (data.channel[:, k, None, None] for k in range(3))
+        bad = np.where(data.bad, u >= to_good, u < to_bad)
+        burst = stepping & data.bursts
+        data.bad[burst] = bad[burst]
+        lost = np.where(data.bursts[:, None, None], data.bad, u < p)
+        data.lost[stepping] = lost[stepping]
         world.link_received[on] &= ~data.lost[on]
 
 
 class LossData(NamedTuple):
     active: np.ndarray  #: (B,)
+    purpose: np.ndarray  #: (1,) uint64 the purpose word of its draws
+    channel: np.ndarray  #: (B, 3) p, P(bad → good), P(good → bad) (the last two 0 for independent losses)
+    bursts: np.ndarray  #: (B,) bool the Gilbert–Elliott channel (else independent losses)
     bad: np.ndarray  #: (B, N, S) the channel is in its bad state
     lost: np.ndarray  #: (B, N, S) the step's packet is lost
 
 
 @njit
 def packet_loss_stage(data, lo, hi, world, arrays, settings):
-    """Lost packets of the stepping teams of ``lo`` … ``hi − 1`` (numpy twin:
+    """Lost packets of the teams of ``lo`` … ``hi − 1`` that step (the channels advance, with
+    draws from each team's stream) or start an episode (nothing lost) (numpy twin:
     :meth:`PacketLoss.numpy_stage`)."""
+    n, slots = data.lost.shape[1], data.lost.shape[2]
+    u = np.empty(n * slots)
     for b in range(lo, hi):
         if not (data.active[b] and world.active[b]):
             continue
-        for i in range(data.lost.shape[1]):
-            for s in range(data.lost.shape[2]):
+        if not world.fresh[b]:
+            team_draws(world.stream_seed[b], world.stream_episode[b], arrays.steps[b], data.purpose[0], u, False)
+            p, to_good, to_bad = data.channel[b, 0], data.channel[b, 1], data.channel[b, 2]
+            for i in range(n):
+                for s in range(slots):
+                    draw = u[i * slots + s]
+                    if data.bursts[b]:
+                        data.bad[b, i, s] = draw >= to_good if data.bad[b, i, s] else draw < to_bad
+                        data.lost[b, i, s] = data.bad[b, i, s]
+                    else:
+                        data.lost[b, i, s] = draw < p
+        for i in range(n):
+            for s in range(slots):
                 if data.lost[b, i, s]:
                     world.link_received[b, i, s] = False
 
@@ -209,6 +242,21 @@ class SwitchingTopology(Effect):
                 raise TypeError(f"SwitchingTopology.schedule must hold LinkOutage objects, got {type(outage).__name__}")
 
     def bind(self, scenario, batch_size: int):
+        edge_of, edges, _ = self._links(scenario)
+        return SwitchingData(
+            active=np.zeros(batch_size, dtype=bool),
+            purpose=np.zeros(1, dtype=np.uint64),
+            chain=np.zeros((batch_size, 2)),
+            up=np.ones((batch_size, edges), dtype=bool),
+            live=np.ones((batch_size, edges), dtype=bool),
+            edge_of=edge_of,
+            outages=np.zeros((batch_size, len(self.schedule), 3)),
+        )
+
+    def _links(self, scenario):
+        """The link of each slot (N, S) (−1: none), the number of links E, and the schedule as
+        rows (K, 3) of start [s], stop [s], link; raises ``ValueError`` for an outage the
+        topology does not have."""
         topology = scenario.topology
         n, index, present = topology.num_followers, topology.neighbour_index, static_links(scenario)
         edge_of = np.full(present.shape, -1, dtype=np.int64)
@@ -236,38 +284,32 @@ class SwitchingTopology(Effect):
             if key not in ids:
                 raise ValueError(f"LinkOutage: the topology has no link {outage.follower} – {outage.other}")
             outages[k] = (outage.start, outage.stop, ids[key])
-        edges = max(len(ids), 1)
-        return SwitchingData(
-            active=np.zeros(batch_size, dtype=bool),
-            up=np.ones((batch_size, edges), dtype=bool),
-            live=np.ones((batch_size, edges), dtype=bool),
-            edge_of=edge_of,
-            outages=outages,
-        )
+        return edge_of, max(len(ids), 1), outages
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
+        data.chain[teams] = (self.drop_probability, self.return_probability)
+        data.outages[teams] = 0.0  # rows past this schedule (another option's longer one): never down
+        data.outages[teams, : len(self.schedule)] = self._links(scenario)[2]
         data.up[teams] = True
         data.live[teams] = True
-        self._apply_schedule(data, np.zeros(data.up.shape[0]), teams)
-
-    def draw(self, data, rng, time) -> None:
-        on = data.active
-        u = rng.random((np.count_nonzero(on), data.up.shape[1]))
-        data.up[on] = np.where(data.up[on], u >= self.drop_probability, u < self.return_probability)
-        data.live[on] = data.up[on]
-        self._apply_schedule(data, time, on)
-
-    @staticmethod
-    def _apply_schedule(data, time, teams) -> None:
-        for start, stop, edge in data.outages:
-            down = (time >= start) & (time < stop)
-            data.live[teams, int(edge)] &= ~down[teams]
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active
+        stepping = on & ~world.fresh
+        u = np.zeros(data.up.shape)
+        draws_numpy(world, arrays.steps, data.purpose[0], stepping, u, False)
+        up = np.where(data.up, u >= data.chain[:, :1], u < data.chain[:, 1:])
+        data.up[stepping] = up[stepping]
+        live = data.up.copy()
+        time = arrays.time[:, None]
+        for k in range(data.outages.shape[1]):
+            start, stop, edge = data.outages[:, k, 0:1], data.outages[:, k, 1:2], data.outages[:, k, 2].astype(np.int64)
+            down = ((time >= start) & (time < stop))[:, 0]
+            live[np.arange(on.size), edge] &= ~down
+        data.live[on] = live[on]
         linked = data.edge_of >= 0
-        live = np.where(linked[None], data.live[:, np.maximum(data.edge_of, 0)], False)
-        world.link_up[on] = live[on]
+        links = np.where(linked[None], data.live[:, np.maximum(data.edge_of, 0)], False)
+        world.link_up[on] = links[on]
 
 
 def _link_key(follower: int, other, topology) -> tuple:
@@ -280,19 +322,34 @@ def _link_key(follower: int, other, topology) -> tuple:
 
 class SwitchingData(NamedTuple):
     active: np.ndarray  #: (B,)
+    purpose: np.ndarray  #: (1,) uint64 the purpose word of its draws
+    chain: np.ndarray  #: (B, 2) P(up → down), P(down → up) per link and step
     up: np.ndarray  #: (B, E) the Markov state of each link
     live: np.ndarray  #: (B, E) up and not in a scheduled outage
     edge_of: np.ndarray  #: (N, S) the link of each slot (−1: none)
-    outages: np.ndarray  #: (K, 3) start [s], stop [s], link
+    outages: np.ndarray  #: (B, K, 3) start [s], stop [s], link (rows with start = stop: none)
 
 
 @njit
 def switching_stage(data, lo, hi, world, arrays, settings):
-    """The live links of the stepping teams of ``lo`` … ``hi − 1`` (numpy twin:
-    :meth:`SwitchingTopology.numpy_stage`)."""
+    """The live links of the teams of ``lo`` … ``hi − 1`` that step (each link's chain
+    advances, with draws from the team's stream) or start an episode, with the scheduled
+    outages at the teams' times (numpy twin: :meth:`SwitchingTopology.numpy_stage`)."""
+    edges = data.up.shape[1]
+    u = np.empty(edges)
     for b in range(lo, hi):
         if not (data.active[b] and world.active[b]):
             continue
+        if not world.fresh[b]:
+            team_draws(world.stream_seed[b], world.stream_episode[b], arrays.steps[b], data.purpose[0], u, False)
+            for e in range(edges):
+                data.up[b, e] = u[e] >= data.chain[b, 0] if data.up[b, e] else u[e] < data.chain[b, 1]
+        for e in range(edges):
+            data.live[b, e] = data.up[b, e]
+        time = arrays.time[b]
+        for k in range(data.outages.shape[1]):
+            if data.outages[b, k, 0] <= time < data.outages[b, k, 1]:
+                data.live[b, int(data.outages[b, k, 2])] = False
         for i in range(data.edge_of.shape[0]):
             for s in range(data.edge_of.shape[1]):
                 edge = data.edge_of[i, s]

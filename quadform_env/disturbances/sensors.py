@@ -23,6 +23,7 @@ import numpy as np
 from quadform_env._numba import njit
 from quadform_env.physics import layout as L
 from quadform_env.sim.effects import Effect, register_effect
+from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, affected_agents
 
@@ -73,7 +74,7 @@ class SensorNoise(Effect):
         for values in self._values:
             values.check_count(count, "follower and the leader" if self.leader else "follower")
         shape = (batch_size, scenario.num_followers + 1, L.FLAT_SIZE)
-        return NoiseData(np.zeros(batch_size, dtype=bool), np.zeros(shape), np.zeros(shape))
+        return NoiseData(np.zeros(batch_size, dtype=bool), np.zeros(1, dtype=np.uint64), np.zeros(shape))
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         count = affected_agents(scenario.num_followers, self.leader)
@@ -82,32 +83,33 @@ class SensorNoise(Effect):
             drawn = values.draw(rng, teams.size, count)
             for entry in _ENTRIES[name]:
                 data.sigma[teams, :count, entry] = drawn
-        data.normals[teams] = rng.standard_normal((teams.size,) + data.normals.shape[1:])  # the first measurement
-
-    def draw(self, data, rng, time) -> None:
-        on = data.active
-        data.normals[on] = rng.standard_normal((np.count_nonzero(on),) + data.normals.shape[1:])
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active
-        world.noise[on] += data.sigma[on] * data.normals[on]
+        normals = np.zeros(data.sigma.shape)
+        draws_numpy(world, arrays.steps, data.purpose[0], on, normals, True)
+        world.noise[on] += data.sigma[on] * normals[on]
 
 
 class NoiseData(NamedTuple):
     active: np.ndarray  #: (B,)
+    purpose: np.ndarray  #: (1,) uint64 the purpose word of its draws
     sigma: np.ndarray  #: (B, A, 14) σ per flat entry
-    normals: np.ndarray  #: (B, A, 14) the step's standard normal draws
 
 
 @njit
 def sensor_noise_stage(data, lo, hi, world, arrays, settings):
-    """Measurement errors of the stepping teams of ``lo`` … ``hi − 1`` (numpy twin:
+    """Measurement errors of the teams of ``lo`` … ``hi − 1`` that step or start an episode
+    (their first measurement: step 0), drawn from each team's stream (numpy twin:
     :meth:`SensorNoise.numpy_stage`)."""
+    agents, size = world.noise.shape[1], world.noise.shape[2]
+    normals = np.empty(agents * size)
     for b in range(lo, hi):
         if data.active[b] and world.active[b]:
-            for a in range(world.noise.shape[1]):
-                for j in range(world.noise.shape[2]):
-                    world.noise[b, a, j] += data.sigma[b, a, j] * data.normals[b, a, j]
+            team_draws(world.stream_seed[b], world.stream_episode[b], arrays.steps[b], data.purpose[0], normals, True)
+            for a in range(agents):
+                for j in range(size):
+                    world.noise[b, a, j] += data.sigma[b, a, j] * normals[a * size + j]
 
 
 register_effect(SensorNoise, NoiseData, sensor_noise_stage, teams=True)

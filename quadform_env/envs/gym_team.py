@@ -58,7 +58,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=check_seed(seed))  # an int >= 0 or None: True is not the seed 1
-        obs = self.task.reset(self.np_random)[0].reshape(-1)
+        obs = self.task.reset(seed)[0].reshape(-1)
         self._status = "running"
         self._render_after_reset()
         return obs, self._info()

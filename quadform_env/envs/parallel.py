@@ -167,7 +167,6 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self.possible_agents = agent_names(self.task.num_followers)
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        self._rng = np.random.default_rng()
         self._observations: np.ndarray | None = None
         self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
         space = observation_space(self.task, self.observation_dtype)
@@ -198,11 +197,10 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
 
     # ---------------------------------------------------------------- dynamics
     def reset(self, seed: int | None = None, options: dict | None = None):
-        """New episode; ``seed`` (an int >= 0, or None to go on with the current generator)
-        reseeds the initial-state sampler (a bool, a float or a negative int raise, naming it)."""
-        if check_seed(seed) is not None:
-            self._rng = np.random.default_rng(seed)
-        self._observations = self.task.reset(self._rng)[0]
+        """New episode; ``seed`` (an int >= 0) starts the stream it names at its first episode,
+        None goes on to the stream's next episode (a bool, a float or a negative int raise,
+        naming it)."""
+        self._observations = self.task.reset(check_seed(seed))[0]
         self.agents = self.possible_agents[:]
         self._render_after_reset()
         observations = dict(zip(self.agents, self._observations, strict=True))

@@ -80,7 +80,7 @@ class FormationVecEnv(VecEnv):
         action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size,), np.float32)
         space = observation_space(self.task, self.observation_dtype)
         super().__init__(self.num_teams * self.num_followers, space, action_space)
-        self._rng = np.random.default_rng(check_seed(seed))
+        self._seed = check_seed(seed)  # the first reset's seed
         self._actions: np.ndarray | None = None
         self._was_reset = False
 
@@ -90,11 +90,10 @@ class FormationVecEnv(VecEnv):
         return super().seed(check_seed(seed))
 
     def reset(self):
-        if self._seeds[0] is not None:
-            self._rng = np.random.default_rng(self._seeds[0])
+        seed, self._seed = (self._seeds[0] if self._seeds[0] is not None else self._seed), None
         self._reset_seeds()
         self._reset_options()
-        obs = self.task.reset(self._rng)
+        obs = self.task.reset(seed)
         self._was_reset = True
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs.reshape(self.num_envs, -1)
@@ -123,7 +122,7 @@ class FormationVecEnv(VecEnv):
         if done_teams.any():
             final = obs
             codes = {int(t): int(self.task.team.quantities.termination[t]) for t in np.flatnonzero(done_teams)}
-            obs = self.task.reset(self._rng, teams=done_teams)
+            obs = self.task.reset(teams=done_teams)
             for team, code in codes.items():
                 truncated = bool(result.truncated[team])
                 for i in range(n):

@@ -92,7 +92,7 @@ class FormationTorchRLEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([self.num_teams]))
         self.agent_names = agent_names(self.num_followers)
         self.group_map = {GROUP: list(self.agent_names)}
-        self._rng = np.random.default_rng(check_seed(seed))
+        self._seed = check_seed(seed)  # the next reset's seed
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -129,16 +129,18 @@ class FormationTorchRLEnv(EnvBase):
 
     # --------------------------------------------------------------- dynamics
     def _set_seed(self, seed: int | None) -> None:
-        self._rng = np.random.default_rng(check_seed(seed))
+        self._seed = check_seed(seed)  # the next reset's seed
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict.get("_reset").reshape(self.num_teams).cpu().numpy()
         if mask is None or mask.all():
-            observations = self.task.reset(self._rng)
+            observations = self.task.reset(self._seed)
+            self._seed = None
         elif mask.any():
-            observations = self.task.reset(self._rng, teams=mask)
+            observations = self.task.reset(self._seed, teams=mask)
+            self._seed = None
         else:
             observations = self.task.observations()
         false = torch.zeros((self.num_teams, 1), dtype=torch.bool)

@@ -73,16 +73,20 @@ class FormationVectorEnv(VectorEnv):
         self._locate = follower_locator(n, flat=True, size=self.task.action_size)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        if isinstance(seed, (list, tuple)):  # one seed per team: the batch draws from the first
-            if not seed:
-                raise ValueError("seed must be an int >= 0, None or a non-empty list of them, got []")
+        if isinstance(seed, (list, tuple)):  # one seed per team
+            if len(seed) != self.num_envs:
+                raise ValueError(f"seed must hold one seed per sub-env ({self.num_envs}), got {len(seed)}")
             seeds = [check_seed(s, f"seed[{k}]") for k, s in enumerate(seed)]
-            seed = seeds[0]
+            if any(s is None for s in seeds):  # Gymnasium: a list of None is no seed
+                if any(s is not None for s in seeds):
+                    raise ValueError("seed must hold an int >= 0 for every sub-env, or None for all")
+                seeds = None
+            first = None if seeds is None else seeds[0]
         else:
-            seed = check_seed(seed)  # an int >= 0 or None: True is not the seed 1
-        if seed is not None or self._np_random is None:
-            self._np_random, self._np_random_seed = gymnasium.utils.seeding.np_random(seed)
-        obs = self.task.reset(self._np_random)
+            seeds = first = check_seed(seed)  # an int >= 0 or None: True is not the seed 1
+        if first is not None or self._np_random is None:
+            self._np_random, self._np_random_seed = gymnasium.utils.seeding.np_random(first)
+        obs = self.task.reset(seeds)
         self._autoreset[:] = False
         self._follower_rewards = np.zeros((self.num_envs, self.task.num_followers))
         return self._published(obs), self._infos()
@@ -100,7 +104,7 @@ class FormationVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._same_step(obs, follower_rewards, terminated, truncated)
         if self._autoreset.any():
-            obs = self.task.reset(self._np_random, teams=self._autoreset)
+            obs = self.task.reset(teams=self._autoreset)
             follower_rewards[self._autoreset] = 0.0
             terminated[self._autoreset] = False
             truncated[self._autoreset] = False
@@ -126,7 +130,7 @@ class FormationVectorEnv(VectorEnv):
         last = self._published(obs)
         for team in np.flatnonzero(ended):
             final_obs[team] = last[team]
-        obs = self.task.reset(self._np_random, teams=ended)
+        obs = self.task.reset(teams=ended)
         infos = self._infos()
         infos.update(final_obs=final_obs, _final_obs=ended.copy(), final_info=final_info, _final_info=ended.copy())
         return self._published(obs), rewards, terminated, truncated, infos

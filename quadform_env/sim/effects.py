@@ -50,6 +50,7 @@ step once for it (cached on disk like every kernel).
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
@@ -58,6 +59,8 @@ import numpy as np
 
 from quadform_env._numba import AVAILABLE, COMPILED_ONLY, literal_unroll, njit
 from quadform_env.physics import layout as L
+
+from .streams import purpose
 
 SLOTS = ("force", "plant", "actuator", "sensor", "link")
 FORCE, PLANT, ACTUATOR, SENSOR, LINK = range(len(SLOTS))
@@ -99,6 +102,9 @@ class World(NamedTuple):
         check_leader_reachable: (1,) whether to evaluate :attr:`leader_reachable` each step.
         leader_reachable: (B,) Lemma 1 (completed) holds for the links up now: every
             follower receives the leader's information through live links.
+        stream_seed: (B,) uint64 each team's seed, stream_episode: (B,) int64 its episode: the
+            key of its per-step draws (:mod:`~quadform_env.sim.streams`; the counter's step is
+            the team's step count, ``arrays.steps``).
     """
 
     force: np.ndarray
@@ -125,6 +131,8 @@ class World(NamedTuple):
     active: np.ndarray
     check_leader_reachable: np.ndarray
     leader_reachable: np.ndarray
+    stream_seed: np.ndarray
+    stream_episode: np.ndarray
 
 
 #: Length of a broadcast message: the measured flat vector and the last command.
@@ -161,6 +169,8 @@ def make_world(scenario, batch_size: int, history_depth: int = 1) -> World:
         active=np.zeros(b, dtype=np.bool_),
         check_leader_reachable=np.zeros(1, dtype=np.bool_),
         leader_reachable=np.ones(b, dtype=np.bool_),
+        stream_seed=np.zeros(b, dtype=np.uint64),
+        stream_episode=np.zeros(b, dtype=np.int64),
     )
     reset_world(world, scenario, np.arange(b))
     return world
@@ -209,16 +219,18 @@ class Effect(ABC):
 
     def reset(self, data: tuple, rng: np.random.Generator, teams: np.ndarray, world: World, arrays, scenario) -> None:  # noqa: B027
         """Per-episode draws and state of ``teams`` (index array, the teams it is active on)
-        at their reset, after their initial states are drawn (default: none)."""
+        at their reset, after their initial states are drawn (default: none). A team reset
+        calls it for one team at a time, with that team's per-episode generator ``rng``."""
 
-    def draw(self, data: tuple, rng: np.random.Generator, time: np.ndarray) -> None:  # noqa: B027
+    def draw(self, data: tuple, streams, purpose: int, time: np.ndarray) -> None:  # noqa: B027
         """Per-step random numbers, drawn before each step at the teams' times ``time`` (B,)
         [s] (the end of the coming step), the same for both engines (default: none).
 
-        Draw them for the teams of ``data.active`` only, in team order: the stages skip the
-        others, and in an :class:`EpisodeMixture` most teams are inactive for any one effect
-        (each of the ``robust`` mixture's effects acts on about one team in seven). With every
-        team active the draws are those of the whole batch."""
+        Draw them from the teams' streams (:class:`~quadform_env.sim.streams.Streams`:
+        ``streams.normals(purpose + d, data.active, buffer)`` or ``streams.uniforms(...)``, with
+        d = 0, 1, … one per kind of draw, below 256), for the teams of ``data.active``: the
+        stages skip the others. ``purpose`` names this effect in the team's world, so a team's
+        draws do not depend on the other teams of the batch, nor on when they reset."""
 
     @abstractmethod
     def numpy_stage(self, data: tuple, world: World, arrays, settings: np.ndarray) -> None:
@@ -324,19 +336,15 @@ def _overload_stage(data_type, code, stage, teams) -> None:
 
 @njit(**COMPILED_ONLY)
 def effects_before_physics(lo, hi, world, effects, arrays, settings):
-    """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then every force,
-    plant and actuator stage over the range, in slot order. One unrolled loop per slot over the
+    """Teams ``lo`` … ``hi − 1`` before the RK4 step, after the built-in stages (which zero the
+    forces): every force, plant and actuator stage of the effects outside the built-in layout
+    over the range, in slot order. One unrolled loop per slot over the
     effects (each slot a constant), each stage called once for the range. Iterating over the
     effect tuple once per team instead took 9.8 ms a step of 256 teams on one thread under the
     ``robust`` mixture, and 1.3 ms under the ``links`` preset, none of whose effects has a stage
     here (once per range: 1.2 ms with per-team stages, 0.007 ms); most likely each item taken
     from the tuple takes a reference to each of its arrays. A team's stages touch only its own
     rows, so this order gives the numbers of one team at a time."""
-    agents = world.force.shape[1]
-    for b in range(lo, hi):
-        for a in range(agents):
-            for k in range(3):
-                world.force[b, a, k] = 0.0
     for effect in literal_unroll(effects):
         effect_stage(effect, FORCE, lo, hi, world, arrays, settings)
     for effect in literal_unroll(effects):
@@ -392,6 +400,14 @@ class EpisodeMixture:
             object.__setattr__(self, "weights", tuple(float(w) for w in weights / weights.sum()))
 
 
+def _occurrence(effects: tuple, membership: np.ndarray, k: int) -> int:
+    """How many effects of the type of ``effects[k]`` come before it in a world that holds it."""
+    kind = type(effects[k])
+    rows = membership[membership[:, k]]
+    earlier = [j for j in range(k) if type(effects[j]) is kind]
+    return max((int(row[earlier].sum()) for row in rows), default=0)
+
+
 def all_effects(disturbances) -> tuple:
     """Every effect of ``disturbances`` (effects and the options of an EpisodeMixture)."""
     out = []
@@ -408,9 +424,20 @@ class BoundEffects:
 
     ``disturbances`` holds :class:`Effect` objects (active in every episode) and at most one
     :class:`EpisodeMixture` (one of its options per episode).
+
+    **One data layout for every world.** The built-in effects
+    (:data:`quadform_env.disturbances.builtin.BUILTIN`) share one layout, :attr:`builtin`: one
+    data tuple per built-in type, always present, with every parameter an array per team and an
+    ``active`` mask. Each option of a mixture writes its own parameters into the rows of the
+    teams that draw it, so the nominal world, every preset, any list of built-in effects and
+    the ``robust`` mixture run the same compiled step. :attr:`extra` holds the rest, with their
+    own data: effects registered by the user, and a second effect of a built-in type in one
+    world (the fused step compiles once more for them).
     """
 
     def __init__(self, disturbances, scenario, batch_size: int) -> None:
+        from quadform_env.disturbances.builtin import BUILTIN, BuiltinData, empty_data
+
         effects, names, weights = [], ("all",), None
         mixtures = [item for item in disturbances if isinstance(item, EpisodeMixture)]
         if len(mixtures) > 1:
@@ -434,46 +461,133 @@ class BoundEffects:
         self.membership = np.array(membership, dtype=bool).reshape(len(membership), len(self.effects))
         self.names, self.weights = tuple(names), weights
         self.choice = np.zeros(batch_size, dtype=np.int64)  #: the option drawn for each team
-        data = []
-        for effect in self.effects:
-            bound = effect.bind(scenario, batch_size)
-            if type(bound) not in _REGISTRY:
-                raise TypeError(
-                    f"{type(effect).__name__}.bind returned {type(bound).__name__}, which has no registered stage: "
-                    "call register_effect(effect type, data type, stage)"
-                )
-            if bound._fields[:1] != ("active",):
-                raise TypeError(f"{type(bound).__name__} must have 'active' (B,) bool as its first field")
-            data.append(bound)
+        occurrences = [_occurrence(self.effects, self.membership, k) for k in range(len(self.effects))]
+        in_builtin = [type(effect) in BUILTIN and occurrences[k] == 0 for k, effect in enumerate(self.effects)]
+        slots = {}
+        for kind in BUILTIN:
+            members = [e for k, e in enumerate(self.effects) if in_builtin[k] and type(e) is kind]
+            slots[kind] = _merged([_bound(e, scenario, batch_size) for e in members]) if members else None
+            if slots[kind] is None:
+                slots[kind] = empty_data(kind, scenario, batch_size)
+        #: the built-in layout: one data tuple per built-in effect type
+        self.builtin = BuiltinData(*(slots[kind] for kind in BUILTIN))
+        data, extra = [], []
+        for k, effect in enumerate(self.effects):
+            if in_builtin[k]:
+                data.append(slots[type(effect)])
+            else:
+                data.append(_bound(effect, scenario, batch_size))
+                extra.append(data[-1])
+        #: the data each effect writes and its stages read (a built-in slot, or its own)
         self.data = tuple(data)
-        self.cacheable = cacheable(self.data)
+        #: the data of the effects outside the built-in layout, after a placeholder that runs
+        #: nothing (the fused step iterates over it, and numba cannot iterate an empty tuple)
+        self.extra = (NOTHING,) + tuple(extra)
+        for k, effect in enumerate(self.effects):
+            if "purpose" in self.data[k]._fields:
+                self.data[k].purpose[0] = purpose(_type_name(effect), occurrences[k])
+        #: the purpose word of each effect's per-step draws (its type, and its occurrence among
+        #: the effects of its type in a team's world)
+        self.purposes = tuple(purpose(_type_name(e), occurrences[k]) for k, e in enumerate(self.effects))
+        self.cacheable = cacheable(self.extra)
         depth = max([effect.history_depth(scenario) for effect in self.effects], default=1)
         self.world = make_world(scenario, batch_size, depth)
         self.world.check_leader_reachable[0] = any(effect.checks_leader_reachable for effect in self.effects)
         #: whether the observations carry the age of each link block (any link effect)
         self.link_age = any(effect.slot == "link" for effect in self.effects)
         self.scenario = scenario
+        self._all_data = tuple(self.builtin) + self.extra[1:]
+        # the numpy stages: a built-in type's reads only its data (its parameters are there)
+        self._numpy = tuple(
+            (SLOTS.index(kind.slot), functools.partial(kind.numpy_stage, None), slots[kind]) for kind in BUILTIN
+        ) + tuple(
+            (SLOTS.index(e.slot), e.numpy_stage, d)
+            for e, d, b in zip(self.effects, self.data, in_builtin, strict=True)
+            if not b
+        )
+        self._drawing = tuple(
+            (e, d, w)
+            for e, d, w in zip(self.effects, self.data, self.purposes, strict=True)
+            if type(e).draw is not Effect.draw
+        )
 
     def reset(self, rng, teams: np.ndarray, arrays) -> None:
         reset_world(self.world, self.scenario, teams)
         if len(self.membership) > 1:
             self.choice[teams] = rng.choice(len(self.membership), size=teams.size, p=self.weights)
+        for data in self._all_data:
+            data.active[teams] = False
         for k, (effect, data) in enumerate(zip(self.effects, self.data, strict=True)):
-            data.active[teams] = self.membership[self.choice[teams], k]
-            on = teams[data.active[teams]]
+            on = teams[self.membership[self.choice[teams], k]]
             if on.size:
+                data.active[on] = True
                 effect.reset(data, rng, on, self.world, arrays, self.scenario)
 
-    def draw(self, rng, time: np.ndarray) -> None:
-        for effect, data in zip(self.effects, self.data, strict=True):
-            effect.draw(data, rng, time)
+    def draw(self, streams, time: np.ndarray) -> None:
+        """The per-step draws of the effects that make them in Python (:meth:`Effect.draw`);
+        the built-in ones draw inside their stages."""
+        for effect, data, word in self._drawing:
+            effect.draw(data, streams, word, time)
 
     def numpy_stages(self, slots, arrays, settings) -> None:
         """The numpy stages of the effects in ``slots`` (slot codes), in slot order."""
         for slot in slots:
-            for effect, data in zip(self.effects, self.data, strict=True):
-                if SLOTS.index(effect.slot) == slot:
-                    effect.numpy_stage(data, self.world, arrays, settings)
+            for code, stage, data in self._numpy:
+                if code == slot:
+                    stage(data, self.world, arrays, settings)
+
+
+class Nothing(Effect):
+    """The placeholder of :attr:`BoundEffects.extra` (never in a world)."""
+
+    slot = "force"
+
+    def bind(self, scenario, batch_size: int):
+        return NOTHING
+
+    def numpy_stage(self, data, world, arrays, settings) -> None:
+        """Nothing."""
+
+
+class NothingData(NamedTuple):
+    active: np.ndarray  #: (1,) always False
+
+
+NOTHING = NothingData(np.zeros(1, dtype=np.bool_))
+register_effect(Nothing, NothingData, no_stage)
+
+
+def _type_name(effect) -> str:
+    return f"{type(effect).__module__}.{type(effect).__qualname__}"
+
+
+def _bound(effect, scenario, batch_size: int) -> tuple:
+    bound = effect.bind(scenario, batch_size)
+    if type(bound) not in _REGISTRY:
+        raise TypeError(
+            f"{type(effect).__name__}.bind returned {type(bound).__name__}, which has no registered stage: "
+            "call register_effect(effect type, data type, stage)"
+        )
+    if bound._fields[:1] != ("active",):
+        raise TypeError(f"{type(bound).__name__} must have 'active' (B,) bool as its first field")
+    return bound
+
+
+def _merged(bound: list) -> tuple:
+    """One data tuple for several effects of a type (the options of a mixture): each field of
+    the largest shape any of them has (zeros beyond an effect's own rows; a reset writes its
+    rows)."""
+    if len(bound) == 1:
+        return bound[0]
+    fields = []
+    for arrays in zip(*bound, strict=True):
+        shapes = {a.shape for a in arrays}
+        if len(shapes) == 1:
+            fields.append(arrays[0])
+        else:
+            shape = tuple(max(sizes) for sizes in zip(*shapes, strict=True))
+            fields.append(np.zeros(shape, dtype=arrays[0].dtype))
+    return type(bound[0])(*fields)
 
 
 __all__ = [

@@ -22,6 +22,7 @@ import numpy as np
 
 from quadform_env._first_compile import STEP_COMPILE_SECONDS, announcing
 from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, batched, njit, source_digest
+from quadform_env.disturbances.builtin import builtin_before_physics, staged_data
 from quadform_env.physics import layout as L
 from quadform_env.physics.kernel import (
     BLOCK,
@@ -43,6 +44,7 @@ from .stages.links import (
     deliver_numpy,
     observe_world_numpy,
     observe_world_teams,
+    sensors_and_links_builtin,
     sensors_and_links_teams,
 )
 from .stages.observations import observe_numpy, observe_teams
@@ -203,16 +205,27 @@ def _step_sizes(arrays, settings, mode, advance):
     return batch, agents, per_piece, pieces, mode, s.dt, s.substeps, s.limits.output_bound
 
 
-def _fused_step_pieces(loop, parallel):
+def _fused_step_pieces(loop, parallel, cache=True):
     sources = SOURCES
 
-    @njit(cache=True, parallel=parallel)
-    def fused_step_pieces(arrays, settings, links, reference, actions, mode, advance, observations, observe):
-        """The control step of B nominal teams of at most :data:`PIECE_AGENTS` agents in one
-        call: every stage of a piece of teams in turn (commands, physics, health, errors,
-        rewards, observations, the output check), so that a piece's arrays (about 0.2 MB) stay
-        in the core's cache from one stage to the next instead of the whole batch's streaming
-        through memory once per stage."""
+    @njit(cache=cache, parallel=parallel)
+    def fused_step_pieces(
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, force, wind, noise,
+        loss, switching, extra, disturbed, with_age,
+    ):  # fmt: skip
+        """The control step of B teams of at most :data:`PIECE_AGENTS` agents in one call:
+        every stage of a piece of teams in turn (commands, the effects before physics, physics,
+        health, errors, rewards, sensors and links, observations, the output check), so that a
+        piece's arrays (about 0.2 MB) stay in the core's cache from one stage to the next
+        instead of the whole batch's streaming through memory once per stage.
+
+        One specialisation serves every world: ``world`` and the built-in effects' data
+        (``force`` … ``switching``: :func:`~quadform_env.disturbances.builtin.staged_data`) are
+        always there;
+        ``disturbed`` says whether the world has effects (else the nominal stages run: the RK4
+        step of the nominal model, observations of the true flat vectors); ``extra`` holds the
+        data of effects outside the built-in layout (empty but for user effects); ``with_age``:
+        the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
         batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
@@ -221,17 +234,40 @@ def _fused_step_pieces(loop, parallel):
             hi = min(batch, lo + per_piece)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
-                scratch = np.empty(SCRATCH_SIZE)
-                for start in range(lo * agents, hi * agents, BLOCK):
-                    stop = min(hi * agents, start + BLOCK)
-                    rk4_team_block(
-                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                    )
+                if disturbed:
+                    builtin_before_physics(lo, hi, world, force, wind, arrays, settings)
+                    if not parallel:  # threads cannot take the tuple; the engine keeps its teams serial
+                        effects_before_physics(lo, hi, world, extra, arrays, settings)
+                    plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
+                    for start in range(lo * agents, hi * agents, PLANT_BLOCK):
+                        stop = min(hi * agents, start + PLANT_BLOCK)
+                        plant_rk4_team_block(
+                            arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
+                            plant_scratch,
+                        )  # fmt: skip
+                else:
+                    scratch = np.empty(SCRATCH_SIZE)
+                    for start in range(lo * agents, hi * agents, BLOCK):
+                        stop = min(hi * agents, start + BLOCK)
+                        rk4_team_block(
+                            arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                        )
             health_teams(lo, hi, arrays, settings)
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
-            if observe:
+            if disturbed:
+                if parallel:
+                    sensors_and_links_builtin(
+                        lo, hi, arrays, settings, links, world, noise, loss, switching, None, advance
+                    )
+                else:
+                    sensors_and_links_teams(
+                        lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
+                    )
+                if observe:
+                    flagged += observe_world_teams(lo, hi, arrays, settings, links, world, observations, with_age)
+            elif observe:
                 flagged += observe_teams(lo, hi, arrays, settings, links, observations)
             if not outputs_within_teams(arrays, bound, lo, hi):
                 flagged += 1
@@ -245,34 +281,36 @@ def _fused_step_staged(loop, parallel, cache=True):
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_staged(
-        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, effects, with_age
-    ):
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, force, wind, noise,
+        loss, switching, extra, disturbed, with_age,
+    ):  # fmt: skip
         """The control step of B teams in one call, each stage over the whole batch in turn
-        (large teams, and the robust world); ``world`` and ``effects`` are None in the nominal
-        world (those branches compile away); ``with_age``: the observations carry link ages."""
+        (teams of more than :data:`PIECE_AGENTS` agents, whose physics and output checks are
+        split within a team); the arguments as for :func:`fused_step_pieces`."""
         sources  # noqa: B018 - part of the cache key
         batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         if advance:
             for piece in loop(pieces):
                 lo = piece * per_piece
                 prepare_teams(lo, min(batch, lo + per_piece), actions, mode, arrays, settings)
-            if world is None:
-                total = batch * agents
+            total = batch * agents
+            if not disturbed:
                 for block in loop((total + BLOCK - 1) // BLOCK):
                     start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
                     scratch = np.empty(SCRATCH_SIZE)
                     rk4_team_block(
                         arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
                     )
-            else:  # one thread: numba cannot hand every effect tuple to threads
-                effects_before_physics(0, batch, world, effects, arrays, settings)
-                total = batch * agents
+            else:  # the effects on one thread (few teams), the plant's RK4 in blocks of agents
+                builtin_before_physics(0, batch, world, force, wind, arrays, settings)
+                effects_before_physics(0, batch, world, extra, arrays, settings)
                 for block in loop((total + PLANT_BLOCK - 1) // PLANT_BLOCK):
                     start, stop = block * PLANT_BLOCK, min(total, (block + 1) * PLANT_BLOCK)
-                    scratch = np.empty(PLANT_SCRATCH_SIZE)
+                    plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
                     plant_rk4_team_block(
-                        arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                    )
+                        arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
+                        plant_scratch,
+                    )  # fmt: skip
         # the threaded step checks a large team's outputs in pieces of its agents, after the loop
         rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS if parallel else 1  # pieces per team
         beyond = 0  # teams whose observations or outputs are beyond the output bound
@@ -283,12 +321,12 @@ def _fused_step_staged(loop, parallel, cache=True):
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
-            if world is None and observe:
+            if not disturbed and observe:
                 beyond += observe_teams(lo, hi, arrays, settings, links, observations)
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
-        if world is not None:
-            sensors_and_links_teams(0, batch, arrays, settings, links, world, effects, advance)
+        if disturbed:
+            sensors_and_links_teams(0, batch, arrays, settings, links, world, noise, loss, switching, extra, advance)
             if observe:
                 for piece in loop(pieces):
                     lo = piece * per_piece
@@ -306,33 +344,32 @@ def _fused_step_staged(loop, parallel, cache=True):
 
 
 #: The fused step's two forms, each serial and threaded (see :mod:`quadform_env._numba`): a
-#: piece of teams through every stage (:data:`fused_step_pieces`: nominal teams of at most
+#: piece of teams through every stage (:data:`fused_step_pieces`: teams of at most
 #: :data:`PIECE_AGENTS` agents), or each stage over the whole batch (:data:`fused_step_staged`:
-#: larger teams and the robust world). Two functions rather than one with both branches: a
-#: team compiles only the form it runs, and numba's threaded form compiles each of its loops
-#: as a function of its own that links every stage it calls (the first step of 128 teams
-#: compiled for 51 s with both forms in one function).
+#: larger teams). Each form has one specialisation for every world of built-in effects. Two
+#: functions rather than one with both branches: a team compiles only the form it runs, and
+#: numba's threaded form compiles each of its loops as a function of its own that links every
+#: stage it calls (the first step of 128 teams compiled for 51 s with both forms in one function).
 fused_step_pieces = batched(_fused_step_pieces)
 fused_step_staged = batched(_fused_step_staged)
-_uncached_fused_step_staged: list = []
+_uncached: dict = {}
 
 
 def _runs_staged(team) -> bool:
     """Whether a team runs the staged form of the fused step (else the piece form)."""
-    return team.effects is not None or team.arrays.state.shape[1] > PIECE_AGENTS
+    return team.arrays.state.shape[1] > PIECE_AGENTS
 
 
-def _fused_for(effects, staged: bool):
-    """The form of the fused step to call: the piece form, or the staged one, cached, or for
-    effects that may not be cached (see :func:`~quadform_env.sim.effects.register_effect`)
-    compiled once per process."""
-    if not staged:
-        return fused_step_pieces
-    if effects is None or effects.cacheable:
-        return fused_step_staged
-    if not _uncached_fused_step_staged:
-        _uncached_fused_step_staged.append(batched(functools.partial(_fused_step_staged, cache=False)))
-    return _uncached_fused_step_staged[0]
+def _fused_for(bound, staged: bool):
+    """The form of the fused step to call, cached, or, for effects outside the built-in layout
+    that may not be cached (see :func:`~quadform_env.sim.effects.register_effect`), compiled
+    once per process."""
+    if bound.cacheable:
+        return fused_step_staged if staged else fused_step_pieces
+    if staged not in _uncached:
+        factory = _fused_step_staged if staged else _fused_step_pieces
+        _uncached[staged] = batched(functools.partial(factory, cache=False))
+    return _uncached[staged]
 
 
 #: Attribute of a team holding its compiled entry points (dropped when the team is pickled).
@@ -353,19 +390,15 @@ def _entry_point(kernel, args):
     return getattr(overload, "entry_point", None) or kernel
 
 
-def describe_step(scenario, threaded: bool) -> str:
-    """What the fused step of ``scenario``'s teams is, in words, for the first-compile line:
-    its world (nominal, the effects' types, or the names of an episode mixture's options) and
-    whether it is the threaded form."""
-    from .effects import EpisodeMixture
-
-    parts = []
-    for item in scenario.disturbances:
-        if isinstance(item, EpisodeMixture):
-            parts.append("a mixture of " + ", ".join(item.names))
-        elif type(item).__name__ not in parts:
-            parts.append(type(item).__name__)
-    world = "the nominal world" if not parts else "a world with " + ", ".join(parts)
+def describe_step(bound, threaded: bool) -> str:
+    """What the fused step of a team is, in words, for the first-compile line: the one for
+    every world of built-in effects, or one for the effects outside that layout (their
+    types), and whether it is the threaded form."""
+    extra = []
+    for effect, data in zip(bound.effects, bound.data, strict=True):
+        if any(data is other for other in bound.extra[1:]) and type(effect).__name__ not in extra:
+            extra.append(type(effect).__name__)
+    world = "every world of built-in effects" if not extra else "a world with " + ", ".join(extra)
     form = f"threaded: {PARALLEL_THRESHOLD} quadrotors or more per call" if threaded else "serial"
     return f"the environment step ({world}; {form})"
 
@@ -380,23 +413,20 @@ class CompiledEngine(Engine):
             raise RuntimeError("the compiled engine needs numba: pip install numba")
 
     def _run(self, team, actions, mode, advance, observations) -> bool:
-        arrays = team.arrays
+        arrays, bound = team.arrays, team.bound
         observe = observations is not None
         if not observe:
             observations = team.no_observations
-        effects = team.effects
-        world = None if effects is None else effects.world
         staged = _runs_staged(team)
         args = (
             arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
-            observations, observe,
+            observations, observe, bound.world, *staged_data(bound.builtin), bound.extra, team.effects is not None,
+            team.layout.link_age,
         )  # fmt: skip
-        if staged:
-            args += (world, None if effects is None else effects.data, team.layout.link_age)
         # Every argument but the observations has the same numba type at every call of a team
         # (the team hands over float64 C-contiguous actions): after the first call through the
-        # dispatcher, call the compiled overload directly, which skips typing its nine (piece
-        # form) or twelve (staged form) arguments (about 10 µs, a third of a small step).
+        # dispatcher, call the compiled overload directly, which skips typing its eighteen
+        # arguments (about 10 µs, a third of a small step).
         entries = team.__dict__.get(COMPILED_ENTRIES)
         if entries is None:
             entries = team.__dict__[COMPILED_ENTRIES] = {}
@@ -404,14 +434,15 @@ class CompiledEngine(Engine):
         entry = entries.get(key)
         if entry is None:
             quadrotors = arrays.state.shape[0] * arrays.state.shape[1]
-            kernel = _fused_for(effects, staged).pick(quadrotors)
-            threaded = quadrotors >= PARALLEL_THRESHOLD
-            what = functools.partial(describe_step, team.scenario, threaded)
-            seconds = STEP_COMPILE_SECONDS[
-                "nominal" if effects is None else "disturbed", "threaded" if threaded else "serial"
-            ]
+            # effects outside the built-in layout run their stages in the piece loop: serial
+            threaded = quadrotors >= PARALLEL_THRESHOLD and (staged or len(bound.extra) == 1)
+            kernel = _fused_for(bound, staged).pick(PARALLEL_THRESHOLD if threaded else 0)
+            what = functools.partial(describe_step, bound, threaded)
+            seconds = STEP_COMPILE_SECONDS["threaded" if threaded else "serial"]
             with announcing(what, seconds, kernel):  # the first-compile line, if numba compiles
-                load_inner_functions(world=world, fused_step=True)  # before the fused step loads: see its docstring
+                load_inner_functions(
+                    world=bound.world, fused_step=True
+                )  # before the fused step loads: see its docstring
                 beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:

@@ -90,7 +90,7 @@ def simulate_consensus(
     check_trajectory_size(scenario)
     team = Team(scenario, batch_size=1)
     observations = np.empty((1, scenario.num_followers, team.layout.size))
-    team.reset(np.random.default_rng(seed), observations=observations)
+    team.reset(seed, observations=observations)
     solver = JointSolver(scenario.topology) if "joint" in (variant, yaw_variant) else None
     steps = scenario.num_steps
     n = scenario.num_followers

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadform_env._validation import check_count, check_memory
+from quadform_env._validation import check_count, check_memory, check_seed
 from quadform_env.control.leader import ReferenceDraw, ReferenceMixture
 from quadform_env.physics import layout as L
 
@@ -30,6 +30,7 @@ from .scenario import Scenario
 from .settings import step_settings
 from .stages.commands import DIRECT
 from .stages.health import Termination
+from .streams import MAX_SEED, Streams
 
 BACKENDS = ENGINES
 
@@ -107,8 +108,10 @@ class Team:
             topology.leader_access,
             np.ascontiguousarray(scenario.formation.offsets, dtype=np.float64),
         )
+        #: the effects' data and world, in every world (the fused step's arguments)
+        self.bound = BoundEffects(scenario.disturbances, scenario, self.batch_size)
         #: the scenario's disturbances with their data, or None in the nominal world
-        self.effects = BoundEffects(scenario.disturbances, scenario, self.batch_size) if scenario.disturbances else None
+        self.effects = self.bound if scenario.disturbances else None
         self.layout = ObservationLayout(
             topology.max_degree, link_age=self.effects is not None and self.effects.link_age
         )
@@ -118,7 +121,9 @@ class Team:
         )
         self.no_actions = np.zeros((self.batch_size, n, L.INPUT_DIM))  #: placeholder actions of a refresh
         self.no_observations = np.zeros((1, 1, self.layout.size))  #: placeholder when no observations are asked
-        self._rng: np.random.Generator | None = None
+        #: each team's stream: its seed, episode and step (see :mod:`~quadform_env.sim.streams`)
+        self.streams = Streams(self.batch_size, self.bound.world.stream_seed, self.bound.world.stream_episode)
+        self._seeded = np.zeros(self.batch_size, dtype=bool)
         self._reference_cache: ReferenceTerms | None = None
         #: a ReferenceMixture's draw (option and angle per team), or None
         self.reference_draw: ReferenceDraw | None = None
@@ -173,36 +178,79 @@ class Team:
         return self.arrays.nonfinite
 
     # ------------------------------------------------------------------ lifecycle
-    def reset(self, rng: np.random.Generator, teams=None, observations: np.ndarray | None = None) -> np.ndarray:
+    def reset(self, seed=None, teams=None, observations: np.ndarray | None = None) -> np.ndarray:
         """Draw new initial states for ``teams`` (indices or a boolean mask; default all) and
         recompute the derived quantities of every team (and the observations, when a buffer is
         given); returns the indices of the teams reset (sorted, int64).
 
-        The effects draw their per-episode values for ``teams`` from ``rng``, and their
-        per-step random numbers from it until the next reset."""
+        Each team draws from its own stream (:mod:`~quadform_env.sim.streams`), keyed by its seed
+        and episode:
+
+        - ``seed`` an int s: team b (its index in the batch) gets the seed s + b and starts
+          episode 0, as a single team reset with seed s + b (Gymnasium's ``SyncVectorEnv``
+          seeds sub-environment b with s + b);
+        - ``seed`` a sequence: one seed per team reset, in the order of the sorted indices;
+        - ``seed`` None: each team reset starts its next episode; a team never seeded gets a
+          seed from fresh entropy.
+
+        Raises:
+            ValueError: a seed that is negative or above 2**64 − 1 (s + b included), or a sequence
+                of the wrong length; the message names ``seed``.
+        """
         index = np.arange(self.batch_size) if teams is None else np.flatnonzero(_as_mask(teams, self.batch_size))
         if index.size == 0 and self._ready:
             if observations is not None:  # nothing to draw, but the buffer is to be filled
                 self.beyond_bound = self.engine.refresh(self, observations)
             return index
+        self._seed_streams(seed, index)
         sc, a = self.scenario, self.arrays
-        a.state[index] = sc.initial_state.sample(rng, sc.formation, sc.params, (index.size,))
-        a.previous[index] = a.state[index]
         a.time[index] = 0.0
         a.steps[index] = 0
         a.commands[index, :-1] = 0.0
         a.own_part[index] = 0.0
         a.rewards[index] = 0.0
         a.nonfinite[index] = False
-        self._rng = rng
-        if self.reference_draw is not None:
-            drawn = self.scenario.leader.reference.draw(rng, index.size)
-            self.reference_draw.choice[index], self.reference_draw.angle[index] = drawn
-        if self.effects is not None:
-            self.effects.reset(rng, index, self.arrays)
+        self.streams.steps[index] = 0
+        mixture = self.reference_draw is not None
+        for b in index.tolist():
+            rng = self.streams.generator(b)
+            a.state[b] = sc.initial_state.sample(rng, sc.formation, sc.params, (1,))[0]
+            if mixture:
+                drawn = self.scenario.leader.reference.draw(rng, 1)
+                self.reference_draw.choice[b], self.reference_draw.angle[b] = drawn.choice[0], drawn.angle[0]
+            if self.effects is not None:
+                self.effects.reset(rng, np.array([b]), self.arrays)
+        a.previous[index] = a.state[index]
         self._ready = True
         self.beyond_bound = self.engine.refresh(self, observations)
         return index
+
+    def _seed_streams(self, seed, index: np.ndarray) -> None:
+        """Seeds and episode numbers of the teams ``index`` about to reset (see :meth:`reset`)."""
+        streams = self.streams
+        if seed is None:
+            fresh = index[~self._seeded[index]]
+            if fresh.size:
+                base = int(np.random.SeedSequence().generate_state(1, np.uint64)[0]) >> 1
+                streams.seeds[fresh] = np.uint64(base) + fresh.astype(np.uint64)
+                streams.episodes[fresh] = -1
+                self._seeded[fresh] = True
+            streams.episodes[index] += 1
+            return
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            seeds = [check_seed(value, f"seed[{k}]") for k, value in enumerate(seed)]
+            if len(seeds) != index.size:
+                raise ValueError(f"seed must hold one seed per team reset ({index.size}), got {len(seeds)}")
+            if any(value is None for value in seeds):
+                raise ValueError("seed must hold int seeds >= 0, not None")
+        else:
+            first = check_seed(seed)
+            seeds = [first + int(b) for b in index]
+        if seeds and max(seeds) > MAX_SEED:
+            raise ValueError(f"seed must be at most 2**64 - 1 for every team (seed + team index), got {max(seeds)}")
+        streams.seeds[index] = np.array(seeds, dtype=np.uint64)
+        streams.episodes[index] = 0
+        self._seeded[index] = True
 
     def refresh(self, observations: np.ndarray | None = None) -> StepQuantities:
         """Recompute the derived quantities of the current states (after changing them by
@@ -233,7 +281,8 @@ class Team:
         if not self._ready:
             raise RuntimeError("call reset() before stepping the team")
         if self.effects is not None:
-            self.effects.draw(self._rng, self.time + self.scenario.control_period)
+            self.streams.steps[:] = self.arrays.steps + 1
+            self.effects.draw(self.streams, self.time + self.scenario.control_period)
         self.beyond_bound = self.engine.step(self, actions, mode, observations)
         return self.quantities
 

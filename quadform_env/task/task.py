@@ -383,9 +383,11 @@ class FormationTask:
             )
 
     # ------------------------------------------------------------------ lifecycle
-    def reset(self, rng: np.random.Generator, teams=None) -> np.ndarray:
+    def reset(self, seed=None, teams=None) -> np.ndarray:
         """New initial states for ``teams`` (indices or a boolean mask; default all); returns all
-        observations (B, N, D).
+        observations (B, N, D). ``seed``: an int s (team b gets the seed s + b and its
+        episode 0), one seed per team reset, or None (each team its next episode); see
+        :meth:`~quadform_env.sim.team.Team.reset`.
 
         Only the teams reset are judged: the other teams keep their states, and one that ended
         its episode on an output beyond :data:`OUTPUT_BOUND` (its state near 1e290, say) keeps
@@ -398,7 +400,7 @@ class FormationTask:
                 represented).
         """
         obs = self._team_observations()
-        reset = self.team.reset(rng, teams, obs)
+        reset = self.team.reset(seed, teams, obs)
         obs = self._published(obs)
         if self.team.beyond_bound:
             bound = self._output_bound

@@ -81,13 +81,14 @@ class BatchedTeams:
         self.seed(seed)
 
     def seed(self, seed: int | None) -> None:
-        """Restart the initial-state generator from ``seed`` (an int >= 0 or None; a bool, a float
-        or a negative int raise, naming it)."""
-        self._rng = np.random.default_rng(check_seed(seed))
+        """Seed the next :meth:`reset`: team b gets the stream of seed + b (an int >= 0, or None
+        for fresh entropy; a bool, a float or a negative int raise, naming it)."""
+        self._seed = check_seed(seed)
 
     def reset(self) -> np.ndarray:
         """New episodes for all teams; observations (B, N, D) float64."""
-        return self.task.reset(self._rng)
+        seed, self._seed = self._seed, None
+        return self.task.reset(seed)
 
     def step(self, actions: np.ndarray):
         """Apply actions (B, N, 4) (float32 or float64, finite) to all teams.
@@ -104,7 +105,7 @@ class BatchedTeams:
         observations = final
         if done.any():
             final = final.copy()
-            observations = self.task.reset(self._rng, teams=done)
+            observations = self.task.reset(teams=done)
         return observations, final, result.rewards, result.terminated, result.truncated
 
     def describe_termination(self, team: int) -> str:

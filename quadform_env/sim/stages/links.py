@@ -24,6 +24,7 @@ import numpy as np
 from quadform_env._numba import COMPILED_ONLY, literal_unroll, njit
 from quadform_env.control.consensus import Neighbourhood, consensus_command, consensus_terms
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
+from quadform_env.disturbances.builtin import builtin_links, builtin_sensors
 from quadform_env.physics import layout as L
 
 from .. import observation as O
@@ -133,34 +134,49 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 
 
 # ------------------------------------------------------------------------ compiled stages
-@njit(**COMPILED_ONLY)
-def sensors_and_links_teams(lo, hi, arrays, settings, links, world, effects, advance):
-    """Steps 1 – 4 of the module docstring for the teams of ``lo`` … ``hi − 1`` that step or
-    start an episode, which it marks in ``world.active`` (numpy twin:
-    :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order): each step
-    over the whole range before the next, each effect stage called once for it (see
-    :func:`~quadform_env.sim.effects.effects_before_physics`). A team's steps touch only its
-    own rows, so this order gives the numbers of one team at a time."""
-    agents = world.noise.shape[1]
-    n, slots = world.link_received.shape[1], world.link_received.shape[2]
-    for b in range(lo, hi):
-        stepping = advance or world.fresh[b]
-        world.active[b] = stepping
-        if stepping:
-            for a in range(agents):
-                for j in range(L.FLAT_SIZE):
-                    world.noise[b, a, j] = 0.0
-    for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
-        effect_stage(effect, SENSOR, lo, hi, world, arrays, settings)
-    broadcast_teams(lo, hi, arrays, world, advance)
-    if advance:
+def _sensors_and_links(serial):
+    @njit(**COMPILED_ONLY)
+    def sensors_and_links_teams(lo, hi, arrays, settings, links, world, noise, loss, switching, effects, advance):
+        """Steps 1 – 4 of the module docstring for the teams of ``lo`` … ``hi − 1`` that step or
+        start an episode, which it marks in ``world.active`` (numpy twin:
+        :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order): each
+        step over the whole range before the next, the built-in stages (``noise``, ``loss``,
+        ``switching``: their data) and then, in the serial form, each stage of the other
+        ``effects`` called once for it (see :func:`~quadform_env.sim.effects.effects_before_physics`).
+        A team's steps touch only its own rows, so this order gives the numbers of one team at a
+        time."""
+        agents = world.noise.shape[1]
+        n, slots = world.link_received.shape[1], world.link_received.shape[2]
         for b in range(lo, hi):
-            for i in range(n):
-                for s in range(slots):
-                    world.link_received[b, i, s] = True
-    for effect in literal_unroll(effects):
-        effect_stage(effect, LINK, lo, hi, world, arrays, settings)
-    deliver_teams(lo, hi, world, links, advance)
+            stepping = advance or world.fresh[b]
+            world.active[b] = stepping
+            if stepping:
+                for a in range(agents):
+                    for j in range(L.FLAT_SIZE):
+                        world.noise[b, a, j] = 0.0
+        builtin_sensors(lo, hi, world, noise, arrays, settings)
+        if serial:
+            for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
+                effect_stage(effect, SENSOR, lo, hi, world, arrays, settings)
+        broadcast_teams(lo, hi, arrays, world, advance)
+        if advance:
+            for b in range(lo, hi):
+                for i in range(n):
+                    for s in range(slots):
+                        world.link_received[b, i, s] = True
+        builtin_links(lo, hi, world, loss, switching, arrays, settings)
+        if serial:
+            for effect in literal_unroll(effects):
+                effect_stage(effect, LINK, lo, hi, world, arrays, settings)
+        deliver_teams(lo, hi, world, links, advance)
+
+    return sensors_and_links_teams
+
+
+#: The sensor and link stages of a range of teams: with the effects outside the built-in layout
+#: (``serial``), and without them (for the threaded step, whose threads cannot take their tuple).
+sensors_and_links_teams = _sensors_and_links(True)
+sensors_and_links_builtin = _sensors_and_links(False)
 
 
 @njit(**COMPILED_ONLY)

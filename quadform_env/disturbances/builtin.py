@@ -1,0 +1,99 @@
+"""The built-in effects' one data layout, and the calls of their compiled stages in the fused step.
+
+Every team batch holds one data tuple per built-in effect type (:class:`BuiltinData`), in the
+world or not: each parameter is an array per team, and ``active`` says which teams the effect
+acts on this episode. The fused step therefore has one type for every world made of built-in
+effects, and compiles once (see :class:`~quadform_env.sim.effects.BoundEffects`). Its stages are
+called directly, by name, so the threaded step can hand them to its threads.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from quadform_env._numba import COMPILED_ONLY, njit
+
+from .forces import ConstantForce, ForceData, Wind, WindData, constant_force_stage, wind_stage
+from .links import (
+    DelayData,
+    LinkDelay,
+    LossData,
+    PacketLoss,
+    SwitchingData,
+    SwitchingTopology,
+    packet_loss_stage,
+    switching_stage,
+)
+from .plant import ModelMismatch, PlantData
+from .rotors import RotorData, Rotors
+from .sensors import NoiseData, SensorNoise, sensor_noise_stage
+
+#: The built-in effect types, in the order of :class:`BuiltinData`.
+BUILTIN = (ConstantForce, Wind, ModelMismatch, Rotors, SensorNoise, LinkDelay, PacketLoss, SwitchingTopology)
+
+
+class BuiltinData(NamedTuple):
+    """The data of every built-in effect type for B teams (see the module docstring)."""
+
+    constant_force: ForceData
+    wind: WindData
+    mismatch: PlantData
+    rotors: RotorData
+    noise: NoiseData
+    delay: DelayData
+    loss: LossData
+    switching: SwitchingData
+
+
+def empty_data(effect_type: type, scenario, batch_size: int) -> tuple:
+    """The data of a built-in type that no effect of the world has: arrays of its layout, no team active."""
+    if effect_type is Rotors:  # its default's checks (the motor lag against the substep) do not apply
+        return RotorData(np.zeros(batch_size, dtype=bool))
+    return effect_type().bind(scenario, batch_size)
+
+
+def staged_data(builtin: BuiltinData) -> tuple:
+    """The data of the built-in types that have a compiled stage, in the order the fused step
+    takes them (each its own argument: numba's threads take tuples of arrays, not tuples of
+    tuples): constant force, wind, sensor noise, packet loss, switching links."""
+    return builtin.constant_force, builtin.wind, builtin.noise, builtin.loss, builtin.switching
+
+
+@njit(**COMPILED_ONLY)
+def builtin_before_physics(lo, hi, world, force, wind, arrays, settings):
+    """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then the built-in force
+    stages (the plant and actuator effects set the world at each reset; numpy twin:
+    :meth:`~quadform_env.sim.effects.BoundEffects.numpy_stages` of the slots before physics)."""
+    agents = world.force.shape[1]
+    for b in range(lo, hi):
+        for a in range(agents):
+            for k in range(3):
+                world.force[b, a, k] = 0.0
+    constant_force_stage(force, lo, hi, world, arrays, settings)
+    wind_stage(wind, lo, hi, world, arrays, settings)
+
+
+@njit(**COMPILED_ONLY)
+def builtin_sensors(lo, hi, world, noise, arrays, settings):
+    """The built-in sensor stage of teams ``lo`` … ``hi − 1``."""
+    sensor_noise_stage(noise, lo, hi, world, arrays, settings)
+
+
+@njit(**COMPILED_ONLY)
+def builtin_links(lo, hi, world, loss, switching, arrays, settings):
+    """The built-in link stages of teams ``lo`` … ``hi − 1`` (the delay is set at each reset)."""
+    packet_loss_stage(loss, lo, hi, world, arrays, settings)
+    switching_stage(switching, lo, hi, world, arrays, settings)
+
+
+__all__ = [
+    "BUILTIN",
+    "BuiltinData",
+    "builtin_before_physics",
+    "builtin_links",
+    "builtin_sensors",
+    "empty_data",
+    "staged_data",
+]

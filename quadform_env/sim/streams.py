@@ -1,0 +1,228 @@
+r"""One counter-based random stream per team: a seed names a stream, and nothing else changes it.
+
+Every random number of a team is a pure function of (seed, episode, step, purpose), computed
+with **Philox4x64-10** (Salmon et al. 2011, "Parallel random numbers: as easy as 1, 2, 3"), the
+bit generator of :class:`numpy.random.Philox`:
+
+- the **key** (two 64-bit words) is (s, e): the team's seed s and its episode number e (0 at
+  a reset with a seed, + 1 at every later reset);
+- **per-episode draws** (the initial state, the leader reference, an episode mixture's
+  option, the effects' per-episode values) come from ``numpy.random.Generator(Philox(key))``
+  (:func:`episode_generator`), in that order;
+- **per-step draws** (gusts, impulses, sensor noise, packet losses, link switching) are the
+  Philox blocks of the counter (k, p, j, 1): k the team's step (its step count after the step,
+  0 for what is drawn at the reset), p the purpose (which effect, which draw; see
+  :func:`purpose`) and j the block (four 64-bit words each). The last word 1 keeps them apart
+  from the per-episode generator, whose counter runs (1, 0, 0, 0), (2, 0, 0, 0), ….
+
+So team i of a batch reset with seed s draws what a single environment reset with seed s + i
+draws, whatever the batch size, the other teams' actions and when they reset (Gymnasium's
+``SyncVectorEnv`` seeds sub-environment i with s + i). A uniform is the top 53 bits of a word
+times 2⁻⁵³ (in [0, 1)); normals come in pairs by Box–Muller from two uniforms u, v:
+√(−2 ln(1 − u)) (cos 2πv, sin 2πv).
+
+The compiled fillers and their numpy twins give the same bits for the uniforms (the normals
+agree to the last digit of ``log``, ``cos`` and ``sin``).
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from quadform_env._numba import AVAILABLE, njit
+
+#: Largest seed a team can have (a key word is 64 bits).
+MAX_SEED = 2**64 - 1
+
+_M0 = np.uint64(0xD2E7470EE14C6C93)
+_M1 = np.uint64(0xCA5A826395121157)
+_W0 = np.uint64(0x9E3779B97F4A7C15)
+_W1 = np.uint64(0xBB67AE8584CAA73B)
+_LOW = np.uint64(0xFFFFFFFF)
+_32 = np.uint64(32)
+_11 = np.uint64(11)
+_ONE = np.uint64(1)
+_TO_UNIT = 2.0**-53
+_TWO_PI = 2.0 * np.pi
+#: Last counter word of the per-step draws (the per-episode generator's stays 0).
+STEP_DOMAIN = 1
+
+
+def episode_key(seed: int, episode: int) -> int:
+    """The 128-bit Philox key of a team's episode: seed s in the low word, episode e in the high one."""
+    return int(seed) | (int(episode) << 64)
+
+
+def episode_generator(seed: int, episode: int) -> np.random.Generator:
+    """The generator of a team's per-episode draws (see the module docstring)."""
+    return np.random.Generator(np.random.Philox(key=episode_key(seed, episode)))
+
+
+def purpose(name: str, occurrence: int = 0, draw: int = 0) -> int:
+    """The counter word p of a per-step draw: a stable code of ``name`` (an effect type's
+    qualified name; CRC-32, the same in every process), the effect's ``occurrence`` among
+    effects of its type in the team's world, and which of its draws (< 256)."""
+    if not 0 <= draw < 256 or not 0 <= occurrence < 2**24:
+        raise ValueError(f"purpose: draw must be in 0 … 255 and occurrence in 0 … 2**24 − 1, got {draw}, {occurrence}")
+    return (zlib.crc32(name.encode()) << 32) | (occurrence << 8) | draw
+
+
+@njit(inline="always")
+def _mulhilo(a, b):
+    a_lo, a_hi = a & _LOW, a >> _32
+    b_lo, b_hi = b & _LOW, b >> _32
+    p0, p1, p2, p3 = a_lo * b_lo, a_lo * b_hi, a_hi * b_lo, a_hi * b_hi
+    middle = (p0 >> _32) + (p1 & _LOW) + (p2 & _LOW)
+    return p3 + (p1 >> _32) + (p2 >> _32) + (middle >> _32), a * b
+
+
+@njit
+def philox4x64(c0, c1, c2, c3, k0, k1):
+    """The Philox4x64-10 block of counter (c0 … c3) under key (k0, k1): four uint64 words."""
+    for r in range(10):
+        if r:
+            k0 += _W0
+            k1 += _W1
+        hi0, lo0 = _mulhilo(_M0, c0)
+        hi1, lo1 = _mulhilo(_M1, c2)
+        c0, c1, c2, c3 = hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
+    return c0, c1, c2, c3
+
+
+def philox4x64_numpy(counter: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """Numpy twin of :func:`philox4x64` over arrays: counters (..., 4) and keys (..., 2)
+    uint64 (broadcast) to blocks (..., 4) uint64."""
+    with np.errstate(over="ignore"):  # the products wrap modulo 2**64 by design
+        return _philox4x64_numpy(np.asarray(counter, np.uint64), np.asarray(key, np.uint64))
+
+
+def _philox4x64_numpy(counter: np.ndarray, key: np.ndarray) -> np.ndarray:
+    c = [np.array(word) for word in np.broadcast_arrays(*(counter[..., m] for m in range(4)), key[..., 0])[:4]]
+    k0, k1 = (np.array(word) for word in np.broadcast_arrays(key[..., 0], key[..., 1], counter[..., 0])[:2])
+    a_lo = {m: m & _LOW for m in (_M0, _M1)}
+    for r in range(10):
+        if r:
+            k0 += _W0
+            k1 += _W1
+        out = []
+        for m, x in ((_M0, c[0]), (_M1, c[2])):
+            x_lo, x_hi = x & _LOW, x >> _32
+            m_lo, m_hi = a_lo[m], m >> _32
+            p0, p1, p2, p3 = m_lo * x_lo, m_lo * x_hi, m_hi * x_lo, m_hi * x_hi
+            middle = (p0 >> _32) + (p1 & _LOW) + (p2 & _LOW)
+            out.append((p3 + (p1 >> _32) + (p2 >> _32) + (middle >> _32), m * x))
+        (hi0, lo0), (hi1, lo1) = out
+        c = [hi1 ^ c[1] ^ k0, lo1, hi0 ^ c[3] ^ k1, lo0]
+    return np.stack(c, axis=-1)
+
+
+@njit
+def team_draws(seed, episode, step, purpose_word, out, normal):
+    """Fill ``out`` (K,) with the K draws of one team: uniforms in [0, 1), or standard normals
+    with ``normal``, for counter (``step``, ``purpose_word``, j, 1) under key (``seed``,
+    ``episode``) (the compiled stages call it for each team they draw for)."""
+    size = out.shape[0]
+    p, domain = np.uint64(purpose_word), np.uint64(STEP_DOMAIN)
+    k0, k1, k = np.uint64(seed), np.uint64(episode), np.uint64(step)
+    for j in range((size + 3) // 4):
+        w0, w1, w2, w3 = philox4x64(k, p, np.uint64(j), domain, k0, k1)
+        for pair in range(2):
+            m = 4 * j + 2 * pair
+            u = ((w0 if pair == 0 else w2) >> _11) * _TO_UNIT
+            v = ((w1 if pair == 0 else w3) >> _11) * _TO_UNIT
+            if normal:
+                radius = np.sqrt(-2.0 * np.log(1.0 - u))
+                u, v = radius * np.cos(_TWO_PI * v), radius * np.sin(_TWO_PI * v)
+            if m < size:
+                out[m] = u
+            if m + 1 < size:
+                out[m + 1] = v
+
+
+@njit
+def _fill(keys, episodes, steps, purpose_word, active, out, normal):
+    for b in range(out.shape[0]):
+        if active[b]:
+            team_draws(keys[b], episodes[b], steps[b], purpose_word, out[b], normal)
+
+
+def _fill_numpy(keys, episodes, steps, purpose_word, active, out, normal) -> None:
+    teams = np.flatnonzero(active)
+    if teams.size == 0:
+        return
+    size = out.shape[1]
+    blocks = (size + 3) // 4
+    counter = np.zeros((teams.size, blocks, 4), dtype=np.uint64)
+    counter[..., 0] = np.asarray(steps, np.int64)[teams, None].astype(np.uint64)
+    counter[..., 1] = np.uint64(purpose_word)
+    counter[..., 2] = np.arange(blocks, dtype=np.uint64)
+    counter[..., 3] = np.uint64(STEP_DOMAIN)
+    key = np.stack([np.asarray(keys, np.uint64)[teams], np.asarray(episodes, np.int64)[teams].astype(np.uint64)], -1)
+    words = philox4x64_numpy(counter, key[:, None, :]).reshape(teams.size, blocks * 2, 2)
+    u = (words[..., 0] >> _11).astype(np.float64) * _TO_UNIT
+    v = (words[..., 1] >> _11).astype(np.float64) * _TO_UNIT
+    if normal:
+        radius = np.sqrt(-2.0 * np.log(1.0 - u))
+        u, v = radius * np.cos(_TWO_PI * v), radius * np.sin(_TWO_PI * v)
+    values = np.stack([u, v], axis=-1).reshape(teams.size, -1)
+    out[teams] = values[:, :size]
+
+
+class Streams:
+    """The per-team streams of a batch of B teams.
+
+    Attributes:
+        seeds: (B,) uint64 each team's seed s.
+        episodes: (B,) int64 each team's episode number e since its seed was set.
+        steps: (B,) int64 the step k the next per-step draws are for (set by the team).
+    """
+
+    def __init__(self, batch_size: int, seeds: np.ndarray | None = None, episodes: np.ndarray | None = None) -> None:
+        self.seeds = np.zeros(batch_size, dtype=np.uint64) if seeds is None else seeds
+        self.episodes = np.zeros(batch_size, dtype=np.int64) if episodes is None else episodes
+        self.steps = np.zeros(batch_size, dtype=np.int64)
+
+    def generator(self, team: int) -> np.random.Generator:
+        """The per-episode generator of ``team`` (see :func:`episode_generator`)."""
+        return episode_generator(int(self.seeds[team]), int(self.episodes[team]))
+
+    def uniforms(self, purpose_word: int, active: np.ndarray, out: np.ndarray) -> None:
+        """Fill ``out[b]`` (B, K) with K uniforms in [0, 1) of each team b in ``active`` (B,)
+        bool, for the draw ``purpose_word`` at the teams' :attr:`steps`; other rows are left."""
+        _filler(self.seeds, self.episodes, self.steps, np.uint64(purpose_word), active, _rows(out), False)
+
+    def normals(self, purpose_word: int, active: np.ndarray, out: np.ndarray) -> None:
+        """As :meth:`uniforms`, standard normals."""
+        _filler(self.seeds, self.episodes, self.steps, np.uint64(purpose_word), active, _rows(out), True)
+
+
+def _rows(out: np.ndarray) -> np.ndarray:
+    """``out`` (B, ...) as a (B, K) view (it must be C-contiguous: the draws land in it)."""
+    if not out.flags.c_contiguous:
+        raise ValueError("the draws' buffer must be C-contiguous")
+    return out.reshape(out.shape[0], -1)
+
+
+_filler = _fill if AVAILABLE else _fill_numpy
+
+
+def draws_numpy(world, steps: np.ndarray, purpose_word, active: np.ndarray, out: np.ndarray, normal: bool) -> None:
+    """What the compiled stages draw, for the numpy twins: ``out[b]`` (B, ...) for the teams of
+    ``active`` from the streams in ``world`` (its ``stream_seed`` and ``stream_episode``) at
+    ``steps`` (B,)."""
+    _fill_numpy(world.stream_seed, world.stream_episode, steps, np.uint64(purpose_word), active, _rows(out), normal)
+
+
+__all__ = [
+    "MAX_SEED",
+    "Streams",
+    "draws_numpy",
+    "episode_generator",
+    "episode_key",
+    "philox4x64",
+    "philox4x64_numpy",
+    "purpose",
+    "team_draws",
+]

@@ -1,0 +1,213 @@
+"""Per-team counter-based streams: Philox4x64-10 as numpy has it, and the seeding contract.
+
+The contract (docs/guide/environments.md, "Seeding"): team i of a batch reset with seed s is
+the single environment reset with seed s + i, through steps and partial resets (its k-th
+episode is the single environment's k-th, reset without a seed after the first), whatever the
+batch size and the other teams' actions; ``make_vec``'s native vector env equals
+``vectorization_mode="sync"``.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+import quadform_env  # noqa: F401 - registers the ids
+from quadform_env._numba import AVAILABLE, PARALLEL_THRESHOLD
+from quadform_env.disturbances.presets import PRESETS
+from quadform_env.sim.streams import (
+    Streams,
+    _fill,
+    _fill_numpy,
+    episode_generator,
+    philox4x64,
+    philox4x64_numpy,
+    purpose,
+)
+from quadform_env.task.config import build_scenario, build_task
+from quadform_env.task.task import FormationTask
+
+WORLDS = [None, *PRESETS, "robust"]
+
+
+def test_philox_is_numpys_philox4x64_10():
+    """numpy's Philox with key (k0, k1) returns, from its n-th call, the block of counter n + 1:
+    both of ours must give exactly those words."""
+    for key in (0, 12345 | (7 << 64), 2**128 - 1):
+        raw = np.random.Philox(key=key).random_raw(12).reshape(3, 4)
+        k0, k1 = np.uint64(key & (2**64 - 1)), np.uint64(key >> 64)
+        for n in range(3):
+            counter = (np.uint64(n + 1), np.uint64(0), np.uint64(0), np.uint64(0))
+            assert [int(w) for w in philox4x64(*counter, k0, k1)] == raw[n].tolist()
+        counters = np.zeros((3, 4), np.uint64)
+        counters[:, 0] = np.arange(1, 4, dtype=np.uint64)
+        np.testing.assert_array_equal(philox4x64_numpy(counters, np.array([k0, k1])), raw)
+    # a counter with every word set (the carries of the multiply-high)
+    counter = np.array([2**64 - 1, 2**63 + 5, 2**64 - 2, 3], np.uint64)
+    key = np.array([2**64 - 3, 2**62], np.uint64)
+    state = {"counter": counter - np.array([1, 0, 0, 0], np.uint64), "key": key}
+    bitgen = np.random.Philox()
+    bitgen.state = {"bit_generator": "Philox", "state": state, "buffer": np.zeros(4, np.uint64),
+                    "buffer_pos": 4, "has_uint32": 0, "uinteger": 0}  # fmt: skip
+    expected = bitgen.random_raw(4)
+    np.testing.assert_array_equal(philox4x64_numpy(counter, key), expected)
+    np.testing.assert_array_equal(np.array(philox4x64(*counter, *key), np.uint64), expected)
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+def test_compiled_draws_are_the_numpy_twins():
+    seeds = np.array([0, 3, 2**64 - 1, 99], np.uint64)
+    episodes, steps = np.array([0, 5, 2, 1]), np.array([1, 0, 600, 7])
+    active = np.array([True, True, True, False])
+    for normal in (False, True):
+        compiled, twin = np.full((4, 7), -9.0), np.full((4, 7), -9.0)
+        word = np.uint64(purpose("x", 3, 2))
+        _fill(seeds, episodes, steps, word, active, compiled, normal)
+        _fill_numpy(seeds, episodes, steps, word, active, twin, normal)
+        if normal:
+            np.testing.assert_allclose(compiled, twin, rtol=1e-14, atol=1e-15)
+        else:
+            np.testing.assert_array_equal(compiled, twin)
+        assert (compiled[3] == -9.0).all()  # inactive rows untouched
+        assert len(set(compiled[:3].ravel().tolist())) == 21  # distinct keys, steps and blocks
+
+
+def test_the_draws_have_the_distributions_they_name():
+    streams = Streams(400)
+    streams.seeds[:] = np.arange(400)
+    uniforms, normals = np.zeros((400, 50)), np.zeros((400, 50))
+    on = np.ones(400, bool)
+    streams.steps[:] = 3
+    streams.uniforms(purpose("u"), on, uniforms)
+    streams.normals(purpose("n"), on, normals)
+    assert uniforms.min() >= 0.0 and uniforms.max() < 1.0
+    assert uniforms.mean() == pytest.approx(0.5, abs=0.005)  # σ of the mean: 0.0013
+    assert normals.mean() == pytest.approx(0.0, abs=0.02)  # σ: 0.007
+    assert normals.var() == pytest.approx(1.0, abs=0.03)
+    assert np.mean(np.abs(normals) < 1.0) == pytest.approx(0.6827, abs=0.01)
+    # neighbouring steps, purposes and seeds are uncorrelated
+    streams.steps[:] = 4
+    later = np.zeros((400, 50))
+    streams.normals(purpose("n"), on, later)
+    assert abs(np.corrcoef(normals.ravel(), later.ravel())[0, 1]) < 0.02
+    assert abs(np.corrcoef(normals[:-1].ravel(), normals[1:].ravel())[0, 1]) < 0.02
+    with pytest.raises(ValueError, match="draw"):
+        purpose("x", draw=256)
+
+
+def test_a_seed_names_the_episode_generator():
+    first = episode_generator(5, 0).random(3)
+    np.testing.assert_array_equal(first, episode_generator(5, 0).random(3))
+    assert not np.array_equal(first, episode_generator(5, 1).random(3))
+    assert not np.array_equal(first, episode_generator(6, 0).random(3))
+
+
+def _policy(obs):
+    """A deterministic feedback of each team's own observations (so teams differ in actions)."""
+    return np.clip(0.4 * np.tanh(obs[..., :4] + 0.5 * obs[..., 4:8]), -1.0, 1.0)
+
+
+def _run(task, seed, steps, reset_at, other_teams_noise=None):
+    """Observations of every team per step, with team b reset (no seed) at the steps in
+    ``reset_at[b]`` and wherever its episode ends."""
+    obs = task.reset(seed)
+    log = [obs.copy()]
+    rng = np.random.default_rng(0)
+    for step in range(steps):
+        actions = _policy(obs)
+        if other_teams_noise is not None:  # the teams past the first act at random
+            actions[other_teams_noise:] = rng.uniform(-1, 1, actions[other_teams_noise:].shape)
+        result = task.step(actions)
+        done = result.terminated | result.truncated
+        for b, steps_b in enumerate(reset_at):
+            if step in steps_b:
+                done[b] = True
+        obs = task.reset(teams=done) if done.any() else result.observations
+        log.append(obs.copy())
+    return np.stack(log)
+
+
+RESETS = [(3, 11), (), (7,), (5, 6, 20), (1,)]
+
+
+def _task(world, backend, batch):
+    scenario = build_scenario("train", **({} if world is None else {"disturbances": world}))
+    return FormationTask(scenario, batch, max_cycles=9, backend=backend)
+
+
+def _contract(world, backend, batch, steps=24):
+    batched = _run(_task(world, backend, batch), 40, steps, RESETS + [()] * (batch - len(RESETS)))
+    for b in range(len(RESETS)):
+        single = _run(_task(world, backend, 1), 40 + b, steps, [RESETS[b]])
+        np.testing.assert_array_equal(batched[:, b], single[:, 0], err_msg=f"{world}, {backend}, team {b}")
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+@pytest.mark.parametrize("world", WORLDS, ids=[str(w) for w in WORLDS])
+def test_team_i_of_a_batch_seeded_s_is_the_single_team_seeded_s_plus_i(world):
+    _contract(world, "numba", batch=6)
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+@pytest.mark.parametrize("world", [None, "robust"], ids=["nominal", "robust"])
+def test_the_contract_holds_on_the_threaded_step(world):
+    batch = PARALLEL_THRESHOLD // 7 + 5  # 7 quadrotors a team: above the threshold
+    _contract(world, "numba", batch=batch, steps=14)
+
+
+@pytest.mark.parametrize("world", [None, "robust", "links"], ids=["nominal", "robust", "links"])
+def test_the_contract_holds_on_the_numpy_engine(world):
+    _contract(world, "numpy", batch=5, steps=14)
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+def test_a_team_does_not_depend_on_the_batch_size_nor_the_other_teams_actions():
+    options = {"max_cycles": 9, "disturbances": "robust"}
+    small = _run(build_task(batch_size=2, **options), 3, 20, [(4,), ()])
+    large = _run(build_task(batch_size=7, **options), 3, 20, [(4,)] + [(2, 9)] * 6, other_teams_noise=1)
+    np.testing.assert_array_equal(small[:, 0], large[:, 0])
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+@pytest.mark.parametrize("world", [None, "robust"], ids=["nominal", "robust"])
+def test_make_vec_native_equals_sync(world):
+    kwargs = {} if world is None else {"disturbances": world}
+    native = gymnasium.make_vec("quadform/Formation-v0", num_envs=3, max_cycles=8, **kwargs)
+    sync = gymnasium.make_vec("quadform/Formation-v0", num_envs=3, vectorization_mode="sync", max_cycles=8, **kwargs)
+    a, _ = native.reset(seed=21)
+    b, _ = sync.reset(seed=21)
+    np.testing.assert_array_equal(a, b)
+    for step in range(20):  # through two autoresets (next-step mode in both)
+        actions = np.tanh(a[:, : native.single_action_space.shape[0]]).astype(np.float32) * 0.3
+        a, ra, ta, ua, _ = native.step(actions)
+        b, rb, tb, ub, _ = sync.step(actions)
+        np.testing.assert_array_equal(a, b, err_msg=f"step {step}")
+        np.testing.assert_array_equal(ra, rb)
+        np.testing.assert_array_equal(ta | ua, tb | ub)
+
+
+def test_seeds_are_checked():
+    task = build_task(batch_size=3)
+    with pytest.raises(ValueError, match="2\\*\\*64"):
+        task.reset(2**64 - 2)  # team 2 would need 2**64
+    with pytest.raises(ValueError, match="one seed per team"):
+        task.reset([1, 2])
+    with pytest.raises(TypeError, match="seed\\[1\\]"):
+        task.reset([1, 2.0, 3])
+    vector = gymnasium.make_vec("quadform/Formation-v0", num_envs=3)
+    with pytest.raises(ValueError, match="one seed per sub-env"):
+        vector.reset(seed=[1, 2])
+    explicit, _ = vector.reset(seed=[7, 3, 9])
+    single = gymnasium.make("quadform/Formation-v0")
+    np.testing.assert_array_equal(explicit[1], single.reset(seed=3)[0])
+
+
+def test_unseeded_resets_go_on_and_fresh_entropy_differs():
+    task = build_task(batch_size=2)
+    first = task.reset(8).copy()
+    second = task.reset().copy()
+    np.testing.assert_array_equal(task.reset(8), first)  # the seed restarts the stream
+    assert not np.array_equal(first, second)
+    one, two = build_task(batch_size=1), build_task(batch_size=1)
+    assert not np.array_equal(one.reset(), two.reset())
