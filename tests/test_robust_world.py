@@ -224,7 +224,7 @@ def test_an_effect_draws_for_the_teams_it_acts_on_only(effect):
             data.active[:] = mask
             idle = {f: getattr(data, f)[~mask].copy() for f in data._fields if getattr(data, f).shape[:1] == mask.shape}
             trace = []
-            for step in range(6):
+            for _ in range(6):
                 team.step(np.full((mask.size, team.num_followers, 4), 0.1))
                 trace.append(team.state[mask].copy())
                 for field, value in idle.items():
