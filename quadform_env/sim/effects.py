@@ -102,6 +102,8 @@ class World(NamedTuple):
         check_leader_reachable: (1,) whether to evaluate :attr:`leader_reachable` each step.
         leader_reachable: (B,) Lemma 1 (completed) holds for the links up now: every
             follower receives the leader's information through live links.
+        plant_on: (B,) the team's world has a force, plant or actuator effect this episode: its
+            RK4 step integrates the plant (else the nominal model's, which is faster).
         stream_seed: (B,) uint64 each team's seed, stream_episode: (B,) int64 its episode: the
             key of its per-step draws (:mod:`~quadform_env.sim.streams`; the counter's step is
             the team's step count, ``arrays.steps``).
@@ -131,6 +133,7 @@ class World(NamedTuple):
     active: np.ndarray
     check_leader_reachable: np.ndarray
     leader_reachable: np.ndarray
+    plant_on: np.ndarray
     stream_seed: np.ndarray
     stream_episode: np.ndarray
 
@@ -169,6 +172,7 @@ def make_world(scenario, batch_size: int, history_depth: int = 1) -> World:
         active=np.zeros(b, dtype=np.bool_),
         check_leader_reachable=np.zeros(1, dtype=np.bool_),
         leader_reachable=np.ones(b, dtype=np.bool_),
+        plant_on=np.zeros(b, dtype=np.bool_),
         stream_seed=np.zeros(b, dtype=np.uint64),
         stream_episode=np.zeros(b, dtype=np.int64),
     )
@@ -198,6 +202,7 @@ def reset_world(world: World, scenario, teams: np.ndarray) -> None:
     world.link_age[teams] = 0
     world.fresh[teams] = True
     world.leader_reachable[teams] = True
+    world.plant_on[teams] = False
 
 
 class Effect(ABC):
@@ -495,6 +500,9 @@ class BoundEffects:
         self.world.check_leader_reachable[0] = any(effect.checks_leader_reachable for effect in self.effects)
         #: whether the observations carry the age of each link block (any link effect)
         self.link_age = any(effect.slot == "link" for effect in self.effects)
+        #: whether what the agents observe goes through sensors and links (any sensor or link
+        #: effect); else the observations are the true flat vectors, as in the nominal world
+        self.link_world = any(effect.slot in ("sensor", "link") for effect in self.effects)
         self.scenario = scenario
         self._all_data = tuple(self.builtin) + self.extra[1:]
         # the numpy stages: a built-in type's reads only its data (its parameters are there)
@@ -521,6 +529,8 @@ class BoundEffects:
             on = teams[self.membership[self.choice[teams], k]]
             if on.size:
                 data.active[on] = True
+                if SLOTS.index(effect.slot) in BEFORE_PHYSICS:
+                    self.world.plant_on[on] = True
                 effect.reset(data, rng, on, self.world, arrays, self.scenario)
 
     def draw(self, streams, time: np.ndarray) -> None:

@@ -128,13 +128,31 @@ class NumpyEngine(Engine):
         else:
             effects.world.force[:] = 0.0
             effects.numpy_stages(BEFORE_PHYSICS, arrays, settings)
-            plant_physics_numpy(arrays, scenario, effects.world)
+            self._physics(arrays, scenario, effects.world)
         health_numpy(arrays, scenario, settings)
         errors_numpy(arrays, scenario, settings, team.reference_terms())
         rewards_numpy(arrays, settings)
         _large_team_collisions(team)
         self._sensors_links_observations(team, True, observations)
         return self._beyond(team, observations)
+
+    @staticmethod
+    def _physics(arrays, scenario, world) -> None:
+        """The RK4 step: of each team's plant where ``world.plant_on`` says so, else of the nominal model."""
+        plant = world.plant_on
+        if not plant.any():
+            physics_numpy(arrays, scenario)
+            return
+        if plant.all():
+            plant_physics_numpy(arrays, scenario, world)
+            return
+        before, thrust = arrays.state.copy(), world.rotor_thrust.copy()
+        physics_numpy(arrays, scenario)
+        nominal = arrays.state.copy()
+        arrays.state[:] = before
+        plant_physics_numpy(arrays, scenario, world)
+        arrays.state[~plant] = nominal[~plant]
+        world.rotor_thrust[~plant] = thrust[~plant]
 
     @staticmethod
     def _beyond(team, observations) -> bool:
@@ -144,7 +162,7 @@ class NumpyEngine(Engine):
     @staticmethod
     def _sensors_links_observations(team, advance: bool, observations) -> None:
         arrays, scenario, settings, effects = team.arrays, team.scenario, team.settings, team.effects
-        if effects is None:
+        if effects is None or not effects.link_world:
             if observations is not None:
                 observe_numpy(arrays, scenario, settings, team.layout, observations)
             return
@@ -211,7 +229,7 @@ def _fused_step_pieces(loop, parallel, cache=True):
     @njit(cache=cache, parallel=parallel)
     def fused_step_pieces(
         arrays, settings, links, reference, actions, mode, advance, observations, observe, world, force, wind, noise,
-        loss, switching, extra, disturbed, with_age,
+        loss, switching, extra, link_world, with_age,
     ):  # fmt: skip
         """The control step of B teams of at most :data:`PIECE_AGENTS` agents in one call:
         every stage of a piece of teams in turn (commands, the effects before physics, physics,
@@ -221,9 +239,9 @@ def _fused_step_pieces(loop, parallel, cache=True):
 
         One specialisation serves every world: ``world`` and the built-in effects' data
         (``force`` … ``switching``: :func:`~quadform_env.disturbances.builtin.staged_data`) are
-        always there;
-        ``disturbed`` says whether the world has effects (else the nominal stages run: the RK4
-        step of the nominal model, observations of the true flat vectors); ``extra`` holds the
+        always there; a team's RK4 step integrates its plant where ``world.plant_on`` says so
+        (else the nominal model's); ``link_world`` says whether the observations go through
+        sensors and links (else they are the true flat vectors); ``extra`` holds the
         data of effects outside the built-in layout (empty but for user effects); ``with_age``:
         the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
@@ -234,29 +252,36 @@ def _fused_step_pieces(loop, parallel, cache=True):
             hi = min(batch, lo + per_piece)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
-                if disturbed:
-                    builtin_before_physics(lo, hi, world, force, wind, arrays, settings)
-                    if not parallel:  # threads cannot take the tuple; the engine keeps its teams serial
-                        effects_before_physics(lo, hi, world, extra, arrays, settings)
-                    plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
-                    for start in range(lo * agents, hi * agents, PLANT_BLOCK):
-                        stop = min(hi * agents, start + PLANT_BLOCK)
-                        plant_rk4_team_block(
-                            arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
-                            plant_scratch,
-                        )  # fmt: skip
-                else:
-                    scratch = np.empty(SCRATCH_SIZE)
-                    for start in range(lo * agents, hi * agents, BLOCK):
-                        stop = min(hi * agents, start + BLOCK)
-                        rk4_team_block(
-                            arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                        )
+                builtin_before_physics(lo, hi, world, force, wind, arrays, settings)
+                if not parallel:  # threads cannot take the tuple; the engine keeps its teams serial
+                    effects_before_physics(lo, hi, world, extra, arrays, settings)
+                scratch = np.empty(SCRATCH_SIZE)
+                plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
+                first = lo
+                while first < hi:  # runs of teams with the plant in the loop, or the nominal model
+                    plant = world.plant_on[first]
+                    last = first + 1
+                    while last < hi and world.plant_on[last] == plant:
+                        last += 1
+                    if plant:
+                        for start in range(first * agents, last * agents, PLANT_BLOCK):
+                            stop = min(last * agents, start + PLANT_BLOCK)
+                            plant_rk4_team_block(
+                                arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
+                                plant_scratch,
+                            )  # fmt: skip
+                    else:
+                        for start in range(first * agents, last * agents, BLOCK):
+                            stop = min(last * agents, start + BLOCK)
+                            rk4_team_block(
+                                arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                            )
+                    first = last
             health_teams(lo, hi, arrays, settings)
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
-            if disturbed:
+            if link_world:
                 if parallel:
                     sensors_and_links_builtin(
                         lo, hi, arrays, settings, links, world, noise, loss, switching, None, advance
@@ -282,7 +307,7 @@ def _fused_step_staged(loop, parallel, cache=True):
     @njit(cache=cache, parallel=parallel)
     def fused_step_staged(
         arrays, settings, links, reference, actions, mode, advance, observations, observe, world, force, wind, noise,
-        loss, switching, extra, disturbed, with_age,
+        loss, switching, extra, link_world, with_age,
     ):  # fmt: skip
         """The control step of B teams in one call, each stage over the whole batch in turn
         (teams of more than :data:`PIECE_AGENTS` agents, whose physics and output checks are
@@ -293,24 +318,24 @@ def _fused_step_staged(loop, parallel, cache=True):
             for piece in loop(pieces):
                 lo = piece * per_piece
                 prepare_teams(lo, min(batch, lo + per_piece), actions, mode, arrays, settings)
-            total = batch * agents
-            if not disturbed:
-                for block in loop((total + BLOCK - 1) // BLOCK):
-                    start, stop = block * BLOCK, min(total, (block + 1) * BLOCK)
-                    scratch = np.empty(SCRATCH_SIZE)
-                    rk4_team_block(
-                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                    )
-            else:  # the effects on one thread (few teams), the plant's RK4 in blocks of agents
-                builtin_before_physics(0, batch, world, force, wind, arrays, settings)
-                effects_before_physics(0, batch, world, extra, arrays, settings)
-                for block in loop((total + PLANT_BLOCK - 1) // PLANT_BLOCK):
-                    start, stop = block * PLANT_BLOCK, min(total, (block + 1) * PLANT_BLOCK)
+            builtin_before_physics(0, batch, world, force, wind, arrays, settings)  # one thread: few teams
+            effects_before_physics(0, batch, world, extra, arrays, settings)
+            per_team = (agents + PLANT_BLOCK - 1) // PLANT_BLOCK  # blocks of a team (a team's own model)
+            for task in loop(batch * per_team):
+                b, k = task // per_team, task % per_team
+                start = b * agents + k * PLANT_BLOCK
+                stop = min((b + 1) * agents, start + PLANT_BLOCK)
+                if world.plant_on[b]:
                     plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
                     plant_rk4_team_block(
                         arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
                         plant_scratch,
                     )  # fmt: skip
+                else:
+                    scratch = np.empty(SCRATCH_SIZE)
+                    rk4_team_block(
+                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                    )
         # the threaded step checks a large team's outputs in pieces of its agents, after the loop
         rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS if parallel else 1  # pieces per team
         beyond = 0  # teams whose observations or outputs are beyond the output bound
@@ -321,11 +346,11 @@ def _fused_step_staged(loop, parallel, cache=True):
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
-            if not disturbed and observe:
+            if not link_world and observe:
                 beyond += observe_teams(lo, hi, arrays, settings, links, observations)
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
-        if disturbed:
+        if link_world:
             sensors_and_links_teams(0, batch, arrays, settings, links, world, noise, loss, switching, extra, advance)
             if observe:
                 for piece in loop(pieces):
@@ -420,7 +445,7 @@ class CompiledEngine(Engine):
         staged = _runs_staged(team)
         args = (
             arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
-            observations, observe, bound.world, *staged_data(bound.builtin), bound.extra, team.effects is not None,
+            observations, observe, bound.world, *staged_data(bound.builtin), bound.extra, bound.link_world,
             team.layout.link_age,
         )  # fmt: skip
         # Every argument but the observations has the same numba type at every call of a team
