@@ -1,14 +1,14 @@
 """The line a process prints on stderr when it really starts compiling one of quadform's kernels.
 
-A fresh install's first reset compiles the environment's step with numba: 15–25 s on a 2-core
-machine in the nominal world (measured from an empty cache; up to 90 s with disturbances, see
-:data:`STEP_COMPILE_SECONDS`), once per machine, after which every process loads the
-machine code from numba's on-disk cache in about a second. So that the first run does not look
+A fresh install's first reset compiles the environment's step with numba: 35–50 s on a 2-core
+machine for the serial step, 50–60 s for the threaded one (measured from an empty cache; see
+:data:`STEP_COMPILE_SECONDS`), once per machine and for every world of built-in effects, after
+which every process loads the machine code from numba's on-disk cache in about a second. So that the first run does not look
 hung, the first compilation of a process prints one line on **stderr** (stdout stays the
 user's and the command line's JSON), for example::
 
-    quadform: compiling the environment step (the nominal world, serial) with numba, about 15-25 s on
-    2 cores; this happens once per machine: later processes load it from the cache in /tmp/cache
+    quadform: compiling the environment step (every world of built-in effects; serial) with numba, about
+    35-50 s on 2 cores; this happens once per machine: later processes load it from the cache in /tmp/cache
     (NUMBA_CACHE_DIR). `quadform warmup` compiles every kernel ahead of time; QUADFORM_QUIET_COMPILE=1
     hides this line.
 
@@ -48,14 +48,14 @@ from collections.abc import Callable, Iterator
 
 #: Environment variable that silences the first-compile line (any value but empty or ``0``).
 QUIET_VARIABLE = "QUADFORM_QUIET_COMPILE"
-#: How long the environment step's first compile takes, by (world, form): the first reset and
-#: step of a ``FormationVectorEnv`` from an empty cache on a 2-core machine (one team, or 86
-#: for the threaded form; wall and CPU seconds of one run each: nominal 20.2 and 15.4, threaded
-#: 35.7 and 23.7; ``wind`` 39.5 and 36.2, threaded 80.7 and 55.0; ``robust`` 88.3 and 53.5,
-#: threaded 81.8 and 74.7).
+#: How long the environment step's first compile takes, by form (one specialisation serves every
+#: world of built-in effects): the first reset and step from an empty cache on a 2-core machine
+#: with one other job running (wall and CPU seconds of one run each: ``gymnasium.make`` of one
+#: team 46.6 and 46.4, after which ``robust`` and ``wind`` compiled nothing; ``make_vec`` of 128
+#: teams, the threaded step, 54.1 and 53.9).
 STEP_COMPILE_SECONDS = {
-    "serial": "20-40 s",
-    "threaded": "30-60 s",
+    "serial": "35-50 s",
+    "threaded": "50-60 s",
 }
 #: The same for the standalone RK4 kernel of :mod:`quadform_env.physics` (``step_kernel``).
 KERNEL_COMPILE_SECONDS = "5-10 s"

@@ -398,7 +398,7 @@ def _warmup(args) -> int:
     if not warmup.compiled():
         raise UserError(warmup.NOT_COMPILED)
     _stderr_line(
-        f"quadform warmup: {len(items)} kernels, up to 90 s each on 2 cores when it compiles (minutes in all from an "
+        f"quadform warmup: {len(items)} kernels, up to 60 s each on 2 cores when it compiles (minutes in all from an "
         f"empty cache), under a second each from the cache; cache: {warmup.where()}"
     )
     bar = None

@@ -117,7 +117,7 @@ def test_warmup_compiles_what_it_lists_and_names_the_cache(runs):
     assert lines[-2].startswith("compiled ") and lines[-2].endswith(" in all"), run.stdout
     assert lines[-1] == f"cache: {runs['cache']} (NUMBA_CACHE_DIR)"
     assert _notices(run.stderr) == []  # the warm-up reports on stdout; its own header goes to stderr
-    assert run.stderr.startswith("quadform warmup: 2 kernels, up to 90 s each on 2 cores when it compiles")
+    assert run.stderr.startswith("quadform warmup: 2 kernels, up to 60 s each on 2 cores when it compiles")
 
 
 def test_a_second_warmup_finds_everything_in_the_cache(runs):

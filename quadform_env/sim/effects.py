@@ -23,12 +23,16 @@ nominal model; without effects the step is the nominal one, bit for bit.
    validated in ``__post_init__`` (errors name the field), equations and units in the
    docstring;
 2. its data: a ``typing.NamedTuple`` of numpy arrays whose first field is ``active`` (B,)
-   bool (the teams it acts on this episode; its stages skip the others), plus per-episode
-   values, state and per-step random draws. :meth:`Effect.bind` allocates it for a team
-   batch, :meth:`Effect.reset` fills it for the teams that start an episode and
-   :meth:`Effect.draw` refreshes it before each step for the teams it is active on (random
-   numbers are drawn here, with numpy, from the team's seeded generator, so both engines
-   consume the same draws);
+   bool (the teams it acts on this episode; its stages skip the others), plus its parameters,
+   per-episode values and state, each an array per team. :meth:`Effect.bind` allocates it
+   for a team batch and :meth:`Effect.reset` fills the rows of the teams that start an
+   episode, one team at a time, with per-episode draws from that team's generator. Per-step
+   random numbers come from the team's stream (:mod:`~quadform_env.sim.streams`): a compiled
+   stage calls :func:`~quadform_env.sim.streams.team_draws` with the team's key
+   (``world.stream_seed[b]``, ``world.stream_episode[b]``), its step ``arrays.steps[b]`` and
+   the effect's purpose word (a ``purpose`` (1,) uint64 field of its data, which the team
+   fills), and its numpy twin :func:`~quadform_env.sim.streams.draws_numpy`; or, simpler and
+   slower, :meth:`Effect.draw` fills the data from Python before each step;
 3. its numpy reference, :meth:`Effect.numpy_stage` (whole batch), and its compiled stage, an
    ``@njit`` function ``stage(data, b, world, arrays, settings)`` for team ``b`` whose docstring
    names its numpy twin (or, registered with ``teams=True``, ``stage(data, lo, hi, world,
@@ -41,8 +45,13 @@ inside the fused step, and an agreement test compares the two engines on the sam
 ``tests/effect_example.py`` is a worked example (linear aerodynamic drag) with its test in
 ``tests/test_engine.py``.
 
-How the fused step calls it: the team's effect data form a tuple, unrolled at compile time
-(``numba.literal_unroll``); :func:`effect_stage` is overloaded once per registered data type,
+How the fused step calls it. The built-in effects
+(:data:`quadform_env.disturbances.builtin.BUILTIN`) share one layout, one data tuple per type
+for every world, so every world of built-in effects runs one specialisation of the fused step
+and the threaded step hands their stages, called by name, to its threads (see
+:class:`BoundEffects`). The other effects (a new type, or a second effect of one type in a
+world) form a tuple, unrolled at compile time (``numba.literal_unroll``), on one thread;
+:func:`effect_stage` is overloaded once per registered data type,
 so each call compiles to a direct call of that effect's stage for a range of teams (no
 dispatch at run time). A team batch with a new combination of effect types compiles the fused
 step once for it (cached on disk like every kernel).
