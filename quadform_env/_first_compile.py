@@ -3,9 +3,9 @@
 A fresh install's first reset compiles the environment's step with numba: 35–50 s on a 2-core
 machine for the serial step, 50–60 s for the threaded one (measured from an empty cache; see
 :data:`STEP_COMPILE_SECONDS`), once per machine and for every world of built-in effects, after
-which every process loads the machine code from numba's on-disk cache in about a second. So that the first run does not look
-hung, the first compilation of a process prints one line on **stderr** (stdout stays the
-user's and the command line's JSON), for example::
+which every process loads the machine code from numba's on-disk cache in about a second. So
+that the first run does not look hung, the first compilation of a process prints one line on
+**stderr** (stdout stays the user's and the command line's JSON), for example::
 
     quadform: compiling the environment step (every world of built-in effects; serial) with numba, about
     35-50 s on 2 cores; this happens once per machine: later processes load it from the cache in /tmp/cache

@@ -321,6 +321,7 @@ def wind_stage(data, lo, hi, world, arrays, settings):
     agents = world.force.shape[1]
     components, normals = np.empty(3), np.empty(5)
     hits, directions = np.empty(agents), np.empty(3 * agents)
+    block = np.empty(12)  # the draws that hold one agent's direction (entries 3a … 3a + 2)
     x, f = data.gust_state, data.filters  # f[b, k, 0]: A_d, f[b, k, 1]: chol(Q_d)
     for b in range(lo, hi):
         if not data.active[b]:
@@ -330,7 +331,13 @@ def wind_stage(data, lo, hi, world, arrays, settings):
         kicked = data.impulse[b, 0] > 0.0 and data.impulse[b, 1] > 0.0
         if kicked:
             team_draws(seed, episode, step, data.purpose[0] + np.uint64(1), hits, False)
-            team_draws(seed, episode, step, data.purpose[0] + np.uint64(2), directions, True)
+            for a in range(agents):  # directions only where a kick lands (the same numbers)
+                if hits[a] < data.impulse[b, 0]:
+                    first = (3 * a) // 4 * 4  # the first draw of the block that holds entry 3a
+                    word = data.purpose[0] + np.uint64(2)
+                    team_draws(seed, episode, step, word, block[: 3 * a + 3 - first], True, first // 4)
+                    for k in range(3):
+                        directions[3 * a + k] = block[3 * a + k - first]
         x[b, 0] = data.along[b, 0] * x[b, 0] + data.along[b, 1] * normals[0]
         components[0] = x[b, 0]
         for k in range(2):

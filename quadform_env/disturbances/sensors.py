@@ -106,8 +106,17 @@ def sensor_noise_stage(data, lo, hi, world, arrays, settings):
     normals = np.empty(agents * size)
     for b in range(lo, hi):
         if data.active[b] and world.active[b]:
-            team_draws(world.stream_seed[b], world.stream_episode[b], arrays.steps[b], data.purpose[0], normals, True)
+            noisy = 0  # agents up to the last with a σ > 0 (the leader, last, usually has none)
             for a in range(agents):
+                for j in range(size):
+                    if data.sigma[b, a, j] != 0.0:
+                        noisy = a + 1
+            # the first draws of the stream: the same numbers as drawing for every agent
+            team_draws(
+                world.stream_seed[b], world.stream_episode[b], arrays.steps[b], data.purpose[0],
+                normals[: noisy * size], True,
+            )  # fmt: skip
+            for a in range(noisy):
                 for j in range(size):
                     world.noise[b, a, j] += data.sigma[b, a, j] * normals[a * size + j]
 

@@ -113,6 +113,9 @@ class World(NamedTuple):
             follower receives the leader's information through live links.
         plant_on: (B,) the team's world has a force, plant or actuator effect this episode: its
             RK4 step integrates the plant (else the nominal model's, which is faster).
+        links_on: (B,) the team's world has a sensor or link effect this episode: it observes
+            through the sensor and link stages (else its observations are the true flat
+            vectors, with link ages 0 where the layout has them).
         stream_seed: (B,) uint64 each team's seed, stream_episode: (B,) int64 its episode: the
             key of its per-step draws (:mod:`~quadform_env.sim.streams`; the counter's step is
             the team's step count, ``arrays.steps``).
@@ -143,6 +146,7 @@ class World(NamedTuple):
     check_leader_reachable: np.ndarray
     leader_reachable: np.ndarray
     plant_on: np.ndarray
+    links_on: np.ndarray
     stream_seed: np.ndarray
     stream_episode: np.ndarray
 
@@ -182,6 +186,7 @@ def make_world(scenario, batch_size: int, history_depth: int = 1) -> World:
         check_leader_reachable=np.zeros(1, dtype=np.bool_),
         leader_reachable=np.ones(b, dtype=np.bool_),
         plant_on=np.zeros(b, dtype=np.bool_),
+        links_on=np.zeros(b, dtype=np.bool_),
         stream_seed=np.zeros(b, dtype=np.uint64),
         stream_episode=np.zeros(b, dtype=np.int64),
     )
@@ -212,6 +217,7 @@ def reset_world(world: World, scenario, teams: np.ndarray) -> None:
     world.fresh[teams] = True
     world.leader_reachable[teams] = True
     world.plant_on[teams] = False
+    world.links_on[teams] = False
 
 
 class Effect(ABC):
@@ -540,6 +546,8 @@ class BoundEffects:
                 data.active[on] = True
                 if SLOTS.index(effect.slot) in BEFORE_PHYSICS:
                     self.world.plant_on[on] = True
+                else:
+                    self.world.links_on[on] = True
                 effect.reset(data, rng, on, self.world, arrays, self.scenario)
 
     def draw(self, streams, time: np.ndarray) -> None:

@@ -240,8 +240,9 @@ def _fused_step_pieces(loop, parallel, cache=True):
         One specialisation serves every world: ``world`` and the built-in effects' data
         (``force`` … ``switching``: :func:`~quadform_env.disturbances.builtin.staged_data`) are
         always there; a team's RK4 step integrates its plant where ``world.plant_on`` says so
-        (else the nominal model's); ``link_world`` says whether the observations go through
-        sensors and links (else they are the true flat vectors); ``extra`` holds the
+        (else the nominal model's); ``link_world`` says whether the world has sensor or link
+        effects, and a team observes through them where ``world.links_on`` says so (else its
+        observations are the true flat vectors, as they would arrive); ``extra`` holds the
         data of effects outside the built-in layout (empty but for user effects); ``with_age``:
         the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
@@ -281,19 +282,28 @@ def _fused_step_pieces(loop, parallel, cache=True):
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
-            if link_world:
-                if parallel:
-                    sensors_and_links_builtin(
-                        lo, hi, arrays, settings, links, world, noise, loss, switching, None, advance
-                    )
-                else:
-                    sensors_and_links_teams(
-                        lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
-                    )
-                if observe:
-                    flagged += observe_world_teams(lo, hi, arrays, settings, links, world, observations, with_age)
-            elif observe:
-                flagged += observe_teams(lo, hi, arrays, settings, links, observations)
+            first = lo
+            while first < hi:  # runs of teams that observe through sensors and links, or not
+                through = link_world and world.links_on[first]
+                last = first + 1
+                while last < hi and (link_world and world.links_on[last]) == through:
+                    last += 1
+                if through:
+                    if parallel:
+                        sensors_and_links_builtin(
+                            first, last, arrays, settings, links, world, noise, loss, switching, None, advance
+                        )
+                    else:
+                        sensors_and_links_teams(
+                            first, last, arrays, settings, links, world, noise, loss, switching, extra, advance
+                        )
+                    if observe:
+                        flagged += observe_world_teams(
+                            first, last, arrays, settings, links, world, observations, with_age
+                        )
+                elif observe:
+                    flagged += observe_teams(first, last, arrays, settings, links, observations, with_age)
+                first = last
             if not outputs_within_teams(arrays, bound, lo, hi):
                 flagged += 1
         return flagged > 0
@@ -347,7 +357,7 @@ def _fused_step_staged(loop, parallel, cache=True):
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
             if not link_world and observe:
-                beyond += observe_teams(lo, hi, arrays, settings, links, observations)
+                beyond += observe_teams(lo, hi, arrays, settings, links, observations, False)
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
         if link_world:

@@ -119,15 +119,16 @@ def _philox4x64_numpy(counter: np.ndarray, key: np.ndarray) -> np.ndarray:
 
 
 @njit
-def team_draws(seed, episode, step, purpose_word, out, normal):
+def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
     """Fill ``out`` (K,) with the K draws of one team: uniforms in [0, 1), or standard normals
     with ``normal``, for counter (``step``, ``purpose_word``, j, 1) under key (``seed``,
-    ``episode``) (the compiled stages call it for each team they draw for)."""
+    ``episode``) (the compiled stages call it for each team they draw for); from block
+    ``first_block`` on (draw 4 ``first_block`` of the stream lands in ``out[0]``)."""
     size = out.shape[0]
     p, domain = np.uint64(purpose_word), np.uint64(STEP_DOMAIN)
     k0, k1, k = np.uint64(seed), np.uint64(episode), np.uint64(step)
     for j in range((size + 3) // 4):
-        w0, w1, w2, w3 = philox4x64(k, p, np.uint64(j), domain, k0, k1)
+        w0, w1, w2, w3 = philox4x64(k, p, np.uint64(j + first_block), domain, k0, k1)
         for pair in range(2):
             m = 4 * j + 2 * pair
             u = ((w0 if pair == 0 else w2) >> _11) * _TO_UNIT

@@ -72,9 +72,11 @@ def _pack_link(obs, b, i, base, weight, senders, commands, row, command_start, o
 
 
 @njit(**COMPILED_ONLY)
-def observe_teams(lo, hi, arrays, settings, links, obs):
+def observe_teams(lo, hi, arrays, settings, links, obs, with_age):
     """Observations (N, D) of teams ``lo`` … ``hi − 1`` into ``obs[b]`` and, if the settings
     name a law, its command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`),
+    with a link age of 0 in each block when ``with_age`` (the layout of a world with link
+    effects, for the teams whose episode has none: what they observe is then exact and fresh),
     one call per range of teams (see :func:`~.health.health_teams`). Returns how many of the
     teams have an observation that is not finite or beyond the output bound (stage 7), checked
     every :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a
@@ -82,6 +84,7 @@ def observe_teams(lo, hi, arrays, settings, links, obs):
     law, bound = settings[0].law, settings[0].limits.output_bound
     flat, commands = arrays.flat, arrays.commands
     n, degree = links.index.shape[0], links.index.shape[1]
+    stride = O.LINK_SIZE + (1 if with_age else 0)
     consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
     feed = np.empty(L.INPUT_DIM)
     own = np.empty(L.FLAT_SIZE)  # the follower's flat vector, a copy (see _pack_link)
@@ -100,7 +103,7 @@ def observe_teams(lo, hi, arrays, settings, links, obs):
                 feed[j] = 0.0
             k_norm = 0.0
             for slot in range(degree + 1):
-                base = O.OWN_SIZE + O.LINK_SIZE * slot
+                base = O.OWN_SIZE + stride * slot
                 if slot == O.LEADER_SLOT:
                     weight, source = links.access[i], n
                 else:
@@ -110,9 +113,11 @@ def observe_teams(lo, hi, arrays, settings, links, obs):
                         obs, b, i, base, weight, team_flat, team_commands, source, 0, links.offsets, source, own,
                         consensus, feed,
                     )  # fmt: skip
+                    if with_age:
+                        obs[b, i, base + O.LINK_AGE] = 0.0
                     k_norm += weight
                 else:
-                    for j in range(O.LINK_SIZE):
+                    for j in range(stride):
                         obs[b, i, base + j] = 0.0
             if law.variant != NO_LAW:
                 consensus_law(consensus, feed, k_norm, own, law, command)
