@@ -94,7 +94,7 @@ def test_the_first_compile_prints_one_line_on_stderr_that_names_the_cache(runs):
     assert len(notices) == 1, first.stderr
     line = notices[0]
     assert "the environment step (every world of built-in effects; serial)" in line
-    assert "once per machine" in line and "15-25 s" in line
+    assert "once per machine" in line and _first_compile.STEP_COMPILE_SECONDS["serial"] in line
     assert f"{runs['cache']} (NUMBA_CACHE_DIR)" in line
     assert "quadform warmup" in line and "QUADFORM_QUIET_COMPILE=1" in line
     assert _first_compile.PREFIX not in first.stdout
