@@ -40,6 +40,7 @@ SCENARIO_OPTIONS = (
 )
 TASK_OPTIONS = (
     "max_cycles",
+    "action_period",
     "action_mode",
     "snap_limit",
     "yaw_accel_limit",
@@ -185,7 +186,8 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     (name or Topology), ``formation`` (name or Formation), ``leader_reference`` ("hover",
     "constant_snap", "circle", "waypoints", "figure8", "random" — one of these five per episode,
     turned at random — or a LeaderReference), ``control_period`` [s],
-    ``substeps``, ``max_cycles``, ``initial_state`` ("scatter", "paper" or an InitialState),
+    ``substeps``, ``max_cycles``, ``action_period`` (control steps one action is held, an
+    int >= 1, default 1; see :class:`FormationTask`), ``initial_state`` ("scatter", "paper" or an InitialState),
     ``action_mode`` ("snap", "residual", "gains" or "setpoint"), ``snap_limit`` [m/s⁴], ``yaw_accel_limit``
     [rad/s²], ``reward_weights`` (RewardWeights or dict), ``baseline_variant``,
     ``residual_scale`` (fraction of the limits a residual action spans), ``gain_box`` (the

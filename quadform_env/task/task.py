@@ -244,6 +244,31 @@ class FormationTask:
             physics, the metrics and the baseline law stay float64 either way.
         backend: ``auto`` (the compiled engine when numba is installed), ``numba``, ``numpy``
             or an :class:`~quadform_env.sim.engine.Engine`.
+        action_period: K ≥ 1 (an int, default 1), the control steps one call of :meth:`step`
+            holds its actions for (see *Held decisions* below); :attr:`decision_period` =
+            K · dt [s]. ``max_cycles`` stays in control steps.
+
+    **Held decisions** (``action_period`` K > 1). One call of :meth:`step` (or
+    :meth:`step_checked`) applies the same actions for K control steps: K calls of
+    :meth:`control_step`, each one step of the team's kernel for all B teams. For team b:
+
+    - the reward returned is the sum, over the control steps of the call while the team is
+      live, of each follower's reward R_i (so returns stay integrals over control steps, and
+      the termination penalty counts once);
+    - a team whose episode ends at sub-step k < K (it terminates, or reaches ``max_cycles``
+      control steps) ends there: the call returns for it the observations, flags and commands
+      of sub-step k and the rewards summed up to k; nothing after sub-step k counts for it. Its
+      arrays (state, step count, time, metrics, termination bits) are put back as they were
+      after sub-step k when the call returns, so :meth:`step_infos`, :meth:`global_state` and
+      the adapters' infos describe sub-step k too;
+    - the batch steps every team until all have ended or K sub-steps are done: the sub-steps an
+      ended team is carried through are computed but not returned (and the internal state of
+      its disturbances is not rolled back). An ended team is to be reset before it is stepped
+      again; every adapter does so.
+
+    K = 1 is exactly one :meth:`control_step` per call. K larger than ``max_cycles`` is
+    allowed: one decision then holds for the rest of the episode, and the call returns once
+    every team has ended (after at most ``max_cycles`` control steps from a reset).
     """
 
     def __init__(
@@ -262,8 +287,10 @@ class FormationTask:
         setpoint_bounds=DEFAULT_SETPOINT_BOUNDS,
         link_ages: bool | None = None,
         observation_dtype="float64",
+        action_period: int = 1,
     ) -> None:
         check_name(action_mode, "action_mode", ACTION_MODES)
+        self.action_period = check_count(action_period, "action_period")
         self.observation_dtype = check_observation_dtype(observation_dtype)
         if link_ages is not None and not isinstance(link_ages, (bool, np.bool_)):
             raise TypeError(f"link_ages must be True, False or None, got {link_ages!r}")
@@ -420,7 +447,8 @@ class FormationTask:
         """Apply normalised actions (B, N, :attr:`action_size`) (finite, real; clipped to [−1, 1])
         to all teams; other shapes, dtypes and NaN/inf raise as in :func:`check_actions`.
         Arrays in either byte order are accepted (big-endian ones are converted to native order,
-        which keeps every value).
+        which keeps every value). With :attr:`action_period` K > 1 the actions are held for K
+        control steps (class docstring).
 
         Everything returned is finite: a team whose observations, rewards, metrics or
         commands hold NaN/inf or a magnitude above :data:`OUTPUT_BOUND` terminates with
@@ -445,7 +473,58 @@ class FormationTask:
         Gymnasium vector and TorchRL adapters check their actions in their own terms (naming
         the agent, the entry or the tensor key) and call this; checking them again took 4 µs
         of a 100 µs PettingZoo step. Nothing is checked here: for any other actions call
-        :meth:`step`."""
+        :meth:`step`. Holds the actions for :attr:`action_period` control steps (class docstring)."""
+        if self.action_period == 1:
+            return self.control_step(actions)
+        return self._held_step(actions)
+
+    def _held_step(self, actions: np.ndarray) -> TaskStep:
+        """K = :attr:`action_period` control steps with the same actions (the class docstring's
+        *Held decisions*)."""
+        out = self.control_step(actions)  # fresh arrays: ours to fill
+        ended = out.terminated | out.truncated
+        saved = np.zeros(self.batch_size, dtype=bool)
+        rows: list[tuple[np.ndarray, list[np.ndarray]]] = []  # teams ended early, their arrays then
+        for _ in range(1, self.action_period):
+            if ended.all():
+                break
+            new = ended & ~saved
+            if new.any():
+                index = np.flatnonzero(new)
+                rows.append((index, [np.array(x[index]) for x in self._team_rows()]))
+                saved |= new
+            result = self.control_step(actions)
+            live = ~ended
+            out.rewards[live] += result.rewards[live]
+            out.observations[live] = result.observations[live]
+            out.terminated[live] = result.terminated[live]
+            out.truncated[live] = result.truncated[live]
+            out.commands[live] = result.commands[live]
+            ended |= live & (result.terminated | result.truncated)
+        for index, values in rows:
+            for x, value in zip(self._team_rows(), values, strict=True):
+                x[index] = value
+        return out
+
+    def _team_rows(self) -> list[np.ndarray]:
+        """The per-team arrays (leading axis B) that describe a team after a control step: its
+        :class:`~quadform_env.sim.buffers.TeamArrays` and, with switching links, the effects'
+        ``leader_reachable``."""
+        arrays = list(self.team.arrays)
+        effects = self.team.effects
+        if effects is not None and effects.world.check_leader_reachable[0]:
+            arrays.append(effects.world.leader_reachable)
+        return arrays
+
+    @property
+    def decision_period(self) -> float:
+        """K · dt [s]: the time one call of :meth:`step` advances a live team by."""
+        return self.action_period * self.scenario.control_period
+
+    def control_step(self, actions: np.ndarray) -> TaskStep:
+        """One control step of every team with checked actions (as for :meth:`step_checked`),
+        whatever :attr:`action_period`: the unit :meth:`step` repeats K times. The scorer
+        calls it to hold a policy's decision itself while recording every control step."""
         obs = self._team_observations()
         team = self.team
         team.step(actions, obs)
