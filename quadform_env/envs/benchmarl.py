@@ -81,7 +81,8 @@ class QuadformTaskClass(TaskClass):
         return False
 
     def max_steps(self, env: EnvBase) -> int:
-        return int(env.max_cycles)
+        # environment steps per episode: each holds its actions for action_period control steps
+        return -(-int(env.max_cycles) // env.task.action_period)
 
     def has_render(self, env: EnvBase) -> bool:
         return False

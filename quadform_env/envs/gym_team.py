@@ -52,7 +52,7 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         n = self.num_followers = self.task.num_followers
         self.observation_space = observation_space(self.task, self.observation_dtype, repeat=n)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (self.task.action_size * n,), np.float32)
-        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
+        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.decision_period)))
         self._locate = follower_locator(n, flat=True, batched=False, size=self.task.action_size)
         self._status = "not reset"  # "running" between reset() and the episode's end, then "ended"
 
@@ -64,8 +64,9 @@ class FormationTeamEnv(TeamRenderingMixin, gymnasium.Env):
         return obs, self._info()
 
     def step(self, action):
-        """One control step of the team: ``action`` (4 N,) in [−1, 1]; returns the Gymnasium
-        5-tuple (observation (N D,), mean follower reward, terminated, truncated, info)."""
+        """One decision of the team, held for ``action_period`` control steps (default 1):
+        ``action`` (4 N,) in [−1, 1]; returns the Gymnasium 5-tuple (observation (N D,), mean
+        follower reward, terminated, truncated, info)."""
         if self._status != "running":
             raise RuntimeError(
                 "call reset() before step()"

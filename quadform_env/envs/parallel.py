@@ -134,8 +134,10 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     ``scenario`` ("train", "paper" or a Scenario), ``num_followers``, ``topology`` (name or
     Topology), ``topology_seed`` (seed of the ``random`` and ``geometric`` topologies, default
     0: the same options give the same graph), ``formation`` (name or Formation),
-    ``leader_reference``, ``control_period``, ``substeps``, ``max_cycles``, ``initial_state``
-    ("scatter", "paper" or an InitialState), ``action_mode``, ``snap_limit``,
+    ``leader_reference``, ``control_period``, ``substeps``, ``max_cycles``, ``action_period``
+    (the control steps one step's actions are held for, default 1; see
+    :class:`~quadform_env.task.FormationTask`), ``initial_state`` ("scatter", "paper" or an
+    InitialState), ``action_mode``, ``snap_limit``,
     ``yaw_accel_limit``, ``reward_weights``, ``baseline_variant``, ``limits`` (SafetyLimits or
     a mapping of its fields), ``collision_distance``, ``disturbances``, ``link_ages``,
     ``observation_dtype`` ("float32", default, or "float64"), ``render_mode`` ("human" or
@@ -168,7 +170,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
         self._observations: np.ndarray | None = None
-        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.scenario.control_period)))
+        self.metadata = dict(self.metadata, render_fps=max(1, round(1.0 / self.task.decision_period)))
         space = observation_space(self.task, self.observation_dtype)
         self.observation_spaces = {agent: space for agent in self.possible_agents}
         self.action_spaces = {
