@@ -84,14 +84,16 @@ class IntegralPolicy:
         """The policy matched to a :class:`~quadform_env.task.FormationTask` in ``snap`` mode."""
         if task.action_mode != "snap":
             raise ValueError(f"the integral baseline acts in snap mode, the task is in {task.action_mode!r} mode")
-        return cls(gains, task.scenario.control_period, task.command_limits, task.scenario.topology)
+        return cls(gains, task.decision_period, task.command_limits, task.scenario.topology)
 
     def bind(self, task) -> None:
-        """Adopt ``task``'s control period, limits and topology (certifying the gains there) and
-        zero the accumulators; the scorer calls this before each scenario's rollout."""
+        """Adopt ``task``'s decision period (its control period times its ``action_period``: the
+        time between two calls of :meth:`predict`, by which Z steps), limits and topology
+        (certifying the gains at that period) and zero the accumulators; the scorer calls this
+        before each scenario's rollout."""
         if task.action_mode != "snap":
             raise ValueError(f"the integral baseline acts in snap mode, the task is in {task.action_mode!r} mode")
-        self.dt = float(task.scenario.control_period)
+        self.dt = float(task.decision_period)
         self.command_limits = np.asarray(task.command_limits, dtype=np.float64)
         self.certificate = check_integral_gains(task.scenario.topology, self.gains, self.dt)
         self._degree = task.scenario.topology.max_degree

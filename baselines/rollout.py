@@ -90,21 +90,43 @@ def episode_metrics(times, slot_distance, yaw_error, effort, rewards, terminatio
     }
 
 
-def rollout_scenario(
-    policy, scenario: EvalScenario, env_options: dict | None = None, team_policy: bool = False, progress=None
-) -> ScenarioResult:
-    """Run ``policy`` on every seed of ``scenario`` at once (one batch of teams).
+@dataclass
+class RolloutRecord:
+    """What a rollout records at every control step, for B teams of N followers over
+    T = ``max_cycles`` control steps (entries after a team's episode ended are 0).
 
-    Args:
-        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``; if it
-            has a ``bind(task)`` method (e.g. :class:`~baselines.analytic.IntegralPolicy`, whose
-            accumulator steps by the control period), that is called with the scenario's task first.
-        scenario: options and seeds.
-        env_options: the options the policy was built for (``action_mode``,
-            ``num_followers``, …; see :data:`~baselines.suites.POLICY_OPTIONS`).
-        team_policy: the policy takes the whole team's observation (N D,) and returns (4 N,)
-            (as trained on ``quadform/Formation-v0``) instead of one follower's.
-        progress: optional tqdm bar advanced by the steps done.
+    Attributes:
+        times: (T,) time after each control step [s].
+        slot_distance: (T, B, N) ‖p_i − p_L − d_iL‖ [m].
+        yaw_error: (T, B, N) |ψ_i − ψ_L| [rad].
+        effort: (T, B, N) ‖r_i/ℓ‖² of each control step's command.
+        rewards: (T, B, N) each control step's reward.
+        lengths: (B,) control steps of each team's episode.
+        termination: (B,) :class:`~quadform_env.sim.team.Termination` bits at the end (0 if none).
+        decisions: calls of the policy's ``predict`` (one per ``action_period`` control steps).
+    """
+
+    times: np.ndarray
+    slot_distance: np.ndarray
+    yaw_error: np.ndarray
+    effort: np.ndarray
+    rewards: np.ndarray
+    lengths: np.ndarray
+    termination: np.ndarray
+    decisions: int
+
+
+def record_rollout(
+    policy, scenario: EvalScenario, env_options: dict | None = None, team_policy: bool = False, progress=None
+) -> RolloutRecord:
+    """Run ``policy`` on every seed of ``scenario`` at once (one batch of teams) and record every
+    control step (arguments as for :func:`rollout_scenario`).
+
+    With ``action_period`` K in the options the policy decides every K control steps (at steps
+    0, K, 2K, … of the episode) and its action is held in between, as the environments hold it;
+    the scorer drives the hold itself (K calls of
+    :meth:`~quadform_env.task.task.FormationTask.control_step`), so that every control step is
+    recorded and the metrics stay integrals over control steps whatever K.
     """
     task = build_task(batch_size=len(scenario.seeds), **(policy_options(env_options) | scenario.options))
     bind = getattr(policy, "bind", None)
@@ -114,7 +136,7 @@ def rollout_scenario(
     for team, seed in enumerate(scenario.seeds):
         task.reset([seed], teams=[team])
     obs = task.observations()
-    steps = task.max_cycles
+    steps, period = task.max_cycles, task.action_period
     slot = np.zeros((steps, b, n))
     yaw = np.zeros((steps, b, n))
     effort = np.zeros((steps, b, n))
@@ -124,14 +146,17 @@ def rollout_scenario(
     alive = np.ones(b, dtype=bool)
     state = None
     episode_start = np.ones(b * n if not team_policy else b, dtype=bool)
+    decisions = 0
     for t in range(steps):
-        batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
-        actions, state = policy.predict(batch_obs, state, episode_start, deterministic=True)
-        episode_start[:] = False
-        a = task.action_size  # the predict() layout of each kind of policy
-        expected = (b, a * n) if team_policy else (b * n, a)
-        actions = check_actions(actions, expected, "the policy's actions").reshape(b, n, a)
-        result = task.step(actions)
+        if t % period == 0:
+            batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
+            actions, state = policy.predict(batch_obs, state, episode_start, deterministic=True)
+            decisions += 1
+            episode_start[:] = False
+            a = task.action_size  # the predict() layout of each kind of policy
+            expected = (b, a * n) if team_policy else (b * n, a)
+            actions = check_actions(actions, expected, "the policy's actions").reshape(b, n, a)
+        result = task.control_step(actions)
         q = task.team.quantities
         slot[t], yaw[t] = q.slot_distance, np.abs(q.yaw_error)
         effort[t] = np.sum((result.commands / task.command_limits) ** 2, axis=-1)
@@ -146,12 +171,38 @@ def rollout_scenario(
         if not alive.any():
             break
     times = (np.arange(steps) + 1) * task.scenario.control_period
+    return RolloutRecord(times, slot, yaw, effort, rewards, lengths, final_flags, decisions)
+
+
+def rollout_scenario(
+    policy, scenario: EvalScenario, env_options: dict | None = None, team_policy: bool = False, progress=None
+) -> ScenarioResult:
+    """Run ``policy`` on every seed of ``scenario`` at once (one batch of teams); the episodes'
+    metrics (:func:`episode_metrics` of :func:`record_rollout`'s record).
+
+    Args:
+        policy: anything with SB3's ``predict(obs, state, episode_start, deterministic)``; if it
+            has a ``bind(task)`` method (e.g. :class:`~baselines.analytic.IntegralPolicy`, whose
+            accumulator steps by the decision period), that is called with the scenario's task first.
+        scenario: options and seeds.
+        env_options: the options the policy was built for (``action_mode``,
+            ``num_followers``, ``action_period``, …; see :data:`~baselines.suites.POLICY_OPTIONS`).
+        team_policy: the policy takes the whole team's observation (N D,) and returns (4 N,)
+            (as trained on ``quadform/Formation-v0``) instead of one follower's.
+        progress: optional tqdm bar advanced by the control steps done.
+    """
+    record = record_rollout(policy, scenario, env_options, team_policy, progress)
     out = ScenarioResult(scenario.name)
-    for team in range(b):
-        k = lengths[team]
+    for team in range(len(scenario.seeds)):
+        k = record.lengths[team]
         out.episodes.append(
             episode_metrics(
-                times[:k], slot[:k, team], yaw[:k, team], effort[:k, team], rewards[:k, team], int(final_flags[team])
+                record.times[:k],
+                record.slot_distance[:k, team],
+                record.yaw_error[:k, team],
+                record.effort[:k, team],
+                record.rewards[:k, team],
+                int(record.termination[team]),
             )
             | {"seed": scenario.seeds[team]}
         )

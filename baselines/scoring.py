@@ -1,7 +1,8 @@
 r"""The score: a policy's cost relative to the reference consensus law on the same suite.
 
 Per scenario, ``score = Σ_episodes J_ref / Σ_episodes J_policy``: the reference baseline (the
-``feedforward`` consensus law, acting through the same environment) scores exactly 1.0, a
+``feedforward`` consensus law, acting through the same environment at every control step, whatever the
+policy's ``action_period``) scores exactly 1.0, a
 policy with lower cost scores above 1, higher is better. The overall score is the geometric
 mean over the scenarios. Each report also gives the score against the best analytic baseline of
 the suite (from cached numbers; see :mod:`baselines.references`).
@@ -39,7 +40,8 @@ class ReferenceCache:
         self._cache: dict[tuple[str, str], dict[str, ScenarioResult]] = {}
 
     def get(self, suite: str, env_options: dict | None = None) -> dict[str, ScenarioResult]:
-        options = policy_options(env_options)
+        # the reference law decides every control step, whatever action_period the policy has
+        options = {k: v for k, v in policy_options(env_options).items() if k != "action_period"}
         key = (suite, repr(sorted(options.items())))
         if key not in self._cache:
             reference = ConsensusPolicy.for_task(build_task(**options), "feedforward")

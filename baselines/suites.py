@@ -54,6 +54,7 @@ POLICY_OPTIONS = (
     "gain_box",
     "setpoint_bounds",
     "link_ages",
+    "action_period",
 )
 
 
