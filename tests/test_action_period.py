@@ -211,6 +211,23 @@ def test_pettingzoo_and_gym_team_env_step_in_decisions():
     assert team_env.unwrapped.metadata["render_fps"] == 5  # one frame per decision of 0.2 s
 
 
+def test_torchrl_env_steps_in_decisions():
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("torchrl")
+    from quadform_env.envs.torchrl import GROUP, FormationTorchRLEnv
+
+    env = FormationTorchRLEnv(num_teams=2, seed=0, num_followers=N, action_period=3, max_cycles=7)
+    plain = FormationTorchRLEnv(num_teams=2, seed=0, num_followers=N, max_cycles=7)
+    zero = lambda td: td.set((GROUP, "action"), torch.zeros(2, N, 4))  # noqa: E731
+    held = env.rollout(5, policy=zero, break_when_any_done=False)
+    steps = plain.rollout(7, policy=zero, break_when_any_done=False)
+    truncated = held["next", "truncated"][:, :3, 0].tolist()
+    assert truncated == [[False, False, True], [False, False, True]]  # 3 + 3 + 1 control steps
+    rewards = steps["next", GROUP, "reward"].double()
+    summed = torch.stack([rewards[:, 0:3].sum(1), rewards[:, 3:6].sum(1), rewards[:, 6]], dim=1)
+    np.testing.assert_allclose(held["next", GROUP, "reward"][:, :3].double(), summed, rtol=1e-6)
+
+
 # ---------------------------------------------------------------------------------- the scorer
 class CountingPolicy:
     """The consensus law in snap mode (its action depends on the observation, so holding it
