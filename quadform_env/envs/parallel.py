@@ -136,7 +136,7 @@ class FormationParallelEnv(TeamRenderingMixin, ParallelEnv):
     0: the same options give the same graph), ``formation`` (name or Formation),
     ``leader_reference``, ``control_period``, ``substeps``, ``max_cycles``, ``action_period``
     (the control steps one step's actions are held for, default 1; see
-    :class:`~quadform_env.task.FormationTask`), ``initial_state`` ("scatter", "paper" or an
+    :class:`~quadform_env.task.task.FormationTask`), ``initial_state`` ("scatter", "paper" or an
     InitialState), ``action_mode``, ``snap_limit``,
     ``yaw_accel_limit``, ``reward_weights``, ``baseline_variant``, ``limits`` (SafetyLimits or
     a mapping of its fields), ``collision_distance``, ``disturbances``, ``link_ages``,
