@@ -1,14 +1,15 @@
 """The line a process prints on stderr when it really starts compiling one of quadform's kernels.
 
-A fresh install's first reset compiles the environment's step with numba: 35–50 s on a 2-core
-machine for the serial step, 50–60 s for the threaded one (measured from an empty cache; see
-:data:`STEP_COMPILE_SECONDS`), once per machine and for every world of built-in effects, after
-which every process loads the machine code from numba's on-disk cache in about a second. So
+A fresh install's first reset compiles the environment's step with numba, once per machine:
+15–25 s on a 2-core machine for the nominal world's serial step, 35–50 s for the step that
+every world of built-in effects shares (measured from an empty cache; see
+:data:`STEP_COMPILE_SECONDS`), after which every process loads the machine code from numba's
+on-disk cache in about a second. So
 that the first run does not look hung, the first compilation of a process prints one line on
 **stderr** (stdout stays the user's and the command line's JSON), for example::
 
-    quadform: compiling the environment step (every world of built-in effects; serial) with numba, about
-    35-50 s on 2 cores; this happens once per machine: later processes load it from the cache in /tmp/cache
+    quadform: compiling the environment step (the nominal world; serial) with numba, about 15-25 s on
+    2 cores; this happens once per machine: later processes load it from the cache in /tmp/cache
     (NUMBA_CACHE_DIR). `quadform warmup` compiles every kernel ahead of time; QUADFORM_QUIET_COMPILE=1
     hides this line.
 
@@ -48,14 +49,17 @@ from collections.abc import Callable, Iterator
 
 #: Environment variable that silences the first-compile line (any value but empty or ``0``).
 QUIET_VARIABLE = "QUADFORM_QUIET_COMPILE"
-#: How long the environment step's first compile takes, by form (one specialisation serves every
-#: world of built-in effects): the first reset and step from an empty cache on a 2-core machine
-#: with one other job running (wall and CPU seconds of one run each: ``gymnasium.make`` of one
-#: team 46.6 and 46.4, after which ``robust`` and ``wind`` compiled nothing; ``make_vec`` of 128
-#: teams, the threaded step, 54.1 and 53.9).
+#: How long the environment step's first compile takes, by (world, form): the nominal world's
+#: step, and the one every world of built-in effects shares. The first reset and step from an
+#: empty cache on a 2-core machine with one other job running (wall and CPU seconds of one run
+#: each, the shared step: ``gymnasium.make`` of one team 46.6 and 46.4, after which ``robust``
+#: and ``wind`` compiled nothing; ``make_vec`` of 128 teams, the threaded step, 54.1 and 53.9;
+#: the nominal step as measured before: 20.2 and 15.4, threaded 35.7 and 23.7).
 STEP_COMPILE_SECONDS = {
-    "serial": "35-50 s",
-    "threaded": "50-60 s",
+    ("nominal", "serial"): "15-25 s",
+    ("nominal", "threaded"): "25-40 s",
+    ("effects", "serial"): "35-50 s",
+    ("effects", "threaded"): "50-60 s",
 }
 #: The same for the standalone RK4 kernel of :mod:`quadform_env.physics` (``step_kernel``).
 KERNEL_COMPILE_SECONDS = "5-10 s"

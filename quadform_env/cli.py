@@ -643,18 +643,18 @@ def build_parser() -> argparse.ArgumentParser:
         "warmup",
         help="compile every kernel ahead of time, so that no first step waits on numba",
         description="Compile the environments' step, serial and threaded, with float32 and float64 observations "
-        "(one step serves every world of built-in effects: nominal, each disturbance preset, the robust mixture), "
-        "and the RK4 kernels of quadform_env.physics, into numba's on-disk cache (NUMBA_CACHE_DIR when set, else "
-        "next to the sources). Each kernel takes up to 60 s on 2 cores the first time (minutes in all); a second "
-        "run finds them all in the cache.",
+        "(the nominal world's, and the one every world of built-in effects shares: each disturbance preset, the "
+        "robust mixture), and the RK4 kernels of quadform_env.physics, into numba's on-disk cache "
+        "(NUMBA_CACHE_DIR when set, else next to the sources). Each kernel takes up to 60 s on 2 cores the first "
+        "time (minutes in all); a second run finds them all in the cache.",
     )
     warm.add_argument(
         "--worlds",
         nargs="+",
-        default=["nominal"],
+        default=["nominal", "robust"],
         choices=WARMUP_WORLDS + WARMUP_EXTRA_WORLDS,
-        help="worlds to compile the step of (default: nominal, whose step every world of built-in effects runs; "
-        "large-teams: the step of teams of more than 256 agents)",
+        help="worlds to compile the step of (default: nominal and robust, whose step every world of built-in "
+        "effects runs; large-teams: the step of teams of more than 256 agents)",
     )
     warm.add_argument(
         "--forms", nargs="+", default=list(WARMUP_FORMS), choices=WARMUP_FORMS, help="forms of the step (default: both)"

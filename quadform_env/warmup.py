@@ -4,11 +4,11 @@ The environments' step is one compiled call (the fused step of
 :mod:`quadform_env.sim.engine`), specialised by numba for the types of its arguments: the form
 (serial, or threaded from :data:`~quadform_env._numba.PARALLEL_THRESHOLD` quadrotors per call)
 and the dtype of the observations (float32, what the adapters return, or float64, the task's
-default). Every world of built-in effects (the nominal one, each disturbance preset of
-:mod:`quadform_env.disturbances`, the ``robust`` mixture, any list of built-in effects) runs
-the same specialisation, so the default plan (:func:`plan`) compiles the nominal world's, one
-item per form and dtype; naming more worlds checks that they find it compiled. The plan also
-holds the standalone RK4 kernels of
+default). The nominal world has a step of its own; every world of built-in effects (each
+disturbance preset of :mod:`quadform_env.disturbances`, the ``robust`` mixture, any list of
+built-in effects) shares one, so the default plan (:func:`plan`) compiles the nominal world's
+and the ``robust`` world's, one item per form and dtype; naming more worlds checks that they
+find the shared step compiled. The plan also holds the standalone RK4 kernels of
 :mod:`quadform_env.physics` (``step_kernel``, float64 and float32, serial and threaded) and the
 finiteness check every adapter runs on its actions (float32 and float64).
 
@@ -42,8 +42,8 @@ from quadform_env.disturbances import PRESETS
 
 #: The worlds a plan may name: the nominal one, each preset, the robust mixture.
 WORLDS = ("nominal", *PRESETS, "robust")
-#: The worlds of the default plan (every world of built-in effects runs the same step).
-DEFAULT_WORLDS = ("nominal",)
+#: The default plan's worlds: the nominal step, and the one every world of built-in effects shares.
+DEFAULT_WORLDS = ("nominal", "robust")
 #: Worlds compiled only when asked for: the nominal step of teams above the piece size.
 EXTRA_WORLDS = ("large-teams",)
 FORMS = ("serial", "threaded")

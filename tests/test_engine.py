@@ -238,7 +238,7 @@ def test_cached_entry_points_follow_the_types_of_observations_and_copies():
     import pickle
     from types import SimpleNamespace
 
-    from quadform_env.sim.engine import COMPILED_ENTRIES, fused_step_pieces
+    from quadform_env.sim.engine import COMPILED_ENTRIES, fused_step_nominal
 
     scenario = build_scenario("train")
     teams = [Team(scenario, 2, backend=b) for b in ("numba", "numpy")]
@@ -254,7 +254,7 @@ def test_cached_entry_points_follow_the_types_of_observations_and_copies():
             team.step(actions)
         assert_same_quantities(*tasks)
     assert len(teams[0].__dict__[COMPILED_ENTRIES]) == 1  # no observations asked: the placeholder's
-    action_types = {str(signature[4]) for signature in fused_step_pieces.serial.signatures}
+    action_types = {str(signature[4]) for signature in fused_step_nominal.serial.signatures}
     assert action_types == {"array(float64, 3d, C)"}
     size = teams[0].layout.size
     for buffer in (np.empty, lambda shape: np.empty(shape, np.float32), lambda shape: np.empty(shape, order="F")):
@@ -387,9 +387,9 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
 
 @needs_numba
 def test_a_team_runs_the_form_of_the_fused_step_for_its_size():
-    """Teams of at most ``PIECE_AGENTS`` agents run the piece form in every world, larger teams
-    the staged one, serial or threaded by size: each team's compiled entry point is an overload
-    of that function and not of the other."""
+    """Teams of at most ``PIECE_AGENTS`` agents run the piece form (without effects in the
+    nominal world), larger teams the staged one, serial or threaded by size: each team's
+    compiled entry point is an overload of that function and not of the others."""
     from quadform_env.sim.engine import COMPILED_ENTRIES, PIECE_AGENTS, _runs_staged
     from quadform_env.sim.engine import fused_step_pieces as pieces
     from quadform_env.sim.engine import fused_step_staged as staged
@@ -405,8 +405,12 @@ def test_a_team_runs_the_form_of_the_fused_step_for_its_size():
 
     small = build_scenario("train", topology="ring", limits={"max_formation_error": 1e4})
     large = build_scenario("train", num_followers=700, topology="ring", limits={"max_formation_error": 1e4})
-    assert entry_of(small, 3) in entries(pieces.serial) - entries(staged.serial)
-    assert entry_of(small, 256) in entries(pieces.parallel) - entries(staged.parallel)
+    from quadform_env.sim.engine import fused_step_nominal as nominal
+
+    noisy = build_scenario("train", disturbances="noise")
+    assert entry_of(small, 3) in entries(nominal.serial) - entries(pieces.serial) - entries(staged.serial)
+    assert entry_of(small, 256) in entries(nominal.parallel) - entries(pieces.parallel) - entries(staged.parallel)
+    assert entry_of(noisy, 3) in entries(pieces.serial) - entries(staged.serial)
     assert entry_of(large, 2) in entries(staged.parallel) - entries(pieces.parallel)
     assert 700 + 1 > PIECE_AGENTS
     assert not _runs_staged(Team(build_scenario("train", disturbances="noise"), 3))
@@ -416,18 +420,19 @@ def test_a_team_runs_the_form_of_the_fused_step_for_its_size():
 
 @needs_numba
 def test_every_world_of_built_in_effects_runs_one_specialisation():
-    """The nominal world, every preset, the robust mixture and a user list of built-in effects
-    (one option's longer outage schedule than another's included) call the same compiled
-    overload of the fused step, serial and threaded: switching worlds compiles nothing. A
-    second effect of one type in a world (outside the built-in layout) gets its own."""
+    """Every preset, the robust mixture and a user list of built-in effects (one option's longer
+    outage schedule than another's included) call the same compiled overload of the fused
+    step, serial and threaded: switching worlds compiles nothing. The nominal world runs the
+    step without effects (``fused_step_nominal``), and a second effect of one type in a world
+    (outside the built-in layout) gets its own."""
     from quadform_env.disturbances import PRESETS, LinkOutage, SwitchingTopology, Wind
     from quadform_env.sim.effects import EpisodeMixture
-    from quadform_env.sim.engine import COMPILED_ENTRIES
+    from quadform_env.sim.engine import COMPILED_ENTRIES, fused_step_nominal
     from quadform_env.sim.engine import fused_step_pieces as pieces
 
     user = [Wind(mean=(1.0, 0.0, 0.0)), SwitchingTopology(schedule=(LinkOutage(0.1, 0.2, 0, "leader"),))]
     mixture = EpisodeMixture(options=((), (SwitchingTopology(),), tuple(user)), names=("a", "b", "c"))
-    worlds = [None, *PRESETS, "robust", user, [mixture]]
+    worlds = [*PRESETS, "robust", user, [mixture]]
 
     def entry(world, batch):
         scenario = build_scenario("train", **({} if world is None else {"disturbances": world}))
@@ -441,8 +446,12 @@ def test_every_world_of_built_in_effects_runs_one_specialisation():
         found = set().union(*(entry(world, batch) for world in worlds))
         assert len(found) == 1, found
         assert len(pieces.serial.overloads) + len(pieces.parallel.overloads) <= before + 1
+        nominal = entry(None, batch)
+        assert nominal.isdisjoint(found)
+        kernel = fused_step_nominal.pick(batch * 7)
+        assert nominal <= {overload.entry_point for overload in kernel.overloads.values()}
     twice = entry([Wind(), Wind(drag=0.3)], 3)
-    assert twice.isdisjoint(entry(None, 3))
+    assert twice.isdisjoint(entry("wind", 3))
 
 
 @needs_numba

@@ -31,8 +31,8 @@ env = gymnasium.make("quadform/Formation-v0")
 env.reset(seed=0)
 env.step(np.zeros(env.action_space.shape, dtype=np.float32))
 seconds = time.perf_counter() - start
-from quadform_env.sim.engine import fused_step_pieces
-stats = fused_step_pieces.serial.stats
+from quadform_env.sim.engine import fused_step_nominal
+stats = fused_step_nominal.serial.stats
 print(json.dumps({"seconds": seconds, "hits": sum(stats.cache_hits.values()),
                   "misses": sum(stats.cache_misses.values())}))
 """
@@ -93,8 +93,8 @@ def test_the_first_compile_prints_one_line_on_stderr_that_names_the_cache(runs):
     notices = _notices(first.stderr)
     assert len(notices) == 1, first.stderr
     line = notices[0]
-    assert "the environment step (every world of built-in effects; serial)" in line
-    assert "once per machine" in line and _first_compile.STEP_COMPILE_SECONDS["serial"] in line
+    assert "the environment step (the nominal world; serial)" in line
+    assert "once per machine" in line and _first_compile.STEP_COMPILE_SECONDS["nominal", "serial"] in line
     assert f"{runs['cache']} (NUMBA_CACHE_DIR)" in line
     assert "quadform warmup" in line and "QUADFORM_QUIET_COMPILE=1" in line
     assert _first_compile.PREFIX not in first.stdout
@@ -143,14 +143,14 @@ def test_the_quiet_variable_silences_the_line_and_the_line_comes_once(quiet, tmp
 
 
 def test_the_full_plan_covers_every_form_and_dtype(tmp_path):
-    """One world suffices (every world of built-in effects runs the same step), in both forms
-    and both observation dtypes."""
+    """The nominal world and one world with effects (every world of built-in effects runs its
+    step), in both forms and both observation dtypes."""
     items = warmup.plan()
     steps = [item for item in items if item.kind == "env"]
     assert {(i.world, i.form, i.dtype) for i in steps} == {
-        ("nominal", f, d) for f in ("serial", "threaded") for d in ("float32", "float64")
+        (w, f, d) for w in ("nominal", "robust") for f in ("serial", "threaded") for d in ("float32", "float64")
     }
-    assert len(steps) == 4
+    assert len(steps) == 8
     physics = {(i.form, i.dtype) for i in items if i.kind == "physics"}
     assert physics == {(f, d) for f in ("serial", "threaded") for d in ("float32", "float64")}
     assert items[-1].kind == "checks" and len(items) == len(steps) + 5

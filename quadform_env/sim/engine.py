@@ -223,6 +223,42 @@ def _step_sizes(arrays, settings, mode, advance):
     return batch, agents, per_piece, pieces, mode, s.dt, s.substeps, s.limits.output_bound
 
 
+def _fused_step_nominal(loop, parallel):
+    sources = SOURCES
+
+    @njit(cache=True, parallel=parallel)
+    def fused_step_nominal(arrays, settings, links, reference, actions, mode, advance, observations, observe):
+        """The control step of B nominal teams of at most :data:`PIECE_AGENTS` agents: the piece
+        form of :func:`fused_step_pieces` without effects, a world or their data (nine
+        arguments instead of eighteen: the call unboxes a few dozen arrays fewer, which is a
+        third of a small team's step)."""
+        sources  # noqa: B018 - part of the cache key
+        batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
+        flagged = 0  # teams whose observations or outputs are beyond the output bound
+        for piece in loop(pieces):
+            lo = piece * per_piece
+            hi = min(batch, lo + per_piece)
+            if advance:
+                prepare_teams(lo, hi, actions, mode, arrays, settings)
+                scratch = np.empty(SCRATCH_SIZE)
+                for start in range(lo * agents, hi * agents, BLOCK):
+                    stop = min(hi * agents, start + BLOCK)
+                    rk4_team_block(
+                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
+                    )
+            health_teams(lo, hi, arrays, settings)
+            errors_teams(lo, hi, arrays, settings, links, reference)
+            if advance:
+                rewards_teams(lo, hi, arrays, settings)
+            if observe:
+                flagged += observe_teams(lo, hi, arrays, settings, links, observations, False)
+            if not outputs_within_teams(arrays, bound, lo, hi):
+                flagged += 1
+        return flagged > 0
+
+    return fused_step_nominal
+
+
 def _fused_step_pieces(loop, parallel, cache=True):
     sources = SOURCES
 
@@ -378,13 +414,15 @@ def _fused_step_staged(loop, parallel, cache=True):
     return fused_step_staged
 
 
-#: The fused step's two forms, each serial and threaded (see :mod:`quadform_env._numba`): a
-#: piece of teams through every stage (:data:`fused_step_pieces`: teams of at most
-#: :data:`PIECE_AGENTS` agents), or each stage over the whole batch (:data:`fused_step_staged`:
-#: larger teams). Each form has one specialisation for every world of built-in effects. Two
+#: The fused step's forms, each serial and threaded (see :mod:`quadform_env._numba`): a piece
+#: of teams through every stage (:data:`fused_step_pieces`: teams of at most
+#: :data:`PIECE_AGENTS` agents; :data:`fused_step_nominal` the same without effects, for the
+#: nominal world), or each stage over the whole batch (:data:`fused_step_staged`: larger
+#: teams, every world). Each has one specialisation for every world of built-in effects. Two
 #: functions rather than one with both branches: a team compiles only the form it runs, and
 #: numba's threaded form compiles each of its loops as a function of its own that links every
 #: stage it calls (the first step of 128 teams compiled for 51 s with both forms in one function).
+fused_step_nominal = batched(_fused_step_nominal)
 fused_step_pieces = batched(_fused_step_pieces)
 fused_step_staged = batched(_fused_step_staged)
 _uncached: dict = {}
@@ -426,15 +464,17 @@ def _entry_point(kernel, args):
 
 
 def describe_step(bound, threaded: bool) -> str:
-    """What the fused step of a team is, in words, for the first-compile line: the one for
-    every world of built-in effects, or one for the effects outside that layout (their
-    types), and whether it is the threaded form."""
+    """What the fused step of a team is, in words, for the first-compile line: the nominal
+    world's (``bound`` None), the one for every world of built-in effects, or one for the
+    effects outside that layout (their types), and whether it is the threaded form."""
+    form = f"threaded: {PARALLEL_THRESHOLD} quadrotors or more per call" if threaded else "serial"
+    if bound is None:
+        return f"the environment step (the nominal world; {form})"
     extra = []
     for effect, data in zip(bound.effects, bound.data, strict=True):
         if any(data is other for other in bound.extra[1:]) and type(effect).__name__ not in extra:
             extra.append(type(effect).__name__)
     world = "every world of built-in effects" if not extra else "a world with " + ", ".join(extra)
-    form = f"threaded: {PARALLEL_THRESHOLD} quadrotors or more per call" if threaded else "serial"
     return f"the environment step ({world}; {form})"
 
 
@@ -453,11 +493,13 @@ class CompiledEngine(Engine):
         if not observe:
             observations = team.no_observations
         staged = _runs_staged(team)
+        nominal = team.effects is None and not staged
         args = (
             arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
-            observations, observe, bound.world, *staged_data(bound.builtin), bound.extra, bound.link_world,
-            team.layout.link_age,
+            observations, observe,
         )  # fmt: skip
+        if not nominal:
+            args += (bound.world, *staged_data(bound.builtin), bound.extra, bound.link_world, team.layout.link_age)
         # Every argument but the observations has the same numba type at every call of a team
         # (the team hands over float64 C-contiguous actions): after the first call through the
         # dispatcher, call the compiled overload directly, which skips typing its eighteen
@@ -471,13 +513,14 @@ class CompiledEngine(Engine):
             quadrotors = arrays.state.shape[0] * arrays.state.shape[1]
             # effects outside the built-in layout run their stages in the piece loop: serial
             threaded = quadrotors >= PARALLEL_THRESHOLD and (staged or len(bound.extra) == 1)
-            kernel = _fused_for(bound, staged).pick(PARALLEL_THRESHOLD if threaded else 0)
-            what = functools.partial(describe_step, bound, threaded)
-            seconds = STEP_COMPILE_SECONDS["threaded" if threaded else "serial"]
+            kernel = (fused_step_nominal if nominal else _fused_for(bound, staged)).pick(
+                PARALLEL_THRESHOLD if threaded else 0
+            )
+            what = functools.partial(describe_step, None if nominal else bound, threaded)
+            seconds = STEP_COMPILE_SECONDS["nominal" if nominal else "effects", "threaded" if threaded else "serial"]
             with announcing(what, seconds, kernel):  # the first-compile line, if numba compiles
-                load_inner_functions(
-                    world=bound.world, fused_step=True
-                )  # before the fused step loads: see its docstring
+                # before the fused step loads: see its docstring
+                load_inner_functions(world=None if nominal else bound.world, fused_step=True)
                 beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:
