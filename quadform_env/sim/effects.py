@@ -449,8 +449,9 @@ class BoundEffects:
     (:data:`quadform_env.disturbances.builtin.BUILTIN`) share one layout, :attr:`builtin`: one
     data tuple per built-in type, always present, with every parameter an array per team and an
     ``active`` mask. Each option of a mixture writes its own parameters into the rows of the
-    teams that draw it, so the nominal world, every preset, any list of built-in effects and
-    the ``robust`` mixture run the same compiled step. :attr:`extra` holds the rest, with their
+    teams that draw it, so every preset, any list of built-in effects and the ``robust``
+    mixture run the same compiled step (the nominal world runs a leaner one of its own, which
+    takes none of these arrays). :attr:`extra` holds the rest, with their
     own data: effects registered by the user, and a second effect of a built-in type in one
     world (the fused step compiles once more for them).
     """
