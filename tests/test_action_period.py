@@ -330,3 +330,18 @@ def test_integral_policy_certifies_and_integrates_at_the_decision_period():
     # held for 4 control steps the law acts every 0.2 s, where its default gains are not stable
     with pytest.raises(NotHurwitzError, match=r"dt = 0\.2 s"):
         policy.bind(build_task(num_followers=N, action_period=4))
+
+
+def test_a_recorded_episode_counts_decisions_and_flies_the_team_clock(tmp_path):
+    """``record_episode`` with K = 3 and max_cycles = 10: four env steps (3 + 3 + 3 + 1 control
+    steps), truncated, and the team's 10 control periods of flight; K = 1 takes 10 steps."""
+    pytest.importorskip("PIL")  # GIFs go through Pillow
+    from baselines.simple import ZeroPolicy
+    from quadform_env.envs.video import record_episode
+
+    for period, steps in ((3, 4), (1, 10)):
+        env = formation_v0.parallel_env(max_cycles=10, action_period=period)
+        out = record_episode(env, ZeroPolicy(), tmp_path / f"k{period}.gif", seed=0)
+        dt = env.task.scenario.control_period
+        assert out["steps"] == steps and out["end"] == "truncated"
+        assert out["seconds"] == pytest.approx(10 * dt, abs=1e-12)

@@ -227,17 +227,21 @@ def record_episode(
         path: ``.gif`` or ``.mp4``.
         seed: reset seed.
         frame_skip, fps: as for :meth:`~quadform_env.envs.render.TeamRenderingMixin.start_video`.
-        max_steps: stop after this many control steps (default: the episode's ``max_cycles``).
+        max_steps: stop after this many env steps (decisions: one per control step, or per
+            ``action_period`` control steps; default: as many as the episode can take).
         progress: a tqdm bar on stderr.
 
     Returns:
-        ``{"path", "steps", "frames", "seconds", "end"}`` with ``end`` the termination reason,
-        ``"truncated"`` or ``"max_steps"``.
+        ``{"path", "steps", "frames", "seconds", "end"}``: ``steps`` env steps, ``seconds`` of
+        flight (the team's clock: ``steps`` × the decision period unless the episode ended
+        within a held decision), ``end`` the termination reason, ``"truncated"`` or
+        ``"max_steps"``.
     """
     check_frame_skip(frame_skip)
     if max_steps is not None and (isinstance(max_steps, bool) or int(max_steps) != max_steps or max_steps < 1):
         raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-    total = env.max_cycles if max_steps is None else min(int(max_steps), env.max_cycles)
+    decisions = -(-env.max_cycles // env.task.action_period)  # env steps in a full episode
+    total = decisions if max_steps is None else min(int(max_steps), decisions)
     observations, _ = env.reset(seed=seed)
     bind = getattr(policy, "bind", None)
     if callable(bind):  # a policy that depends on the scenario (e.g. its control period) adapts to it
@@ -278,6 +282,6 @@ def record_episode(
         "path": Path(path),
         "steps": steps,
         "frames": written,
-        "seconds": steps * env.task.scenario.control_period,
+        "seconds": float(env.task.team.time[0]),
         "end": end,
     }
