@@ -190,6 +190,12 @@ def _policy(args):
     return resolve_policy(args.policy, getattr(args, "action_mode", "snap"), normalization)
 
 
+def _builtin_policy_names() -> tuple:
+    from baselines.loading import BUILTIN_POLICIES
+
+    return tuple(BUILTIN_POLICIES)
+
+
 def _eval(args) -> int:
     from pathlib import Path
 
@@ -198,6 +204,15 @@ def _eval(args) -> int:
     from baselines.evaluation import format_report, report, write_report
 
     policy, name, env_options, team = _policy(args)
+    period = getattr(args, "action_period", None)
+    if period is not None:
+        trained = env_options.get("action_period", 1)
+        if args.policy not in _builtin_policy_names() and period != trained:
+            raise UserError(
+                f"--action-period applies to built-in policies; {args.policy} was trained deciding every "
+                f"{trained} control step(s) and is scored so"
+            )
+        env_options = dict(env_options, action_period=period)
     result = report(policy, name, args.suite, env_options, team, progress=not args.no_progress)
     print(format_report(result))
     from quadform_env.provenance import provenance
@@ -205,6 +220,8 @@ def _eval(args) -> int:
     command = f"quadform eval --policy {args.policy} --suite {args.suite}"
     if args.action_mode != "snap":
         command += f" --action-mode {args.action_mode}"
+    if period is not None:
+        command += f" --action-period {period}"
     if getattr(args, "normalization", None) is not None:
         command += f" --normalization {args.normalization}"
     write_report(result | provenance(command + (f" --out {args.out}" if args.out else "")), out)
@@ -504,6 +521,14 @@ def build_parser() -> argparse.ArgumentParser:
         default="snap",
         choices=["snap", "residual", "gains", "setpoint"],
         help="env action mode for built-in policies (a run folder knows its own)",
+    )
+    evaluate.add_argument(
+        "--action-period",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="built-in policies decide every K control steps, each decision held (the env option "
+        "action_period; a run folder knows its own); the cost still counts every control step",
     )
     evaluate.add_argument(
         "--out",

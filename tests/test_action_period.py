@@ -345,3 +345,22 @@ def test_a_recorded_episode_counts_decisions_and_flies_the_team_clock(tmp_path):
         dt = env.task.scenario.control_period
         assert out["steps"] == steps and out["end"] == "truncated"
         assert out["seconds"] == pytest.approx(10 * dt, abs=1e-12)
+
+
+def test_quadform_eval_scores_a_built_in_law_deciding_every_k_steps(tmp_path, capsys):
+    """``quadform eval --action-period 2``: the paper's law held for two control steps scores
+    against the same law deciding every step (the reference), so below 1, and the report's
+    command says how it was made; K = 0 is refused by the parser."""
+    import json
+
+    from quadform_env import cli
+
+    out = tmp_path / "held.json"
+    argv = ["eval", "--policy", "feedforward", "--suite", "quick", "--action-period", "2", "--out", str(out)]
+    assert cli.main([*argv, "--no-progress"]) == 0
+    report = json.loads(out.read_text())
+    assert 0.0 < report["score"] < 0.999
+    assert "--action-period 2" in report["command"]
+    with pytest.raises(SystemExit):
+        cli.main(["eval", "--policy", "feedforward", "--action-period", "0"])
+    assert "expected an integer >= 1" in capsys.readouterr().err
