@@ -457,7 +457,7 @@ class BoundEffects:
     """
 
     def __init__(self, disturbances, scenario, batch_size: int) -> None:
-        from quadform_env.disturbances.builtin import BUILTIN, BuiltinData, empty_data
+        from quadform_env.disturbances.builtin import BUILTIN, BuiltinData, empty_data, staged_data
 
         effects, names, weights = [], ("all",), None
         mixtures = [item for item in disturbances if isinstance(item, EpisodeMixture)]
@@ -534,6 +534,10 @@ class BoundEffects:
             for e, d, w in zip(self.effects, self.data, self.purposes, strict=True)
             if type(e).draw is not Effect.draw
         )
+        #: whether some effect draws its per-step numbers in Python (:meth:`Effect.draw`)
+        self.draws_in_python = bool(self._drawing)
+        #: the fused step's arguments from the world on (the same objects at every call)
+        self.step_arguments = (self.world, *staged_data(self.builtin), self.extra, self.link_world)
 
     def reset(self, rng, teams: np.ndarray, arrays) -> None:
         reset_world(self.world, self.scenario, teams)

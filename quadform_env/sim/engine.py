@@ -22,7 +22,7 @@ import numpy as np
 
 from quadform_env._first_compile import STEP_COMPILE_SECONDS, announcing
 from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, batched, njit, source_digest
-from quadform_env.disturbances.builtin import builtin_before_physics, staged_data
+from quadform_env.disturbances.builtin import builtin_before_physics
 from quadform_env.physics import layout as L
 from quadform_env.physics.kernel import (
     BLOCK,
@@ -499,7 +499,7 @@ class CompiledEngine(Engine):
             observations, observe,
         )  # fmt: skip
         if not nominal:
-            args += (bound.world, *staged_data(bound.builtin), bound.extra, bound.link_world, team.layout.link_age)
+            args += bound.step_arguments + (team.layout.link_age,)
         # Every argument but the observations has the same numba type at every call of a team
         # (the team hands over float64 C-contiguous actions): after the first call through the
         # dispatcher, call the compiled overload directly, which skips typing its eighteen

@@ -280,7 +280,7 @@ class Team:
     def _step(self, actions, mode, observations) -> StepQuantities:
         if not self._ready:
             raise RuntimeError("call reset() before stepping the team")
-        if self.effects is not None:
+        if self.effects is not None and self.effects.draws_in_python:
             self.streams.steps[:] = self.arrays.steps + 1
             self.effects.draw(self.streams, self.time + self.scenario.control_period)
         self.beyond_bound = self.engine.step(self, actions, mode, observations)
