@@ -204,6 +204,38 @@ def prepare_teams(lo, hi, actions, mode, arrays, settings):
     commands_teams(lo, hi, actions, mode, arrays, settings)
 
 
+@njit(**COMPILED_ONLY)
+def rk4_teams(first, last, arrays, dt, substeps, settings, scratch):
+    """The nominal model's RK4 step of teams ``first`` … ``last − 1``, in blocks of
+    :data:`~quadform_env.physics.kernel.BLOCK` quadrotors that span teams."""
+    agents = arrays.state.shape[1]
+    for start in range(first * agents, last * agents, BLOCK):
+        stop = min(last * agents, start + BLOCK)
+        rk4_team_block(arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch)
+
+
+@njit(**COMPILED_ONLY)
+def plant_rk4_teams(first, last, arrays, world, dt, substeps, settings, scratch):
+    """The plant's RK4 step of teams ``first`` … ``last − 1`` (their own mass, inertia, force and
+    rotors in ``world``), in blocks of :data:`~quadform_env.physics.kernel.PLANT_BLOCK`."""
+    agents = arrays.state.shape[1]
+    for start in range(first * agents, last * agents, PLANT_BLOCK):
+        stop = min(last * agents, start + PLANT_BLOCK)
+        physics = settings[0].physics
+        plant_rk4_team_block(arrays.state, world, arrays.commands, start, stop, dt, substeps, physics, scratch)
+
+
+@njit(**COMPILED_ONLY)
+def run_end(flags, gate, first, hi):
+    """The end of the run of teams from ``first`` (before ``hi``) whose ``gate and flags[b]``
+    equals team ``first``'s: the fused step treats such a run in one call per stage."""
+    value = gate and flags[first]
+    last = first + 1
+    while last < hi and (gate and flags[last]) == value:
+        last += 1
+    return last
+
+
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
 SOURCES = source_digest("physics", "control", "sim", "disturbances")
 
@@ -233,19 +265,14 @@ def _fused_step_nominal(loop, parallel):
         arguments instead of eighteen: the call unboxes a few dozen arrays fewer, which is a
         third of a small team's step)."""
         sources  # noqa: B018 - part of the cache key
-        batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
+        batch, _, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
             hi = min(batch, lo + per_piece)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
-                scratch = np.empty(SCRATCH_SIZE)
-                for start in range(lo * agents, hi * agents, BLOCK):
-                    stop = min(hi * agents, start + BLOCK)
-                    rk4_team_block(
-                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                    )
+                rk4_teams(lo, hi, arrays, dt, substeps, settings, np.empty(SCRATCH_SIZE))
             health_teams(lo, hi, arrays, settings)
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
@@ -282,7 +309,7 @@ def _fused_step_pieces(loop, parallel, cache=True):
         data of effects outside the built-in layout (empty but for user effects); ``with_age``:
         the observations carry link ages."""
         sources  # noqa: B018 - part of the cache key
-        batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
+        batch, _, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
@@ -296,23 +323,11 @@ def _fused_step_pieces(loop, parallel, cache=True):
                 plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
                 first = lo
                 while first < hi:  # runs of teams with the plant in the loop, or the nominal model
-                    plant = world.plant_on[first]
-                    last = first + 1
-                    while last < hi and world.plant_on[last] == plant:
-                        last += 1
-                    if plant:
-                        for start in range(first * agents, last * agents, PLANT_BLOCK):
-                            stop = min(last * agents, start + PLANT_BLOCK)
-                            plant_rk4_team_block(
-                                arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
-                                plant_scratch,
-                            )  # fmt: skip
+                    last = run_end(world.plant_on, True, first, hi)
+                    if world.plant_on[first]:
+                        plant_rk4_teams(first, last, arrays, world, dt, substeps, settings, plant_scratch)
                     else:
-                        for start in range(first * agents, last * agents, BLOCK):
-                            stop = min(last * agents, start + BLOCK)
-                            rk4_team_block(
-                                arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                            )
+                        rk4_teams(first, last, arrays, dt, substeps, settings, scratch)
                     first = last
             health_teams(lo, hi, arrays, settings)
             errors_teams(lo, hi, arrays, settings, links, reference)
@@ -320,11 +335,8 @@ def _fused_step_pieces(loop, parallel, cache=True):
                 rewards_teams(lo, hi, arrays, settings)
             first = lo
             while first < hi:  # runs of teams that observe through sensors and links, or not
-                through = link_world and world.links_on[first]
-                last = first + 1
-                while last < hi and (link_world and world.links_on[last]) == through:
-                    last += 1
-                if through:
+                last = run_end(world.links_on, link_world, first, hi)
+                if link_world and world.links_on[first]:
                     if parallel:
                         sensors_and_links_builtin(
                             first, last, arrays, settings, links, world, noise, loss, switching, None, advance
