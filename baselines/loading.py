@@ -254,6 +254,15 @@ def load_residual_run(path, action_mode: str = "snap") -> tuple[object, dict, bo
 register_policy_format("residual (random search)", is_residual_run, load_residual_run)
 
 
+def _register_episodic() -> None:
+    from .held import is_episodic_run, load_episodic_run
+
+    register_policy_format("episodic (one decision per episode)", is_episodic_run, load_episodic_run)
+
+
+_register_episodic()
+
+
 def tuned_policy(task, suite: str = "standard") -> ConsensusPolicy:
     """The ``feedforward`` law with the gains tuned on ``suite`` (``baselines/tuned/<suite>.json``)."""
     gains = load_tuned_gains(tuned_gains_path(suite))
