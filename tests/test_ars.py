@@ -143,14 +143,19 @@ def test_leaderboard_takes_random_search_runs(tmp_path, capsys):
     entry = board["entries"]["ars"]
     direct = [report(*resolve_policy(str(run))[:2], "quick", resolve_policy(str(run))[2])["score"] for run in runs]
     assert [r["score"] for r in entry["suites"]["quick"]["per_seed"]] == pytest.approx(direct, abs=1e-12)
-    assert entry["budget"]["per_run"][0]["algo"] == "ars"
+    assert entry["budget"]["per_run"][0]["algo"] == "ars" and entry["action_mode"] == "snap"
+    zero = report(*resolve_policy("zero")[:2], "quick", {"action_mode": "snap"})
+    assert board["zero_action"]["snap"]["quick"]["score"] == pytest.approx(zero["score"], rel=1e-12)
+    assert board["zero_action"]["snap"]["quick"]["score"] < 0.5  # doing nothing is far below the law
 
 
 def test_bad_options_get_one_line(capsys):
     assert main(["--directions", "4", "--top", "8"]) == 2
     assert capsys.readouterr().err.strip() == "error: --top (8) must be at most --directions (4)"
-    assert main(["--base", "zero"]) == 2
-    assert "--base must be an analytic law" in capsys.readouterr().err
+    assert main(["--base", "random"]) == 2
+    assert "--base must be zero or an analytic law" in capsys.readouterr().err
+    assert main(["--horizons", "40", "0"]) == 2
+    assert capsys.readouterr().err.strip().startswith("error: --horizons")
     assert main(["--disturbances", "storm"]) == 2
     assert "--disturbances must be one of" in capsys.readouterr().err
     with pytest.raises(ValueError, match="weights must have shape"):
@@ -188,3 +193,21 @@ def test_optuna_search_records_each_trial_as_its_run_folder_says(tmp_path, capsy
     assert main(["--directions", "4", "--top", "2", "--noise", "nan"]) == 2
     assert search(["--minutes", "0"]) == 2
     assert "--minutes must be" in capsys.readouterr().err
+
+
+def test_from_scratch_starts_at_no_action_scores_against_the_papers_law_and_follows_its_curriculum(tmp_path):
+    """--base zero: W = 0 is no action at all, scored against the paper's law (far below 1); the
+    first two iterations train on 20-step episodes, the third on the run's 60 steps."""
+    run = train_ars(
+        _args(tmp_path / "scratch", 0, "--base", "zero", "--residual-scale", "1", "--horizons", "20",
+              "--horizon-iterations", "2", "--step-size", "0.001", "--noise", "0.001")
+    )  # fmt: skip
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    history = json.loads((run / "evaluations.json").read_text())
+    assert config["validation_reference"] == "feedforward" and config["hyperparams"]["horizons"] == [20]
+    assert config["finished"]["timesteps_done"] == 2 * 2 * 4 * 6 * 20 + 1 * 2 * 4 * 6 * 60
+    assert 0.05 < history[0]["score"] < 0.5
+    policy, _, options, _ = resolve_policy(str(run))
+    assert isinstance(policy.base, type(resolve_policy("zero")[0])) and options["action_mode"] == "snap"
+    with np.load(run / "policy.npz") as saved:
+        assert np.all(saved["feature_mean"] == 0.0) and np.all(saved["feature_std"] == 1.0)

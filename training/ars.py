@@ -41,6 +41,22 @@ the best validation score (W = 0, the base law itself, scores 1 by construction,
 policy is never worse there), ``final_policy.npz`` the last W (validated too, also when the
 budget stops the run between validations).
 
+**From scratch** (``--base zero --residual-scale 1``): the policy is a = tanh(W x) alone, no law
+inside it, started at W = 0 (no action). x are the raw features in their own units (μ = 0, σ = 1:
+a law through the origin, as the paper's is linear in the consensus errors), and validation
+scores are against the paper's law (``feedforward``), W = 0 scoring far below 1.
+
+At W = 0 each axis is a chain of four integrators, and almost every small W destabilises it
+(the poles of s⁴ + ε(…) grow like |ε|^{1/4}: W ~ 10⁻³ gives ~15 m of error over a 30 s episode),
+for both signs of a direction, so full-length episodes give random search no usable comparison.
+``--horizons c₁ c₂ …`` is a curriculum: training episodes of c₁ control steps for the first
+``--horizon-iterations`` iterations, then c₂, …, then the task's own length. On a short
+episode the error does not yet grow, and what lowers its cost is to drive the error down.
+Validation always flies the task's own length. Where most directions end their episodes at
+the divergence bound, −ln J rewards ending sooner (less cost accumulated before the penalty);
+``--charge-full-horizon`` charges an episode of t < T steps J T / t instead, so surviving
+longer never pays less (episodes that run to T are charged J, unchanged).
+
 The defaults (α = 5.3e-4, ν = 0.045, P = 8, b = 4, m = 1, ρ = 0.1) are the best of the Optuna
 search of :mod:`training.search` (user guide, docs/guide/leaderboard.md).
 
@@ -68,6 +84,8 @@ import yaml
 #: suites use 1000 and up).
 TRAIN_SEEDS = np.arange(0, 900)
 VALIDATION_SEEDS = np.arange(900, 1000)
+#: With ``--base zero`` (from scratch) validation scores are against the paper's law.
+FROM_SCRATCH_REFERENCE = "feedforward"
 #: Columns of ``progress.csv`` (SB3's names where SB3 has one, so the plots read both).
 PROGRESS_FIELDS = (
     "iteration",
@@ -100,9 +118,13 @@ def ars_step(weights: np.ndarray, deltas: np.ndarray, plus: np.ndarray, minus: n
     return weights + step_size / (top * spread) * np.tensordot(difference[keep], deltas[keep], axes=1)
 
 
-def episode_returns(result) -> np.ndarray:
-    """r = −ln J per episode of a :class:`~baselines.rollout.ScenarioResult` (J > 0)."""
+def episode_returns(result, horizon: int | None = None) -> np.ndarray:
+    """r = −ln J per episode of a :class:`~baselines.rollout.ScenarioResult` (J > 0). With
+    ``horizon`` T, an episode that ended after t < T steps is charged J T / t, its mean cost
+    per step over the whole horizon (``--charge-full-horizon``)."""
     costs = np.array([e["cost"] for e in result.episodes])
+    if horizon is not None:
+        costs = costs * horizon / np.array([e["steps"] for e in result.episodes])
     return -np.log(np.maximum(costs, 1e-12))
 
 
@@ -149,9 +171,9 @@ def check_arguments(args: argparse.Namespace) -> None:
     from quadform_env._validation import check_count
     from quadform_env.disturbances import PRESETS
 
-    if args.base not in BUILTIN_POLICIES or args.base in ("zero", "random", "joint", "mpc"):
+    if args.base not in BUILTIN_POLICIES or args.base in ("random", "joint", "mpc"):
         raise ValueError(
-            f"--base must be an analytic law of {sorted(set(BUILTIN_POLICIES) - {'zero', 'random', 'joint', 'mpc'})}"
+            f"--base must be zero or an analytic law of {sorted(set(BUILTIN_POLICIES) - {'random', 'joint', 'mpc'})}"
         )
     from baselines.residual import FEATURE_KINDS
 
@@ -178,6 +200,9 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError(f"--max-minutes must be a finite number > 0, got {args.max_minutes!r}")
     if args.max_cycles is not None:
         check_count(args.max_cycles, "--max-cycles")
+    for cycles in args.horizons:
+        check_count(cycles, "--horizons")
+    check_count(args.horizon_iterations, "--horizon-iterations")
 
 
 def train_ars(args: argparse.Namespace) -> Path:
@@ -196,7 +221,7 @@ def train_ars(args: argparse.Namespace) -> Path:
     world = {} if args.disturbances == "none" else {"disturbances": args.disturbances}
     horizon = {} if args.max_cycles is None else {"max_cycles": args.max_cycles}
     env_options = policy_options(explicit_layout(base_options | world))
-    task = build_task(**(env_options | world))
+    task = build_task(**(env_options | world | horizon))
     followers = task.num_followers
     features = ResidualPolicy.feature_count(args.features, task.layout.size, base)
     rng = np.random.default_rng(args.seed)
@@ -206,12 +231,24 @@ def train_ars(args: argparse.Namespace) -> Path:
         raise ValueError(f"--run-dir {run_dir} is a file, not a folder")
     run_dir.mkdir(parents=True, exist_ok=True)
 
-    def scenario(seeds):
-        return EvalScenario("train", world | horizon, tuple(int(s) for s in seeds))
+    def training_horizon(iteration: int) -> int:
+        stage = iteration // args.horizon_iterations
+        return args.horizons[stage] if stage < len(args.horizons) else task.max_cycles
 
-    mean, std = feature_statistics(
-        base, args.features, features, scenario(rng.choice(TRAIN_SEEDS, args.directions, replace=False)), env_options
-    )
+    def scenario(seeds, iteration: int = 0):
+        cycles = {"max_cycles": training_horizon(iteration)} if args.horizons or horizon else {}
+        return EvalScenario("train", world | cycles, tuple(int(s) for s in seeds))
+
+    if args.base == "zero":  # from scratch: a law through the origin, in the features' own units
+        mean, std = np.zeros(features), np.ones(features)
+    else:
+        mean, std = feature_statistics(
+            base,
+            args.features,
+            features,
+            scenario(rng.choice(TRAIN_SEEDS, args.directions, replace=False)),
+            env_options,
+        )
 
     def population(weights):
         return ResidualPolicy(base, weights, mean, std, args.residual_scale, args.base, followers, args.features)
@@ -226,11 +263,17 @@ def train_ars(args: argparse.Namespace) -> Path:
         policy = ResidualPolicy(base, weights, mean, std, args.residual_scale, args.base, features=args.features)
         return {s.name: rollout_scenario(policy, s, env_options) for s in validation}
 
-    reference = validate(np.zeros((4, features)))
+    reference_name = FROM_SCRATCH_REFERENCE if args.base == "zero" else args.base
+    if args.base == "zero":
+        paper = resolve_policy(reference_name)[0]
+        reference = {s.name: rollout_scenario(paper, s, env_options) for s in validation}
+    else:
+        reference = validate(np.zeros((4, features)))
     config = {
         "algo": "ars",
         "env_id": "quadform/FormationRobust-v0" if args.disturbances == "robust" else None,
         "base": args.base,
+        "validation_reference": reference_name,
         "disturbances": args.disturbances,
         "env_kwargs": env_options,
         "num_followers": followers,
@@ -245,6 +288,9 @@ def train_ars(args: argparse.Namespace) -> Path:
             "features": args.features,
             "feature_count": features,
             "max_cycles": args.max_cycles,
+            "horizons": list(args.horizons),
+            "horizon_iterations": args.horizon_iterations,
+            "charge_full_horizon": args.charge_full_horizon,
         },
         "validation": {"seeds": [int(s) for s in validation[0].seeds], "every": args.validate_every},
         "max_minutes": args.max_minutes,
@@ -256,8 +302,11 @@ def train_ars(args: argparse.Namespace) -> Path:
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
 
     weights = np.zeros((4, features))
-    best = {"score": 1.0, "iteration": 0, "weights": weights.copy()}
-    history = [{"timesteps": 0, "iteration": 0, "score": 1.0, "score_per_scenario": {s.name: 1.0 for s in validation}}]
+    start_score = score(validate(weights), reference) if args.base == "zero" else None
+    initial = (start_score or {}).get("score", 1.0)
+    per_scenario = (start_score or {}).get("per_scenario", {s.name: 1.0 for s in validation})
+    best = {"score": initial, "iteration": 0, "weights": weights.copy()}
+    history = [{"timesteps": 0, "iteration": 0, "score": initial, "score_per_scenario": per_scenario}]
     transitions = 0
 
     def record(weights, iteration):
@@ -289,10 +338,10 @@ def train_ars(args: argparse.Namespace) -> Path:
             seeds = rng.choice(TRAIN_SEEDS, args.directions * args.seeds_per_direction, replace=False)
             deltas = rng.standard_normal((args.directions, 4, features))
             spread = np.repeat(args.noise * deltas, args.seeds_per_direction, axis=0)  # team k m + j: direction k
-            plus = rollout_scenario(population(weights + spread), scenario(seeds), env_options)
-            minus = rollout_scenario(population(weights - spread), scenario(seeds), env_options)
+            plus = rollout_scenario(population(weights + spread), scenario(seeds, iteration - 1), env_options)
+            minus = rollout_scenario(population(weights - spread), scenario(seeds, iteration - 1), env_options)
             r_plus, r_minus = (
-                episode_returns(r).reshape(args.directions, args.seeds_per_direction).mean(axis=1)
+                episode_returns(r, training_horizon(iteration - 1) if args.charge_full_horizon else None).reshape(args.directions, args.seeds_per_direction).mean(axis=1)
                 for r in (plus, minus)
             )
             weights = ars_step(weights, deltas, r_plus, r_minus, args.step_size, args.top)
@@ -336,10 +385,10 @@ def train_ars(args: argparse.Namespace) -> Path:
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     from .plots import learning_curve
 
-    learning_curve(run_dir, reference=f"base law ({args.base}) = 1, validation seeds")
+    learning_curve(run_dir, reference=f"{reference_name} = 1, validation seeds")
     print(
         f"ARS: {iteration} iterations, {transitions} transitions in {elapsed / 60:.1f} min; best validation score "
-        f"against {args.base}: {best['score']:.4f} (iteration {best['iteration']}); run folder: {run_dir}"
+        f"against {reference_name}: {best['score']:.4f} (iteration {best['iteration']}); run folder: {run_dir}"
     )
     return run_dir
 
@@ -363,6 +412,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--validate-every", type=int, default=10)
     parser.add_argument("--validation-seeds", type=int, default=8, help="seeds per world of the validation")
     parser.add_argument("--max-cycles", type=int, default=None, help="episode length (default: the task's)")
+    parser.add_argument(
+        "--horizons", type=int, nargs="*", default=[], help="training episode lengths [control steps] of a curriculum"
+    )
+    parser.add_argument("--horizon-iterations", type=int, default=200, help="iterations at each of --horizons (200)")
+    parser.add_argument(
+        "--charge-full-horizon", action="store_true",
+        help="charge an episode that ended early its mean cost per step over the whole training horizon",
+    )  # fmt: skip
     parser.add_argument("--run-dir", default=None)
     parser.add_argument("--no-progress", action="store_true")
     return parser
