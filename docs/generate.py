@@ -389,9 +389,15 @@ class BoardRow:
             return None
         return math.exp(sum(math.log(v) for v in values) / len(values))
 
+    @property
+    def is_zero_action(self) -> bool:
+        return self.name in ZERO_ACTION_OF or self.name.startswith("zero action")
+
     def label(self) -> str:
         if not self.analytic:
             return f"**{self.name}**"
+        if self.name.startswith("zero action"):
+            return self.name
         extra = ZERO_ACTION_OF.get(self.name)
         return f"`{self.name}` (analytic{'; ' + extra if extra else ''})"
 
@@ -409,6 +415,15 @@ def board_rows(data: dict) -> list[BoardRow]:
             score[suite] = {"mean": value, "std": 0.0, "n": 1}
             against[suite] = {"mean": value / entry["scores"][entry["best"]], "std": 0.0, "n": 1}
         rows.append(BoardRow(name, True, against, score))
+    for mode, per_suite in (data.get("zero_action") or {}).items():
+        rows.append(
+            BoardRow(
+                f"zero action ({mode} mode)",
+                True,
+                {s: {"mean": per_suite[s]["against_best_analytic"], "std": 0.0, "n": 1} for s in suites},
+                {s: {"mean": per_suite[s]["score"], "std": 0.0, "n": 1} for s in suites},
+            )
+        )
     for name, record in data["entries"].items():
         budget = record["budget"]
         rows.append(
@@ -427,7 +442,8 @@ def board_rows(data: dict) -> list[BoardRow]:
 
 def _suite_cell(row: BoardRow, suite: str) -> str:
     if row.analytic:
-        return f"{row.against[suite]['mean']:.3f} ({row.score[suite]['mean']:.3f})"
+        against = row.against[suite]["mean"]
+        return f"{'–' if against is None else f'{against:.3f}'} ({row.score[suite]['mean']:.3f})"
     return f"{mean_std(row.against[suite])} ({mean_std(row.score[suite])})"
 
 
@@ -1093,7 +1109,7 @@ def board_figure(path: Path = FIGURES / "board.png") -> Path:
     colours = {"learned": "C0", "analytic": "C7", "zero": "C1"}
     for ax, suite in zip(axes[0], suites, strict=True):
         for yk, row in zip(y, rows, strict=True):
-            kind = "zero" if row.name in ZERO_ACTION_OF else "analytic" if row.analytic else "learned"
+            kind = "zero" if row.is_zero_action else "analytic" if row.analytic else "learned"
             stat = row.against[suite]
             hatch = "//" if row.analytic else None
             ax.barh(yk, stat["mean"], color=colours[kind], edgecolor="0.25", lw=0.5, height=0.65, hatch=hatch)
@@ -1119,7 +1135,7 @@ def board_figure(path: Path = FIGURES / "board.png") -> Path:
         plt.Rectangle((0, 0), 1, 1, facecolor=colours[k], edgecolor="0.25", lw=0.5, hatch="//")
         for k in ("analytic", "zero")
     ]
-    labels = ["learned (mean ± std over seeds)", "analytic baseline", "analytic = zero action of gains/setpoint modes"]
+    labels = ["learned (mean ± std over seeds)", "analytic baseline", "an action mode's zero action"]
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
     title = "Leaderboard, ranked by the geometric mean over the suites"
     if unranked:

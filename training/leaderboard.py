@@ -69,6 +69,7 @@ def run_budget(run_dir: Path) -> dict:
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     finished = config.get("finished") or {}
     return {
+        "action_mode": (config.get("env_kwargs") or {}).get("action_mode", "snap"),
         "seed": config.get("seed"),
         "env_id": config.get("env_id"),
         "algo": config.get("algo"),
@@ -132,7 +133,11 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
         seeds = [b["seed"] for b in budgets]
         if len(set(seeds)) != len(seeds):
             raise ValueError(f"entry {name!r}: its runs share seeds {seeds}; each seed must be a separate run")
+        modes = {b["action_mode"] for b in budgets}
+        if len(modes) != 1:
+            raise ValueError(f"entry {name!r}: its runs act in different action modes {sorted(modes)}")
         record = {
+            "action_mode": modes.pop(),
             "runs": [str(folder) for folder in folders],
             "seeds": seeds,
             "budget": {
@@ -160,7 +165,37 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
                     "per_scenario": {n: b["score_per_scenario"] for n, b in entry["baselines"].items()},
                 }
         board["ceiling"] = ceiling_rows(cache, suites)
+    modes = sorted({record["action_mode"] for record in board["entries"].values()} - set(ZERO_IS_ANALYTIC))
+    board["zero_action"] = zero_action_rows(modes, suites, progress)
     return board
+
+
+#: Action modes whose zero action is an analytic baseline already on the board: the
+#: ``gains`` and ``setpoint`` modes act through the feed-forward law (``feedforward``).
+ZERO_IS_ANALYTIC = {"gains": "feedforward", "setpoint": "feedforward"}
+
+
+def zero_action_rows(modes: list[str], suites: list[str], progress: bool = False) -> dict:
+    """``{mode: {suite: {"score", "per_scenario", "against_best_analytic"}}}``: the zero action of
+    each action mode scored like an entry (deterministic, one value), so that an entry below
+    doing nothing in its own mode shows. ``against_best_analytic`` is ``None`` where the mode's
+    costs are not comparable (``residual``: they charge only the residual's effort)."""
+    from baselines.evaluation import report
+    from baselines.loading import resolve_policy
+
+    out: dict = {}
+    for mode in modes:
+        policy, _, options, team = resolve_policy("zero", mode)
+        for suite in suites:
+            result = report(policy, f"zero ({mode})", suite, options, team)
+            out.setdefault(mode, {})[suite] = {
+                "score": result["score"],
+                "per_scenario": result["score_per_scenario"],
+                "against_best_analytic": result["against_best_analytic"].get("score"),
+            }
+            if progress:
+                print(f"zero action ({mode}) {suite}: {result['score']:.3f}", file=sys.stderr)
+    return out
 
 
 def ceiling_rows(cache: dict, suites: list[str]) -> dict:
@@ -293,10 +328,13 @@ def main(argv: list[str] | None = None) -> int:
             config = yaml.safe_load((folders[0] / "config.yaml").read_text())
             suite = config.get("eval", {}).get("suite", "quick")  # runs before the validation suites used quick
             reference = {"reference": f"consensus law (feedforward) = 1 ({suite} suite)"}
-            if config.get("base"):  # random search validates against its base law
-                reference = {"reference": f"base law ({config['base']}) = 1, validation seeds"}
+            if config.get("decision") == "episode":
+                reference = {"reference": "consensus law (feedforward) = 1, validation suite"}
+            if config.get("base"):  # random search validates against its base law, or from scratch the paper's
+                against = config.get("validation_reference", config["base"])
+                reference = {"reference": f"{against} = 1, validation seeds"}
             figure = seed_band(
-                folders, out.parent / f"{name}_learning.png", f"{name}: {len(folders)} seeds", **reference
+                folders, out.parent / f"{name}_learning.png", f"{name}: {len(folders)} seeds", x="wall", **reference
             )
             board["entries"][name]["learning_curve"] = figure.name  # beside the JSON file
     out.write_text(json.dumps(board, indent=1) + "\n")

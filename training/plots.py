@@ -48,31 +48,69 @@ def learning_curve(
     return path
 
 
+def _timesteps(row: dict) -> str | None:
+    """A ``progress.csv`` row's follower transitions: ``time/follower_transitions`` where the
+    learner's own count is of something else (one-decision episodes), else ``time/total_timesteps``."""
+    return row.get("time/follower_transitions") or row.get("time/total_timesteps")
+
+
 def _training_returns(run_dir: Path) -> tuple[list[float], list[float]]:
     steps, returns = [], []
     with (run_dir / "progress.csv").open() as handle:
         for row in csv.DictReader(handle):
-            if row.get("rollout/ep_rew_mean") and row.get("time/total_timesteps"):
-                steps.append(float(row["time/total_timesteps"]))
+            timesteps = _timesteps(row)
+            if row.get("rollout/ep_rew_mean") and timesteps:
+                steps.append(float(timesteps))
                 returns.append(float(row["rollout/ep_rew_mean"]))
     return steps, returns
 
 
-def seed_band(run_dirs, path: str | Path, title: str = "", reference: str = "consensus law (feedforward) = 1") -> Path:
+def _wall_clock(run_dir: Path) -> tuple[list[float], list[float]]:
+    """(timesteps, wall seconds) of each row of a run's ``progress.csv`` (SB3's
+    ``time/time_elapsed`` or random search's ``time/wall_seconds``)."""
+    steps, seconds = [0.0], [0.0]
+    with (run_dir / "progress.csv").open() as handle:
+        for row in csv.DictReader(handle):
+            clock = row.get("time/wall_seconds") or row.get("time/time_elapsed")
+            if clock and _timesteps(row):
+                steps.append(float(_timesteps(row)))
+                seconds.append(float(clock))
+    return steps, seconds
+
+
+def seed_band(
+    run_dirs,
+    path: str | Path,
+    title: str = "",
+    reference: str = "consensus law (feedforward) = 1",
+    x: str = "timesteps",
+) -> Path:
     """Learning curves of several seeds of one recipe: the mean over the seeds with a band of
     ± one standard deviation (ddof = 1), for the training return (on a common grid of
     timesteps, each seed interpolated, up to the shortest run) and the scores of
     ``evaluations.json`` (interpolated likewise at every run's evaluation points, up to the
-    earliest last one)."""
+    earliest last one). ``x="wall"`` puts wall-clock minutes on the x axis instead: each
+    logged point at the run's own clock (``progress.csv``; an evaluation at the clock of its
+    timesteps, linear between logged rows)."""
     import numpy as np
     from matplotlib.figure import Figure
 
+    if x not in ("timesteps", "wall"):
+        raise ValueError(f"x must be 'timesteps' or 'wall', got {x!r}")
     run_dirs = [Path(d) for d in run_dirs]
     if len(run_dirs) < 2:
         raise ValueError(f"a seed band needs at least two runs, got {len(run_dirs)}")
+    clocks = [_wall_clock(d) for d in run_dirs]
+
+    def axis(k: int, timesteps):
+        if x == "timesteps":
+            return np.asarray(timesteps, dtype=float)
+        return np.interp(timesteps, *clocks[k]) / 60.0
+
     curves = [_training_returns(d) for d in run_dirs]
     if any(len(steps) < 2 for steps, _ in curves):
         raise ValueError("every run needs at least two logged returns in progress.csv")
+    curves = [(axis(k, steps), values) for k, (steps, values) in enumerate(curves)]
     end = min(steps[-1] for steps, _ in curves)
     grid = np.linspace(max(steps[0] for steps, _ in curves), end, 200)
     returns = np.array([np.interp(grid, steps, values) for steps, values in curves])
@@ -87,17 +125,18 @@ def seed_band(run_dirs, path: str | Path, title: str = "", reference: str = "con
     histories = [json.loads((d / "evaluations.json").read_text()) for d in run_dirs]
     histories = [[e for e in history if e["score"] is not None] for history in histories]
     if all(histories):
-        last = min(h[-1]["timesteps"] for h in histories)
-        common = sorted({e["timesteps"] for h in histories for e in h if e["timesteps"] <= last})
+        points = [axis(k, [e["timesteps"] for e in h]) for k, h in enumerate(histories)]
+        last = min(p[-1] for p in points)
+        common = sorted({float(v) for p in points for v in p if v <= last})
         table = np.array(
-            [np.interp(common, [e["timesteps"] for e in h], [e["score"] for e in h]) for h in histories]
+            [np.interp(common, p, [e["score"] for e in h]) for p, h in zip(points, histories, strict=True)]
         )  # each run's scores at every evaluation point of any run (linear between its own)
         mean, std = table.mean(axis=0), table.std(axis=0, ddof=1)
         bottom.plot(common, mean, "o-", color="C1", label="policy (mean)")
         bottom.fill_between(common, mean - std, mean + std, color="C1", alpha=0.25, label="± 1 std")
     bottom.axhline(1.0, color="black", ls="--", lw=1.0, label=reference)
     bottom.set_ylabel("score during training\n(higher is better)")
-    bottom.set_xlabel("timesteps (follower transitions)")
+    bottom.set_xlabel("timesteps (follower transitions)" if x == "timesteps" else "wall-clock time [min]")
     bottom.legend(fontsize=8)
     bottom.grid(alpha=0.3)
     if title:
