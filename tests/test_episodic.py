@@ -1,0 +1,163 @@
+"""One decision per episode: the held-action policy, the bandit VecEnv, the PPO run and its loader."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.held import HeldActionPolicy
+from baselines.loading import resolve_policy
+from baselines.rollout import rollout_scenario
+from baselines.suites import EvalScenario
+from training.episodic import GAINS_TASK, EpisodeDecisionVecEnv, build_parser, main, train_episodic
+
+GAINS = {"action_mode": "gains", "gain_box": "learning"}
+SHORT_TASK = GAINS_TASK | {"max_cycles": 80}
+
+
+class _Constant:
+    """Every row gets the same action at every decision (the reference for a held action)."""
+
+    def __init__(self, action) -> None:
+        self.action = np.asarray(action, dtype=np.float64)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.tile(self.action, (np.asarray(observation).shape[0], 1)), state
+
+
+class _Task:
+    class scenario:  # the attribute layout of FormationTask
+        control_period = 0.05
+
+    action_period = 2
+
+
+def test_a_held_action_flies_exactly_as_a_constant_policy_and_a_population_acts_per_team():
+    a, b = np.full(6, 0.5), np.linspace(-0.8, 0.8, 6)
+    scenario = EvalScenario("x", {"max_cycles": 60}, (3, 4))
+    held = [e["cost"] for e in rollout_scenario(HeldActionPolicy(a), scenario, GAINS).episodes]
+    constant = [e["cost"] for e in rollout_scenario(_Constant(a), scenario, GAINS).episodes]
+    assert held == constant
+    other = [e["cost"] for e in rollout_scenario(_Constant(b), scenario, GAINS).episodes]
+    assert all(abs(x - y) > 1e-3 * y for x, y in zip(held, other, strict=True))
+    population = HeldActionPolicy(np.stack([a, b])[:, None, :], followers=6)
+    mixed = [e["cost"] for e in rollout_scenario(population, scenario, GAINS).episodes]
+    assert mixed == pytest.approx([held[0], other[1]], rel=1e-12)
+
+
+def test_a_schedule_switches_at_its_segment_starts_on_the_decision_clock():
+    """Decisions every 2 × 0.05 s: segment 1 from t = 0.3 s is decision 3; episode_start resets."""
+    schedule = np.array([np.zeros(6), np.ones(6)])
+    policy = HeldActionPolicy(schedule, (0.0, 0.3))
+    with pytest.raises(RuntimeError, match="bind"):
+        policy.predict(np.zeros((2, 5)))
+    policy.bind(_Task())
+    firsts = [policy.predict(np.zeros((2, 5)), None, np.array([k == 0] * 2))[0][:, 0] for k in range(5)]
+    assert [f.tolist() for f in firsts] == [[0, 0], [0, 0], [0, 0], [1, 1], [1, 1]]
+    again, _ = policy.predict(np.zeros((2, 5)), None, np.array([True, False]))
+    assert again[:, 0].tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        ((np.zeros(6), (0.5,)), "start at 0"),
+        ((np.zeros(6), (0.0, 1.0, 1.0)), "increase"),
+        ((np.zeros((2, 6)), (0.0,)), "shape"),
+        ((np.full(6, 1.5), (0.0,)), r"\[-1, 1\]"),
+        ((np.full(6, np.nan), (0.0,)), "finite"),
+        ((np.zeros((2, 1, 6)), (0.0,)), "followers"),
+    ],
+)
+def test_held_action_policy_rejects_bad_input(args, match):
+    with pytest.raises(ValueError, match=match):
+        HeldActionPolicy(*args)
+
+
+def test_a_population_checks_its_rows():
+    policy = HeldActionPolicy(np.zeros((2, 1, 6)), followers=3)
+    with pytest.raises(ValueError, match="6 rows, got 5"):
+        policy.predict(np.zeros((5, 4)))
+
+
+def test_the_bandit_reward_is_the_log_cost_ratio_to_the_papers_law_on_the_same_seed():
+    env = EpisodeDecisionVecEnv(num_teams=3, seed=0, task_options=SHORT_TASK)
+    assert env.observation_space.shape == (1,) and env.action_space.shape == (6,)
+    env.reset()
+    env.step_async(np.zeros((3, 6), np.float32))
+    _, rewards, dones, infos = env.step_wait()
+    assert np.all(dones) and np.all(np.abs(rewards) < 1e-9)  # the zero action is the paper's law
+    seeds = [info["seed"] for info in infos]
+    assert len(set(seeds)) == 3 and all(0 <= s < 900 for s in seeds)
+    action = np.array([0.9, 0.7, -0.5, -0.9, 0.9, 0.8])
+    rewards, _ = env.episode_rewards(np.tile(action, (3, 1)), seeds)
+    scenario = EvalScenario("check", {"leader_reference": "random", "max_cycles": 80}, tuple(seeds))
+    paper = [e["cost"] for e in rollout_scenario(_Constant(np.zeros(6)), scenario, GAINS).episodes]
+    learned = [e["cost"] for e in rollout_scenario(_Constant(action), scenario, GAINS).episodes]
+    assert rewards == pytest.approx(np.log(np.array(paper) / np.array(learned)), rel=1e-9)
+    assert env.follower_transitions == 2 * 3 * 80 * 6
+    with pytest.raises(ValueError, match="actions"):
+        env.step_async(np.zeros((3, 5), np.float32))
+    with pytest.raises(ValueError, match="num_teams"):
+        EpisodeDecisionVecEnv(num_teams=901)
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--algo", "a2c"], "--algo"),
+        (["--num-teams", "0"], "--num-teams"),
+        (["--max-minutes", "-1"], "--max-minutes"),
+        (["--segments", "5", "2"], "--segments"),
+    ],
+)
+def test_cli_names_the_bad_option_in_one_line(argv, match, capsys, tmp_path):
+    assert main([*argv, "--run-dir", str(tmp_path / "run"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and match in err
+
+
+def test_ppo_moves_the_held_gains_toward_the_tuned_law_and_the_run_scores_as_saved(tmp_path):
+    """From the paper's law (a = 0), 24 updates of 32 episodes must find the direction of the
+    tuned gains (a* ≈ (0.92, 0.73, −0.51, −0.88, 0.92, 0.85)): the first and fourth components
+    move by more than 0.2 with a*'s signs and the validation score rises above 1.2."""
+    run = tmp_path / "run"
+    args = build_parser().parse_args(
+        ["--seed", "1", "--num-teams", "32", "--episodes", str(24 * 32), "--validate-every", "12"]
+        + ["--run-dir", str(run), "--no-progress"]
+    )
+    train_episodic(args)
+    history = json.loads((run / "evaluations.json").read_text())
+    assert history[0]["score"] == pytest.approx(1.0, abs=1e-9)
+    final = np.array(history[-1]["action"][0])
+    assert final[0] > 0.2 and final[3] < -0.2
+    assert history[-1]["score"] > 1.2
+    policy, _, options, team = resolve_policy(str(run))
+    assert isinstance(policy, HeldActionPolicy) and options == GAINS and not team
+    assert np.allclose(policy.actions, history[-1]["action"])
+
+
+def _fake_run(folder, clock_column: str, scale: float, transitions_column: str = "time/total_timesteps"):
+    """A run folder with a progress.csv (returns and a clock) and evaluations.json."""
+    folder.mkdir()
+    rows = ["rollout/ep_rew_mean,{},{}".format(transitions_column, clock_column)]
+    rows += [f"{-10 + k},{1000 * k},{scale * k}" for k in range(1, 6)]
+    (folder / "progress.csv").write_text("\n".join(rows) + "\n")
+    history = [{"timesteps": 0, "score": 1.0}, {"timesteps": 2500, "score": 1.5}, {"timesteps": 5000, "score": 2.0}]
+    (folder / "evaluations.json").write_text(json.dumps(history))
+    return folder
+
+
+def test_wall_clock_curves_put_each_run_at_its_own_clock(tmp_path):
+    from training.plots import _training_returns, _wall_clock, seed_band
+
+    sb3 = _fake_run(tmp_path / "sb3", "time/time_elapsed", 60.0)  # 1000 transitions a minute
+    ars = _fake_run(tmp_path / "ars", "time/wall_seconds", 30.0)
+    assert _wall_clock(sb3) == ([0.0, 1000.0, 2000.0, 3000.0, 4000.0, 5000.0], [0.0, 60.0, 120.0, 180.0, 240.0, 300.0])
+    assert _wall_clock(ars)[1][-1] == 150.0
+    episodic = _fake_run(tmp_path / "episodic", "time/time_elapsed", 60.0, "time/follower_transitions")
+    assert _training_returns(episodic)[0] == [1000.0, 2000.0, 3000.0, 4000.0, 5000.0]
+    path = seed_band([sb3, ars], tmp_path / "band.png", x="wall")
+    assert path.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="x must be"):
+        seed_band([sb3, ars], tmp_path / "band.png", x="episodes")
