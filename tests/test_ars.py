@@ -10,7 +10,7 @@ from baselines.evaluation import report, resolve_policy
 from baselines.residual import ResidualPolicy
 from baselines.rollout import rollout_scenario
 from baselines.suites import EvalScenario
-from training.ars import ars_step, build_parser, main, train_ars
+from training.ars import ars_step, build_parser, main, train_ars, validation_scenarios
 
 SHORT = {"max_cycles": 60}
 
@@ -98,7 +98,6 @@ def test_ars_run_folder_is_complete_and_its_selection_reproduces(tmp_path):
     """The selected policy's validation score is the best recorded one, and rescoring the saved
     policy on the validation seeds gives exactly that number; `quadform eval` loads the folder."""
     from baselines.scoring import score
-    from training.ars import validation_scenarios
 
     run = train_ars(_args(tmp_path / "run"))
     for name in ("config.yaml", "policy.npz", "final_policy.npz", "progress.csv", "evaluations.json",
@@ -206,7 +205,16 @@ def test_from_scratch_starts_at_no_action_scores_against_the_papers_law_and_foll
     history = json.loads((run / "evaluations.json").read_text())
     assert config["validation_reference"] == "feedforward" and config["hyperparams"]["horizons"] == [20]
     assert config["finished"]["timesteps_done"] == 2 * 2 * 4 * 6 * 20 + 1 * 2 * 4 * 6 * 60
-    assert 0.05 < history[0]["score"] < 0.5
+    from baselines.scoring import score
+
+    scenario = [EvalScenario("train", SHORT, validation_scenarios(2)[0].seeds)]
+    zero, _, options, _ = resolve_policy("zero")
+    paper = resolve_policy("feedforward")[0]
+    expected = score(
+        {s.name: rollout_scenario(zero, s, options) for s in scenario},
+        {s.name: rollout_scenario(paper, s, options) for s in scenario},
+    )["score"]
+    assert history[0]["score"] == pytest.approx(expected, rel=1e-12) and expected < 1.0
     policy, _, options, _ = resolve_policy(str(run))
     assert isinstance(policy.base, type(resolve_policy("zero")[0])) and options["action_mode"] == "snap"
     with np.load(run / "policy.npz") as saved:

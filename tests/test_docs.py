@@ -165,6 +165,12 @@ def test_the_board_is_ranked_by_the_score_against_the_best_analytic_baseline():
     for suite in data["suites"]:
         best = next(r for r in rows if r.analytic and r.name == data["analytic"][suite]["best"])
         assert best.against[suite]["mean"] == 1.0
+    # each action mode's zero action on the board is a row with the board's scores
+    for mode, per_suite in data["zero_action"].items():
+        row = next(r for r in rows if r.name == f"zero action ({mode} mode)")
+        assert row.analytic and row.is_zero_action
+        assert [row.score[s]["mean"] for s in data["suites"]] == [per_suite[s]["score"] for s in data["suites"]]
+    assert "snap" in data["zero_action"]
     # entries without a score against the analytic baselines come last, unranked
     unranked = [r for r in rows if r.standing is None]
     assert rows[len(rows) - len(unranked) :] == unranked

@@ -140,7 +140,7 @@ def test_ppo_moves_the_held_gains_toward_the_tuned_law_and_the_run_scores_as_sav
 def _fake_run(folder, clock_column: str, scale: float, transitions_column: str = "time/total_timesteps"):
     """A run folder with a progress.csv (returns and a clock) and evaluations.json."""
     folder.mkdir()
-    rows = ["rollout/ep_rew_mean,{},{}".format(transitions_column, clock_column)]
+    rows = [f"rollout/ep_rew_mean,{transitions_column},{clock_column}"]
     rows += [f"{-10 + k},{1000 * k},{scale * k}" for k in range(1, 6)]
     (folder / "progress.csv").write_text("\n".join(rows) + "\n")
     history = [{"timesteps": 0, "score": 1.0}, {"timesteps": 2500, "score": 1.5}, {"timesteps": 5000, "score": 2.0}]

@@ -341,7 +341,9 @@ def train_ars(args: argparse.Namespace) -> Path:
             plus = rollout_scenario(population(weights + spread), scenario(seeds, iteration - 1), env_options)
             minus = rollout_scenario(population(weights - spread), scenario(seeds, iteration - 1), env_options)
             r_plus, r_minus = (
-                episode_returns(r, training_horizon(iteration - 1) if args.charge_full_horizon else None).reshape(args.directions, args.seeds_per_direction).mean(axis=1)
+                episode_returns(r, training_horizon(iteration - 1) if args.charge_full_horizon else None)
+                .reshape(args.directions, args.seeds_per_direction)
+                .mean(axis=1)
                 for r in (plus, minus)
             )
             weights = ars_step(weights, deltas, r_plus, r_minus, args.step_size, args.top)
