@@ -31,8 +31,9 @@ the same file's ``ceiling`` section, under the board's own ``ceiling`` key with 
 ``tuned``: it is not a decentralised law and never the best analytic baseline. The result goes
 to ``training/results/leaderboard.json``, a
 Markdown table (:func:`markdown_table`) to standard output, and each entry's learning curves
-(mean ± std over its seeds, :func:`training.plots.seed_band`) to ``<entry>_learning.png``
-beside the JSON file.
+against wall-clock minutes (mean ± std over its seeds, :func:`training.plots.seed_band`) to
+``<entry>_learning.png`` beside the JSON file. ``zero_action`` holds the zero action of each
+action mode among the entries whose zero is not an analytic baseline (:func:`zero_action_rows`).
 """
 
 from __future__ import annotations
@@ -263,6 +264,13 @@ def markdown_table(board: dict) -> str:
                 else (c["headroom_over_tuned_per_scenario"][name] or {}).get(scenario)
             )
             cells.append(f"{value:.3f}" + ("" if headroom is None else f" ({headroom:.2f}× tuned)"))
+        lines.append("| " + " | ".join(cells) + " |")
+    for mode, per_suite in (board.get("zero_action") or {}).items():
+        cells = [f"zero action ({mode} mode)", "–", "–"]
+        for suite, scenario in columns:
+            row = per_suite.get(suite)
+            value = None if row is None else row["score"] if scenario is None else row["per_scenario"].get(scenario)
+            cells.append("–" if value is None else f"{value:.3f}")
         lines.append("| " + " | ".join(cells) + " |")
     for name, record in board["entries"].items():
         budget = record["budget"]
