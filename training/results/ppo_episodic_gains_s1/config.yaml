@@ -1,0 +1,53 @@
+algo: ppo
+decision: episode
+env_id: quadform/FormationGains-v0
+env_kwargs:
+  action_mode: gains
+  gain_box: learning
+task_options:
+  leader_reference: random
+segment_starts_s:
+- 0.0
+num_teams: 64
+num_followers: 6
+episodes: 200000
+max_minutes: 8.0
+seed: 1
+hyperparams:
+  batch_size: 64
+  learning_rate: 0.003
+  n_steps: 1
+  n_epochs: 10
+  gamma: 0.0
+  gae_lambda: 1.0
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+      pi: []
+      vf: []
+    log_std_init: -0.5
+command: python -m training.episodic --seed 1 --max-minutes 8 --run-dir training/results/ppo_episodic_gains_s1
+  --no-progress
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261224-014041
+finished:
+  wall_seconds: 481.3
+  timesteps_done: 165427200
+  episodes_done: 45952
+  stopped_by_budget: true
+  final_action:
+  - - 1.0
+    - 0.8521091938018799
+    - -0.08089426904916763
+    - -0.8125213384628296
+    - 1.0
+    - 1.0
