@@ -493,7 +493,7 @@ def board_summary(top: int = 3) -> str:
     suites = data["suites"]
     rows = board_rows(data)
     learned = [r for r in rows if not r.analytic and r.standing is not None][:top]
-    shown = [r for r in rows if r.analytic or r in learned]
+    shown = [r for r in rows if (r.analytic and r.standing is not None) or r in learned]
     body = [
         [str(rows.index(r) + 1), r.label(), *(_suite_cell(r, s) for s in suites)]
         for r in sorted(shown, key=lambda r: rows.index(r))
