@@ -16,7 +16,7 @@ the same a for all T control steps, so the team's episode cost J measures that a
 sub-environment is one team, each of its steps is one whole episode (``done`` after every step),
 and the learner solves a bandit whose arm is the gain vector:
 
-1. the observation is a constant (0,): the decision uses nothing a follower would not have, and
+1. the observation is a constant (one 0): the decision uses nothing a follower would not have, and
    every follower deploys the same action;
 2. the reward of an episode with action a on seed s is r = ln(J_ref(s) / J(a, s)), J the
    scorer's episode cost (:func:`baselines.rollout.episode_metrics`) and J_ref(s) that of the
