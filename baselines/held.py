@@ -130,8 +130,9 @@ def is_episodic_run(path) -> bool:
 def load_episodic_run(path, action_mode: str = "gains") -> tuple[HeldActionPolicy, dict, bool]:
     """An episodic run's ``(policy, env_options, team_policy)``: the deterministic action of its
     SB3 model (``model.zip`` of the folder, or the ``.zip`` given) on the constant observation,
-    held as :class:`HeldActionPolicy` with the run's segments, and the options it was trained
-    with (its action mode, whatever ``action_mode`` asks)."""
+    deployed as its ``policy`` (:func:`episodic_policy`: held gains with the run's segments, or
+    the linear snap law), and the options it was trained with (its action mode, whatever
+    ``action_mode`` asks)."""
     from .loading import SB3_ALGORITHMS, algorithm_of_model, read_run_config
 
     path = Path(path)
@@ -153,6 +154,42 @@ def load_episodic_run(path, action_mode: str = "gains") -> tuple[HeldActionPolic
             f"{model_path} does not fit its config.yaml: actions {model.action_space.shape} for {len(starts)} "
             f"segments, observations {model.observation_space.shape} (an episodic model sees (1,))"
         )
+    kind = config.get("policy", "gains")
+    if kind not in EPISODIC_POLICIES:
+        raise ValueError(f"{folder / 'config.yaml'}: policy must be one of {list(EPISODIC_POLICIES)}, got {kind!r}")
     schedule = deterministic_schedule(model, len(starts), size)
     options = dict(config.get("env_kwargs") or {"action_mode": "gains"})
-    return HeldActionPolicy(schedule, starts), options, False
+    return episodic_policy(kind, schedule.reshape(-1), starts), options, False
+
+
+#: What one decision per episode can set (:mod:`training.episodic`, ``--policy``): the ``gains``
+#: action held by every follower (6 numbers per segment), or θ of the snap-mode
+#: :class:`~baselines.linear.LinearSnapPolicy` (8 numbers, one segment), learned from θ = 0.
+EPISODIC_POLICIES = {"gains": 6, "linear-snap": 8}
+
+
+def episodic_policy(kind: str, actions, segment_starts_s=(0.0,), followers: int | None = None):
+    """The policy that decision ``actions`` (…, S × size) of ``kind`` (:data:`EPISODIC_POLICIES`)
+    deploys: one (rows (S × size,)) or a population (P, S × size) acting on P teams of ``followers``."""
+    if kind not in EPISODIC_POLICIES:
+        raise ValueError(f"policy must be one of {list(EPISODIC_POLICIES)}, got {kind!r}")
+    actions = np.asarray(actions, dtype=np.float64)
+    segments = len(segment_starts_s)
+    if kind == "linear-snap":
+        from .linear import LinearSnapPolicy
+
+        if segments != 1:
+            raise ValueError("the linear-snap policy has one segment (no schedule)")
+        return LinearSnapPolicy.from_actions(actions, followers if actions.ndim == 2 else None)
+    schedule = actions.reshape(*actions.shape[:-1], segments, EPISODIC_POLICIES[kind])
+    return HeldActionPolicy(schedule, segment_starts_s, followers if schedule.ndim == 3 else None)
+
+
+def paper_action(kind: str) -> np.ndarray:
+    """The decision of ``kind`` that flies the paper's ``feedforward`` law exactly: a = 0 in the
+    gains mode, θ = :data:`~baselines.linear.PAPER_THETA` for ``linear-snap``."""
+    if kind == "linear-snap":
+        from .linear import PAPER_THETA, THETA_BOUNDS
+
+        return PAPER_THETA / THETA_BOUNDS
+    return np.zeros(EPISODIC_POLICIES[kind])

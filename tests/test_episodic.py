@@ -161,3 +161,53 @@ def test_wall_clock_curves_put_each_run_at_its_own_clock(tmp_path):
     assert path.stat().st_size > 10_000
     with pytest.raises(ValueError, match="x must be"):
         seed_band([sb3, ars], tmp_path / "band.png", x="episodes")
+
+
+def test_the_linear_snap_law_at_the_papers_theta_flies_the_papers_law_and_zero_commands_nothing():
+    from baselines.held import episodic_policy, paper_action
+    from baselines.linear import PAPER_THETA, THETA_BOUNDS, LinearSnapPolicy
+
+    scenario = EvalScenario("x", {"leader_reference": "random", "max_cycles": 80}, (5, 6))
+    paper, _, snap, _ = resolve_policy("feedforward")
+    expected = [e["cost"] for e in rollout_scenario(paper, scenario, snap).episodes]
+    linear = [e["cost"] for e in rollout_scenario(LinearSnapPolicy(PAPER_THETA), scenario, snap).episodes]
+    assert linear == pytest.approx(expected, rel=1e-12)
+    assert np.allclose(paper_action("linear-snap") * THETA_BOUNDS, PAPER_THETA)
+    zero = LinearSnapPolicy(np.zeros(8))
+    obs = np.random.default_rng(0).normal(size=(3, 78))
+    assert np.array_equal(zero.predict(obs)[0], np.zeros((3, 4)))
+    # a population: team 0 flies the paper's θ, team 1 nothing
+    population = episodic_policy("linear-snap", np.stack([paper_action("linear-snap"), np.zeros(8)]), followers=6)
+    mixed = [e["cost"] for e in rollout_scenario(population, scenario, snap).episodes]
+    nothing = [e["cost"] for e in rollout_scenario(zero, scenario, snap).episodes]
+    assert mixed == pytest.approx([expected[0], nothing[1]], rel=1e-12)
+    with pytest.raises(ValueError, match="theta must have shape"):
+        LinearSnapPolicy(np.zeros(7))
+    with pytest.raises(ValueError, match=r"\[-1, 1\]"):
+        LinearSnapPolicy.from_actions(np.full(8, 2.0))
+    with pytest.raises(ValueError, match="one segment"):
+        episodic_policy("linear-snap", np.zeros(16), (0.0, 5.0))
+    with pytest.raises(ValueError, match="policy must be one of"):
+        episodic_policy("snap", np.zeros(6))
+
+
+def test_the_linear_snap_bandit_rewards_the_papers_theta_with_zero():
+    env = EpisodeDecisionVecEnv(
+        num_teams=2,
+        seed=0,
+        policy="linear-snap",
+        task_options={"action_mode": "snap", "leader_reference": "random", "max_cycles": 80},
+    )
+    from baselines.held import paper_action
+
+    assert env.action_space.shape == (8,) and env.env_options == {"action_mode": "snap"}
+    seeds = [3, 4]
+    rewards, _ = env.episode_rewards(np.tile(paper_action("linear-snap"), (2, 1)), seeds)
+    assert np.all(np.abs(rewards) < 1e-9)
+    nothing, _ = env.episode_rewards(np.zeros((2, 8)), seeds)
+    scenario = EvalScenario("check", {"leader_reference": "random", "max_cycles": 80}, tuple(seeds))
+    paper, _, snap, _ = resolve_policy("feedforward")
+    zero = resolve_policy("zero")[0]
+    costs = [[e["cost"] for e in rollout_scenario(p, scenario, snap).episodes] for p in (paper, zero)]
+    assert nothing == pytest.approx(np.log(np.array(costs[0]) / np.array(costs[1])), rel=1e-9)
+    assert np.all(nothing < 0.0)  # no command at all costs more than the law

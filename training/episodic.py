@@ -29,6 +29,11 @@ and the learner solves a bandit whose arm is the gain vector:
 With ``--segments t₁ t₂ …`` the action is a schedule: S = 1 + len(segments) gain vectors, the
 k-th held from t_k on (t₀ = 0), still one decision per episode.
 
+With ``--policy linear-snap`` a decision is θ ∈ [−1, 1]⁸ of the snap-mode
+:class:`~baselines.linear.LinearSnapPolicy` (the consensus law's structure, none of its
+numbers; θ = 0 commands nothing), learned from scratch on the same task in the snap mode,
+J_ref the paper's law there.
+
 Every ``--validate-every`` learner updates the deterministic action (the policy's mean) is
 scored on the ``validation`` suite (training seeds 900 … 915, never evaluation seeds) against
 the paper's law; ``best_model.zip`` keeps the best. ``model.zip`` is the final model, which
@@ -57,7 +62,7 @@ import numpy as np
 import yaml
 from stable_baselines3.common.vec_env import VecEnv
 
-from baselines.held import HeldActionPolicy, deterministic_schedule
+from baselines.held import EPISODIC_POLICIES, deterministic_schedule, episodic_policy, paper_action
 from baselines.rollout import rollout_scenario
 from baselines.suites import EvalScenario, policy_options
 
@@ -66,6 +71,9 @@ TRAIN_SEEDS = np.arange(0, 900)
 #: The environment of ``quadform/FormationGains-v0``: the training task with a random leader
 #: reference, gains actions in the certified ``learning`` box.
 GAINS_TASK = {"action_mode": "gains", "leader_reference": "random", "gain_box": "learning"}
+#: The task of each ``--policy`` (:data:`~baselines.held.EPISODIC_POLICIES`): the linear snap law
+#: flies the same training task in the snap mode.
+TASKS = {"gains": GAINS_TASK, "linear-snap": {"action_mode": "snap", "leader_reference": "random"}}
 #: Default hyperparameters of each learner (the observation is constant, so the policy and the
 #: value function are their output layers' biases: ``net_arch`` empty).
 DEFAULT_HYPERPARAMS = {
@@ -94,16 +102,16 @@ DEFAULT_HYPERPARAMS = {
 
 
 class ReferenceCosts:
-    """J_ref(s): the episode cost of the paper's law (zero action) per seed, computed once.
+    """J_ref(s): the episode cost of the paper's law per seed, computed once.
 
     Args:
         scenario_options: the task's options (as for :class:`~baselines.suites.EvalScenario`).
         env_options: the policy's options (``action_mode`` …).
-        action_size: entries of one follower's action (its zero is the paper's law).
+        reference: the paper's law as a policy in that action mode.
     """
 
-    def __init__(self, scenario_options: dict, env_options: dict, action_size: int) -> None:
-        self.action_size = int(action_size)
+    def __init__(self, scenario_options: dict, env_options: dict, reference) -> None:
+        self.policy = reference
         self.scenario_options = dict(scenario_options)
         self.env_options = dict(env_options)
         self.costs: dict[int, float] = {}
@@ -112,10 +120,8 @@ class ReferenceCosts:
         seeds = [int(s) for s in seeds]
         missing = [s for s in dict.fromkeys(seeds) if s not in self.costs]
         if missing:
-            from baselines.simple import ZeroPolicy
-
             result = rollout_scenario(
-                ZeroPolicy(self.action_size),
+                self.policy,
                 EvalScenario("reference", self.scenario_options, tuple(missing)),
                 self.env_options,
             )
@@ -126,19 +132,26 @@ class ReferenceCosts:
 class EpisodeDecisionVecEnv(VecEnv):
     """B teams as B SB3 sub-environments; each step is one whole episode (module docstring).
 
-    Observations are (B, 1) zeros; actions (B, S A) (S segments of A = 6 gains factors);
-    rewards ln(J_ref / J); every step ends every sub-environment's episode. The training seeds
-    of a step are B distinct seeds of :data:`TRAIN_SEEDS`, drawn by the env's generator.
+    Observations are (B, 1) zeros; actions (B, S A) (S segments of A numbers: 6 gains factors,
+    or the 8 of ``linear-snap``); rewards ln(J_ref / J); every step ends every sub-environment's
+    episode. The training seeds of a step are B distinct seeds of :data:`TRAIN_SEEDS`, drawn by
+    the env's generator.
 
     Args:
         num_teams: B.
         seed: seed of the generator that draws the training seeds.
         segment_starts_s: start times [s] of the action's segments (first 0).
-        task_options: the task (default :data:`GAINS_TASK`).
+        task_options: the task (default: the policy's, :data:`TASKS`).
+        policy: what a decision sets, one of :data:`~baselines.held.EPISODIC_POLICIES`.
     """
 
     def __init__(
-        self, num_teams: int = 64, seed: int = 0, segment_starts_s=(0.0,), task_options: dict | None = None
+        self,
+        num_teams: int = 64,
+        seed: int = 0,
+        segment_starts_s=(0.0,),
+        task_options: dict | None = None,
+        policy: str = "gains",
     ) -> None:
         from quadform_env._validation import check_count, check_seed
         from quadform_env.task.config import build_task
@@ -146,17 +159,21 @@ class EpisodeDecisionVecEnv(VecEnv):
         self.num_teams = check_count(num_teams, "num_teams")
         if self.num_teams > TRAIN_SEEDS.size:
             raise ValueError(f"num_teams must be at most {TRAIN_SEEDS.size} (the training seeds), got {num_teams}")
-        self.task_options = dict(GAINS_TASK if task_options is None else task_options)
+        if policy not in EPISODIC_POLICIES:
+            raise ValueError(f"policy must be one of {list(EPISODIC_POLICIES)}, got {policy!r}")
+        self.policy = policy
+        self.task_options = dict(TASKS[policy] if task_options is None else task_options)
         self.env_options = policy_options(self.task_options)
         self.scenario_options = {k: v for k, v in self.task_options.items() if k not in self.env_options}
         task = build_task(**self.task_options)
         self.num_followers = task.num_followers
         self.steps_per_episode = task.max_cycles
         self.segment_starts_s = tuple(float(t) for t in segment_starts_s)
-        HeldActionPolicy(np.zeros((len(self.segment_starts_s), task.action_size)), self.segment_starts_s)
-        self.action_size = task.action_size
+        self.action_size = EPISODIC_POLICIES[policy]
+        segments = len(self.segment_starts_s)
+        paper = episodic_policy(policy, np.tile(paper_action(policy), segments), self.segment_starts_s)
         self.rng = np.random.default_rng(check_seed(seed))
-        self.reference = ReferenceCosts(self.scenario_options, self.env_options, task.action_size)
+        self.reference = ReferenceCosts(self.scenario_options, self.env_options, paper)
         self.follower_transitions = 0
         self._actions: np.ndarray | None = None
         self.render_mode = None
@@ -179,8 +196,7 @@ class EpisodeDecisionVecEnv(VecEnv):
 
     def episode_rewards(self, actions: np.ndarray, seeds) -> tuple[np.ndarray, list[dict]]:
         """ln(J_ref / J) of each team's action (B, S A) on its seed, and the episodes' metrics."""
-        schedules = actions.reshape(len(seeds), len(self.segment_starts_s), self.action_size)
-        policy = HeldActionPolicy(schedules, self.segment_starts_s, self.num_followers)
+        policy = episodic_policy(self.policy, actions, self.segment_starts_s, self.num_followers)
         scenario = EvalScenario("train", self.scenario_options, tuple(int(s) for s in seeds))
         result = rollout_scenario(policy, scenario, self.env_options)
         costs = np.array([e["cost"] for e in result.episodes])
@@ -257,7 +273,7 @@ def _validation_callback(run_dir: Path, every: int, env: EpisodeDecisionVecEnv, 
         def _validate(self, updates: int) -> None:
             self.validated_after = updates
             schedule = deterministic_schedule(self.model, len(env.segment_starts_s), env.action_size)
-            policy = HeldActionPolicy(schedule, env.segment_starts_s)
+            policy = episodic_policy(env.policy, schedule.reshape(-1), env.segment_starts_s)
             result = report(policy, "current", "validation", env.env_options)
             entry = history_entry(result, env.follower_transitions)
             entry |= {"wall_seconds": round(time.monotonic() - wall_start[0], 1), "action": schedule.tolist()}
@@ -276,6 +292,10 @@ def check_arguments(args: argparse.Namespace) -> None:
     """Raise ``ValueError`` naming the option whose value cannot work."""
     from quadform_env._validation import check_count
 
+    if args.policy not in EPISODIC_POLICIES:
+        raise ValueError(f"--policy must be one of {list(EPISODIC_POLICIES)}, got {args.policy!r}")
+    if args.policy != "gains" and args.segments:
+        raise ValueError(f"--segments apply to the gains policy only, not {args.policy!r}")
     if args.algo not in DEFAULT_HYPERPARAMS:
         raise ValueError(f"--algo must be one of {list(DEFAULT_HYPERPARAMS)}, got {args.algo!r}")
     for name in ("num_teams", "validate_every", "threads"):
@@ -305,16 +325,17 @@ def train_episodic(args: argparse.Namespace) -> Path:
     hyperparams = DEFAULT_HYPERPARAMS[args.algo] | parse_assignments(args.set or [])
     if args.algo == "ppo":
         hyperparams = {"batch_size": args.num_teams} | hyperparams  # one minibatch: the step's episodes
-    env = EpisodeDecisionVecEnv(args.num_teams, args.seed, (0.0, *args.segments))
+    env = EpisodeDecisionVecEnv(args.num_teams, args.seed, (0.0, *args.segments), policy=args.policy)
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(args.run_dir or f"runs/{args.algo}_episodic_gains_s{args.seed}_{stamp}")
+    run_dir = Path(args.run_dir or f"runs/{args.algo}_episodic_{args.policy}_s{args.seed}_{stamp}")
     if run_dir.exists() and not run_dir.is_dir():
         raise ValueError(f"--run-dir {run_dir} is a file, not a folder")
     run_dir.mkdir(parents=True, exist_ok=True)
     config = {
         "algo": args.algo,
         "decision": "episode",
-        "env_id": "quadform/FormationGains-v0",
+        "policy": args.policy,
+        "env_id": "quadform/FormationGains-v0" if args.policy == "gains" else "quadform/Formation-v0",
         "env_kwargs": env.env_options,
         "task_options": {k: str(v) for k, v in env.scenario_options.items()},
         "segment_starts_s": list(env.segment_starts_s),
@@ -366,6 +387,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m training.episodic", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--algo", default="ppo", help="ppo (default) or sac")
+    parser.add_argument(
+        "--policy", default="gains", help="what a decision sets: gains (default) or linear-snap (from scratch)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and of the training seeds' draw")
     parser.add_argument("--num-teams", type=int, default=64, help="teams (episodes) per learner step (64)")
     parser.add_argument("--episodes", type=int, default=200_000, help="team episodes at most (200 000)")
@@ -375,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override a hyperparameter (YAML value)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1)")
     parser.add_argument(
-        "--run-dir", default=None, help="run folder (default runs/<algo>_episodic_gains_s<seed>_<time>)"
+        "--run-dir", default=None, help="run folder (default runs/<algo>_episodic_<policy>_s<seed>_<time>)"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
