@@ -101,3 +101,31 @@ class LinearSnapPolicy:
 
     def __repr__(self) -> str:
         return f"LinearSnapPolicy(theta {'x'.join(map(str, self.theta.shape))})"
+
+
+def is_hurwitz_on(theta, spectrum) -> bool:
+    """Whether θ's feedback polynomials s⁴ + λ(θ₄ s³ + θ₃ s² + θ₂ s + θ₁) and s² + λ(θ_ψ2 s +
+    θ_ψ1) are Hurwitz for every eigenvalue λ of ``spectrum`` (real parts of K⁻¹(L + H̄)): the
+    continuous-time error modes of the law *without* its command weights (θ_f = θ_fψ = 0, the
+    leader at rest). The paper's gains fail it (its printed law, which has no feed-forward, is
+    unstable on the default graph); it is a filter for random starts, not a certificate."""
+    from quadform_env.control.gains import NotHurwitzError, check_hurwitz
+
+    theta = np.asarray(theta, dtype=np.float64)
+    try:
+        for lam in np.asarray(spectrum, dtype=np.float64):
+            check_hurwitz(lam * theta[1:5], "theta position")
+            check_hurwitz(lam * theta[6:8], "theta yaw")
+    except NotHurwitzError:
+        return False
+    return True
+
+
+def random_stable_action(rng: np.random.Generator, spectrum, tries: int = 100_000) -> np.ndarray:
+    """An action a ~ U[−1, 1]⁸, redrawn until θ = c ⊙ a passes :func:`is_hurwitz_on` (a random
+    start that is not the law's: about 1 draw in 4 600 passes on the default team's graph)."""
+    for _ in range(tries):
+        action = rng.uniform(-1.0, 1.0, THETA_BOUNDS.size)
+        if is_hurwitz_on(action * THETA_BOUNDS, spectrum):
+            return action
+    raise RuntimeError(f"no stable draw in {tries} tries")

@@ -211,3 +211,32 @@ def test_the_linear_snap_bandit_rewards_the_papers_theta_with_zero():
     costs = [[e["cost"] for e in rollout_scenario(p, scenario, snap).episodes] for p in (paper, zero)]
     assert nothing == pytest.approx(np.log(np.array(costs[0]) / np.array(costs[1])), rel=1e-9)
     assert np.all(nothing < 0.0)  # no command at all costs more than the law
+
+
+def test_a_random_stable_start_is_hurwitz_on_the_graph_and_the_run_starts_there(tmp_path):
+    from baselines.linear import PAPER_THETA, THETA_BOUNDS, LinearSnapPolicy, is_hurwitz_on
+    from baselines.scoring import report
+    from quadform_env.control.certificate import consensus_spectrum
+    from quadform_env.task.config import build_task
+    from training.episodic import _random_stable_start
+
+    spectrum = consensus_spectrum(build_task().scenario.topology).real
+    # the paper's gains need their feed-forward: without it the slowest mode (λ = 0.12) is unstable
+    assert not is_hurwitz_on(PAPER_THETA, spectrum) and is_hurwitz_on(PAPER_THETA, spectrum[1:])
+    assert not is_hurwitz_on(np.zeros(8), spectrum)
+    start = _random_stable_start(3)
+    assert np.all(np.abs(start) <= 1.0) and is_hurwitz_on(start * THETA_BOUNDS, spectrum)
+    assert np.array_equal(start, _random_stable_start(3)) and not np.array_equal(start, _random_stable_start(4))
+    run = tmp_path / "linear"
+    args = build_parser().parse_args(
+        ["--policy", "linear-snap", "--init", "random-stable", "--seed", "3", "--num-teams", "16", "--episodes", "32"]
+        + ["--run-dir", str(run), "--no-progress"]
+    )
+    train_episodic(args)
+    history = json.loads((run / "evaluations.json").read_text())
+    assert np.allclose(history[0]["action"][0], start, atol=1e-6)
+    expected = report(LinearSnapPolicy.from_actions(np.float32(start)), "x", "validation", {"action_mode": "snap"})
+    assert history[0]["score"] == pytest.approx(expected["score"], rel=1e-6)
+    policy, _, options, _ = resolve_policy(str(run))
+    assert isinstance(policy, LinearSnapPolicy) and options == {"action_mode": "snap"}
+    assert main(["--init", "random-stable", "--run-dir", str(tmp_path / "x"), "--no-progress"]) == 2

@@ -288,12 +288,37 @@ def _validation_callback(run_dir: Path, every: int, env: EpisodeDecisionVecEnv, 
     return Validation()
 
 
+def _random_stable_start(seed: int) -> np.ndarray:
+    """A random stable θ action for ``linear-snap`` (:func:`~baselines.linear.random_stable_action`),
+    drawn from ``seed`` on the training task's graph."""
+    from baselines.linear import random_stable_action
+    from quadform_env.control.certificate import consensus_spectrum
+    from quadform_env.task.config import build_task
+
+    spectrum = consensus_spectrum(build_task(**TASKS["linear-snap"]).scenario.topology).real
+    return random_stable_action(np.random.default_rng(seed), spectrum)
+
+
+def _start_at(model, action: np.ndarray) -> None:
+    """Set the mean action of a model whose policy network is its output bias (net_arch empty)."""
+    import torch
+
+    net = model.policy.action_net if hasattr(model.policy, "action_net") else model.policy.actor.mu
+    with torch.no_grad():
+        net.weight.zero_()
+        net.bias.copy_(torch.as_tensor(action, dtype=net.bias.dtype))
+
+
 def check_arguments(args: argparse.Namespace) -> None:
     """Raise ``ValueError`` naming the option whose value cannot work."""
     from quadform_env._validation import check_count
 
     if args.policy not in EPISODIC_POLICIES:
         raise ValueError(f"--policy must be one of {list(EPISODIC_POLICIES)}, got {args.policy!r}")
+    if args.init not in ("zero", "random-stable"):
+        raise ValueError(f"--init must be zero or random-stable, got {args.init!r}")
+    if args.init == "random-stable" and args.policy != "linear-snap":
+        raise ValueError("--init random-stable applies to --policy linear-snap only")
     if args.policy != "gains" and args.segments:
         raise ValueError(f"--segments apply to the gains policy only, not {args.policy!r}")
     if args.algo not in DEFAULT_HYPERPARAMS:
@@ -335,6 +360,7 @@ def train_episodic(args: argparse.Namespace) -> Path:
         "algo": args.algo,
         "decision": "episode",
         "policy": args.policy,
+        "init": args.init,
         "env_id": "quadform/FormationGains-v0" if args.policy == "gains" else "quadform/Formation-v0",
         "env_kwargs": env.env_options,
         "task_options": {k: str(v) for k, v in env.scenario_options.items()},
@@ -352,6 +378,8 @@ def train_episodic(args: argparse.Namespace) -> Path:
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     learner = {"ppo": PPO, "sac": SAC}[args.algo]
     model = learner("MlpPolicy", VecMonitor(env), seed=args.seed, device="cpu", verbose=0, **hyperparams)
+    if args.init == "random-stable":
+        _start_at(model, _random_stable_start(args.seed))
     model.set_logger(configure(str(run_dir), ["csv"]))
     history: list = []
     wall_start = [time.monotonic()]
@@ -390,13 +418,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--policy", default="gains", help="what a decision sets: gains (default) or linear-snap (from scratch)"
     )
+    parser.add_argument(
+        "--init", default="zero", help="zero (default) or random-stable: linear-snap's start (a random stable θ)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and of the training seeds' draw")
     parser.add_argument("--num-teams", type=int, default=64, help="teams (episodes) per learner step (64)")
     parser.add_argument("--episodes", type=int, default=200_000, help="team episodes at most (200 000)")
     parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget [min]")
     parser.add_argument("--segments", type=float, nargs="*", default=[], help="start times [s] of later segments")
     parser.add_argument("--validate-every", type=int, default=10, help="learner updates between validations (10)")
-    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override a hyperparameter (YAML value)")
+    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="override a hyperparameter (a Python literal)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1)")
     parser.add_argument(
         "--run-dir", default=None, help="run folder (default runs/<algo>_episodic_<policy>_s<seed>_<time>)"
