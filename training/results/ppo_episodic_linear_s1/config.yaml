@@ -1,0 +1,58 @@
+algo: ppo
+decision: episode
+policy: linear-snap
+init: random-stable
+env_id: quadform/Formation-v0
+env_kwargs:
+  action_mode: snap
+task_options:
+  leader_reference: random
+segment_starts_s:
+- 0.0
+num_teams: 64
+num_followers: 6
+episodes: 200000
+max_minutes: 8.0
+seed: 1
+hyperparams:
+  batch_size: 64
+  learning_rate: 0.003
+  n_steps: 1
+  n_epochs: 10
+  gamma: 0.0
+  gae_lambda: 1.0
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+      pi: []
+      vf: []
+    log_std_init: -1.5
+command: 'python -m training.episodic --policy linear-snap --init random-stable --seed
+  1 --max-minutes 8 --set ''policy_kwargs={''"''"''net_arch''"''"'': {''"''"''pi''"''"'':
+  [], ''"''"''vf''"''"'': []}, ''"''"''log_std_init''"''"'': -1.5}'' --run-dir training/results/ppo_episodic_linear_s1
+  --no-progress'
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261224-025405
+finished:
+  wall_seconds: 483.9
+  timesteps_done: 69724692
+  episodes_done: 19456
+  stopped_by_budget: true
+  final_action:
+  - - 0.44423288106918335
+    - 1.0
+    - 0.8413451313972473
+    - 0.7932974696159363
+    - 1.0
+    - 0.33960819244384766
+    - 1.0
+    - 1.0
