@@ -127,7 +127,7 @@ def is_episodic_run(path) -> bool:
     return read_run_config(path if path.is_dir() else path.parent).get("decision") == "episode"
 
 
-def load_episodic_run(path, action_mode: str = "gains") -> tuple[HeldActionPolicy, dict, bool]:
+def load_episodic_run(path, action_mode: str = "gains") -> tuple[object, dict, bool]:
     """An episodic run's ``(policy, env_options, team_policy)``: the deterministic action of its
     SB3 model (``model.zip`` of the folder, or the ``.zip`` given) on the constant observation,
     deployed as its ``policy`` (:func:`episodic_policy`: held gains with the run's segments, or
@@ -164,7 +164,8 @@ def load_episodic_run(path, action_mode: str = "gains") -> tuple[HeldActionPolic
 
 #: What one decision per episode can set (:mod:`training.episodic`, ``--policy``): the ``gains``
 #: action held by every follower (6 numbers per segment), or θ of the snap-mode
-#: :class:`~baselines.linear.LinearSnapPolicy` (8 numbers, one segment), learned from θ = 0.
+#: :class:`~baselines.linear.LinearSnapPolicy` (8 numbers, one segment), learned from θ = 0 or
+#: from a random stable θ.
 EPISODIC_POLICIES = {"gains": 6, "linear-snap": 8}
 
 
