@@ -123,7 +123,7 @@ def is_hurwitz_on(theta, spectrum) -> bool:
 
 def random_stable_action(rng: np.random.Generator, spectrum, tries: int = 100_000) -> np.ndarray:
     """An action a ~ U[−1, 1]⁸, redrawn until θ = c ⊙ a passes :func:`is_hurwitz_on` (a random
-    start that is not the law's: about 1 draw in 4 600 passes on the default team's graph)."""
+    start that is not the law's: about 1 draw in 900 passes on the default team's graph)."""
     for _ in range(tries):
         action = rng.uniform(-1.0, 1.0, THETA_BOUNDS.size)
         if is_hurwitz_on(action * THETA_BOUNDS, spectrum):
