@@ -1,8 +1,8 @@
 r"""A linear snap-mode policy with the consensus law's structure and none of its numbers.
 
 Each follower i computes, from its observation alone, the mean consensus errors of the 14 flat
-quantities, C_i / K_i (:func:`~quadform_env.control.consensus.consensus_error`, K_i = H_a^i +
-Σ_j a_ij), and the mean command of the agents it hears, u_i = (H_a^i r_L + Σ_j a_ij r_j) / K_i,
+quantities, C_i / K_i (K_i = H_a^i + Σ_j a_ij), and the mean command of the agents it hears,
+u_i = (H_a^i r_L + Σ_j a_ij r_j) / K_i (both :func:`~quadform_env.control.consensus.mean_consensus`),
 and commands
 
 .. math::
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env.control.consensus import consensus_error
+from quadform_env.control.consensus import mean_consensus
 
 from .consensus import _layout_for, predict_agents
 
@@ -72,12 +72,7 @@ class LinearSnapPolicy:
 
     def commands(self, obs: np.ndarray) -> np.ndarray:
         """r (K, 4) [m/s⁴, rad/s²] for observations (K, D)."""
-        view = _layout_for(obs.shape[-1], self._degree).unpack(obs)[0]
-        k_norm = view.leader_weight + view.neighbour_weight.sum(axis=-1)
-        safe = np.where(k_norm > 0.0, k_norm, 1.0)[:, None]
-        errors = consensus_error(view) / safe
-        heard = view.leader_weight[:, None] * view.leader_command
-        heard = (heard + np.einsum("km,kmc->kc", view.neighbour_weight, view.neighbour_command)) / safe
+        errors, heard, linked = mean_consensus(_layout_for(obs.shape[-1], self._degree).unpack(obs)[0])
         theta = self.theta if self.theta.ndim == 1 else np.repeat(self.theta, self.followers, axis=0)
         if theta.ndim == 2 and theta.shape[0] != obs.shape[0]:
             p = self.theta.shape[0]
@@ -88,7 +83,7 @@ class LinearSnapPolicy:
         r = np.empty((obs.shape[0], 4))
         r[:, :3] = theta[:, :1] * heard[:, :3] - np.einsum("kl,klj->kj", theta[:, 1:5], levels)
         r[:, 3] = theta[:, 5] * heard[:, 3] - theta[:, 6] * errors[:, 12] - theta[:, 7] * errors[:, 13]
-        return np.where((k_norm > 0.0)[:, None], r, 0.0)
+        return np.where(linked[:, None], r, 0.0)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's protocol: actions (K, 4) for observations (K, D), (4,) for (D,), or a PettingZoo dict."""

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadform_env.control.consensus import consensus_error
+from quadform_env.control.consensus import mean_consensus
 
 from .consensus import _layout_for, predict_agents
 
@@ -122,10 +122,8 @@ class ResidualPolicy:
     def raw_features(self, obs: np.ndarray) -> np.ndarray:
         """x: (K, F) for observations (K, D), after the base law acted on them."""
         if self.features == "errors":
-            view = _layout_for(obs.shape[-1], self._degree).unpack(obs)[0]
-            k_norm = view.leader_weight + view.neighbour_weight.sum(axis=-1)
-            linked = k_norm > 0.0
-            own = np.where(linked[:, None], consensus_error(view) / np.where(linked, k_norm, 1.0)[:, None], 0.0)
+            errors, _, linked = mean_consensus(_layout_for(obs.shape[-1], self._degree).unpack(obs)[0])
+            own = np.where(linked[:, None], errors, 0.0)
         else:
             own = obs
         accumulator = getattr(self.base, "accumulator", None)

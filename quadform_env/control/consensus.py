@@ -134,6 +134,22 @@ def consensus_error(view: Neighbourhood) -> np.ndarray:
     return -(view.leader_weight[..., None] * view.leader_relative + summed)
 
 
+def mean_consensus(view: Neighbourhood) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What a follower's law averages over the agents it hears, K_i = H_a^i + Σ_j a_ij:
+
+    - the mean consensus errors C_i / K_i of the 14 flat quantities, shape (..., 14);
+    - the mean heard command (H_a^i r_L + Σ_j a_ij r_j) / K_i, shape (..., 4);
+    - ``linked`` (...,): K_i > 0. Where it is False (every link down) both are divided by 1
+      instead, which leaves the errors 0 and the command 0.
+    """
+    k_norm = view.leader_weight + view.neighbour_weight.sum(axis=-1)
+    linked = k_norm > 0.0
+    safe = np.where(linked, k_norm, 1.0)[..., None]
+    heard = view.leader_weight[..., None] * view.leader_command
+    heard = heard + np.einsum("...m,...mc->...c", view.neighbour_weight, view.neighbour_command)
+    return consensus_error(view) / safe, heard / safe, linked
+
+
 class JointSolver:
     """Solves (L + H̄) X = B for a team, factorised once (dense LU up to 2000 followers,
     sparse LU beyond)."""
