@@ -437,13 +437,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        train_episodic(args)
-    except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    return 0
+    from .train import run_reporting_errors
+
+    return run_reporting_errors(train_episodic, build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -145,6 +145,17 @@ def command_line(args: argparse.Namespace) -> str:
     return "python -m training.train " + shlex.join(sys.argv[1:])
 
 
+def run_reporting_errors(run, args) -> int:
+    """``run(args)`` for a command line: 0 when it returns, 2 with its ``ValueError`` as one
+    line on standard error (a user's bad option, never a traceback)."""
+    try:
+        run(args)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def parse_assignments(pairs: list[str]) -> dict:
     """``["a=1", "b=[2, 3]"]`` → ``{"a": 1, "b": [2, 3]}`` (values as Python literals)."""
     out = {}
