@@ -9,6 +9,7 @@ from quadform_env.control.consensus import VARIANTS, JointSolver, check_variant,
 from quadform_env.control.gains import FollowerGains
 from quadform_env.control.graph import Topology
 from quadform_env.sim.observation import LINK_SIZE, OWN_SIZE, ObservationLayout
+from quadform_env.sim.obstacles import OBSTACLE_SLOT_SIZE
 
 
 class ConsensusPolicy:
@@ -137,17 +138,23 @@ def predict_agents(predict, observation: dict, state=None, episode_start=None):
 def _layout_for(size: int, degree: int | None = None) -> ObservationLayout:
     """The observation layout of observations of ``size`` entries: 18 + 20 (M + 1), or
     18 + 21 (M + 1) with link ages (robust world); ``degree`` M resolves the rare sizes that
-    fit both."""
+    fit both, and with it a remainder of 9 K entries is read as K obstacle slots."""
     candidates = []
     for link_age in (False, True):
         width = LINK_SIZE + (1 if link_age else 0)
-        slots, rest = divmod(size - OWN_SIZE, width)
-        if not rest and slots >= 1 and (degree is None or slots == degree + 1):
-            candidates.append(ObservationLayout(slots - 1, link_age=link_age))
+        if degree is None:
+            slots, rest = divmod(size - OWN_SIZE, width)
+            if not rest and slots >= 1:
+                candidates.append(ObservationLayout(slots - 1, link_age=link_age))
+            continue
+        obstacles, rest = divmod(size - OWN_SIZE - width * (degree + 1), OBSTACLE_SLOT_SIZE)
+        if not rest and obstacles >= 0:
+            candidates.append(ObservationLayout(degree, link_age=link_age, obstacle_slots=obstacles))
     if len(candidates) != 1:
         what = "is not" if not candidates else "is ambiguous as"
         raise ValueError(
-            f"{size} {what} a formation observation size (18 + 20 (M + 1), or 18 + 21 (M + 1) with link ages)"
+            f"{size} {what} a formation observation size (18 + 20 (M + 1), or 18 + 21 (M + 1) with link ages, "
+            "+ 9 K with K obstacle slots)"
         )
     return candidates[0]
 

@@ -24,11 +24,14 @@ from .suites import policy_options
 #: analytic baseline).
 BUILTIN_POLICIES = (
     "feedforward", "joint", "printed", "integral", "tuned", "tuned:robust", "tuned-integral:robust", "zero", "random",
-    "mpc",
+    "mpc", "cbf", "apf",
 )  # fmt: skip
 
 #: The analytic baselines ``quadform eval`` compares every policy with (best of them per suite).
 ANALYTIC_BASELINES = ("feedforward", "integral", "tuned", "tuned:robust", "tuned-integral:robust")
+#: The collision-avoiding laws (:mod:`baselines.safety`: the paper's law through the CBF filter and
+#: through the potential field), analytic baselines of the suites with obstacles only.
+SAFETY_BASELINES = ("cbf", "apf")
 #: Centralised oracles scored apart, as the board's ceiling (:mod:`baselines.mpc`); never a baseline.
 CEILING_POLICIES = ("mpc",)
 
@@ -271,6 +274,37 @@ def tuned_policy(task, suite: str = "standard") -> ConsensusPolicy:
     return policy
 
 
+def _safety_policy(name: str, nominal, action_mode: str, nominal_options: dict | None = None):
+    """The filter ``name`` of :data:`~baselines.safety.FILTERS` around ``nominal`` (None: the
+    paper's law); it acts in snap mode and binds to each scenario's task."""
+    from .safety import FILTERS
+
+    if nominal is None and action_mode != "snap":
+        raise ValueError(f"the {name} law acts in snap mode, got action_mode {action_mode!r}")
+    options = nominal_options or {}
+    return FILTERS[name](
+        nominal,
+        nominal_mode=None if nominal is None else options.get("action_mode", "snap"),
+        nominal_sees_obstacles=bool(options.get("obstacles")),
+    )
+
+
+def filtered(spec: str, policy, name: str, env_options: dict, team_policy: bool):
+    """``(policy, name, env_options, team_policy)`` of a resolved policy wrapped in the safety
+    filter ``spec`` (``cbf`` or ``apf``): the wrapper acts in snap mode, so the options say so, and
+    it keeps the wrapped policy's residual scale and action mode for its nominal command."""
+    from .safety import FILTERS
+
+    if spec not in FILTERS:
+        raise ValueError(f"unknown safety filter {spec!r}; choose one of {sorted(FILTERS)}")
+    if team_policy:
+        raise ValueError("a safety filter wraps per-follower policies, not a team policy")
+    if name in SAFETY_BASELINES:
+        raise ValueError(f"{name!r} already is a filtered law")
+    wrapper = _safety_policy(spec, policy, "snap", env_options)
+    return wrapper, f"{spec}({name})", dict(env_options, action_mode="snap"), False
+
+
 def _mpc_policy(action_mode: str):
     """The ``mpc`` ceiling (:class:`~baselines.mpc.MPCPolicy`), which acts in snap mode only."""
     if action_mode != "snap":
@@ -298,6 +332,8 @@ def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> 
         task, load_tuned_gains(tuned_gains_path("robust", "integral"))
     )
     builtin["mpc"] = lambda: _mpc_policy(action_mode)
+    for name in SAFETY_BASELINES:
+        builtin[name] = lambda n=name: _safety_policy(n, None, action_mode)
     if spec in builtin:
         return builtin[spec](), spec, {"action_mode": action_mode}, False
     path = Path(spec)

@@ -3,8 +3,9 @@ strongest of them without re-running them.
 
 **What is cached.** ``baselines/analytic_scores.json`` holds, per suite, each analytic baseline's
 report (:data:`~baselines.loading.ANALYTIC_BASELINES`: ``feedforward``, ``integral``, ``tuned``,
-``tuned:robust``; snap actions) — its score against the paper's law, its cost per scenario — and
-the reference law's cost per scenario. It is written by
+``tuned:robust``, and on the suites with obstacles also ``cbf`` and ``apf``,
+:data:`~baselines.loading.SAFETY_BASELINES`; snap actions) — its score against the paper's law,
+its cost per scenario — and the reference law's cost per scenario. It is written by
 
     quadform references --suites quick standard robust
 
@@ -51,14 +52,16 @@ COST_TOLERANCE = 1e-6
 def compute_analytic_scores(suites, progress: bool = False) -> dict:
     """Reports of every analytic baseline on ``suites``: ``{suite: {"reference_cost": {scenario: J},
     "baselines": {name: {"score", "score_per_scenario", "cost"}}, "best": name}}``."""
-    from .loading import ANALYTIC_BASELINES, resolve_policy
+    from .loading import ANALYTIC_BASELINES, SAFETY_BASELINES, resolve_policy
     from .scoring import report
+    from .suites import suite
 
     out = {}
     for suite_name in suites:
         baselines = {}
         reference_cost = None
-        for name in ANALYTIC_BASELINES:
+        with_obstacles = any(s.options.get("obstacles") for s in suite(suite_name))
+        for name in ANALYTIC_BASELINES + (SAFETY_BASELINES if with_obstacles else ()):
             policy, _, options, team = resolve_policy(name)
             result = report(policy, name, suite_name, options, team, progress=progress)
             reference_cost = {k: v["cost"] for k, v in result["reference_scenarios"].items()}

@@ -55,7 +55,35 @@ def format_report(report: dict) -> str:
         )
     elif "unavailable" in best:
         footer += f"\nagainst the best analytic baseline: not available ({best['unavailable']})"
-    return text_table(rows) + "\n\n" + footer
+    safety = _safety_table(report)
+    return text_table(rows) + ("\n\n" + safety if safety else "") + "\n\n" + footer
+
+
+def _safety_table(report: dict) -> str:
+    """Collisions, clearance, completion and infeasible QP steps of the policy and of the reference
+    law per scenario, in suites with obstacles ("" otherwise)."""
+    rows = [("scenario", "policy", "unsafe", "obstacle hits", "collisions", "min clearance [m]", "completed",
+             "infeasible QP steps")]  # fmt: skip
+    for name, summary in report["scenarios"].items():
+        for who, values in ((report["policy"], summary), ("reference", report["reference_scenarios"][name])):
+            if "min_clearance_m" not in values:
+                continue
+            infeasible = values.get("infeasible_steps")
+            unsafe = values.get("unsafe_while_feasible")
+            qp = "-" if infeasible is None else f"{infeasible} ({unsafe} unsafe while feasible)"
+            rows.append(
+                (
+                    name,
+                    who,
+                    f"{values['unsafe_fraction']:.0%}",
+                    str(values["obstacle_hits"]),
+                    str(values["collisions"]),
+                    f"{values['min_clearance_m']:.3f}",
+                    f"{values['completed_fraction']:.0%}",
+                    qp,
+                )
+            )
+    return text_table(rows) if len(rows) > 1 else ""
 
 
 def history_entry(report: dict, timesteps: int) -> dict:

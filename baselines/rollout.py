@@ -8,7 +8,11 @@ them), each team drawn from its own seed, so the same policy gives the same numb
 settling time (first time after which the largest error stays below 5 cm; ``None`` if
 never), mean |yaw error|, control effort (mean ‖r_i/ℓ‖² per follower and step), collision,
 termination reason, the mean follower return and the episode cost J = −(mean follower
-return) ≥ 0 (which includes the termination penalty).
+return) ≥ 0 (which includes the termination penalty). In worlds with obstacles also: whether
+an obstacle was hit, the least clearance (surface distance of any follower to any obstacle
+over the episode, m), whether the episode completed (ran to its horizon) and, for a policy
+with a CBF safety filter (:mod:`baselines.safety`), the follower-steps where its QP was
+infeasible.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quadform_env.control.cbf import INFEASIBLE
 from quadform_env.sim.metrics import settle_time
 from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_task
@@ -58,10 +63,31 @@ class ScenarioResult:
             "collisions": int(sum(e["collision"] for e in self.episodes)),
             "terminations": sorted({e["termination"] for e in self.episodes if e["termination"]}),
             "terminated_fraction": float(np.mean([bool(e["termination"]) for e in self.episodes])),
+        } | self._obstacle_summary()
+
+    def _obstacle_summary(self) -> dict:
+        """Collisions, clearance, completion and infeasible QP steps, in worlds with obstacles."""
+        episodes = [e for e in self.episodes if "min_clearance_m" in e]
+        if not episodes:
+            return {}
+        unsafe = [e["obstacle_hit"] or e["collision"] for e in episodes]
+        infeasible = [e["infeasible_steps"] for e in episodes]
+        out = {
+            "obstacle_hits": int(sum(e["obstacle_hit"] for e in episodes)),
+            "unsafe_fraction": float(np.mean(unsafe)),
+            "min_clearance_m": float(min(e["min_clearance_m"] for e in episodes)),
+            "mean_min_clearance_m": float(np.mean([e["min_clearance_m"] for e in episodes])),
+            "completed_fraction": float(np.mean([e["completed"] for e in episodes])),
         }
+        if all(count is not None for count in infeasible):
+            out["infeasible_steps"] = int(sum(infeasible))
+            out["unsafe_while_feasible"] = int(sum(u and n == 0 for u, n in zip(unsafe, infeasible, strict=True)))
+        return out
 
 
-def episode_metrics(times, slot_distance, yaw_error, effort, rewards, termination: int) -> dict:
+def episode_metrics(
+    times, slot_distance, yaw_error, effort, rewards, termination: int, clearance=None, infeasible=None
+) -> dict:
     """Metrics of one recorded episode (pure function of the recorded arrays).
 
     Args:
@@ -71,6 +97,9 @@ def episode_metrics(times, slot_distance, yaw_error, effort, rewards, terminatio
         effort: (T, N) ‖r_i/ℓ‖² of each step's command.
         rewards: (T, N) rewards.
         termination: :class:`~quadform_env.sim.team.Termination` bits at the end (0 if none).
+        clearance: (T,) least surface distance of a follower to an obstacle after each step [m]
+            (worlds with obstacles), or None.
+        infeasible: follower-steps of the episode with an infeasible safety QP, or None.
     """
     largest = slot_distance.max(axis=1)
     settle = settle_time(times, largest, SETTLE_THRESHOLD_M, completed=termination == 0)
@@ -87,6 +116,17 @@ def episode_metrics(times, slot_distance, yaw_error, effort, rewards, terminatio
         "termination": reason,
         "mean_return": mean_return,
         "cost": -mean_return,
+    } | _obstacle_metrics(clearance, infeasible, termination)
+
+
+def _obstacle_metrics(clearance, infeasible, termination: int) -> dict:
+    if clearance is None:
+        return {}
+    return {
+        "obstacle_hit": bool(termination & int(Termination.OBSTACLE)),
+        "min_clearance_m": float(np.min(clearance)),
+        "completed": termination == 0,
+        "infeasible_steps": None if infeasible is None else int(infeasible),
     }
 
 
@@ -104,6 +144,10 @@ class RolloutRecord:
         lengths: (B,) control steps of each team's episode.
         termination: (B,) :class:`~quadform_env.sim.team.Termination` bits at the end (0 if none).
         decisions: calls of the policy's ``predict`` (one per ``action_period`` control steps).
+        clearance: (T, B) least surface distance of a follower to an obstacle [m], or None
+            (no obstacles).
+        infeasible: (B,) follower-steps with an infeasible safety QP (a policy with a
+            ``last_status``, :class:`~baselines.safety.CBFFilter`), or None.
     """
 
     times: np.ndarray
@@ -114,6 +158,8 @@ class RolloutRecord:
     lengths: np.ndarray
     termination: np.ndarray
     decisions: int
+    clearance: np.ndarray | None = None
+    infeasible: np.ndarray | None = None
 
 
 def record_rollout(
@@ -147,6 +193,10 @@ def record_rollout(
     state = None
     episode_start = np.ones(b * n if not team_policy else b, dtype=bool)
     decisions = 0
+    obstacles = task.team.obstacles
+    clearance = None if obstacles is None else np.zeros((steps, b))
+    counts_infeasible = hasattr(policy, "last_status")
+    infeasible = np.zeros(b, dtype=np.int64) if counts_infeasible else None
     for t in range(steps):
         if t % period == 0:
             batch_obs = obs.reshape(b, -1) if team_policy else obs.reshape(b * n, -1)
@@ -156,11 +206,16 @@ def record_rollout(
             a = task.action_size  # the predict() layout of each kind of policy
             expected = (b, a * n) if team_policy else (b * n, a)
             actions = check_actions(actions, expected, "the policy's actions").reshape(b, n, a)
+            if counts_infeasible:
+                status = np.asarray(policy.last_status).reshape(b, -1)
+                infeasible += np.where(alive, np.count_nonzero(status == INFEASIBLE, axis=1), 0)
         result = task.control_step(actions)
         q = task.team.quantities
         slot[t], yaw[t] = q.slot_distance, np.abs(q.yaw_error)
         effort[t] = np.sum((result.commands / task.command_limits) ** 2, axis=-1)
         rewards[t] = np.where(alive[:, None], result.rewards, 0.0)
+        if clearance is not None:
+            clearance[t] = np.where(alive, obstacles.clearance[:, :n].min(axis=1), 0.0)
         ended = alive & (result.terminated | result.truncated)
         lengths[ended] = t + 1
         final_flags[ended & result.terminated] = q.termination[ended & result.terminated]
@@ -171,7 +226,7 @@ def record_rollout(
         if not alive.any():
             break
     times = (np.arange(steps) + 1) * task.scenario.control_period
-    return RolloutRecord(times, slot, yaw, effort, rewards, lengths, final_flags, decisions)
+    return RolloutRecord(times, slot, yaw, effort, rewards, lengths, final_flags, decisions, clearance, infeasible)
 
 
 def rollout_scenario(
@@ -203,6 +258,8 @@ def rollout_scenario(
                 record.effort[:k, team],
                 record.rewards[:k, team],
                 int(record.termination[team]),
+                None if record.clearance is None else record.clearance[:k, team],
+                None if record.infeasible is None else record.infeasible[team],
             )
             | {"seed": scenario.seeds[team]}
         )

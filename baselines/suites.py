@@ -14,6 +14,11 @@ paper      the paper's section V (fixed start, 100 s at 0.01 s)         0
 :mod:`quadform_env.disturbances` (``wind``, ``mismatch``, ``rotors``, ``noise``, ``links``,
 ``combined``), on seeds 3000 … 3009 each (the same initial states in every world).
 
+``obstacles``: the obstacle layouts of :mod:`quadform_env.sim.obstacles` (``forest``, ``gate``,
+``crossing``; each with its leader path, 45 s, every follower hearing the leader), on seeds
+4000 … 4009, 4100 … 4109 and 4200 … 4209; ``obstacles-validation`` the same layouts on the
+validation seeds 900 … 915.
+
 Evaluation seeds are never training seeds (training uses 0 … 999). ``quick`` is a short
 version of ``standard`` for tests and smoke runs; its seeds are evaluation seeds, so it never
 selects a model.
@@ -67,6 +72,8 @@ class EvalScenario:
     seeds: tuple[int, ...]
 
 
+#: The obstacle layouts of the ``obstacles`` suites.
+OBSTACLE_LAYOUTS = ("forest", "gate", "crossing")
 #: Seeds of every scenario of the ``robust`` suite.
 ROBUST_SEEDS = tuple(range(3000, 3010))
 #: Training seeds kept for validation (model selection and searches), never trained on.
@@ -90,14 +97,23 @@ SUITES: dict[str, tuple[EvalScenario, ...]] = {
         EvalScenario("circle", {"leader_reference": _CIRCLE}, VALIDATION_SEEDS[12:16]),
     ),
     "robust-validation": tuple(EvalScenario(name, options, VALIDATION_SEEDS[:8]) for name, options in _ROBUST_WORLDS),
+    "obstacles": tuple(
+        EvalScenario(name, {"obstacles": name}, tuple(range(4000 + 100 * k, 4010 + 100 * k)))
+        for k, name in enumerate(OBSTACLE_LAYOUTS)
+    ),
+    "obstacles-validation": tuple(
+        EvalScenario(name, {"obstacles": name}, VALIDATION_SEEDS[:16]) for name in OBSTACLE_LAYOUTS
+    ),
 }
 #: The suites on validation seeds, for what training decides (module docstring).
-VALIDATION_SUITES = ("validation", "robust-validation")
+VALIDATION_SUITES = ("validation", "robust-validation", "obstacles-validation")
 
 
 def validation_suite(env_options: dict) -> str:
-    """The validation suite for a policy trained with ``env_options``: ``robust-validation``
-    if they name disturbances, else ``validation``."""
+    """The validation suite for a policy trained with ``env_options``: ``obstacles-validation``
+    if they name obstacles, ``robust-validation`` if they name disturbances, else ``validation``."""
+    if env_options.get("obstacles"):
+        return "obstacles-validation"
     return "robust-validation" if env_options.get("disturbances") else "validation"
 
 

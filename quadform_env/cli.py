@@ -204,6 +204,10 @@ def _eval(args) -> int:
     from baselines.evaluation import format_report, report, write_report
 
     policy, name, env_options, team = _policy(args)
+    if getattr(args, "filter", None):
+        from baselines.loading import filtered
+
+        policy, name, env_options, team = filtered(args.filter, policy, name, env_options, team)
     period = getattr(args, "action_period", None)
     if period is not None:
         trained = env_options.get("action_period", 1)
@@ -224,6 +228,8 @@ def _eval(args) -> int:
         command += f" --action-period {period}"
     if getattr(args, "normalization", None) is not None:
         command += f" --normalization {args.normalization}"
+    if getattr(args, "filter", None):
+        command += f" --filter {args.filter}"
     write_report(result | provenance(command + (f" --out {args.out}" if args.out else "")), out)
     print(f"wrote {out}")
     return 0
@@ -511,10 +517,18 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument(
         "--suite",
         default="standard",
-        choices=["standard", "quick", "robust", "validation", "robust-validation"],
+        choices=["standard", "quick", "robust", "obstacles", "validation", "robust-validation", "obstacles-validation"],
         help="standard: the training task on 20 seeds, 10 circling-leader seeds, the paper; quick: 6 + 2, no paper; "
-        "robust: the training task nominal and under each disturbance preset, 10 seeds each; validation, "
-        "robust-validation: the same on training seeds 900 ... (what training selects by)",
+        "robust: the training task nominal and under each disturbance preset, 10 seeds each; obstacles: the forest, "
+        "gate and crossing layouts, 10 seeds each; validation, robust-validation, obstacles-validation: the same "
+        "on training seeds 900 ... (what training selects by)",
+    )
+    evaluate.add_argument(
+        "--filter",
+        choices=["cbf", "apf"],
+        default=None,
+        help="wrap the policy in a collision-avoidance filter (suites with obstacles): the CBF-QP safety filter or "
+        "the potential field; the policy's snap or residual command is the nominal one",
     )
     evaluate.add_argument(
         "--action-mode",

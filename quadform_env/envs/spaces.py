@@ -23,6 +23,11 @@ differences) and the leader's current command (law (21) is not saturated). Bound
 hold there only follow from integrating over the horizon and would be loose by orders of
 magnitude (e.g. |ψ − ψ₀| ≤ ω_max T = 300 rad on the training task), which helps no learner.
 
+Obstacle slots: masks and cylinder flags in [0, 1], radii in [0, R_max], velocities within
+±v_max per component (the layout's largest radius and speed) and relative positions within
+±(ρ + R_max) per component, ρ the sensing range (an obstacle is sensed within ρ of its
+surface).
+
 In the robust world, link ages are in [0, ∞) [s]; with sensor noise the measured flat vectors
 (own, and relative on the links) are unbounded (Gaussian errors); delayed or held data come
 from past states inside the limits and keep the bounds.
@@ -46,6 +51,7 @@ from quadform_env.sim.observation import (
     OWN_FLAT,
     ObservationLayout,
 )
+from quadform_env.sim.obstacles import SLOT_RADIUS, SLOT_RELATIVE, SLOT_VELOCITY
 from quadform_env.task.task import OBSERVATION_DTYPES, check_observation_dtype
 
 #: Relative widening of every finite bound, so that values computed at a limit in floating
@@ -108,6 +114,15 @@ def observation_bounds(task) -> tuple[np.ndarray, np.ndarray]:
         # measurement noise is Gaussian: measured flat vectors (own and relative) have no bound
         low[OWN_FLAT], high[OWN_FLAT] = -np.inf, np.inf
         low_links[:, LINK_RELATIVE], high_links[:, LINK_RELATIVE] = -np.inf, np.inf
+    if layout.obstacle_slots:
+        layout_of_obstacles = scenario.obstacles
+        reach = scenario.obstacle_sensing.sensing_range + layout_of_obstacles.max_radius
+        speed = layout_of_obstacles.max_speed
+        slot_low, slot_high = layout.obstacles(low[None])[0], layout.obstacles(high[None])[0]  # (K, 9) views
+        slot_low[:], slot_high[:] = 0.0, 1.0  # masks and cylinder flags
+        slot_low[:, SLOT_RELATIVE], slot_high[:, SLOT_RELATIVE] = -reach, reach
+        slot_low[:, SLOT_VELOCITY], slot_high[:, SLOT_VELOCITY] = -speed, speed
+        slot_high[:, SLOT_RADIUS] = layout_of_obstacles.max_radius
     finite = np.isfinite(low)
     low[finite] -= ROUNDING_SLACK * np.maximum(1.0, np.abs(low[finite]))
     finite = np.isfinite(high)

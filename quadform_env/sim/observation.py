@@ -23,6 +23,11 @@ link.age      1      only with link effects (delay, loss, switching): how old   
 Sizes: ``18 + 20 (M + 1)``, or ``18 + 21 (M + 1)`` with link ages; the paper's ring (M = 2)
 gives 78 (or 81).
 
+With obstacles (:mod:`quadform_env.sim.obstacles`) K obstacle slots follow the link blocks,
+9 entries each: mask, the obstacle's centre minus own position (m; z = 0 for a vertical
+cylinder), its velocity (m/s), its radius (m) and a cylinder flag; the nearest first, empty
+slots zero. Size ``18 + 20 (M + 1) + 9 K`` (the ring with K = 4: 114).
+
 In the robust world (:mod:`quadform_env.sim.effects`) the blocks hold what arrives: the
 agents' *measured* flat vectors (sensor noise), as old as the links make them (delays,
 losses with hold-last-value), and empty for a link that is down.
@@ -34,6 +39,8 @@ import numpy as np
 
 from quadform_env.control.consensus import Neighbourhood
 from quadform_env.physics.layout import FLAT_SIZE, INPUT_DIM
+
+from .obstacles import OBSTACLE_FIELDS, OBSTACLE_SLOT_SIZE
 
 # Integer offsets (compiled code) and slices (numpy code) of the observation's blocks.
 OWN_FLAT_START = 0
@@ -60,18 +67,25 @@ COMMAND_NAMES = ("snap_x", "snap_y", "snap_z", "yaw_accel")
 
 class ObservationLayout:
     """Named slices of the observation for ``max_degree`` neighbour slots, with or without the
-    age of each link block's data (``link_age``)."""
+    age of each link block's data (``link_age``), and ``obstacle_slots`` K obstacle slots (0
+    in free space)."""
 
-    def __init__(self, max_degree: int, link_age: bool = False) -> None:
+    def __init__(self, max_degree: int, link_age: bool = False, obstacle_slots: int = 0) -> None:
         self.max_degree = int(max_degree)
         self.num_links = self.max_degree + 1
         self.link_age = bool(link_age)
         self.link_size = LINK_SIZE + (1 if self.link_age else 0)
-        self.size = OWN_SIZE + self.link_size * self.num_links
+        self.obstacle_slots = int(obstacle_slots)
+        self.obstacle_start = OWN_SIZE + self.link_size * self.num_links
+        self.size = self.obstacle_start + OBSTACLE_SLOT_SIZE * self.obstacle_slots
 
     def links(self, obs: np.ndarray) -> np.ndarray:
         """The link blocks as a view of shape (..., M + 1, 20 or 21); slot 0 is the leader."""
-        return obs[..., OWN_SIZE:].reshape(obs.shape[:-1] + (self.num_links, self.link_size))
+        return obs[..., OWN_SIZE : self.obstacle_start].reshape(obs.shape[:-1] + (self.num_links, self.link_size))
+
+    def obstacles(self, obs: np.ndarray) -> np.ndarray:
+        """The obstacle slots as a view of shape (..., K, 9) (see the module docstring)."""
+        return obs[..., self.obstacle_start :].reshape(obs.shape[:-1] + (self.obstacle_slots, OBSTACLE_SLOT_SIZE))
 
     def ages(self, obs: np.ndarray) -> np.ndarray:
         """(..., M + 1) age [s] of each link block's data (layouts with link ages only)."""
@@ -134,8 +148,10 @@ class ObservationLayout:
             names += [f"{prefix}.rel.{n}" for n in FLAT_NAMES] + [f"{prefix}.{n}" for n in COMMAND_NAMES]
             if self.link_age:
                 names.append(f"{prefix}.age")
+        names += [f"obstacle{k}.{field}" for k in range(self.obstacle_slots) for field in OBSTACLE_FIELDS]
         return names
 
     def __repr__(self) -> str:
         age = ", link_age=True" if self.link_age else ""
-        return f"ObservationLayout(max_degree={self.max_degree}{age}, size={self.size})"
+        obstacles = f", obstacle_slots={self.obstacle_slots}" if self.obstacle_slots else ""
+        return f"ObservationLayout(max_degree={self.max_degree}{age}{obstacles}, size={self.size})"

@@ -30,6 +30,7 @@ from quadform_env.control.leader import Leader
 from quadform_env.physics import QuadrotorParams, hover_state
 
 from .effects import Effect, EpisodeMixture
+from .obstacles import ObstacleLayout, ObstacleSensing
 
 #: Index of the leader in a team array (..., N + 1, 14): the last row.
 LEADER = -1
@@ -266,6 +267,10 @@ class Scenario:
         limits: :class:`SafetyLimits`.
         disturbances: effects of the robust world (:mod:`quadform_env.sim.effects`), applied in
             every step; empty in the nominal world.
+        obstacles: an :class:`~quadform_env.sim.obstacles.ObstacleLayout` drawn at every reset, or
+            None (free space; :mod:`quadform_env.sim.obstacles`).
+        obstacle_sensing: the observation's obstacle block (slots K, sensing range), used when
+            ``obstacles`` is set.
         name: label.
     """
 
@@ -280,6 +285,8 @@ class Scenario:
     horizon: float = 100.0
     limits: SafetyLimits = field(default_factory=SafetyLimits)
     disturbances: tuple = ()
+    obstacles: ObstacleLayout | None = None
+    obstacle_sensing: ObstacleSensing = field(default_factory=ObstacleSensing)
     name: str = "custom"
 
     def __post_init__(self) -> None:
@@ -304,6 +311,7 @@ class Scenario:
             ("params", QuadrotorParams),
             ("initial_state", InitialState),
             ("limits", SafetyLimits),
+            ("obstacle_sensing", ObstacleSensing),
         ):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"Scenario.{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}")
@@ -316,6 +324,10 @@ class Scenario:
                 raise TypeError(
                     f"Scenario.disturbances must hold Effect or EpisodeMixture objects, got {type(effect).__name__}"
                 )
+        if self.obstacles is not None and not isinstance(self.obstacles, ObstacleLayout):
+            raise TypeError(
+                f"Scenario.obstacles must be an ObstacleLayout or None, not {type(self.obstacles).__name__}"
+            )
         if self.limits.collision_distance and self.formation.min_separation() <= self.limits.collision_distance:
             raise ValueError(
                 f"formation slots are {self.formation.min_separation():.3g} m apart, within the collision distance "

@@ -26,6 +26,7 @@ from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
 from .effects import BoundEffects
 from .engine import COMPILED_ENTRIES, CONFIGURED_MODE, ENGINES, Engine, make_engine
 from .observation import ObservationLayout
+from .obstacles import PATH_INTERVAL, TeamObstacles
 from .scenario import Scenario
 from .settings import step_settings
 from .stages.commands import DIRECT
@@ -129,6 +130,10 @@ class Team:
         self.reference_draw: ReferenceDraw | None = None
         if isinstance(scenario.leader.reference, ReferenceMixture):
             self.reference_draw = ReferenceDraw(np.zeros(self.batch_size, dtype=np.int64), np.zeros(self.batch_size))
+        #: the teams' obstacles (:mod:`~quadform_env.sim.obstacles`), or None in free space
+        self.obstacles: TeamObstacles | None = None
+        if scenario.obstacles is not None:
+            self.obstacles = TeamObstacles(scenario.obstacles, scenario.obstacle_sensing, self.batch_size, n + 1)
         self._ready = False
         self.beyond_bound = False
 
@@ -220,9 +225,12 @@ class Team:
                 self.reference_draw.choice[b], self.reference_draw.angle[b] = drawn.choice[0], drawn.angle[0]
             if self.effects is not None:
                 self.effects.reset(rng, np.array([b]), self.arrays)
+            if self.obstacles is not None:
+                self.obstacles.reset(b, rng, self.reference_path(b), a.state[b, :, L.POSITION])
         a.previous[index] = a.state[index]
         self._ready = True
         self.beyond_bound = self.engine.refresh(self, observations)
+        self._check_obstacles()
         return index
 
     def _seed_streams(self, seed, index: np.ndarray) -> None:
@@ -258,6 +266,7 @@ class Team:
         if not self._ready:
             raise RuntimeError("call reset() before refreshing the team")
         self.beyond_bound = self.engine.refresh(self, observations)
+        self._check_obstacles()
         return self.quantities
 
     def step(self, actions: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
@@ -284,7 +293,39 @@ class Team:
             self.streams.steps[:] = self.arrays.steps + 1
             self.effects.draw(self.streams, self.time + self.scenario.control_period)
         self.beyond_bound = self.engine.step(self, actions, mode, observations)
+        self._check_obstacles()
         return self.quantities
+
+    def _check_obstacles(self) -> None:
+        """With obstacles: every agent's distances and clearance, and ``Termination.OBSTACLE`` on
+        the agents inside one (and their teams)."""
+        if self.obstacles is None:
+            return
+        a = self.arrays
+        inside = self.obstacles.update(a.state[:, :, L.POSITION], a.time)
+        if inside.any():
+            a.agent_flags[inside] |= int(Termination.OBSTACLE)
+            a.termination[inside.any(axis=1)] |= int(Termination.OBSTACLE)
+
+    def reference_path(self, b: int) -> np.ndarray:
+        """(T, 3) positions of team ``b``'s leader reference at the times 0, PATH_INTERVAL, … up to
+        the horizon, at the leader's altitude (what obstacle layouts are placed along)."""
+        sc = self.scenario
+        times = np.arange(0.0, sc.horizon + PATH_INTERVAL / 2, PATH_INTERVAL)
+        reference = sc.leader.reference
+        if self.reference_draw is not None:
+            draw = ReferenceDraw(
+                np.full(times.shape, self.reference_draw.choice[b]), np.full(times.shape, self.reference_draw.angle[b])
+            )
+            xy = reference.xy_terms(times, sc.leader.gains, draw=draw)[1][:, 0]
+        elif hasattr(reference, "derivatives"):
+            xy = reference.derivatives(times)[:, 0]
+        else:  # a reference without a path: its feedback target, or where the leader starts
+            xy = reference.xy_terms(times, sc.leader.gains)[1][:, 0]
+        path = np.empty((times.size, 3))
+        path[:, :2] = xy
+        path[:, 2] = sc.leader.altitude
+        return path
 
     # ------------------------------------------------------------------- derived
     def reference_terms(self, ahead: bool = False) -> ReferenceTerms:

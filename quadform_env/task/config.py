@@ -20,6 +20,7 @@ from quadform_env.control.formation import Formation
 from quadform_env.control.graph import NAMED_TOPOLOGIES, Topology
 from quadform_env.control.leader import REFERENCE_NAMES, Leader, LeaderReference
 from quadform_env.control.leader import leader_reference as make_leader_reference
+from quadform_env.sim.obstacles import OBSTACLE_HORIZON, OBSTACLE_PATH, FixedObstacles, ObstacleSensing, obstacle_layout
 from quadform_env.sim.scenario import FixedStart, InitialState, RandomScatter, SafetyLimits, Scenario, paper_scenario
 
 from .task import FormationTask, RewardWeights
@@ -37,6 +38,8 @@ SCENARIO_OPTIONS = (
     "limits",
     "collision_distance",
     "disturbances",
+    "obstacles",
+    "obstacle_sensing",
 )
 TASK_OPTIONS = (
     "max_cycles",
@@ -91,6 +94,8 @@ def build_scenario(
     limits: SafetyLimits | Mapping | None = None,
     collision_distance: float | None = None,
     disturbances=None,
+    obstacles=None,
+    obstacle_sensing: ObstacleSensing | Mapping | None = None,
 ) -> Scenario:
     """A :class:`Scenario` from a preset (or a given one) and keyword overrides.
 
@@ -101,6 +106,15 @@ def build_scenario(
 
     ``topology="random"`` and ``"geometric"`` are drawn from ``topology_seed`` (an integer
     >= 0, default 0): the same options give the same graph, in training and in evaluation.
+
+    ``obstacles`` (a layout name ``forest``, ``gate`` or ``crossing``, an ObstacleLayout, or a list
+    of Sphere and Cylinder objects; :mod:`quadform_env.sim.obstacles`): with a layout and no
+    ``leader_reference`` the leader flies the layouts' path
+    (:data:`~quadform_env.sim.obstacles.OBSTACLE_PATH`, 24 m along x in 40 s) and the horizon is
+    :data:`~quadform_env.sim.obstacles.OBSTACLE_HORIZON` (45 s); without ``topology`` the graph is
+    then the ring with every follower hearing the leader (H_a = 1): the leader flies its path and
+    does not yield, so a follower keeps clear of it only from the leader's link data.
+    ``obstacle_sensing``: an ObstacleSensing or a mapping of its fields (``slots``, ``sensing_range``).
     """
     if isinstance(scenario, Scenario):
         base = scenario
@@ -148,6 +162,29 @@ def build_scenario(
         changes["limits"] = dataclasses.replace(current, collision_distance=distance)
     if disturbances is not None:
         changes["disturbances"] = _disturbances(disturbances)
+    if obstacles is not None:
+        layout = changes["obstacles"] = obstacle_layout(obstacles)
+        if leader_reference is None and not isinstance(layout, FixedObstacles):
+            old = changes.get("leader", base.leader)
+            changes["leader"] = Leader(OBSTACLE_PATH, old.altitude, old.heading, old.gains)
+            changes["horizon"] = OBSTACLE_HORIZON
+            if topology is None:  # every follower hears the leader, which flies its path and does not yield
+                changes["topology"] = Topology.ring(n, informed=range(n))
+    if obstacle_sensing is not None:
+        if obstacles is None and base.obstacles is None:
+            raise ValueError("obstacle_sensing applies only with obstacles")
+        if isinstance(obstacle_sensing, Mapping):
+            valid = [f.name for f in dataclasses.fields(ObstacleSensing)]
+            unknown = sorted(str(key) for key in obstacle_sensing if key not in valid)
+            if unknown:
+                raise TypeError(f"unknown obstacle_sensing field(s) {unknown}; valid: {valid}")
+            obstacle_sensing = ObstacleSensing(**obstacle_sensing)
+        if not isinstance(obstacle_sensing, ObstacleSensing):
+            raise TypeError(
+                f"obstacle_sensing must be an ObstacleSensing or a mapping of its fields, got "
+                f"{type(obstacle_sensing).__name__}"
+            )
+        changes["obstacle_sensing"] = obstacle_sensing
     return base.replace(**changes) if changes else base
 
 
@@ -198,7 +235,8 @@ def build_task(batch_size: int = 1, **options) -> FormationTask:
     ``topology_seed`` (seed of ``random`` and ``geometric`` topologies, default 0),
     ``collision_distance`` [m], ``disturbances`` (a preset name of
     :mod:`quadform_env.disturbances` — ``wind``, ``mismatch``, ``rotors``, ``noise``, ``links``,
-    ``combined``, ``robust`` — or a list of effects). Unknown options raise ``TypeError``.
+    ``combined``, ``robust`` — or a list of effects), ``obstacles`` and ``obstacle_sensing``
+    (see :func:`build_scenario`). Unknown options raise ``TypeError``.
     """
     unknown = sorted(set(options) - set(OPTIONS))
     if unknown:

@@ -326,8 +326,12 @@ class FormationTask:
             raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
         team_layout = self.team.layout
         ages = team_layout.link_age if link_ages is None else bool(link_ages)
-        #: the observation layout the task returns; the team's own differs when ``link_ages`` asks
-        self.layout = team_layout if ages == team_layout.link_age else ObservationLayout(team_layout.max_degree, ages)
+        slots = 0 if scenario.obstacles is None else scenario.obstacle_sensing.slots
+        #: the observation layout the task returns; the team's own differs when ``link_ages`` asks,
+        #: and with obstacles (their block follows the link blocks)
+        self.layout = team_layout
+        if ages != team_layout.link_age or slots:
+            self.layout = ObservationLayout(team_layout.max_degree, ages, obstacle_slots=slots)
         self._relayout = self.layout is not team_layout
         settings = self.team.settings
         configure_output_bound(settings, OUTPUT_BOUND)
@@ -530,6 +534,9 @@ class FormationTask:
         team.step(actions, obs)
         obs = self._published(obs)
         rewards = team.rewards.copy()
+        if team.obstacles is not None:  # the step's own stages charged the penalty for their events only
+            flags = team.arrays.termination
+            rewards[flags == int(Termination.OBSTACLE)] -= self.reward_weights.termination
         if team.beyond_bound:
             self._end_overflowing(obs, rewards)
         terminated = team.arrays.termination.astype(bool)  # a third of the time of `!= 0`
@@ -580,12 +587,19 @@ class FormationTask:
 
     def _published(self, obs: np.ndarray) -> np.ndarray:
         """The team's observations in :attr:`layout`: link ages of 0 added (every link carries
-        fresh data when no link effect delays it), or the team's link ages dropped."""
+        fresh data when no link effect delays it), or the team's link ages dropped, and the
+        obstacle block appended (:meth:`~quadform_env.sim.obstacles.TeamObstacles.block`)."""
         if not self._relayout:
             return obs
         out = np.zeros((self.batch_size, self.num_followers, self.layout.size), self.observation_dtype)
         out[..., :OWN_SIZE] = obs[..., :OWN_SIZE]
-        self.layout.links(out)[..., :LINK_SIZE] = self.team.layout.links(obs)[..., :LINK_SIZE]
+        width = LINK_SIZE + (1 if self.layout.link_age and self.team.layout.link_age else 0)
+        self.layout.links(out)[..., :width] = self.team.layout.links(obs)[..., :width]
+        obstacles = self.team.obstacles
+        if obstacles is not None:
+            a = self.team.arrays
+            positions = a.state[:, : self.num_followers, L.POSITION]
+            out[..., self.layout.obstacle_start :] = obstacles.block(positions, a.time, self.observation_dtype)
         return out
 
     def global_state(self) -> np.ndarray:
@@ -605,7 +619,8 @@ class FormationTask:
 
     def step_infos(self, copy: bool = True) -> dict[str, np.ndarray]:
         """Per-follower metrics of the current state, arrays of shape (B, N) (or (B,)); with
-        switching links ``leader_reachable`` (B,) (Lemma 1 on the live links), with presets
+        switching links ``leader_reachable`` (B,) (Lemma 1 on the live links), with obstacles
+        ``obstacle_clearance_m`` (B, N) (each follower's least surface distance to one), with presets
         drawn per episode ``disturbance`` (B,) (see :attr:`disturbance_names`).
 
         With ``copy=False`` some arrays are the task's own buffers, valid until the next step.
@@ -624,6 +639,8 @@ class FormationTask:
             infos["leader_reachable"] = effects.world.leader_reachable  # Lemma 1 on the live links
         if effects is not None and len(effects.names) > 1:
             infos["disturbance"] = effects.choice  # index into disturbance_names
+        if self.team.obstacles is not None:  # least surface distance to an obstacle [m]
+            infos["obstacle_clearance_m"] = self.team.obstacles.clearance[:, : self.num_followers]
         if copy:
             infos = {key: np.array(value) for key, value in infos.items()}
         return infos

@@ -25,6 +25,8 @@ SINGULARITY, NONFINITE, TILT, THRUST, RATE, DIVERGENCE, COLLISION = 1, 2, 4, 8, 
 #: Set by the task layer, not by the stages: an output (observation, reward, metric or
 #: command) was non-finite or beyond the output bound while the state stayed finite.
 OVERFLOW = 128
+#: Set by the team after the step: an agent inside an obstacle (:mod:`~quadform_env.sim.obstacles`).
+OBSTACLE = 256
 
 
 class Termination(enum.IntFlag):
@@ -39,6 +41,7 @@ class Termination(enum.IntFlag):
     DIVERGENCE = DIVERGENCE  #: formation error above SafetyLimits.max_formation_error
     COLLISION = COLLISION  #: two agents closer than SafetyLimits.collision_distance
     OVERFLOW = OVERFLOW  #: an output (observation, reward, metric) non-finite or beyond the output bound
+    OBSTACLE = OBSTACLE  #: an agent inside an obstacle (its surface distance below 0)
 
     def describe(self) -> str:
         """Reason as text, e.g. ``"tilt limit, thrust limit"`` (``"none"`` if no flag)."""
@@ -53,6 +56,7 @@ class Termination(enum.IntFlag):
             Termination.DIVERGENCE: "divergence bound",
             Termination.COLLISION: "collision",
             Termination.OVERFLOW: "non-finite or overflowing output",
+            Termination.OBSTACLE: "obstacle hit",
         }
         return ", ".join(text for flag, text in words.items() if flag in self)
 
