@@ -22,6 +22,10 @@ id                                         what
 ``quadform/FormationRobustGains-v0``       the gains task in the robust world (one preset
                                            per episode) with random references
 ``quadform/FormationRobustSetpoint-v0``    its setpoint twin
+``quadform/FormationObstacles-v0``         training task among obstacles: one layout of
+                                           :mod:`quadform_env.sim.obstacles` (forest, gate,
+                                           crossing) per episode, with its leader path
+``quadform/FormationObstaclesResidual-v0`` its residual twin
 =========================================  ==============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
@@ -61,6 +65,8 @@ GYMNASIUM_IDS = {
         "leader_reference": "random",
         "disturbances": "robust",
     },
+    "quadform/FormationObstacles-v0": {"obstacles": "mixed"},
+    "quadform/FormationObstaclesResidual-v0": {"obstacles": "mixed", "action_mode": "residual"},
 }
 
 

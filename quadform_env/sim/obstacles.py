@@ -27,7 +27,8 @@ initial position.
   than the formation, so that the team must squeeze through and re-form;
 - :class:`Crossing`: a sphere at constant velocity that comes towards the team and crosses the
   path behind the leader, through the formation;
-- :class:`FixedObstacles`: given :class:`Sphere` and :class:`Cylinder` objects.
+- :class:`FixedObstacles`: given :class:`Sphere` and :class:`Cylinder` objects;
+- :class:`LayoutMixture` (``mixed``): one of the three named layouts per episode.
 
 A named layout (``obstacles="gate"``) brings its leader path when no ``leader_reference`` is
 given: :data:`OBSTACLE_PATH`, a rest-to-rest flight of 24 m along x in 40 s, and then the
@@ -400,7 +401,28 @@ class Crossing(ObstacleLayout):
         self._give_up("the crossing sphere")
 
 
-LAYOUTS = {"forest": Forest, "gate": Gate, "crossing": Crossing}
+class LayoutMixture(ObstacleLayout):
+    """One of several layouts per episode, drawn with equal probability (the training
+    distribution of ``quadform/FormationObstacles-v0``: ``obstacles="mixed"``)."""
+
+    name = "mixed"
+
+    def __init__(self, layouts=None) -> None:
+        self.layouts = tuple(layouts) if layouts is not None else (Forest(), Gate(), Crossing())
+        if not self.layouts or not all(isinstance(x, ObstacleLayout) for x in self.layouts):
+            raise ValueError("LayoutMixture.layouts must be one or more ObstacleLayout objects")
+        self.max_count = max(x.max_count for x in self.layouts)
+        self.max_radius = max(x.max_radius for x in self.layouts)
+        self.max_speed = max(x.max_speed for x in self.layouts)
+
+    def sample(self, rng, path, start):
+        return self.layouts[int(rng.integers(len(self.layouts)))].sample(rng, path, start)
+
+    def __repr__(self) -> str:
+        return f"LayoutMixture({list(self.layouts)!r})"
+
+
+LAYOUTS = {"forest": Forest, "gate": Gate, "crossing": Crossing, "mixed": LayoutMixture}
 
 
 def obstacle_layout(value) -> ObstacleLayout:
@@ -509,6 +531,7 @@ class TeamObstacles:
 
 __all__ = [
     "LAYOUTS",
+    "LayoutMixture",
     "OBSTACLE_FIELDS",
     "OBSTACLE_HORIZON",
     "OBSTACLE_PATH",
