@@ -159,7 +159,15 @@ def load_episodic_run(path, action_mode: str = "gains") -> tuple[object, dict, b
         raise ValueError(f"{folder / 'config.yaml'}: policy must be one of {list(EPISODIC_POLICIES)}, got {kind!r}")
     schedule = deterministic_schedule(model, len(starts), size)
     options = dict(config.get("env_kwargs") or {"action_mode": "gains"})
-    return episodic_policy(kind, schedule.reshape(-1), starts), options, False
+    policy = episodic_policy(kind, schedule.reshape(-1), starts)
+    safety = config.get("safety_filter")
+    if safety is not None:  # trained through a safety filter: deployed through it (:mod:`baselines.safety`)
+        from .safety import FILTERS
+
+        if safety not in FILTERS:
+            raise ValueError(f"{folder / 'config.yaml'}: safety_filter must be one of {sorted(FILTERS)}: {safety!r}")
+        policy = FILTERS[safety](policy)
+    return policy, options, False
 
 
 #: What one decision per episode can set (:mod:`training.episodic`, ``--policy``): the ``gains``

@@ -218,15 +218,17 @@ def test_a_random_stable_start_is_hurwitz_on_the_graph_and_the_run_starts_there(
     from baselines.scoring import report
     from quadform_env.control.certificate import consensus_spectrum
     from quadform_env.task.config import build_task
-    from training.episodic import _random_stable_start
+    from training.episodic import TASKS, _random_stable_start
 
+    free = TASKS["linear-snap"]
     spectrum = consensus_spectrum(build_task().scenario.topology).real
     # the paper's gains need their feed-forward: without it the slowest mode (λ = 0.12) is unstable
     assert not is_hurwitz_on(PAPER_THETA, spectrum) and is_hurwitz_on(PAPER_THETA, spectrum[1:])
     assert not is_hurwitz_on(np.zeros(8), spectrum)
-    start = _random_stable_start(3)
+    start = _random_stable_start(3, free)
     assert np.all(np.abs(start) <= 1.0) and is_hurwitz_on(start * THETA_BOUNDS, spectrum)
-    assert np.array_equal(start, _random_stable_start(3)) and not np.array_equal(start, _random_stable_start(4))
+    assert np.array_equal(start, _random_stable_start(3, free))
+    assert not np.array_equal(start, _random_stable_start(4, free))
     run = tmp_path / "linear"
     args = build_parser().parse_args(
         ["--policy", "linear-snap", "--init", "random-stable", "--seed", "3", "--num-teams", "16", "--episodes", "32"]

@@ -64,7 +64,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from baselines.held import EPISODIC_POLICIES, deterministic_schedule, episodic_policy, paper_action
 from baselines.rollout import rollout_scenario
-from baselines.suites import EvalScenario, policy_options
+from baselines.suites import EvalScenario, policy_options, validation_suite
 
 #: Seeds the training episodes are drawn from (validation uses 900 … 999, evaluation 1000 and up).
 TRAIN_SEEDS = np.arange(0, 900)
@@ -74,6 +74,10 @@ GAINS_TASK = {"action_mode": "gains", "leader_reference": "random", "gain_box": 
 #: The task of each ``--policy`` (:data:`~baselines.held.EPISODIC_POLICIES`): the linear snap law
 #: flies the same training task in the snap mode.
 TASKS = {"gains": GAINS_TASK, "linear-snap": {"action_mode": "snap", "leader_reference": "random"}}
+#: ``--world obstacles``: the task of ``quadform/FormationObstacles-v0`` (one obstacle layout per
+#: episode), flown through the CBF safety filter (:mod:`baselines.safety`), the reference too.
+OBSTACLE_TASK = {"action_mode": "snap", "obstacles": "mixed"}
+WORLDS = ("free", "obstacles")
 #: Default hyperparameters of each learner (the observation is constant, so the policy and the
 #: value function are their output layers' biases: ``net_arch`` empty).
 DEFAULT_HYPERPARAMS = {
@@ -143,6 +147,8 @@ class EpisodeDecisionVecEnv(VecEnv):
         segment_starts_s: start times [s] of the action's segments (first 0).
         task_options: the task (default: the policy's, :data:`TASKS`).
         policy: what a decision sets, one of :data:`~baselines.held.EPISODIC_POLICIES`.
+        safety_filter: a filter of :data:`~baselines.safety.FILTERS` that the decided policy and the
+            reference law fly through (``cbf`` in a world with obstacles), or None.
     """
 
     def __init__(
@@ -152,6 +158,7 @@ class EpisodeDecisionVecEnv(VecEnv):
         segment_starts_s=(0.0,),
         task_options: dict | None = None,
         policy: str = "gains",
+        safety_filter: str | None = None,
     ) -> None:
         from quadform_env._validation import check_count, check_seed
         from quadform_env.task.config import build_task
@@ -170,8 +177,9 @@ class EpisodeDecisionVecEnv(VecEnv):
         self.steps_per_episode = task.max_cycles
         self.segment_starts_s = tuple(float(t) for t in segment_starts_s)
         self.action_size = EPISODIC_POLICIES[policy]
+        self.safety_filter = safety_filter
         segments = len(self.segment_starts_s)
-        paper = episodic_policy(policy, np.tile(paper_action(policy), segments), self.segment_starts_s)
+        paper = self.deployed(np.tile(paper_action(policy), segments))
         self.rng = np.random.default_rng(check_seed(seed))
         self.reference = ReferenceCosts(self.scenario_options, self.env_options, paper)
         self.follower_transitions = 0
@@ -194,9 +202,19 @@ class EpisodeDecisionVecEnv(VecEnv):
         expected = (self.num_envs, self.action_space.shape[0])
         self._actions = np.clip(check_actions(actions, expected, "actions"), -1.0, 1.0)
 
+    def deployed(self, actions: np.ndarray, repeat: int | None = None):
+        """The policy that flies ``actions`` (:func:`~baselines.held.episodic_policy`), through the
+        safety filter when there is one."""
+        policy = episodic_policy(self.policy, actions, self.segment_starts_s, repeat)
+        if self.safety_filter is None:
+            return policy
+        from baselines.safety import FILTERS
+
+        return FILTERS[self.safety_filter](policy)
+
     def episode_rewards(self, actions: np.ndarray, seeds) -> tuple[np.ndarray, list[dict]]:
         """ln(J_ref / J) of each team's action (B, S A) on its seed, and the episodes' metrics."""
-        policy = episodic_policy(self.policy, actions, self.segment_starts_s, self.num_followers)
+        policy = self.deployed(actions, self.num_followers)
         scenario = EvalScenario("train", self.scenario_options, tuple(int(s) for s in seeds))
         result = rollout_scenario(policy, scenario, self.env_options)
         costs = np.array([e["cost"] for e in result.episodes])
@@ -273,8 +291,8 @@ def _validation_callback(run_dir: Path, every: int, env: EpisodeDecisionVecEnv, 
         def _validate(self, updates: int) -> None:
             self.validated_after = updates
             schedule = deterministic_schedule(self.model, len(env.segment_starts_s), env.action_size)
-            policy = episodic_policy(env.policy, schedule.reshape(-1), env.segment_starts_s)
-            result = report(policy, "current", "validation", env.env_options)
+            policy = env.deployed(schedule.reshape(-1))
+            result = report(policy, "current", validation_suite(env.task_options), env.env_options)
             entry = history_entry(result, env.follower_transitions)
             entry |= {"wall_seconds": round(time.monotonic() - wall_start[0], 1), "action": schedule.tolist()}
             history.append(entry)
@@ -288,14 +306,14 @@ def _validation_callback(run_dir: Path, every: int, env: EpisodeDecisionVecEnv, 
     return Validation()
 
 
-def _random_stable_start(seed: int) -> np.ndarray:
+def _random_stable_start(seed: int, task_options: dict) -> np.ndarray:
     """A random stable θ action for ``linear-snap`` (:func:`~baselines.linear.random_stable_action`),
-    drawn from ``seed`` on the training task's graph."""
+    drawn from ``seed`` on the graph of the task of ``task_options``."""
     from baselines.linear import random_stable_action
     from quadform_env.control.certificate import consensus_spectrum
     from quadform_env.task.config import build_task
 
-    spectrum = consensus_spectrum(build_task(**TASKS["linear-snap"]).scenario.topology).real
+    spectrum = consensus_spectrum(build_task(**task_options).scenario.topology).real
     return random_stable_action(np.random.default_rng(seed), spectrum)
 
 
@@ -319,6 +337,10 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError(f"--init must be zero or random-stable, got {args.init!r}")
     if args.init == "random-stable" and args.policy != "linear-snap":
         raise ValueError("--init random-stable applies to --policy linear-snap only")
+    if args.world not in WORLDS:
+        raise ValueError(f"--world must be one of {list(WORLDS)}, got {args.world!r}")
+    if args.world == "obstacles" and args.policy != "linear-snap":
+        raise ValueError("--world obstacles flies its policy through the CBF filter: --policy linear-snap only")
     if args.policy != "gains" and args.segments:
         raise ValueError(f"--segments apply to the gains policy only, not {args.policy!r}")
     if args.algo not in DEFAULT_HYPERPARAMS:
@@ -350,7 +372,15 @@ def train_episodic(args: argparse.Namespace) -> Path:
     hyperparams = DEFAULT_HYPERPARAMS[args.algo] | parse_assignments(args.set or [])
     if args.algo == "ppo":
         hyperparams = {"batch_size": args.num_teams} | hyperparams  # one minibatch: the step's episodes
-    env = EpisodeDecisionVecEnv(args.num_teams, args.seed, (0.0, *args.segments), policy=args.policy)
+    obstacles = args.world == "obstacles"
+    env = EpisodeDecisionVecEnv(
+        args.num_teams,
+        args.seed,
+        (0.0, *args.segments),
+        task_options=OBSTACLE_TASK if obstacles else None,
+        policy=args.policy,
+        safety_filter="cbf" if obstacles else None,
+    )
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir or f"runs/{args.algo}_episodic_{args.policy}_s{args.seed}_{stamp}")
     if run_dir.exists() and not run_dir.is_dir():
@@ -361,7 +391,12 @@ def train_episodic(args: argparse.Namespace) -> Path:
         "decision": "episode",
         "policy": args.policy,
         "init": args.init,
-        "env_id": "quadform/FormationGains-v0" if args.policy == "gains" else "quadform/Formation-v0",
+        "env_id": "quadform/FormationObstacles-v0"
+        if obstacles
+        else "quadform/FormationGains-v0"
+        if args.policy == "gains"
+        else "quadform/Formation-v0",
+        "safety_filter": env.safety_filter,
         "env_kwargs": env.env_options,
         "task_options": {k: str(v) for k, v in env.scenario_options.items()},
         "segment_starts_s": list(env.segment_starts_s),
@@ -379,7 +414,7 @@ def train_episodic(args: argparse.Namespace) -> Path:
     learner = {"ppo": PPO, "sac": SAC}[args.algo]
     model = learner("MlpPolicy", VecMonitor(env), seed=args.seed, device="cpu", verbose=0, **hyperparams)
     if args.init == "random-stable":
-        _start_at(model, _random_stable_start(args.seed))
+        _start_at(model, _random_stable_start(args.seed, env.task_options))
     model.set_logger(configure(str(run_dir), ["csv"]))
     history: list = []
     wall_start = [time.monotonic()]
@@ -420,6 +455,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--init", default="zero", help="zero (default) or random-stable: linear-snap's start (a random stable θ)"
+    )
+    parser.add_argument(
+        "--world",
+        default="free",
+        help="free (default) or obstacles: one obstacle layout per episode, the policy and the reference law "
+        "flown through the CBF safety filter (linear-snap only)",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and of the training seeds' draw")
     parser.add_argument("--num-teams", type=int, default=64, help="teams (episodes) per learner step (64)")

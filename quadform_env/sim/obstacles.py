@@ -531,7 +531,6 @@ class TeamObstacles:
 
 __all__ = [
     "LAYOUTS",
-    "LayoutMixture",
     "OBSTACLE_FIELDS",
     "OBSTACLE_HORIZON",
     "OBSTACLE_PATH",
@@ -541,6 +540,7 @@ __all__ = [
     "FixedObstacles",
     "Forest",
     "Gate",
+    "LayoutMixture",
     "ObstacleDraw",
     "ObstacleLayout",
     "ObstacleSensing",
