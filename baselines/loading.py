@@ -24,14 +24,15 @@ from .suites import policy_options
 #: analytic baseline).
 BUILTIN_POLICIES = (
     "feedforward", "joint", "printed", "integral", "tuned", "tuned:robust", "tuned-integral:robust", "zero", "random",
-    "mpc", "cbf", "apf",
+    "mpc", "cbf", "cbf:tuned", "apf",
 )  # fmt: skip
 
 #: The analytic baselines ``quadform eval`` compares every policy with (best of them per suite).
 ANALYTIC_BASELINES = ("feedforward", "integral", "tuned", "tuned:robust", "tuned-integral:robust")
-#: The collision-avoiding laws (:mod:`baselines.safety`: the paper's law through the CBF filter and
-#: through the potential field), analytic baselines of the suites with obstacles only.
-SAFETY_BASELINES = ("cbf", "apf")
+#: The collision-avoiding laws (:mod:`baselines.safety`: the paper's law through the CBF filter,
+#: the law with the gains tuned on ``standard`` through it, and the paper's law through the
+#: potential field), analytic baselines of the suites with obstacles only.
+SAFETY_BASELINES = ("cbf", "cbf:tuned", "apf")
 #: Centralised oracles scored apart, as the board's ceiling (:mod:`baselines.mpc`); never a baseline.
 CEILING_POLICIES = ("mpc",)
 
@@ -279,7 +280,7 @@ def _safety_policy(name: str, nominal, action_mode: str, nominal_options: dict |
     paper's law); it acts in snap mode and binds to each scenario's task."""
     from .safety import FILTERS
 
-    if nominal is None and action_mode != "snap":
+    if action_mode != "snap":
         raise ValueError(f"the {name} law acts in snap mode, got action_mode {action_mode!r}")
     options = nominal_options or {}
     return FILTERS[name](
@@ -332,8 +333,9 @@ def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> 
         task, load_tuned_gains(tuned_gains_path("robust", "integral"))
     )
     builtin["mpc"] = lambda: _mpc_policy(action_mode)
-    for name in SAFETY_BASELINES:
-        builtin[name] = lambda n=name: _safety_policy(n, None, action_mode)
+    builtin["cbf"] = lambda: _safety_policy("cbf", None, action_mode)
+    builtin["cbf:tuned"] = lambda: _safety_policy("cbf", tuned_policy(task, "standard"), action_mode)
+    builtin["apf"] = lambda: _safety_policy("apf", None, action_mode)
     if spec in builtin:
         return builtin[spec](), spec, {"action_mode": action_mode}, False
     path = Path(spec)

@@ -54,8 +54,8 @@ follower's slot, fed through the law's position gain as the ``setpoint`` mode do
     δp = η \sum_{o:\,d_o < ρ_0} \Big(\frac{1}{d_o} − \frac{1}{ρ_0}\Big)\frac{1}{d_o²}\, n_o,
     \qquad ‖δp‖ ≤ δ_{max},
 
-with d_o the surface distance (obstacles, and neighbours at d = ‖e‖ − ``separation``), n_o the
-unit vector away from it (Khatib 1986). No guarantee of any kind.
+with d_o the surface distance (obstacles; linked agents at d = ‖e‖ − ``separation``, with their
+own, shorter ρ₀), n_o the unit vector away from it (Khatib 1986). No guarantee of any kind.
 """
 
 from __future__ import annotations
@@ -82,6 +82,9 @@ from .consensus import ConsensusPolicy, predict_agents
 DEFAULT_RATES = (2.0, 2.0, 2.0, 2.0)
 #: Default inflation of every obstacle radius [m] (absorbs the sampling of r at dt).
 DEFAULT_MARGIN = 0.1
+#: The APF's defaults (gain η = 2 m³, influence ρ₀ = 1.5 m) and the CBF's poles were the best of
+#: small grids on the ``obstacles-validation`` seeds: λ ∈ {1.5, 2, 2.5, 3} (fewest unsafe episodes,
+#: then lowest cost), η ∈ {2, 10} × ρ₀ ∈ {1.5, 2.5} m.
 #: Default least separation of two followers that the filter keeps [m].
 DEFAULT_SEPARATION = 0.4
 
@@ -285,45 +288,48 @@ class PotentialField(_Wrapper):
         gain: η [m³].
         influence: ρ₀ [m], the surface distance beyond which nothing repels.
         max_offset: δ_max [m].
-        separation: the neighbours' repulsion starts from this distance [m].
+        separation: the least distance to a linked agent [m] (its surface, for the repulsion).
+        agent_influence: ρ₀ of the linked agents [m] (beyond ``separation``): small, so that the
+            team in formation (neighbours 1.4 m apart) is not pushed apart.
         nominal_mode, nominal_sees_obstacles, task: as for :class:`CBFFilter`.
     """
 
     def __init__(
         self,
         policy=None,
-        gain: float = 10.0,
-        influence: float = 2.5,
+        gain: float = 2.0,
+        influence: float = 1.5,
         max_offset: float = 3.0,
         separation: float = DEFAULT_SEPARATION,
+        agent_influence: float = 0.5,
         nominal_mode: str | None = None,
         nominal_sees_obstacles: bool = False,
         task=None,
     ) -> None:
         for name, value in (("gain", gain), ("influence", influence), ("max_offset", max_offset),
-                            ("separation", separation)):  # fmt: skip
+                            ("separation", separation), ("agent_influence", agent_influence)):  # fmt: skip
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        self.gain, self.influence, self.max_offset, self.separation = map(
-            float, (gain, influence, max_offset, separation)
+        self.gain, self.influence, self.max_offset, self.separation, self.agent_influence = map(
+            float, (gain, influence, max_offset, separation, agent_influence)
         )
         super().__init__(policy, nominal_mode, nominal_sees_obstacles, task)
 
-    def _push(self, away: np.ndarray, distance: np.ndarray, present: np.ndarray) -> np.ndarray:
-        """Σ η (1/d − 1/ρ₀)/d² n over the slots (..., S) of vectors ``away`` (..., S, 3)."""
+    def _push(self, away: np.ndarray, distance: np.ndarray, present: np.ndarray, influence: float) -> np.ndarray:
+        """Σ η (1/d − 1/ρ₀)/d² n over the slots (..., S) of vectors ``away`` (..., S, 3), ρ₀ = ``influence``."""
         norm = np.linalg.norm(away, axis=-1)
         unit = away / np.where(norm > 0, norm, 1.0)[..., None]
         d = np.maximum(distance, 1e-3)
-        weight = np.where(present & (d < self.influence), self.gain * (1.0 / d - 1.0 / self.influence) / d**2, 0.0)
+        weight = np.where(present & (d < influence), self.gain * (1.0 / d - 1.0 / influence) / d**2, 0.0)
         return np.einsum("...s,...si->...i", weight, unit)
 
     def commands(self, obs: np.ndarray, follower: np.ndarray, nominal: np.ndarray) -> np.ndarray:
         _, slots, link_mask, relative, _ = self._geometry(obs, follower)
         away = -slots[..., SLOT_RELATIVE]  # p − c (z = 0 for cylinders)
         distance = np.linalg.norm(away, axis=-1) - slots[..., SLOT_RADIUS]
-        offset = self._push(away, distance, slots[..., SLOT_MASK] > 0.5)
+        offset = self._push(away, distance, slots[..., SLOT_MASK] > 0.5, self.influence)
         e = relative[..., 0, :]
-        offset += self._push(e, np.linalg.norm(e, axis=-1) - self.separation, link_mask)
+        offset += self._push(e, np.linalg.norm(e, axis=-1) - self.separation, link_mask, self.agent_influence)
         size = np.linalg.norm(offset, axis=-1, keepdims=True)
         offset *= np.minimum(1.0, self.max_offset / np.maximum(size, 1e-12))
         out = nominal.copy()

@@ -34,7 +34,8 @@ DISTURBANCE_FAMILIES = ("wind", "mismatch", "rotors", "noise", "links", "combine
 DISTURBANCE_PRESETS = DISTURBANCE_FAMILIES + ("robust",)
 BUILTIN_POLICIES = (
     "feedforward, joint, printed, integral, tuned, tuned:robust, tuned-integral:robust, zero, random, mpc (the "
-    "centralised ceiling) or PATH (a trained run folder or model.zip)"
+    "centralised ceiling), cbf, cbf:tuned, apf (collision avoidance, worlds with obstacles) or PATH (a trained run "
+    "folder or model.zip)"
 )
 NORMALIZATION_HELP = (
     "observation statistics of an SB3 model: a vecnormalize.pkl, or none (default: the run folder's "
@@ -46,7 +47,11 @@ WARMUP_EXTRA_WORLDS = ("large-teams",)
 WARMUP_FORMS = ("serial", "threaded")
 WARMUP_OBSERVATIONS = ("float32", "float64")
 #: ``quadform video --scenario``: the evaluation suite's scenarios.
-VIDEO_SCENARIOS = ("train", "circle", "paper")
+VIDEO_SCENARIOS = ("train", "circle", "paper", "forest", "gate", "crossing")
+#: ``quadform bench --sections`` (quadform_env.benchmarks.suite.SECTIONS, checked by a test).
+BENCH_SECTIONS = (
+    "physics", "pettingzoo", "vecenv", "large_n", "disturbances", "safety", "cold_start", "render", "peers",
+)  # fmt: skip
 VIDEO_FPS_TARGET = 30.0  # the default frame skip keeps a video at or below this rate
 
 
@@ -326,8 +331,12 @@ def _video(args) -> int:
         "train": {},
         "circle": {"leader_reference": Circle(radius=5.0, period=60.0)},
         "paper": {"scenario": "paper"},
-    }
+    } | {layout: {"obstacles": layout} for layout in ("forest", "gate", "crossing")}
     policy, name, env_options, team = _policy(args)
+    if args.filter:
+        from baselines.loading import filtered
+
+        policy, name, env_options, team = filtered(args.filter, policy, name, env_options, team)
     env = FormationParallelEnv(**(policy_options(env_options) | scenario[args.scenario]))
     env.configure_rendering(size=(width, height))
     rate = env.metadata["render_fps"]
@@ -402,7 +411,7 @@ def _bench(args) -> int:
     out = output_file(args.out, "bench.json", (".json",))
     from quadform_env.benchmarks.suite import run
 
-    run(quick=args.quick, out=out, progress=_stderr_line)
+    run(quick=args.quick, out=out, progress=_stderr_line, sections=args.sections)
     return 0
 
 
@@ -588,9 +597,9 @@ def build_parser() -> argparse.ArgumentParser:
     refs.add_argument(
         "--suites",
         nargs="+",
-        default=["quick", "standard", "robust"],
-        choices=["quick", "standard", "robust"],
-        help="suites to score the baselines on (default: all three)",
+        default=["quick", "standard", "robust", "obstacles"],
+        choices=["quick", "standard", "robust", "obstacles"],
+        help="suites to score the baselines on (default: all four; on obstacles also the cbf, cbf:tuned and apf laws)",
     )
     refs.add_argument("--out", default=None, help="JSON file (default: baselines/analytic_scores.json)")
     refs.add_argument(
@@ -636,8 +645,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario",
         default="train",
         choices=VIDEO_SCENARIOS,
-        help="train: the training task; circle: its leader flying a 5 m circle in 60 s; paper: section V, 100 s "
-        "(default: %(default)s)",
+        help="train: the training task; circle: its leader flying a 5 m circle in 60 s; paper: section V, 100 s; "
+        "forest, gate, crossing: the obstacle layouts, 45 s (default: %(default)s)",
     )
     video.add_argument(
         "--out",
@@ -646,6 +655,9 @@ def build_parser() -> argparse.ArgumentParser:
         "video_<policy>_<scenario>.gif",
     )
     video.add_argument("--normalization", default=None, metavar="PATH|none", help=NORMALIZATION_HELP)
+    video.add_argument(
+        "--filter", choices=["cbf", "apf"], default=None, help="fly the policy through a collision-avoidance filter"
+    )
     video.add_argument("--seed", type=int, default=0, help="reset seed (default: 0)")
     video.add_argument(
         "--frame-skip",
@@ -670,6 +682,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="throughput of physics, envs, renderer and peers (MPE2, VMAS)")
     bench.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
+    bench.add_argument(
+        "--sections",
+        nargs="+",
+        choices=BENCH_SECTIONS,
+        default=list(BENCH_SECTIONS),
+        help="sections to run (default: all): physics, pettingzoo, vecenv, large_n, disturbances, safety (the CBF "
+        "and APF filters' overhead among obstacles), cold_start, render, peers",
+    )
     bench.add_argument(
         "--out",
         default="quadform_out/bench",

@@ -178,6 +178,9 @@ def test_the_plan_checks_its_names():
 
 def test_the_cli_copies_of_the_warmup_names_are_current():
     assert cli.WARMUP_WORLDS == warmup.WORLDS
+    from quadform_env.benchmarks.suite import SECTIONS
+
+    assert cli.BENCH_SECTIONS == SECTIONS
     assert cli.WARMUP_EXTRA_WORLDS == warmup.EXTRA_WORLDS
     assert cli.WARMUP_FORMS == warmup.FORMS
     assert cli.WARMUP_OBSERVATIONS == warmup.OBSERVATION_DTYPES

@@ -296,7 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--entry", nargs="+", action="append", required=True, metavar=("NAME", "RUN"),
         help="an entry's name and its run folders (one per seed); repeat for more entries",
     )  # fmt: skip
-    parser.add_argument("--suites", nargs="+", default=["standard", "robust"], choices=["standard", "quick", "robust"])
+    parser.add_argument(
+        "--suites", nargs="+", default=["standard", "robust"], choices=["standard", "quick", "robust", "obstacles"]
+    )
     parser.add_argument("--out", default=str(DEFAULT_OUT), help=f"the JSON file (default {DEFAULT_OUT.name})")
     parser.add_argument("--no-progress", action="store_true")
     return parser

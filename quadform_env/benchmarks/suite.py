@@ -379,7 +379,7 @@ def bench_vmas(teams, min_time: float, rounds: int = ROUNDS) -> dict | None:
     return rows
 
 
-SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "cold_start", "render", "peers")
+SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "safety", "cold_start", "render", "peers")
 #: Teams of the ``disturbances`` section.
 DISTURBANCE_TEAMS = (16, 256)
 
@@ -409,6 +409,57 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS) -> dict:
             row[name] = {"steps_per_s": rate, "agent_steps_per_s": rate * b * task.num_followers}
         for name in row:
             row[name]["overhead"] = row["nominal"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
+        rows[str(b)] = row
+    return rows
+
+
+#: Teams of the ``safety`` section.
+SAFETY_TEAMS = (1, 256)
+
+
+def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: int = 5) -> dict:
+    """Control steps/s of the ``gate`` world (snap actions) with the paper's law computed from the
+    observations, unfiltered and through the CBF-QP filter and the potential field
+    (:mod:`baselines.safety`), and of the free world with the same law: the filters' overhead over
+    the unfiltered law and the obstacles' own overhead, measured side by side in one run.
+
+    Each variant flies the first ``steps`` control steps of the episode of seed 0 (12 s: the
+    team approaches the gate with the wall in its sensing range, and no episode ends, so no
+    reset is timed), ``rounds`` times in turn with the others; the median of the rounds."""
+    import time as clock
+
+    from baselines.consensus import ConsensusPolicy
+    from baselines.safety import CBFFilter, PotentialField
+
+    from ..task.config import build_task
+
+    rows: dict = {}
+    for b in teams:
+        variants = {}
+        for name, options, wrapper in (
+            ("free", {}, None),
+            ("law", {"obstacles": "gate"}, None),
+            ("cbf", {"obstacles": "gate"}, CBFFilter),
+            ("apf", {"obstacles": "gate"}, PotentialField),
+        ):
+            task = build_task(batch_size=b, **options)
+            task.reset(0)
+            variants[name] = (task, ConsensusPolicy.for_task(task) if wrapper is None else wrapper(task=task))
+        times: dict = {name: [] for name in variants}
+        for _ in range(rounds):
+            for name, (task, policy) in variants.items():
+                obs = task.reset(0)
+                start = clock.perf_counter()
+                for _ in range(steps):
+                    actions, _ = policy.predict(obs.reshape(-1, obs.shape[-1]))
+                    obs = task.step(actions.reshape(b, task.num_followers, 4)).observations
+                times[name].append(clock.perf_counter() - start)
+        row = {}
+        for name, values in times.items():
+            rate = steps / float(np.median(values))
+            row[name] = {"steps_per_s": rate, "agent_steps_per_s": rate * b * variants[name][0].num_followers}
+        for name in row:
+            row[name]["overhead_over_law"] = row["law"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
         rows[str(b)] = row
     return rows
 
@@ -465,23 +516,34 @@ def bench_cold_start(threaded: bool = True) -> dict:
     return result
 
 
-def run(quick: bool = False, out: Path | None = None, echo=print, progress=None) -> dict:
-    """Run every section; returns (and writes to ``out/bench.json``) the results.
+def run(quick: bool = False, out: Path | None = None, echo=print, progress=None, sections=SECTIONS) -> dict:
+    """Run the ``sections`` (default: every one of :data:`SECTIONS`); returns (and writes to
+    ``out/bench.json``) the results.
 
     ``progress``, if given, is called with a line before each section (``quadform bench``
     prints them on stderr)."""
     started = time.perf_counter()
+    unknown = sorted(set(sections) - set(SECTIONS))
+    if unknown:
+        raise ValueError(f"unknown bench section(s) {unknown}; choose from {list(SECTIONS)}")
+    chosen = [name for name in SECTIONS if name in sections]
 
-    def section(name: str) -> None:
+    def section(name: str) -> bool:
+        if name not in chosen:
+            return False
         if progress is not None:
-            k = SECTIONS.index(name) + 1
-            progress(f"bench [{k}/{len(SECTIONS)}] {name} (at {time.perf_counter() - started:.0f} s)")
+            k = chosen.index(name) + 1
+            progress(f"bench [{k}/{len(chosen)}] {name} (at {time.perf_counter() - started:.0f} s)")
+        return True
 
     min_time = QUICK["min_time"] if quick else 0.3
     counts = QUICK["physics"] if quick else PHYSICS_COUNTS
     teams = QUICK["teams"] if quick else VEC_TEAMS
     rounds = QUICK["rounds"] if quick else ROUNDS
-    command = "quadform bench" + (" --quick" if quick else "") + (f" --out {out}" if out else "")
+    command = "quadform bench" + (" --quick" if quick else "")
+    if list(chosen) != list(SECTIONS):
+        command += " --sections " + " ".join(chosen)
+    command += f" --out {out}" if out else ""
     echo(f"# {command}\n# {machine_summary()}")
     from ..provenance import utc_now
 
@@ -493,7 +555,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
     }
     from quadform_env.physics import kernel
 
-    if kernel.AVAILABLE:
+    if kernel.AVAILABLE and "physics" in chosen:
         start = time.perf_counter()
         kernel.step_in_place(
             np.zeros((1, 14)) + [0, 0, 0, 0, 0, 0, 14.715, 0, 0, 0, 0, 0, 0, 0],
@@ -502,55 +564,59 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
             __import__("quadform_env").physics.QuadrotorParams(),
         )
         result["kernel_first_call_s"] = time.perf_counter() - start
-    section("physics")
-    result["physics"] = bench_physics(counts, min_time)
-    peak = result["peak"] = bench_peak(result["physics"]) if kernel.AVAILABLE else None
-    if peak is not None:
-        peak["in_turn"] = bench_peak_in_turn(PEAK_IN_TURN_QUADROTORS, min_time, rounds)
-    echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
-    echo_physics(result["physics"], peak, echo)
-    section("pettingzoo")
-    result["pettingzoo"] = bench_pettingzoo(min_time)
-    pz = result["pettingzoo"]
-    echo(
-        f"\npettingzoo formation_v0, paper team: {pz['env_steps_per_s']:.4g} env-steps/s, "
-        f"{pz['agent_steps_per_s']:.4g} agent-steps/s ({pz['us_per_step']:.1f} µs per step)"
-    )
-    section("vecenv")
-    result["vecenv"] = bench_vecenv(teams, min_time)
-    echo("\nSB3 VecEnv (one sub-env per follower), agent-steps/s against teams B")
-    echo(f"{'B':>6} {'agents':>8} {'quadform':>12}")
-    for b, row in result["vecenv"].items():
-        echo(f"{b:>6} {row['agents']:>8} {_fmt(row['agent_steps_per_s']):>12}")
-    section("large_n")
-    result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
-    section("disturbances")
-    result["disturbances"] = bench_disturbances(min_time)
-    section("cold_start")
-    result["cold_start"] = cold = bench_cold_start(threaded=not quick)
-    echo(
-        f"\ncold start (fresh process, empty compilation cache): import {cold['import_s']:.2f} s, first reset + "
-        f"step {cold['first_step_s']:.2f} s ({cold['first_step_cpu_s']:.2f} s of CPU)"
-    )
-    if "threaded_first_step_s" in cold:
+    if section("physics"):
+        result["physics"] = bench_physics(counts, min_time)
+        peak = result["peak"] = bench_peak(result["physics"]) if kernel.AVAILABLE else None
+        if peak is not None:
+            peak["in_turn"] = bench_peak_in_turn(PEAK_IN_TURN_QUADROTORS, min_time, rounds)
+        echo("\nphysics: agent-substeps/s (RK4 with the inner loop in every stage)")
+        echo_physics(result["physics"], peak, echo)
+    if section("pettingzoo"):
+        result["pettingzoo"] = bench_pettingzoo(min_time)
+        pz = result["pettingzoo"]
         echo(
-            f"  threaded (SB3 VecEnv of {cold['threaded_teams']} teams, another fresh process): first reset + "
-            f"step {cold['threaded_first_step_s']:.2f} s ({cold['threaded_first_step_cpu_s']:.2f} s of CPU)"
+            f"\npettingzoo formation_v0, paper team: {pz['env_steps_per_s']:.4g} env-steps/s, "
+            f"{pz['agent_steps_per_s']:.4g} agent-steps/s ({pz['us_per_step']:.1f} µs per step)"
         )
-    section("render")
-    result["render"] = bench_render(min_time)
-    echo_render(result["render"], echo)
-    section("peers")
+    if section("vecenv"):
+        result["vecenv"] = bench_vecenv(teams, min_time)
+        echo("\nSB3 VecEnv (one sub-env per follower), agent-steps/s against teams B")
+        echo(f"{'B':>6} {'agents':>8} {'quadform':>12}")
+        for b, row in result["vecenv"].items():
+            echo(f"{b:>6} {row['agents']:>8} {_fmt(row['agent_steps_per_s']):>12}")
+    if section("large_n"):
+        result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
+    if section("disturbances"):
+        result["disturbances"] = bench_disturbances(min_time)
+    if section("safety"):
+        result["safety"] = bench_safety(min_time, rounds=rounds)
+    if section("cold_start"):
+        result["cold_start"] = cold = bench_cold_start(threaded=not quick)
+        echo(
+            f"\ncold start (fresh process, empty compilation cache): import {cold['import_s']:.2f} s, first reset + "
+            f"step {cold['first_step_s']:.2f} s ({cold['first_step_cpu_s']:.2f} s of CPU)"
+        )
+        if "threaded_first_step_s" in cold:
+            echo(
+                f"  threaded (SB3 VecEnv of {cold['threaded_teams']} teams, another fresh process): first reset + "
+                f"step {cold['threaded_first_step_s']:.2f} s ({cold['threaded_first_step_cpu_s']:.2f} s of CPU)"
+            )
+    if section("render"):
+        result["render"] = bench_render(min_time)
+        echo_render(result["render"], echo)
+    peers = section("peers")
+    mpe = vmas_rows = None
     broken = {}  # peer -> its import error (installed but not importable)
-    try:
-        mpe = bench_mpe2(min_time, rounds)
-    except BrokenExtra as error:
-        mpe, broken["mpe2"] = None, str(error)
-    try:
-        vmas_rows = bench_vmas(teams, min_time, rounds)
-    except BrokenExtra as error:
-        vmas_rows, broken["vmas"] = None, str(error)
-    result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows, "import_errors": broken}
+    if peers:
+        try:
+            mpe = bench_mpe2(min_time, rounds)
+        except BrokenExtra as error:
+            mpe, broken["mpe2"] = None, str(error)
+        try:
+            vmas_rows = bench_vmas(teams, min_time, rounds)
+        except BrokenExtra as error:
+            vmas_rows, broken["vmas"] = None, str(error)
+        result["peers"] = {"mpe2_simple_spread": mpe, "vmas_simple_spread": vmas_rows, "import_errors": broken}
     if mpe:
         result["vs_mpe2_simple_spread"] = mpe["ratio"]
     if vmas_rows:
@@ -565,15 +631,24 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
                 f"{b:>6} {_fmt(row['ours_agent_steps_per_s']):>12} {_fmt(row['agent_steps_per_s']):>12} "
                 f"{row['ratio']:>6.1f}x {row['ratio_min']:>5.1f}-{row['ratio_max']:.1f}x"
             )
-    echo("\nlarge teams (one team, one step for all followers)")
-    for name, row in result["large_n"].items():
+    if "large_n" in result:
+        echo("\nlarge teams (one team, one step for all followers)")
+    for name, row in result.get("large_n", {}).items():
         echo(
             f"  {name:<17} N = {row['followers']}, {row['edges']} directed links: {row['steps_per_s']:.4g} steps/s, "
             f"{_fmt(row['agent_steps_per_s'])} agent-steps/s"
         )
-    echo("\nrobust world: training task, residual actions, agent-steps/s and the overhead over nominal (same run)")
-    for b, row in result["disturbances"].items():
+    if "disturbances" in result:
+        echo("\nrobust world: training task, residual actions, agent-steps/s and the overhead over nominal (same run)")
+    for b, row in result.get("disturbances", {}).items():
         cells = "  ".join(f"{name} {_fmt(r['agent_steps_per_s'])} ({r['overhead']:+.0%})" for name, r in row.items())
+        echo(f"  B = {b:>4}: {cells}")
+    if "safety" in result:
+        echo("\nobstacles (gate world, the paper's law from observations): agent-steps/s and the overhead over the law")
+    for b, row in result.get("safety", {}).items():
+        cells = "  ".join(
+            f"{name} {_fmt(r['agent_steps_per_s'])} ({r['overhead_over_law']:+.0%})" for name, r in row.items()
+        )
         echo(f"  B = {b:>4}: {cells}")
     if mpe:
         echo(
@@ -581,7 +656,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None)
             f"{mpe['agent_steps_per_s']:.4g} agent-steps/s against {mpe['ours_agent_steps_per_s']:.4g}; "
             f"formation_v0 is {mpe['ratio']:.1f}x per agent-step ({mpe['ratio_min']:.1f}-{mpe['ratio_max']:.1f}x)"
         )
-    for peer, label in (("mpe2", "MPE2"), ("vmas", "VMAS")):
+    for peer, label in (("mpe2", "MPE2"), ("vmas", "VMAS")) if peers else ():
         if peer in broken:
             echo(f"\n{broken[peer]}")
         elif not (mpe if peer == "mpe2" else vmas_rows):
@@ -655,9 +730,11 @@ def main(argv: list[str] | None = None) -> int:
         prog="quadform bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--quick", action="store_true", help="fewer sizes, shorter rounds (under a minute)")
+    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="sections to run")
     parser.add_argument("--out", default="quadform_out/bench", help="folder for bench.json (default: %(default)s)")
     args = parser.parse_args(argv)
-    run(args.quick, Path(args.out), progress=lambda line: print(line, file=sys.stderr, flush=True))
+    progress = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
+    run(args.quick, Path(args.out), progress=progress, sections=args.sections)
     return 0
 
 

@@ -176,12 +176,16 @@ def _smoothstep9(tau: np.ndarray) -> np.ndarray:
     such segments has a continuous snap.
     """
     tau = np.clip(tau, 0.0, 1.0)
-    coefficients = np.array([0, 0, 0, 0, 0, 126, -420, 540, -315, 70], dtype=np.float64)
-    out = np.empty(np.shape(tau) + (5,))
-    poly = np.polynomial.Polynomial(coefficients)
-    for k in range(5):
-        out[..., k] = poly.deriv(k)(tau) if k else poly(tau)
-    return out
+    return np.power(np.asarray(tau, dtype=np.float64)[..., None], np.arange(10.0)) @ _SMOOTHSTEP_MATRIX
+
+
+#: (10, 5): column k holds the coefficients of the k-th derivative of σ, by power of τ (so that
+#: the powers (1, τ, …, τ⁹) times it give σ and its first four derivatives at once).
+_SMOOTHSTEP_MATRIX = np.zeros((10, 5))
+for _k in range(5):
+    _coefficients = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70]).deriv(_k).coef
+    _SMOOTHSTEP_MATRIX[: _coefficients.size, _k] = _coefficients
+del _k, _coefficients
 
 
 class Waypoints(TrajectoryReference):

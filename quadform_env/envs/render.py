@@ -4,7 +4,9 @@ One :class:`TeamRenderer` draws a frame of one team into an off-screen surface: 
 grid that scrolls with the leader, the agents' shadows, a trail of each agent, the
 communication links, the formation slots (rings in the colour of the follower that owns
 them) and the quadrotors with their attitude (arms along the body axes, front rotors solid,
-rear rotors light). ``rgb_array`` returns the frame as an (H, W, 3) uint8 array; ``human``
+rear rotors light), and in a world with obstacles the obstacles (vertical cylinders as pillars
+from the ground grid up, spheres as discs) with the team's least clearance. ``rgb_array``
+returns the frame as an (H, W, 3) uint8 array; ``human``
 shows it in a window. Nothing is kept between frames but the trail.
 
 **Frames.** The paper's world frame has z pointing down (x, y, z = north, east, down); the
@@ -64,6 +66,8 @@ LINK_COLOUR = (160, 160, 160)
 LEADER_LINK_COLOUR = (90, 90, 90)
 ARM_COLOUR = (60, 60, 60)
 TEXT_COLOUR = (35, 35, 35)
+OBSTACLE_COLOUR = (176, 142, 110, 110)  # translucent: the team shows through
+OBSTACLE_EDGE = (120, 92, 66)
 
 NEAR_PLANE = 0.05  # m
 ARM_LENGTH = 0.22  # m, centre to rotor hub (drawn, not a model parameter)
@@ -329,8 +333,9 @@ class TeamRenderer:
             draw(self.surface, colours if single else colours[k], p, q)
 
     # ------------------------------------------------------------------ frame
-    def draw(self, team_state: np.ndarray, time: float) -> None:
-        """Draw ``team_state`` (N + 1, 14), the leader last, at ``time`` [s] into :attr:`surface`."""
+    def draw(self, team_state: np.ndarray, time: float, obstacles=None) -> None:
+        """Draw ``team_state`` (N + 1, 14), the leader last, at ``time`` [s] into :attr:`surface`;
+        ``obstacles``: ``(centres (M, 3) now, radii (M,), cylinder flags (M,))`` or None."""
         state = np.asarray(team_state, dtype=np.float64)
         positions = state[:, L.POSITION]
         n = self.num_followers
@@ -341,13 +346,16 @@ class TeamRenderer:
         ground = leader[2] + self.grid_drop
         self._draw_grid(leader, ground, eye)
         self._draw_shadows(positions, ground, eye)
+        clearance = None
+        if obstacles is not None:
+            clearance = self._draw_obstacles(positions[:n], obstacles, leader, ground, eye)
         self._draw_trails(time, eye)
         self._draw_links(positions, eye)
         slots = leader + self.offsets
         self._draw_slots(slots, eye)
         self._draw_agents(state, eye)
         error = float(np.linalg.norm(positions[:n] - slots, axis=1).max())
-        self._draw_text(time, error, leader)
+        self._draw_text(time, error, leader, clearance)
         self._draw_axes()
 
     def frame(self) -> np.ndarray:
@@ -562,9 +570,45 @@ class TeamRenderer:
             label = self._labels[i]
             self.surface.blit(label, (x + body + labels_at[i], y - body - label.get_height()))
 
-    def _draw_text(self, time: float, error: float, leader: np.ndarray) -> None:
+    def _draw_obstacles(self, followers, obstacles, leader, ground: float, eye) -> float:
+        """Cylinders as pillars from the ground grid to 1.5 m above the leader, spheres as discs,
+        nearest the camera last; returns the followers' least clearance [m]."""
+        from quadform_env.sim.obstacles import surface_distance
+
+        gfx = self.pygame.gfxdraw
+        centers, radii, cylinders = (np.asarray(x) for x in obstacles)
+        depth = self.to_camera(centers, eye)[:, 2]
+        for k in np.argsort(-depth):
+            if cylinders[k]:
+                ring = np.zeros((self._circle.shape[0], 3))
+                ring[:, :2] = radii[k] * self._circle
+                bottom = np.array([centers[k, 0], centers[k, 1], ground]) + ring
+                top = bottom.copy()
+                top[:, 2] = leader[2] - 1.5
+                pixels, _ = self.project(np.concatenate([bottom, top]), eye)
+                if not np.all(np.isfinite(pixels)):
+                    continue
+                hull = _convex_hull(pixels)
+                gfx.filled_polygon(self.surface, hull.tolist(), OBSTACLE_COLOUR)
+                gfx.aapolygon(self.surface, hull.tolist(), OBSTACLE_EDGE)
+                top_ring, _ = self.project(top, eye)
+                gfx.aapolygon(self.surface, top_ring.tolist(), OBSTACLE_EDGE)
+            else:
+                pixel, d = self.project(centers[k], eye)
+                if not (d > NEAR_PLANE and np.all(np.isfinite(pixel))):
+                    continue
+                radius = max(1, round(self.focal * radii[k] / d))
+                x, y = (round(v) for v in pixel)
+                if abs(x) > 4 * self.size[0] or abs(y) > 4 * self.size[1]:
+                    continue
+                gfx.filled_circle(self.surface, x, y, radius, OBSTACLE_COLOUR)
+                gfx.aacircle(self.surface, x, y, radius, OBSTACLE_EDGE)
+        return float(surface_distance(followers, centers, radii, cylinders).min())
+
+    def _draw_text(self, time: float, error: float, leader: np.ndarray, clearance: float | None = None) -> None:
         lines = (
-            f"t = {time:7.2f} s    max slot error {error:.3f} m",
+            f"t = {time:7.2f} s    max slot error {error:.3f} m"
+            + ("" if clearance is None else f"    clearance {clearance:.2f} m"),
             f"leader altitude {-leader[2] + 0.0:.2f} m (z points down)",
         )
         for k, text in enumerate(lines):
@@ -587,6 +631,26 @@ _AXES = (
     ("y", (0.0, 1.0, 0.0), (40, 150, 40)),
     ("up", (0.0, 0.0, -1.0), (40, 70, 200)),
 )
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """The convex hull (K, 2) of pixel points (P, 2), counter-clockwise (Andrew's monotone chain)."""
+    order = np.lexsort((points[:, 1], points[:, 0]))
+    pts = points[order].tolist()
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
 
 
 def _blend(colour, background, amount: float) -> tuple[int, int, int]:
@@ -630,6 +694,16 @@ def _clip_segments(segments: np.ndarray, size: tuple[int, int], margin: float = 
     out[rest, 1] = p + high[:, None] * d
     keep[rest] = ok
     return out[keep], keep
+
+
+def obstacles_of(team, b: int):
+    """``(centres, radii, cylinder flags)`` of team ``b``'s active obstacles now, or None."""
+    obstacles = team.obstacles
+    if obstacles is None:
+        return None
+    active = obstacles.active[b]
+    centers = obstacles.centers(team.time)[b, active]
+    return centers, obstacles.radius[b, active], obstacles.cylinder[b, active]
 
 
 class TeamRenderingMixin:
@@ -754,9 +828,10 @@ class TeamRenderingMixin:
     def _draw_current(self) -> None:
         renderer = self._get_renderer()
         if self._drawn_key != self._render_key:
-            state, time = self.task.team.state[0], float(self.task.team.time[0])
+            team = self.task.team
+            state, time = team.state[0], float(team.time[0])
             renderer.record(state, time)
-            renderer.draw(state, time)
+            renderer.draw(state, time, obstacles_of(team, 0))
             self._drawn_key = self._render_key
 
     def close(self) -> None:

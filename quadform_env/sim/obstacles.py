@@ -49,6 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadform_env._numba import AVAILABLE as COMPILED
+from quadform_env._numba import njit
 from quadform_env._validation import check_count, check_nonnegative, check_positive
 from quadform_env.control.leader import Waypoints
 
@@ -498,7 +500,16 @@ class TeamObstacles:
 
     def update(self, positions: np.ndarray, time: np.ndarray) -> np.ndarray:
         """Distances and clearances of agents at ``positions`` (B, A, 3) at ``time`` (B,);
-        returns (B, A) whether each agent is inside an obstacle."""
+        returns (B, A) whether each agent is inside an obstacle (compiled when numba is
+        installed; :meth:`update_numpy` is the reference)."""
+        if not COMPILED:
+            return self.update_numpy(positions, time)
+        _distances(np.ascontiguousarray(positions), time, self.center, self.velocity, self.radius, self.cylinder,
+                   self.active, self.distance, self.clearance)  # fmt: skip
+        return self.clearance < 0.0
+
+    def update_numpy(self, positions: np.ndarray, time: np.ndarray) -> np.ndarray:
+        """Numpy twin of :meth:`update`."""
         distance = surface_distance(positions, self.centers(time), self.radius, self.cylinder)
         distance[~np.broadcast_to(self.active[:, None, :], distance.shape)] = np.inf
         self.distance = distance
@@ -507,7 +518,18 @@ class TeamObstacles:
 
     def block(self, positions: np.ndarray, time: np.ndarray, dtype=np.float64) -> np.ndarray:
         """The observation block (B, N, K · 9) of followers at ``positions`` (B, N, 3)
-        (call after :meth:`update`; its distances of the followers are used)."""
+        (call after :meth:`update`; its distances of the followers are used; compiled when
+        numba is installed, :meth:`block_numpy` is the reference)."""
+        if not COMPILED:
+            return self.block_numpy(positions, time, dtype)
+        b, n = positions.shape[:2]
+        out = np.zeros((b, n, self.sensing.slots, OBSTACLE_SLOT_SIZE))
+        _block(np.ascontiguousarray(positions), time, self.center, self.velocity, self.radius, self.cylinder,
+               self.distance, float(self.sensing.sensing_range), out)  # fmt: skip
+        return out.reshape(b, n, -1).astype(dtype, copy=False)
+
+    def block_numpy(self, positions: np.ndarray, time: np.ndarray, dtype=np.float64) -> np.ndarray:
+        """Numpy twin of :meth:`block`."""
         b, n = positions.shape[:2]
         k = self.sensing.slots
         distance = self.distance[:, :n]
@@ -527,6 +549,57 @@ class TeamObstacles:
         out[:, :, :kk, SLOT_RADIUS] = np.where(seen, self.radius[team, order], 0.0)
         out[:, :, :kk, SLOT_CYLINDER] = seen & cylinder
         return out.reshape(b, n, k * OBSTACLE_SLOT_SIZE)
+
+
+@njit(cache=True)
+def _distances(positions, time, center, velocity, radius, cylinder, active, distance, clearance):
+    """Surface distances (B, A, M) and clearances (B, A) of agents to obstacles (inactive: +inf)."""
+    teams, agents, count = distance.shape
+    for b in range(teams):
+        for a in range(agents):
+            least = np.inf
+            for m in range(count):
+                d = np.inf
+                if active[b, m]:
+                    dx = positions[b, a, 0] - center[b, m, 0] - time[b] * velocity[b, m, 0]
+                    dy = positions[b, a, 1] - center[b, m, 1] - time[b] * velocity[b, m, 1]
+                    squared = dx * dx + dy * dy
+                    if not cylinder[b, m]:
+                        dz = positions[b, a, 2] - center[b, m, 2] - time[b] * velocity[b, m, 2]
+                        squared += dz * dz
+                    d = np.sqrt(squared) - radius[b, m]
+                distance[b, a, m] = d
+                least = min(least, d)
+            clearance[b, a] = least
+
+
+@njit(cache=True)
+def _block(positions, time, center, velocity, radius, cylinder, distance, sensing_range, out):
+    """The K nearest sensed obstacles of each follower into ``out`` (B, N, K, 9), nearest first
+    (ties: the lower index first, as a stable sort)."""
+    teams, followers, slots = out.shape[0], out.shape[1], out.shape[2]
+    count = distance.shape[2]
+    taken = np.zeros(count, dtype=np.bool_)
+    for b in range(teams):
+        for i in range(followers):
+            taken[:] = False
+            for k in range(slots):
+                best, pick = np.inf, -1
+                for m in range(count):
+                    if not taken[m] and distance[b, i, m] < best:
+                        best, pick = distance[b, i, m], m
+                if pick < 0 or not best <= sensing_range:
+                    break
+                taken[pick] = True
+                out[b, i, k, SLOT_MASK] = 1.0
+                for axis in range(3):
+                    c = center[b, pick, axis] + time[b] * velocity[b, pick, axis]
+                    out[b, i, k, 1 + axis] = c - positions[b, i, axis]
+                    out[b, i, k, 4 + axis] = velocity[b, pick, axis]
+                if cylinder[b, pick]:
+                    out[b, i, k, 3] = 0.0
+                    out[b, i, k, SLOT_CYLINDER] = 1.0
+                out[b, i, k, SLOT_RADIUS] = radius[b, pick]
 
 
 __all__ = [
