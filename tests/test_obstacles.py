@@ -256,3 +256,40 @@ def test_options_and_filters_reject_bad_input_by_name():
         CBFFilter(task=build_task(obstacles="gate")).predict(np.zeros((5, 114)))
     assert isinstance(build_task(obstacles="mixed").scenario.obstacles, LayoutMixture)
     assert Forest().max_count == 8 and Crossing().max_count == 1
+
+
+def test_compiled_obstacle_passes_match_their_numpy_twins():
+    task = build_task(batch_size=12, obstacles="mixed")
+    task.reset(seed=70)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        task.step(rng.uniform(-1, 1, (12, 6, 4)))
+    o, a = task.team.obstacles, task.team.arrays
+    positions = a.state[:, :, :3]
+    distance, clearance = o.distance.copy(), o.clearance.copy()
+    inside = o.update_numpy(positions, a.time)
+    assert np.array_equal(np.isinf(distance), np.isinf(o.distance))
+    np.testing.assert_allclose(distance[np.isfinite(distance)], o.distance[np.isfinite(distance)], atol=1e-12)
+    np.testing.assert_allclose(clearance, o.clearance, atol=1e-12)
+    assert np.array_equal(inside, o.update(positions, a.time))
+    np.testing.assert_allclose(o.block(positions[:, :6], a.time), o.block_numpy(positions[:, :6], a.time), atol=1e-12)
+
+
+def test_renderer_draws_the_obstacles():
+    pytest.importorskip("pygame")
+    from quadform_env.envs import FormationParallelEnv
+
+    frames = {}
+    for name, options in (("free", {}), ("gate", {"obstacles": "gate"})):
+        env = FormationParallelEnv(render_mode="rgb_array", **options)
+        env.reset(seed=4100)
+        for _ in range(150):  # 7.5 s: the gate is ahead, in view
+            env.step({agent: np.zeros(4, np.float32) for agent in env.agents})
+        frames[name] = env.render()
+        env.close()
+    from quadform_env.envs.render import BACKGROUND, OBSTACLE_COLOUR
+
+    alpha = OBSTACLE_COLOUR[3] / 255
+    fill = alpha * np.array(OBSTACLE_COLOUR[:3]) + (1 - alpha) * np.array(BACKGROUND)  # over the background
+    shares = {name: np.mean(np.abs(frame - fill).sum(axis=-1) < 12) for name, frame in frames.items()}
+    assert shares["gate"] > 0.02 and shares["free"] < 0.002, shares
