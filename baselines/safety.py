@@ -62,6 +62,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from quadform_env._numba import AVAILABLE as COMPILED
+from quadform_env._numba import njit
 from quadform_env.control.cbf import CYLINDER, INFEASIBLE, SPHERE, barrier_coefficients, barrier_row, filter_snap
 from quadform_env.control.consensus import consensus_command
 from quadform_env.control.gains import FollowerGains
@@ -242,7 +244,21 @@ class CBFFilter(_Wrapper):
         self.events = {"steps": 0, "active": 0, "infeasible": 0}
 
     def constraints(self, obs: np.ndarray, follower: np.ndarray):
-        """The rows g·r ≥ b of every follower: G (K, m, 3), b (K, m), mask (K, m), m = K_o + M + 1."""
+        """The rows g·r ≥ b of every follower: G (K, m, 3), b (K, m), mask (K, m), m = K_o + M + 1
+        (compiled when numba is installed; :meth:`constraints_numpy`, built on
+        :func:`~quadform_env.control.cbf.barrier_row`, is the reference)."""
+        if not COMPILED:
+            return self.constraints_numpy(obs, follower)
+        own, slots, link_mask, relative, command = self._geometry(obs, follower)
+        k, obstacles, links = obs.shape[0], slots.shape[1], link_mask.shape[1]
+        G, b = np.zeros((k, obstacles + links, 3)), np.zeros((k, obstacles + links))
+        mask = np.zeros((k, obstacles + links), dtype=bool)
+        arrays = (np.ascontiguousarray(x) for x in (own, slots, link_mask, relative, command))
+        _constraint_rows(*arrays, np.array(self.coefficients), self.margin, self.separation, G, b, mask)
+        return G, b, mask
+
+    def constraints_numpy(self, obs: np.ndarray, follower: np.ndarray):
+        """Numpy twin of :meth:`constraints`."""
         own, slots, link_mask, relative, command = self._geometry(obs, follower)
         sensed = slots[..., SLOT_MASK] > 0.5
         # obstacles: e = p − c = −rel, ė = v − v_o, ë = a, e''' = j, each projected by P beforehand
@@ -278,6 +294,61 @@ class CBFFilter(_Wrapper):
 
     def __repr__(self) -> str:
         return f"CBFFilter(policy={self.policy!r}, rates={self.rates}, margin={self.margin})"
+
+
+@njit(cache=True)
+def _barrier_into(pe, pde, pd2e, pd3e, radius, c, share, G, b, k, row):
+    """Row ``row`` of follower ``k``: g = 2 Pe and b = −share X of the exponential barrier of the
+    (projected) relative derivatives (:func:`~quadform_env.control.cbf.barrier_row`)."""
+    ee = de_e = de_de = e_d2e = de_d2e = e_d3e = d2e_d2e = de_d3e = 0.0
+    for i in range(3):
+        ee += pe[i] * pe[i]
+        de_e += pe[i] * pde[i]
+        de_de += pde[i] * pde[i]
+        e_d2e += pe[i] * pd2e[i]
+        de_d2e += pde[i] * pd2e[i]
+        e_d3e += pe[i] * pd3e[i]
+        d2e_d2e += pd2e[i] * pd2e[i]
+        de_d3e += pde[i] * pd3e[i]
+    h = ee - radius * radius
+    dh = 2.0 * de_e
+    d2h = 2.0 * (de_de + e_d2e)
+    d3h = 2.0 * (3.0 * de_d2e + e_d3e)
+    q = 2.0 * (3.0 * d2e_d2e + 4.0 * de_d3e)
+    for i in range(3):
+        G[k, row, i] = 2.0 * pe[i]
+    b[k, row] = -share * (q + c[3] * d3h + c[2] * d2h + c[1] * dh + c[0] * h)
+
+
+@njit(cache=True)
+def _constraint_rows(own, slots, link_mask, relative, command, c, margin, separation, G, b, mask):
+    """:meth:`CBFFilter.constraints` for the arrays of :meth:`_Wrapper._geometry`."""
+    rows, obstacles, links = own.shape[0], slots.shape[1], link_mask.shape[1]
+    pe, pde, pd2e, pd3e = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for k in range(rows):
+        for o in range(obstacles):
+            if slots[k, o, SLOT_MASK] <= 0.5:
+                continue
+            mask[k, o] = True
+            planar = slots[k, o, SLOT_CYLINDER] > 0.5
+            for i in range(3):
+                keep = 0.0 if planar and i == 2 else 1.0
+                pe[i] = -keep * slots[k, o, 1 + i]
+                pde[i] = keep * (own[k, 1, i] - slots[k, o, 4 + i])
+                pd2e[i] = keep * own[k, 2, i]
+                pd3e[i] = keep * own[k, 3, i]
+            _barrier_into(pe, pde, pd2e, pd3e, slots[k, o, SLOT_RADIUS] + margin, c, 1.0, G, b, k, o)
+        for link in range(links):
+            if not link_mask[k, link]:
+                continue
+            row = obstacles + link
+            mask[k, row] = True
+            leader = link == LEADER_SLOT
+            _barrier_into(relative[k, link, 0], relative[k, link, 1], relative[k, link, 2], relative[k, link, 3],
+                          separation, c, 1.0 if leader else 0.5, G, b, k, row)  # fmt: skip
+            if leader:  # the leader does not yield: its command r_L is on the other side
+                for i in range(3):
+                    b[k, row] += G[k, row, i] * command[k, link, i]
 
 
 class PotentialField(_Wrapper):

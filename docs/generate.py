@@ -38,6 +38,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 FIGURES = ROOT / "docs" / "figures"
@@ -954,6 +956,127 @@ def _spaced(n: int) -> str:
 # ---------------------------------------------------------------------------------- blocks
 
 #: NAME → (its JSON sources, relative to the repository root; the renderer).
+# -------------------------------------------------------------------------------- obstacles
+OBSTACLES = "docs/results/obstacles.json"
+BENCH_SAFETY = "docs/results/bench_safety.json"
+#: The policies of the obstacles tables, as the report names them.
+OBSTACLE_POLICIES = {
+    "feedforward": "the paper's law",
+    "tuned": "`tuned`",
+    "cbf": "`cbf` (paper's law + CBF filter)",
+    "cbf:tuned": "`cbf:tuned`",
+    "apf": "`apf` (paper's law + APF)",
+}
+
+
+def _value(stat):
+    """A number, or a {mean, std} dict's mean (learned entries)."""
+    return stat["mean"] if isinstance(stat, dict) else stat
+
+
+def _unsafe_cell(layout: dict) -> str:
+    unsafe = _value(layout["unsafe_fraction"])
+    return percent(unsafe)
+
+
+def _qp_cell(layout: dict) -> str:
+    infeasible = layout.get("infeasible_steps")
+    if _value(infeasible) is None:
+        return "–"
+    if isinstance(infeasible, dict):
+        return f"{infeasible['mean']:.0f} ± {infeasible['std']:.0f} ({_value(layout['unsafe_while_feasible']):.0f})"
+    return f"{infeasible} ({layout['unsafe_while_feasible']})"
+
+
+def obstacles_safety() -> str:
+    data = load(OBSTACLES)
+    rows = []
+    policies = [(OBSTACLE_POLICIES[k], v) for k, v in data["analytic"].items()]
+    policies += [(f"`{name}` (learned, {len(v['seeds'])} seeds)", v) for name, v in data["learned"].items()]
+    for label, entry in policies:
+        for layout, values in entry["layouts"].items():
+            rows.append(
+                [
+                    label,
+                    f"`{layout}`",
+                    _unsafe_cell(values),
+                    fixed(_value(values["obstacle_hits"]), 1) if isinstance(values["obstacle_hits"], dict)
+                    else str(values["obstacle_hits"]),
+                    fixed(_value(values["collisions"]), 1) if isinstance(values["collisions"], dict)
+                    else str(values["collisions"]),
+                    fixed(_value(values["min_clearance_m"]), 3),
+                    percent(_value(values["completed_fraction"])),
+                    _qp_cell(values),
+                ]
+            )  # fmt: skip
+    header = ["policy", "layout", "unsafe", "obstacle hits", "collisions", "least clearance [m]", "completed",
+              "infeasible QP steps (unsafe while feasible)"]  # fmt: skip
+    note = (
+        "10 episodes per layout; unsafe: episodes ended by an obstacle or a collision; least clearance: the smallest "
+        "surface distance of any follower to any obstacle over the episodes (negative: inside); infeasible QP steps: "
+        "follower-steps where the filter's QP had no solution, and in brackets the unsafe episodes that had none. "
+        "Learned rows: means over the seeds."
+    )
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(OBSTACLES, data)
+
+
+def obstacles_learned() -> str:
+    data = load(OBSTACLES)
+    best = max(data["analytic"], key=lambda k: data["analytic"][k]["score"])
+    rows = []
+    for name, entry in data["analytic"].items():
+        rows.append([OBSTACLE_POLICIES[name], fixed(entry["score"]), fixed(entry["against_cbf"]),
+                     fixed(entry["score"] / data["analytic"][best]["score"])])  # fmt: skip
+    for name, entry in data["learned"].items():
+        seeds = ", ".join(fixed(s["score"]) for s in entry["seeds"])
+        against_best = [s["score"] / data["analytic"][best]["score"] for s in entry["seeds"]]
+        rows.append(
+            [
+                f"`{name}` (learned; seeds {seeds})",
+                mean_std(entry["score"]),
+                mean_std(entry["against_cbf"]),
+                f"{np.mean(against_best):.3f} ± {np.std(against_best, ddof=1):.3f}" if len(against_best) > 1
+                else fixed(against_best[0]),
+            ]
+        )  # fmt: skip
+    header = ["policy", "score against the paper's law", "cost ratio against `cbf`",
+              f"against the best analytic law (`{best}`)"]  # fmt: skip
+    note = "Scores are cost ratios J_ref / J (geometric mean over the three layouts); higher is better."
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(OBSTACLES, data)
+
+
+def obstacles_summary() -> str:
+    data = load(OBSTACLES)
+    rows = []
+    for name, entry in list(data["analytic"].items()) + list(data["learned"].items()):
+        label = OBSTACLE_POLICIES.get(name, f"`{name}` (learned)")
+        layouts = entry["layouts"].values()
+        unsafe = np.mean([_value(v["unsafe_fraction"]) for v in layouts])
+        score = entry["score"]
+        rows.append([label, percent(unsafe), mean_std(score) if isinstance(score, dict) else fixed(score)])
+    header = ["policy (`obstacles` suite)", "unsafe episodes", "score against the paper's law"]
+    return table(header, rows) + "\n\n" + provenance_line(OBSTACLES, data)
+
+
+def bench_safety() -> str:
+    data = load(BENCH_SAFETY)
+    rows = []
+    for b, row in data["safety"].items():
+        if b == "qp":
+            continue
+        rows.append([b, *(f"{rate(row[k]['agent_steps_per_s'])} ({row[k]['overhead_over_law']:+.0%})"
+                          for k in ("free", "law", "cbf", "apf"))])  # fmt: skip
+    qp = data["safety"]["qp"]
+    header = ["teams B", "free space, the law", "`gate`, the law", "`gate`, law + CBF filter", "`gate`, law + APF"]
+    note = (
+        f"Agent-steps/s of the paper's law computed from the observations and a control step, and in brackets the "
+        f"overhead over the unfiltered law in the same world. One follower's QP: {qp['compiled_us']:.2f} µs with "
+        f"the compiled solver, {qp['clarabel_us']:.0f} µs with Clarabel ({qp['followers']} followers at the gate, "
+        f"{qp['filtered_fraction']:.0%} of them filtered)."
+    )
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(BENCH_SAFETY, data)
+
+
 BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "paper-metrics": ((DEMO,), paper_metrics),
     "paper-summary": ((DEMO,), paper_summary),
@@ -974,6 +1097,10 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "tuned-gains": (tuple(TUNED.values()), tuned_gains),
     "torchrl-route": ((TORCHRL_ROUTE,), torchrl_route),
     "ceiling-worlds": ((ANALYTIC,), ceiling_worlds),
+    "obstacles-safety": ((OBSTACLES,), obstacles_safety),
+    "obstacles-learned": ((OBSTACLES,), obstacles_learned),
+    "obstacles-summary": ((OBSTACLES,), obstacles_summary),
+    "bench-safety": ((BENCH_SAFETY,), bench_safety),
 }
 
 

@@ -103,23 +103,7 @@ def test_row_is_the_exponential_condition_and_pairs_split_it(rng):
 
 def _clarabel_solve(clarabel, sparse, r0, G, b, bound):
     """min ‖r − r0‖² s.t. G r ≥ b, |r| ≤ bound, by Clarabel: (status, r)."""
-    m = G.shape[0]
-    A = np.vstack([-G, np.eye(3), -np.eye(3)])  # A r + s = rhs, s ≥ 0
-    rhs = np.concatenate([-b, bound, bound])
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.tol_gap_abs = settings.tol_gap_rel = 1e-11
-    settings.tol_feas = settings.tol_infeas_abs = settings.tol_infeas_rel = 1e-11
-    solver = clarabel.DefaultSolver(
-        sparse.csc_matrix(2.0 * np.eye(3)),
-        -2.0 * r0,
-        sparse.csc_matrix(A),
-        rhs,
-        [clarabel.NonnegativeConeT(m + 6)],
-        settings,
-    )
-    solution = solver.solve()
-    return solution.status, np.array(solution.x)
+    return cbf.reference_qp(r0, G, b, bound)
 
 
 def _random_instance(rng, rows):

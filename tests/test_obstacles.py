@@ -275,6 +275,23 @@ def test_compiled_obstacle_passes_match_their_numpy_twins():
     np.testing.assert_allclose(o.block(positions[:, :6], a.time), o.block_numpy(positions[:, :6], a.time), atol=1e-12)
 
 
+@pytest.mark.parametrize("name", LAYOUT_NAMES)
+def test_compiled_filter_rows_match_the_barrier_rows(name):
+    task = build_task(batch_size=8, obstacles=name)
+    cbf = CBFFilter(task=task)
+    obs = task.reset(seed=80)
+    for _ in range(330):  # the team among the obstacles, rows active
+        actions, _ = cbf.predict(obs.reshape(-1, obs.shape[-1]))
+        obs = task.step(actions.reshape(8, 6, 4)).observations
+    rows = obs.reshape(-1, obs.shape[-1])
+    follower = np.arange(rows.shape[0]) % 6
+    G, b, mask = cbf.constraints(rows, follower)
+    G_ref, b_ref, mask_ref = cbf.constraints_numpy(rows, follower)
+    assert np.array_equal(mask, mask_ref) and mask[:, :4].any()
+    np.testing.assert_allclose(G[mask], G_ref[mask], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b[mask], b_ref[mask], rtol=1e-10, atol=1e-10)
+
+
 def test_renderer_draws_the_obstacles():
     pytest.importorskip("pygame")
     from quadform_env.envs import FormationParallelEnv

@@ -461,7 +461,46 @@ def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: 
         for name in row:
             row[name]["overhead_over_law"] = row["law"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
         rows[str(b)] = row
+    rows["qp"] = bench_qp(variants["cbf"])
     return rows
+
+
+def bench_qp(variant, instances: int = 64, seconds: float = 18.0) -> dict:
+    """Microseconds per follower QP of the filter: the compiled exact solver on the rows of the
+    ``cbf`` variant's B teams ``seconds`` into the episode (the team at the gate, most rows
+    filtered), and Clarabel (:func:`~quadform_env.control.cbf.reference_qp`) on the first
+    ``instances`` of them; the choice of solver rests on this ratio."""
+    import time as clock
+
+    from ..control.cbf import filter_snap, reference_qp
+
+    task, policy = variant
+    obs = task.reset(0)
+    for _ in range(round(seconds / task.scenario.control_period)):
+        actions, _ = policy.predict(obs.reshape(-1, obs.shape[-1]))
+        obs = task.step(actions.reshape(task.batch_size, task.num_followers, 4)).observations
+    rows = obs.reshape(-1, obs.shape[-1])
+    follower = np.arange(rows.shape[0]) % task.num_followers
+    G, b, mask = policy.constraints(rows, follower)
+    nominal = np.ascontiguousarray(policy.policy.commands(rows[:, : policy.free_layout.size])[:, :3])
+    bound = np.ascontiguousarray(task.command_limits[:3])
+    out, status = np.empty_like(nominal), np.empty(rows.shape[0], dtype=np.int64)
+
+    def compiled():
+        filter_snap(nominal, G, b, mask, bound, out, status)
+
+    compiled_s = 1.0 / calls_per_second(compiled, 0.2)
+    k = min(instances, rows.shape[0])
+    start = clock.perf_counter()
+    for i in range(k):
+        reference_qp(nominal[i], G[i][mask[i]], b[i][mask[i]], bound, tolerance=1e-8)
+    clarabel_s = (clock.perf_counter() - start) / k
+    return {
+        "followers": int(rows.shape[0]),
+        "compiled_us": 1e6 * compiled_s / rows.shape[0],
+        "clarabel_us": 1e6 * clarabel_s,
+        "filtered_fraction": float(np.mean(status != 0)),
+    }
 
 
 _COLD_START = """
@@ -646,6 +685,12 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None,
     if "safety" in result:
         echo("\nobstacles (gate world, the paper's law from observations): agent-steps/s and the overhead over the law")
     for b, row in result.get("safety", {}).items():
+        if b == "qp":
+            echo(
+                f"  QP per follower ({row['followers']} followers, {row['filtered_fraction']:.0%} filtered): compiled "
+                f"{row['compiled_us']:.2f} us, Clarabel {row['clarabel_us']:.0f} us"
+            )
+            continue
         cells = "  ".join(
             f"{name} {_fmt(r['agent_steps_per_s'])} ({r['overhead_over_law']:+.0%})" for name, r in row.items()
         )

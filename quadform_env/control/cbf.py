@@ -455,6 +455,41 @@ def solve_qp(r0, G, b, mask, bound):
     return out, status
 
 
+def reference_qp(r0, G, b, bound, tolerance: float = 1e-11):
+    r"""The QP of :func:`solve_qp` for one follower (all rows kept) by Clarabel, an interior-point
+    conic solver: ``(status, r)`` with Clarabel's ``SolverStatus`` (``Solved``,
+    ``PrimalInfeasible``, …). The reference the compiled solver is tested and timed against
+    (``quadform bench --sections safety``):
+
+    .. math::
+
+        \min_r\ r^T r − 2 r_0^T r\quad\text{s.t.}\quad
+        \begin{bmatrix} −G \\ I \\ −I \end{bmatrix} r + s =
+        \begin{bmatrix} −b \\ \bar r \\ \bar r \end{bmatrix},\ s ≥ 0.
+    """
+    import clarabel
+    from scipy import sparse
+
+    r0, G, b = (np.asarray(x, dtype=np.float64) for x in (r0, G, b))
+    bound = np.broadcast_to(np.asarray(bound, dtype=np.float64), (3,))
+    m = G.shape[0]
+    A = np.vstack([-G, np.eye(3), -np.eye(3)])
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = tolerance
+    settings.tol_feas = settings.tol_infeas_abs = settings.tol_infeas_rel = tolerance
+    solver = clarabel.DefaultSolver(
+        sparse.csc_matrix(2.0 * np.eye(3)),
+        -2.0 * r0,
+        sparse.csc_matrix(A),
+        np.concatenate([-b, bound, bound]),
+        [clarabel.NonnegativeConeT(m + 6)],
+        settings,
+    )
+    solution = solver.solve()
+    return solution.status, np.array(solution.x)
+
+
 __all__ = [
     "BLOCK",
     "CYLINDER",
@@ -471,6 +506,7 @@ __all__ = [
     "distance_barrier",
     "filter_snap",
     "filter_snap_variants",
+    "reference_qp",
     "solve_one",
     "solve_qp",
 ]
