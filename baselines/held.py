@@ -167,6 +167,7 @@ def load_episodic_run(path, action_mode: str = "gains") -> tuple[object, dict, b
         if safety not in FILTERS:
             raise ValueError(f"{folder / 'config.yaml'}: safety_filter must be one of {sorted(FILTERS)}: {safety!r}")
         policy = FILTERS[safety](policy)
+        options["obstacle_block"] = None  # the filter senses the obstacles
     return policy, options, False
 
 

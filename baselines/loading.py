@@ -303,7 +303,7 @@ def filtered(spec: str, policy, name: str, env_options: dict, team_policy: bool)
     if name in SAFETY_BASELINES:
         raise ValueError(f"{name!r} already is a filtered law")
     wrapper = _safety_policy(spec, policy, "snap", env_options)
-    return wrapper, f"{spec}({name})", dict(env_options, action_mode="snap"), False
+    return wrapper, f"{spec}({name})", dict(env_options, action_mode="snap", obstacle_block=None), False
 
 
 def _mpc_policy(action_mode: str):
@@ -338,9 +338,25 @@ def resolve_policy(spec: str, action_mode: str = "snap", normalization=None) -> 
     builtin["apf"] = lambda: _safety_policy("apf", None, action_mode)
     if spec in builtin:
         return builtin[spec](), spec, {"action_mode": action_mode}, False
+    policy, name, options, team = _trained_policy(spec, action_mode, normalization)
+    if not trained_among_obstacles(Path(spec)):  # trained in free space: among obstacles, the layout it knows
+        options.setdefault("obstacle_block", False)
+    return policy, name, options, team
+
+
+def trained_among_obstacles(path: Path) -> bool:
+    """Whether the run of ``path`` (a run folder or a file in one) trained in a world with obstacles:
+    its ``config.yaml`` names ``obstacles`` in its options or an obstacles env id."""
+    config = read_run_config(path if path.is_dir() else path.parent)
+    options = {**(config.get("env_kwargs") or {}), **(config.get("task_options") or {})}
+    return bool(options.get("obstacles")) or "Obstacles" in str(config.get("env_id", ""))
+
+
+def _trained_policy(spec: str, action_mode: str, normalization) -> tuple[object, str, dict, bool]:
+    """:func:`resolve_policy` for a path."""
     path = Path(spec)
     if not path.exists():
-        raise ValueError(f"unknown policy {spec!r}: not one of {sorted(builtin)} and no such file or folder")
+        raise ValueError(f"unknown policy {spec!r}: not one of {sorted(BUILTIN_POLICIES)} and no such file or folder")
     for format_name, (detects, load) in POLICY_FORMATS.items():
         if detects(path):
             if normalization is not None:

@@ -60,6 +60,7 @@ POLICY_OPTIONS = (
     "setpoint_bounds",
     "link_ages",
     "action_period",
+    "obstacle_block",
 )
 
 

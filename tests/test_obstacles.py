@@ -310,3 +310,27 @@ def test_renderer_draws_the_obstacles():
     fill = alpha * np.array(OBSTACLE_COLOUR[:3]) + (1 - alpha) * np.array(BACKGROUND)  # over the background
     shares = {name: np.mean(np.abs(frame - fill).sum(axis=-1) < 12) for name, frame in frames.items()}
     assert shares["gate"] > 0.02 and shares["free"] < 0.002, shares
+
+
+def test_policies_trained_in_free_space_keep_their_layout_among_obstacles():
+    from baselines.loading import filtered, resolve_policy
+
+    assert build_task(obstacles="gate", obstacle_block=False).layout.size == 78
+    assert build_task(obstacles="gate").layout.size == 114
+    with pytest.raises(ValueError, match="obstacle_block=True applies only with obstacles"):
+        build_task(obstacle_block=True)
+    with pytest.raises(TypeError, match="obstacle_block must be True, False or None"):
+        build_task(obstacles="gate", obstacle_block="no")
+    run = "training/results/ppo_episodic_linear_s0"  # trained in free space (a committed run)
+    policy, name, options, team = resolve_policy(run)
+    assert options["obstacle_block"] is False
+    wrapper, name, options, team = filtered("cbf", policy, name, options, team)
+    assert name == f"cbf({run})" and options["action_mode"] == "snap" and options["obstacle_block"] is None
+    assert wrapper.nominal_sees_obstacles is False
+    scenario = EvalScenario("gate", {"obstacles": "gate", "max_cycles": 40}, (4100, 4101))
+    record = record_rollout(wrapper, scenario, options)  # the filter senses, the learned law sees its 78 entries
+    assert record.infeasible is not None and record.clearance.min() > 0
+    with pytest.raises(ValueError, match="already is a filtered law"):
+        filtered("cbf", *resolve_policy("cbf"))
+    with pytest.raises(ValueError, match="unknown safety filter 'qp'"):
+        filtered("qp", *resolve_policy("feedforward"))

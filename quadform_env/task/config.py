@@ -54,6 +54,7 @@ TASK_OPTIONS = (
     "setpoint_bounds",
     "link_ages",
     "observation_dtype",
+    "obstacle_block",
 )
 OPTIONS = SCENARIO_OPTIONS + TASK_OPTIONS
 

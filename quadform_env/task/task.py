@@ -247,6 +247,10 @@ class FormationTask:
         action_period: K ≥ 1 (an int, default 1), the control steps one call of :meth:`step`
             holds its actions for (see *Held decisions* below); :attr:`decision_period` =
             K · dt [s]. ``max_cycles`` stays in control steps.
+        obstacle_block: whether observations carry the obstacle slots
+            (:mod:`~quadform_env.sim.observation`); ``None`` (default): exactly when the scenario
+            has obstacles. ``False`` among obstacles gives a policy trained in free space the
+            layout it knows (it flies blind to the obstacles, which still end its episodes).
 
     **Held decisions** (``action_period`` K > 1). One call of :meth:`step` (or
     :meth:`step_checked`) applies the same actions for K control steps: K calls of
@@ -288,6 +292,7 @@ class FormationTask:
         link_ages: bool | None = None,
         observation_dtype="float64",
         action_period: int = 1,
+        obstacle_block: bool | None = None,
     ) -> None:
         check_name(action_mode, "action_mode", ACTION_MODES)
         self.action_period = check_count(action_period, "action_period")
@@ -326,7 +331,12 @@ class FormationTask:
             raise TypeError(f"reward_weights must be a RewardWeights, got {type(self.reward_weights).__name__}")
         team_layout = self.team.layout
         ages = team_layout.link_age if link_ages is None else bool(link_ages)
-        slots = 0 if scenario.obstacles is None else scenario.obstacle_sensing.slots
+        if obstacle_block is not None and not isinstance(obstacle_block, (bool, np.bool_)):
+            raise TypeError(f"obstacle_block must be True, False or None, got {obstacle_block!r}")
+        if obstacle_block and scenario.obstacles is None:
+            raise ValueError("obstacle_block=True applies only with obstacles (the obstacles option)")
+        sensed = scenario.obstacles is not None and obstacle_block is not False
+        slots = scenario.obstacle_sensing.slots if sensed else 0
         #: the observation layout the task returns; the team's own differs when ``link_ages`` asks,
         #: and with obstacles (their block follows the link blocks)
         self.layout = team_layout
@@ -596,7 +606,7 @@ class FormationTask:
         width = LINK_SIZE + (1 if self.layout.link_age and self.team.layout.link_age else 0)
         self.layout.links(out)[..., :width] = self.team.layout.links(obs)[..., :width]
         obstacles = self.team.obstacles
-        if obstacles is not None:
+        if obstacles is not None and self.layout.obstacle_slots:
             a = self.team.arrays
             positions = a.state[:, : self.num_followers, L.POSITION]
             out[..., self.layout.obstacle_start :] = obstacles.block(positions, a.time, self.observation_dtype)
