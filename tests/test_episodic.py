@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from baselines.held import HeldActionPolicy
 from baselines.loading import resolve_policy
@@ -133,7 +134,7 @@ def test_ppo_moves_the_held_gains_toward_the_tuned_law_and_the_run_scores_as_sav
     assert final[0] > 0.2 and final[3] < -0.2
     assert history[-1]["score"] > 1.2
     policy, _, options, team = resolve_policy(str(run))
-    assert isinstance(policy, HeldActionPolicy) and options == GAINS and not team
+    assert isinstance(policy, HeldActionPolicy) and options == GAINS | {"obstacle_block": False} and not team
     assert np.allclose(policy.actions, history[-1]["action"])
 
 
@@ -240,5 +241,31 @@ def test_a_random_stable_start_is_hurwitz_on_the_graph_and_the_run_starts_there(
     expected = report(LinearSnapPolicy.from_actions(np.float32(start)), "x", "validation", {"action_mode": "snap"})
     assert history[0]["score"] == pytest.approx(expected["score"], rel=1e-6)
     policy, _, options, _ = resolve_policy(str(run))
-    assert isinstance(policy, LinearSnapPolicy) and options == {"action_mode": "snap"}
+    assert isinstance(policy, LinearSnapPolicy) and options == {"action_mode": "snap", "obstacle_block": False}
     assert main(["--init", "random-stable", "--run-dir", str(tmp_path / "x"), "--no-progress"]) == 2
+
+
+def test_the_obstacles_world_flies_the_law_and_its_reference_through_the_cbf_filter(tmp_path):
+    from baselines.held import paper_action
+    from baselines.linear import LinearSnapPolicy
+    from baselines.safety import CBFFilter
+    from training.episodic import OBSTACLE_TASK
+
+    env = EpisodeDecisionVecEnv(4, seed=0, task_options=OBSTACLE_TASK, policy="linear-snap", safety_filter="cbf")
+    paper = np.tile(paper_action("linear-snap"), (4, 1))
+    rewards, episodes = env.episode_rewards(paper, [5, 6, 7, 8])
+    np.testing.assert_allclose(rewards, 0.0, atol=1e-12)  # the reference is the same law through the same filter
+    assert all("infeasible_steps" in e and e["infeasible_steps"] is not None for e in episodes)
+    run = tmp_path / "obstacles"
+    args = build_parser().parse_args(
+        ["--policy", "linear-snap", "--init", "random-stable", "--world", "obstacles", "--num-teams", "4"]
+        + ["--episodes", "8", "--validate-every", "100", "--run-dir", str(run), "--no-progress"]
+    )
+    train_episodic(args)
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["safety_filter"] == "cbf" and config["env_id"] == "quadform/FormationObstacles-v0"
+    policy, _, options, _ = resolve_policy(str(run))
+    assert isinstance(policy, CBFFilter) and isinstance(policy.policy, LinearSnapPolicy)
+    assert options["obstacle_block"] is None and options["action_mode"] == "snap"
+    with pytest.raises(ValueError, match="--world obstacles flies its policy through the CBF filter"):
+        train_episodic(build_parser().parse_args(["--world", "obstacles", "--run-dir", str(tmp_path / "x")]))

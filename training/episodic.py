@@ -425,7 +425,10 @@ def train_episodic(args: argparse.Namespace) -> Path:
         callbacks.append(budget)
     if not args.no_progress:
         callbacks.append(ProgressBar(args.episodes, None if budget is None else budget.seconds))
-    model.learn(total_timesteps=args.episodes, callback=CallbackList(callbacks))
+    try:
+        model.learn(total_timesteps=args.episodes, callback=CallbackList(callbacks))
+    finally:
+        model.logger.close()  # its CSV file, not left to the garbage collector
     elapsed = time.monotonic() - wall_start[0]
     model.save(run_dir / "model.zip")
     final = deterministic_schedule(model, len(env.segment_starts_s), env.action_size)

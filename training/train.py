@@ -337,7 +337,10 @@ def train(args: argparse.Namespace) -> Path:
     if not args.no_progress:
         callbacks.append(ProgressBar(timesteps, None if budget is None else budget.seconds))
     start = time.monotonic()
-    model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
+    try:
+        model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
+    finally:
+        model.logger.close()  # its CSV (and TensorBoard) files, not left to the garbage collector
     elapsed = time.monotonic() - start
     model.save(run_dir / "model.zip")
     if model.get_vec_normalize_env() is not None:

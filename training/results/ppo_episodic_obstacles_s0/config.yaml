@@ -43,3 +43,17 @@ versions:
   numpy: 2.4.6
   python: 3.11.7
 started: 20261224-044716
+finished:
+  wall_seconds: 486.6
+  timesteps_done: 91031202
+  episodes_done: 17408
+  stopped_by_budget: true
+  final_action:
+  - - 0.1913081556558609
+    - 0.7185845971107483
+    - 0.6677990555763245
+    - 0.7595124244689941
+    - 1.0
+    - 0.07199274748563766
+    - 1.0
+    - 1.0
