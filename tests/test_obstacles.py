@@ -334,3 +334,47 @@ def test_policies_trained_in_free_space_keep_their_layout_among_obstacles():
         filtered("cbf", *resolve_policy("cbf"))
     with pytest.raises(ValueError, match="unknown safety filter 'qp'"):
         filtered("qp", *resolve_policy("feedforward"))
+
+
+def _psi(cbf, rows):
+    """ψ_0 … ψ_3 (4, K, K_o) of every follower and obstacle slot (with the filter's rates and
+    inflated radii; equal rates λ: ψ_k = Σ_i C(k, i) λ^(k−i) h^(i)) and the sensed mask (K, K_o)."""
+    own, slots, _, _, _ = cbf._geometry(rows, np.arange(rows.shape[0]) % cbf.num_followers)
+    sensed = slots[..., 0] > 0.5
+    axes = np.where(slots[..., 8:9] > 0.5, [1.0, 1.0, 0.0], 1.0)
+    e = -slots[..., 1:4]
+    de = own[:, None, 1] - slots[..., 4:7]
+    d2e, d3e = (np.broadcast_to(own[:, None, k], e.shape) for k in (2, 3))
+    barrier = distance_barrier(axes * e, axes * de, axes * d2e, axes * d3e, slots[..., 7] + cbf.margin + ~sensed)
+    lam, h = cbf.rates[0], (barrier.h, barrier.dh, barrier.d2h, barrier.d3h)
+    binomial = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
+    psi = [sum(c * lam ** (k - i) * h[i] for i, c in enumerate(binomial[k])) for k in range(4)]
+    return np.array(psi), sensed
+
+
+@pytest.mark.parametrize("name", LAYOUT_NAMES)
+def test_the_barrier_states_stay_in_the_safe_set_while_the_qp_is_feasible(name):
+    """Forward invariance, measured: ψ_0 … ψ_3 ≥ 0 for every follower and sensed obstacle at
+    every step of a filtered episode, up to the first step with an infeasible QP (and up to the
+    sampling of r over dt: a tolerance of 1e-3 of each ψ's scale)."""
+    task = build_task(batch_size=6, obstacles=name)
+    cbf = CBFFilter(task=task)
+    obs = task.reset(seed=940)
+    feasible = np.ones(6, dtype=bool)
+    worst, checked = np.zeros(4), 0
+    for _ in range(task.max_cycles):
+        rows = obs.reshape(-1, obs.shape[-1])
+        psi, sensed = _psi(cbf, rows)
+        keep = sensed & np.repeat(feasible, 6)[:, None]
+        scale = np.abs(psi[:, keep]).max(axis=1) if keep.any() else np.ones(4)
+        if keep.any():
+            worst = np.minimum(worst, psi[:, keep].min(axis=1) / np.maximum(scale, 1.0))
+            checked += int(keep.sum())
+        actions, _ = cbf.predict(rows)
+        feasible &= ~np.any(cbf.last_status.reshape(6, 6) == INFEASIBLE, axis=1)
+        result = task.step(actions.reshape(6, 6, 4))
+        obs = result.observations
+        if (result.terminated | result.truncated).all():
+            break
+    assert checked > 100
+    assert np.all(worst >= -1e-3), worst
