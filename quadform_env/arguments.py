@@ -87,9 +87,10 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument(
         "--eval-suite",
         default=None,
-        choices=["validation", "robust-validation"],
+        choices=["validation", "robust-validation", "obstacles-validation"],
         help="suite of those scores, on validation seeds (never evaluation seeds: it picks best_model.zip); "
-        "default: robust-validation for an env with disturbances, else validation",
+        "default: obstacles-validation for an env with obstacles, robust-validation for one with disturbances, "
+        "else validation",
     )
     parser.add_argument("--checkpoint-freq", type=positive_int, default=500_000, help="timesteps between checkpoints")
     parser.add_argument(

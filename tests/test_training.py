@@ -195,9 +195,12 @@ def test_training_selects_only_on_validation_seeds():
 
     (action,) = [a for a in build_parser()._actions if a.dest == "eval_suite"]
     assert tuple(action.choices) == VALIDATION_SUITES and action.default is None
-    evaluation = {s for name in ("standard", "quick", "robust") for scenario in SUITES[name] for s in scenario.seeds}
+    evaluation = {
+        s for name in ("standard", "quick", "robust", "obstacles") for scenario in SUITES[name] for s in scenario.seeds
+    }
     for name in VALIDATION_SUITES:
         seeds = {s for scenario in SUITES[name] for s in scenario.seeds}
         assert seeds <= set(VALIDATION_SEEDS) and not seeds & evaluation
     assert validation_suite({"disturbances": "robust"}) == "robust-validation"
     assert validation_suite({"action_mode": "gains"}) == "validation"
+    assert validation_suite({"obstacles": "mixed", "disturbances": "wind"}) == "obstacles-validation"
