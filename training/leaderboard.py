@@ -239,7 +239,11 @@ def markdown_table(board: dict) -> str:
                 columns += [(suite, s) for s in first["suites"][suite]["per_scenario"]]
     header = ["policy", "seeds", "budget"] + [s if sc is None else sc for s, sc in columns]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for name in ("feedforward", "tuned", "tuned:robust", "tuned-integral:robust"):
+    from baselines.loading import SAFETY_BASELINES
+
+    present = {n for a in board["analytic"].values() for n in a["scores"]}
+    safety = tuple(n for n in SAFETY_BASELINES if n in present)  # the suites with obstacles
+    for name in ("feedforward", "tuned", "tuned:robust", "tuned-integral:robust", *safety):
         cells = [f"`{name}` (analytic)", "–", "–"]
         for suite, scenario in columns:
             a = board["analytic"].get(suite)
@@ -339,7 +343,13 @@ def main(argv: list[str] | None = None) -> int:
             suite = config.get("eval", {}).get("suite", "quick")  # runs before the validation suites used quick
             reference = {"reference": f"consensus law (feedforward) = 1 ({suite} suite)"}
             if config.get("decision") == "episode":
-                reference = {"reference": "consensus law (feedforward) = 1, validation suite"}
+                from baselines.suites import validation_suite
+
+                suite = validation_suite({**(config.get("env_kwargs") or {}), **(config.get("task_options") or {})})
+                reference = {
+                    "reference": f"consensus law (feedforward) = 1, {suite} suite",
+                    "return_label": "ln(J_ref / J) per episode\n(training)",
+                }
             if config.get("base"):  # random search validates against its base law, or from scratch the paper's
                 against = config.get("validation_reference", config["base"])
                 reference = {"reference": f"{against} = 1, validation seeds"}

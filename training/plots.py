@@ -84,6 +84,7 @@ def seed_band(
     title: str = "",
     reference: str = "consensus law (feedforward) = 1",
     x: str = "timesteps",
+    return_label: str = "mean episode return\nper follower (training)",
 ) -> Path:
     """Learning curves of several seeds of one recipe: the mean over the seeds with a band of
     ± one standard deviation (ddof = 1), for the training return (on a common grid of
@@ -91,7 +92,8 @@ def seed_band(
     ``evaluations.json`` (interpolated likewise at every run's evaluation points, up to the
     earliest last one). ``x="wall"`` puts wall-clock minutes on the x axis instead: each
     logged point at the run's own clock (``progress.csv``; an evaluation at the clock of its
-    timesteps, linear between logged rows)."""
+    timesteps, linear between logged rows). ``return_label`` names what the training return is
+    (the episodic trainer's is ln(J_ref / J))."""
     import numpy as np
     from matplotlib.figure import Figure
 
@@ -119,7 +121,7 @@ def seed_band(
     mean, std = returns.mean(axis=0), returns.std(axis=0, ddof=1)
     top.plot(grid, mean, color="C0", label=f"mean of {len(run_dirs)} seeds")
     top.fill_between(grid, mean - std, mean + std, color="C0", alpha=0.25, label="± 1 std")
-    top.set_ylabel("mean episode return\nper follower (training)")
+    top.set_ylabel(return_label)
     top.legend(fontsize=8)
     top.grid(alpha=0.3)
     histories = [json.loads((d / "evaluations.json").read_text()) for d in run_dirs]
