@@ -2,31 +2,31 @@
 
 Gymnasium (``gymnasium.make`` / ``gymnasium.make_vec``):
 
-=========================================  ==============================================
-id                                         what
-=========================================  ==============================================
-``quadform/Formation-v0``                  default training task, snap actions
-``quadform/FormationResidual-v0``          training task, actions added to the baseline's
-``quadform/FormationPaper-v0``             the paper's section V scenario (100 s)
-``quadform/FormationRobust-v0``            training task in the robust world: the nominal
-                                           world or one preset of
-                                           :mod:`quadform_env.disturbances` per episode
-``quadform/FormationRobustResidual-v0``    its residual twin
-``quadform/FormationGains-v0``             training task, actions scale the law's gains
-                                           inside the certified ``learning`` box (6 per
-                                           follower, :data:`~quadform_env.control.gain_box.LEARNING_GAIN_BOX`); the
-                                           leader flies one of five references per episode
-                                           (``leader_reference="random"``)
-``quadform/FormationSetpoint-v0``          the same, actions offset slot, velocity,
-                                           acceleration and heading before the law (10)
-``quadform/FormationRobustGains-v0``       the gains task in the robust world (one preset
-                                           per episode) with random references
-``quadform/FormationRobustSetpoint-v0``    its setpoint twin
-``quadform/FormationObstacles-v0``         training task among obstacles: one layout of
-                                           :mod:`quadform_env.sim.obstacles` (forest, gate,
-                                           crossing) per episode, with its leader path
-``quadform/FormationObstaclesResidual-v0`` its residual twin
-=========================================  ==============================================
+===========================================  ==============================================
+id                                           what
+===========================================  ==============================================
+``quadform/Formation-v0``                    default training task, snap actions
+``quadform/FormationResidual-v0``            training task, actions added to the baseline's
+``quadform/FormationPaper-v0``               the paper's section V scenario (100 s)
+``quadform/FormationRobust-v0``              training task in the robust world: the nominal
+                                             world or one preset of
+                                             :mod:`quadform_env.disturbances` per episode
+``quadform/FormationRobustResidual-v0``      its residual twin
+``quadform/FormationGains-v0``               training task, actions scale the law's gains
+                                             inside the certified ``learning`` box (6 per
+                                             follower, :data:`~quadform_env.control.gain_box.LEARNING_GAIN_BOX`); the
+                                             leader flies one of five references per episode
+                                             (``leader_reference="random"``)
+``quadform/FormationSetpoint-v0``            the same, actions offset slot, velocity,
+                                             acceleration and heading before the law (10)
+``quadform/FormationRobustGains-v0``         the gains task in the robust world (one preset
+                                             per episode) with random references
+``quadform/FormationRobustSetpoint-v0``      its setpoint twin
+``quadform/FormationObstacles-v0``           training task among obstacles: one layout of
+                                             :mod:`quadform_env.sim.obstacles` (forest, gate,
+                                             crossing) per episode, with its leader path
+``quadform/FormationObstaclesResidual-v0``   its residual twin
+===========================================  ==============================================
 
 Each has a ``vector_entry_point``: ``gymnasium.make_vec(id, num_envs=B)`` steps B teams
 natively. PettingZoo (≥ 1.27): ``pettingzoo.make("parallel" | "aec", "quadform/formation-v0")``.
