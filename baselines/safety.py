@@ -35,8 +35,9 @@ pass them).
 **What is guaranteed, exactly.** In continuous time, with r held by the chain exactly (the
 nominal world: the inner loop inverts the model the plant is), every obstacle constraint keeps
 h ≥ 0 from a start with ψ_0 … ψ_3 ≥ 0 (hovering outside a static inflated obstacle; a moving
-one also far enough for ψ_1 … ψ_3 to start ≥ 0, as the layouts' crossing sphere is at a reset) as long as the QP is feasible at every instant; a neighbour pair keeps its separation while both enforce their
-halves. Not guaranteed: feasibility under the snap bounds (a fast obstacle, or constraints that
+one also far enough for ψ_1 … ψ_3 to start ≥ 0, as the layouts' crossing sphere is at a
+reset) as long as the QP is feasible at every instant; a neighbour pair keeps its separation
+while both enforce their halves. Not guaranteed: feasibility under the snap bounds (a fast obstacle, or constraints that
 point against each other, make the QP infeasible; the filter then applies the fallback of
 :func:`~quadform_env.control.cbf.solve_qp`, counts the step in :attr:`CBFFilter.events` and the
 scorer reports it per episode); the sampled implementation (r held over dt = 0.05 s satisfies
