@@ -378,3 +378,20 @@ def test_the_barrier_states_stay_in_the_safe_set_while_the_qp_is_feasible(name):
             break
     assert checked > 100
     assert np.all(worst >= -1e-3), worst
+
+
+def test_held_decisions_report_the_clearance_of_the_control_step_a_team_ended_at():
+    task = build_task(batch_size=2, obstacles=[Cylinder((2.5, 0.0), 1.0)], initial_state="paper", action_period=7)
+    task.reset(seed=0)
+    push = np.zeros((2, 6, 4))
+    push[0, :, 0] = 1.0  # team 0 flies into the pillar, team 1 hovers on
+    for _ in range(100):
+        result = task.step(push)
+        if result.terminated[0]:
+            break
+    assert result.terminated[0] and not result.terminated[1]
+    state = task.team.state[0, :6, :3]  # put back as after the control step the team ended at
+    o = task.team.obstacles
+    expected = surface_distance(state, o.center[0, :1], o.radius[0, :1], o.cylinder[0, :1])[:, 0]
+    np.testing.assert_allclose(task.step_infos()["obstacle_clearance_m"][0], expected, atol=1e-12)
+    assert expected.min() < 0

@@ -512,8 +512,8 @@ class TeamObstacles:
         """Numpy twin of :meth:`update`."""
         distance = surface_distance(positions, self.centers(time), self.radius, self.cylinder)
         distance[~np.broadcast_to(self.active[:, None, :], distance.shape)] = np.inf
-        self.distance = distance
-        self.clearance = distance.min(axis=2)
+        self.distance[...] = distance
+        self.clearance[...] = distance.min(axis=2)
         return self.clearance < 0.0
 
     def block(self, positions: np.ndarray, time: np.ndarray, dtype=np.float64) -> np.ndarray:

@@ -522,12 +522,14 @@ class FormationTask:
 
     def _team_rows(self) -> list[np.ndarray]:
         """The per-team arrays (leading axis B) that describe a team after a control step: its
-        :class:`~quadform_env.sim.buffers.TeamArrays` and, with switching links, the effects'
-        ``leader_reachable``."""
+        :class:`~quadform_env.sim.buffers.TeamArrays`, with switching links the effects'
+        ``leader_reachable``, with obstacles their clearances and distances."""
         arrays = list(self.team.arrays)
         effects = self.team.effects
         if effects is not None and effects.world.check_leader_reachable[0]:
             arrays.append(effects.world.leader_reachable)
+        if self.team.obstacles is not None:  # the infos' clearance (and the distances behind it)
+            arrays += [self.team.obstacles.clearance, self.team.obstacles.distance]
         return arrays
 
     @property
