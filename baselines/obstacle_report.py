@@ -11,7 +11,9 @@ of its run folders scored as ``quadform eval --policy <run> --suite obstacles`` 
 layout of the suite, the JSON holds what the scorer reports (:mod:`baselines.rollout`):
 
 - ``unsafe_fraction`` (episodes ended by an obstacle or a collision), obstacle hits and
-  collisions, the least clearance [m] over the episodes and its mean, the completed fraction;
+  collisions, the least clearance [m] over the episodes and its mean, the completed fraction
+  and the re-formed fraction (completed with the largest slot error below 0.5 m at the end;
+  deadlocks behind an obstacle are not);
 - for the filtered laws the follower-steps with an infeasible QP, and ``unsafe_while_feasible``
   (episodes that ended unsafe with no infeasible step: the filter's claim says 0);
 - the cost ratio against the paper's law (``score``) and against the ``cbf`` law
@@ -42,7 +44,7 @@ ANALYTIC = ("feedforward", "tuned", "cbf", "cbf:tuned", "apf")
 FIGURE_SEED = 4100
 SAFETY_KEYS = (
     "unsafe_fraction", "obstacle_hits", "collisions", "min_clearance_m", "mean_min_clearance_m", "completed_fraction",
-    "infeasible_steps", "unsafe_while_feasible", "cost",
+    "reformed_fraction", "infeasible_steps", "unsafe_while_feasible", "cost",
 )  # fmt: skip
 
 

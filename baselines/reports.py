@@ -63,7 +63,7 @@ def _safety_table(report: dict) -> str:
     """Collisions, clearance, completion and infeasible QP steps of the policy and of the reference
     law per scenario, in suites with obstacles ("" otherwise)."""
     rows = [("scenario", "policy", "unsafe", "obstacle hits", "collisions", "min clearance [m]", "completed",
-             "infeasible QP steps")]  # fmt: skip
+             "re-formed", "infeasible QP steps")]  # fmt: skip
     for name, summary in report["scenarios"].items():
         for who, values in ((report["policy"], summary), ("reference", report["reference_scenarios"][name])):
             if "min_clearance_m" not in values:
@@ -80,6 +80,7 @@ def _safety_table(report: dict) -> str:
                     str(values["collisions"]),
                     f"{values['min_clearance_m']:.3f}",
                     f"{values['completed_fraction']:.0%}",
+                    f"{values['reformed_fraction']:.0%}",
                     qp,
                 )
             )

@@ -10,7 +10,9 @@ never), mean |yaw error|, control effort (mean ‖r_i/ℓ‖² per follower and 
 termination reason, the mean follower return and the episode cost J = −(mean follower
 return) ≥ 0 (which includes the termination penalty). In worlds with obstacles also: whether
 an obstacle was hit, the least clearance (surface distance of any follower to any obstacle
-over the episode, m), whether the episode completed (ran to its horizon) and, for a policy
+over the episode, m), whether the episode completed (ran to its horizon), whether the team
+re-formed (completed with its largest slot error below :data:`REFORM_THRESHOLD_M` at the end; a
+follower left in a deadlock behind an obstacle is not) and, for a policy
 with a CBF safety filter (:mod:`baselines.safety`), the follower-steps where its QP was
 infeasible.
 """
@@ -31,6 +33,9 @@ from .suites import EvalScenario, policy_options, suite
 
 #: The largest slot error [m] below which a team counts as settled.
 SETTLE_THRESHOLD_M = 0.05
+#: Among obstacles: the largest slot error [m] at the horizon below which a team that completed
+#: its episode counts as re-formed (a follower left behind an obstacle, deadlock, does not).
+REFORM_THRESHOLD_M = 0.5
 
 
 @dataclass
@@ -78,6 +83,7 @@ class ScenarioResult:
             "min_clearance_m": float(min(e["min_clearance_m"] for e in episodes)),
             "mean_min_clearance_m": float(np.mean([e["min_clearance_m"] for e in episodes])),
             "completed_fraction": float(np.mean([e["completed"] for e in episodes])),
+            "reformed_fraction": float(np.mean([e["reformed"] for e in episodes])),
         }
         if all(count is not None for count in infeasible):
             out["infeasible_steps"] = int(sum(infeasible))
@@ -116,16 +122,17 @@ def episode_metrics(
         "termination": reason,
         "mean_return": mean_return,
         "cost": -mean_return,
-    } | _obstacle_metrics(clearance, infeasible, termination)
+    } | _obstacle_metrics(clearance, infeasible, termination, float(largest[-1]))
 
 
-def _obstacle_metrics(clearance, infeasible, termination: int) -> dict:
+def _obstacle_metrics(clearance, infeasible, termination: int, final_error: float) -> dict:
     if clearance is None:
         return {}
     return {
         "obstacle_hit": bool(termination & int(Termination.OBSTACLE)),
         "min_clearance_m": float(np.min(clearance)),
         "completed": termination == 0,
+        "reformed": termination == 0 and final_error < REFORM_THRESHOLD_M,
         "infeasible_steps": None if infeasible is None else int(infeasible),
     }
 

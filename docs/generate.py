@@ -1006,14 +1006,17 @@ def obstacles_safety() -> str:
                     else str(values["collisions"]),
                     fixed(_value(values["min_clearance_m"]), 3),
                     percent(_value(values["completed_fraction"])),
+                    percent(_value(values["reformed_fraction"])),
                     _qp_cell(values),
                 ]
             )  # fmt: skip
     header = ["policy", "layout", "unsafe", "obstacle hits", "collisions", "least clearance [m]", "completed",
-              "infeasible QP steps (unsafe while feasible)"]  # fmt: skip
+              "re-formed", "infeasible QP steps (unsafe while feasible)"]  # fmt: skip
     note = (
         "10 episodes per layout; unsafe: episodes ended by an obstacle or a collision; least clearance: the smallest "
-        "surface distance of any follower to any obstacle over the episodes (negative: inside); infeasible QP steps: "
+        "surface distance of any follower to any obstacle over the episodes (negative: inside); re-formed: completed "
+        "with the largest slot error below 0.5 m at the end (a follower left in a deadlock is not); infeasible QP "
+        "steps: "
         "follower-steps where the filter's QP had no solution, and in brackets the unsafe episodes that had none. "
         "Learned rows: means over the seeds."
     )

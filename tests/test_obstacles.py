@@ -395,3 +395,29 @@ def test_held_decisions_report_the_clearance_of_the_control_step_a_team_ended_at
     expected = surface_distance(state, o.center[0, :1], o.radius[0, :1], o.cylinder[0, :1])[:, 0]
     np.testing.assert_allclose(task.step_infos()["obstacle_clearance_m"][0], expected, atol=1e-12)
     assert expected.min() < 0
+
+
+def test_episode_metrics_among_obstacles_count_completion_reforming_and_infeasible_steps():
+    from baselines.rollout import REFORM_THRESHOLD_M, ScenarioResult, episode_metrics
+
+    times = np.arange(1, 5) * 0.05
+    zeros = np.zeros((4, 2))
+
+    def metrics(final_error, termination, infeasible):
+        slot = np.full((4, 2), 0.1)
+        slot[-1, 0] = final_error
+        clearance = np.array([1.0, 0.4, 0.2 if not termination else -0.01, 0.3])
+        return episode_metrics(times, slot, zeros, zeros, zeros, termination, clearance, infeasible)
+
+    done = metrics(0.1, 0, 3)
+    left_behind = metrics(REFORM_THRESHOLD_M + 0.1, 0, 0)
+    hit = metrics(0.1, int(Termination.OBSTACLE), 5)
+    assert done["completed"] and done["reformed"] and done["min_clearance_m"] == 0.2
+    assert left_behind["completed"] and not left_behind["reformed"]
+    assert hit["obstacle_hit"] and not hit["completed"] and hit["min_clearance_m"] == -0.01
+    summary = ScenarioResult("gate", [done, left_behind, hit]).summary()
+    assert summary["obstacle_hits"] == 1 and summary["unsafe_fraction"] == pytest.approx(1 / 3)
+    assert summary["reformed_fraction"] == pytest.approx(1 / 3) and summary["infeasible_steps"] == 8
+    assert summary["unsafe_while_feasible"] == 0 and summary["min_clearance_m"] == -0.01
+    blind = episode_metrics(times, zeros + 0.1, zeros, zeros, zeros, int(Termination.OBSTACLE), np.zeros(4), 0)
+    assert ScenarioResult("gate", [blind]).summary()["unsafe_while_feasible"] == 1
