@@ -1072,9 +1072,10 @@ def bench_safety() -> str:
     qp = data["safety"]["qp"]
     header = ["teams B", "free space, the law", "`gate`, the law", "`gate`, law + CBF filter", "`gate`, law + APF"]
     note = (
-        f"Agent-steps/s of the paper's law computed from the observations and a control step, and in brackets the "
-        f"overhead over the unfiltered law in the same world. One follower's QP: {qp['compiled_us']:.2f} µs with "
-        f"the compiled solver, {qp['clarabel_us']:.0f} µs with Clarabel ({qp['followers']} followers at the gate, "
+        f"Agent-steps/s of the paper's law computed from the observations and a control step (the free world with "
+        f"the gate world's leader path), and in brackets the overhead over the unfiltered law in the gate world. "
+        f"One follower's QP: {qp['compiled_us']:.2f} µs with the compiled solver, {qp['clarabel_us']:.0f} µs with "
+        f"Clarabel ({qp['followers']} followers at the gate, "
         f"{qp['filtered_fraction']:.0%} of them filtered)."
     )
     return table(header, rows) + "\n\n" + note + " " + provenance_line(BENCH_SAFETY, data)

@@ -420,8 +420,9 @@ SAFETY_TEAMS = (1, 256)
 def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: int = 5) -> dict:
     """Control steps/s of the ``gate`` world (snap actions) with the paper's law computed from the
     observations, unfiltered and through the CBF-QP filter and the potential field
-    (:mod:`baselines.safety`), and of the free world with the same law: the filters' overhead over
-    the unfiltered law and the obstacles' own overhead, measured side by side in one run.
+    (:mod:`baselines.safety`), and of the free world with the same law and the same leader path
+    (:data:`~quadform_env.sim.obstacles.OBSTACLE_PATH`): the filters' overhead over the unfiltered
+    law and the obstacles' own overhead, measured side by side in one run.
 
     Each variant flies the first ``steps`` control steps of the episode of seed 0 (12 s: the
     team approaches the gate with the wall in its sensing range, and no episode ends, so no
@@ -431,13 +432,14 @@ def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: 
     from baselines.consensus import ConsensusPolicy
     from baselines.safety import CBFFilter, PotentialField
 
+    from ..sim.obstacles import OBSTACLE_PATH
     from ..task.config import build_task
 
     rows: dict = {}
     for b in teams:
         variants = {}
         for name, options, wrapper in (
-            ("free", {}, None),
+            ("free", {"leader_reference": OBSTACLE_PATH}, None),
             ("law", {"obstacles": "gate"}, None),
             ("cbf", {"obstacles": "gate"}, CBFFilter),
             ("apf", {"obstacles": "gate"}, PotentialField),
