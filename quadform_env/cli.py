@@ -420,7 +420,9 @@ def _warmup(args) -> int:
 
     from quadform_env import warmup
 
-    items = warmup.plan(args.worlds, args.forms, args.observations, physics=not args.no_physics)
+    items = warmup.plan(
+        args.worlds, args.forms, args.observations, physics=not args.no_physics, safety=not args.no_safety
+    )
     if args.plan:
         print(f"quadform warmup would compile {len(items)} kernels:")
         for item in items:
@@ -727,6 +729,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     warm.add_argument(
         "--no-physics", action="store_true", help="skip the standalone RK4 kernels of quadform_env.physics"
+    )
+    warm.add_argument(
+        "--no-safety", action="store_true", help="skip the kernels of the obstacles and the CBF safety filter"
     )
     warm.add_argument("--plan", action="store_true", help="list what would be compiled, and compile nothing")
     warm.add_argument("--no-progress", action="store_true", help="no progress bar")

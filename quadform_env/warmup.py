@@ -10,7 +10,9 @@ built-in effects) shares one, so the default plan (:func:`plan`) compiles the no
 and the ``robust`` world's, one item per form and dtype; naming more worlds checks that they
 find the shared step compiled. The plan also holds the standalone RK4 kernels of
 :mod:`quadform_env.physics` (``step_kernel``, float64 and float32, serial and threaded) and the
-finiteness check every adapter runs on its actions (float32 and float64).
+finiteness check every adapter runs on its actions (float32 and float64), and the kernels of
+the worlds with obstacles: the obstacle passes (:mod:`quadform_env.sim.obstacles`) and the CBF
+filter's rows and QP (:mod:`baselines.safety`, :mod:`quadform_env.control.cbf`).
 
 Each item runs what a user's first call runs: a :class:`~quadform_env.envs.vector.FormationVectorEnv`
 of enough teams for the form is reset and stepped once with zero actions (the physics items
@@ -57,7 +59,8 @@ LARGE_TEAM_FOLLOWERS = 256
 class Item:
     """One kernel specialisation to compile: ``kind`` ``env`` (the fused step of ``world`` in
     ``form`` with ``dtype`` observations), ``physics`` (``step_kernel`` on ``dtype`` states in
-    ``form``) or ``checks`` (the finiteness check of float32 and float64 actions)."""
+    ``form``), ``safety`` (the obstacle passes, the CBF filter's rows and its QP) or ``checks``
+    (the finiteness check of float32 and float64 actions)."""
 
     kind: str
     world: str = ""
@@ -70,6 +73,8 @@ class Item:
             return f"{self.world} world, {self.form}, {self.dtype} observations"
         if self.kind == "physics":
             return f"physics RK4 kernel, {self.form}, {self.dtype} states"
+        if self.kind == "safety":
+            return "obstacle passes and the CBF filter (rows and QP)"
         return "finiteness check of actions, float32 and float64"
 
 
@@ -92,6 +97,7 @@ def plan(
     forms: Sequence[str] = FORMS,
     observations: Sequence[str] = OBSERVATION_DTYPES,
     physics: bool = True,
+    safety: bool = True,
 ) -> list[Item]:
     """The items of a warm-up, in order (see the module docstring); every name is checked."""
     _check_names(worlds, WORLDS + EXTRA_WORLDS, "worlds")
@@ -100,6 +106,8 @@ def plan(
     items = [Item("env", w, f, d) for w in _unique(worlds) for f in _unique(forms) for d in _unique(observations)]
     if physics:
         items += [Item("physics", "", f, d) for d in PHYSICS_DTYPES for f in _unique(forms)]
+    if safety:
+        items.append(Item("safety"))
     items.append(Item("checks"))
     return items
 
@@ -155,6 +163,16 @@ def _run_physics(item: Item) -> None:
     step_kernel(states, commands, 0.01, QuadrotorParams())
 
 
+def _run_safety(item: Item) -> None:
+    from baselines.safety import CBFFilter
+    from quadform_env.task.config import build_task
+
+    task = build_task(obstacles="gate")
+    obs = task.reset(seed=0)
+    actions, _ = CBFFilter(task=task).predict(obs.reshape(-1, obs.shape[-1]))
+    task.step(actions.reshape(task.batch_size, task.num_followers, 4))
+
+
 def _run_checks(item: Item) -> None:
     from quadform_env.task.task import all_finite
 
@@ -173,7 +191,7 @@ def compiled() -> bool:
     return AVAILABLE
 
 
-RUNNERS = {"env": _run_env, "physics": _run_physics, "checks": _run_checks}
+RUNNERS = {"env": _run_env, "physics": _run_physics, "safety": _run_safety, "checks": _run_checks}
 
 
 def warm_up(

@@ -50,7 +50,9 @@ for dtype in dtypes:
 print(json.dumps([sum(k.serial.stats.cache_misses.values()) for k in (rk4, rk4_float32)]))
 """
 
-NOMINAL_WARMUP = ["warmup", "--worlds", "nominal", "--forms", "serial", "--observations", "float64", "--no-physics"]
+NOMINAL_WARMUP = [
+    "warmup", "--worlds", "nominal", "--forms", "serial", "--observations", "float64", "--no-physics", "--no-safety",
+]  # fmt: skip
 
 
 def _python(args, cache, quiet=None, timeout=300):
@@ -153,7 +155,7 @@ def test_the_full_plan_covers_every_form_and_dtype(tmp_path):
     assert len(steps) == 8
     physics = {(i.form, i.dtype) for i in items if i.kind == "physics"}
     assert physics == {(f, d) for f in ("serial", "threaded") for d in ("float32", "float64")}
-    assert items[-1].kind == "checks" and len(items) == len(steps) + 5
+    assert items[-2].kind == "safety" and items[-1].kind == "checks" and len(items) == len(steps) + 6
     run = _python(["-m", "quadform_env.cli", "warmup", "--plan"], tmp_path, timeout=120)
     listed = run.stdout.splitlines()
     assert listed[0] == f"quadform warmup would compile {len(items)} kernels:"
@@ -169,7 +171,9 @@ def test_the_plan_checks_its_names():
         warmup.plan(forms="serial")
     with pytest.raises(ValueError, match="observations must name at least one"):
         warmup.plan(observations=[])
-    small = warmup.plan(worlds=["wind", "wind"], forms=["threaded"], observations=["float32"], physics=False)
+    small = warmup.plan(
+        worlds=["wind", "wind"], forms=["threaded"], observations=["float32"], physics=False, safety=False
+    )
     assert [item.label for item in small] == [
         "wind world, threaded, float32 observations",
         "finiteness check of actions, float32 and float64",
