@@ -35,6 +35,14 @@ THETA_BOUNDS = np.array([2.0, 1.0, 4.0, 6.0, 4.0, 2.0, 1.0, 2.0])
 PAPER_THETA = np.array([1.0, 0.0938, 0.7813, 2.1875, 2.5, 1.0, 0.4, 1.3])
 
 
+def law_action(gains) -> np.ndarray:
+    """The action a = θ / c of the ``feedforward`` law with ``gains`` (a
+    :class:`~quadform_env.control.gains.FollowerGains`): θ = (1, α_p¹ … α_p⁴, 1, α_ψ¹, α_ψ²),
+    each entry clipped to [−1, 1] (a gain beyond its bound in :data:`THETA_BOUNDS` is held at it)."""
+    theta = np.array([1.0, *gains.position, 1.0, *gains.yaw])
+    return np.clip(theta / THETA_BOUNDS, -1.0, 1.0)
+
+
 class LinearSnapPolicy:
     """The linear law of the module docstring.
 

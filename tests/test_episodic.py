@@ -269,3 +269,25 @@ def test_the_obstacles_world_flies_the_law_and_its_reference_through_the_cbf_fil
     assert options["obstacle_block"] is None and options["action_mode"] == "snap"
     with pytest.raises(ValueError, match="--world obstacles flies its policy through the CBF filter"):
         train_episodic(build_parser().parse_args(["--world", "obstacles", "--run-dir", str(tmp_path / "x")]))
+
+
+def test_a_tuned_start_is_the_tuned_law_within_the_bounds(tmp_path):
+    from baselines.analytic import load_tuned_gains, tuned_gains_path
+    from baselines.linear import PAPER_THETA, THETA_BOUNDS, law_action
+    from quadform_env.control.gains import FollowerGains
+
+    np.testing.assert_allclose(law_action(FollowerGains()) * THETA_BOUNDS, PAPER_THETA)
+    tuned = load_tuned_gains(tuned_gains_path("standard"))
+    start = law_action(tuned)
+    assert start[6] == 1.0 and tuned.yaw[0] > THETA_BOUNDS[6]  # α_ψ¹ = 1.6 is held at its bound 1
+    np.testing.assert_allclose(start[1:5] * THETA_BOUNDS[1:5], tuned.position)
+    run = tmp_path / "tuned"
+    args = build_parser().parse_args(
+        ["--policy", "linear-snap", "--init", "tuned", "--num-teams", "4", "--episodes", "4"]
+        + ["--validate-every", "100", "--run-dir", str(run), "--no-progress"]
+    )
+    train_episodic(args)
+    history = json.loads((run / "evaluations.json").read_text())
+    np.testing.assert_allclose(history[0]["action"][0], start, atol=1e-6)  # validated where it starts
+    with pytest.raises(ValueError, match="--init tuned applies to --policy linear-snap only"):
+        train_episodic(build_parser().parse_args(["--init", "tuned", "--run-dir", str(tmp_path / "x")]))

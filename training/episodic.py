@@ -333,10 +333,10 @@ def check_arguments(args: argparse.Namespace) -> None:
 
     if args.policy not in EPISODIC_POLICIES:
         raise ValueError(f"--policy must be one of {list(EPISODIC_POLICIES)}, got {args.policy!r}")
-    if args.init not in ("zero", "random-stable"):
-        raise ValueError(f"--init must be zero or random-stable, got {args.init!r}")
-    if args.init == "random-stable" and args.policy != "linear-snap":
-        raise ValueError("--init random-stable applies to --policy linear-snap only")
+    if args.init not in ("zero", "random-stable", "tuned"):
+        raise ValueError(f"--init must be zero, random-stable or tuned, got {args.init!r}")
+    if args.init != "zero" and args.policy != "linear-snap":
+        raise ValueError(f"--init {args.init} applies to --policy linear-snap only")
     if args.world not in WORLDS:
         raise ValueError(f"--world must be one of {list(WORLDS)}, got {args.world!r}")
     if args.world == "obstacles" and args.policy != "linear-snap":
@@ -415,6 +415,11 @@ def train_episodic(args: argparse.Namespace) -> Path:
     model = learner("MlpPolicy", VecMonitor(env), seed=args.seed, device="cpu", verbose=0, **hyperparams)
     if args.init == "random-stable":
         _start_at(model, _random_stable_start(args.seed, env.task_options))
+    elif args.init == "tuned":  # the law with the gains tuned on standard (baselines/tuned/standard.json)
+        from baselines.analytic import load_tuned_gains, tuned_gains_path
+        from baselines.linear import law_action
+
+        _start_at(model, law_action(load_tuned_gains(tuned_gains_path("standard"))))
     model.set_logger(configure(str(run_dir), ["csv"]))
     history: list = []
     wall_start = [time.monotonic()]
@@ -457,7 +462,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy", default="gains", help="what a decision sets: gains (default) or linear-snap (from scratch)"
     )
     parser.add_argument(
-        "--init", default="zero", help="zero (default) or random-stable: linear-snap's start (a random stable θ)"
+        "--init",
+        default="zero",
+        help="zero (default), random-stable (a random stable θ) or tuned (the law with the gains tuned on "
+        "standard, each θ within its bound): linear-snap's start",
     )
     parser.add_argument(
         "--world",
