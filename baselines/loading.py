@@ -286,7 +286,8 @@ def _safety_policy(name: str, nominal, action_mode: str, nominal_options: dict |
     return FILTERS[name](
         nominal,
         nominal_mode=None if nominal is None else options.get("action_mode", "snap"),
-        nominal_sees_obstacles=bool(options.get("obstacles")),
+        # a policy scored blind among obstacles (trained in free space) gets the layout it knows
+        nominal_sees_obstacles=options.get("obstacle_block") is not False,
     )
 
 

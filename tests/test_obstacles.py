@@ -421,3 +421,13 @@ def test_episode_metrics_among_obstacles_count_completion_reforming_and_infeasib
     assert summary["unsafe_while_feasible"] == 0 and summary["min_clearance_m"] == -0.01
     blind = episode_metrics(times, zeros + 0.1, zeros, zeros, zeros, int(Termination.OBSTACLE), np.zeros(4), 0)
     assert ScenarioResult("gate", [blind]).summary()["unsafe_while_feasible"] == 1
+
+
+@pytest.mark.parametrize("nominal", ["integral", "tuned"])
+def test_built_in_laws_fly_through_the_filter_seeing_the_obstacle_block(nominal):
+    from baselines.loading import filtered, resolve_policy
+
+    wrapper, name, options, _ = filtered("cbf", *resolve_policy(nominal))
+    assert wrapper.nominal_sees_obstacles and name == f"cbf({nominal})"
+    record = record_rollout(wrapper, EvalScenario("gate", {"obstacles": "gate", "max_cycles": 30}, (4100,)), options)
+    assert record.lengths[0] == 30 and record.infeasible is not None
