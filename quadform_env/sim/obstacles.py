@@ -78,13 +78,14 @@ def _vector(value, name: str, size: int) -> np.ndarray:
     return array
 
 
-def _interval(value, name: str, low_bound: float = 0.0) -> tuple[float, float]:
-    """(low, high) with low_bound <= low <= high, finite."""
+def _interval(value, name: str, positive: bool = False) -> tuple[float, float]:
+    """(low, high) with 0 <= low <= high (0 < low with ``positive``), finite."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         value = (value, value)
     array = _vector(value, name, 2)
-    if not low_bound <= array[0] <= array[1]:
-        raise ValueError(f"{name} must be (low, high) with {low_bound:g} <= low <= high, got {value!r}")
+    if not (0.0 < array[0] if positive else 0.0 <= array[0]) or not array[0] <= array[1]:
+        bound = "0 < low" if positive else "0 <= low"
+        raise ValueError(f"{name} must be (low, high) with {bound} <= high, got {value!r}")
     return float(array[0]), float(array[1])
 
 
@@ -178,6 +179,11 @@ class ObstacleLayout(ABC):
         """One team's obstacles, for the leader's reference path (T, 3) at the times
         ``PATH_INTERVAL · k`` and the team's initial positions (N + 1, 3)."""
 
+    def _check_clearances(self) -> None:
+        """``leader_clearance`` and ``start_clearance`` must be numbers >= 0 (named with the class)."""
+        for name in ("leader_clearance", "start_clearance"):
+            check_nonnegative(getattr(self, name), f"{type(self).__name__}.{name}")
+
     def _clear(self, draw: ObstacleDraw, path: np.ndarray, start: np.ndarray) -> bool:
         """Whether ``draw`` keeps its clearances from the path (at the path's times) and the start."""
         if not len(draw):
@@ -267,14 +273,11 @@ class Forest(ObstacleLayout):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "count", check_count(self.count, "Forest.count"))
-        object.__setattr__(self, "radius", _interval(self.radius, "Forest.radius"))
+        object.__setattr__(self, "radius", _interval(self.radius, "Forest.radius", positive=True))
         object.__setattr__(self, "extent", _interval(self.extent, "Forest.extent"))
-        if not self.radius[0] > 0:
-            raise ValueError(f"Forest.radius must be > 0, got {self.radius}")
         check_positive(self.lateral, "Forest.lateral")
         check_nonnegative(self.gap, "Forest.gap")
-        check_nonnegative(self.leader_clearance, "Forest.leader_clearance")
-        check_nonnegative(self.start_clearance, "Forest.start_clearance")
+        self._check_clearances()
         object.__setattr__(self, "max_count", self.count)
         object.__setattr__(self, "max_radius", self.radius[1])
 
@@ -317,13 +320,10 @@ class Gate(ObstacleLayout):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", _interval(self.position, "Gate.position"))
-        object.__setattr__(self, "opening", _interval(self.opening, "Gate.opening"))
-        if not self.opening[0] > 0:
-            raise ValueError(f"Gate.opening must be > 0, got {self.opening}")
+        object.__setattr__(self, "opening", _interval(self.opening, "Gate.opening", positive=True))
         radius = check_positive(self.pillar_radius, "Gate.pillar_radius")
         check_positive(self.half_width, "Gate.half_width")
-        check_nonnegative(self.leader_clearance, "Gate.leader_clearance")
-        check_nonnegative(self.start_clearance, "Gate.start_clearance")
+        self._check_clearances()
         per_side = 1 + max(0, math.ceil((self.half_width - self.opening[0] / 2 - 2 * radius) / (2 * radius)))
         object.__setattr__(self, "max_count", 2 * per_side)
         object.__setattr__(self, "max_radius", radius)
@@ -372,14 +372,12 @@ class Crossing(ObstacleLayout):
 
     def __post_init__(self) -> None:
         for name in ("radius", "speed", "position", "lateral", "angle"):
-            object.__setattr__(self, name, _interval(getattr(self, name), f"Crossing.{name}"))
-        if not self.radius[0] > 0 or not self.speed[0] > 0:
-            raise ValueError("Crossing.radius and Crossing.speed must be > 0")
+            positive = name in ("radius", "speed")
+            object.__setattr__(self, name, _interval(getattr(self, name), f"Crossing.{name}", positive))
         if not self.angle[1] < math.pi / 2:
             raise ValueError(f"Crossing.angle must lie in [0, pi/2) rad, got {self.angle}")
         check_nonnegative(self.altitude_spread, "Crossing.altitude_spread")
-        check_nonnegative(self.leader_clearance, "Crossing.leader_clearance")
-        check_nonnegative(self.start_clearance, "Crossing.start_clearance")
+        self._check_clearances()
         object.__setattr__(self, "max_count", 1)
         object.__setattr__(self, "max_radius", self.radius[1])
         object.__setattr__(self, "max_speed", self.speed[1])
