@@ -150,6 +150,31 @@ def algorithm_of_model(model_path: str | Path) -> str:
     )
 
 
+def is_finished_run(folder: Path) -> bool:
+    """A run folder with its ``config.yaml`` and a final policy (SB3's ``model.zip``, or the
+    ``policy.npz`` of :mod:`training.ars`)."""
+    folder = Path(folder)
+    return (folder / "config.yaml").is_file() and any((folder / f).is_file() for f in ("model.zip", "policy.npz"))
+
+
+def named_runs(specs, flag: str) -> dict[str, list[Path]]:
+    """``{name: run folders}`` of command-line groups ``[NAME, RUN, RUN, …]`` (an ``append`` option
+    ``flag`` with ``nargs="+"``); a group without a run or a folder that is not a finished run
+    (:func:`is_finished_run`) raises ``ValueError`` naming ``flag`` and the group."""
+    runs: dict[str, list[Path]] = {}
+    for spec in specs:
+        if len(spec) < 2:
+            raise ValueError(f"{flag} {spec[0]} names no run folder")
+        folders = [Path(p) for p in spec[1:]]
+        missing = [str(p) for p in folders if not is_finished_run(p)]
+        if missing:
+            raise ValueError(
+                f"{flag} {spec[0]}: not a finished run folder (config.yaml and model.zip or policy.npz): {missing}"
+            )
+        runs[spec[0]] = folders
+    return runs
+
+
 def read_run_config(folder: str | Path) -> dict:
     """The run folder's ``config.yaml`` as a mapping (``{}`` when there is none); a file that
     is not YAML or not a mapping raises ``ValueError`` naming it."""

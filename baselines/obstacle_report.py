@@ -217,14 +217,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    runs = {}
-    for spec in args.runs:
-        if len(spec) < 2:
-            parser.error(f"--runs {spec[0]} names no run folder")
-        missing = [p for p in spec[1:] if not Path(p, "config.yaml").is_file()]
-        if missing:
-            parser.error(f"--runs {spec[0]}: not a run folder (no config.yaml): {missing}")
-        runs[spec[0]] = spec[1:]
+    from .loading import named_runs
+
+    try:
+        runs = {name: [str(p) for p in folders] for name, folders in named_runs(args.runs, "--runs").items()}
+    except ValueError as error:
+        parser.error(str(error))
     from quadform_env.provenance import provenance
 
     command = "python -m baselines.obstacle_report" + "".join(f" --runs {n} {' '.join(f)}" for n, f in runs.items())

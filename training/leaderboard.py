@@ -47,13 +47,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from baselines.loading import named_runs
+
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "leaderboard.json"
-
-
-def is_finished_run(folder: Path) -> bool:
-    """A run folder with its ``config.yaml`` and a final policy (SB3's ``model.zip``, or the
-    ``policy.npz`` of :mod:`training.ars`)."""
-    return (folder / "config.yaml").is_file() and any((folder / f).is_file() for f in ("model.zip", "policy.npz"))
 
 
 def mean_std(values) -> dict:
@@ -311,17 +307,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    entries = {}
-    for spec in args.entry:
-        if len(spec) < 2:
-            parser.error(f"--entry {spec[0]} names no run folder")
-        folders = [Path(p) for p in spec[1:]]
-        missing = [str(p) for p in folders if not is_finished_run(p)]
-        if missing:
-            parser.error(
-                f"--entry {spec[0]}: not a finished run folder (config.yaml and model.zip or policy.npz): {missing}"
-            )
-        entries[spec[0]] = folders
+    try:
+        entries = named_runs(args.entry, "--entry")
+    except ValueError as error:
+        parser.error(str(error))
     out = Path(args.out)
     if out.suffix != ".json":
         parser.error(f"--out must be a .json file, got {out}")
