@@ -484,7 +484,7 @@ def bench_qp(variant, instances: int = 64, seconds: float = 18.0) -> dict:
     rows = obs.reshape(-1, obs.shape[-1])
     follower = np.arange(rows.shape[0]) % task.num_followers
     G, b, mask = policy.constraints(rows, follower)
-    nominal = np.ascontiguousarray(policy.policy.commands(rows[:, : policy.free_layout.size])[:, :3])
+    nominal = np.ascontiguousarray(policy.nominal_commands(rows, None, None)[0][:, :3])
     bound = np.ascontiguousarray(task.command_limits[:3])
     out, status = np.empty_like(nominal), np.empty(rows.shape[0], dtype=np.int64)
 
