@@ -70,11 +70,9 @@ def test_obstacles_come_from_the_team_stream_after_every_other_draw():
         single.reset(seed=40 + i)
         for field in ("center", "velocity", "radius", "cylinder", "active"):
             assert np.array_equal(getattr(single.team.obstacles, field)[0], getattr(batch.team.obstacles, field)[i])
-    drawn = {int(batch.team.obstacles.active[i].sum()) for i in range(3)}
     again = build_task(batch_size=3, obstacles="mixed")
     again.reset(seed=41)  # another seed, other obstacles
     assert not np.array_equal(again.team.obstacles.center[0], batch.team.obstacles.center[0])
-    assert drawn
 
 
 def test_observation_block_holds_the_k_nearest_sensed_obstacles():
@@ -227,8 +225,7 @@ def test_potential_field_pushes_away_only_within_its_influence():
     assert near.any() and (~near).any()
     away = p - [3.0, 0.0, 0.0]
     assert np.all(np.sum(pushed[near, :3] * away[near], axis=1) > 0)
-    links = apf.layout.links(rows)[:, :, 0] > 0.5  # neighbours also repel within the influence
-    assert links.any()
+    np.testing.assert_array_equal(pushed[~near], 0.0)  # beyond the influence (and apart from its links): nothing
 
 
 def test_options_and_filters_reject_bad_input_by_name():
