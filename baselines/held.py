@@ -174,8 +174,11 @@ def load_episodic_run(path, action_mode: str = "gains") -> tuple[object, dict, b
 #: What one decision per episode can set (:mod:`training.episodic`, ``--policy``): the ``gains``
 #: action held by every follower (6 numbers per segment), or θ of the snap-mode
 #: :class:`~baselines.linear.LinearSnapPolicy` (8 numbers, one segment), learned from θ = 0 or
-#: from a random stable θ.
-EPISODIC_POLICIES = {"gains": 6, "linear-snap": 8}
+#: from a random stable θ, or θ of its integral twin :class:`~baselines.linear.LinearIntegralPolicy`
+#: (9 numbers per segment).
+EPISODIC_POLICIES = {"gains": 6, "linear-snap": 8, "linear-integral": 9}
+#: The episodic policies that are linear laws in the snap mode (one segment, θ = c ⊙ a).
+LINEAR_POLICIES = ("linear-snap", "linear-integral")
 
 
 def episodic_policy(kind: str, actions, segment_starts_s=(0.0,), followers: int | None = None):
@@ -191,15 +194,27 @@ def episodic_policy(kind: str, actions, segment_starts_s=(0.0,), followers: int 
         if segments != 1:
             raise ValueError("the linear-snap policy has one segment (no schedule)")
         return LinearSnapPolicy.from_actions(actions, followers if actions.ndim == 2 else None)
+    if kind == "linear-integral":
+        from .linear import LinearIntegralPolicy
+
+        population = actions.ndim == 2
+        table = actions.reshape(*actions.shape[:-1], segments, EPISODIC_POLICIES[kind])
+        table = table if segments > 1 else table[..., 0, :]
+        return LinearIntegralPolicy.from_actions(table, followers if population else None, segment_starts_s)
     schedule = actions.reshape(*actions.shape[:-1], segments, EPISODIC_POLICIES[kind])
     return HeldActionPolicy(schedule, segment_starts_s, followers if schedule.ndim == 3 else None)
 
 
 def paper_action(kind: str) -> np.ndarray:
     """The decision of ``kind`` that flies the paper's ``feedforward`` law exactly: a = 0 in the
-    gains mode, θ = :data:`~baselines.linear.PAPER_THETA` for ``linear-snap``."""
+    gains mode, θ = :data:`~baselines.linear.PAPER_THETA` for ``linear-snap`` and
+    :data:`~baselines.linear.PAPER_INTEGRAL_THETA` (θ₀ = 0) for ``linear-integral``."""
     if kind == "linear-snap":
         from .linear import PAPER_THETA, THETA_BOUNDS
 
         return PAPER_THETA / THETA_BOUNDS
+    if kind == "linear-integral":
+        from .linear import INTEGRAL_THETA_BOUNDS, PAPER_INTEGRAL_THETA
+
+        return PAPER_INTEGRAL_THETA / INTEGRAL_THETA_BOUNDS
     return np.zeros(EPISODIC_POLICIES[kind])

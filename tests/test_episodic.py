@@ -267,7 +267,7 @@ def test_the_obstacles_world_flies_the_law_and_its_reference_through_the_cbf_fil
     policy, _, options, _ = resolve_policy(str(run))
     assert isinstance(policy, CBFFilter) and isinstance(policy.policy, LinearSnapPolicy)
     assert options["obstacle_block"] is None and options["action_mode"] == "snap"
-    with pytest.raises(ValueError, match="--world obstacles flies its policy through the CBF filter"):
+    with pytest.raises(ValueError, match="--world obstacles trains the snap-mode linear laws"):
         train_episodic(build_parser().parse_args(["--world", "obstacles", "--run-dir", str(tmp_path / "x")]))
 
 
@@ -289,5 +289,156 @@ def test_a_tuned_start_is_the_tuned_law_within_the_bounds(tmp_path):
     train_episodic(args)
     history = json.loads((run / "evaluations.json").read_text())
     np.testing.assert_allclose(history[0]["action"][0], start, atol=1e-6)  # validated where it starts
-    with pytest.raises(ValueError, match="--init tuned applies to --policy linear-snap only"):
+    with pytest.raises(ValueError, match="--init tuned applies to --policy linear-snap or linear-integral only"):
         train_episodic(build_parser().parse_args(["--init", "tuned", "--run-dir", str(tmp_path / "x")]))
+
+
+def test_the_linear_integral_law_is_the_integral_baseline_at_its_gains_and_the_linear_law_without_theta0():
+    from baselines.analytic import IntegralPolicy, load_tuned_gains, tuned_gains_path
+    from baselines.held import episodic_policy, paper_action
+    from baselines.linear import (
+        INTEGRAL_THETA_BOUNDS,
+        PAPER_INTEGRAL_THETA,
+        PAPER_THETA,
+        LinearIntegralPolicy,
+        LinearSnapPolicy,
+        law_action,
+    )
+
+    gains = load_tuned_gains(tuned_gains_path("robust", "integral"))
+    theta = np.array([1.0, *gains.position, 1.0, *gains.yaw])
+    assert np.all(theta <= INTEGRAL_THETA_BOUNDS)  # the tuned law lies inside the bounds
+    np.testing.assert_allclose(law_action(gains) * INTEGRAL_THETA_BOUNDS, theta)
+    snap = {"action_mode": "snap"}
+    for world in ({}, {"disturbances": "wind"}, {"disturbances": "mismatch"}):  # K_i > 0 throughout
+        scenario = EvalScenario("x", world | {"max_cycles": 200}, (5, 6))
+        integral = [e["cost"] for e in rollout_scenario(IntegralPolicy(gains), scenario, snap).episodes]
+        linear = [e["cost"] for e in rollout_scenario(LinearIntegralPolicy(theta), scenario, snap).episodes]
+        assert linear == pytest.approx(integral, rel=1e-10)
+    # the integral level matters: without θ₀ the wind's steady offset stays and the cost differs
+    scenario = EvalScenario("x", {"disturbances": "wind", "max_cycles": 200}, (5, 6))
+    without = np.insert(np.delete(theta, 1), 1, 0.0)
+    costs = [e["cost"] for e in rollout_scenario(LinearIntegralPolicy(without), scenario, snap).episodes]
+    plain = [e["cost"] for e in rollout_scenario(LinearSnapPolicy(np.delete(theta, 1)), scenario, snap).episodes]
+    assert costs == pytest.approx(plain, rel=1e-12) and costs != pytest.approx(integral, rel=1e-3)
+    np.testing.assert_allclose(paper_action("linear-integral") * INTEGRAL_THETA_BOUNDS, PAPER_INTEGRAL_THETA)
+    np.testing.assert_allclose(np.delete(PAPER_INTEGRAL_THETA, 1), PAPER_THETA)
+    # a population: team 0 flies the tuned integral law, team 1 the paper's
+    population = episodic_policy(
+        "linear-integral", np.stack([law_action(gains), paper_action("linear-integral")]), followers=6
+    )
+    assert isinstance(population, LinearIntegralPolicy)
+    paper = [e["cost"] for e in rollout_scenario(resolve_policy("feedforward")[0], scenario, snap).episodes]
+    mixed = [e["cost"] for e in rollout_scenario(population, scenario, snap).episodes]
+    wind_integral = [e["cost"] for e in rollout_scenario(IntegralPolicy(gains), scenario, snap).episodes]
+    assert mixed == pytest.approx([wind_integral[0], paper[1]], rel=1e-10)
+
+
+def test_the_integral_accumulator_steps_by_the_decision_period_and_restarts_with_the_episode():
+    from baselines.linear import LinearIntegralPolicy
+    from quadform_env.task.config import build_task
+
+    task = build_task(action_mode="snap", action_period=2)
+    policy = LinearIntegralPolicy(np.r_[0.0, 1.0, np.zeros(7)], dt=1.0)
+    policy.bind(task)
+    assert policy.dt == pytest.approx(0.1) and policy.accumulator is None
+    obs = np.asarray(task.reset(seed=3)[0], dtype=np.float64).reshape(task.num_followers, -1)
+    first = policy.commands(obs, np.ones(len(obs), bool))
+    z = policy.accumulator.copy()
+    second = policy.commands(obs, np.zeros(len(obs), bool))
+    np.testing.assert_allclose(policy.accumulator, 2 * z)  # the same error accumulated twice
+    np.testing.assert_allclose(second[:, :3], 2 * first[:, :3])  # θ₀ Z / K is the only term
+    assert np.all(second[:, 3] == 0.0) and np.any(np.abs(z) > 1e-3)
+    restarted = policy.commands(obs, np.array([True] + [False] * (len(obs) - 1)))
+    np.testing.assert_allclose(restarted[0], first[0])
+    np.testing.assert_allclose(restarted[1:, :3], 3 * first[1:, :3])
+    with pytest.raises(ValueError, match="theta must have shape"):
+        LinearIntegralPolicy(np.zeros(8))
+    with pytest.raises(ValueError, match="dt must be"):
+        LinearIntegralPolicy(np.zeros(9), dt=0.0)
+
+
+def test_the_robust_world_bandit_draws_its_worlds_from_the_seed_and_validates_on_robust_validation(tmp_path):
+    from baselines.analytic import load_tuned_gains, tuned_gains_path
+    from baselines.held import paper_action
+    from baselines.linear import LinearIntegralPolicy, law_action
+    from training.episodic import ROBUST_TASK
+
+    env = EpisodeDecisionVecEnv(3, seed=0, task_options=ROBUST_TASK | {"max_cycles": 120}, policy="linear-integral")
+    assert env.action_space.shape == (9,) and env.env_options == {"action_mode": "snap"}
+    paper = np.tile(paper_action("linear-integral"), (3, 1))
+    rewards, _ = env.episode_rewards(paper, [5, 6, 7])
+    np.testing.assert_allclose(rewards, 0.0, atol=1e-12)
+    tuned = np.tile(law_action(load_tuned_gains(tuned_gains_path("robust", "integral"))), (3, 1))
+    gained, _ = env.episode_rewards(tuned, [5, 6, 7])
+    # each seed's world is the mixture's draw: the same seed flown alone in that world costs the same
+    world = build_world_costs(ROBUST_TASK | {"max_cycles": 120}, LinearIntegralPolicy.from_actions(tuned[0]), [5, 6, 7])
+    np.testing.assert_allclose(np.log(env.reference([5, 6, 7])) - np.log(world), gained, rtol=1e-12)
+    ratio = EpisodeDecisionVecEnv(
+        3, seed=0, task_options=ROBUST_TASK | {"max_cycles": 120}, policy="linear-integral", reward="ratio"
+    )
+    np.testing.assert_allclose(ratio.episode_rewards(paper, [5, 6, 7])[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(ratio.episode_rewards(tuned, [5, 6, 7])[0], 1.0 - np.exp(-gained), rtol=1e-10)
+    with pytest.raises(ValueError, match="reward must be one of"):
+        EpisodeDecisionVecEnv(2, reward="linear")
+    run = tmp_path / "robust"
+    args = build_parser().parse_args(
+        ["--policy", "linear-integral", "--init", "tuned", "--world", "robust", "--num-teams", "4"]
+        + ["--episodes", "4", "--validate-every", "100", "--run-dir", str(run), "--no-progress"]
+    )
+    train_episodic(args)
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["world"] == "robust" and config["env_id"] == "quadform/FormationRobust-v0"
+    assert config["reward"] == "log"
+    history = json.loads((run / "evaluations.json").read_text())
+    worlds = {"nominal", "wind", "mismatch", "rotors", "noise", "links", "combined"}
+    assert set(history[0]["score_per_scenario"]) == worlds  # validated on robust-validation
+    np.testing.assert_allclose(history[0]["action"][0], tuned[0], atol=1e-6)  # validated where it starts
+    policy, _, options, _ = resolve_policy(str(run))
+    assert isinstance(policy, LinearIntegralPolicy) and options["action_mode"] == "snap"
+    assert "disturbances" not in options  # scored in each suite's own worlds
+    with pytest.raises(ValueError, match="--init random-stable applies to --policy linear-snap only"):
+        train_episodic(build_parser().parse_args(["--policy", "linear-integral", "--init", "random-stable"]))
+
+
+def build_world_costs(task_options: dict, policy, seeds) -> np.ndarray:
+    """Episode costs of ``policy`` flown on ``seeds`` in the task of ``task_options``, one seed at a time."""
+    costs = []
+    for seed in seeds:
+        scenario = EvalScenario("one", {k: v for k, v in task_options.items() if k != "action_mode"}, (seed,))
+        costs.append(rollout_scenario(policy, scenario, {"action_mode": "snap"}).episodes[0]["cost"])
+    return np.array(costs)
+
+
+def test_a_linear_integral_schedule_switches_on_the_decision_clock_and_integrates_only_once_theta0_is_on():
+    from baselines.analytic import load_tuned_gains, tuned_gains_path
+    from baselines.held import episodic_policy
+    from baselines.linear import LinearIntegralPolicy, law_action
+    from quadform_env.task.config import build_task
+
+    tuned = law_action(load_tuned_gains(tuned_gains_path("robust", "integral")))
+    late = tuned.copy()
+    late[1] = 0.0  # no integral level in the first segment
+    snap = {"action_mode": "snap"}
+    scenario = EvalScenario("x", {"disturbances": "wind", "max_cycles": 120}, (5, 6))
+    single = [e["cost"] for e in rollout_scenario(LinearIntegralPolicy.from_actions(tuned), scenario, snap).episodes]
+    same = LinearIntegralPolicy.from_actions(np.stack([tuned, tuned]), segment_starts_s=(0.0, 2.0))
+    assert [e["cost"] for e in rollout_scenario(same, scenario, snap).episodes] == pytest.approx(single, rel=1e-12)
+    delayed = episodic_policy("linear-integral", np.r_[late, tuned], (0.0, 2.0))
+    costs = [e["cost"] for e in rollout_scenario(delayed, scenario, snap).episodes]
+    assert costs != pytest.approx(single, rel=1e-4)
+    # on the clock: Z stays 0 for the 2 s / 0.05 s = 40 decisions of the first segment, then grows
+    task = build_task(action_mode="snap")
+    delayed.bind(task)
+    obs = np.asarray(task.reset(seed=3)[0], dtype=np.float64).reshape(task.num_followers, -1)
+    for decision in range(42):
+        delayed.commands(obs, np.full(len(obs), decision == 0))
+        zero = np.all(delayed.accumulator == 0.0)
+        assert zero == (decision < 40), decision
+    population = episodic_policy("linear-integral", np.stack([np.r_[late, tuned], np.r_[tuned, tuned]]), (0.0, 2.0), 6)
+    mixed = [e["cost"] for e in rollout_scenario(population, scenario, snap).episodes]
+    assert mixed == pytest.approx([costs[0], single[1]], rel=1e-12)
+    with pytest.raises(ValueError, match="theta must have shape"):
+        LinearIntegralPolicy(np.zeros((3, 9)), segment_starts_s=(0.0, 2.0))
+    with pytest.raises(ValueError, match="--segments apply to the gains and linear-integral"):
+        train_episodic(build_parser().parse_args(["--policy", "linear-snap", "--segments", "3"]))

@@ -22,17 +22,26 @@ and the learner solves a bandit whose arm is the gain vector:
    scorer's episode cost (:func:`baselines.rollout.episode_metrics`) and J_ref(s) that of the
    paper's law (the zero action) on the *same* seed: the seed's own difficulty (ln J varies by
    about ±0.4 from seed to seed) cancels, and the mean reward over the scorer's episodes is the
-   log of the score that :func:`baselines.scoring.score` reports;
+   log of the score that :func:`baselines.scoring.score` reports when the episodes' ratios are
+   alike. ``--reward ratio`` gives r = 1 − J(a, s) / J_ref(s) instead: the scorer's per-scenario
+   score is a ratio of summed costs, Σ J_ref / Σ J, so an episode that ends early and costs
+   several times the others weighs on it by its whole cost; the log reward counts it by the log
+   of its cost only (see the robust-world entry in the user guide, docs/guide/leaderboard.md);
 3. B teams fly B actions drawn from the policy on B distinct training seeds (0 … 899) in one
    batched rollout; J_ref of each seed is computed once and cached.
 
-With ``--segments t₁ t₂ …`` the action is a schedule: S = 1 + len(segments) gain vectors, the
-k-th held from t_k on (t₀ = 0), still one decision per episode.
+With ``--segments t₁ t₂ …`` the action is a schedule: S = 1 + len(segments) gain vectors (or θ
+of ``linear-integral``), the k-th held from t_k on (t₀ = 0), still one decision per episode.
 
 With ``--policy linear-snap`` a decision is θ ∈ [−1, 1]⁸ of the snap-mode
 :class:`~baselines.linear.LinearSnapPolicy` (the consensus law's structure, none of its
 numbers; θ = 0 commands nothing), learned from scratch on the same task in the snap mode,
-J_ref the paper's law there.
+J_ref the paper's law there. ``--policy linear-integral`` adds the integral level
+(:class:`~baselines.linear.LinearIntegralPolicy`, θ ∈ [−1, 1]⁹).
+
+``--world`` picks the episodes: ``free`` (the training task), ``obstacles`` (one obstacle layout
+per episode, through the CBF filter) or ``robust`` (one world of the ``robust`` suite per
+episode, :data:`ROBUST_TASK`, validated on ``robust-validation``).
 
 Every ``--validate-every`` learner updates the deterministic action (the policy's mean) is
 scored on the ``validation`` suite (training seeds 900 … 915, never evaluation seeds) against
@@ -62,7 +71,13 @@ import numpy as np
 import yaml
 from stable_baselines3.common.vec_env import VecEnv
 
-from baselines.held import EPISODIC_POLICIES, deterministic_schedule, episodic_policy, paper_action
+from baselines.held import (
+    EPISODIC_POLICIES,
+    LINEAR_POLICIES,
+    deterministic_schedule,
+    episodic_policy,
+    paper_action,
+)
 from baselines.rollout import rollout_scenario
 from baselines.suites import EvalScenario, policy_options, validation_suite
 
@@ -71,13 +86,33 @@ TRAIN_SEEDS = np.arange(0, 900)
 #: The environment of ``quadform/FormationGains-v0``: the training task with a random leader
 #: reference, gains actions in the certified ``learning`` box.
 GAINS_TASK = {"action_mode": "gains", "leader_reference": "random", "gain_box": "learning"}
-#: The task of each ``--policy`` (:data:`~baselines.held.EPISODIC_POLICIES`): the linear snap law
-#: flies the same training task in the snap mode.
-TASKS = {"gains": GAINS_TASK, "linear-snap": {"action_mode": "snap", "leader_reference": "random"}}
+#: The task of each ``--policy`` (:data:`~baselines.held.EPISODIC_POLICIES`): the linear laws
+#: fly the same training task in the snap mode.
+TASKS = {
+    "gains": GAINS_TASK,
+    "linear-snap": {"action_mode": "snap", "leader_reference": "random"},
+    "linear-integral": {"action_mode": "snap", "leader_reference": "random"},
+}
 #: ``--world obstacles``: the task of ``quadform/FormationObstacles-v0`` (one obstacle layout per
 #: episode), flown through the CBF safety filter (:mod:`baselines.safety`), the reference too.
 OBSTACLE_TASK = {"action_mode": "snap", "obstacles": "mixed"}
-WORLDS = ("free", "obstacles")
+#: ``--world robust``: the training task of the linear laws in the ``robust`` mixture (one world
+#: of the ``robust`` suite per episode, drawn from the team's stream: nominal or a preset of
+#: :mod:`quadform_env.disturbances`); the reference law flies the same world on the same seed.
+ROBUST_TASK = {"action_mode": "snap", "leader_reference": "random", "disturbances": "robust"}
+WORLDS = ("free", "obstacles", "robust")
+#: The bandit's rewards (module docstring): ln(J_ref / J) or 1 − J / J_ref.
+REWARDS = ("log", "ratio")
+#: ``--init tuned``: the shipped tuned gains each linear law starts from, per world
+#: (``baselines/tuned/<name>.json``; the integral law's are tuned on ``robust`` only).
+TUNED_STARTS = {
+    ("linear-snap", "free"): ("standard", "feedforward"),
+    ("linear-snap", "obstacles"): ("standard", "feedforward"),
+    ("linear-snap", "robust"): ("robust", "feedforward"),
+    ("linear-integral", "free"): ("robust", "integral"),
+    ("linear-integral", "obstacles"): ("robust", "integral"),
+    ("linear-integral", "robust"): ("robust", "integral"),
+}
 #: Default hyperparameters of each learner (the observation is constant, so the policy and the
 #: value function are their output layers' biases: ``net_arch`` empty).
 DEFAULT_HYPERPARAMS = {
@@ -137,7 +172,7 @@ class EpisodeDecisionVecEnv(VecEnv):
     """B teams as B SB3 sub-environments; each step is one whole episode (module docstring).
 
     Observations are (B, 1) zeros; actions (B, S A) (S segments of A numbers: 6 gains factors,
-    or the 8 of ``linear-snap``); rewards ln(J_ref / J); every step ends every sub-environment's
+    or the 8 of ``linear-snap``); rewards ln(J_ref / J) (or 1 − J / J_ref); every step ends every sub-environment's
     episode. The training seeds of a step are B distinct seeds of :data:`TRAIN_SEEDS`, drawn by
     the env's generator.
 
@@ -149,6 +184,7 @@ class EpisodeDecisionVecEnv(VecEnv):
         policy: what a decision sets, one of :data:`~baselines.held.EPISODIC_POLICIES`.
         safety_filter: a filter of :data:`~baselines.safety.FILTERS` that the decided policy and the
             reference law fly through (``cbf`` in a world with obstacles), or None.
+        reward: ``log`` (ln(J_ref / J)) or ``ratio`` (1 − J / J_ref), :data:`REWARDS`.
     """
 
     def __init__(
@@ -159,11 +195,15 @@ class EpisodeDecisionVecEnv(VecEnv):
         task_options: dict | None = None,
         policy: str = "gains",
         safety_filter: str | None = None,
+        reward: str = "log",
     ) -> None:
         from quadform_env._validation import check_count, check_seed
         from quadform_env.task.config import build_task
 
         self.num_teams = check_count(num_teams, "num_teams")
+        if reward not in REWARDS:
+            raise ValueError(f"reward must be one of {list(REWARDS)}, got {reward!r}")
+        self.reward = reward
         if self.num_teams > TRAIN_SEEDS.size:
             raise ValueError(f"num_teams must be at most {TRAIN_SEEDS.size} (the training seeds), got {num_teams}")
         if policy not in EPISODIC_POLICIES:
@@ -219,7 +259,10 @@ class EpisodeDecisionVecEnv(VecEnv):
         result = rollout_scenario(policy, scenario, self.env_options)
         costs = np.array([e["cost"] for e in result.episodes])
         self.follower_transitions += sum(e["steps"] for e in result.episodes) * self.num_followers
-        return np.log(self.reference(seeds)) - np.log(np.maximum(costs, 1e-12)), result.episodes
+        reference = self.reference(seeds)
+        if self.reward == "ratio":
+            return 1.0 - costs / reference, result.episodes
+        return np.log(reference) - np.log(np.maximum(costs, 1e-12)), result.episodes
 
     def step_wait(self):
         if self._actions is None:
@@ -335,14 +378,20 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError(f"--policy must be one of {list(EPISODIC_POLICIES)}, got {args.policy!r}")
     if args.init not in ("zero", "random-stable", "tuned"):
         raise ValueError(f"--init must be zero, random-stable or tuned, got {args.init!r}")
-    if args.init != "zero" and args.policy != "linear-snap":
-        raise ValueError(f"--init {args.init} applies to --policy linear-snap only")
+    if args.init == "random-stable" and args.policy != "linear-snap":
+        raise ValueError("--init random-stable applies to --policy linear-snap only")
+    if args.init == "tuned" and args.policy not in LINEAR_POLICIES:
+        raise ValueError(f"--init tuned applies to --policy {' or '.join(LINEAR_POLICIES)} only")
     if args.world not in WORLDS:
         raise ValueError(f"--world must be one of {list(WORLDS)}, got {args.world!r}")
-    if args.world == "obstacles" and args.policy != "linear-snap":
-        raise ValueError("--world obstacles flies its policy through the CBF filter: --policy linear-snap only")
-    if args.policy != "gains" and args.segments:
-        raise ValueError(f"--segments apply to the gains policy only, not {args.policy!r}")
+    if args.world != "free" and args.policy not in LINEAR_POLICIES:
+        raise ValueError(
+            f"--world {args.world} trains the snap-mode linear laws: --policy {' or '.join(LINEAR_POLICIES)}"
+        )
+    if args.policy == "linear-snap" and args.segments:
+        raise ValueError("--segments apply to the gains and linear-integral policies, not 'linear-snap'")
+    if args.reward not in REWARDS:
+        raise ValueError(f"--reward must be one of {list(REWARDS)}, got {args.reward!r}")
     if args.algo not in DEFAULT_HYPERPARAMS:
         raise ValueError(f"--algo must be one of {list(DEFAULT_HYPERPARAMS)}, got {args.algo!r}")
     for name in ("num_teams", "validate_every", "threads"):
@@ -377,9 +426,10 @@ def train_episodic(args: argparse.Namespace) -> Path:
         args.num_teams,
         args.seed,
         (0.0, *args.segments),
-        task_options=OBSTACLE_TASK if obstacles else None,
+        task_options={"free": None, "obstacles": OBSTACLE_TASK, "robust": ROBUST_TASK}[args.world],
         policy=args.policy,
         safety_filter="cbf" if obstacles else None,
+        reward=args.reward,
     )
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = Path(args.run_dir or f"runs/{args.algo}_episodic_{args.policy}_s{args.seed}_{stamp}")
@@ -391,12 +441,12 @@ def train_episodic(args: argparse.Namespace) -> Path:
         "decision": "episode",
         "policy": args.policy,
         "init": args.init,
-        "env_id": "quadform/FormationObstacles-v0"
-        if obstacles
-        else "quadform/FormationGains-v0"
-        if args.policy == "gains"
-        else "quadform/Formation-v0",
+        "env_id": {"obstacles": "quadform/FormationObstacles-v0", "robust": "quadform/FormationRobust-v0"}.get(
+            args.world, "quadform/FormationGains-v0" if args.policy == "gains" else "quadform/Formation-v0"
+        ),
+        "world": args.world,
         "safety_filter": env.safety_filter,
+        "reward": env.reward,
         "env_kwargs": env.env_options,
         "task_options": {k: str(v) for k, v in env.scenario_options.items()},
         "segment_starts_s": list(env.segment_starts_s),
@@ -415,11 +465,12 @@ def train_episodic(args: argparse.Namespace) -> Path:
     model = learner("MlpPolicy", VecMonitor(env), seed=args.seed, device="cpu", verbose=0, **hyperparams)
     if args.init == "random-stable":
         _start_at(model, _random_stable_start(args.seed, env.task_options))
-    elif args.init == "tuned":  # the law with the gains tuned on standard (baselines/tuned/standard.json)
+    elif args.init == "tuned":  # the shipped tuned law of TUNED_STARTS
         from baselines.analytic import load_tuned_gains, tuned_gains_path
         from baselines.linear import law_action
 
-        _start_at(model, law_action(load_tuned_gains(tuned_gains_path("standard"))))
+        tuned = law_action(load_tuned_gains(tuned_gains_path(*TUNED_STARTS[args.policy, args.world])))
+        _start_at(model, np.tile(tuned, len(env.segment_starts_s)))  # every segment at the tuned law
     model.set_logger(configure(str(run_dir), ["csv"]))
     history: list = []
     wall_start = [time.monotonic()]
@@ -459,19 +510,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--algo", default="ppo", help="ppo (default) or sac")
     parser.add_argument(
-        "--policy", default="gains", help="what a decision sets: gains (default) or linear-snap (from scratch)"
+        "--policy",
+        default="gains",
+        help="what a decision sets: gains (default), linear-snap or linear-integral (linear laws, from scratch)",
     )
     parser.add_argument(
         "--init",
         default="zero",
-        help="zero (default), random-stable (a random stable θ) or tuned (the law with the gains tuned on "
-        "standard, each θ within its bound): linear-snap's start",
+        help="the linear laws' start: zero (default), random-stable (a random stable θ, linear-snap) or tuned "
+        "(the shipped tuned law: standard's, robust's for --world robust, the robust integral law's for "
+        "linear-integral; each θ within its bound)",
     )
     parser.add_argument(
         "--world",
         default="free",
-        help="free (default) or obstacles: one obstacle layout per episode, the policy and the reference law "
-        "flown through the CBF safety filter (linear-snap only)",
+        help="free (default); obstacles: one obstacle layout per episode, the policy and the reference law "
+        "flown through the CBF safety filter; robust: one world of the robust suite per episode (the linear "
+        "laws only)",
+    )
+    parser.add_argument(
+        "--reward", default="log", help="log (default): ln(J_ref / J); ratio: 1 - J / J_ref (module docstring)"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and of the training seeds' draw")
     parser.add_argument("--num-teams", type=int, default=64, help="teams (episodes) per learner step (64)")
