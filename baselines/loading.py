@@ -38,7 +38,9 @@ CEILING_POLICIES = ("mpc",)
 
 #: Other saved-policy formats: name → (detects(path) -> bool, load(path, action_mode) ->
 #: (policy, env_options, team_policy)). Training back ends register theirs (layers above this
-#: one), e.g. RLlib checkpoints via :func:`training.rllib.policy.register`.
+#: one), e.g. RLlib checkpoints via :func:`training.rllib.policy.register`; the format registered
+#: last is tried first, so a back end's own loader comes before the exported network
+#: (:mod:`baselines.exported`) that its runs also hold.
 POLICY_FORMATS: dict = {}
 
 
@@ -292,6 +294,31 @@ def _register_episodic() -> None:
 _register_episodic()
 
 
+def load_exported_policy(path, action_mode: str = "snap") -> tuple[object, dict, bool]:
+    """An exported network's ``(policy, env_options, team_policy)`` (:mod:`baselines.exported`):
+    the options it was trained with (its action mode, whatever ``action_mode`` asks), one
+    follower's observation per row."""
+    from .exported import ExportedPolicy
+
+    policy = ExportedPolicy.load(path)
+    options = {"action_mode": action_mode} | policy_options(policy.env_options)
+    size = build_task(**options).layout.size
+    if policy.input_size != size:
+        raise ValueError(
+            f"{path}: the exported policy takes {policy.input_size} inputs, its task's followers see {size}"
+        )
+    return policy, options, False
+
+
+def _register_exported() -> None:
+    from .exported import has_export
+
+    register_policy_format("exported network", has_export, load_exported_policy)
+
+
+_register_exported()
+
+
 def tuned_policy(task, suite: str = "standard") -> ConsensusPolicy:
     """The ``feedforward`` law with the gains tuned on ``suite`` (``baselines/tuned/<suite>.json``)."""
     gains = load_tuned_gains(tuned_gains_path(suite))
@@ -383,7 +410,7 @@ def _trained_policy(spec: str, action_mode: str, normalization) -> tuple[object,
     path = Path(spec)
     if not path.exists():
         raise ValueError(f"unknown policy {spec!r}: not one of {sorted(BUILTIN_POLICIES)} and no such file or folder")
-    for format_name, (detects, load) in POLICY_FORMATS.items():
+    for format_name, (detects, load) in reversed(POLICY_FORMATS.items()):  # the last registered first
         if detects(path):
             if normalization is not None:
                 raise ValueError(

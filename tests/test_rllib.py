@@ -20,6 +20,7 @@ ray = pytest.importorskip("ray")
 pytest.importorskip("ray.rllib")
 
 from baselines.evaluation import report, resolve_policy  # noqa: E402
+from baselines.exported import ExportedPolicy  # noqa: E402
 from quadform_env.cli import main as cli_main  # noqa: E402
 from quadform_env.envs.sb3 import FormationVecEnv  # noqa: E402
 from training.rllib.config import build_config  # noqa: E402
@@ -240,6 +241,11 @@ def test_cluster_training_checkpoint_restore_resume(cluster, tmp_path, monkeypat
     mean, var, count = policy.normalizer.statistics()
     assert count == 480 + 2 * 2 * 6  # every observation of both runners (and each team's first), merged
     assert np.all(var[:3] > 0)  # own positions vary
+    # the exported actor (policy_export.npz) acts as the checkpoint does, without Ray
+    exported = ExportedPolicy.load(run)
+    probe = np.random.default_rng(2).normal(scale=3.0, size=(64, mean.size))
+    np.testing.assert_allclose(exported.predict(probe)[0], policy.predict(probe)[0], atol=2e-6)
+    assert exported.env_options == policy.env_options and exported.obs_clip == policy.normalizer.clip
 
     # restore: the same weights and statistics in a new algorithm on the cluster
     init_ray(cluster.address)

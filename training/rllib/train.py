@@ -12,9 +12,10 @@ Hyperparameters come from ``training/hyperparams/rllib_ppo.yml`` keyed by env id
 ``config.yaml`` (resolved), ``progress.csv`` (one row per training iteration, SB3's column
 names), TensorBoard events (if tensorboard is installed), ``evaluations.json`` (the score
 against the consensus law during training), ``learning_curve.png``, ``checkpoints/`` (every
-``--checkpoint-freq`` timesteps), ``best_checkpoint/`` (best score) and ``checkpoint/`` (the
-final one). Checkpoints are RLlib checkpoints (pickles: load them only from sources you trust);
-``quadform eval --policy <run or checkpoint>`` scores them.
+``--checkpoint-freq`` timesteps), ``best_checkpoint/`` (best score), ``checkpoint/`` (the
+final one) and ``policy_export.npz``, the final actor as plain arrays (:mod:`training.rllib.export`),
+which the main environment scores without Ray. Checkpoints are RLlib checkpoints (pickles: load
+them only from sources you trust); ``quadform eval --policy <run or checkpoint>`` scores them.
 """
 
 from __future__ import annotations
@@ -256,6 +257,9 @@ def train_rllib(args) -> Path:
         if loop.timesteps > loop.last_eval:  # stopped by the budget between two scores
             loop.evaluate(loop.timesteps, report)
         save_checkpoint(algo, run_dir / "checkpoint", args.env, options)
+        from .export import export_policy
+
+        export_policy(RLlibPolicy.from_algorithm(algo, options), run_dir)  # scored without Ray too
         resolved["finished"] = {
             "wall_seconds": round(elapsed, 1),
             "timesteps_done": int(loop.timesteps),
