@@ -118,3 +118,64 @@ def test_ippo_smoke_run(tmp_path):
     assert experiment.n_iters_performed == 1
     assert record.batches[0]["next", GROUP, "reward"].shape == (4, 50, 3, 1)
     assert torch.isfinite(record.losses[0]["loss_objective"]).all()
+
+
+def test_the_exported_actor_is_benchmarls_deterministic_action(tmp_path):
+    from tensordict import TensorDict
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from training.marl import exported_actor
+
+    experiment = Experiment(
+        task=QuadformTask.FORMATION_RESIDUAL.get_task({"max_cycles": 25}),
+        algorithm_config=MappoConfig.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=0,
+        config=_config(tmp_path, frames=200, evaluation=False),
+    )
+    experiment.run()  # one iteration: trained weights, not the initial ones
+    actor = experiment.group_policies[GROUP]
+    obs = torch.randn(5, 6, 78, generator=torch.Generator().manual_seed(0)) * 2.0
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        out = actor(TensorDict({(GROUP, "observation"): obs}, batch_size=[5]))
+    expected = out[GROUP, "action"].numpy().reshape(-1, 4)
+    exported = exported_actor(actor, 4, {"action_mode": "residual"})
+    actions = exported.predict(obs.numpy().reshape(-1, 78))[0]
+    assert abs(expected).max() > 0.05  # not a trivially small action
+    assert actions == pytest.approx(expected, abs=2e-6)
+    assert exported.output == "tanh" and [w.shape for w in exported.weights] == [(256, 78), (256, 256), (8, 256)]
+
+
+def test_training_marl_stops_at_its_budget_and_its_run_folder_is_scored_without_benchmarl(tmp_path):
+    import csv
+    import json
+
+    import numpy as np
+    import yaml
+
+    from baselines.evaluation import report, resolve_policy
+    from baselines.exported import ExportedPolicy
+    from training.marl import main
+
+    run = tmp_path / "mappo"
+    argv = ["--algo", "ippo", "--env", "quadform/FormationResidual-v0", "--env-kwargs", "residual_scale=0.1"]
+    argv += ["--max-minutes", "0.05", "--validate-every", "100", "--run-dir", str(run), "--no-progress"]
+    argv += ["--set", "experiment.on_policy_collected_frames_per_batch=256", "experiment.on_policy_n_minibatch_iters=1"]
+    assert main(argv) == 0
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["algo"] == "ippo" and config["backend"] == "benchmarl" and config["finished"]["stopped_by_budget"]
+    rows = list(csv.DictReader((run / "progress.csv").open()))
+    assert len(rows) == config["finished"]["iterations"] >= 1
+    assert int(rows[-1]["time/total_timesteps"]) == config["finished"]["timesteps_done"] == 256 * 6 * len(rows)
+    assert float(rows[-1]["time/wall_seconds"]) >= 3.0  # 0.05 min
+    history = json.loads((run / "evaluations.json").read_text())
+    assert len(history) == 1 and history[0]["timesteps"] == config["finished"]["timesteps_done"]  # at the budget
+    policy, name, options, _ = resolve_policy(str(run))
+    assert isinstance(policy, ExportedPolicy) and options["action_mode"] == "residual"
+    assert options["residual_scale"] == 0.1
+    assert report(policy, name, "validation", options)["score"] == pytest.approx(history[0]["score"], rel=1e-12)
+    assert np.all(np.isfinite(policy.weights[0]))
+    assert main(["--algo", "qmix", "--run-dir", str(tmp_path / "x")]) == 2
+    assert main(["--set", "critic.lr=1", "--run-dir", str(tmp_path / "x")]) == 2
+    assert main(["--set", "experiment.bogus=1", "--run-dir", str(tmp_path / "y")]) == 2
