@@ -146,6 +146,14 @@ def test_leaderboard_takes_random_search_runs(tmp_path, capsys):
     zero = report(*resolve_policy("zero")[:2], "quick", {"action_mode": "snap"})
     assert board["zero_action"]["snap"]["quick"]["score"] == pytest.approx(zero["score"], rel=1e-12)
     assert board["zero_action"]["snap"]["quick"]["score"] < 0.5  # doing nothing is far below the law
+    # two worker processes score the same numbers
+    parallel = tmp_path / "board2.json"
+    argv = ["--entry", "ars", *map(str, runs), "--suites", "quick", "--out", str(parallel), "--no-progress"]
+    assert leaderboard([*argv, "--jobs", "2"]) == 0
+    again = json.loads(parallel.read_text())
+    assert again["entries"]["ars"]["suites"] == entry["suites"] and again["command"].endswith("--jobs 2")
+    with pytest.raises(SystemExit):
+        leaderboard([*argv, "--jobs", "0"])
 
 
 def test_bad_options_get_one_line(capsys):

@@ -119,11 +119,31 @@ def entry_on_suite(runs: list[dict], suite: str) -> dict:
     return out
 
 
-def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progress: bool = False) -> dict:
-    """The leaderboard of ``entries`` (name → run folders) on ``suites``, with the analytic baselines."""
+def _score_task(task: tuple[str, str]) -> dict:
+    """:func:`score_run` of one ``(run folder, suite)`` in a worker process."""
+    folder, suite = task
+    return score_run(Path(folder), suite) | {"run": folder}
+
+
+def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progress: bool = False, jobs: int = 1) -> dict:
+    """The leaderboard of ``entries`` (name → run folders) on ``suites``, with the analytic baselines;
+    ``jobs`` > 1 scores the runs in that many worker processes (the same numbers: each run is
+    scored deterministically)."""
     from baselines.references import load_analytic_scores
 
     cache = load_analytic_scores()
+    scored: dict[tuple[str, str], dict] = {}
+    if jobs > 1:
+        import concurrent.futures
+        import multiprocessing
+
+        tasks = [(str(folder), suite) for folders in entries.values() for folder in folders for suite in suites]
+        context = multiprocessing.get_context("spawn")  # no fork of numba's threads
+        with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            for task, result in zip(tasks, pool.map(_score_task, tasks), strict=True):
+                scored[task] = result
+                if progress:
+                    print(f"{task[1]} {task[0]}: {result['score']:.3f}", file=sys.stderr)
     board: dict = {"suites": suites, "entries": {}, "analytic": {}, "ceiling": {}}
     for name, folders in entries.items():
         budgets = [run_budget(folder) for folder in folders]
@@ -147,6 +167,9 @@ def build_leaderboard(entries: dict[str, list[Path]], suites: list[str], progres
         for suite in suites:
             runs = []
             for folder in folders:
+                if (str(folder), suite) in scored:
+                    runs.append(scored[str(folder), suite])
+                    continue
                 runs.append(score_run(folder, suite, progress) | {"run": str(folder)})
                 if progress:
                     print(f"{name} {suite} {folder}: {runs[-1]['score']:.3f}", file=sys.stderr)
@@ -300,6 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--suites", nargs="+", default=["standard", "robust"], choices=["standard", "quick", "robust", "obstacles"]
     )
     parser.add_argument("--out", default=str(DEFAULT_OUT), help=f"the JSON file (default {DEFAULT_OUT.name})")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes that score the runs (1)")
     parser.add_argument("--no-progress", action="store_true")
     return parser
 
@@ -314,11 +338,14 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     if out.suffix != ".json":
         parser.error(f"--out must be a .json file, got {out}")
-    board = build_leaderboard(entries, args.suites, progress=not args.no_progress)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    board = build_leaderboard(entries, args.suites, progress=not args.no_progress, jobs=args.jobs)
     board["command"] = (
         "python -m training.leaderboard "
         + " ".join(f"--entry {name} {' '.join(str(p) for p in folders)}" for name, folders in entries.items())
         + f" --suites {' '.join(args.suites)}"
+        + (f" --jobs {args.jobs}" if args.jobs > 1 else "")
     )
     from quadform_env.provenance import provenance
 
@@ -335,9 +362,10 @@ def main(argv: list[str] | None = None) -> int:
                 from baselines.suites import validation_suite
 
                 suite = validation_suite({**(config.get("env_kwargs") or {}), **(config.get("task_options") or {})})
+                label = "1 − J / J_ref" if config.get("reward") == "ratio" else "ln(J_ref / J)"
                 reference = {
                     "reference": f"consensus law (feedforward) = 1, {suite} suite",
-                    "return_label": "ln(J_ref / J) per episode\n(training)",
+                    "return_label": f"{label} per episode\n(training)",
                 }
             if config.get("base"):  # random search validates against its base law, or from scratch the paper's
                 against = config.get("validation_reference", config["base"])
