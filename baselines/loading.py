@@ -153,10 +153,11 @@ def algorithm_of_model(model_path: str | Path) -> str:
 
 
 def is_finished_run(folder: Path) -> bool:
-    """A run folder with its ``config.yaml`` and a final policy (SB3's ``model.zip``, or the
-    ``policy.npz`` of :mod:`training.ars`)."""
+    """A run folder with its ``config.yaml`` and a final policy (SB3's ``model.zip``, the
+    ``policy.npz`` of :mod:`training.ars`, or an exported network's ``policy_export.npz``)."""
     folder = Path(folder)
-    return (folder / "config.yaml").is_file() and any((folder / f).is_file() for f in ("model.zip", "policy.npz"))
+    finals = ("model.zip", "policy.npz", "policy_export.npz")
+    return (folder / "config.yaml").is_file() and any((folder / f).is_file() for f in finals)
 
 
 def named_runs(specs, flag: str) -> dict[str, list[Path]]:
