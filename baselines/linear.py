@@ -22,12 +22,12 @@ a ∈ [−1, 1]⁸ sets θ = c ⊙ a, c = :data:`THETA_BOUNDS`.
 
 :class:`LinearIntegralPolicy` (``--policy linear-integral``) adds the integral law's fifth level
 (:mod:`quadform_env.control.integral`): each follower accumulates its own position consensus
-error, Z_i[n] = Z_i[n−1] + dt C_i(S¹)[n] (Z_i[−1] = 0, held while K_i = 0, when it brakes),
-and commands
+error weighted by θ₀, Z_i[n] = Z_i[n−1] + θ₀ dt C_i(S¹)[n] (Z_i[−1] = 0, held while K_i = 0,
+when it brakes), and commands
 
 .. math::
 
-    \bar r_i = θ_f\, \bar u_i − θ_0\, Z_i / K_i − Σ_{k=1}^{4} θ_k\, C_i(S^k) / K_i,
+    \bar r_i = θ_f\, \bar u_i − Z_i / K_i − Σ_{k=1}^{4} θ_k\, C_i(S^k) / K_i,
 
 with the same yaw channel: θ = (θ_f, θ₀ … θ₄, θ_fψ, θ_ψ1, θ_ψ2), 9 numbers, bounded by
 :data:`INTEGRAL_THETA_BOUNDS`. At θ = (1, α_p⁰ … α_p⁴, 1, α_ψ¹, α_ψ²) it is the
