@@ -442,3 +442,21 @@ def test_a_linear_integral_schedule_switches_on_the_decision_clock_and_integrate
         LinearIntegralPolicy(np.zeros((3, 9)), segment_starts_s=(0.0, 2.0))
     with pytest.raises(ValueError, match="--segments apply to the gains and linear-integral"):
         train_episodic(build_parser().parse_args(["--policy", "linear-snap", "--segments", "3"]))
+
+
+def test_the_linear_snap_law_brakes_without_links_as_the_papers_law_does():
+    """In the links world some followers lose every link (K_i = 0): at the paper's θ the linear
+    law must still fly the paper's law, braking included; without braking it would not."""
+    from baselines.linear import PAPER_THETA, LinearSnapPolicy, _linear_commands
+
+    scenario = EvalScenario("x", {"disturbances": "links", "max_cycles": 300}, (3000, 3001, 3002))
+    paper, _, snap, _ = resolve_policy("feedforward")
+    expected = [e["cost"] for e in rollout_scenario(paper, scenario, snap).episodes]
+    linear = [e["cost"] for e in rollout_scenario(LinearSnapPolicy(PAPER_THETA), scenario, snap).episodes]
+    assert linear == pytest.approx(expected, rel=1e-10)
+    own = np.random.default_rng(0).normal(size=(2, 14))
+    theta = np.tile(PAPER_THETA, (2, 1))
+    r = _linear_commands(theta[:, :5], theta[:, 5:], np.zeros((2, 14)), np.zeros((2, 4)), np.array([True, False]), own)
+    assert np.all(r[0] == 0.0)  # linked, at rest relative to everyone: nothing
+    np.testing.assert_allclose(r[1, :3], -(PAPER_THETA[2:5, None] * own[1, 3:12].reshape(3, 3)).sum(axis=0))
+    assert r[1, 3] == pytest.approx(-PAPER_THETA[7] * own[1, 13])
