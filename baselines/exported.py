@@ -2,7 +2,7 @@ r"""A trained policy network exported to plain arrays, scored without the librar
 
 Policies trained by other libraries (RLlib, BenchMARL) need those libraries, each in its own
 virtual environment, to load their checkpoints. Their training scripts also write the policy's
-deterministic forward pass to ``policy_export.npz`` in the run folder, and
+deterministic forward pass to ``policy_export.npz`` in the run folder (:meth:`ExportedPolicy.save`), and
 :class:`ExportedPolicy` evaluates it with numpy, so ``quadform eval`` and the leaderboard score
 every run in one environment. The forward pass, for observations x (K, D):
 
@@ -35,51 +35,9 @@ from .consensus import predict_agents
 #: The file name of an exported policy in a run folder.
 EXPORT_FILE = "policy_export.npz"
 ACTIVATIONS = {"tanh": np.tanh, "relu": lambda z: np.maximum(z, 0.0), "identity": lambda z: z}
+#: The names of :data:`ACTIVATIONS` by the class names of torch's activation modules (for exporters).
+TORCH_ACTIVATIONS = {"Tanh": "tanh", "ReLU": "relu"}
 OUTPUTS = ("clip", "tanh")
-
-
-def save_export(
-    path,
-    weights: list,
-    biases: list,
-    activations: list[str],
-    action_size: int,
-    output: str = "clip",
-    obs_mean=None,
-    obs_std=None,
-    obs_clip: float = np.inf,
-    env_kwargs: dict | None = None,
-) -> Path:
-    """Write an exported policy (module docstring) to ``path`` (a folder gets :data:`EXPORT_FILE`);
-    the arguments are checked as :class:`ExportedPolicy` checks them. Returns the file."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / EXPORT_FILE
-    arrays = {f"weight_{k}": np.asarray(w, dtype=np.float64) for k, w in enumerate(weights)}
-    arrays |= {f"bias_{k}": np.asarray(b, dtype=np.float64) for k, b in enumerate(biases)}
-    policy = ExportedPolicy(
-        [arrays[f"weight_{k}"] for k in range(len(weights))],
-        [arrays[f"bias_{k}"] for k in range(len(biases))],
-        activations,
-        action_size,
-        output,
-        obs_mean,
-        obs_std,
-        obs_clip,
-        env_kwargs,
-    )
-    np.savez(
-        path,
-        **arrays,
-        activations=np.array(policy.activations),
-        action_size=np.array(policy.action_size),
-        output=np.array(policy.output),
-        obs_mean=policy.obs_mean,
-        obs_std=policy.obs_std,
-        obs_clip=np.array(policy.obs_clip),
-        env_kwargs=np.array(json.dumps(policy.env_options)),
-    )
-    return path
 
 
 class ExportedPolicy:
@@ -174,6 +132,27 @@ class ExportedPolicy:
                 json.loads(str(data["env_kwargs"])) if "env_kwargs" in data else {},
             )
 
+    def save(self, path) -> Path:
+        """Write the policy (module docstring) to ``path`` (a folder gets :data:`EXPORT_FILE`);
+        returns the file."""
+        path = Path(path)
+        if path.is_dir():
+            path = path / EXPORT_FILE
+        layers = {f"weight_{k}": w for k, w in enumerate(self.weights)}
+        layers |= {f"bias_{k}": b for k, b in enumerate(self.biases)}
+        np.savez(
+            path,
+            **layers,
+            activations=np.array(self.activations),
+            action_size=np.array(self.action_size),
+            output=np.array(self.output),
+            obs_mean=self.obs_mean,
+            obs_std=self.obs_std,
+            obs_clip=np.array(self.obs_clip),
+            env_kwargs=np.array(json.dumps(self.env_options)),
+        )
+        return path
+
     def actions(self, obs: np.ndarray) -> np.ndarray:
         """The deterministic actions (K, A) for observations (K, D)."""
         if obs.ndim != 2 or obs.shape[1] != self.input_size:
@@ -204,4 +183,4 @@ def has_export(path) -> bool:
     return (path / EXPORT_FILE).is_file() if path.is_dir() else path.name == EXPORT_FILE and path.is_file()
 
 
-__all__ = ["ACTIVATIONS", "EXPORT_FILE", "OUTPUTS", "ExportedPolicy", "has_export", "save_export"]
+__all__ = ["ACTIVATIONS", "EXPORT_FILE", "OUTPUTS", "TORCH_ACTIVATIONS", "ExportedPolicy", "has_export"]

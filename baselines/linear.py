@@ -203,11 +203,11 @@ class LinearIntegralPolicy(LinearSnapPolicy):
             )
         if theta.ndim == 2 and population and segments != 1:
             raise ValueError(f"a population of {segments} segments needs theta (P, {segments}, {size})")
-        super().__init__(theta.reshape(-1, size)[0], None)  # validates finiteness; θ is kept whole below
         if not np.all(np.isfinite(theta)):
             raise ValueError("theta must be finite")
         if population and not (isinstance(followers, int) and followers >= 1):
             raise ValueError(f"a population of theta (P, ..., {size}) needs followers (N per team)")
+        super().__init__(theta.reshape(-1, size)[0])  # the base's limits and graph; θ is kept whole below
         self.theta = theta
         self.followers = followers
         self.segment_starts_s = starts

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from baselines.exported import EXPORT_FILE, ExportedPolicy, has_export, save_export
+from baselines.exported import EXPORT_FILE, ExportedPolicy, has_export
 from baselines.loading import resolve_policy
 from baselines.rollout import rollout_scenario
 from baselines.suites import EvalScenario
@@ -31,7 +31,8 @@ def test_the_forward_pass_is_the_documented_one_and_survives_the_file(tmp_path):
     assert np.any(np.abs(expected) == 1.0) and np.any(np.abs(expected) < 1.0)  # the clip is exercised
     tanh = ExportedPolicy(weights, biases, ["tanh", "relu", "identity"], 4, "tanh", mean, std, 5.0)
     np.testing.assert_allclose(tanh.actions(obs), np.tanh((z @ weights[2].T + biases[2])[:, :4]), rtol=1e-12)
-    file = save_export(tmp_path, weights, biases, ["tanh", "relu", "identity"], 4, "clip", mean, std, 5.0, {"a": 1})
+    with_options = ExportedPolicy(weights, biases, ["tanh", "relu", "identity"], 4, "clip", mean, std, 5.0, {"a": 1})
+    file = with_options.save(tmp_path)
     assert file == tmp_path / EXPORT_FILE and has_export(tmp_path) and has_export(file)
     loaded = ExportedPolicy.load(tmp_path)
     np.testing.assert_array_equal(loaded.actions(obs), policy.actions(obs))
@@ -67,7 +68,8 @@ def test_a_run_folder_with_an_export_is_scored_like_the_network_it_holds(tmp_pat
     rng = np.random.default_rng(2)
     weights, biases = _network(rng)
     weights[-1] *= 0.01  # a small residual on the law
-    save_export(tmp_path, weights, biases, ["tanh", "tanh", "identity"], 4, env_kwargs={"action_mode": "residual"})
+    residual = {"action_mode": "residual"}
+    ExportedPolicy(weights, biases, ["tanh", "tanh", "identity"], 4, env_kwargs=residual).save(tmp_path)
     (tmp_path / "config.yaml").write_text(yaml.safe_dump({"algo": "mappo", "env_kwargs": {"action_mode": "residual"}}))
     policy, _name, options, team = resolve_policy(str(tmp_path))
     assert isinstance(policy, ExportedPolicy) and options["action_mode"] == "residual" and not team
@@ -75,7 +77,7 @@ def test_a_run_folder_with_an_export_is_scored_like_the_network_it_holds(tmp_pat
     scored = [e["cost"] for e in rollout_scenario(policy, scenario, options).episodes]
     direct = ExportedPolicy(weights, biases, ["tanh", "tanh", "identity"], 4)
     assert scored == [e["cost"] for e in rollout_scenario(direct, scenario, {"action_mode": "residual"}).episodes]
-    save_export(tmp_path / "x.npz", *_network(rng, (50, 8, 4)), ["tanh", "identity"], 4)
+    ExportedPolicy(*_network(rng, (50, 8, 4)), ["tanh", "identity"], 4).save(tmp_path / "x.npz")
     (tmp_path / "x.npz").rename(tmp_path / EXPORT_FILE)
     with pytest.raises(ValueError, match="takes 50 inputs"):
         resolve_policy(str(tmp_path))

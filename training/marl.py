@@ -163,13 +163,14 @@ def actor_layers(policy) -> tuple[list, list, list[str]]:
     import torch
     from torchrl.modules import MultiAgentMLP
 
+    from baselines.exported import TORCH_ACTIVATIONS
+
     mlps = [m for m in policy.modules() if isinstance(m, MultiAgentMLP)]
     if len(mlps) != 1:
         raise ValueError(f"expected one MultiAgentMLP in the actor, found {len(mlps)}")
     mlp = mlps[0]
     if not mlp.share_params:
         raise ValueError("the actor's parameters are not shared by the agents (share_policy_params: false)")
-    names = {torch.nn.Tanh: "tanh", torch.nn.ReLU: "relu"}
     weights, biases, activations = [], [], []
     for index, module in enumerate(mlp._empty_net):
         if isinstance(module, torch.nn.Linear):
@@ -177,8 +178,8 @@ def actor_layers(policy) -> tuple[list, list, list[str]]:
             weights.append(params["weight"].detach().double().numpy().reshape(module.out_features, -1).copy())
             biases.append(params["bias"].detach().double().numpy().reshape(-1).copy())
             activations.append("identity")
-        elif type(module) in names and weights:
-            activations[-1] = names[type(module)]
+        elif type(module).__name__ in TORCH_ACTIVATIONS and weights:
+            activations[-1] = TORCH_ACTIVATIONS[type(module).__name__]
         else:
             raise ValueError(f"cannot export a {type(module).__name__} layer of the actor")
     return weights, biases, activations
@@ -191,6 +192,11 @@ def exported_actor(policy, action_size: int, env_kwargs: dict):
 
     weights, biases, activations = actor_layers(policy)
     return ExportedPolicy(weights, biases, activations, action_size, "tanh", env_kwargs=env_kwargs)
+
+
+def _plain(options: dict) -> dict:
+    """Env options as YAML and JSON values: anything but a str, int, float or bool as its str."""
+    return {k: v if isinstance(v, (str, int, float, bool)) else str(v) for k, v in options.items()}
 
 
 def _versions() -> dict:
@@ -248,15 +254,13 @@ def train_marl(args: argparse.Namespace) -> Path:
     )
     model_config = _configure(MlpConfig.get_from_yaml(), recipe["model"], "model")
     critic_config = _configure(MlpConfig.get_from_yaml(), recipe["model"], "model")
-    policy_env = {
-        k: v if isinstance(v, (str, int, float, bool)) else str(v) for k, v in policy_options(options).items()
-    }
+    policy_env = _plain(policy_options(options))
     suite = validation_suite(options)
     config = {
         "algo": args.algo,
         "backend": "benchmarl",
         "env_id": args.env,
-        "env_kwargs": {k: v if isinstance(v, (str, int, float, bool)) else str(v) for k, v in options.items()},
+        "env_kwargs": _plain(options),
         "policy_sharing": "follower",
         "num_teams": experiment_config.on_policy_n_envs_per_worker,
         "num_followers": num_followers,
@@ -300,12 +304,7 @@ def train_marl(args: argparse.Namespace) -> Path:
         bm_experiment.tqdm = bar
     elapsed = time.monotonic() - log.start
     actor = experiment.group_policies[next(iter(experiment.group_policies))]
-    from baselines.exported import save_export
-
-    exported = exported_actor(actor, action_size, policy_env)
-    save_export(
-        run_dir, exported.weights, exported.biases, exported.activations, action_size, "tanh", env_kwargs=policy_env
-    )
+    exported_actor(actor, action_size, policy_env).save(run_dir)
     config["finished"] = {
         "wall_seconds": round(elapsed, 1),
         "timesteps_done": int(experiment.total_frames) * num_followers,

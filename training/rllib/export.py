@@ -21,10 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.exported import save_export
-
-#: torch activation modules by the names of :data:`baselines.exported.ACTIVATIONS`.
-_ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu", "Identity": "identity"}
+from baselines.exported import TORCH_ACTIVATIONS, ExportedPolicy
 
 
 def sequential_layers(modules) -> tuple[list, list, list[str]]:
@@ -38,10 +35,10 @@ def sequential_layers(modules) -> tuple[list, list, list[str]]:
             weights.append(module.weight.detach().double().numpy().copy())
             biases.append(module.bias.detach().double().numpy().copy())
             activations.append("identity")
-        elif type(module).__name__ in _ACTIVATION_NAMES and type(module).__name__ != "Identity":
+        elif type(module).__name__ in TORCH_ACTIVATIONS:
             if not weights or activations[-1] != "identity":
                 raise ValueError(f"an activation {type(module).__name__} without a linear layer before it")
-            activations[-1] = _ACTIVATION_NAMES[type(module).__name__]
+            activations[-1] = TORCH_ACTIVATIONS[type(module).__name__]
         elif not list(module.children()) and any(True for _ in module.parameters(recurse=False)):
             raise ValueError(f"cannot export a {type(module).__name__} layer (linear layers and activations only)")
     return weights, biases, activations
@@ -61,7 +58,8 @@ def export_policy(policy, path) -> Path:
         mean, var, _ = policy.normalizer.statistics()
         std, clip = np.sqrt(var + EPSILON), float(policy.normalizer.clip)
     size = int(module.action_space.shape[0])
-    return save_export(path, weights, biases, activations, size, "clip", mean, std, clip, policy.env_options)
+    exported = ExportedPolicy(weights, biases, activations, size, "clip", mean, std, clip, policy.env_options)
+    return exported.save(path)
 
 
 def export_run(run) -> Path:
