@@ -83,6 +83,28 @@ def test_zero_initialised_residual_policy_is_exactly_the_baseline():
     assert 0 < np.abs(stochastic).max() < 0.3  # std e^-3 ≈ 0.05
 
 
+def test_a_policy_whose_normaliser_saw_nothing_exports_its_identity_statistics(tmp_path):
+    """A run stopped before its first iteration: its normaliser has no statistics and
+    normalises x as x / √(1 + ε); the export writes exactly that and acts as the policy does."""
+    import gymnasium as gym
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+    from training.rllib.export import export_policy
+    from training.rllib.module import FormationPPOModule
+
+    spec = RLModuleSpec(
+        module_class=FormationPPOModule,
+        observation_space=gym.spaces.Box(-10.0, 10.0, (78,), np.float32),
+        action_space=gym.spaces.Box(-1.0, 1.0, (4,), np.float32),
+        model_config={"fcnet_hiddens": [16], "log_std_init": -3.0},
+    )
+    policy = RLlibPolicy(spec.build(), SharedObservationNormalizer())
+    exported = ExportedPolicy.load(export_policy(policy, tmp_path))
+    obs = np.random.default_rng(1).normal(0.0, 3.0, size=(5, 78))
+    np.testing.assert_allclose(exported.predict(obs)[0], policy.predict(obs)[0], atol=2e-6)
+    assert np.abs(policy.predict(obs)[0]).max() > 1e-3  # a non-trivial actor
+
+
 def test_normalizer_merges_runner_statistics_into_the_pooled_ones():
     rng = np.random.default_rng(0)
     central, runner_a, runner_b = (SharedObservationNormalizer() for _ in range(3))

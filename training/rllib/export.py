@@ -55,7 +55,9 @@ def export_policy(policy, path) -> Path:
     if policy.normalizer is not None:
         from .normalizer import EPSILON
 
-        mean, var, _ = policy.normalizer.statistics()
+        mean, var, count = policy.normalizer.statistics()
+        if count == 0:  # no observation seen yet (a run stopped before its first iteration): x / √(1 + ε)
+            mean, var = np.zeros(weights[0].shape[1]), np.ones(weights[0].shape[1])
         std, clip = np.sqrt(var + EPSILON), float(policy.normalizer.clip)
     size = int(module.action_space.shape[0])
     exported = ExportedPolicy(weights, biases, activations, size, "clip", mean, std, clip, policy.env_options)
