@@ -456,7 +456,7 @@ def train_episodic(args: argparse.Namespace) -> Path:
         "max_minutes": args.max_minutes,
         "seed": args.seed,
         "hyperparams": hyperparams,
-        "command": "python -m training.episodic " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+        "command": getattr(args, "command_line", None) or "python -m training.episodic " + shlex.join(sys.argv[1:]),
         "versions": versions(),
         "started": stamp,
     }
