@@ -179,3 +179,25 @@ def test_training_marl_stops_at_its_budget_and_its_run_folder_is_scored_without_
     assert main(["--algo", "qmix", "--run-dir", str(tmp_path / "x")]) == 2
     assert main(["--set", "critic.lr=1", "--run-dir", str(tmp_path / "x")]) == 2
     assert main(["--set", "experiment.bogus=1", "--run-dir", str(tmp_path / "y")]) == 2
+
+
+def test_a_recipe_search_trial_trains_ippo_with_the_recipe_as_its_file_has_it(tmp_path):
+    """One IPPO trial of ``training.search --recipe-trial``: its run folder trained with exactly
+    benchmarl.yml's recipe and ρ = 0.1, and the trial's value is the run's final validation."""
+    import json
+
+    import yaml
+
+    from training.marl import load_recipe
+    from training.search import main as search
+
+    out = tmp_path / "search"
+    argv = ["--algo", "ippo", "--recipe-trial", "--trials", "1", "--jobs", "1", "--minutes", "0.02", "--out", str(out)]
+    assert search(argv) == 0
+    (trial,) = json.loads((out / "search.json").read_text())["trials"]
+    config = yaml.safe_load((tmp_path / "search" / "trials" / "t000" / "config.yaml").read_text())
+    history = json.loads((tmp_path / "search" / "trials" / "t000" / "evaluations.json").read_text())
+    assert trial["recipe"] and config["algo"] == "ippo" and config["seed"] == 500
+    assert config["hyperparams"] == load_recipe("quadform/FormationRobustResidual-v0")
+    assert config["env_kwargs"]["residual_scale"] == 0.1 and trial["value"] == history[-1]["score"]
+    assert math.isfinite(trial["value"]) and (tmp_path / "search" / "trials" / "t000" / "policy_export.npz").is_file()

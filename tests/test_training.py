@@ -184,8 +184,147 @@ def test_optuna_search_of_ppo_sets_each_trials_values_over_the_recipe(tmp_path, 
     assert search(["--env", "quadform/Formation-v0"]) == 2
     assert search(["--algo", "ppo", "--env", "quadform/Nope-v0"]) == 2
     err = capsys.readouterr().err
-    assert "--validate-every only apply with --algo ars" in err and "--env applies to --algo ppo or sac" in err
+    assert "--validate-every only apply with --algo ars" in err and "--env does not apply to --algo ars" in err
     assert "unknown env id 'quadform/Nope-v0'" in err
+
+
+def test_a_recipe_trial_flies_the_recipe_exactly_and_a_recipe_outside_the_space_is_refused(tmp_path, capsys):
+    """--recipe-trial: trial 0 of a PPO search trains with exactly the env id's recipe (every
+    hyperparameter as ppo.yml has it), is marked as the recipe, and the next trial is sampled;
+    a recipe the space cannot represent is refused before any trial runs, naming the value."""
+    import pytest
+
+    pytest.importorskip("optuna")
+    from training.search import main as search
+
+    out = tmp_path / "search"
+    argv = ["--algo", "ppo", "--env", "quadform/FormationGains-v0", "--recipe-trial", "--trials", "2", "--jobs",
+            "1", "--minutes", "0.001", "--max-cycles", "20", "--startup-trials", "1", "--out", str(out)]  # fmt: skip
+    assert search(argv) == 0
+    summary = json.loads((out / "search.json").read_text())
+    recipe = load_hyperparams("ppo", "quadform/FormationGains-v0")
+    first, second = summary["trials"]
+    assert first["recipe"] and not second["recipe"] and first["params"] != second["params"]
+    used = yaml.safe_load((Path(first["run"]) / "config.yaml").read_text())["hyperparams"]
+    assert used.pop("critic_warmup") == recipe.get("critic_warmup", 0) == 0  # the trainer's default, explicit
+    assert {k: v for k, v in used.items() if k != "n_timesteps"} == {
+        k: v for k, v in recipe.items() if k != "n_timesteps"
+    }
+    assert search(["--algo", "ppo", "--env", "quadform/FormationResidual-v0", "--recipe-trial"]) == 2
+    assert search(["--algo", "sac", "--recipe-trial"]) == 2
+    err = capsys.readouterr().err
+    assert "the recipe of quadform/FormationResidual-v0 in ppo.yml (residual mode) has n_epochs = 4" in err
+    assert "--recipe-trial applies to --algo ppo, episodic-ppo" in err
+
+
+def test_an_episodic_search_trains_each_trial_with_its_values_over_the_fixed_options(tmp_path, capsys):
+    """Two tiny episodic PPO trials of the linear snap law: the recipe trial flies
+    training.episodic's defaults with the entry's log std, each trial's run folder has its
+    values and the fixed options, its value is its final validation, and options the search
+    sets itself, or that training.episodic refuses, fail in one line."""
+    import pytest
+
+    pytest.importorskip("optuna")
+    from training.episodic import DEFAULT_HYPERPARAMS
+    from training.search import EPISODIC_LOG_STDS
+    from training.search import main as search
+
+    out = tmp_path / "search"
+    argv = ["--algo", "episodic-ppo", "--episodic-options", "--policy linear-snap --init random-stable",
+            "--recipe-trial", "--trials", "2", "--jobs", "1", "--minutes", "0.001", "--startup-trials", "1",
+            "--out", str(out)]  # fmt: skip
+    assert search(argv) == 0
+    summary = json.loads((out / "search.json").read_text())
+    for trial in summary["trials"]:
+        config = yaml.safe_load((Path(trial["run"]) / "config.yaml").read_text())
+        history = json.loads((Path(trial["run"]) / "evaluations.json").read_text())
+        p, used = trial["params"], config["hyperparams"]
+        assert trial["value"] == history[-1]["score"] and config["policy"] == "linear-snap"
+        assert config["init"] == "random-stable" and config["seed"] == 500 + trial["number"]
+        assert config["num_teams"] == p["num_teams"] == used["batch_size"]
+        assert (used["learning_rate"], used["n_epochs"], used["clip_range"]) == (
+            p["learning_rate"], p["n_epochs"], p["clip_range"],
+        )  # fmt: skip
+        assert used["policy_kwargs"] == {"net_arch": {"pi": [], "vf": []}, "log_std_init": p["log_std_init"]}
+        assert p["log_std_init"] in EPISODIC_LOG_STDS["linear-snap"]
+        assert f"--seed {500 + trial['number']}" in config["command"]
+    recipe = summary["trials"][0]
+    defaults = DEFAULT_HYPERPARAMS["ppo"]
+    assert recipe["recipe"] and recipe["params"] == {
+        "learning_rate": defaults["learning_rate"], "n_epochs": defaults["n_epochs"],
+        "clip_range": defaults["clip_range"], "log_std_init": -1.5, "num_teams": 64,
+    }  # fmt: skip
+    assert search(["--algo", "episodic-ppo", "--episodic-options", "--seed 3"]) == 2
+    assert search(["--algo", "episodic-ppo", "--episodic-options", "--policy linear-snap --segments 3"]) == 2
+    assert search(["--algo", "episodic-ppo", "--episodic-options", "--bogus 1"]) == 2
+    assert search(["--algo", "ppo", "--episodic-options", "--policy gains"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert "error: --episodic-options: the search sets --seed itself" in err
+    assert "error: --segments apply to the gains and linear-integral policies, not 'linear-snap'" in err
+    assert "error: --episodic-options: unknown --bogus 1" in err
+    assert "error: --episodic-options apply to --algo episodic-ppo" in err
+
+
+def _fake_run(run_dir: Path, score: float) -> Path:
+    """A finished run folder as a trainer leaves it (config ``finished``, one validation)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    finished = {"timesteps_done": 10, "wall_seconds": 1.0}
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"finished": finished}))
+    (run_dir / "evaluations.json").write_text(json.dumps([{"score": score}]))
+    return run_dir
+
+
+def test_marl_and_rllib_recipe_trials_set_exactly_their_recipes(tmp_path, monkeypatch):
+    """The MAPPO/IPPO and RLlib PPO trials' command lines, read as training.marl and
+    training.train read them: the recipe trial's overrides leave each recipe as its file has it
+    (ρ = 0.1, the residual entries' span), and a sampled trial's values land on the right keys.
+    The trainers are replaced by stand-ins that record their arguments (no BenchMARL or Ray)."""
+    import optuna
+
+    import training.marl
+    import training.train as sb3_train
+    from training.marl import apply_overrides, load_recipe
+    from training.search import recipe_params, run_marl_trial, run_rllib_trial, suggest_trial
+
+    env = "quadform/FormationRobustResidual-v0"
+    seen = {}
+
+    def fake_marl(args):
+        seen["marl"] = args
+        return _fake_run(Path(args.run_dir), 0.5)
+
+    def fake_rllib(args):
+        seen["rllib"] = args
+        return _fake_run(Path(args.run_dir), 0.7)
+
+    monkeypatch.setattr(training.marl, "train_marl", fake_marl)
+    monkeypatch.setattr(sb3_train, "train", fake_rllib)
+    marl_options = {"algo": "mappo", "env": env, "action_mode": "residual", "out": str(tmp_path), "minutes": 1.0}
+    record = run_marl_trial(0, recipe_params(marl_options), marl_options)
+    args = seen["marl"]
+    assert record["value"] == 0.5 and args.algo == "mappo" and args.seed == 500
+    assert apply_overrides(load_recipe(env), args.set) == load_recipe(env)
+    assert args.env_kwargs == ["residual_scale=0.1"] and args.max_minutes == 1.0
+    rllib_options = marl_options | {"algo": "rllib-ppo"}
+    record = run_rllib_trial(1, recipe_params(rllib_options), rllib_options)
+    args = seen["rllib"]
+    recipe = load_hyperparams("rllib_ppo", env)
+    assert record["value"] == 0.7 and args.backend == "rllib" and args.seed == 501
+    assert recipe | parse_assignments(args.set) == recipe and args.env_kwargs == ["residual_scale=0.1"]
+    trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=3)).ask()
+    params = suggest_trial(trial, rllib_options)
+    run_rllib_trial(2, params, rllib_options)
+    used = recipe | parse_assignments(seen["rllib"].set)
+    assert used["lr"] == params["learning_rate"] and used["lambda"] == params["gae_lambda"]
+    assert used["minibatch_size"] * params["minibatches"] == used["train_batch_size"] == params["train_batch_size"]
+    assert used["model"] == recipe["model"] | {"log_std_init": params["log_std_init"]}
+    trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=4)).ask()
+    params = suggest_trial(trial, marl_options)
+    run_marl_trial(3, params, marl_options)
+    used = apply_overrides(load_recipe(env), seen["marl"].set)
+    assert used["experiment"]["lr"] == params["learning_rate"] and used["algorithm"]["lmbda"] == params["gae_lambda"]
+    assert used["algorithm"]["clip_epsilon"] == params["clip_range"]
+    assert seen["marl"].env_kwargs == [f"residual_scale={params['residual_scale']}"]
 
 
 def test_training_selects_only_on_validation_seeds():

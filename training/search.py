@@ -1,11 +1,17 @@
-r"""Hyperparameter searches with Optuna: the random-search residual (:mod:`training.ars`) and
-SB3's PPO and SAC (:mod:`training.train`).
+r"""Hyperparameter searches with Optuna, one learner and task at a time: the random-search
+residual (:mod:`training.ars`), SB3's PPO and SAC (:mod:`training.train`), the episodic PPO
+(:mod:`training.episodic`), BenchMARL's MAPPO and IPPO (:mod:`training.marl`) and RLlib PPO
+(``training.train --backend rllib``).
 
 Usage::
 
     python -m training.search --trials 10 --jobs 2 --minutes 5 --out training/results/ars_search
     python -m training.search --algo sac --env quadform/FormationRobustResidual-v0 --trials 6 \
         --minutes 6 --startup-trials 3 --out training/results/sac_search
+    python -m training.search --algo ppo --env quadform/FormationGains-v0 --recipe-trial --trials 6 \
+        --minutes 4 --startup-trials 3 --out training/results/ppo_gains_search
+    python -m training.search --algo episodic-ppo --episodic-options "--policy linear-snap --init random-stable" \
+        --recipe-trial --trials 6 --minutes 4 --startup-trials 3 --out training/results/ppo_episodic_linear_search
 
 Each trial is a short run (``--minutes`` of wall clock, its own training seed 500 + trial
 number, never a seed of the final runs) scored on validation seeds (900 … 999, training seeds
@@ -35,13 +41,43 @@ robust ids). Searched, for SAC: the learning rate (log-uniform 1e-5 … 1e-3), `
 (``target_entropy``: SB3's −dim A = −4, −8, −12: a residual that should stay small may want
 less exploration), the initial log std (−4, −3, −2), the network (64-64 or 256-256) and
 ``critic_warmup`` (0 or 50 000 transitions, :class:`training.callbacks.CriticWarmup`). For
-PPO: the learning rate (log-uniform 3e-6 … 3e-4), ``n_steps`` (512, 2048), minibatches per
-epoch (4, 8), ``n_epochs`` (3, 5, 10), γ (0.99, 0.995, 0.999), λ (0.9, 0.95, 0.99, 1.0),
-``clip_range`` (0.02, 0.05, 0.1, 0.2), the initial log std (−4, −3, −2), the network (64-64 or
-128-128), ``team_reward`` (each follower's own reward or its team's mean) and
-``critic_warmup`` (0 or 200 000 transitions). In the residual mode both also search the
-residual's span ρ (the env option ``residual_scale``: 0.05, 0.1, 0.25; the env's default is
-0.25), which sets how far a residual can move the law.
+PPO (:data:`PPO_SPACES`, per action mode): the learning rate (log-uniform; 3e-6 … 3e-4 in the
+residual mode, 1e-5 … 1e-3 in the others), ``n_steps`` (512, 2048; 256 too outside the residual
+mode), minibatches per epoch (4, 8; 6 too), ``n_epochs`` (3, 5, 10), γ (0.99, 0.995, 0.999), λ
+(0.9, 0.95, 0.99, 1.0), ``clip_range`` (0.02, 0.05, 0.1, 0.2), the initial log std (residual
+−4, −3, −2; gains −1.5 … 0; setpoint −3, −2.3, −1.6; snap −2, −1, −0.5), the network (64-64 or
+128-128; 32-32 too outside the residual mode), ``team_reward`` (each follower's own reward or its
+team's mean) and ``critic_warmup`` (0 or 200 000 transitions).
+
+**Episodic PPO** (``--algo episodic-ppo``). Each trial is ``python -m training.episodic`` with
+the options of ``--episodic-options`` (the policy, world, start, segments and reward: the task),
+its value the final decision's validation score (the last entry of its ``evaluations.json``).
+Searched: the learning rate (log-uniform 3e-4 … 3e-2), ``n_epochs`` (5, 10, 20),
+``clip_range`` (0.1, 0.2, 0.3), the initial log std (:data:`EPISODIC_LOG_STDS`, per policy)
+and the teams per update (``--num-teams``: 32, 64, 128).
+
+**MAPPO and IPPO** (``--algo mappo|ippo``, in the ``[benchmarl]`` environment). Each trial is
+``python -m training.marl`` with ``training/hyperparams/benchmarl.yml`` and the searched values
+set over it (:data:`MARL_KEYS`): the learning rate (log-uniform 1e-5 … 1e-3), γ (0.99, 0.995,
+0.999), minibatch iterations per batch (6, 12, 24), λ (0.9, 0.95, 0.99), the clip ε (0.05,
+0.1, 0.2) and the network (64-64, 128-128); its value the final actor's validation score.
+
+**RLlib PPO** (``--algo rllib-ppo``, in the ``[rllib]`` environment; each trial starts its own
+local Ray, so run one at a time: ``--jobs 1``). Each trial is ``training.train --backend
+rllib`` with ``training/hyperparams/rllib_ppo.yml`` and the searched values set over it: the
+learning rate (log-uniform 1e-6 … 1e-3), ``train_batch_size`` (24 576, 98 304 follower
+transitions), minibatches (4, 8), epochs (2, 4, 8), γ (0.99, 0.999), λ (0.95, 0.99), the clip
+(0.05, 0.1, 0.2) and the initial log std (−4, −3, −2).
+
+In the residual mode the PPO, SAC, MAPPO, IPPO and RLlib trials also search the residual's span
+ρ (the env option ``residual_scale``: 0.05, 0.1, 0.25; the env's default is 0.25), which sets
+how far a residual can move the law.
+
+**The recipe's own trial** (``--recipe-trial``; PPO, episodic PPO, MAPPO, IPPO, RLlib PPO):
+trial 0 flies the learner's recipe as its file has it (the episodic PPO: its defaults with the
+board entry's log std, :data:`EPISODIC_RECIPE_LOG_STD`; the residual mode: ρ = 0.1, the residual
+entries' span), marked ``"recipe": true``, so the search says whether any trial beats it under
+the same budget. A recipe value outside the searched space is refused before any trial runs.
 
 Writes ``<out>/search.json`` (every trial: parameters, value, transitions; the best trial; the
 command) and ``<out>/search.png`` (each trial's value against its step size), and prints the
@@ -67,10 +103,14 @@ SEEDS_PER_DIRECTION = (1, 2, 4)
 RESIDUAL_SCALES = (0.05, 0.1, 0.2)
 
 
-ALGORITHMS = ("ars", "ppo", "sac")
+ALGORITHMS = ("ars", "ppo", "sac", "episodic-ppo", "mappo", "ippo", "rllib-ppo")
+#: Learners whose ``--recipe-trial`` reads a recipe (the others have no single recipe to enqueue).
+RECIPE_ALGORITHMS = ("ppo", "episodic-ppo", "mappo", "ippo", "rllib-ppo")
+#: Options of ``training.episodic`` that a search sets itself (``--episodic-options`` may not).
+EPISODIC_SEARCH_SET = ("--algo", "--seed", "--run-dir", "--max-minutes", "--num-teams", "--set", "--no-progress")
 #: Trial options that only the ARS trials take, with their defaults.
 ARS_OPTIONS = {"disturbances": "robust", "validate_every": 1000, "validation_seeds": 8}
-NETWORKS = {"small": [64, 64], "medium": [128, 128], "large": [256, 256]}
+NETWORKS = {"tiny": [32, 32], "small": [64, 64], "medium": [128, 128], "large": [256, 256]}
 
 
 def suggest(trial) -> dict:
@@ -103,35 +143,243 @@ def suggest_sac(trial) -> dict:
     }
 
 
-def suggest_ppo(trial) -> dict:
-    """The hyperparameters of one PPO trial (module docstring), as ``--set`` takes them (with
-    ``minibatches``, which :func:`sb3_settings` turns into ``batch_size``)."""
+#: PPO's searched values per action mode (module docstring). The residual mode's are those of
+#: the recorded residual search; the other modes widen the learning rate and add the recipes'
+#: own values (short rollouts, 6 minibatches, a 32-32 network, exploration a law-shaped action
+#: tolerates: an initial std of 0.2 … 1 gain unit, 5 … 20 cm of setpoint, 0.14 … 0.6 m/s⁴).
+PPO_SPACES = {
+    "residual": {
+        "learning_rate": (3e-6, 3e-4),
+        "n_steps": (512, 2048),
+        "minibatches": (4, 8),
+        "n_epochs": (3, 5, 10),
+        "log_std_init": (-4.0, -3.0, -2.0),
+        "network": ("small", "medium"),
+    },
+    "gains": {
+        "learning_rate": (1e-5, 1e-3),
+        "n_steps": (256, 512, 2048),
+        "minibatches": (4, 6, 8),
+        "n_epochs": (3, 5, 10),
+        "log_std_init": (-1.5, -1.0, -0.5, 0.0),
+        "network": ("tiny", "small", "medium"),
+    },
+}
+PPO_SPACES["setpoint"] = PPO_SPACES["gains"] | {"log_std_init": (-3.0, -2.3, -1.6)}
+PPO_SPACES["snap"] = PPO_SPACES["gains"] | {"log_std_init": (-2.0, -1.0, -0.5)}
+
+
+def suggest_ppo(trial, action_mode: str = "residual") -> dict:
+    """The hyperparameters of one PPO trial in ``action_mode`` (module docstring,
+    :data:`PPO_SPACES`), as ``--set`` takes them (with ``minibatches``, which
+    :func:`sb3_settings` turns into ``batch_size``)."""
+    space = PPO_SPACES[action_mode]
     return {
-        "learning_rate": trial.suggest_float("learning_rate", 3e-6, 3e-4, log=True),
-        "n_steps": trial.suggest_categorical("n_steps", (512, 2048)),
-        "minibatches": trial.suggest_categorical("minibatches", (4, 8)),
-        "n_epochs": trial.suggest_categorical("n_epochs", (3, 5, 10)),
+        "learning_rate": trial.suggest_float("learning_rate", *space["learning_rate"], log=True),
+        "n_steps": trial.suggest_categorical("n_steps", space["n_steps"]),
+        "minibatches": trial.suggest_categorical("minibatches", space["minibatches"]),
+        "n_epochs": trial.suggest_categorical("n_epochs", space["n_epochs"]),
         "gamma": trial.suggest_categorical("gamma", (0.99, 0.995, 0.999)),
         "gae_lambda": trial.suggest_categorical("gae_lambda", (0.9, 0.95, 0.99, 1.0)),
         "clip_range": trial.suggest_categorical("clip_range", (0.02, 0.05, 0.1, 0.2)),
-        "log_std_init": trial.suggest_categorical("log_std_init", (-4.0, -3.0, -2.0)),
-        "network": trial.suggest_categorical("network", ("small", "medium")),
+        "log_std_init": trial.suggest_categorical("log_std_init", space["log_std_init"]),
+        "network": trial.suggest_categorical("network", space["network"]),
         "team_reward": trial.suggest_categorical("team_reward", (False, True)),
         "critic_warmup": trial.suggest_categorical("critic_warmup", (0, 200000)),
     }
 
 
-SUGGEST = {"ars": suggest, "ppo": suggest_ppo, "sac": suggest_sac}
+#: The episodic PPO's searched initial log std per ``--policy`` (one gain vector: 0.2 … 0.6 of
+#: a unit; θ of the linear laws: 0.08 … 0.6, 0.02 … 0.14 for the integral law near its tuned
+#: start), and the log std of the board's entry of each (its command's ``--set``), which the
+#: recipe trial flies.
+EPISODIC_LOG_STDS = {"gains": (-1.5, -1.0, -0.5), "linear-snap": (-2.5, -1.5, -0.5),
+                     "linear-integral": (-4.0, -3.0, -2.0)}  # fmt: skip
+EPISODIC_RECIPE_LOG_STD = {"gains": -0.5, "linear-snap": -1.5, "linear-integral": -3.0}
+#: The BenchMARL (MAPPO, IPPO) trials' values: ``--set section.key`` of ``training.marl``.
+MARL_KEYS = {"learning_rate": "experiment.lr", "gamma": "experiment.gamma",
+             "n_minibatch_iters": "experiment.on_policy_n_minibatch_iters", "gae_lambda": "algorithm.lmbda",
+             "clip_range": "algorithm.clip_epsilon"}  # fmt: skip
+
+
+def suggest_episodic(trial, policy: str) -> dict:
+    """The hyperparameters of one episodic PPO trial (module docstring) for ``--policy policy``."""
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 3e-4, 3e-2, log=True),
+        "n_epochs": trial.suggest_categorical("n_epochs", (5, 10, 20)),
+        "clip_range": trial.suggest_categorical("clip_range", (0.1, 0.2, 0.3)),
+        "log_std_init": trial.suggest_categorical("log_std_init", EPISODIC_LOG_STDS[policy]),
+        "num_teams": trial.suggest_categorical("num_teams", (32, 64, 128)),
+    }
+
+
+def suggest_marl(trial) -> dict:
+    """The hyperparameters of one MAPPO or IPPO trial (module docstring, :data:`MARL_KEYS`)."""
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
+        "gamma": trial.suggest_categorical("gamma", (0.99, 0.995, 0.999)),
+        "n_minibatch_iters": trial.suggest_categorical("n_minibatch_iters", (6, 12, 24)),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", (0.9, 0.95, 0.99)),
+        "clip_range": trial.suggest_categorical("clip_range", (0.05, 0.1, 0.2)),
+        "network": trial.suggest_categorical("network", ("small", "medium")),
+    }
+
+
+def suggest_rllib(trial) -> dict:
+    """The hyperparameters of one RLlib PPO trial (module docstring), with ``minibatches`` (of
+    ``train_batch_size``) and the initial log std (the RLModule's ``model`` entry)."""
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 1e-6, 1e-3, log=True),
+        "train_batch_size": trial.suggest_categorical("train_batch_size", (24576, 98304)),
+        "minibatches": trial.suggest_categorical("minibatches", (4, 8)),
+        "num_epochs": trial.suggest_categorical("num_epochs", (2, 4, 8)),
+        "gamma": trial.suggest_categorical("gamma", (0.99, 0.999)),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", (0.95, 0.99)),
+        "clip_range": trial.suggest_categorical("clip_range", (0.05, 0.1, 0.2)),
+        "log_std_init": trial.suggest_categorical("log_std_init", (-4.0, -3.0, -2.0)),
+    }
+
+
 #: ρ of the PPO and SAC trials in the residual mode (an env option: the span of a residual).
 SB3_RESIDUAL_SCALES = (0.05, 0.1, 0.25)
+#: Learners whose residual-mode trials search ρ too (ARS has its own ρ values).
+RESIDUAL_SCALE_ALGORITHMS = ("ppo", "sac", "mappo", "ippo", "rllib-ppo")
 
 
 def suggest_trial(trial, options: dict) -> dict:
-    """The values of one trial: the learner's (:data:`SUGGEST`) and, for a PPO or SAC trial in
-    the residual mode, the residual scale ρ."""
-    params = SUGGEST[options.get("algo", "ars")](trial)
-    if options.get("action_mode") == "residual":
+    """The values of one trial: the learner's and, for a trial in the residual mode, the
+    residual scale ρ."""
+    algo = options.get("algo", "ars")
+    if algo == "ppo":
+        params = suggest_ppo(trial, options["action_mode"])
+    elif algo == "episodic-ppo":
+        params = suggest_episodic(trial, options["episodic_policy"])
+    else:
+        params = {"ars": suggest, "sac": suggest_sac, "mappo": suggest_marl, "ippo": suggest_marl,
+                  "rllib-ppo": suggest_rllib}[algo](trial)  # fmt: skip
+    if algo in RESIDUAL_SCALE_ALGORITHMS and options.get("action_mode") == "residual":
         params["residual_scale"] = trial.suggest_categorical("residual_scale", SB3_RESIDUAL_SCALES)
+    return params
+
+
+def _check_recipe(params: dict, space: dict, what: str) -> dict:
+    """``params`` if every value lies in ``space`` (a (low, high) pair for ``learning_rate``,
+    else the values a categorical takes); else ``ValueError`` naming the value."""
+    for key, value in params.items():
+        ranged = key == "learning_rate"
+        inside = space[key][0] <= value <= space[key][1] if ranged else value in space[key]
+        if not inside:
+            raise ValueError(
+                f"--recipe-trial: the recipe of {what} has {key} = {value!r}, outside the searched "
+                f"{'range' if ranged else 'values'} {space[key]}"
+            )
+    return params
+
+
+def _space(suggester, *args) -> dict:
+    """The searched values of a suggest function, read by running it on a recording trial."""
+
+    class Recorder:
+        def __init__(self):
+            self.space = {}
+
+        def suggest_float(self, name, low, high, log=False):
+            self.space[name] = (low, high)
+            return low
+
+        def suggest_categorical(self, name, choices):
+            self.space[name] = tuple(choices)
+            return choices[0]
+
+    recorder = Recorder()
+    suggester(recorder, *args)
+    return recorder.space
+
+
+def episodic_recipe_params(policy: str) -> dict:
+    """The episodic PPO's recipe (:data:`training.episodic.DEFAULT_HYPERPARAMS`, 64 teams, the
+    entry's log std) as the values of a trial."""
+    from .episodic import DEFAULT_HYPERPARAMS
+
+    defaults = DEFAULT_HYPERPARAMS["ppo"]
+    params = {key: defaults[key] for key in ("learning_rate", "n_epochs", "clip_range")}
+    params |= {"log_std_init": EPISODIC_RECIPE_LOG_STD[policy], "num_teams": 64}
+    return _check_recipe(params, _space(suggest_episodic, policy), f"the episodic {policy} policy")
+
+
+def marl_recipe_params(env_id: str) -> dict:
+    """The BenchMARL recipe of ``env_id`` (``training/hyperparams/benchmarl.yml``) as a trial's values."""
+    from .marl import load_recipe
+
+    recipe = load_recipe(env_id)
+    params = {key: recipe[path.split(".")[0]][path.split(".")[1]] for key, path in MARL_KEYS.items()}
+    networks = [name for name, arch in NETWORKS.items() if arch == list(recipe["model"].get("num_cells", []))]
+    params["network"] = networks[0] if networks else None
+    return _check_recipe(params, _space(suggest_marl), f"{env_id} in benchmarl.yml")
+
+
+def rllib_recipe_params(env_id: str) -> dict:
+    """The RLlib PPO recipe of ``env_id`` (``training/hyperparams/rllib_ppo.yml``) as a trial's values."""
+    from .train import load_hyperparams
+
+    recipe = load_hyperparams("rllib_ppo", env_id)
+    batch = recipe["train_batch_size"]
+    params = {
+        "learning_rate": float(recipe["lr"]),
+        "train_batch_size": batch,
+        "minibatches": batch // recipe["minibatch_size"] if batch % recipe["minibatch_size"] == 0 else None,
+        "num_epochs": recipe["num_epochs"],
+        "gamma": recipe["gamma"],
+        "gae_lambda": recipe["lambda"],
+        "clip_range": recipe["clip_param"],
+        "log_std_init": (recipe.get("model") or {}).get("log_std_init"),
+    }
+    return _check_recipe(params, _space(suggest_rllib), f"{env_id} in rllib_ppo.yml")
+
+
+def ppo_recipe_params(env_id: str, action_mode: str) -> dict:
+    """The PPO recipe of ``env_id`` (``training/hyperparams/ppo.yml``) as the values of a trial,
+    the trial that ``--recipe-trial`` runs first; raises ``ValueError`` naming a value outside
+    the mode's searched space (:data:`PPO_SPACES`), which the trial could not represent."""
+    from .train import load_hyperparams
+
+    recipe = load_hyperparams("ppo", env_id)
+    kwargs = recipe.get("policy_kwargs") or {}
+    networks = [name for name, arch in NETWORKS.items() if arch == list(kwargs.get("net_arch", []))]
+    rollout = recipe["n_steps"] * recipe.get("num_teams", 8) * _followers(env_id)
+    params = {
+        "learning_rate": float(recipe["learning_rate"]),
+        "n_steps": recipe["n_steps"],
+        "minibatches": rollout // recipe["batch_size"] if rollout % recipe["batch_size"] == 0 else None,
+        "n_epochs": recipe["n_epochs"],
+        "gamma": recipe["gamma"],
+        "gae_lambda": recipe["gae_lambda"],
+        "clip_range": recipe["clip_range"],
+        "log_std_init": kwargs.get("log_std_init"),
+        "network": networks[0] if networks else None,
+        "team_reward": bool(recipe.get("team_reward", False)),
+        "critic_warmup": int(recipe.get("critic_warmup", 0)),
+    }
+    return _check_recipe(params, _space(suggest_ppo, action_mode), f"{env_id} in ppo.yml ({action_mode} mode)")
+
+
+#: ρ of the residual entries' recipe (trained with ``--env-kwargs residual_scale=0.1``, ppo.yml).
+RECIPE_RESIDUAL_SCALE = 0.1
+
+
+def recipe_params(options: dict) -> dict:
+    """The values of the trial that ``--recipe-trial`` runs first: the learner's recipe as it is."""
+    algo = options["algo"]
+    if algo == "episodic-ppo":
+        return episodic_recipe_params(options["episodic_policy"])
+    if algo == "ppo":
+        params = ppo_recipe_params(options["env"], options["action_mode"])
+    elif algo == "rllib-ppo":
+        params = rllib_recipe_params(options["env"])
+    else:
+        params = marl_recipe_params(options["env"])
+    if options["action_mode"] == "residual":
+        params["residual_scale"] = RECIPE_RESIDUAL_SCALE
     return params
 
 
@@ -184,17 +432,85 @@ def run_sb3_trial(number: int, params: dict, options: dict) -> dict:
     argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.train " + shlex.join(argv)
+    return _record(number, params, train(args))
+
+
+def _record(number: int, params: dict, run_dir: Path, *extra: tuple[str, str]) -> dict:
+    """A trial's record: its value is the score of the run's last validation (its final
+    policy's; −inf if it has none), with the transitions and wall time of ``finished`` in its
+    ``config.yaml`` and the ``extra`` (``finished`` key, record key) pairs."""
+    history = json.loads((Path(run_dir) / "evaluations.json").read_text())
+    finished = yaml_load(Path(run_dir) / "config.yaml")["finished"]
+    value = history[-1]["score"] if history and history[-1]["score"] is not None else -math.inf
+    record = {"number": number, "params": params, "value": value, "transitions": finished["timesteps_done"]}
+    record |= {name: finished[key] for key, name in extra}
+    return record | {"wall_seconds": finished["wall_seconds"], "run": str(run_dir)}
+
+
+def run_episodic_trial(number: int, params: dict, options: dict) -> dict:
+    """One short ``training.episodic`` PPO run; returns its record (value: the final decision's
+    validation score)."""
+    import numba
+
+    numba.set_num_threads(1)  # the trials share the cores
+
+    from .episodic import build_parser, train_episodic
+
+    policy_kwargs = {"net_arch": {"pi": [], "vf": []}, "log_std_init": params["log_std_init"]}
+    argv = [*shlex.split(options["episodic_options"]), "--seed", str(SEED_OFFSET + number)]
+    argv += ["--run-dir", trial_folder(options, number), "--no-progress", "--max-minutes", str(options["minutes"])]
+    settings = {key: params[key] for key in ("learning_rate", "n_epochs", "clip_range")}
+    settings["policy_kwargs"] = policy_kwargs
+    argv += ["--num-teams", str(params["num_teams"]), "--set", *(f"{k}={v!r}" for k, v in settings.items())]
+    args = build_parser().parse_args(argv)
+    args.command_line = "python -m training.episodic " + shlex.join(argv)
+    run_dir = train_episodic(args)
+    return _record(number, params, run_dir, ("episodes_done", "episodes"))
+
+
+def run_marl_trial(number: int, params: dict, options: dict) -> dict:
+    """One short ``training.marl`` run (MAPPO or IPPO); returns its record (value: the final
+    actor's validation score)."""
+    from .marl import build_parser, train_marl
+
+    argv = ["--algo", options["algo"], "--env", options["env"], "--seed", str(SEED_OFFSET + number)]
+    argv += ["--run-dir", trial_folder(options, number), "--no-progress", "--max-minutes", str(options["minutes"])]
+    argv += ["--env-kwargs", *_residual_kwargs(params)]
+    settings = {MARL_KEYS[key]: value for key, value in params.items() if key in MARL_KEYS}
+    settings["model.num_cells"] = NETWORKS[params["network"]]
+    argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
+    args = build_parser().parse_args(argv)
+    args.argv = argv
+    run_dir = train_marl(args)
+    return _record(number, params, run_dir)
+
+
+def run_rllib_trial(number: int, params: dict, options: dict) -> dict:
+    """One short RLlib PPO run (``training.train --backend rllib``, its own local Ray); returns
+    its record (value: the final model's validation score)."""
+    from .train import build_parser, load_hyperparams, train
+
+    recipe = load_hyperparams("rllib_ppo", options["env"])
+    settings = {"lr": params["learning_rate"], "train_batch_size": params["train_batch_size"],
+                "minibatch_size": params["train_batch_size"] // params["minibatches"],
+                "num_epochs": params["num_epochs"], "gamma": params["gamma"], "lambda": params["gae_lambda"],
+                "clip_param": params["clip_range"],
+                "model": dict(recipe.get("model") or {}) | {"log_std_init": params["log_std_init"]}}  # fmt: skip
+    argv = ["--backend", "rllib", "--env", options["env"], "--seed", str(SEED_OFFSET + number), "--threads", "1"]
+    argv += ["--run-dir", trial_folder(options, number), "--no-progress", "--max-minutes", str(options["minutes"])]
+    argv += ["--timesteps", str(10**12), "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12)]
+    if _residual_kwargs(params):
+        argv += ["--env-kwargs", *_residual_kwargs(params)]
+    argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
+    args = build_parser().parse_args(argv)
+    args.command_line = "python -m training.train " + shlex.join(argv)
     run_dir = train(args)
-    finished = yaml_load(run_dir / "config.yaml")["finished"]
-    history = json.loads((run_dir / "evaluations.json").read_text())
-    return {
-        "number": number,
-        "params": params,
-        "value": history[-1]["score"] if history[-1]["score"] is not None else -math.inf,
-        "transitions": finished["timesteps_done"],
-        "wall_seconds": finished["wall_seconds"],
-        "run": str(run_dir),
-    }
+    return _record(number, params, run_dir)
+
+
+def _residual_kwargs(params: dict) -> list[str]:
+    """``--env-kwargs`` of a trial: its residual scale ρ, if it searches one."""
+    return [f"residual_scale={params['residual_scale']}"] if "residual_scale" in params else []
 
 
 def trial_folder(options: dict, number: int) -> str:
@@ -246,14 +562,17 @@ def search(trials: int, jobs: int, options: dict, seed: int = 0, startup_trials:
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup_trials)
     study = optuna.create_study(direction="maximize", sampler=sampler)
     algo = options.get("algo", "ars")
-    runner = run_trial if algo == "ars" else run_sb3_trial
+    runner = {"ars": run_trial, "ppo": run_sb3_trial, "sac": run_sb3_trial, "episodic-ppo": run_episodic_trial,
+              "mappo": run_marl_trial, "ippo": run_marl_trial, "rllib-ppo": run_rllib_trial}[algo]  # fmt: skip
+    if options.get("recipe_trial"):
+        study.enqueue_trial(recipe_params(options))
     records = []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         while len(records) < trials:
             batch = [study.ask() for _ in range(min(jobs, trials - len(records)))]
             futures = [pool.submit(runner, t.number, suggest_trial(t, options), options) for t in batch]
             for trial, future in zip(batch, futures, strict=True):
-                record = future.result()
+                record = future.result() | {"recipe": bool(options.get("recipe_trial")) and trial.number == 0}
                 study.tell(trial, record["value"])
                 records.append(record)
                 print(f"trial {record['number']}: {record['value']:.4f} {record['params']}", file=sys.stderr)
@@ -310,7 +629,8 @@ def plot_sb3(summary: dict, path: Path) -> Path:
         axis.grid(alpha=0.3)
     axes[0].set_ylabel("validation score of the final model\n(paper's law = 1)")
     options = summary["options"]
-    title = f"{options['algo'].upper()} search on {options['env']}"
+    task = options.get("env") or f"training.episodic {options['episodic_options']}".strip()
+    title = f"{options['algo'].upper()} search on {task}"
     fig.suptitle(f"{title}: {len(trials)} trials of {options['minutes']} min")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     return path
@@ -322,7 +642,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--algo", default="ars", choices=ALGORITHMS, help="learner (default: ars)")
     parser.add_argument(
-        "--env", default=None, help="PPO or SAC: the env id (default: quadform/FormationRobustResidual-v0)"
+        "--env",
+        default=None,
+        help="PPO, SAC, MAPPO, IPPO, RLlib PPO: the env id (default: quadform/FormationRobustResidual-v0)",
     )
     parser.add_argument("--trials", type=int, default=12)
     parser.add_argument("--jobs", type=int, default=2, help="trials at once, each in its own process")
@@ -332,6 +654,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--validate-every", type=int, default=None, help="ARS: validations within a trial (1000)")
     parser.add_argument("--validation-seeds", type=int, default=None, help="ARS: seeds per validation world (8)")
     parser.add_argument("--max-cycles", type=int, default=None, help="episode length of the training teams")
+    parser.add_argument(
+        "--episodic-options",
+        default=None,
+        help="episodic-ppo: the training.episodic options every trial flies, in one string "
+        '(for example "--policy linear-snap --init random-stable")',
+    )
+    parser.add_argument(
+        "--recipe-trial",
+        action="store_true",
+        help="trial 0 runs the learner's recipe as it is, so the search says whether it beats it",
+    )
     parser.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     parser.add_argument("--out", default=None, help="output folder (default: training/results/<algo>_search)")
     return parser
@@ -349,10 +682,10 @@ def check_options(args: argparse.Namespace) -> dict:
     if args.max_cycles is not None:
         check_count(args.max_cycles, "--max-cycles")
     options = {"algo": args.algo, "out": args.out or f"training/results/{args.algo}_search", "minutes": args.minutes,
-               "max_cycles": args.max_cycles}  # fmt: skip
+               "max_cycles": args.max_cycles, "recipe_trial": args.recipe_trial}  # fmt: skip
     if args.algo == "ars":
         if args.env is not None:
-            raise ValueError("--env applies to --algo ppo or sac (ARS trains in the robust task)")
+            raise ValueError("--env does not apply to --algo ars (ARS trains in the robust task)")
         for key, default in ARS_OPTIONS.items():
             options[key] = default if getattr(args, key) is None else getattr(args, key)
         from .ars import build_parser as ars_parser
@@ -367,16 +700,70 @@ def check_options(args: argparse.Namespace) -> dict:
     given = [f"--{key.replace('_', '-')}" for key in ARS_OPTIONS if getattr(args, key) is not None]
     if given:
         raise ValueError(f"{', '.join(given)} only apply with --algo ars")
+    if args.episodic_options is not None and args.algo != "episodic-ppo":
+        raise ValueError("--episodic-options apply to --algo episodic-ppo")
+    if args.recipe_trial and args.algo not in RECIPE_ALGORITHMS:
+        raise ValueError(f"--recipe-trial applies to --algo {', '.join(RECIPE_ALGORITHMS)}")
+    if args.algo == "episodic-ppo":
+        options |= _episodic_options(args)
+    else:
+        options |= _env_options(args)
+    if args.recipe_trial:
+        recipe_params(options)  # a recipe outside the searched space fails here, not in trial 0
+    return options
+
+
+def _episodic_options(args: argparse.Namespace) -> dict:
+    """The options of episodic PPO trials: ``--episodic-options`` checked as ``training.episodic``
+    checks its own, without those a search sets (:data:`EPISODIC_SEARCH_SET`)."""
+    from .episodic import build_parser as episodic_parser
+    from .episodic import check_arguments
+
+    if args.env is not None or args.max_cycles is not None:
+        raise ValueError("--env and --max-cycles do not apply to --algo episodic-ppo (use --episodic-options)")
+    text = args.episodic_options or ""
+    words = shlex.split(text)
+    taken = sorted({w.split("=")[0] for w in words} & set(EPISODIC_SEARCH_SET))
+    if taken:
+        raise ValueError(f"--episodic-options: the search sets {', '.join(taken)} itself")
+    parser = episodic_parser()
+    parser.exit_on_error = False
+    try:
+        probe, unknown = parser.parse_known_args(words)
+    except argparse.ArgumentError as error:
+        raise ValueError(f"--episodic-options: {error}") from None
+    if unknown:
+        raise ValueError(f"--episodic-options: unknown {' '.join(unknown)}")
+    check_arguments(probe)
+    return {"episodic_options": text, "episodic_policy": probe.policy,
+            "action_mode": "gains" if probe.policy == "gains" else "snap"}  # fmt: skip
+
+
+def _env_options(args: argparse.Namespace) -> dict:
+    """The env id of PPO, SAC, MAPPO, IPPO and RLlib PPO trials, whose recipe must exist."""
+    import importlib.util
+
     from quadform_env.registration import GYMNASIUM_IDS
 
     from .train import load_hyperparams
 
-    options["env"] = args.env or "quadform/FormationRobustResidual-v0"
-    if options["env"] not in GYMNASIUM_IDS:
-        raise ValueError(f"--env: unknown env id {options['env']!r}; registered: {sorted(GYMNASIUM_IDS)}")
-    load_hyperparams(args.algo, options["env"])  # the recipe the trials start from must exist
-    options["action_mode"] = GYMNASIUM_IDS[options["env"]].get("action_mode", "snap")
-    return options
+    env = args.env or "quadform/FormationRobustResidual-v0"
+    if env not in GYMNASIUM_IDS:
+        raise ValueError(f"--env: unknown env id {env!r}; registered: {sorted(GYMNASIUM_IDS)}")
+    needs = {"mappo": ("benchmarl", "benchmarl"), "ippo": ("benchmarl", "benchmarl"), "rllib-ppo": ("ray", "rllib")}
+    if args.algo in needs:
+        module, extra = needs[args.algo]
+        if importlib.util.find_spec(module) is None:
+            raise ValueError(f"--algo {args.algo} needs the [{extra}] extra (in its own environment)")
+        if args.max_cycles is not None:
+            raise ValueError(f"--max-cycles does not apply to --algo {args.algo}")
+    if args.algo in ("mappo", "ippo"):
+        from .marl import load_recipe
+
+        load_recipe(env)  # the recipe the trials start from must exist
+    else:
+        load_hyperparams("rllib_ppo" if args.algo == "rllib-ppo" else args.algo, env)
+    return {"env": env, "action_mode": GYMNASIUM_IDS[env].get("action_mode", "snap")}
 
 
 def main(argv: list[str] | None = None) -> int:
