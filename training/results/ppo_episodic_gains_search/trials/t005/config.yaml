@@ -1,0 +1,60 @@
+algo: ppo
+decision: episode
+policy: gains
+init: zero
+env_id: quadform/FormationGains-v0
+world: free
+safety_filter: null
+reward: log
+env_kwargs:
+  action_mode: gains
+  gain_box: learning
+task_options:
+  leader_reference: random
+segment_starts_s:
+- 0.0
+num_teams: 64
+num_followers: 6
+episodes: 200000
+max_minutes: 4.0
+seed: 505
+hyperparams:
+  batch_size: 64
+  learning_rate: 0.024794916835020515
+  n_steps: 1
+  n_epochs: 20
+  gamma: 0.0
+  gae_lambda: 1.0
+  clip_range: 0.3
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+      pi: []
+      vf: []
+    log_std_init: -0.5
+command: 'python -m training.episodic --seed 505 --run-dir training/results/ppo_episodic_gains_search/trials/t005
+  --no-progress --max-minutes 4.0 --num-teams 64 --set learning_rate=0.024794916835020515
+  n_epochs=20 clip_range=0.3 ''policy_kwargs={''"''"''net_arch''"''"'': {''"''"''pi''"''"'':
+  [], ''"''"''vf''"''"'': []}, ''"''"''log_std_init''"''"'': -0.5}'''
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261224-105433
+finished:
+  wall_seconds: 240.6
+  timesteps_done: 86400000
+  episodes_done: 24000
+  stopped_by_budget: true
+  final_action:
+  - - 1.0
+    - 0.7859401106834412
+    - -0.40140947699546814
+    - -1.0
+    - 1.0
+    - -0.045969799160957336

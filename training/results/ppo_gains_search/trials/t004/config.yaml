@@ -1,0 +1,60 @@
+algo: ppo
+env_id: quadform/FormationGains-v0
+env_kwargs:
+  action_mode: gains
+  leader_reference: random
+  gain_box: learning
+  link_ages: false
+policy_sharing: follower
+num_teams: 8
+num_followers: 6
+timesteps: 30000000
+max_minutes: 4.0
+seed: 504
+hyperparams:
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  zero_init_actions: true
+  team_reward: true
+  n_timesteps: 3.0e7
+  n_steps: 2048
+  batch_size: 16384
+  n_epochs: 3
+  learning_rate: 0.00016792520179206795
+  gamma: 0.995
+  gae_lambda: 1.0
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+    - 32
+    - 32
+    activation_fn: tanh
+    log_std_init: -0.5
+  critic_warmup: 0
+eval:
+  suite: validation
+  freq: 1000000000000
+command: 'python -m training.train --algo ppo --env quadform/FormationGains-v0 --seed
+  504 --threads 1 --run-dir training/results/ppo_gains_search/trials/t004 --no-progress
+  --max-minutes 4.0 --eval-freq 1000000000000 --checkpoint-freq 1000000000000 --set
+  learning_rate=0.00016792520179206795 n_steps=2048 n_epochs=3 gamma=0.995 gae_lambda=1.0
+  clip_range=0.2 team_reward=True critic_warmup=0 ''policy_kwargs={''"''"''net_arch''"''"'':
+  [32, 32], ''"''"''activation_fn''"''"'': ''"''"''tanh''"''"'', ''"''"''log_std_init''"''"'':
+  -0.5}'' batch_size=16384'
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261224-101727
+finished:
+  wall_seconds: 241.6
+  timesteps_done: 6290880
+  stopped_by_budget: true
+  timesteps_per_second: 26037.1

@@ -1,0 +1,56 @@
+algo: ppo
+env_id: quadform/Formation-v0
+env_kwargs:
+  link_ages: false
+policy_sharing: follower
+num_teams: 8
+num_followers: 6
+timesteps: 30000000
+max_minutes: 4.0
+seed: 502
+hyperparams:
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  n_timesteps: 3.0e7
+  n_steps: 512
+  batch_size: 6144
+  n_epochs: 3
+  learning_rate: 0.0003535634629148812
+  gamma: 0.995
+  gae_lambda: 0.95
+  clip_range: 0.1
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    activation_fn: tanh
+    log_std_init: -2.0
+  team_reward: false
+  critic_warmup: 0
+eval:
+  suite: validation
+  freq: 1000000000000
+command: 'python -m training.train --algo ppo --env quadform/Formation-v0 --seed 502
+  --threads 1 --run-dir training/results/ppo_snap_search/trials/t002 --no-progress
+  --max-minutes 4.0 --eval-freq 1000000000000 --checkpoint-freq 1000000000000 --set
+  learning_rate=0.0003535634629148812 n_steps=512 n_epochs=3 gamma=0.995 gae_lambda=0.95
+  clip_range=0.1 team_reward=False critic_warmup=0 ''policy_kwargs={''"''"''net_arch''"''"'':
+  [64, 64], ''"''"''activation_fn''"''"'': ''"''"''tanh''"''"'', ''"''"''log_std_init''"''"'':
+  -2.0}'' batch_size=6144'
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261224-103805
+finished:
+  wall_seconds: 241.4
+  timesteps_done: 7411728
+  stopped_by_budget: true
+  timesteps_per_second: 30703.8
