@@ -198,6 +198,6 @@ def test_a_recipe_search_trial_trains_ippo_with_the_recipe_as_its_file_has_it(tm
     config = yaml.safe_load((tmp_path / "search" / "trials" / "t000" / "config.yaml").read_text())
     history = json.loads((tmp_path / "search" / "trials" / "t000" / "evaluations.json").read_text())
     assert trial["recipe"] and config["algo"] == "ippo" and config["seed"] == 500
-    assert config["hyperparams"] == load_recipe("quadform/FormationRobustResidual-v0")
+    assert config["hyperparams"] == load_recipe("quadform/FormationRobustResidual-v0", algo="ippo")
     assert config["env_kwargs"]["residual_scale"] == 0.1 and trial["value"] == history[-1]["score"]
     assert math.isfinite(trial["value"]) and (tmp_path / "search" / "trials" / "t000" / "policy_export.npz").is_file()

@@ -277,8 +277,9 @@ def _fake_run(run_dir: Path, score: float) -> Path:
 def test_marl_and_rllib_recipe_trials_set_exactly_their_recipes(tmp_path, monkeypatch):
     """The MAPPO/IPPO and RLlib PPO trials' command lines, read as training.marl and
     training.train read them: the recipe trial's overrides leave each recipe as its file has it
-    (ρ = 0.1, the residual entries' span), and a sampled trial's values land on the right keys.
-    The trainers are replaced by stand-ins that record their arguments (no BenchMARL or Ray)."""
+    (ρ = 0.1, the residual entries' span; 0.05 for RLlib, its search's), and a sampled trial's
+    values land on the right keys. The trainers are replaced by stand-ins that record their
+    arguments (no BenchMARL or Ray)."""
     import optuna
 
     import training.marl
@@ -310,7 +311,7 @@ def test_marl_and_rllib_recipe_trials_set_exactly_their_recipes(tmp_path, monkey
     args = seen["rllib"]
     recipe = load_hyperparams("rllib_ppo", env)
     assert record["value"] == 0.7 and args.backend == "rllib" and args.seed == 501
-    assert recipe | parse_assignments(args.set) == recipe and args.env_kwargs == ["residual_scale=0.1"]
+    assert recipe | parse_assignments(args.set) == recipe and args.env_kwargs == ["residual_scale=0.05"]
     trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=3)).ask()
     params = suggest_trial(trial, rllib_options)
     run_rllib_trial(2, params, rllib_options)
@@ -325,6 +326,27 @@ def test_marl_and_rllib_recipe_trials_set_exactly_their_recipes(tmp_path, monkey
     assert used["experiment"]["lr"] == params["learning_rate"] and used["algorithm"]["lmbda"] == params["gae_lambda"]
     assert used["algorithm"]["clip_epsilon"] == params["clip_range"]
     assert seen["marl"].env_kwargs == [f"residual_scale={params['residual_scale']}"]
+
+
+def test_a_marl_recipe_merges_its_algorithms_own_overrides(tmp_path):
+    """benchmarl.yml's entry is MAPPO's and IPPO's recipe, with an algorithm's own key merged
+    over it (IPPO's searched learning rate); an override with an unknown section is refused."""
+    import pytest
+
+    from training.marl import load_recipe
+
+    env = "quadform/FormationRobustResidual-v0"
+    mappo, ippo = load_recipe(env, algo="mappo"), load_recipe(env, algo="ippo")
+    assert mappo == load_recipe(env) and mappo["experiment"]["lr"] == pytest.approx(8.124e-5, rel=1e-3)
+    assert ippo["experiment"]["lr"] == pytest.approx(8.819e-4, rel=1e-3)
+    assert {k: v for k, v in ippo["experiment"].items() if k != "lr"} == {
+        k: v for k, v in mappo["experiment"].items() if k != "lr"
+    }
+    assert ippo["algorithm"] == mappo["algorithm"] and ippo["model"] == mappo["model"]
+    bad = tmp_path / "recipe.yml"
+    bad.write_text("quadform/Formation-v0:\n  experiment: {lr: 1.0e-4}\n  ippo:\n    optimiser: {lr: 1.0}\n")
+    with pytest.raises(ValueError, match=r"unknown sections \['optimiser'\]"):
+        load_recipe("quadform/Formation-v0", bad, algo="ippo")
 
 
 def test_training_selects_only_on_validation_seeds():

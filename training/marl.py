@@ -122,19 +122,26 @@ class RunLog(_Callback):
         (self.run_dir / "evaluations.json").write_text(json.dumps(self.history, indent=2) + "\n")
 
 
-def load_recipe(env_id: str, path=None) -> dict:
+def load_recipe(env_id: str, path=None, algo: str | None = None) -> dict:
     """The recipe of ``env_id`` in ``path`` (default :data:`RECIPE_FILE`): ``{section: {key: value}}``
-    for the sections of :data:`RECIPE_SECTIONS`; a missing id or an unknown section raises
-    ``ValueError`` naming it."""
+    for the sections of :data:`RECIPE_SECTIONS`, with ``algo``'s own overrides merged over them
+    (an entry's ``mappo`` or ``ippo`` key holds sections too: what that algorithm's search changed).
+    A missing id or an unknown section raises ``ValueError`` naming it."""
     path = Path(path) if path is not None else RECIPE_FILE
     table = yaml.safe_load(path.read_text())
     if env_id not in table:
         raise ValueError(f"{path} has no recipe for {env_id!r}; it has {sorted(table)}")
-    recipe = {section: dict(values or {}) for section, values in table[env_id].items()}
-    unknown = sorted(set(recipe) - set(RECIPE_SECTIONS))
-    if unknown:
-        raise ValueError(f"{path}: {env_id!r} has unknown sections {unknown}; use {list(RECIPE_SECTIONS)}")
-    return {section: recipe.get(section, {}) for section in RECIPE_SECTIONS}
+    entry = dict(table[env_id])
+    overrides = {name: entry.pop(name) or {} for name in ALGORITHMS if name in entry}
+    recipe = {section: dict(values or {}) for section, values in entry.items()}
+    for values in (recipe, *overrides.values()):
+        unknown = sorted(set(values) - set(RECIPE_SECTIONS))
+        if unknown:
+            raise ValueError(f"{path}: {env_id!r} has unknown sections {unknown}; use {list(RECIPE_SECTIONS)}")
+    recipe = {section: recipe.get(section, {}) for section in RECIPE_SECTIONS}
+    for section, values in overrides.get(algo, {}).items():
+        recipe[section] = recipe[section] | dict(values or {})
+    return recipe
 
 
 def apply_overrides(recipe: dict, pairs: list[str]) -> dict:
@@ -224,7 +231,7 @@ def train_marl(args: argparse.Namespace) -> Path:
         raise ValueError(f"--max-minutes must be a finite number > 0, got {args.max_minutes!r}")
     check_count(args.validate_every, "--validate-every")
     check_seed(args.seed)
-    recipe = apply_overrides(load_recipe(args.env, args.hyperparams), args.set or [])
+    recipe = apply_overrides(load_recipe(args.env, args.hyperparams, args.algo), args.set or [])
     options = explicit_layout(dict(gymnasium.spec(args.env).kwargs) | parse_assignments(args.env_kwargs or []))
     task = build_task(**options)
     num_followers, action_size = task.num_followers, task.action_size

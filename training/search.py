@@ -75,9 +75,11 @@ how far a residual can move the law.
 
 **The recipe's own trial** (``--recipe-trial``; PPO, episodic PPO, MAPPO, IPPO, RLlib PPO):
 trial 0 flies the learner's recipe as its file has it (the episodic PPO: its defaults with the
-board entry's log std, :data:`EPISODIC_RECIPE_LOG_STD`; the residual mode: ρ = 0.1, the residual
-entries' span), marked ``"recipe": true``, so the search says whether any trial beats it under
-the same budget. A recipe value outside the searched space is refused before any trial runs.
+board entry's log std, :data:`EPISODIC_RECIPE_LOG_STD`; in the residual mode the ρ of the
+learner's recipe, :data:`RECIPE_RESIDUAL_SCALES`), marked ``"recipe": true``, so the search says
+whether any trial beats it under the same budget. A recipe value outside the searched space is
+refused before any trial runs. The searches behind the shipped recipes, and the rule that picks
+a recipe from them, are in the user guide (docs/guide/notes/recipe-searches.md).
 
 Writes ``<out>/search.json`` (every trial: parameters, value, transitions; the best trial; the
 command) and ``<out>/search.png`` (each trial's value against its step size), and prints the
@@ -240,7 +242,8 @@ def suggest_rllib(trial) -> dict:
     }
 
 
-#: ρ of the PPO and SAC trials in the residual mode (an env option: the span of a residual).
+#: ρ of the PPO, SAC, MAPPO, IPPO and RLlib trials in the residual mode (an env option: the span
+#: of a residual).
 SB3_RESIDUAL_SCALES = (0.05, 0.1, 0.25)
 #: Learners whose residual-mode trials search ρ too (ARS has its own ρ values).
 RESIDUAL_SCALE_ALGORITHMS = ("ppo", "sac", "mappo", "ippo", "rllib-ppo")
@@ -307,11 +310,12 @@ def episodic_recipe_params(policy: str) -> dict:
     return _check_recipe(params, _space(suggest_episodic, policy), f"the episodic {policy} policy")
 
 
-def marl_recipe_params(env_id: str) -> dict:
-    """The BenchMARL recipe of ``env_id`` (``training/hyperparams/benchmarl.yml``) as a trial's values."""
+def marl_recipe_params(env_id: str, algo: str) -> dict:
+    """The BenchMARL recipe of ``env_id`` for ``algo`` (``training/hyperparams/benchmarl.yml``) as a
+    trial's values."""
     from .marl import load_recipe
 
-    recipe = load_recipe(env_id)
+    recipe = load_recipe(env_id, algo=algo)
     params = {key: recipe[path.split(".")[0]][path.split(".")[1]] for key, path in MARL_KEYS.items()}
     networks = [name for name, arch in NETWORKS.items() if arch == list(recipe["model"].get("num_cells", []))]
     params["network"] = networks[0] if networks else None
@@ -363,8 +367,9 @@ def ppo_recipe_params(env_id: str, action_mode: str) -> dict:
     return _check_recipe(params, _space(suggest_ppo, action_mode), f"{env_id} in ppo.yml ({action_mode} mode)")
 
 
-#: ρ of the residual entries' recipe (trained with ``--env-kwargs residual_scale=0.1``, ppo.yml).
-RECIPE_RESIDUAL_SCALE = 0.1
+#: ρ of each learner's residual recipe (its ``--env-kwargs residual_scale``, in the comment of
+#: its recipe file): 0.1, the residual entries' span, and 0.05 for RLlib PPO (its search's best).
+RECIPE_RESIDUAL_SCALES = {"ppo": 0.1, "sac": 0.1, "mappo": 0.1, "ippo": 0.1, "rllib-ppo": 0.05}
 
 
 def recipe_params(options: dict) -> dict:
@@ -377,9 +382,9 @@ def recipe_params(options: dict) -> dict:
     elif algo == "rllib-ppo":
         params = rllib_recipe_params(options["env"])
     else:
-        params = marl_recipe_params(options["env"])
+        params = marl_recipe_params(options["env"], algo)
     if options["action_mode"] == "residual":
-        params["residual_scale"] = RECIPE_RESIDUAL_SCALE
+        params["residual_scale"] = RECIPE_RESIDUAL_SCALES[algo]
     return params
 
 

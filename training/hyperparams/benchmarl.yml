@@ -1,4 +1,5 @@
-# BenchMARL recipes (python -m training.marl) keyed by env id, the same for MAPPO and IPPO.
+# BenchMARL recipes (python -m training.marl) keyed by env id, the same for MAPPO and IPPO but
+# for an algorithm's own overrides (its key: sections merged over the entry's).
 # Sections: experiment (ExperimentConfig), algorithm (MappoConfig / IppoConfig), model (MlpConfig,
 # actor and critic alike); anything not set here is BenchMARL's published default
 # (benchmarl/conf). A frame is one team-step (N = 6 follower transitions). The values follow
@@ -21,4 +22,13 @@ quadform/FormationRobustResidual-v0: &residual
     clip_epsilon: 0.05
   model:
     num_cells: [128, 128]
+  # IPPO's search (python -m training.search --algo ippo --recipe-trial,
+  # training/results/ippo_residual_search, trial 5 of 6: validation score 0.869 after 4 minutes,
+  # where the recipe above scored 0.837) changed only the learning rate. MAPPO's search kept the
+  # recipe. The ippo-residual board entry was trained with the recipe above (lr 8.1e-5).
+  # FormationResidual-v0 shares this entry, overrides included. See
+  # docs/guide/notes/recipe-searches.md.
+  ippo:
+    experiment:
+      lr: 8.819099410215552e-04
 quadform/FormationResidual-v0: *residual

@@ -97,11 +97,33 @@ quadform/FormationGains-v0: &law_shaped
     activation_fn: tanh
     log_std_init: -0.5
 quadform/FormationRobustGains-v0: *law_shaped
-# setpoint actions move the slot itself (1 m per unit): exploration std 0.1 (10 cm), not 0.6
+# setpoint actions move the slot itself (1 m per unit). Found by the Optuna search
+# (python -m training.search --algo ppo --env quadform/FormationSetpoint-v0 --recipe-trial,
+# training/results/ppo_setpoint_search, trial 3 of 6: validation score 0.925 after 4 minutes,
+# where the recipe before it, the gains recipe with exploration std 0.1 (log std -2.3) and a
+# 32-32 network, scored 0.754): exploration std 0.05 (5 cm), each follower's own reward, a
+# 128-128 network. batch_size: 8 minibatches of a rollout of 2048 steps x 48 followers. The
+# ppo-setpoint board entry was trained with the recipe before it (its run folders' config.yaml).
+# See docs/guide/notes/recipe-searches.md.
 quadform/FormationSetpoint-v0: &setpoint
-  <<: *law_shaped
+  policy: MlpPolicy
+  num_teams: 8
+  normalize: true
+  zero_init_actions: true
+  team_reward: false
+  n_timesteps: 3.0e7
+  n_steps: 2048
+  batch_size: 12288
+  n_epochs: 5
+  learning_rate: 2.054277828628595e-04
+  gamma: 0.99
+  gae_lambda: 1.0
+  clip_range: 0.1
+  ent_coef: 0.0
+  max_grad_norm: 0.5
   policy_kwargs:
-    net_arch: [32, 32]
+    net_arch: [128, 128]
     activation_fn: tanh
-    log_std_init: -2.3
+    log_std_init: -3.0
+# the robust world's setpoint task: the same recipe (not searched on its task)
 quadform/FormationRobustSetpoint-v0: *setpoint

@@ -61,7 +61,26 @@ quadform/FormationResidual-v0: &residual
 
 # the robust world's task: the nominal world or one disturbance preset per episode
 quadform/FormationRobust-v0: *formation
-quadform/FormationRobustResidual-v0: *residual
+# Found by the Optuna search (python -m training.search --algo rllib-ppo --recipe-trial,
+# training/results/rllib_ppo_residual_search, trial 2 of 6: validation score 1.047 after 4
+# minutes, where the FormationResidual-v0 recipe above scored 0.995), with the env option
+# residual_scale=0.05 (train with --env-kwargs residual_scale=0.05): a learning rate 25 times
+# larger, a shorter horizon (gamma 0.99, lambda 0.95), clip 0.2 and exploration std e^-2 on a
+# residual of half the span. The rllib-ppo-residual board entry was trained with the recipe
+# before it (residual_scale 0.1). See docs/guide/notes/recipe-searches.md.
+quadform/FormationRobustResidual-v0:
+  <<: *residual
+  lr: 2.497328610406061e-04
+  gamma: 0.99
+  lambda: 0.95
+  clip_param: 0.2
+  model:
+    fcnet_hiddens: [64, 64]
+    fcnet_activation: tanh
+    vf_share_layers: false
+    free_log_std: true
+    zero_init_actions: true
+    log_std_init: -2.0
 # the law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
 # settings (zero-initialised action layer); not yet searched
 quadform/FormationGains-v0: *residual
