@@ -709,6 +709,107 @@ def ars_search() -> str:
     )
 
 
+#: The recipe searches, one per action mode and learner: (mode, learner, search folder).
+RECIPE_SEARCHES = (
+    ("gains", "PPO", "ppo_gains_search"),
+    ("gains", "episodic PPO", "ppo_episodic_gains_search"),
+    ("setpoint", "PPO", "ppo_setpoint_search"),
+    ("residual", "PPO", "ppo_search"),
+    ("residual", "SAC", "sac_search"),
+    ("residual", "ARS", "ars_search"),
+    ("residual", "MAPPO", "mappo_residual_search"),
+    ("residual", "IPPO", "ippo_residual_search"),
+    ("residual", "RLlib PPO", "rllib_ppo_residual_search"),
+    ("snap", "PPO", "ppo_snap_search"),
+    ("snap", "episodic PPO (linear law)", "ppo_episodic_linear_search"),
+    ("snap", "episodic PPO (integral law, robust)", "ppo_episodic_integral_search"),
+)
+#: Searches with a table of their own (ppo-search, sac-search, ars-search).
+OWN_TABLES = ("ppo_search", "sac_search", "ars_search")
+#: A search's best trial replaces the recipe only if it beats the recipe's own trial by this
+#: much (one training seed per trial: smaller gaps are within the trials' seed-to-seed spread).
+ADOPT_MARGIN = 0.02
+
+
+def _search_path(folder: str) -> str:
+    return f"training/results/{folder}/search.json"
+
+
+def search_decision(data: dict) -> tuple[dict | None, dict]:
+    """The recipe's own trial of a search (None where it ran none) and the trial whose values
+    are the recipe now: the best trial if it beats the recipe's trial by :data:`ADOPT_MARGIN`
+    (or if there is no recipe trial), else the recipe's trial."""
+    recipe = next((t for t in data["trials"] if t.get("recipe")), None)
+    best = data["best"]
+    if recipe is None or best["value"] - recipe["value"] >= ADOPT_MARGIN:
+        return recipe, best
+    return recipe, recipe
+
+
+def _outcome(recipe: dict | None, decided: dict, best: dict) -> str:
+    if recipe is None:
+        return f"trial {decided['number']} is the recipe"
+    if decided is not recipe:
+        return f"trial {decided['number']} is the recipe (+{decided['value'] - recipe['value']:.3f})"
+    gain = best["value"] - recipe["value"]
+    return "the recipe stands" + ("" if best["number"] == recipe["number"] else f" (best trial {gain:+.3f})")
+
+
+def _task(options: dict) -> str:
+    if options.get("algo", "ars") == "ars":
+        return f"`training.ars --disturbances {options['disturbances']}`"
+    if options.get("episodic_options") is not None:
+        return f"`training.episodic {options['episodic_options']}`".replace(" `", "`")
+    return f"`{options['env']}`"
+
+
+def recipe_searches() -> str:
+    rows, sources = [], []
+    for mode, learner, folder in RECIPE_SEARCHES:
+        data = load(_search_path(folder))
+        recipe, decided = search_decision(data)
+        outcome = _outcome(recipe, decided, data["best"])
+        options = data["options"]
+        rows.append([mode, learner, _task(options), f"{len(data['trials'])} × {options['minutes']:g} min",
+                     "–" if recipe is None else f"{recipe['value']:.3f}",
+                     f"{data['best']['value']:.3f} (trial {data['best']['number']})", outcome])  # fmt: skip
+        sources.append(f"- {learner}, {mode}: {provenance_line(_search_path(folder), data)}")
+    header = ["action mode", "learner", "task", "trials", "the recipe's trial", "best trial", "outcome"]
+    note = (
+        f"Each value is a trial's final validation score on training seeds 900–999 (against the paper's law; "
+        f"ARS: against its base law), one training seed per trial. A best trial becomes the recipe when it beats "
+        f"the recipe's own trial by at least {ADOPT_MARGIN}; the residual PPO, SAC and ARS searches ran no recipe "
+        f"trial. Sources:"
+    )
+    return table(header, rows) + "\n\n" + note + "\n\n" + "\n".join(sources)
+
+
+def _cell_of(key: str, value) -> str:
+    if key == "learning_rate":
+        return f"{value:.1e}"
+    if key == "network":
+        return {"tiny": "32-32", "small": "64-64", "medium": "128-128", "large": "256-256"}.get(value, value)
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return f"{value:g}".replace("-", "−") if isinstance(value, float) else str(value)
+
+
+def search_trials(folder: str) -> Callable[[], str]:
+    """The trials of one recipe search, best first, the recipe's trial marked."""
+
+    def block() -> str:
+        relative = _search_path(folder)
+        data = load(relative)
+        trials = sorted(data["trials"], key=lambda t: -t["value"])
+        keys = list(trials[0]["params"])
+        rows = [[f"{t['number']}{' (recipe)' if t.get('recipe') else ''}", *(_cell_of(k, t["params"][k]) for k in keys),
+                 _transitions(t["transitions"]), f"{t['value']:.3f}"] for t in trials]  # fmt: skip
+        note = f"{len(trials)} trials, best first; sampler: {data['sampler']}. " + provenance_line(relative, data)
+        return table(["trial", *keys, "transitions", "score"], rows) + "\n\n" + note
+
+    return block
+
+
 # ------------------------------------------------------------------------------- robustness
 
 ROBUSTNESS = "docs/figures/robustness.json"
@@ -1093,6 +1194,8 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "ppo-search": (("training/results/ppo_search/search.json",), ppo_search),
     "sac-search": (("training/results/sac_search/search.json",), sac_search),
     "ars-search": (("training/results/ars_search/search.json",), ars_search),
+    "recipe-searches": (tuple(_search_path(f) for _, _, f in RECIPE_SEARCHES), recipe_searches),
+    **{f"search-{f}": ((_search_path(f),), search_trials(f)) for _, _, f in RECIPE_SEARCHES if f not in OWN_TABLES},
     "robustness": ((ROBUSTNESS,), robustness),
     "bench": ((BENCH,), bench),
     "bench-summary": ((BENCH,), bench_summary),
