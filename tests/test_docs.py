@@ -387,3 +387,26 @@ def test_a_ceiling_without_its_provenance_is_refused(monkeypatch):
     suites = {"quick": {"command": "quadform references --ceiling --suites quick", "machine": "m", "policies": {}}}
     with pytest.raises(generator.GenerateError, match="ceiling of suite 'quick' has no date"):
         generator._ceiling_provenance(suites)
+
+
+def test_each_searched_recipe_is_what_its_search_decided():
+    """For every recipe search on the docs' table whose learner reads a recipe file (PPO,
+    MAPPO, IPPO, RLlib PPO) or defaults (episodic PPO), the recipe shipped now is the trial the
+    table says the search decided: the best trial where it beat the recipe's own trial by the
+    margin, else the recipe's trial."""
+    import json
+
+    from training.search import RECIPE_ALGORITHMS, recipe_params
+
+    checked = 0
+    for _, _, folder in generator.RECIPE_SEARCHES:
+        path = ROOT / generator._search_path(folder)
+        if not path.is_file():
+            continue  # a search not run yet: the docs check names its missing file
+        data = json.loads(path.read_text())
+        if data["options"].get("algo", "ars") not in RECIPE_ALGORITHMS:
+            continue
+        _, decided = generator.search_decision(data)
+        assert recipe_params(data["options"]) == decided["params"], folder
+        checked += 1
+    assert checked >= 1
