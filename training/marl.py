@@ -15,8 +15,9 @@ scores it in this or any other environment (no BenchMARL needed to score).
 
 Both come from BenchMARL (Bettini et al., "BenchMARL: Benchmarking multi-agent reinforcement
 learning", JMLR 2024) with its published configurations (``benchmarl/conf``) except what
-``training/hyperparams/benchmarl.yml`` sets (the recipe, the same for both algorithms, with the
-reasons in that file); ``--set section.key=value`` overrides one entry (``experiment.lr=1e-4``).
+``training/hyperparams/benchmarl.yml`` sets (the recipe, the same for both algorithms but for an
+algorithm's own overrides, with the reasons in that file); ``--set section.key=value`` overrides
+one entry (``experiment.lr=1e-4``).
 
 The run stops at ``--max-minutes`` of wall-clock time (checked after every iteration) or at
 the configuration's ``max_n_frames``. BenchMARL counts a frame as one team-step; the run
