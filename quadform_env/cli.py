@@ -176,16 +176,20 @@ def _policy(args):
     """``(policy, name, env_options, team_policy)`` of ``--policy`` (and ``--action-mode``).
 
     RLlib checkpoints are loaded by the training layer: it is registered only when one is asked
-    for, so that no other command imports ``training``."""
+    for, so that no other command imports ``training``. Without Ray, a run folder that holds its
+    exported actor (``policy_export.npz``) is scored from that export."""
+    import importlib.util
     from pathlib import Path
 
+    from baselines.exported import has_export
     from baselines.loading import BUILTIN_POLICIES, is_rllib_checkpoint, resolve_policy
 
     if args.policy not in BUILTIN_POLICIES and not Path(args.policy).exists():
         raise ValueError(
             f"--policy must be one of {', '.join(BUILTIN_POLICIES)} or the path of a trained model, got {args.policy!r}"
         )
-    if is_rllib_checkpoint(args.policy):
+    ray = importlib.util.find_spec("ray") is not None
+    if is_rllib_checkpoint(args.policy) and (ray or not has_export(args.policy)):
         from training.rllib.policy import register
 
         register()

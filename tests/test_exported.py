@@ -81,3 +81,25 @@ def test_a_run_folder_with_an_export_is_scored_like_the_network_it_holds(tmp_pat
     (tmp_path / "x.npz").rename(tmp_path / EXPORT_FILE)
     with pytest.raises(ValueError, match="takes 50 inputs"):
         resolve_policy(str(tmp_path))
+
+
+def test_the_cli_scores_an_rllib_run_from_its_export_where_ray_is_missing(tmp_path):
+    """``quadform eval --policy <RLlib run folder>`` without Ray: the run's exported actor is
+    loaded (the RLlib loader is registered only where Ray is installed); a checkpoint without an
+    export still says what to install."""
+    import argparse
+    import importlib.util
+    import shutil
+    from pathlib import Path
+
+    from quadform_env.cli import _policy
+
+    if importlib.util.find_spec("ray") is not None:
+        pytest.skip("Ray is installed here: the RLlib loader reads the checkpoint")
+    run = Path(__file__).resolve().parents[1] / "training" / "results" / "rllib_ppo_residual_s0"
+    policy, _, options, team = _policy(argparse.Namespace(policy=str(run), action_mode="snap"))
+    assert isinstance(policy, ExportedPolicy) and options["action_mode"] == "residual" and not team
+    bare = tmp_path / "bare"
+    shutil.copytree(run / "checkpoint", bare / "checkpoint")
+    with pytest.raises(ValueError, match=r"needs Ray RLlib, pip install -e '\.\[rllib\]'"):
+        _policy(argparse.Namespace(policy=str(bare), action_mode="snap"))
