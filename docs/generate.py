@@ -624,9 +624,12 @@ def ars_seeds(entry: str = "ars-residual", suite: str = "robust") -> str:
 # --------------------------------------------------------------------------------- searches
 
 
+#: The hidden layers of training.search's network names.
+NETWORK_SIZES = {"tiny": "32-32", "small": "64-64", "medium": "128-128", "large": "256-256"}
+
+
 def _net(params: dict) -> str:
-    sizes = {"small": "64-64", "medium": "128-128", "large": "256-256"}
-    return sizes.get(params["network"], params["network"])
+    return NETWORK_SIZES.get(params["network"], params["network"])
 
 
 def _transitions(value: float) -> str:
@@ -636,7 +639,7 @@ def _transitions(value: float) -> str:
 def _search(relative: str, columns: list[tuple[str, Callable[[dict], str]]]) -> str:
     data = load(relative)
     trials = sorted(data["trials"], key=lambda t: -t["value"])
-    rows = [[str(t["number"]), *(fn(t) for _, fn in columns)] for t in trials]
+    rows = [[f"{t['number']}{' (recipe)' if t.get('recipe') else ''}", *(fn(t) for _, fn in columns)] for t in trials]
     note = f"{len(trials)} trials, best first; sampler: {data['sampler']}."
     return table(["trial", *(c for c, _ in columns)], rows) + "\n\n" + note + " " + provenance_line(relative, data)
 
@@ -788,7 +791,7 @@ def _cell_of(key: str, value) -> str:
     if key == "learning_rate":
         return f"{value:.1e}"
     if key == "network":
-        return {"tiny": "32-32", "small": "64-64", "medium": "128-128", "large": "256-256"}.get(value, value)
+        return NETWORK_SIZES.get(value, value)
     if isinstance(value, bool):
         return "yes" if value else "no"
     return f"{value:g}".replace("-", "−") if isinstance(value, float) else str(value)
@@ -799,13 +802,10 @@ def search_trials(folder: str) -> Callable[[], str]:
 
     def block() -> str:
         relative = _search_path(folder)
-        data = load(relative)
-        trials = sorted(data["trials"], key=lambda t: -t["value"])
-        keys = list(trials[0]["params"])
-        rows = [[f"{t['number']}{' (recipe)' if t.get('recipe') else ''}", *(_cell_of(k, t["params"][k]) for k in keys),
-                 _transitions(t["transitions"]), f"{t['value']:.3f}"] for t in trials]  # fmt: skip
-        note = f"{len(trials)} trials, best first; sampler: {data['sampler']}. " + provenance_line(relative, data)
-        return table(["trial", *keys, "transitions", "score"], rows) + "\n\n" + note
+        keys = list(load(relative)["trials"][0]["params"])
+        columns = [(key, lambda t, key=key: _cell_of(key, t["params"][key])) for key in keys]
+        columns += [("transitions", lambda t: _transitions(t["transitions"])), ("score", lambda t: f"{t['value']:.3f}")]
+        return _search(relative, columns)
 
     return block
 

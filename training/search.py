@@ -299,6 +299,16 @@ def _space(suggester, *args) -> dict:
     return recorder.space
 
 
+def _network_name(arch) -> str | None:
+    """The name in :data:`NETWORKS` of the hidden layers ``arch``, None if it has none."""
+    return next((name for name, layers in NETWORKS.items() if layers == list(arch or [])), None)
+
+
+def _minibatches(total: int, size: int) -> int | None:
+    """How many minibatches of ``size`` make ``total`` transitions, None if they do not divide it."""
+    return total // size if total % size == 0 else None
+
+
 def episodic_recipe_params(policy: str) -> dict:
     """The episodic PPO's recipe (:data:`training.episodic.DEFAULT_HYPERPARAMS`, 64 teams, the
     entry's log std) as the values of a trial."""
@@ -317,8 +327,7 @@ def marl_recipe_params(env_id: str, algo: str) -> dict:
 
     recipe = load_recipe(env_id, algo=algo)
     params = {key: recipe[path.split(".")[0]][path.split(".")[1]] for key, path in MARL_KEYS.items()}
-    networks = [name for name, arch in NETWORKS.items() if arch == list(recipe["model"].get("num_cells", []))]
-    params["network"] = networks[0] if networks else None
+    params["network"] = _network_name(recipe["model"].get("num_cells"))
     return _check_recipe(params, _space(suggest_marl), f"{env_id} in benchmarl.yml")
 
 
@@ -331,7 +340,7 @@ def rllib_recipe_params(env_id: str) -> dict:
     params = {
         "learning_rate": float(recipe["lr"]),
         "train_batch_size": batch,
-        "minibatches": batch // recipe["minibatch_size"] if batch % recipe["minibatch_size"] == 0 else None,
+        "minibatches": _minibatches(batch, recipe["minibatch_size"]),
         "num_epochs": recipe["num_epochs"],
         "gamma": recipe["gamma"],
         "gae_lambda": recipe["lambda"],
@@ -349,18 +358,17 @@ def ppo_recipe_params(env_id: str, action_mode: str) -> dict:
 
     recipe = load_hyperparams("ppo", env_id)
     kwargs = recipe.get("policy_kwargs") or {}
-    networks = [name for name, arch in NETWORKS.items() if arch == list(kwargs.get("net_arch", []))]
     rollout = recipe["n_steps"] * recipe.get("num_teams", 8) * _followers(env_id)
     params = {
         "learning_rate": float(recipe["learning_rate"]),
         "n_steps": recipe["n_steps"],
-        "minibatches": rollout // recipe["batch_size"] if rollout % recipe["batch_size"] == 0 else None,
+        "minibatches": _minibatches(rollout, recipe["batch_size"]),
         "n_epochs": recipe["n_epochs"],
         "gamma": recipe["gamma"],
         "gae_lambda": recipe["gae_lambda"],
         "clip_range": recipe["clip_range"],
         "log_std_init": kwargs.get("log_std_init"),
-        "network": networks[0] if networks else None,
+        "network": _network_name(kwargs.get("net_arch")),
         "team_reward": bool(recipe.get("team_reward", False)),
         "critic_warmup": int(recipe.get("critic_warmup", 0)),
     }
@@ -416,25 +424,37 @@ def _followers(env_id: str) -> int:
     return build_task(**explicit_layout(dict(gymnasium.spec(env_id).kwargs))).num_followers
 
 
-def run_sb3_trial(number: int, params: dict, options: dict) -> dict:
-    """One short PPO or SAC run; returns its record (value: the final model's validation score)."""
+def _trial_argv(options: dict, number: int) -> list[str]:
+    """The options every trainer's trial takes: its seed, run folder, budget and no progress bar."""
+    argv = ["--seed", str(SEED_OFFSET + number), "--run-dir", trial_folder(options, number), "--no-progress"]
+    return argv + ["--max-minutes", str(options["minutes"])]
+
+
+def _set_argv(settings: dict) -> list[str]:
+    """``--set key=value …`` of a trial's settings (values as Python literals)."""
+    return ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
+
+
+def _one_numba_thread() -> None:
+    """The pool's worker initializer: the trials share the cores."""
     import numba
 
-    numba.set_num_threads(1)  # the trials share the cores
+    numba.set_num_threads(1)
 
+
+def run_sb3_trial(number: int, params: dict, options: dict) -> dict:
+    """One short PPO or SAC run; returns its record (value: the final model's validation score)."""
     from .train import build_parser, train
 
     algo, env_id = options["algo"], options["env"]
     settings = sb3_settings(algo, env_id, params)
-    argv = ["--algo", algo, "--env", env_id, "--seed", str(SEED_OFFSET + number), "--threads", "1"]
-    argv += ["--run-dir", trial_folder(options, number), "--no-progress"]
-    argv += ["--max-minutes", str(options["minutes"]), "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12)]
+    argv = ["--algo", algo, "--env", env_id, "--threads", "1", *_trial_argv(options, number)]
+    argv += ["--eval-freq", str(10**12), "--checkpoint-freq", str(10**12)]
     env_kwargs = [f"max_cycles={options['max_cycles']}"] if options.get("max_cycles") else []
-    if "residual_scale" in params:
-        env_kwargs.append(f"residual_scale={params['residual_scale']}")
+    env_kwargs += _residual_kwargs(params)
     if env_kwargs:
         argv += ["--env-kwargs", *env_kwargs]
-    argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
+    argv += _set_argv(settings)
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.train " + shlex.join(argv)
     return _record(number, params, train(args))
@@ -455,18 +475,12 @@ def _record(number: int, params: dict, run_dir: Path, *extra: tuple[str, str]) -
 def run_episodic_trial(number: int, params: dict, options: dict) -> dict:
     """One short ``training.episodic`` PPO run; returns its record (value: the final decision's
     validation score)."""
-    import numba
-
-    numba.set_num_threads(1)  # the trials share the cores
-
     from .episodic import build_parser, train_episodic
 
-    policy_kwargs = {"net_arch": {"pi": [], "vf": []}, "log_std_init": params["log_std_init"]}
-    argv = [*shlex.split(options["episodic_options"]), "--seed", str(SEED_OFFSET + number)]
-    argv += ["--run-dir", trial_folder(options, number), "--no-progress", "--max-minutes", str(options["minutes"])]
     settings = {key: params[key] for key in ("learning_rate", "n_epochs", "clip_range")}
-    settings["policy_kwargs"] = policy_kwargs
-    argv += ["--num-teams", str(params["num_teams"]), "--set", *(f"{k}={v!r}" for k, v in settings.items())]
+    settings["policy_kwargs"] = {"net_arch": {"pi": [], "vf": []}, "log_std_init": params["log_std_init"]}
+    argv = [*shlex.split(options["episodic_options"]), *_trial_argv(options, number)]
+    argv += ["--num-teams", str(params["num_teams"]), *_set_argv(settings)]
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.episodic " + shlex.join(argv)
     run_dir = train_episodic(args)
@@ -478,12 +492,10 @@ def run_marl_trial(number: int, params: dict, options: dict) -> dict:
     actor's validation score)."""
     from .marl import build_parser, train_marl
 
-    argv = ["--algo", options["algo"], "--env", options["env"], "--seed", str(SEED_OFFSET + number)]
-    argv += ["--run-dir", trial_folder(options, number), "--no-progress", "--max-minutes", str(options["minutes"])]
-    argv += ["--env-kwargs", *_residual_kwargs(params)]
     settings = {MARL_KEYS[key]: value for key, value in params.items() if key in MARL_KEYS}
     settings["model.num_cells"] = NETWORKS[params["network"]]
-    argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
+    argv = ["--algo", options["algo"], "--env", options["env"], *_trial_argv(options, number)]
+    argv += ["--env-kwargs", *_residual_kwargs(params), *_set_argv(settings)]
     args = build_parser().parse_args(argv)
     args.argv = argv
     run_dir = train_marl(args)
@@ -501,12 +513,11 @@ def run_rllib_trial(number: int, params: dict, options: dict) -> dict:
                 "num_epochs": params["num_epochs"], "gamma": params["gamma"], "lambda": params["gae_lambda"],
                 "clip_param": params["clip_range"],
                 "model": dict(recipe.get("model") or {}) | {"log_std_init": params["log_std_init"]}}  # fmt: skip
-    argv = ["--backend", "rllib", "--env", options["env"], "--seed", str(SEED_OFFSET + number), "--threads", "1"]
-    argv += ["--run-dir", trial_folder(options, number), "--no-progress", "--max-minutes", str(options["minutes"])]
+    argv = ["--backend", "rllib", "--env", options["env"], "--threads", "1", *_trial_argv(options, number)]
     argv += ["--timesteps", str(10**12), "--eval-freq", str(10**12), "--checkpoint-freq", str(10**12)]
-    if _residual_kwargs(params):
+    if "residual_scale" in params:
         argv += ["--env-kwargs", *_residual_kwargs(params)]
-    argv += ["--set", *(f"{key}={value!r}" for key, value in settings.items())]
+    argv += _set_argv(settings)
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.train " + shlex.join(argv)
     run_dir = train(args)
@@ -531,10 +542,6 @@ def yaml_load(path: Path) -> dict:
 
 def run_trial(number: int, params: dict, options: dict) -> dict:
     """One short ARS run; returns its record (value: the last W's validation score)."""
-    import numba
-
-    numba.set_num_threads(1)  # the trials share the cores
-
     from .ars import build_parser, train_ars
 
     argv = ["--seed", str(SEED_OFFSET + number), "--run-dir", trial_folder(options, number)]
@@ -572,7 +579,7 @@ def search(trials: int, jobs: int, options: dict, seed: int = 0, startup_trials:
     if options.get("recipe_trial"):
         study.enqueue_trial(recipe_params(options))
     records = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_one_numba_thread) as pool:
         while len(records) < trials:
             batch = [study.ask() for _ in range(min(jobs, trials - len(records)))]
             futures = [pool.submit(runner, t.number, suggest_trial(t, options), options) for t in batch]
