@@ -460,3 +460,27 @@ def test_the_linear_snap_law_brakes_without_links_as_the_papers_law_does():
     assert np.all(r[0] == 0.0)  # linked, at rest relative to everyone: nothing
     np.testing.assert_allclose(r[1, :3], -(PAPER_THETA[2:5, None] * own[1, 3:12].reshape(3, 3)).sum(axis=0))
     assert r[1, 3] == pytest.approx(-PAPER_THETA[7] * own[1, 13])
+
+
+def test_sac_starts_at_the_tuned_law_through_its_squashing_and_at_its_log_std(tmp_path):
+    """SAC's mean is squashed (tanh, then the box): its start is atanh of the scaled action, and
+    its state-dependent log std starts at the recipe's log_std_init (SB3 reads it only with gSDE)."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from baselines.analytic import load_tuned_gains, tuned_gains_path
+    from baselines.linear import law_action
+
+    start = law_action(load_tuned_gains(tuned_gains_path("standard")))
+    run = tmp_path / "sac"
+    args = build_parser().parse_args(
+        ["--algo", "sac", "--policy", "linear-snap", "--init", "tuned", "--num-teams", "4", "--episodes", "4"]
+        + ["--validate-every", "100", "--run-dir", str(run), "--no-progress"]
+    )
+    train_episodic(args)
+    history = json.loads((run / "evaluations.json").read_text())
+    np.testing.assert_allclose(history[0]["action"][0], start, atol=1e-5)
+    actor = SAC.load(run / "model.zip", device="cpu").policy.actor
+    observation = torch.as_tensor(np.random.default_rng(0).normal(size=(3, actor.observation_space.shape[0])))
+    _, log_std, _ = actor.get_action_dist_params(observation.float())
+    np.testing.assert_array_equal(log_std.detach().numpy(), -0.5)

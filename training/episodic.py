@@ -361,13 +361,20 @@ def _random_stable_start(seed: int, task_options: dict) -> np.ndarray:
 
 
 def _start_at(model, action: np.ndarray) -> None:
-    """Set the mean action of a model whose policy network is its output bias (net_arch empty)."""
+    """Set the deterministic action of a model whose policy network is its output bias (net_arch
+    empty) to ``action``. PPO's mean is the action; SAC's mean μ is squashed, action = low +
+    (tanh μ + 1)(high − low)/2, so μ = atanh of the action scaled to [−1, 1] (an action on the
+    box's edge is moved 1e-6 inside it)."""
     import torch
 
-    net = model.policy.action_net if hasattr(model.policy, "action_net") else model.policy.actor.mu
+    if hasattr(model.policy, "action_net"):  # PPO
+        net, bias = model.policy.action_net, np.asarray(action, dtype=np.float64)
+    else:  # SAC
+        net = model.policy.actor.mu
+        bias = np.arctanh(np.clip(model.policy.scale_action(np.asarray(action, dtype=np.float64)), -1 + 1e-6, 1 - 1e-6))
     with torch.no_grad():
         net.weight.zero_()
-        net.bias.copy_(torch.as_tensor(action, dtype=net.bias.dtype))
+        net.bias.copy_(torch.as_tensor(bias, dtype=net.bias.dtype))
 
 
 def check_arguments(args: argparse.Namespace) -> None:
@@ -414,7 +421,7 @@ def train_episodic(args: argparse.Namespace) -> Path:
 
     from .callbacks import ProgressBar, WallClockBudget
     from .plots import learning_curve
-    from .train import parse_assignments, versions
+    from .train import make_sb3_model, parse_assignments, versions
 
     check_arguments(args)
     torch.set_num_threads(args.threads)
@@ -462,7 +469,8 @@ def train_episodic(args: argparse.Namespace) -> Path:
     }
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     learner = {"ppo": PPO, "sac": SAC}[args.algo]
-    model = learner("MlpPolicy", VecMonitor(env), seed=args.seed, device="cpu", verbose=0, **hyperparams)
+    model = make_sb3_model(learner, "MlpPolicy", VecMonitor(env), seed=args.seed, device="cpu", verbose=0,
+                           **hyperparams)  # fmt: skip
     if args.init == "random-stable":
         _start_at(model, _random_stable_start(args.seed, env.task_options))
     elif args.init == "tuned":  # the shipped tuned law of TUNED_STARTS

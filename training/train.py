@@ -209,9 +209,35 @@ def build_model(algo: str, env, hyperparams: dict, seed: int, device: str):
     params = {k: v for k, v in hyperparams.items() if k not in RUN_KEYS}
     params["policy_kwargs"] = policy_kwargs_from(params.get("policy_kwargs"))
     cls = {"ppo": PPO, "sac": SAC}[algo]
-    model = cls(hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device=device, verbose=0, **params)
+    model = make_sb3_model(cls, hyperparams.get("policy", "MlpPolicy"), env, seed=seed, device=device, verbose=0,
+                           **params)  # fmt: skip
     if hyperparams.get("zero_init_actions"):
         zero_init_actions(model)
+    return model
+
+
+def make_sb3_model(cls, policy, env, **kwargs):
+    """``cls(policy, env, **kwargs)`` (SB3's PPO or SAC), where SAC honours ``policy_kwargs``'s
+    ``log_std_init`` without gSDE too.
+
+    SB3's SAC reads ``log_std_init`` only with ``use_sde``; otherwise its log std is a linear
+    layer of the actor's last hidden features, initialised at random (log σ ≈ 0, σ ≈ 1 before
+    the tanh squashing), and the value is silently unused. Here that layer starts at
+    log σ(s) = ``log_std_init`` for every s: weight zero, bias the value.
+    """
+    import torch
+
+    kwargs = dict(kwargs)
+    policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
+    log_std = None
+    if cls.__name__ == "SAC" and not kwargs.get("use_sde") and "log_std_init" in policy_kwargs:
+        log_std = float(policy_kwargs.pop("log_std_init"))
+    model = cls(policy, env, policy_kwargs=policy_kwargs, **kwargs)
+    if log_std is not None:
+        layer = model.policy.actor.log_std
+        with torch.no_grad():
+            layer.weight.zero_()
+            layer.bias.fill_(log_std)
     return model
 
 
