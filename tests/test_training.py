@@ -211,10 +211,49 @@ def test_a_recipe_trial_flies_the_recipe_exactly_and_a_recipe_outside_the_space_
         k: v for k, v in recipe.items() if k != "n_timesteps"
     }
     assert search(["--algo", "ppo", "--env", "quadform/FormationResidual-v0", "--recipe-trial"]) == 2
-    assert search(["--algo", "sac", "--recipe-trial"]) == 2
+    assert search(["--algo", "ars", "--recipe-trial"]) == 2
     err = capsys.readouterr().err
     assert "the recipe of quadform/FormationResidual-v0 in ppo.yml (residual mode) has n_epochs = 4" in err
-    assert "--recipe-trial applies to --algo ppo, episodic-ppo" in err
+    assert "--recipe-trial applies to --algo ppo, sac, episodic-ppo, episodic-sac" in err
+
+
+def test_a_sac_recipe_trial_flies_sac_yml_and_the_snap_recipe_keeps_sb3s_log_std(tmp_path):
+    """SAC's recipe trial in the snap mode trains with exactly sac.yml's Formation-v0 entry (no
+    log_std_init: SB3's own start, the value None), and a sampled trial's log std, where it has one,
+    goes into policy_kwargs; an episodic SAC recipe trial flies training.episodic's SAC defaults."""
+    import pytest
+
+    pytest.importorskip("optuna")
+    from training.episodic import DEFAULT_HYPERPARAMS
+    from training.search import SAC_SPACES
+    from training.search import main as search
+
+    out = tmp_path / "sac"
+    argv = ["--algo", "sac", "--env", "quadform/Formation-v0", "--recipe-trial", "--trials", "3", "--jobs", "1",
+            "--minutes", "0.001", "--max-cycles", "20", "--startup-trials", "1", "--out", str(out)]  # fmt: skip
+    assert search(argv) == 0
+    trials = json.loads((out / "search.json").read_text())["trials"]
+    recipe = load_hyperparams("sac", "quadform/Formation-v0")
+    used = [yaml.safe_load((Path(t["run"]) / "config.yaml").read_text())["hyperparams"] for t in trials]
+    assert trials[0]["recipe"] and trials[0]["params"]["log_std_init"] is None
+    assert (used[0].pop("critic_warmup"), used[0].pop("target_entropy")) == (0, "auto")  # explicit defaults
+    assert {k: v for k, v in used[0].items() if k != "n_timesteps"} == {
+        k: v for k, v in recipe.items() if k != "n_timesteps"
+    }
+    for trial, hyperparams in zip(trials[1:], used[1:], strict=True):
+        log_std = trial["params"]["log_std_init"]
+        assert log_std in SAC_SPACES["snap"]["log_std_init"]
+        assert hyperparams["policy_kwargs"].get("log_std_init") == log_std
+    out = tmp_path / "episodic_sac"
+    argv = ["--algo", "episodic-sac", "--recipe-trial", "--trials", "1", "--jobs", "1", "--minutes", "0.001",
+            "--out", str(out)]  # fmt: skip
+    assert search(argv) == 0
+    (trial,) = json.loads((out / "search.json").read_text())["trials"]
+    config = yaml.safe_load((Path(trial["run"]) / "config.yaml").read_text())
+    defaults = DEFAULT_HYPERPARAMS["sac"]
+    assert config["algo"] == "sac" and config["hyperparams"] == defaults
+    assert trial["params"] == {"learning_rate": defaults["learning_rate"], "batch_size": defaults["batch_size"],
+                               "gradient_steps": 1, "log_std_init": -0.5, "num_teams": 64}  # fmt: skip
 
 
 def test_an_episodic_search_trains_each_trial_with_its_values_over_the_fixed_options(tmp_path, capsys):
@@ -262,7 +301,7 @@ def test_an_episodic_search_trains_each_trial_with_its_values_over_the_fixed_opt
     assert "error: --episodic-options: the search sets --seed itself" in err
     assert "error: --segments apply to the gains and linear-integral policies, not 'linear-snap'" in err
     assert "error: --episodic-options: unknown --bogus 1" in err
-    assert "error: --episodic-options apply to --algo episodic-ppo" in err
+    assert "error: --episodic-options apply to --algo episodic-ppo and episodic-sac" in err
 
 
 def _fake_run(run_dir: Path, score: float) -> Path:
@@ -365,3 +404,20 @@ def test_training_selects_only_on_validation_seeds():
     assert validation_suite({"disturbances": "robust"}) == "robust-validation"
     assert validation_suite({"action_mode": "gains"}) == "validation"
     assert validation_suite({"obstacles": "mixed", "disturbances": "wind"}) == "obstacles-validation"
+
+
+def test_sac_starts_at_its_recipes_log_std_without_gsde():
+    """SB3's SAC reads ``log_std_init`` only with gSDE; training.train's SAC starts at it anyway
+    (log σ(s) = the value for every s), and gSDE keeps SB3's own use of it."""
+    import torch
+
+    from training.train import build_model, make_vec_env
+
+    env, _ = make_vec_env("quadform/FormationResidual-v0", 1, 0, False, {"max_cycles": 10}, 0.99)
+    kwargs = {"net_arch": [16], "log_std_init": -4.0}
+    model = build_model("sac", env, {"policy_kwargs": kwargs, "learning_starts": 1}, seed=0, device="cpu")
+    observation = torch.as_tensor(np.random.default_rng(1).normal(size=(5, env.observation_space.shape[0])))
+    _, log_std, _ = model.policy.actor.get_action_dist_params(observation.float())
+    np.testing.assert_array_equal(log_std.detach().numpy(), -4.0)
+    sde = build_model("sac", env, {"policy_kwargs": kwargs, "use_sde": True}, seed=0, device="cpu")
+    np.testing.assert_array_equal(sde.policy.actor.log_std.detach().numpy(), -4.0)  # SB3's gSDE parameter

@@ -1,6 +1,6 @@
 r"""Hyperparameter searches with Optuna, one learner and task at a time: the random-search
 residual (:mod:`training.ars`), SB3's PPO and SAC (:mod:`training.train`), the episodic PPO
-(:mod:`training.episodic`), BenchMARL's MAPPO and IPPO (:mod:`training.marl`) and RLlib PPO
+and SAC (:mod:`training.episodic`), BenchMARL's MAPPO and IPPO (:mod:`training.marl`) and RLlib PPO
 (``training.train --backend rllib``).
 
 Usage::
@@ -35,12 +35,15 @@ for the two cores: 1–6 iterations each).
 with the env id's recipe in ``training/hyperparams/<algo>.yml`` and the searched values set over
 it; its value is the score of the run's final model against the paper's law on the validation
 suite of its env (:func:`baselines.suites.validation_suite`: ``robust-validation`` for the
-robust ids). Searched, for SAC: the learning rate (log-uniform 1e-5 … 1e-3), ``batch_size``
-(256, 512, 1024), ``gradient_steps`` per 4 env steps (2, 4, 8), γ (0.98, 0.99, 0.995), τ
-(0.005, 0.02), ``learning_starts`` (5 000, 20 000 transitions), the entropy target
-(``target_entropy``: SB3's −dim A = −4, −8, −12: a residual that should stay small may want
-less exploration), the initial log std (−4, −3, −2), the network (64-64 or 256-256) and
-``critic_warmup`` (0 or 50 000 transitions, :class:`training.callbacks.CriticWarmup`). For
+robust ids). Searched, for SAC (:data:`SAC_SPACES`, per action mode): the learning rate
+(log-uniform 1e-5 … 1e-3), ``batch_size`` (256, 512, 1024), ``gradient_steps`` per 4 env steps
+(2, 4, 8), γ (0.98, 0.99, 0.995), τ (0.005, 0.02; 0.01 too outside the residual mode),
+``learning_starts`` (5 000, 20 000 transitions; 10 000 too outside the residual mode), the
+entropy target (``target_entropy``: SB3's −dim A, −8, −12: a residual that should stay small
+may want less exploration), the initial log std of the actor (residual −4, −3, −2; gains −3,
+−1.5, −1, −0.5; setpoint −3, −2.3, −1.6; snap SB3's random initialisation, −2, −1, −0.5;
+:func:`training.train.make_sb3_model`), the network (64-64 or 256-256) and ``critic_warmup`` (0
+or 50 000 transitions, :class:`training.callbacks.CriticWarmup`). For
 PPO (:data:`PPO_SPACES`, per action mode): the learning rate (log-uniform; 3e-6 … 3e-4 in the
 residual mode, 1e-5 … 1e-3 in the others), ``n_steps`` (512, 2048; 256 too outside the residual
 mode), minibatches per epoch (4, 8; 6 too), ``n_epochs`` (3, 5, 10), γ (0.99, 0.995, 0.999), λ
@@ -49,12 +52,13 @@ mode), minibatches per epoch (4, 8; 6 too), ``n_epochs`` (3, 5, 10), γ (0.99, 0
 128-128; 32-32 too outside the residual mode), ``team_reward`` (each follower's own reward or its
 team's mean) and ``critic_warmup`` (0 or 200 000 transitions).
 
-**Episodic PPO** (``--algo episodic-ppo``). Each trial is ``python -m training.episodic`` with
-the options of ``--episodic-options`` (the policy, world, start, segments and reward: the task),
-its value the final decision's validation score (the last entry of its ``evaluations.json``).
-Searched: the learning rate (log-uniform 3e-4 … 3e-2), ``n_epochs`` (5, 10, 20),
-``clip_range`` (0.1, 0.2, 0.3), the initial log std (:data:`EPISODIC_LOG_STDS`, per policy)
-and the teams per update (``--num-teams``: 32, 64, 128).
+**Episodic PPO and SAC** (``--algo episodic-ppo|episodic-sac``). Each trial is ``python -m
+training.episodic --algo ppo|sac`` with the options of ``--episodic-options`` (the policy, world,
+start, segments and reward: the task), its value the final decision's validation score (the
+last entry of its ``evaluations.json``). Searched: the learning rate (log-uniform 3e-4 …
+3e-2), the initial log std (:data:`EPISODIC_LOG_STDS`, per policy) and the teams per update
+(``--num-teams``: 32, 64, 128); for PPO ``n_epochs`` (5, 10, 20) and ``clip_range`` (0.1, 0.2,
+0.3), for SAC ``batch_size`` (64, 128, 256) and ``gradient_steps`` per update (1, 2, 4).
 
 **MAPPO and IPPO** (``--algo mappo|ippo``, in the ``[benchmarl]`` environment). Each trial is
 ``python -m training.marl`` with ``training/hyperparams/benchmarl.yml`` and the searched values
@@ -73,9 +77,9 @@ In the residual mode the PPO, SAC, MAPPO, IPPO and RLlib trials also search the 
 ρ (the env option ``residual_scale``: 0.05, 0.1, 0.25; the env's default is 0.25), which sets
 how far a residual can move the law.
 
-**The recipe's own trial** (``--recipe-trial``; PPO, episodic PPO, MAPPO, IPPO, RLlib PPO):
-trial 0 flies the learner's recipe as its file has it (the episodic PPO: its defaults with the
-board entry's log std, :data:`EPISODIC_RECIPE_LOG_STD`; in the residual mode the ρ of the
+**The recipe's own trial** (``--recipe-trial``; every learner but ARS): trial 0 flies the
+learner's recipe as its file has it (the episodic PPO and SAC: their defaults with the log std
+of the board's episodic PPO entry of the policy, :data:`EPISODIC_RECIPE_LOG_STD`; in the residual mode the ρ of the
 learner's recipe, :data:`RECIPE_RESIDUAL_SCALES`), marked ``"recipe": true``, so the search says
 whether any trial beats it under the same budget. A recipe value outside the searched space is
 refused before any trial runs. The searches behind the shipped recipes, and the rule that picks
@@ -105,9 +109,11 @@ SEEDS_PER_DIRECTION = (1, 2, 4)
 RESIDUAL_SCALES = (0.05, 0.1, 0.2)
 
 
-ALGORITHMS = ("ars", "ppo", "sac", "episodic-ppo", "mappo", "ippo", "rllib-ppo")
-#: Learners whose ``--recipe-trial`` reads a recipe (the others have no single recipe to enqueue).
-RECIPE_ALGORITHMS = ("ppo", "episodic-ppo", "mappo", "ippo", "rllib-ppo")
+ALGORITHMS = ("ars", "ppo", "sac", "episodic-ppo", "episodic-sac", "mappo", "ippo", "rllib-ppo")
+#: Learners whose ``--recipe-trial`` reads a recipe (ARS's recipe is its board entry's command).
+RECIPE_ALGORITHMS = ("ppo", "sac", "episodic-ppo", "episodic-sac", "mappo", "ippo", "rllib-ppo")
+#: The episodic learners: ``training.episodic --algo`` of each.
+EPISODIC_ALGORITHMS = {"episodic-ppo": "ppo", "episodic-sac": "sac"}
 #: Options of ``training.episodic`` that a search sets itself (``--episodic-options`` may not).
 EPISODIC_SEARCH_SET = ("--algo", "--seed", "--run-dir", "--max-minutes", "--num-teams", "--set", "--no-progress")
 #: Trial options that only the ARS trials take, with their defaults.
@@ -128,18 +134,40 @@ def suggest(trial) -> dict:
     }
 
 
-def suggest_sac(trial) -> dict:
-    """The hyperparameters of one SAC trial (module docstring), as ``--set`` takes them."""
+#: SAC's searched values per action mode (module docstring). The residual mode's are those of
+#: the recorded residual search; the other modes add the recipes' own τ and ``learning_starts``
+#: and a per-mode initial log std (None: SB3's random initialisation of the log-std layer, which
+#: the snap recipe keeps).
+SAC_SPACES = {
+    "residual": {
+        "tau": (0.005, 0.02),
+        "learning_starts": (5000, 20000),
+        "log_std_init": (-4.0, -3.0, -2.0),
+    },
+    "gains": {
+        "tau": (0.005, 0.01, 0.02),
+        "learning_starts": (5000, 10000, 20000),
+        "log_std_init": (-3.0, -1.5, -1.0, -0.5),
+    },
+}
+SAC_SPACES["setpoint"] = SAC_SPACES["gains"] | {"log_std_init": (-3.0, -2.3, -1.6)}
+SAC_SPACES["snap"] = SAC_SPACES["gains"] | {"log_std_init": (None, -2.0, -1.0, -0.5)}
+
+
+def suggest_sac(trial, action_mode: str = "residual") -> dict:
+    """The hyperparameters of one SAC trial in ``action_mode`` (module docstring,
+    :data:`SAC_SPACES`), as ``--set`` takes them."""
+    space = SAC_SPACES[action_mode]
     return {
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "batch_size": trial.suggest_categorical("batch_size", (256, 512, 1024)),
         "train_freq": 4,
         "gradient_steps": trial.suggest_categorical("gradient_steps", (2, 4, 8)),
         "gamma": trial.suggest_categorical("gamma", (0.98, 0.99, 0.995)),
-        "tau": trial.suggest_categorical("tau", (0.005, 0.02)),
-        "learning_starts": trial.suggest_categorical("learning_starts", (5000, 20000)),
+        "tau": trial.suggest_categorical("tau", space["tau"]),
+        "learning_starts": trial.suggest_categorical("learning_starts", space["learning_starts"]),
         "target_entropy": trial.suggest_categorical("target_entropy", ("auto", -8.0, -12.0)),
-        "log_std_init": trial.suggest_categorical("log_std_init", (-4.0, -3.0, -2.0)),
+        "log_std_init": trial.suggest_categorical("log_std_init", space["log_std_init"]),
         "network": trial.suggest_categorical("network", ("small", "large")),
         "critic_warmup": trial.suggest_categorical("critic_warmup", (0, 50000)),
     }
@@ -215,6 +243,17 @@ def suggest_episodic(trial, policy: str) -> dict:
     }
 
 
+def suggest_episodic_sac(trial, policy: str) -> dict:
+    """The hyperparameters of one episodic SAC trial (module docstring) for ``--policy policy``."""
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 3e-4, 3e-2, log=True),
+        "batch_size": trial.suggest_categorical("batch_size", (64, 128, 256)),
+        "gradient_steps": trial.suggest_categorical("gradient_steps", (1, 2, 4)),
+        "log_std_init": trial.suggest_categorical("log_std_init", EPISODIC_LOG_STDS[policy]),
+        "num_teams": trial.suggest_categorical("num_teams", (32, 64, 128)),
+    }
+
+
 def suggest_marl(trial) -> dict:
     """The hyperparameters of one MAPPO or IPPO trial (module docstring, :data:`MARL_KEYS`)."""
     return {
@@ -253,13 +292,13 @@ def suggest_trial(trial, options: dict) -> dict:
     """The values of one trial: the learner's and, for a trial in the residual mode, the
     residual scale ρ."""
     algo = options.get("algo", "ars")
-    if algo == "ppo":
-        params = suggest_ppo(trial, options["action_mode"])
-    elif algo == "episodic-ppo":
-        params = suggest_episodic(trial, options["episodic_policy"])
+    if algo in ("ppo", "sac"):
+        params = {"ppo": suggest_ppo, "sac": suggest_sac}[algo](trial, options["action_mode"])
+    elif algo in EPISODIC_ALGORITHMS:
+        suggester = suggest_episodic if algo == "episodic-ppo" else suggest_episodic_sac
+        params = suggester(trial, options["episodic_policy"])
     else:
-        params = {"ars": suggest, "sac": suggest_sac, "mappo": suggest_marl, "ippo": suggest_marl,
-                  "rllib-ppo": suggest_rllib}[algo](trial)  # fmt: skip
+        params = {"ars": suggest, "mappo": suggest_marl, "ippo": suggest_marl, "rllib-ppo": suggest_rllib}[algo](trial)
     if algo in RESIDUAL_SCALE_ALGORITHMS and options.get("action_mode") == "residual":
         params["residual_scale"] = trial.suggest_categorical("residual_scale", SB3_RESIDUAL_SCALES)
     return params
@@ -309,15 +348,21 @@ def _minibatches(total: int, size: int) -> int | None:
     return total // size if total % size == 0 else None
 
 
-def episodic_recipe_params(policy: str) -> dict:
-    """The episodic PPO's recipe (:data:`training.episodic.DEFAULT_HYPERPARAMS`, 64 teams, the
-    entry's log std) as the values of a trial."""
+#: The searched keys of each episodic learner that its defaults hold.
+EPISODIC_KEYS = {"ppo": ("learning_rate", "n_epochs", "clip_range"),
+                 "sac": ("learning_rate", "batch_size", "gradient_steps")}  # fmt: skip
+
+
+def episodic_recipe_params(policy: str, learner: str = "ppo") -> dict:
+    """The episodic ``learner``'s recipe (its :data:`training.episodic.DEFAULT_HYPERPARAMS`, 64
+    teams, the log std of the board's PPO entry of ``policy``) as the values of a trial."""
     from .episodic import DEFAULT_HYPERPARAMS
 
-    defaults = DEFAULT_HYPERPARAMS["ppo"]
-    params = {key: defaults[key] for key in ("learning_rate", "n_epochs", "clip_range")}
+    defaults = DEFAULT_HYPERPARAMS[learner]
+    params = {key: defaults[key] for key in EPISODIC_KEYS[learner]}
     params |= {"log_std_init": EPISODIC_RECIPE_LOG_STD[policy], "num_teams": 64}
-    return _check_recipe(params, _space(suggest_episodic, policy), f"the episodic {policy} policy")
+    suggester = suggest_episodic if learner == "ppo" else suggest_episodic_sac
+    return _check_recipe(params, _space(suggester, policy), f"the episodic {learner} {policy} policy")
 
 
 def marl_recipe_params(env_id: str, algo: str) -> dict:
@@ -348,6 +393,27 @@ def rllib_recipe_params(env_id: str) -> dict:
         "log_std_init": (recipe.get("model") or {}).get("log_std_init"),
     }
     return _check_recipe(params, _space(suggest_rllib), f"{env_id} in rllib_ppo.yml")
+
+
+def sac_recipe_params(env_id: str, action_mode: str) -> dict:
+    """The SAC recipe of ``env_id`` (``training/hyperparams/sac.yml``) as the values of a trial
+    (SB3's defaults where the recipe has no value: ``target_entropy`` "auto", no critic warm-up;
+    no ``log_std_init``: None); raises ``ValueError`` naming a value outside :data:`SAC_SPACES`."""
+    from .train import load_hyperparams
+
+    recipe = load_hyperparams("sac", env_id)
+    kwargs = recipe.get("policy_kwargs") or {}
+    params = {key: recipe[key] for key in ("batch_size", "train_freq", "gradient_steps", "gamma", "tau",
+                                            "learning_starts")}  # fmt: skip
+    params |= {
+        "learning_rate": float(recipe["learning_rate"]),
+        "target_entropy": recipe.get("target_entropy", "auto"),
+        "log_std_init": kwargs.get("log_std_init"),
+        "network": _network_name(kwargs.get("net_arch")),
+        "critic_warmup": int(recipe.get("critic_warmup", 0)),
+    }
+    space = _space(suggest_sac, action_mode) | {"train_freq": (4,)}
+    return _check_recipe(params, space, f"{env_id} in sac.yml ({action_mode} mode)")
 
 
 def ppo_recipe_params(env_id: str, action_mode: str) -> dict:
@@ -383,10 +449,10 @@ RECIPE_RESIDUAL_SCALES = {"ppo": 0.1, "sac": 0.1, "mappo": 0.1, "ippo": 0.1, "rl
 def recipe_params(options: dict) -> dict:
     """The values of the trial that ``--recipe-trial`` runs first: the learner's recipe as it is."""
     algo = options["algo"]
-    if algo == "episodic-ppo":
-        return episodic_recipe_params(options["episodic_policy"])
-    if algo == "ppo":
-        params = ppo_recipe_params(options["env"], options["action_mode"])
+    if algo in EPISODIC_ALGORITHMS:
+        return episodic_recipe_params(options["episodic_policy"], EPISODIC_ALGORITHMS[algo])
+    if algo in ("ppo", "sac"):
+        params = {"ppo": ppo_recipe_params, "sac": sac_recipe_params}[algo](options["env"], options["action_mode"])
     elif algo == "rllib-ppo":
         params = rllib_recipe_params(options["env"])
     else:
@@ -406,9 +472,11 @@ def sb3_settings(algo: str, env_id: str, params: dict) -> dict:
     settings = {
         k: v for k, v in params.items() if k not in ("network", "log_std_init", "minibatches", "residual_scale")
     }
-    settings["policy_kwargs"] = dict(recipe.get("policy_kwargs") or {}) | {
-        "net_arch": NETWORKS[params["network"]], "log_std_init": params["log_std_init"],
-    }  # fmt: skip
+    kwargs = dict(recipe.get("policy_kwargs") or {}) | {"net_arch": NETWORKS[params["network"]]}
+    kwargs.pop("log_std_init", None)
+    if params["log_std_init"] is not None:  # None: SB3's own initialisation (SAC)
+        kwargs["log_std_init"] = params["log_std_init"]
+    settings["policy_kwargs"] = kwargs
     if "minibatches" in params:
         followers = _followers(env_id)
         settings["batch_size"] = params["n_steps"] * recipe.get("num_teams", 8) * followers // params["minibatches"]
@@ -473,13 +541,14 @@ def _record(number: int, params: dict, run_dir: Path, *extra: tuple[str, str]) -
 
 
 def run_episodic_trial(number: int, params: dict, options: dict) -> dict:
-    """One short ``training.episodic`` PPO run; returns its record (value: the final decision's
-    validation score)."""
-    from .episodic import build_parser, train_episodic
+    """One short ``training.episodic`` PPO or SAC run; returns its record (value: the final
+    decision's validation score)."""
+    from .episodic import DEFAULT_HYPERPARAMS, build_parser, train_episodic
 
-    settings = {key: params[key] for key in ("learning_rate", "n_epochs", "clip_range")}
-    settings["policy_kwargs"] = {"net_arch": {"pi": [], "vf": []}, "log_std_init": params["log_std_init"]}
-    argv = [*shlex.split(options["episodic_options"]), *_trial_argv(options, number)]
+    learner = EPISODIC_ALGORITHMS[options["algo"]]
+    settings = {key: params[key] for key in EPISODIC_KEYS[learner]}
+    settings["policy_kwargs"] = DEFAULT_HYPERPARAMS[learner]["policy_kwargs"] | {"log_std_init": params["log_std_init"]}
+    argv = ["--algo", learner, *shlex.split(options["episodic_options"]), *_trial_argv(options, number)]
     argv += ["--num-teams", str(params["num_teams"]), *_set_argv(settings)]
     args = build_parser().parse_args(argv)
     args.command_line = "python -m training.episodic " + shlex.join(argv)
@@ -575,7 +644,8 @@ def search(trials: int, jobs: int, options: dict, seed: int = 0, startup_trials:
     study = optuna.create_study(direction="maximize", sampler=sampler)
     algo = options.get("algo", "ars")
     runner = {"ars": run_trial, "ppo": run_sb3_trial, "sac": run_sb3_trial, "episodic-ppo": run_episodic_trial,
-              "mappo": run_marl_trial, "ippo": run_marl_trial, "rllib-ppo": run_rllib_trial}[algo]  # fmt: skip
+              "episodic-sac": run_episodic_trial, "mappo": run_marl_trial, "ippo": run_marl_trial,
+              "rllib-ppo": run_rllib_trial}[algo]  # fmt: skip
     if options.get("recipe_trial"):
         study.enqueue_trial(recipe_params(options))
     records = []
@@ -669,7 +739,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--episodic-options",
         default=None,
-        help="episodic-ppo: the training.episodic options every trial flies, in one string "
+        help="episodic-ppo, episodic-sac: the training.episodic options every trial flies, in one string "
         '(for example "--policy linear-snap --init random-stable")',
     )
     parser.add_argument(
@@ -695,6 +765,8 @@ def check_options(args: argparse.Namespace) -> dict:
         check_count(args.max_cycles, "--max-cycles")
     options = {"algo": args.algo, "out": args.out or f"training/results/{args.algo}_search", "minutes": args.minutes,
                "max_cycles": args.max_cycles, "recipe_trial": args.recipe_trial}  # fmt: skip
+    if args.recipe_trial and args.algo not in RECIPE_ALGORITHMS:
+        raise ValueError(f"--recipe-trial applies to --algo {', '.join(RECIPE_ALGORITHMS)}")
     if args.algo == "ars":
         if args.env is not None:
             raise ValueError("--env does not apply to --algo ars (ARS trains in the robust task)")
@@ -712,11 +784,9 @@ def check_options(args: argparse.Namespace) -> dict:
     given = [f"--{key.replace('_', '-')}" for key in ARS_OPTIONS if getattr(args, key) is not None]
     if given:
         raise ValueError(f"{', '.join(given)} only apply with --algo ars")
-    if args.episodic_options is not None and args.algo != "episodic-ppo":
-        raise ValueError("--episodic-options apply to --algo episodic-ppo")
-    if args.recipe_trial and args.algo not in RECIPE_ALGORITHMS:
-        raise ValueError(f"--recipe-trial applies to --algo {', '.join(RECIPE_ALGORITHMS)}")
-    if args.algo == "episodic-ppo":
+    if args.episodic_options is not None and args.algo not in EPISODIC_ALGORITHMS:
+        raise ValueError("--episodic-options apply to --algo episodic-ppo and episodic-sac")
+    if args.algo in EPISODIC_ALGORITHMS:
         options |= _episodic_options(args)
     else:
         options |= _env_options(args)
@@ -726,13 +796,13 @@ def check_options(args: argparse.Namespace) -> dict:
 
 
 def _episodic_options(args: argparse.Namespace) -> dict:
-    """The options of episodic PPO trials: ``--episodic-options`` checked as ``training.episodic``
+    """The options of episodic trials: ``--episodic-options`` checked as ``training.episodic``
     checks its own, without those a search sets (:data:`EPISODIC_SEARCH_SET`)."""
     from .episodic import build_parser as episodic_parser
     from .episodic import check_arguments
 
     if args.env is not None or args.max_cycles is not None:
-        raise ValueError("--env and --max-cycles do not apply to --algo episodic-ppo (use --episodic-options)")
+        raise ValueError(f"--env and --max-cycles do not apply to --algo {args.algo} (use --episodic-options)")
     text = args.episodic_options or ""
     words = shlex.split(text)
     taken = sorted({w.split("=")[0] for w in words} & set(EPISODIC_SEARCH_SET))
