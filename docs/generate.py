@@ -715,15 +715,19 @@ def ars_search() -> str:
 #: The recipe searches, one per action mode and learner: (mode, learner, search folder).
 RECIPE_SEARCHES = (
     ("gains", "PPO", "ppo_gains_search"),
+    ("gains", "SAC", "sac_gains_search"),
     ("gains", "episodic PPO", "ppo_episodic_gains_search"),
+    ("gains", "episodic SAC", "sac_episodic_gains_search"),
     ("setpoint", "PPO", "ppo_setpoint_search"),
+    ("setpoint", "SAC", "sac_setpoint_search"),
     ("residual", "PPO", "ppo_search"),
-    ("residual", "SAC", "sac_search"),
+    ("residual", "SAC", "sac_residual_search"),
     ("residual", "ARS", "ars_search"),
     ("residual", "MAPPO", "mappo_residual_search"),
     ("residual", "IPPO", "ippo_residual_search"),
     ("residual", "RLlib PPO", "rllib_ppo_residual_search"),
     ("snap", "PPO", "ppo_snap_search"),
+    ("snap", "SAC", "sac_snap_search"),
     ("snap", "episodic PPO (linear law)", "ppo_episodic_linear_search"),
     ("snap", "episodic PPO (integral law, robust)", "ppo_episodic_integral_search"),
 )
@@ -781,13 +785,15 @@ def recipe_searches() -> str:
     note = (
         f"Each value is a trial's final validation score on training seeds 900–999 (against the paper's law; "
         f"ARS: against its base law), one training seed per trial. A best trial becomes the recipe when it beats "
-        f"the recipe's own trial by at least {ADOPT_MARGIN}; the residual PPO, SAC and ARS searches ran no recipe "
+        f"the recipe's own trial by at least {ADOPT_MARGIN}; the residual PPO and ARS searches ran no recipe "
         f"trial. Sources:"
     )
     return table(header, rows) + "\n\n" + note + "\n\n" + "\n".join(sources)
 
 
 def _cell_of(key: str, value) -> str:
+    if value is None:  # SAC's log_std_init: SB3's random initialisation of the log-std layer
+        return "SB3's"
     if key == "learning_rate":
         return f"{value:.1e}"
     if key == "network":

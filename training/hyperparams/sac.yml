@@ -57,9 +57,28 @@ quadform/FormationRobustResidual-v0:
   policy_kwargs:
     net_arch: [256, 256]
     log_std_init: -4.0
-# the law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
-# settings (zero-initialised action layer); not yet searched
-quadform/FormationGains-v0: *residual
+# The law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
+# settings (zero-initialised action layer). The gains mode's: trial 4 of its Optuna search
+# (python -m training.search --algo sac --env quadform/FormationGains-v0 --recipe-trial,
+# training/results/sac_gains_search: validation score 0.991 after 4 minutes, the residual
+# settings' own trial 0.844); a wider initial exploration (log std -1) than the residual's.
+quadform/FormationGains-v0: &gains
+  policy: MlpPolicy
+  num_teams: 4
+  normalize: true
+  zero_init_actions: true
+  n_timesteps: 1.0e6
+  learning_rate: 1.2286646897212585e-04
+  buffer_size: 300000
+  batch_size: 512
+  learning_starts: 10000
+  train_freq: 4
+  gradient_steps: 4
+  gamma: 0.99
+  tau: 0.01
+  policy_kwargs:
+    net_arch: [256, 256]
+    log_std_init: -1.0
+quadform/FormationRobustGains-v0: *gains
 quadform/FormationSetpoint-v0: *residual
-quadform/FormationRobustGains-v0: *residual
 quadform/FormationRobustSetpoint-v0: *residual

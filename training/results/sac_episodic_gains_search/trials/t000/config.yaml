@@ -1,0 +1,60 @@
+algo: sac
+decision: episode
+policy: gains
+init: zero
+env_id: quadform/FormationGains-v0
+world: free
+safety_filter: null
+reward: log
+env_kwargs:
+  action_mode: gains
+  gain_box: learning
+task_options:
+  leader_reference: random
+segment_starts_s:
+- 0.0
+num_teams: 64
+num_followers: 6
+episodes: 200000
+max_minutes: 4.0
+seed: 500
+hyperparams:
+  learning_rate: 0.003
+  buffer_size: 20000
+  learning_starts: 128
+  batch_size: 128
+  gamma: 0.0
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs:
+    net_arch:
+      pi: []
+      qf:
+      - 64
+      - 64
+    log_std_init: -0.5
+command: 'python -m training.episodic --algo sac --seed 500 --run-dir training/results/sac_episodic_gains_search/trials/t000
+  --no-progress --max-minutes 4.0 --num-teams 64 --set learning_rate=0.003 batch_size=128
+  gradient_steps=1 ''policy_kwargs={''"''"''net_arch''"''"'': {''"''"''pi''"''"'':
+  [], ''"''"''qf''"''"'': [64, 64]}, ''"''"''log_std_init''"''"'': -0.5}'''
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+started: 20261224-135116
+finished:
+  wall_seconds: 241.2
+  timesteps_done: 120268800
+  episodes_done: 33408
+  stopped_by_budget: true
+  final_action:
+  - - 0.1272416114807129
+    - -0.13362336158752441
+    - -0.0033470988273620605
+    - 0.02789473533630371
+    - 0.02805805206298828
+    - 0.14674663543701172
