@@ -10,7 +10,7 @@ from baselines.held import HeldActionPolicy
 from baselines.loading import resolve_policy
 from baselines.rollout import rollout_scenario
 from baselines.suites import EvalScenario
-from training.episodic import GAINS_TASK, EpisodeDecisionVecEnv, build_parser, main, train_episodic
+from training.episodic import DEFAULT_HYPERPARAMS, GAINS_TASK, EpisodeDecisionVecEnv, build_parser, main, train_episodic
 
 GAINS = {"action_mode": "gains", "gain_box": "learning"}
 SHORT_TASK = GAINS_TASK | {"max_cycles": 80}
@@ -483,4 +483,4 @@ def test_sac_starts_at_the_tuned_law_through_its_squashing_and_at_its_log_std(tm
     actor = SAC.load(run / "model.zip", device="cpu").policy.actor
     observation = torch.as_tensor(np.random.default_rng(0).normal(size=(3, actor.observation_space.shape[0])))
     _, log_std, _ = actor.get_action_dist_params(observation.float())
-    np.testing.assert_array_equal(log_std.detach().numpy(), -0.5)
+    np.testing.assert_array_equal(log_std.detach().numpy(), DEFAULT_HYPERPARAMS["sac"]["policy_kwargs"]["log_std_init"])

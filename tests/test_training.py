@@ -253,7 +253,9 @@ def test_a_sac_recipe_trial_flies_sac_yml_and_the_snap_recipe_keeps_sb3s_log_std
     defaults = DEFAULT_HYPERPARAMS["sac"]
     assert config["algo"] == "sac" and config["hyperparams"] == defaults
     assert trial["params"] == {"learning_rate": defaults["learning_rate"], "batch_size": defaults["batch_size"],
-                               "gradient_steps": 1, "log_std_init": -0.5, "num_teams": 64}  # fmt: skip
+                               "gradient_steps": defaults["gradient_steps"],
+                               "log_std_init": defaults["policy_kwargs"]["log_std_init"], "num_teams": 32}  # fmt: skip
+    assert config["num_teams"] == 32
 
 
 def test_an_episodic_search_trains_each_trial_with_its_values_over_the_fixed_options(tmp_path, capsys):

@@ -127,17 +127,23 @@ DEFAULT_HYPERPARAMS = {
         "max_grad_norm": 0.5,
         "policy_kwargs": {"net_arch": {"pi": [], "vf": []}, "log_std_init": -0.5},
     },
+    # The learning rate, gradient steps and log std of trial 2 of the gains policy's Optuna search
+    # (python -m training.search --algo episodic-sac --recipe-trial,
+    # training/results/sac_episodic_gains_search: validation score 2.242 after 4 minutes with 32
+    # teams per update, where the settings before it scored 1.188).
     "sac": {
-        "learning_rate": 3e-3,
+        "learning_rate": 0.0212968087722177,
         "buffer_size": 20000,
         "learning_starts": 128,
         "batch_size": 128,
         "gamma": 0.0,
         "train_freq": 1,
-        "gradient_steps": 1,
-        "policy_kwargs": {"net_arch": {"pi": [], "qf": [64, 64]}, "log_std_init": -0.5},
+        "gradient_steps": 4,
+        "policy_kwargs": {"net_arch": {"pi": [], "qf": [64, 64]}, "log_std_init": -1.5},
     },
 }
+#: Teams (episodes) per learner step of each learner when ``--num-teams`` is not given.
+DEFAULT_TEAMS = {"ppo": 64, "sac": 32}
 
 
 class ReferenceCosts:
@@ -378,7 +384,8 @@ def _start_at(model, action: np.ndarray) -> None:
 
 
 def check_arguments(args: argparse.Namespace) -> None:
-    """Raise ``ValueError`` naming the option whose value cannot work."""
+    """Raise ``ValueError`` naming the option whose value cannot work; a ``--num-teams`` not given
+    becomes the learner's default (:data:`DEFAULT_TEAMS`)."""
     from quadform_env._validation import check_count
 
     if args.policy not in EPISODIC_POLICIES:
@@ -401,6 +408,8 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise ValueError(f"--reward must be one of {list(REWARDS)}, got {args.reward!r}")
     if args.algo not in DEFAULT_HYPERPARAMS:
         raise ValueError(f"--algo must be one of {list(DEFAULT_HYPERPARAMS)}, got {args.algo!r}")
+    if args.num_teams is None:  # the learner's default
+        args.num_teams = DEFAULT_TEAMS[args.algo]
     for name in ("num_teams", "validate_every", "threads"):
         check_count(getattr(args, name), f"--{name.replace('_', '-')}")
     if args.max_minutes is not None and not (math.isfinite(args.max_minutes) and args.max_minutes > 0):
@@ -540,7 +549,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--reward", default="log", help="log (default): ln(J_ref / J); ratio: 1 - J / J_ref (module docstring)"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and of the training seeds' draw")
-    parser.add_argument("--num-teams", type=int, default=64, help="teams (episodes) per learner step (64)")
+    parser.add_argument(
+        "--num-teams", type=int, default=None, help="teams (episodes) per learner step (PPO 64, SAC 32)"
+    )
     parser.add_argument("--episodes", type=int, default=200_000, help="team episodes at most (200 000)")
     parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget [min]")
     parser.add_argument("--segments", type=float, nargs="*", default=[], help="start times [s] of later segments")

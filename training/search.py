@@ -79,7 +79,8 @@ how far a residual can move the law.
 
 **The recipe's own trial** (``--recipe-trial``; every learner but ARS): trial 0 flies the
 learner's recipe as its file has it (the episodic PPO and SAC: their defaults with the log std
-of the board's episodic PPO entry of the policy, :data:`EPISODIC_RECIPE_LOG_STD`; in the residual mode the ρ of the
+of :data:`EPISODIC_RECIPE_LOG_STD`, the board's episodic PPO entry of the policy, or
+:data:`EPISODIC_SAC_RECIPE_LOG_STD`; in the residual mode the ρ of the
 learner's recipe, :data:`RECIPE_RESIDUAL_SCALES`), marked ``"recipe": true``, so the search says
 whether any trial beats it under the same budget. A recipe value outside the searched space is
 refused before any trial runs. The searches behind the shipped recipes, and the rule that picks
@@ -226,6 +227,9 @@ def suggest_ppo(trial, action_mode: str = "residual") -> dict:
 EPISODIC_LOG_STDS = {"gains": (-1.5, -1.0, -0.5), "linear-snap": (-2.5, -1.5, -0.5),
                      "linear-integral": (-4.0, -3.0, -2.0)}  # fmt: skip
 EPISODIC_RECIPE_LOG_STD = {"gains": -0.5, "linear-snap": -1.5, "linear-integral": -3.0}
+#: The episodic SAC's: its default (from its gains search) for the gains policy, which it was
+#: searched on; the PPO entries' values for the linear laws, which no SAC search has tried.
+EPISODIC_SAC_RECIPE_LOG_STD = {"gains": -1.5, "linear-snap": -1.5, "linear-integral": -3.0}
 #: The BenchMARL (MAPPO, IPPO) trials' values: ``--set section.key`` of ``training.marl``.
 MARL_KEYS = {"learning_rate": "experiment.lr", "gamma": "experiment.gamma",
              "n_minibatch_iters": "experiment.on_policy_n_minibatch_iters", "gae_lambda": "algorithm.lmbda",
@@ -354,13 +358,15 @@ EPISODIC_KEYS = {"ppo": ("learning_rate", "n_epochs", "clip_range"),
 
 
 def episodic_recipe_params(policy: str, learner: str = "ppo") -> dict:
-    """The episodic ``learner``'s recipe (its :data:`training.episodic.DEFAULT_HYPERPARAMS`, 64
-    teams, the log std of the board's PPO entry of ``policy``) as the values of a trial."""
-    from .episodic import DEFAULT_HYPERPARAMS
+    """The episodic ``learner``'s recipe (its :data:`training.episodic.DEFAULT_HYPERPARAMS` and
+    :data:`~training.episodic.DEFAULT_TEAMS`, the log std of :data:`EPISODIC_RECIPE_LOG_STD`
+    (PPO) or :data:`EPISODIC_SAC_RECIPE_LOG_STD` (SAC) for ``policy``) as the values of a trial."""
+    from .episodic import DEFAULT_HYPERPARAMS, DEFAULT_TEAMS
 
     defaults = DEFAULT_HYPERPARAMS[learner]
     params = {key: defaults[key] for key in EPISODIC_KEYS[learner]}
-    params |= {"log_std_init": EPISODIC_RECIPE_LOG_STD[policy], "num_teams": 64}
+    log_std = (EPISODIC_RECIPE_LOG_STD if learner == "ppo" else EPISODIC_SAC_RECIPE_LOG_STD)[policy]
+    params |= {"log_std_init": log_std, "num_teams": DEFAULT_TEAMS[learner]}
     suggester = suggest_episodic if learner == "ppo" else suggest_episodic_sac
     return _check_recipe(params, _space(suggester, policy), f"the episodic {learner} {policy} policy")
 
