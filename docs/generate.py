@@ -730,6 +730,8 @@ RECIPE_SEARCHES = (
     ("snap", "SAC", "sac_snap_search"),
     ("snap", "episodic PPO (linear law)", "ppo_episodic_linear_search"),
     ("snap", "episodic PPO (integral law, robust)", "ppo_episodic_integral_search"),
+    ("snap", "episodic SAC (linear law)", "sac_episodic_linear_search"),
+    ("snap", "episodic SAC (integral law, robust)", "sac_episodic_integral_search"),
 )
 #: Searches with a table of their own (ppo-search, sac-search, ars-search).
 OWN_TABLES = ("ppo_search", "sac_search", "ars_search")

@@ -10,7 +10,17 @@ from baselines.held import HeldActionPolicy
 from baselines.loading import resolve_policy
 from baselines.rollout import rollout_scenario
 from baselines.suites import EvalScenario
-from training.episodic import DEFAULT_HYPERPARAMS, GAINS_TASK, EpisodeDecisionVecEnv, build_parser, main, train_episodic
+from training.episodic import (
+    DEFAULT_HYPERPARAMS,
+    GAINS_TASK,
+    EpisodeDecisionVecEnv,
+    build_parser,
+    check_arguments,
+    default_hyperparams,
+    default_teams,
+    main,
+    train_episodic,
+)
 
 GAINS = {"action_mode": "gains", "gain_box": "learning"}
 SHORT_TASK = GAINS_TASK | {"max_cycles": 80}
@@ -463,8 +473,9 @@ def test_the_linear_snap_law_brakes_without_links_as_the_papers_law_does():
 
 
 def test_sac_starts_at_the_tuned_law_through_its_squashing_and_at_its_log_std(tmp_path):
-    """SAC's mean is squashed (tanh, then the box): its start is atanh of the scaled action, and
-    its state-dependent log std starts at the recipe's log_std_init (SB3 reads it only with gSDE)."""
+    """SAC's mean is squashed (tanh, then the box): its start is atanh of the scaled action, its
+    state-dependent log std starts at the recipe's log_std_init (SB3 reads it only with gSDE), and
+    the defaults are the policy's (its search's best trial), teams per update included."""
     import torch
     from stable_baselines3 import SAC
 
@@ -480,7 +491,13 @@ def test_sac_starts_at_the_tuned_law_through_its_squashing_and_at_its_log_std(tm
     train_episodic(args)
     history = json.loads((run / "evaluations.json").read_text())
     np.testing.assert_allclose(history[0]["action"][0], start, atol=1e-5)
+    used = yaml.safe_load((run / "config.yaml").read_text())["hyperparams"]
+    assert used == default_hyperparams("sac", "linear-snap") != DEFAULT_HYPERPARAMS["sac"]  # the policy's search
+    assert (used["learning_rate"], used["batch_size"]) == (0.028274381464145525, 64)
+    probe = build_parser().parse_args(["--algo", "sac", "--policy", "linear-integral"])
+    check_arguments(probe)
+    assert probe.num_teams == 128 and default_teams("ppo", "linear-integral") == 64
     actor = SAC.load(run / "model.zip", device="cpu").policy.actor
     observation = torch.as_tensor(np.random.default_rng(0).normal(size=(3, actor.observation_space.shape[0])))
     _, log_std, _ = actor.get_action_dist_params(observation.float())
-    np.testing.assert_array_equal(log_std.detach().numpy(), DEFAULT_HYPERPARAMS["sac"]["policy_kwargs"]["log_std_init"])
+    np.testing.assert_array_equal(log_std.detach().numpy(), used["policy_kwargs"]["log_std_init"])

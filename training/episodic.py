@@ -142,8 +142,32 @@ DEFAULT_HYPERPARAMS = {
         "policy_kwargs": {"net_arch": {"pi": [], "qf": [64, 64]}, "log_std_init": -1.5},
     },
 }
-#: Teams (episodes) per learner step of each learner when ``--num-teams`` is not given.
-DEFAULT_TEAMS = {"ppo": 64, "sac": 32}
+#: What a policy changes in a learner's defaults: the best trial of the episodic SAC's search on
+#: each linear law (python -m training.search --algo episodic-sac --episodic-options "…" --recipe-trial,
+#: training/results/sac_episodic_{linear,integral}_search: 1.635 and 3.077 on validation after 4
+#: minutes, where the gains policy's defaults scored 0.118 and 0.311).
+POLICY_HYPERPARAMS = {
+    ("sac", "linear-snap"): {"learning_rate": 0.028274381464145525, "batch_size": 64, "gradient_steps": 2},
+    ("sac", "linear-integral"): {
+        "learning_rate": 0.0003190749849991656,
+        "gradient_steps": 1,
+        "policy_kwargs": {"net_arch": {"pi": [], "qf": [64, 64]}, "log_std_init": -3.0},
+    },
+}
+#: Teams (episodes) per learner step when ``--num-teams`` is not given: per learner, and where a
+#: policy's search chose another count, per (learner, policy).
+DEFAULT_TEAMS = {"ppo": 64, "sac": 32, ("sac", "linear-integral"): 128}
+
+
+def default_hyperparams(algo: str, policy: str) -> dict:
+    """The hyperparameters ``--algo algo --policy policy`` trains with before ``--set``:
+    :data:`DEFAULT_HYPERPARAMS` with the policy's :data:`POLICY_HYPERPARAMS`."""
+    return DEFAULT_HYPERPARAMS[algo] | POLICY_HYPERPARAMS.get((algo, policy), {})
+
+
+def default_teams(algo: str, policy: str) -> int:
+    """The teams per learner step of ``--algo algo --policy policy`` (:data:`DEFAULT_TEAMS`)."""
+    return DEFAULT_TEAMS.get((algo, policy), DEFAULT_TEAMS[algo])
 
 
 class ReferenceCosts:
@@ -385,7 +409,7 @@ def _start_at(model, action: np.ndarray) -> None:
 
 def check_arguments(args: argparse.Namespace) -> None:
     """Raise ``ValueError`` naming the option whose value cannot work; a ``--num-teams`` not given
-    becomes the learner's default (:data:`DEFAULT_TEAMS`)."""
+    becomes the learner's and policy's default (:func:`default_teams`)."""
     from quadform_env._validation import check_count
 
     if args.policy not in EPISODIC_POLICIES:
@@ -409,7 +433,7 @@ def check_arguments(args: argparse.Namespace) -> None:
     if args.algo not in DEFAULT_HYPERPARAMS:
         raise ValueError(f"--algo must be one of {list(DEFAULT_HYPERPARAMS)}, got {args.algo!r}")
     if args.num_teams is None:  # the learner's default
-        args.num_teams = DEFAULT_TEAMS[args.algo]
+        args.num_teams = default_teams(args.algo, args.policy)
     for name in ("num_teams", "validate_every", "threads"):
         check_count(getattr(args, name), f"--{name.replace('_', '-')}")
     if args.max_minutes is not None and not (math.isfinite(args.max_minutes) and args.max_minutes > 0):
@@ -434,7 +458,7 @@ def train_episodic(args: argparse.Namespace) -> Path:
 
     check_arguments(args)
     torch.set_num_threads(args.threads)
-    hyperparams = DEFAULT_HYPERPARAMS[args.algo] | parse_assignments(args.set or [])
+    hyperparams = default_hyperparams(args.algo, args.policy) | parse_assignments(args.set or [])
     if args.algo == "ppo":
         hyperparams = {"batch_size": args.num_teams} | hyperparams  # one minibatch: the step's episodes
     obstacles = args.world == "obstacles"
@@ -550,7 +574,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the learner and of the training seeds' draw")
     parser.add_argument(
-        "--num-teams", type=int, default=None, help="teams (episodes) per learner step (PPO 64, SAC 32)"
+        "--num-teams",
+        type=int,
+        default=None,
+        help="teams (episodes) per learner step (PPO 64, SAC 32; SAC on linear-integral 128)",
     )
     parser.add_argument("--episodes", type=int, default=200_000, help="team episodes at most (200 000)")
     parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget [min]")

@@ -78,10 +78,9 @@ In the residual mode the PPO, SAC, MAPPO, IPPO and RLlib trials also search the 
 how far a residual can move the law.
 
 **The recipe's own trial** (``--recipe-trial``; every learner but ARS): trial 0 flies the
-learner's recipe as its file has it (the episodic PPO and SAC: their defaults with the log std
-of :data:`EPISODIC_RECIPE_LOG_STD`, the board's episodic PPO entry of the policy, or
-:data:`EPISODIC_SAC_RECIPE_LOG_STD`; in the residual mode the ρ of the
-learner's recipe, :data:`RECIPE_RESIDUAL_SCALES`), marked ``"recipe": true``, so the search says
+learner's recipe as its file has it (the episodic PPO and SAC: their defaults for the policy,
+with PPO at the log std of the board's entry, :data:`EPISODIC_RECIPE_LOG_STD`; in the residual
+mode the ρ of the learner's recipe, :data:`RECIPE_RESIDUAL_SCALES`), marked ``"recipe": true``, so the search says
 whether any trial beats it under the same budget. A recipe value outside the searched space is
 refused before any trial runs. The searches behind the shipped recipes, and the rule that picks
 a recipe from them, are in the user guide (docs/guide/notes/recipe-searches.md).
@@ -227,9 +226,6 @@ def suggest_ppo(trial, action_mode: str = "residual") -> dict:
 EPISODIC_LOG_STDS = {"gains": (-1.5, -1.0, -0.5), "linear-snap": (-2.5, -1.5, -0.5),
                      "linear-integral": (-4.0, -3.0, -2.0)}  # fmt: skip
 EPISODIC_RECIPE_LOG_STD = {"gains": -0.5, "linear-snap": -1.5, "linear-integral": -3.0}
-#: The episodic SAC's: its default (from its gains search) for the gains policy, which it was
-#: searched on; the PPO entries' values for the linear laws, which no SAC search has tried.
-EPISODIC_SAC_RECIPE_LOG_STD = {"gains": -1.5, "linear-snap": -1.5, "linear-integral": -3.0}
 #: The BenchMARL (MAPPO, IPPO) trials' values: ``--set section.key`` of ``training.marl``.
 MARL_KEYS = {"learning_rate": "experiment.lr", "gamma": "experiment.gamma",
              "n_minibatch_iters": "experiment.on_policy_n_minibatch_iters", "gae_lambda": "algorithm.lmbda",
@@ -358,15 +354,15 @@ EPISODIC_KEYS = {"ppo": ("learning_rate", "n_epochs", "clip_range"),
 
 
 def episodic_recipe_params(policy: str, learner: str = "ppo") -> dict:
-    """The episodic ``learner``'s recipe (its :data:`training.episodic.DEFAULT_HYPERPARAMS` and
-    :data:`~training.episodic.DEFAULT_TEAMS`, the log std of :data:`EPISODIC_RECIPE_LOG_STD`
-    (PPO) or :data:`EPISODIC_SAC_RECIPE_LOG_STD` (SAC) for ``policy``) as the values of a trial."""
-    from .episodic import DEFAULT_HYPERPARAMS, DEFAULT_TEAMS
+    """The episodic ``learner``'s recipe for ``policy`` as the values of a trial: its defaults
+    (:func:`training.episodic.default_hyperparams`, :func:`~training.episodic.default_teams`)
+    with, for PPO, the log std of the board's entry (:data:`EPISODIC_RECIPE_LOG_STD`)."""
+    from .episodic import default_hyperparams, default_teams
 
-    defaults = DEFAULT_HYPERPARAMS[learner]
+    defaults = default_hyperparams(learner, policy)
     params = {key: defaults[key] for key in EPISODIC_KEYS[learner]}
-    log_std = (EPISODIC_RECIPE_LOG_STD if learner == "ppo" else EPISODIC_SAC_RECIPE_LOG_STD)[policy]
-    params |= {"log_std_init": log_std, "num_teams": DEFAULT_TEAMS[learner]}
+    log_std = EPISODIC_RECIPE_LOG_STD[policy] if learner == "ppo" else defaults["policy_kwargs"]["log_std_init"]
+    params |= {"log_std_init": log_std, "num_teams": default_teams(learner, policy)}
     suggester = suggest_episodic if learner == "ppo" else suggest_episodic_sac
     return _check_recipe(params, _space(suggester, policy), f"the episodic {learner} {policy} policy")
 
@@ -549,11 +545,12 @@ def _record(number: int, params: dict, run_dir: Path, *extra: tuple[str, str]) -
 def run_episodic_trial(number: int, params: dict, options: dict) -> dict:
     """One short ``training.episodic`` PPO or SAC run; returns its record (value: the final
     decision's validation score)."""
-    from .episodic import DEFAULT_HYPERPARAMS, build_parser, train_episodic
+    from .episodic import build_parser, default_hyperparams, train_episodic
 
     learner = EPISODIC_ALGORITHMS[options["algo"]]
     settings = {key: params[key] for key in EPISODIC_KEYS[learner]}
-    settings["policy_kwargs"] = DEFAULT_HYPERPARAMS[learner]["policy_kwargs"] | {"log_std_init": params["log_std_init"]}
+    kwargs = default_hyperparams(learner, options["episodic_policy"])["policy_kwargs"]
+    settings["policy_kwargs"] = kwargs | {"log_std_init": params["log_std_init"]}
     argv = ["--algo", learner, *shlex.split(options["episodic_options"]), *_trial_argv(options, number)]
     argv += ["--num-teams", str(params["num_teams"]), *_set_argv(settings)]
     args = build_parser().parse_args(argv)
