@@ -232,26 +232,20 @@ MARL_KEYS = {"learning_rate": "experiment.lr", "gamma": "experiment.gamma",
              "clip_range": "algorithm.clip_epsilon"}  # fmt: skip
 
 
-def suggest_episodic(trial, policy: str) -> dict:
-    """The hyperparameters of one episodic PPO trial (module docstring) for ``--policy policy``."""
-    return {
-        "learning_rate": trial.suggest_float("learning_rate", 3e-4, 3e-2, log=True),
-        "n_epochs": trial.suggest_categorical("n_epochs", (5, 10, 20)),
-        "clip_range": trial.suggest_categorical("clip_range", (0.1, 0.2, 0.3)),
-        "log_std_init": trial.suggest_categorical("log_std_init", EPISODIC_LOG_STDS[policy]),
-        "num_teams": trial.suggest_categorical("num_teams", (32, 64, 128)),
-    }
+#: Each episodic learner's own searched values (module docstring), which its defaults hold too.
+EPISODIC_LEARNER_SPACES = {"ppo": {"n_epochs": (5, 10, 20), "clip_range": (0.1, 0.2, 0.3)},
+                           "sac": {"batch_size": (64, 128, 256), "gradient_steps": (1, 2, 4)}}  # fmt: skip
 
 
-def suggest_episodic_sac(trial, policy: str) -> dict:
-    """The hyperparameters of one episodic SAC trial (module docstring) for ``--policy policy``."""
-    return {
-        "learning_rate": trial.suggest_float("learning_rate", 3e-4, 3e-2, log=True),
-        "batch_size": trial.suggest_categorical("batch_size", (64, 128, 256)),
-        "gradient_steps": trial.suggest_categorical("gradient_steps", (1, 2, 4)),
-        "log_std_init": trial.suggest_categorical("log_std_init", EPISODIC_LOG_STDS[policy]),
-        "num_teams": trial.suggest_categorical("num_teams", (32, 64, 128)),
-    }
+def suggest_episodic(trial, policy: str, learner: str = "ppo") -> dict:
+    """The hyperparameters of one episodic ``learner`` trial (module docstring) for ``--policy
+    policy``: the learning rate, the learner's own values (:data:`EPISODIC_LEARNER_SPACES`), the
+    initial log std and the teams per update."""
+    params = {"learning_rate": trial.suggest_float("learning_rate", 3e-4, 3e-2, log=True)}
+    params |= {key: trial.suggest_categorical(key, values) for key, values in EPISODIC_LEARNER_SPACES[learner].items()}
+    params["log_std_init"] = trial.suggest_categorical("log_std_init", EPISODIC_LOG_STDS[policy])
+    params["num_teams"] = trial.suggest_categorical("num_teams", (32, 64, 128))
+    return params
 
 
 def suggest_marl(trial) -> dict:
@@ -295,8 +289,7 @@ def suggest_trial(trial, options: dict) -> dict:
     if algo in ("ppo", "sac"):
         params = {"ppo": suggest_ppo, "sac": suggest_sac}[algo](trial, options["action_mode"])
     elif algo in EPISODIC_ALGORITHMS:
-        suggester = suggest_episodic if algo == "episodic-ppo" else suggest_episodic_sac
-        params = suggester(trial, options["episodic_policy"])
+        params = suggest_episodic(trial, options["episodic_policy"], EPISODIC_ALGORITHMS[algo])
     else:
         params = {"ars": suggest, "mappo": suggest_marl, "ippo": suggest_marl, "rllib-ppo": suggest_rllib}[algo](trial)
     if algo in RESIDUAL_SCALE_ALGORITHMS and options.get("action_mode") == "residual":
@@ -348,11 +341,6 @@ def _minibatches(total: int, size: int) -> int | None:
     return total // size if total % size == 0 else None
 
 
-#: The searched keys of each episodic learner that its defaults hold.
-EPISODIC_KEYS = {"ppo": ("learning_rate", "n_epochs", "clip_range"),
-                 "sac": ("learning_rate", "batch_size", "gradient_steps")}  # fmt: skip
-
-
 def episodic_recipe_params(policy: str, learner: str = "ppo") -> dict:
     """The episodic ``learner``'s recipe for ``policy`` as the values of a trial: its defaults
     (:func:`training.episodic.default_hyperparams`, :func:`~training.episodic.default_teams`)
@@ -360,11 +348,10 @@ def episodic_recipe_params(policy: str, learner: str = "ppo") -> dict:
     from .episodic import default_hyperparams, default_teams
 
     defaults = default_hyperparams(learner, policy)
-    params = {key: defaults[key] for key in EPISODIC_KEYS[learner]}
+    params = {key: defaults[key] for key in ("learning_rate", *EPISODIC_LEARNER_SPACES[learner])}
     log_std = EPISODIC_RECIPE_LOG_STD[policy] if learner == "ppo" else defaults["policy_kwargs"]["log_std_init"]
     params |= {"log_std_init": log_std, "num_teams": default_teams(learner, policy)}
-    suggester = suggest_episodic if learner == "ppo" else suggest_episodic_sac
-    return _check_recipe(params, _space(suggester, policy), f"the episodic {learner} {policy} policy")
+    return _check_recipe(params, _space(suggest_episodic, policy, learner), f"the episodic {learner} {policy} policy")
 
 
 def marl_recipe_params(env_id: str, algo: str) -> dict:
@@ -548,7 +535,7 @@ def run_episodic_trial(number: int, params: dict, options: dict) -> dict:
     from .episodic import build_parser, default_hyperparams, train_episodic
 
     learner = EPISODIC_ALGORITHMS[options["algo"]]
-    settings = {key: params[key] for key in EPISODIC_KEYS[learner]}
+    settings = {key: params[key] for key in ("learning_rate", *EPISODIC_LEARNER_SPACES[learner])}
     kwargs = default_hyperparams(learner, options["episodic_policy"])["policy_kwargs"]
     settings["policy_kwargs"] = kwargs | {"log_std_init": params["log_std_init"]}
     argv = ["--algo", learner, *shlex.split(options["episodic_options"]), *_trial_argv(options, number)]
