@@ -153,7 +153,7 @@ def _team_series(episodes_per_call, team: int, agent: str, what: str) -> np.ndar
     return np.concatenate(chunks)
 
 
-@pytest.mark.parametrize("action_mode", ["snap", "residual"])
+@pytest.mark.parametrize("action_mode", ["snap", "residual", "gains", "setpoint"])
 def test_batched_runner_gives_the_sb3_vecenv_rewards_for_the_same_seed(action_mode):
     """Same seed, same actions: the same per-step rewards, observations and episode ends as
     FormationVecEnv, through two sample() calls and the auto-resets of short episodes."""
@@ -164,18 +164,19 @@ def test_batched_runner_gives_the_sb3_vecenv_rewards_for_the_same_seed(action_mo
     steps = 60
     actions = np.stack(
         [np.stack([_team_series(calls, b, a, "actions") for a in agents], axis=1) for b in range(3)], axis=1
-    )  # (T, B, N, 4)
+    )  # (T, B, N, A)
     rewards = np.stack(
         [np.stack([_team_series(calls, b, a, "rewards") for a in agents], axis=1) for b in range(3)], axis=1
     )
-    assert actions.shape == (steps, 3, 6, 4) and rewards.shape == (steps, 3, 6)
+    size = {"snap": 4, "residual": 4, "gains": 6, "setpoint": 10}[action_mode]
+    assert actions.shape == (steps, 3, 6, size) and rewards.shape == (steps, 3, 6)
     venv = FormationVecEnv(num_teams=3, seed=runner._seed, **options)  # the runner's seed: config seed + index
     first = venv.reset().reshape(3, 6, -1)
     obs0 = np.stack([calls[0][0].agent_episodes[a].get_observations(0) for a in agents])
     np.testing.assert_array_equal(obs0, first[calls[0][0].custom_data["team"]].astype(np.float32))
     vec_rewards, vec_dones = [], []
     for t in range(steps):
-        _, r, done, _ = venv.step(actions[t].reshape(18, 4))
+        _, r, done, _ = venv.step(actions[t].reshape(18, size))
         vec_rewards.append(r.reshape(3, 6))
         vec_dones.append(done.reshape(3, 6)[:, 0])
     np.testing.assert_array_equal(rewards, np.array(vec_rewards, dtype=np.float32))

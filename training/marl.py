@@ -4,8 +4,9 @@ Usage::
 
     python -m training.marl --algo mappo --seed 0 --max-minutes 12 --run-dir training/results/mappo_residual_s0
 
-trains on the task of a Gymnasium id (default ``quadform/FormationRobustResidual-v0`` with
-``residual_scale=0.1``, the task of the SB3 ``ppo-residual`` and ``sac-residual`` entries) through
+trains on the task of a Gymnasium id (default ``quadform/FormationRobustResidual-v0``; a residual
+id with ``residual_scale=0.1`` unless ``--env-kwargs`` says otherwise, the task of the SB3
+``ppo-residual`` and ``sac-residual`` entries) through
 :class:`~quadform_env.envs.benchmarl.QuadformTask`, and ``quadform eval --policy <run folder>``
 scores it in this or any other environment (no BenchMARL needed to score).
 
@@ -60,6 +61,8 @@ DEFAULT_ENV = "quadform/FormationRobustResidual-v0"
 #: The recipe file: per env id, ``experiment``, ``algorithm`` and ``model`` sections.
 RECIPE_FILE = HYPERPARAMS_DIR / "benchmarl.yml"
 RECIPE_SECTIONS = ("experiment", "algorithm", "model")
+#: The env options of a residual id when ``--env-kwargs`` is not given: the residual entries' span.
+RESIDUAL_ENV_KWARGS = ("residual_scale=0.1",)
 PROGRESS_COLUMNS = ("time/iterations", "time/total_timesteps", "time/wall_seconds", "rollout/ep_rew_mean")
 
 
@@ -233,7 +236,11 @@ def train_marl(args: argparse.Namespace) -> Path:
     check_count(args.validate_every, "--validate-every")
     check_seed(args.seed)
     recipe = apply_overrides(load_recipe(args.env, args.hyperparams, args.algo), args.set or [])
-    options = explicit_layout(dict(gymnasium.spec(args.env).kwargs) | parse_assignments(args.env_kwargs or []))
+    spec_kwargs = dict(gymnasium.spec(args.env).kwargs)
+    env_kwargs = args.env_kwargs
+    if env_kwargs is None:
+        env_kwargs = list(RESIDUAL_ENV_KWARGS) if spec_kwargs.get("action_mode") == "residual" else []
+    options = explicit_layout(spec_kwargs | parse_assignments(env_kwargs))
     task = build_task(**options)
     num_followers, action_size = task.num_followers, task.action_size
 
@@ -337,7 +344,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--algo", default="mappo", help="mappo (default) or ippo")
     parser.add_argument("--env", default=DEFAULT_ENV, help=f"a quadform Gymnasium id (default {DEFAULT_ENV})")
     parser.add_argument(
-        "--env-kwargs", nargs="*", default=["residual_scale=0.1"], metavar="KEY=VALUE", help="env options"
+        "--env-kwargs",
+        nargs="*",
+        default=None,
+        metavar="KEY=VALUE",
+        help=f"env options (default: {' '.join(RESIDUAL_ENV_KWARGS)} for a residual id, none for the others)",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-minutes", type=float, default=None, help="wall-clock budget [min]")

@@ -62,16 +62,23 @@ last entry of its ``evaluations.json``). Searched: the learning rate (log-unifor
 
 **MAPPO and IPPO** (``--algo mappo|ippo``, in the ``[benchmarl]`` environment). Each trial is
 ``python -m training.marl`` with ``training/hyperparams/benchmarl.yml`` and the searched values
-set over it (:data:`MARL_KEYS`): the learning rate (log-uniform 1e-5 … 1e-3), γ (0.99, 0.995,
-0.999), minibatch iterations per batch (6, 12, 24), λ (0.9, 0.95, 0.99), the clip ε (0.05,
-0.1, 0.2) and the network (64-64, 128-128); its value the final actor's validation score.
+set over it (:data:`MARL_KEYS`, :data:`MARL_SPACES` per action mode): the learning rate
+(log-uniform 1e-5 … 1e-3), γ (0.99, 0.995, 0.999), minibatch iterations per batch (6, 12, 24;
+40 too outside the residual mode), λ (0.9, 0.95, 0.99; 1.0 too outside the residual mode), the
+clip ε (0.05, 0.1, 0.2), the network (64-64, 128-128; 32-32 too outside the residual mode) and,
+outside the residual mode, the TanhNormal's initial scale (``scale_mapping``
+``biased_softplus_<scale>``: gains 0.2, 0.6, 1; setpoint 0.05, 0.1, 0.2; snap 0.14, 0.37, 0.6);
+its value the final actor's validation score.
 
 **RLlib PPO** (``--algo rllib-ppo``, in the ``[rllib]`` environment; each trial starts its own
 local Ray, so run one at a time: ``--jobs 1``). Each trial is ``training.train --backend
-rllib`` with ``training/hyperparams/rllib_ppo.yml`` and the searched values set over it: the
-learning rate (log-uniform 1e-6 … 1e-3), ``train_batch_size`` (24 576, 98 304 follower
-transitions), minibatches (4, 8), epochs (2, 4, 8), γ (0.99, 0.999), λ (0.95, 0.99), the clip
-(0.05, 0.1, 0.2) and the initial log std (−4, −3, −2).
+rllib`` with ``training/hyperparams/rllib_ppo.yml`` and the searched values set over it
+(:data:`RLLIB_SPACES`, per action mode): the learning rate (log-uniform; 1e-6 … 1e-3 in the
+residual mode, 1e-5 … 1e-3 in the others), ``train_batch_size`` (24 576, 98 304 follower
+transitions; 12 288 too outside the residual mode), minibatches (4, 8; 6 too), epochs (2, 4, 8
+in the residual mode; 3, 5, 10 in the others), γ (0.99, 0.999; 0.995 too), λ (0.95, 0.99; 1.0
+too), the clip (0.05, 0.1, 0.2) and the initial log std (PPO's per mode: residual −4, −3, −2;
+gains −1.5 … 0; setpoint −3, −2.3, −1.6; snap −2, −1, −0.5).
 
 In the residual mode the PPO, SAC, MAPPO, IPPO and RLlib trials also search the residual's span
 ρ (the env option ``residual_scale``: 0.05, 0.1, 0.25; the env's default is 0.25), which sets
@@ -248,30 +255,89 @@ def suggest_episodic(trial, policy: str, learner: str = "ppo") -> dict:
     return params
 
 
-def suggest_marl(trial) -> dict:
-    """The hyperparameters of one MAPPO or IPPO trial (module docstring, :data:`MARL_KEYS`)."""
-    return {
+#: MAPPO's and IPPO's searched values per action mode (module docstring). The residual mode's are
+#: those of the recorded residual searches; the other modes add GAE λ = 1, 40 minibatch
+#: iterations and a 32-32 network (the values their recipes take from ppo.yml) and the
+#: TanhNormal's initial scale (``initial_scale``: ``algorithm.scale_mapping`` =
+#: ``biased_softplus_<scale>``; the residual mode keeps BenchMARL's 1.0), per mode as PPO's
+#: initial std: 0.2 … 1 gain unit, 5 … 20 cm of setpoint, 0.14 … 0.6 m/s⁴ of snap.
+MARL_SPACES = {
+    "residual": {
+        "n_minibatch_iters": (6, 12, 24),
+        "gae_lambda": (0.9, 0.95, 0.99),
+        "network": ("small", "medium"),
+    },
+    "gains": {
+        "n_minibatch_iters": (6, 12, 24, 40),
+        "gae_lambda": (0.9, 0.95, 0.99, 1.0),
+        "network": ("tiny", "small", "medium"),
+        "initial_scale": (0.2, 0.6, 1.0),
+    },
+}
+MARL_SPACES["setpoint"] = MARL_SPACES["gains"] | {"initial_scale": (0.05, 0.1, 0.2)}
+MARL_SPACES["snap"] = MARL_SPACES["gains"] | {"initial_scale": (0.14, 0.37, 0.6)}
+#: The prefix of BenchMARL's ``scale_mapping`` whose number is the initial scale.
+SCALE_MAPPING = "biased_softplus_"
+
+
+def suggest_marl(trial, action_mode: str = "residual") -> dict:
+    """The hyperparameters of one MAPPO or IPPO trial in ``action_mode`` (module docstring,
+    :data:`MARL_KEYS`, :data:`MARL_SPACES`)."""
+    space = MARL_SPACES[action_mode]
+    params = {
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "gamma": trial.suggest_categorical("gamma", (0.99, 0.995, 0.999)),
-        "n_minibatch_iters": trial.suggest_categorical("n_minibatch_iters", (6, 12, 24)),
-        "gae_lambda": trial.suggest_categorical("gae_lambda", (0.9, 0.95, 0.99)),
+        "n_minibatch_iters": trial.suggest_categorical("n_minibatch_iters", space["n_minibatch_iters"]),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", space["gae_lambda"]),
         "clip_range": trial.suggest_categorical("clip_range", (0.05, 0.1, 0.2)),
-        "network": trial.suggest_categorical("network", ("small", "medium")),
+        "network": trial.suggest_categorical("network", space["network"]),
     }
+    if "initial_scale" in space:
+        params["initial_scale"] = trial.suggest_categorical("initial_scale", space["initial_scale"])
+    return params
 
 
-def suggest_rllib(trial) -> dict:
-    """The hyperparameters of one RLlib PPO trial (module docstring), with ``minibatches`` (of
-    ``train_batch_size``) and the initial log std (the RLModule's ``model`` entry)."""
+#: RLlib PPO's searched values per action mode (module docstring). The residual mode's are those
+#: of the recorded residual search; the other modes add the values their recipes hold (batches
+#: of 12 288, 6 minibatches, 3, 5 or 10 epochs, γ 0.995, λ 1) and PPO's initial log std per mode.
+RLLIB_SPACES = {
+    "residual": {
+        "learning_rate": (1e-6, 1e-3),
+        "train_batch_size": (24576, 98304),
+        "minibatches": (4, 8),
+        "num_epochs": (2, 4, 8),
+        "gamma": (0.99, 0.999),
+        "gae_lambda": (0.95, 0.99),
+        "log_std_init": (-4.0, -3.0, -2.0),
+    },
+    "gains": {
+        "learning_rate": (1e-5, 1e-3),
+        "train_batch_size": (12288, 24576, 98304),
+        "minibatches": (4, 6, 8),
+        "num_epochs": (3, 5, 10),
+        "gamma": (0.99, 0.995, 0.999),
+        "gae_lambda": (0.95, 0.99, 1.0),
+        "log_std_init": PPO_SPACES["gains"]["log_std_init"],
+    },
+}
+RLLIB_SPACES["setpoint"] = RLLIB_SPACES["gains"] | {"log_std_init": PPO_SPACES["setpoint"]["log_std_init"]}
+RLLIB_SPACES["snap"] = RLLIB_SPACES["gains"] | {"log_std_init": PPO_SPACES["snap"]["log_std_init"]}
+
+
+def suggest_rllib(trial, action_mode: str = "residual") -> dict:
+    """The hyperparameters of one RLlib PPO trial in ``action_mode`` (module docstring,
+    :data:`RLLIB_SPACES`), with ``minibatches`` (of ``train_batch_size``) and the initial log std
+    (the RLModule's ``model`` entry)."""
+    space = RLLIB_SPACES[action_mode]
     return {
-        "learning_rate": trial.suggest_float("learning_rate", 1e-6, 1e-3, log=True),
-        "train_batch_size": trial.suggest_categorical("train_batch_size", (24576, 98304)),
-        "minibatches": trial.suggest_categorical("minibatches", (4, 8)),
-        "num_epochs": trial.suggest_categorical("num_epochs", (2, 4, 8)),
-        "gamma": trial.suggest_categorical("gamma", (0.99, 0.999)),
-        "gae_lambda": trial.suggest_categorical("gae_lambda", (0.95, 0.99)),
+        "learning_rate": trial.suggest_float("learning_rate", *space["learning_rate"], log=True),
+        "train_batch_size": trial.suggest_categorical("train_batch_size", space["train_batch_size"]),
+        "minibatches": trial.suggest_categorical("minibatches", space["minibatches"]),
+        "num_epochs": trial.suggest_categorical("num_epochs", space["num_epochs"]),
+        "gamma": trial.suggest_categorical("gamma", space["gamma"]),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", space["gae_lambda"]),
         "clip_range": trial.suggest_categorical("clip_range", (0.05, 0.1, 0.2)),
-        "log_std_init": trial.suggest_categorical("log_std_init", (-4.0, -3.0, -2.0)),
+        "log_std_init": trial.suggest_categorical("log_std_init", space["log_std_init"]),
     }
 
 
@@ -286,12 +352,14 @@ def suggest_trial(trial, options: dict) -> dict:
     """The values of one trial: the learner's and, for a trial in the residual mode, the
     residual scale ρ."""
     algo = options.get("algo", "ars")
-    if algo in ("ppo", "sac"):
-        params = {"ppo": suggest_ppo, "sac": suggest_sac}[algo](trial, options["action_mode"])
-    elif algo in EPISODIC_ALGORITHMS:
+    if algo in EPISODIC_ALGORITHMS:
         params = suggest_episodic(trial, options["episodic_policy"], EPISODIC_ALGORITHMS[algo])
+    elif algo == "ars":
+        params = suggest(trial)
     else:
-        params = {"ars": suggest, "mappo": suggest_marl, "ippo": suggest_marl, "rllib-ppo": suggest_rllib}[algo](trial)
+        suggester = {"ppo": suggest_ppo, "sac": suggest_sac, "mappo": suggest_marl, "ippo": suggest_marl,
+                     "rllib-ppo": suggest_rllib}[algo]  # fmt: skip
+        params = suggester(trial, options["action_mode"])
     if algo in RESIDUAL_SCALE_ALGORITHMS and options.get("action_mode") == "residual":
         params["residual_scale"] = trial.suggest_categorical("residual_scale", SB3_RESIDUAL_SCALES)
     return params
@@ -354,19 +422,26 @@ def episodic_recipe_params(policy: str, learner: str = "ppo") -> dict:
     return _check_recipe(params, _space(suggest_episodic, policy, learner), f"the episodic {learner} {policy} policy")
 
 
-def marl_recipe_params(env_id: str, algo: str) -> dict:
+def marl_recipe_params(env_id: str, algo: str, action_mode: str = "residual") -> dict:
     """The BenchMARL recipe of ``env_id`` for ``algo`` (``training/hyperparams/benchmarl.yml``) as a
-    trial's values."""
+    trial's values (outside the residual mode with the initial scale of its ``scale_mapping``);
+    raises ``ValueError`` naming a value outside :data:`MARL_SPACES`."""
     from .marl import load_recipe
 
     recipe = load_recipe(env_id, algo=algo)
     params = {key: recipe[path.split(".")[0]][path.split(".")[1]] for key, path in MARL_KEYS.items()}
     params["network"] = _network_name(recipe["model"].get("num_cells"))
-    return _check_recipe(params, _space(suggest_marl), f"{env_id} in benchmarl.yml")
+    if "initial_scale" in MARL_SPACES[action_mode]:
+        mapping = recipe["algorithm"].get("scale_mapping", "")
+        if not mapping.startswith(SCALE_MAPPING):
+            raise ValueError(f"{env_id} in benchmarl.yml: scale_mapping must be {SCALE_MAPPING}<scale>, got {mapping!r}")
+        params["initial_scale"] = float(mapping.removeprefix(SCALE_MAPPING))
+    return _check_recipe(params, _space(suggest_marl, action_mode), f"{env_id} in benchmarl.yml ({action_mode} mode)")
 
 
-def rllib_recipe_params(env_id: str) -> dict:
-    """The RLlib PPO recipe of ``env_id`` (``training/hyperparams/rllib_ppo.yml``) as a trial's values."""
+def rllib_recipe_params(env_id: str, action_mode: str = "residual") -> dict:
+    """The RLlib PPO recipe of ``env_id`` (``training/hyperparams/rllib_ppo.yml``) as a trial's
+    values; raises ``ValueError`` naming a value outside :data:`RLLIB_SPACES`."""
     from .train import load_hyperparams
 
     recipe = load_hyperparams("rllib_ppo", env_id)
@@ -381,7 +456,7 @@ def rllib_recipe_params(env_id: str) -> dict:
         "clip_range": recipe["clip_param"],
         "log_std_init": (recipe.get("model") or {}).get("log_std_init"),
     }
-    return _check_recipe(params, _space(suggest_rllib), f"{env_id} in rllib_ppo.yml")
+    return _check_recipe(params, _space(suggest_rllib, action_mode), f"{env_id} in rllib_ppo.yml ({action_mode} mode)")
 
 
 def sac_recipe_params(env_id: str, action_mode: str) -> dict:
@@ -443,9 +518,9 @@ def recipe_params(options: dict) -> dict:
     if algo in ("ppo", "sac"):
         params = {"ppo": ppo_recipe_params, "sac": sac_recipe_params}[algo](options["env"], options["action_mode"])
     elif algo == "rllib-ppo":
-        params = rllib_recipe_params(options["env"])
+        params = rllib_recipe_params(options["env"], options["action_mode"])
     else:
-        params = marl_recipe_params(options["env"], algo)
+        params = marl_recipe_params(options["env"], algo, options["action_mode"])
     if options["action_mode"] == "residual":
         params["residual_scale"] = RECIPE_RESIDUAL_SCALES[algo]
     return params
@@ -553,6 +628,8 @@ def run_marl_trial(number: int, params: dict, options: dict) -> dict:
 
     settings = {MARL_KEYS[key]: value for key, value in params.items() if key in MARL_KEYS}
     settings["model.num_cells"] = NETWORKS[params["network"]]
+    if "initial_scale" in params:
+        settings["algorithm.scale_mapping"] = f"{SCALE_MAPPING}{params['initial_scale']:g}"
     argv = ["--algo", options["algo"], "--env", options["env"], *_trial_argv(options, number)]
     argv += ["--env-kwargs", *_residual_kwargs(params), *_set_argv(settings)]
     args = build_parser().parse_args(argv)

@@ -32,3 +32,64 @@ quadform/FormationRobustResidual-v0: &residual
     experiment:
       lr: 8.819099410215552e-04
 quadform/FormationResidual-v0: *residual
+# The other action modes. Their values follow ppo.yml's recipes for the same ids where the two
+# libraries have the same knob (BenchMARL has no team reward and no zero-initialised actor): 8
+# teams x n_steps frames per batch, minibatches of batch / (ppo.yml's minibatches) frames
+# (rounded to a divisor), ppo.yml's epochs x minibatches as minibatch iterations, its learning
+# rate, discount, GAE lambda, clip, network, and its initial exploration std as the TanhNormal's
+# initial scale (scale_mapping biased_softplus_<scale>: the scale where the actor's output is 0;
+# e^log_std_init, rounded).
+# gains: ppo.yml's 2048 steps, 6 minibatches (here 8 of 2048 frames), 3 epochs, std e^-0.5.
+quadform/FormationGains-v0: &gains
+  experiment:
+    on_policy_n_envs_per_worker: 8
+    on_policy_collected_frames_per_batch: 16384
+    on_policy_minibatch_size: 2048
+    on_policy_n_minibatch_iters: 24
+    lr: 1.0e-04
+    gamma: 0.995
+    clip_grad_val: 0.5
+    max_n_frames: 1000000000
+  algorithm:
+    lmbda: 1.0
+    clip_epsilon: 0.2
+    scale_mapping: biased_softplus_0.6
+  model:
+    num_cells: [32, 32]
+quadform/FormationRobustGains-v0: *gains
+# setpoint: ppo.yml's 2048 steps, 8 minibatches, 5 epochs, std e^-3 (5 cm).
+quadform/FormationSetpoint-v0: &setpoint
+  experiment:
+    on_policy_n_envs_per_worker: 8
+    on_policy_collected_frames_per_batch: 16384
+    on_policy_minibatch_size: 2048
+    on_policy_n_minibatch_iters: 40
+    lr: 2.054277828628595e-04
+    gamma: 0.99
+    clip_grad_val: 0.5
+    max_n_frames: 1000000000
+  algorithm:
+    lmbda: 1.0
+    clip_epsilon: 0.1
+    scale_mapping: biased_softplus_0.05
+  model:
+    num_cells: [128, 128]
+quadform/FormationRobustSetpoint-v0: *setpoint
+# snap: ppo.yml's 256 steps, 8 minibatches, 5 epochs, std e^-1 (0.37 m/s^4).
+quadform/Formation-v0: &snap
+  experiment:
+    on_policy_n_envs_per_worker: 8
+    on_policy_collected_frames_per_batch: 2048
+    on_policy_minibatch_size: 256
+    on_policy_n_minibatch_iters: 40
+    lr: 3.0e-04
+    gamma: 0.99
+    clip_grad_val: 0.5
+    max_n_frames: 1000000000
+  algorithm:
+    lmbda: 0.95
+    clip_epsilon: 0.2
+    scale_mapping: biased_softplus_0.37
+  model:
+    num_cells: [128, 128]
+quadform/FormationRobust-v0: *snap

@@ -81,9 +81,40 @@ quadform/FormationRobustResidual-v0:
     free_log_std: true
     zero_init_actions: true
     log_std_init: -2.0
-# the law-shaped action modes (gains, setpoint): zero is the law, so they start from the residual
-# settings (zero-initialised action layer); not yet searched
-quadform/FormationGains-v0: *residual
-quadform/FormationSetpoint-v0: *residual
-quadform/FormationRobustGains-v0: *residual
-quadform/FormationRobustSetpoint-v0: *residual
+# The law-shaped action modes (gains, setpoint): zero is the law (zero-initialised action
+# layer). Their values follow ppo.yml's recipes for the same ids where the two libraries have the
+# same knob (RLlib has no team reward): a batch of 98 304 follower transitions (ppo.yml's rollout
+# of 8 teams x 2048 steps x 6 followers; here 32 teams x 512 steps), its minibatches, epochs,
+# learning rate, discount, GAE lambda, clip, network and initial log std.
+quadform/FormationGains-v0: &gains
+  <<: *residual
+  minibatch_size: 16384     # 6 minibatches
+  num_epochs: 3
+  lr: 1.0e-4
+  gamma: 0.995
+  lambda: 1.0
+  clip_param: 0.2
+  model:
+    fcnet_hiddens: [32, 32]
+    fcnet_activation: tanh
+    vf_share_layers: false
+    free_log_std: true
+    zero_init_actions: true
+    log_std_init: -0.5
+quadform/FormationRobustGains-v0: *gains
+quadform/FormationSetpoint-v0: &setpoint
+  <<: *residual
+  minibatch_size: 12288     # 8 minibatches
+  num_epochs: 5
+  lr: 2.054277828628595e-04
+  gamma: 0.99
+  lambda: 1.0
+  clip_param: 0.1
+  model:
+    fcnet_hiddens: [128, 128]
+    fcnet_activation: tanh
+    vf_share_layers: false
+    free_log_std: true
+    zero_init_actions: true
+    log_std_init: -3.0
+quadform/FormationRobustSetpoint-v0: *setpoint

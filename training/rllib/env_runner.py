@@ -70,7 +70,7 @@ class BatchedTeamsEnv:
         self.num_envs = self.teams.num_teams
         self.possible_agents = list(self.teams.agent_ids)
         box = gym.spaces.Box(-np.inf, np.inf, (self.teams.observation_size,), np.float64)
-        action = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
+        action = gym.spaces.Box(-1.0, 1.0, (self.teams.action_size,), np.float32)
         self.single_observation_spaces = {agent: box for agent in self.possible_agents}
         self.single_action_spaces = {agent: action for agent in self.possible_agents}
         self.single_observation_space = gym.spaces.Dict(self.single_observation_spaces)
@@ -157,11 +157,12 @@ class FormationEnvRunner(MultiAgentEnvRunner):
 
     # --------------------------------------------------------------- sampling
     def _actions(self, obs: np.ndarray, explore: bool, random_actions: bool):
-        """Actions (B N, 4), their log-probabilities (B N,) and distribution inputs (B N, K)."""
+        """Actions (B N, A), their log-probabilities (B N,) and distribution inputs (B N, K)."""
         count = obs.shape[0]
         if random_actions:
-            actions = self._action_rng.uniform(-1.0, 1.0, (count, 4)).astype(np.float32)
-            return actions, np.full(count, -4.0 * math.log(2.0), np.float32), None
+            size = self.env.teams.action_size
+            actions = self._action_rng.uniform(-1.0, 1.0, (count, size)).astype(np.float32)
+            return actions, np.full(count, -size * math.log(2.0), np.float32), None
         module = self.module[SHARED_MODULE]
         with torch.no_grad(), self.metrics.log_time(RLMODULE_INFERENCE_TIMER):
             batch = {Columns.OBS: torch.from_numpy(obs)}
@@ -197,7 +198,7 @@ class FormationEnvRunner(MultiAgentEnvRunner):
             horizon = None
         capacity = horizon or 256
         obs = np.empty((capacity + 1, b, n, d), np.float32)
-        actions = np.empty((capacity, b, n, 4), np.float32)
+        actions = np.empty((capacity, b, n, self.env.teams.action_size), np.float32)
         logps = np.empty((capacity, b, n), np.float32)
         dist_inputs = None
         rewards = np.empty((capacity, b, n), np.float32)
@@ -220,7 +221,7 @@ class FormationEnvRunner(MultiAgentEnvRunner):
                 if dist_inputs is None:
                     dist_inputs = np.empty((capacity, b, n, di.shape[-1]), np.float32)
                 dist_inputs[t] = di.reshape(b, n, -1)
-            actions[t], logps[t] = a.reshape(b, n, 4), lp.reshape(b, n)
+            actions[t], logps[t] = a.reshape(b, n, -1), lp.reshape(b, n)
             next_obs, final, r, term, trunc = self.env.teams.step(np.clip(actions[t], -1.0, 1.0))
             rewards[t], terminated[t], truncated[t] = r, term, trunc
             done = term | trunc
@@ -283,7 +284,7 @@ class FormationEnvRunner(MultiAgentEnvRunner):
         return episodes
 
     def _episode(self, team, obs, actions, logps, dist_inputs, rewards, is_terminated, is_truncated):
-        """A ``MultiAgentEpisode`` chunk from arrays: obs (L+1, N, D), actions (L, N, 4), … ."""
+        """A ``MultiAgentEpisode`` chunk from arrays: obs (L+1, N, D), actions (L, N, A), … ."""
         length = actions.shape[0]
         t0 = int(self._team_t[team])
         episode = MultiAgentEpisode(

@@ -66,6 +66,8 @@ class BatchedTeams:
 
     Attributes:
         observation_size: D, entries of one follower's observation.
+        action_size: A, entries of one follower's action (4 in the snap and residual modes, 6
+            gains in the gains mode, 10 setpoint entries in the setpoint mode).
         agent_ids: ``follower_0 … follower_{N−1}``, as in the PettingZoo env.
     """
 
@@ -77,6 +79,7 @@ class BatchedTeams:
         self.num_teams = self.task.batch_size
         self.num_followers = self.task.num_followers
         self.observation_size = self.task.layout.size
+        self.action_size = self.task.action_size
         self.agent_ids = agent_names(self.num_followers)
         self.seed(seed)
 
@@ -91,7 +94,7 @@ class BatchedTeams:
         return self.task.reset(seed)
 
     def step(self, actions: np.ndarray):
-        """Apply actions (B, N, 4) (float32 or float64, finite) to all teams.
+        """Apply actions (B, N, A) (float32 or float64, finite) to all teams.
 
         Returns ``(observations, final_observations, rewards, terminated, truncated)``:
         observations (B, N, D) to act on next (teams that ended are already reset),

@@ -105,7 +105,7 @@ class RLlibPolicy:
         return cls(module, copy.deepcopy(normalizer), env_options)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        """Actions (k, 4) float32 in [−1, 1] for observations (k, D) (or one (D,))."""
+        """Actions (k, A) float32 in [−1, 1] for observations (k, D) (or one (D,))."""
         import torch
         from ray.rllib.core.columns import Columns
 
