@@ -154,6 +154,25 @@ def test_leaderboard_takes_random_search_runs(tmp_path, capsys):
     assert again["entries"]["ars"]["suites"] == entry["suites"] and again["command"].endswith("--jobs 2")
     with pytest.raises(SystemExit):
         leaderboard([*argv, "--jobs", "0"])
+    # --update rescores only its entries: "solo" retrained (another run folder), "ars" kept as scored
+    two = tmp_path / "two.json"
+    common = ["--suites", "quick", "--out", str(two), "--no-progress"]
+    assert leaderboard(["--entry", "ars", *map(str, runs), "--entry", "solo", str(runs[1]), *common]) == 0
+    before = json.loads(two.read_text())
+    assert leaderboard(["--entry", "solo", str(runs[0]), "--update", *common]) == 0
+    updated = json.loads(two.read_text())
+    assert list(updated["entries"]) == ["ars", "solo"] and updated["entries"]["ars"] == before["entries"]["ars"]
+    solo = updated["entries"]["solo"]["suites"]["quick"]["per_seed"][0]
+    assert solo["run"] == str(runs[0]) and solo["score"] == pytest.approx(direct[0], abs=1e-12)
+    rebuilt = tmp_path / "rebuilt.json"
+    assert leaderboard([*updated["command"].split()[3:], "--out", str(rebuilt), "--no-progress"]) == 0
+    assert json.loads(rebuilt.read_text())["entries"] == updated["entries"]  # its command rebuilds it whole
+    assert "solo were rescored with --update" in updated["provenance_note"] and "(ars)" in updated["provenance_note"]
+    with pytest.raises(SystemExit):  # another list of suites than the board's
+        leaderboard(["--entry", "solo", str(runs[0]), "--update", *common[:-3], "standard", *common[-3:]])
+    assert "holds the suites ['quick']" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        leaderboard(["--entry", "solo", str(runs[0]), "--update", "--out", str(tmp_path / "none.json")])
 
 
 def test_bad_options_get_one_line(capsys):

@@ -25,6 +25,13 @@ entry and suite the board holds:
 The board also records the ``command`` that built it, the ``machine`` that scored it and the
 ``date`` (UTC).
 
+``--update`` rescores only the ``--entry`` entries of the board at ``--out`` (a retrained entry,
+or a new one) and keeps every other entry as that board scored it: the same order, new entries
+last, the same ``--suites`` (a different list is refused). Its ``command`` is then the one that
+rebuilds the whole board from scratch, and ``provenance_note`` says which entries were rescored
+and when the others were scored. Rescore the whole board instead after a change to the scoring,
+the suites or the analytic cache.
+
 The analytic baselines are listed from the cache (``baselines/analytic_scores.json``), one
 deterministic score each; the ceiling (the centralised ``mpc`` oracle, :mod:`baselines.mpc`) from
 the same file's ``ceiling`` section, under the board's own ``ceiling`` key with its headroom over
@@ -311,6 +318,53 @@ def markdown_table(board: dict) -> str:
     return "\n".join(lines)
 
 
+def board_command(entries: dict, suites: list[str], jobs: int = 1) -> str:
+    """The ``python -m training.leaderboard`` command that builds a board of ``entries`` (name →
+    run folders) on ``suites`` from scratch."""
+    return (
+        "python -m training.leaderboard "
+        + " ".join(f"--entry {name} {' '.join(str(p) for p in folders)}" for name, folders in entries.items())
+        + f" --suites {' '.join(suites)}"
+        + (f" --jobs {jobs}" if jobs > 1 else "")
+    )
+
+
+def previous_board(path: Path, suites: list[str]) -> dict:
+    """The board at ``path`` that ``--update`` changes; ``ValueError`` if there is none or it was
+    scored on other suites than ``suites``."""
+    if not path.is_file():
+        raise ValueError(f"--update: there is no board at {path} to update; build one without --update")
+    board = json.loads(path.read_text())
+    if list(board.get("suites", [])) != list(suites):
+        raise ValueError(
+            f"--update: the board at {path} holds the suites {board.get('suites')}, not {suites}; pass "
+            f"--suites {' '.join(board.get('suites', []))} or rebuild the whole board"
+        )
+    return board
+
+
+def merged_board(previous: dict, update: dict, jobs: int = 1) -> dict:
+    """``previous`` with the entries of ``update`` (a board of the rescored entries) in place of
+    its own of the same names, new names last: its analytic rows, ceiling and date from
+    ``update``, its zero-action rows those of ``update`` over ``previous``'s, its ``command`` the
+    one that rebuilds the merged board, and a ``provenance_note`` naming what was rescored."""
+    entries = dict(previous["entries"])
+    entries.update(update["entries"])
+    rescored = list(update["entries"])
+    kept = [name for name in previous["entries"] if name not in update["entries"]]
+    board = dict(update) | {"entries": entries}
+    board["zero_action"] = dict(previous.get("zero_action") or {}) | dict(update.get("zero_action") or {})
+    runs = {name: record["runs"] for name, record in entries.items()}
+    board["command"] = board_command(runs, update["suites"], jobs)
+    note = f"the entries {', '.join(rescored)} were rescored with --update on {update['date']}"
+    if kept:
+        note += f"; the others ({', '.join(kept)}) come from the board of {previous['date']}"
+        if previous.get("provenance_note"):
+            note += f" ({previous['provenance_note']})"
+    board["provenance_note"] = note
+    return board
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m training.leaderboard", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -324,6 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", default=str(DEFAULT_OUT), help=f"the JSON file (default {DEFAULT_OUT.name})")
     parser.add_argument("--jobs", type=int, default=1, help="worker processes that score the runs (1)")
+    parser.add_argument(
+        "--update", action="store_true", help="rescore only these entries of the board at --out; keep the others"
+    )
     parser.add_argument("--no-progress", action="store_true")
     return parser
 
@@ -340,16 +397,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--out must be a .json file, got {out}")
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    previous = None
+    if args.update:
+        try:
+            previous = previous_board(out, args.suites)
+        except ValueError as error:
+            parser.error(str(error))
     board = build_leaderboard(entries, args.suites, progress=not args.no_progress, jobs=args.jobs)
-    board["command"] = (
-        "python -m training.leaderboard "
-        + " ".join(f"--entry {name} {' '.join(str(p) for p in folders)}" for name, folders in entries.items())
-        + f" --suites {' '.join(args.suites)}"
-        + (f" --jobs {args.jobs}" if args.jobs > 1 else "")
-    )
+    command = board_command(entries, args.suites, args.jobs)
     from quadform_env.provenance import provenance
 
-    board |= provenance(board["command"])  # the machine and the date beside the command
+    board |= provenance(command)  # the machine and the date beside the command
+    if previous is not None:
+        board = merged_board(previous, board, args.jobs)
     out.parent.mkdir(parents=True, exist_ok=True)
     from .plots import seed_band
 
