@@ -434,7 +434,9 @@ def marl_recipe_params(env_id: str, algo: str, action_mode: str = "residual") ->
     if "initial_scale" in MARL_SPACES[action_mode]:
         mapping = recipe["algorithm"].get("scale_mapping", "")
         if not mapping.startswith(SCALE_MAPPING):
-            raise ValueError(f"{env_id} in benchmarl.yml: scale_mapping must be {SCALE_MAPPING}<scale>, got {mapping!r}")
+            raise ValueError(
+                f"{env_id} in benchmarl.yml: scale_mapping must be {SCALE_MAPPING}<scale>, got {mapping!r}"
+            )
         params["initial_scale"] = float(mapping.removeprefix(SCALE_MAPPING))
     return _check_recipe(params, _space(suggest_marl, action_mode), f"{env_id} in benchmarl.yml ({action_mode} mode)")
 
