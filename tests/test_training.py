@@ -367,6 +367,24 @@ def test_marl_and_rllib_recipe_trials_set_exactly_their_recipes(tmp_path, monkey
     assert used["experiment"]["lr"] == params["learning_rate"] and used["algorithm"]["lmbda"] == params["gae_lambda"]
     assert used["algorithm"]["clip_epsilon"] == params["clip_range"]
     assert seen["marl"].env_kwargs == [f"residual_scale={params['residual_scale']}"]
+    # outside the residual mode: no ρ, and the TanhNormal's initial scale as its scale_mapping
+    for env, mode in (("quadform/FormationGains-v0", "gains"), ("quadform/FormationSetpoint-v0", "setpoint"),
+                      ("quadform/Formation-v0", "snap")):  # fmt: skip
+        options = marl_options | {"env": env, "action_mode": mode}
+        recipe = recipe_params(options)
+        assert "residual_scale" not in recipe and recipe["initial_scale"] in (0.6, 0.05, 0.37)
+        run_marl_trial(4, recipe, options)
+        assert apply_overrides(load_recipe(env), seen["marl"].set) == load_recipe(env)
+        assert seen["marl"].env_kwargs == []
+        trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=5)).ask()
+        params = suggest_trial(trial, options)
+        run_marl_trial(5, params, options)
+        used = apply_overrides(load_recipe(env), seen["marl"].set)
+        assert used["algorithm"]["scale_mapping"] == f"biased_softplus_{params['initial_scale']:g}"
+        rllib = options | {"algo": "rllib-ppo"}
+        run_rllib_trial(6, recipe_params(rllib), rllib)
+        recipe = load_hyperparams("rllib_ppo", env)
+        assert recipe | parse_assignments(seen["rllib"].set) == recipe and seen["rllib"].env_kwargs is None
 
 
 def test_a_marl_recipe_merges_its_algorithms_own_overrides(tmp_path):
@@ -423,3 +441,28 @@ def test_sac_starts_at_its_recipes_log_std_without_gsde():
     np.testing.assert_array_equal(log_std.detach().numpy(), -4.0)
     sde = build_model("sac", env, {"policy_kwargs": kwargs, "use_sde": True}, seed=0, device="cpu")
     np.testing.assert_array_equal(sde.policy.actor.log_std.detach().numpy(), -4.0)  # SB3's gSDE parameter
+
+
+def test_action_statistics_average_every_follower_decision_of_the_suite(capsys):
+    """training.actions: a constant action has its own value as mean and no spread, over every
+    follower and control step of every scenario; a law's actions spread; a bad run is one line."""
+    from baselines.suites import suite
+    from quadform_env.task.config import build_task
+    from training.actions import action_statistics, main
+
+    class Constant:
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            return np.tile(value, (len(observation), 1)), state
+
+    value = np.array([0.3, -0.2, 0.1, 0.0, 0.5, -0.7])
+    options = {"action_mode": "gains"}
+    stats = action_statistics(Constant(), options, suite="quick")
+    steps = sum(len(s.seeds) * build_task(**(options | s.options)).max_cycles for s in suite("quick"))
+    assert stats["decisions"] == steps * 6  # nothing ends early under these gains
+    np.testing.assert_allclose(stats["mean"], value, atol=1e-12)
+    np.testing.assert_allclose(stats["std"], 0.0, atol=1e-12)
+    assert main(["feedforward", "--suite", "quick"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()[2:6]]
+    assert len(rows) == 4 and all(float(r[2]) > 0.01 for r in rows)  # snap commands of a flying law
+    assert main(["no/such/run"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
