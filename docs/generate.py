@@ -718,8 +718,14 @@ RECIPE_SEARCHES = (
     ("gains", "SAC", "sac_gains_search"),
     ("gains", "episodic PPO", "ppo_episodic_gains_search"),
     ("gains", "episodic SAC", "sac_episodic_gains_search"),
+    ("gains", "MAPPO", "mappo_gains_search"),
+    ("gains", "IPPO", "ippo_gains_search"),
+    ("gains", "RLlib PPO", "rllib_ppo_gains_search"),
     ("setpoint", "PPO", "ppo_setpoint_search"),
     ("setpoint", "SAC", "sac_setpoint_search"),
+    ("setpoint", "MAPPO", "mappo_setpoint_search"),
+    ("setpoint", "IPPO", "ippo_setpoint_search"),
+    ("setpoint", "RLlib PPO", "rllib_ppo_setpoint_search"),
     ("residual", "PPO", "ppo_search"),
     ("residual", "SAC", "sac_residual_search"),
     ("residual", "ARS", "ars_search"),
@@ -728,6 +734,9 @@ RECIPE_SEARCHES = (
     ("residual", "RLlib PPO", "rllib_ppo_residual_search"),
     ("snap", "PPO", "ppo_snap_search"),
     ("snap", "SAC", "sac_snap_search"),
+    ("snap", "MAPPO", "mappo_snap_search"),
+    ("snap", "IPPO", "ippo_snap_search"),
+    ("snap", "RLlib PPO", "rllib_ppo_snap_search"),
     ("snap", "episodic PPO (linear law)", "ppo_episodic_linear_search"),
     ("snap", "episodic PPO (integral law, robust)", "ppo_episodic_integral_search"),
     ("snap", "episodic SAC (linear law)", "sac_episodic_linear_search"),
@@ -789,6 +798,38 @@ def recipe_searches() -> str:
         f"ARS: against its base law), one training seed per trial. A best trial becomes the recipe when it beats "
         f"the recipe's own trial by at least {ADOPT_MARGIN}; the residual PPO and ARS searches ran no recipe "
         f"trial. Sources:"
+    )
+    return table(header, rows) + "\n\n" + note + "\n\n" + "\n".join(sources)
+
+
+#: The gains-mode recipe trials whose deterministic actions the guide tabulates (learner, run):
+#: ``python -m training.actions <run> --out training/results/gains_actions/<file>.json``.
+GAINS_ACTIONS = (
+    ("PPO", "ppo_gains_search/trials/t000", "ppo"),
+    ("MAPPO", "mappo_gains_search/trials/t000", "mappo"),
+    ("IPPO", "ippo_gains_search/trials/t000", "ippo"),
+    ("RLlib PPO", "rllib_ppo_gains_search/trials/t000", "rllib_ppo"),
+)
+
+
+def gains_actions() -> str:
+    """The mean (and std) of each gains-mode recipe trial's deterministic action per gain, next
+    to its validation score and the tuned gains in the same box."""
+    rows, sources = [], []
+    for learner, run, name in GAINS_ACTIONS:
+        relative = f"training/results/gains_actions/{name}.json"
+        data = load(relative)
+        if data["run"] != f"training/results/{run}":
+            raise GenerateError(f"{relative}: it holds the actions of {data['run']}, not training/results/{run}")
+        search = load(_search_path(run.split("/")[0]))
+        value = next(t["value"] for t in search["trials"] if t["run"].endswith(run.split("/", 1)[1]))
+        cells = [f"{m:+.2f} ({s:.2f})".replace("-", "−") for m, s in zip(data["mean"], data["std"], strict=True)]
+        rows.append([learner, f"{value:.3f}", *cells])
+        sources.append(f"- {learner}: {provenance_line(relative, data)}")
+    header = ["learner (recipe trial)", "validation score", *(f"a[{k}]" for k in range(len(rows[0]) - 2))]
+    note = (
+        "Each cell the mean of the deterministic action over every follower and control step of the `validation` "
+        "suite, in parentheses its standard deviation; actions in the box's units ([−1, 1] per gain). Sources:"
     )
     return table(header, rows) + "\n\n" + note + "\n\n" + "\n".join(sources)
 
@@ -1203,6 +1244,7 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "sac-search": (("training/results/sac_search/search.json",), sac_search),
     "ars-search": (("training/results/ars_search/search.json",), ars_search),
     "recipe-searches": (tuple(_search_path(f) for _, _, f in RECIPE_SEARCHES), recipe_searches),
+    "gains-actions": (tuple(f"training/results/gains_actions/{n}.json" for _, _, n in GAINS_ACTIONS), gains_actions),
     **{f"search-{f}": ((_search_path(f),), search_trials(f)) for _, _, f in RECIPE_SEARCHES if f not in OWN_TABLES},
     "robustness": ((ROBUSTNESS,), robustness),
     "bench": ((BENCH,), bench),

@@ -201,3 +201,40 @@ def test_a_recipe_search_trial_trains_ippo_with_the_recipe_as_its_file_has_it(tm
     assert config["hyperparams"] == load_recipe("quadform/FormationRobustResidual-v0", algo="ippo")
     assert config["env_kwargs"]["residual_scale"] == 0.1 and trial["value"] == history[-1]["score"]
     assert math.isfinite(trial["value"]) and (tmp_path / "search" / "trials" / "t000" / "policy_export.npz").is_file()
+
+
+def test_a_zero_initialised_actor_starts_at_the_law_with_its_initial_scale(tmp_path):
+    """model.zero_init_actions: the actor's deterministic action is exactly zero (the law, in the
+    setpoint mode) for any observation, its TanhNormal's scale the scale mapping's value, and the
+    collector explores around zero with that scale (it acts with the zeroed parameters)."""
+    from tensordict import TensorDict
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from training.marl import exported_actor, zero_actor_output
+
+    record = Record()
+    algorithm = MappoConfig.get_from_yaml()
+    algorithm.scale_mapping = "biased_softplus_0.05"
+    experiment = Experiment(
+        task=QuadformTask.FORMATION.get_task({"max_cycles": 25, "action_mode": "setpoint"}),
+        algorithm_config=algorithm,
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=0,
+        config=_config(tmp_path, frames=200, evaluation=False),
+        callbacks=[record],
+    )
+    actor = experiment.group_policies[GROUP]
+    obs = torch.randn(5, 6, 78, generator=torch.Generator().manual_seed(0)) * 2.0
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        before = actor(TensorDict({(GROUP, "observation"): obs}, batch_size=[5]))[GROUP, "action"]
+    assert before.abs().max() > 0.01  # BenchMARL's own start: a random action
+    zero_actor_output(actor)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        out = actor(TensorDict({(GROUP, "observation"): obs}, batch_size=[5]))
+    assert out[GROUP, "action"].abs().max() == 0.0
+    assert out[GROUP, "scale"] == pytest.approx(torch.full((5, 6, 10), 0.05), abs=1e-6)
+    assert exported_actor(actor, 10, {"action_mode": "setpoint"}).predict(obs.numpy().reshape(-1, 78))[0].max() == 0
+    experiment.run()  # one iteration: the collected actions explore around zero at scale 0.05
+    actions = record.batches[0][GROUP, "action"]
+    assert abs(float(actions.mean())) < 0.01 and 0.04 < float(actions.std()) < 0.06

@@ -466,3 +466,15 @@ def test_action_statistics_average_every_follower_decision_of_the_suite(capsys):
     assert len(rows) == 4 and all(float(r[2]) > 0.01 for r in rows)  # snap commands of a flying law
     assert main(["no/such/run"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_training_marl_gives_the_residual_span_to_residual_ids_only():
+    """training.marl's env options: residual_scale=0.1 by default on a residual id, nothing added
+    on the others (which refuse a residual scale), and explicit --env-kwargs over the id's own."""
+    from training.marl import env_options
+
+    assert env_options("quadform/FormationRobustResidual-v0", None)["residual_scale"] == 0.1
+    assert env_options("quadform/FormationResidual-v0", ["residual_scale=0.05"])["residual_scale"] == 0.05
+    gains = env_options("quadform/FormationGains-v0", None)
+    assert "residual_scale" not in gains and gains["action_mode"] == "gains" and gains["gain_box"] == "learning"
+    assert env_options("quadform/Formation-v0", ["max_cycles=50"])["max_cycles"] == 50

@@ -196,6 +196,22 @@ def actor_layers(policy) -> tuple[list, list, list[str]]:
     return weights, biases, activations
 
 
+def zero_actor_output(policy) -> None:
+    """Start a BenchMARL actor at zero action: the last linear layer of its shared MLP at zero, so
+    that for every observation the TanhNormal's loc is 0 (its deterministic action tanh 0 = 0:
+    the law itself in the residual, gains and setpoint modes) and its scale is the scale
+    mapping's value at 0 (``biased_softplus_<scale>``: ``scale``). The recipe's
+    ``model.zero_init_actions`` (ours, not a BenchMARL option) asks for it."""
+    import torch
+    from torchrl.modules import MultiAgentMLP
+
+    (mlp,) = [m for m in policy.modules() if isinstance(m, MultiAgentMLP)]
+    last = max(i for i, m in enumerate(mlp._empty_net) if isinstance(m, torch.nn.Linear))
+    with torch.no_grad():
+        for name in ("weight", "bias"):
+            mlp.params[str(last)][name].zero_()
+
+
 def exported_actor(policy, action_size: int, env_kwargs: dict):
     """The actor as an :class:`~baselines.exported.ExportedPolicy` (output ``tanh``: the
     TanhNormal's deterministic action on [−1, 1])."""
@@ -219,13 +235,28 @@ def _versions() -> dict:
     return versions() | {"benchmarl": benchmarl.__version__, "torchrl": torchrl.__version__}
 
 
+def env_options(env_id: str, env_kwargs: list[str] | None) -> dict:
+    """The env options of a run on ``env_id``: its registered options with ``env_kwargs``
+    (``KEY=VALUE`` strings) over them; ``None`` gives a residual id :data:`RESIDUAL_ENV_KWARGS`
+    and any other id none."""
+    import gymnasium
+
+    import quadform_env  # noqa: F401  (registers the ids)
+    from quadform_env.task.config import explicit_layout
+
+    spec_kwargs = dict(gymnasium.spec(env_id).kwargs)
+    if env_kwargs is None:
+        env_kwargs = list(RESIDUAL_ENV_KWARGS) if spec_kwargs.get("action_mode") == "residual" else []
+    return explicit_layout(spec_kwargs | parse_assignments(env_kwargs))
+
+
 def train_marl(args: argparse.Namespace) -> Path:
     """Run one training (module docstring); returns the run folder."""
     import gymnasium
 
     import quadform_env  # noqa: F401  (registers the ids)
     from quadform_env._validation import check_count, check_seed
-    from quadform_env.task.config import build_task, explicit_layout
+    from quadform_env.task.config import build_task
 
     if args.algo not in ALGORITHMS:
         raise ValueError(f"--algo must be one of {list(ALGORITHMS)}, got {args.algo!r}")
@@ -236,11 +267,7 @@ def train_marl(args: argparse.Namespace) -> Path:
     check_count(args.validate_every, "--validate-every")
     check_seed(args.seed)
     recipe = apply_overrides(load_recipe(args.env, args.hyperparams, args.algo), args.set or [])
-    spec_kwargs = dict(gymnasium.spec(args.env).kwargs)
-    env_kwargs = args.env_kwargs
-    if env_kwargs is None:
-        env_kwargs = list(RESIDUAL_ENV_KWARGS) if spec_kwargs.get("action_mode") == "residual" else []
-    options = explicit_layout(spec_kwargs | parse_assignments(env_kwargs))
+    options = env_options(args.env, args.env_kwargs)
     task = build_task(**options)
     num_followers, action_size = task.num_followers, task.action_size
 
@@ -267,8 +294,10 @@ def train_marl(args: argparse.Namespace) -> Path:
     algorithm_config = _configure(
         getattr(benchmarl.algorithms, ALGORITHMS[args.algo]).get_from_yaml(), recipe["algorithm"], "algorithm"
     )
-    model_config = _configure(MlpConfig.get_from_yaml(), recipe["model"], "model")
-    critic_config = _configure(MlpConfig.get_from_yaml(), recipe["model"], "model")
+    model_options = dict(recipe["model"])
+    zero_actions = bool(model_options.pop("zero_init_actions", False))
+    model_config = _configure(MlpConfig.get_from_yaml(), model_options, "model")
+    critic_config = _configure(MlpConfig.get_from_yaml(), model_options, "model")
     policy_env = _plain(policy_options(options))
     suite = validation_suite(options)
     config = {
@@ -300,6 +329,8 @@ def train_marl(args: argparse.Namespace) -> Path:
         config=experiment_config,
         callbacks=[log],
     )
+    if zero_actions:
+        zero_actor_output(experiment.group_policies[next(iter(experiment.group_policies))])
     import benchmarl.experiment.experiment as bm_experiment
 
     bar = bm_experiment.tqdm  # its bar counts to max_n_frames; our lines count the wall clock

@@ -1,0 +1,54 @@
+algo: mappo
+backend: benchmarl
+env_id: quadform/FormationSetpoint-v0
+env_kwargs:
+  action_mode: setpoint
+  leader_reference: random
+  link_ages: false
+policy_sharing: follower
+num_teams: 8
+num_followers: 6
+max_minutes: 4.0
+seed: 503
+hyperparams:
+  experiment:
+    on_policy_n_envs_per_worker: 8
+    on_policy_collected_frames_per_batch: 16384
+    on_policy_minibatch_size: 2048
+    on_policy_n_minibatch_iters: 40
+    lr: 0.000248463381689824
+    gamma: 0.999
+    clip_grad_val: 0.5
+    max_n_frames: 1000000000
+  algorithm:
+    lmbda: 0.99
+    clip_epsilon: 0.2
+    scale_mapping: biased_softplus_0.2
+  model:
+    num_cells:
+    - 64
+    - 64
+eval:
+  suite: validation
+  every_iterations: 10
+command: python -m training.marl --algo mappo --env quadform/FormationSetpoint-v0
+  --seed 503 --run-dir training/results/mappo_setpoint_search/trials/t003 --no-progress
+  --max-minutes 4.0 --env-kwargs --set experiment.lr=0.000248463381689824 experiment.gamma=0.999
+  experiment.on_policy_n_minibatch_iters=40 algorithm.lmbda=0.99 algorithm.clip_epsilon=0.2
+  'model.num_cells=[64, 64]' 'algorithm.scale_mapping='"'"'biased_softplus_0.2'"'"''
+versions:
+  quadform_env: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  pettingzoo: 1.28.0
+  numpy: 2.4.6
+  python: 3.11.7
+  benchmarl: 1.5.2
+  torchrl: 0.11.1
+started: 20261224-171119
+finished:
+  wall_seconds: 259.1
+  timesteps_done: 884736
+  iterations: 9
+  stopped_by_budget: true
