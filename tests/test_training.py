@@ -478,3 +478,10 @@ def test_training_marl_gives_the_residual_span_to_residual_ids_only():
     gains = env_options("quadform/FormationGains-v0", None)
     assert "residual_scale" not in gains and gains["action_mode"] == "gains" and gains["gain_box"] == "learning"
     assert env_options("quadform/Formation-v0", ["max_cycles=50"])["max_cycles"] == 50
+    import pytest
+
+    from training.marl import build_parser, train_marl
+
+    args = build_parser().parse_args(["--set", "model.zero_init_actions=true"])  # a str, not True
+    with pytest.raises(ValueError, match=r"model\.zero_init_actions must be True or False, got 'true'"):
+        train_marl(args)

@@ -267,6 +267,9 @@ def train_marl(args: argparse.Namespace) -> Path:
     check_count(args.validate_every, "--validate-every")
     check_seed(args.seed)
     recipe = apply_overrides(load_recipe(args.env, args.hyperparams, args.algo), args.set or [])
+    zero = recipe["model"].get("zero_init_actions", False)
+    if not isinstance(zero, bool):
+        raise ValueError(f"model.zero_init_actions must be True or False, got {zero!r}")
     options = env_options(args.env, args.env_kwargs)
     task = build_task(**options)
     num_followers, action_size = task.num_followers, task.action_size
@@ -295,7 +298,7 @@ def train_marl(args: argparse.Namespace) -> Path:
         getattr(benchmarl.algorithms, ALGORITHMS[args.algo]).get_from_yaml(), recipe["algorithm"], "algorithm"
     )
     model_options = dict(recipe["model"])
-    zero_actions = bool(model_options.pop("zero_init_actions", False))
+    zero_actions = model_options.pop("zero_init_actions", False)
     model_config = _configure(MlpConfig.get_from_yaml(), model_options, "model")
     critic_config = _configure(MlpConfig.get_from_yaml(), model_options, "model")
     policy_env = _plain(policy_options(options))
