@@ -82,7 +82,7 @@ quadform/FormationSetpoint-v0: &setpoint
   model:
     num_cells: [128, 128]
     # start at the law: a 4-minute MAPPO pilot with the recipe's values and seed (500) scored
-    # 0.928 on validation, where the recipe's trial from BenchMARL's random actor scored 0.080
+    # 0.928 on validation, where the recipe's trial from BenchMARL's random actor scored 0.079
     # (training/results/marl_zero_init_pilots/mappo_setpoint). The searches ran without it.
     zero_init_actions: true
   # IPPO's search (python -m training.search --algo ippo --env quadform/FormationSetpoint-v0
