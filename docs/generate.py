@@ -822,7 +822,7 @@ def gains_actions() -> str:
         if data["run"] != f"training/results/{run}":
             raise GenerateError(f"{relative}: it holds the actions of {data['run']}, not training/results/{run}")
         search = load(_search_path(run.split("/")[0]))
-        value = next(t["value"] for t in search["trials"] if t["run"].endswith(run.split("/", 1)[1]))
+        value = next(t["value"] for t in search["trials"] if t["run"] == data["run"])
         cells = [f"{m:+.2f} ({s:.2f})".replace("-", "−") for m, s in zip(data["mean"], data["std"], strict=True)]
         rows.append([learner, f"{value:.3f}", *cells])
         sources.append(f"- {learner}: {provenance_line(relative, data)}")

@@ -168,18 +168,24 @@ def _configure(config, values: dict, what: str):
     return config
 
 
-def actor_layers(policy) -> tuple[list, list, list[str]]:
-    """Weights, biases and activations of the shared MLP inside a BenchMARL actor (its
-    ``MultiAgentMLP``, parameters shared by the agents)."""
-    import torch
+def actor_mlp(policy):
+    """The one ``MultiAgentMLP`` inside a BenchMARL actor; ``ValueError`` if it has none or several."""
     from torchrl.modules import MultiAgentMLP
-
-    from baselines.exported import TORCH_ACTIVATIONS
 
     mlps = [m for m in policy.modules() if isinstance(m, MultiAgentMLP)]
     if len(mlps) != 1:
         raise ValueError(f"expected one MultiAgentMLP in the actor, found {len(mlps)}")
-    mlp = mlps[0]
+    return mlps[0]
+
+
+def actor_layers(policy) -> tuple[list, list, list[str]]:
+    """Weights, biases and activations of the shared MLP inside a BenchMARL actor (its
+    ``MultiAgentMLP``, parameters shared by the agents)."""
+    import torch
+
+    from baselines.exported import TORCH_ACTIVATIONS
+
+    mlp = actor_mlp(policy)
     if not mlp.share_params:
         raise ValueError("the actor's parameters are not shared by the agents (share_policy_params: false)")
     weights, biases, activations = [], [], []
@@ -203,9 +209,8 @@ def zero_actor_output(policy) -> None:
     mapping's value at 0 (``biased_softplus_<scale>``: ``scale``). The recipe's
     ``model.zero_init_actions`` (ours, not a BenchMARL option) asks for it."""
     import torch
-    from torchrl.modules import MultiAgentMLP
 
-    (mlp,) = [m for m in policy.modules() if isinstance(m, MultiAgentMLP)]
+    mlp = actor_mlp(policy)
     last = max(i for i, m in enumerate(mlp._empty_net) if isinstance(m, torch.nn.Linear))
     with torch.no_grad():
         for name in ("weight", "bias"):
