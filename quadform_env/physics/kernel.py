@@ -404,22 +404,25 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
 
 
 @njit(cache=True, **COMPILED_ONLY)
-def rk4_team_block(states, commands, start, stop, dt, substeps, c, scratch):
-    """:func:`rk4_block` for the quadrotors of B teams, ``states`` (B, A, 14) and ``commands``
-    (B, A, 4), numbered team by team (k = b A + a): the fused step's blocks span teams without
-    reshaping the arrays (numba's reshape compiles its error path, seconds of cold start)."""
+def rk4_team_block(states, commands, teams, start, stop, dt, substeps, c, scratch):
+    """:func:`rk4_block` for the quadrotors of the teams listed in ``teams`` (int64) of B teams,
+    ``states`` (B, A, 14) and ``commands`` (B, A, 4), numbered team by team down the list
+    (k = t A + a for agent a of team ``teams[t]``): the fused step's blocks span teams, and the
+    teams of a piece that integrate the nominal model go in one call however they interleave
+    with the others, without reshaping the arrays (numba's reshape compiles its error path,
+    seconds of cold start)."""
     n, agents = stop - start, states.shape[1]
     for i in range(n):
-        b = (start + i) // agents
-        a = start + i - b * agents
+        t = (start + i) // agents
+        b, a = teams[t], start + i - t * agents
         for j in range(L.STATE_DIM):
             scratch[_at(LANE_STATE + j, i)] = states[b, a, j]
         for j in range(L.INPUT_DIM):
             scratch[_at(LANE_COMMAND + j, i)] = commands[b, a, j]
     rk4_lanes(n, dt, substeps, c, scratch)
     for i in range(n):
-        b = (start + i) // agents
-        a = start + i - b * agents
+        t = (start + i) // agents
+        b, a = teams[t], start + i - t * agents
         for j in range(L.STATE_DIM):
             states[b, a, j] = scratch[_at(LANE_STATE + j, i)]
 
@@ -553,15 +556,15 @@ def plant_rk4_lanes(n, dt, substeps, c, s):
 
 
 @njit(cache=True, **COMPILED_ONLY)
-def plant_rk4_team_block(states, world, commands, start, stop, dt, substeps, c, scratch):
-    """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of B teams, numbered
-    team by team like :func:`rk4_team_block`: ``states`` (B, A, 14), the rotor thrusts
+def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, substeps, c, scratch):
+    """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of the teams listed in
+    ``teams``, numbered down the list like :func:`rk4_team_block`: ``states`` (B, A, 14), the rotor thrusts
     ``world.rotor_thrust`` (B, A, 4) in place, ``commands`` (B, A, 4) held, the plant and
     rotor arrays of ``world`` (:class:`~quadform_env.sim.effects.World`)."""
     n, agents = stop - start, states.shape[1]
     for i in range(n):
-        b = (start + i) // agents
-        a = start + i - b * agents
+        t = (start + i) // agents
+        b, a = teams[t], start + i - t * agents
         for j in range(L.STATE_DIM):
             scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
         for j in range(4):
@@ -581,8 +584,8 @@ def plant_rk4_team_block(states, world, commands, start, stop, dt, substeps, c, 
         scratch[_plant_at(rotor + 5, i)] = world.rotor_lag[b, a]
     plant_rk4_lanes(n, dt, substeps, c, scratch)
     for i in range(n):
-        b = (start + i) // agents
-        a = start + i - b * agents
+        t = (start + i) // agents
+        b, a = teams[t], start + i - t * agents
         for j in range(L.STATE_DIM):
             states[b, a, j] = scratch[_plant_at(PLANT_STATE + j, i)]
         for j in range(4):
@@ -724,6 +727,7 @@ def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False)
     block_group = lanes_group + ("/fused" if fused_step else "/block")
     real = nb.float32 if single else nb.float64
     row, rows, team = nb.Array(real, 1, "C"), nb.Array(real, 2, "C"), nb.Array(real, 3, "C")
+    index = nb.Array(nb.int64, 1, "C")
     record = typeof(constants(QuadrotorParams(), np.float32 if single else np.float64)[0])
     if lanes_group not in _LOADED_INNER:
         rhs, lanes = closed_loop_rhs_lanes, rk4_lanes
@@ -734,7 +738,7 @@ def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False)
         _LOADED_INNER.add(lanes_group)
     if block_group not in _LOADED_INNER:
         if fused_step:
-            rk4_team_block.compile((team, team, nb.int64, nb.int64, real, nb.int64, record, row))
+            rk4_team_block.compile((team, team, index, nb.int64, nb.int64, real, nb.int64, record, row))
             flat_vectors_teams.compile((team, nb.int64, nb.int64, record, team))
         else:
             block = rk4_block_float32 if single else rk4_block
@@ -745,7 +749,9 @@ def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False)
         if world_type not in _LOADED_INNER:
             plant_rhs_lanes.compile((row, nb.int64, record))
             plant_rk4_lanes.compile((nb.int64, real, nb.int64, record, row))
-            plant_rk4_team_block.compile((team, world_type, team, nb.int64, nb.int64, real, nb.int64, record, row))
+            plant_rk4_team_block.compile(
+                (team, world_type, team, index, nb.int64, nb.int64, real, nb.int64, record, row)
+            )
             _LOADED_INNER.add(world_type)
 
 

@@ -106,8 +106,8 @@ class World(NamedTuple):
         link_message: (B, N, S, 18) the data each link holds (hold-last-value).
         link_age: (B, N, S) steps since that data was broadcast.
         fresh: (B,) teams that start an episode: their histories fill with the first message.
-        active: (B,) teams whose sensor and link stages run now (stepping, or fresh): numpy
-            stages apply to these only.
+        active: (B,) teams whose sensor and link stages run now (stepping, or fresh; in the
+            compiled step only those with ``links_on``): numpy stages apply to these only.
         check_leader_reachable: (1,) whether to evaluate :attr:`leader_reachable` each step.
         leader_reachable: (B,) Lemma 1 (completed) holds for the links up now: every
             follower receives the leader's information through live links.
@@ -272,7 +272,8 @@ def register_effect(effect_type: type, data_type: type, stage, cache: bool | Non
     arguments, taking a reference to each (the ``robust`` mixture's force stages per team took
     1.2 ms a step of 256 teams on one thread, over ranges 0.04 ms), so the package's own stages
     take ranges. A sensor or link stage acts only on the teams with ``world.active[b]`` set
-    (stepping, or starting an episode): a per-team one is called for those only, a range one
+    (stepping, or starting an episode, in a world with sensor or link effects this episode,
+    ``world.links_on``): a per-team one is called for those only, a range one
     must skip the others. Force, plant and actuator stages act on every team of the range.
     Either kind skips the teams its data's ``active`` leaves out.
 

@@ -205,35 +205,45 @@ def prepare_teams(lo, hi, actions, mode, arrays, settings):
 
 
 @njit(**COMPILED_ONLY)
-def rk4_teams(first, last, arrays, dt, substeps, settings, scratch):
-    """The nominal model's RK4 step of teams ``first`` … ``last − 1``, in blocks of
-    :data:`~quadform_env.physics.kernel.BLOCK` quadrotors that span teams."""
-    agents = arrays.state.shape[1]
-    for start in range(first * agents, last * agents, BLOCK):
-        stop = min(last * agents, start + BLOCK)
-        rk4_team_block(arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch)
-
-
-@njit(**COMPILED_ONLY)
-def plant_rk4_teams(first, last, arrays, world, dt, substeps, settings, scratch):
-    """The plant's RK4 step of teams ``first`` … ``last − 1`` (their own mass, inertia, force and
-    rotors in ``world``), in blocks of :data:`~quadform_env.physics.kernel.PLANT_BLOCK`."""
-    agents = arrays.state.shape[1]
-    for start in range(first * agents, last * agents, PLANT_BLOCK):
-        stop = min(last * agents, start + PLANT_BLOCK)
+def rk4_teams(teams, count, arrays, dt, substeps, settings, scratch):
+    """The nominal model's RK4 step of the ``count`` teams listed first in ``teams``, in blocks
+    of :data:`~quadform_env.physics.kernel.BLOCK` quadrotors that span teams."""
+    quadrotors = count * arrays.state.shape[1]
+    for start in range(0, quadrotors, BLOCK):
+        stop = min(quadrotors, start + BLOCK)
         physics = settings[0].physics
-        plant_rk4_team_block(arrays.state, world, arrays.commands, start, stop, dt, substeps, physics, scratch)
+        rk4_team_block(arrays.state, arrays.commands, teams, start, stop, dt, substeps, physics, scratch)
 
 
 @njit(**COMPILED_ONLY)
-def run_end(flags, gate, first, hi):
-    """The end of the run of teams from ``first`` (before ``hi``) whose ``gate and flags[b]``
-    equals team ``first``'s: the fused step treats such a run in one call per stage."""
-    value = gate and flags[first]
-    last = first + 1
-    while last < hi and (gate and flags[last]) == value:
-        last += 1
-    return last
+def plant_rk4_teams(teams, count, arrays, world, dt, substeps, settings, scratch):
+    """The plant's RK4 step of the ``count`` teams listed first in ``teams`` (their own mass,
+    inertia, force and rotors in ``world``), in blocks of
+    :data:`~quadform_env.physics.kernel.PLANT_BLOCK`."""
+    quadrotors = count * arrays.state.shape[1]
+    for start in range(0, quadrotors, PLANT_BLOCK):
+        stop = min(quadrotors, start + PLANT_BLOCK)
+        physics = settings[0].physics
+        plant_rk4_team_block(arrays.state, world, arrays.commands, teams, start, stop, dt, substeps, physics, scratch)
+
+
+@njit(**COMPILED_ONLY)
+def split_teams(flags, gate, lo, hi, on, off):
+    """The teams of ``lo`` … ``hi − 1`` with ``gate and flags[b]`` listed in ``on``, the others
+    in ``off`` (int64, each at least ``hi − lo`` long), in order; returns both counts. The fused
+    step then runs each kind of team in one call per stage, however the kinds interleave: a
+    call per run of teams of one kind took 0.5 ms of a 1.2 ms step of 256 teams under the
+    ``robust`` mixture, whose draw per episode interleaves them (each call binds the team's
+    arrays and the world, a reference to each of their arrays)."""
+    count_on, count_off = 0, 0
+    for b in range(lo, hi):
+        if gate and flags[b]:
+            on[count_on] = b
+            count_on += 1
+        else:
+            off[count_off] = b
+            count_off += 1
+    return count_on, count_off
 
 
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
@@ -270,15 +280,16 @@ def _fused_step_nominal(loop, parallel):
         for piece in loop(pieces):
             lo = piece * per_piece
             hi = min(batch, lo + per_piece)
+            teams = np.arange(lo, hi)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
-                rk4_teams(lo, hi, arrays, dt, substeps, settings, np.empty(SCRATCH_SIZE))
+                rk4_teams(teams, hi - lo, arrays, dt, substeps, settings, np.empty(SCRATCH_SIZE))
             health_teams(lo, hi, arrays, settings)
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
             if observe:
-                flagged += observe_teams(lo, hi, arrays, settings, links, observations, False)
+                flagged += observe_teams(teams, hi - lo, arrays, settings, links, observations, False)
             if not outputs_within_teams(arrays, bound, lo, hi):
                 flagged += 1
         return flagged > 0
@@ -314,44 +325,36 @@ def _fused_step_pieces(loop, parallel, cache=True):
         for piece in loop(pieces):
             lo = piece * per_piece
             hi = min(batch, lo + per_piece)
+            on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
                 builtin_before_physics(lo, hi, world, force, wind, arrays, settings)
                 if not parallel:  # threads cannot take the tuple; the engine keeps its teams serial
                     effects_before_physics(lo, hi, world, extra, arrays, settings)
-                scratch = np.empty(SCRATCH_SIZE)
-                plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
-                first = lo
-                while first < hi:  # runs of teams with the plant in the loop, or the nominal model
-                    last = run_end(world.plant_on, True, first, hi)
-                    if world.plant_on[first]:
-                        plant_rk4_teams(first, last, arrays, world, dt, substeps, settings, plant_scratch)
-                    else:
-                        rk4_teams(first, last, arrays, dt, substeps, settings, scratch)
-                    first = last
+                plant, nominal = split_teams(world.plant_on, True, lo, hi, on, off)
+                if nominal:
+                    rk4_teams(off, nominal, arrays, dt, substeps, settings, np.empty(SCRATCH_SIZE))
+                if plant:
+                    plant_rk4_teams(on, plant, arrays, world, dt, substeps, settings, np.empty(PLANT_SCRATCH_SIZE))
             health_teams(lo, hi, arrays, settings)
             errors_teams(lo, hi, arrays, settings, links, reference)
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
-            first = lo
-            while first < hi:  # runs of teams that observe through sensors and links, or not
-                last = run_end(world.links_on, link_world, first, hi)
-                if link_world and world.links_on[first]:
-                    if parallel:
-                        sensors_and_links_builtin(
-                            first, last, arrays, settings, links, world, noise, loss, switching, None, advance
-                        )
-                    else:
-                        sensors_and_links_teams(
-                            first, last, arrays, settings, links, world, noise, loss, switching, extra, advance
-                        )
-                    if observe:
-                        flagged += observe_world_teams(
-                            first, last, arrays, settings, links, world, observations, with_age
-                        )
-                elif observe:
-                    flagged += observe_teams(first, last, arrays, settings, links, observations, with_age)
-                first = last
+            if link_world:  # the teams that observe through sensors and links this episode
+                if parallel:
+                    sensors_and_links_builtin(
+                        lo, hi, arrays, settings, links, world, noise, loss, switching, None, advance
+                    )
+                else:
+                    sensors_and_links_teams(
+                        lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
+                    )
+            if observe:
+                linked, plain = split_teams(world.links_on, link_world, lo, hi, on, off)
+                if linked:
+                    flagged += observe_world_teams(on, linked, arrays, settings, links, world, observations, with_age)
+                if plain:
+                    flagged += observe_teams(off, plain, arrays, settings, links, observations, with_age)
             if not outputs_within_teams(arrays, bound, lo, hi):
                 flagged += 1
         return flagged > 0
@@ -379,6 +382,7 @@ def _fused_step_staged(loop, parallel, cache=True):
             builtin_before_physics(0, batch, world, force, wind, arrays, settings)  # one thread: few teams
             effects_before_physics(0, batch, world, extra, arrays, settings)
             per_team = (agents + PLANT_BLOCK - 1) // PLANT_BLOCK  # blocks of a team (a team's own model)
+            everyone = np.arange(batch)  # the teams in order: quadrotor k = b A + a
             for task in loop(batch * per_team):
                 b, k = task // per_team, task % per_team
                 start = b * agents + k * PLANT_BLOCK
@@ -386,14 +390,15 @@ def _fused_step_staged(loop, parallel, cache=True):
                 if world.plant_on[b]:
                     plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
                     plant_rk4_team_block(
-                        arrays.state, world, arrays.commands, start, stop, dt, substeps, settings[0].physics,
-                        plant_scratch,
+                        arrays.state, world, arrays.commands, everyone, start, stop, dt, substeps,
+                        settings[0].physics, plant_scratch,
                     )  # fmt: skip
                 else:
                     scratch = np.empty(SCRATCH_SIZE)
                     rk4_team_block(
-                        arrays.state, arrays.commands, start, stop, dt, substeps, settings[0].physics, scratch
-                    )
+                        arrays.state, arrays.commands, everyone, start, stop, dt, substeps, settings[0].physics,
+                        scratch,
+                    )  # fmt: skip
         # the threaded step checks a large team's outputs in pieces of its agents, after the loop
         rows = (agents + OUTPUT_CHECK_ROWS - 1) // OUTPUT_CHECK_ROWS if parallel else 1  # pieces per team
         beyond = 0  # teams whose observations or outputs are beyond the output bound
@@ -405,7 +410,7 @@ def _fused_step_staged(loop, parallel, cache=True):
             if advance:
                 rewards_teams(lo, hi, arrays, settings)
             if not link_world and observe:
-                beyond += observe_teams(lo, hi, arrays, settings, links, observations, False)
+                beyond += observe_teams(np.arange(lo, hi), hi - lo, arrays, settings, links, observations, False)
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
         if link_world:
@@ -413,9 +418,15 @@ def _fused_step_staged(loop, parallel, cache=True):
             if observe:
                 for piece in loop(pieces):
                     lo = piece * per_piece
-                    beyond += observe_world_teams(
-                        lo, min(batch, lo + per_piece), arrays, settings, links, world, observations, with_age
-                    )
+                    hi = min(batch, lo + per_piece)
+                    on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
+                    linked, plain = split_teams(world.links_on, True, lo, hi, on, off)
+                    if linked:
+                        beyond += observe_world_teams(
+                            on, linked, arrays, settings, links, world, observations, with_age
+                        )
+                    if plain:
+                        beyond += observe_teams(off, plain, arrays, settings, links, observations, with_age)
         if rows > 1:
             for task in loop(batch * rows):
                 start = (task % rows) * OUTPUT_CHECK_ROWS

@@ -1,7 +1,8 @@
 r"""The control step as named stages, in the order data flows.
 
 Every stage exists twice: a readable numpy function over the whole batch (the reference) and
-a compiled function over a range of teams ``lo`` … ``hi − 1`` (or one block of quadrotors) that
+a compiled function over a range of teams ``lo`` … ``hi − 1`` (or a list of teams, or one block
+of quadrotors) that
 the fused step of :class:`~quadform_env.sim.engine.CompiledEngine` calls in sequence, in one
 compiled call per control step. A range, not one team: binding the team's arrays to a
 function's arguments takes a reference to each array, atomically, which cost more than a small

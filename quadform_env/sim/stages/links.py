@@ -138,7 +138,8 @@ def _sensors_and_links(serial):
     @njit(**COMPILED_ONLY)
     def sensors_and_links_teams(lo, hi, arrays, settings, links, world, noise, loss, switching, effects, advance):
         """Steps 1 – 4 of the module docstring for the teams of ``lo`` … ``hi − 1`` that step or
-        start an episode, which it marks in ``world.active`` (numpy twin:
+        start an episode and observe through sensors and links this episode (``world.links_on``),
+        which it marks in ``world.active`` (numpy twin:
         :meth:`~quadform_env.sim.engine.NumpyEngine` runs the numpy twins in this order): each
         step over the whole range before the next, the built-in stages (``noise``, ``loss``,
         ``switching``: their data) and then, in the serial form, each stage of the other
@@ -148,7 +149,7 @@ def _sensors_and_links(serial):
         agents = world.noise.shape[1]
         n, slots = world.link_received.shape[1], world.link_received.shape[2]
         for b in range(lo, hi):
-            stepping = advance or world.fresh[b]
+            stepping = (advance or world.fresh[b]) and world.links_on[b]
             world.active[b] = stepping
             if stepping:
                 for a in range(agents):
@@ -161,6 +162,8 @@ def _sensors_and_links(serial):
         broadcast_teams(lo, hi, arrays, world, advance)
         if advance:
             for b in range(lo, hi):
+                if not world.active[b]:
+                    continue
                 for i in range(n):
                     for s in range(slots):
                         world.link_received[b, i, s] = True
@@ -181,11 +184,11 @@ sensors_and_links_builtin = _sensors_and_links(False)
 
 @njit(**COMPILED_ONLY)
 def broadcast_teams(lo, hi, arrays, world, advance):
-    """Measurements and the broadcast of the teams of ``lo`` … ``hi − 1`` that step or start an
-    episode (numpy twin: :func:`broadcast_numpy`)."""
+    """Measurements and the broadcast of the teams of ``lo`` … ``hi − 1`` marked in
+    ``world.active`` (numpy twin: :func:`broadcast_numpy`)."""
     agents, depth = arrays.flat.shape[1], world.history.shape[0]
     for b in range(lo, hi):
-        if not (advance or world.fresh[b]):
+        if not world.active[b]:
             continue
         if not world.fresh[b]:
             world.head[b] = (world.head[b] + 1) % depth
@@ -207,14 +210,14 @@ def broadcast_teams(lo, hi, arrays, world, advance):
 
 @njit(**COMPILED_ONLY)
 def deliver_teams(lo, hi, world, links, advance):
-    """What each link of the teams of ``lo`` … ``hi − 1`` that step or start an episode holds
-    after this step (numpy twin: :func:`deliver_numpy`)."""
+    """What each link of the teams of ``lo`` … ``hi − 1`` marked in ``world.active`` holds after
+    this step (numpy twin: :func:`deliver_numpy`)."""
     n, slots = world.link_up.shape[1], world.link_up.shape[2]
     depth = world.history.shape[0]
     reached = np.empty(n + 1, dtype=np.bool_)  # work space of Lemma 1
     for b in range(lo, hi):
         fresh = world.fresh[b]
-        if not (advance or fresh):
+        if not world.active[b]:
             continue
         for i in range(n):
             for s in range(slots):
@@ -262,8 +265,9 @@ def leader_reachable_team(b, world, links, reached):
 
 
 @njit(**COMPILED_ONLY)
-def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
-    """Observations of teams ``lo`` … ``hi − 1`` from what arrives (own measurement, what each
+def observe_world_teams(teams, count, arrays, settings, links, world, obs, with_age):
+    """Observations of the ``count`` teams listed first in ``teams`` (int64) from what arrives
+    (own measurement, what each
     live link holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:
     :func:`observe_world_numpy`). Returns how many of the teams have an observation that is not
     finite or beyond the output bound, checked as they are written (as
@@ -276,7 +280,8 @@ def observe_world_teams(lo, hi, arrays, settings, links, world, obs, with_age):
     own = np.empty(L.FLAT_SIZE)  # a copy (see observations._pack_link)
     command = np.empty(L.INPUT_DIM)
     beyond = 0
-    for b in range(lo, hi):
+    for t in range(count):
+        b = teams[t]
         within, checked = True, 0
         for i in range(n):
             messages = world.link_message[b, i]  # (slots, 18): flat vector and command per link

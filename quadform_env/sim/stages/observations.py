@@ -72,12 +72,13 @@ def _pack_link(obs, b, i, base, weight, senders, commands, row, command_start, o
 
 
 @njit(**COMPILED_ONLY)
-def observe_teams(lo, hi, arrays, settings, links, obs, with_age):
-    """Observations (N, D) of teams ``lo`` … ``hi − 1`` into ``obs[b]`` and, if the settings
+def observe_teams(teams, count, arrays, settings, links, obs, with_age):
+    """Observations (N, D) of the ``count`` teams listed first in ``teams`` (int64) into
+    ``obs[b]`` and, if the settings
     name a law, its command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`),
     with a link age of 0 in each block when ``with_age`` (the layout of a world with link
     effects, for the teams whose episode has none: what they observe is then exact and fresh),
-    one call per range of teams (see :func:`~.health.health_teams`). Returns how many of the
+    one call per list of teams (see :func:`~.health.health_teams`). Returns how many of the
     teams have an observation that is not finite or beyond the output bound (stage 7), checked
     every :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a
     later pass over a large team's observations would read them from memory again)."""
@@ -90,7 +91,8 @@ def observe_teams(lo, hi, arrays, settings, links, obs, with_age):
     own = np.empty(L.FLAT_SIZE)  # the follower's flat vector, a copy (see _pack_link)
     command = np.empty(L.INPUT_DIM)
     beyond = 0
-    for b in range(lo, hi):
+    for t in range(count):
+        b = teams[t]
         within, checked = True, 0
         team_flat, team_commands = flat[b], commands[b]  # (A, 14), (A, 4)
         for i in range(n):
