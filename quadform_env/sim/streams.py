@@ -21,8 +21,9 @@ draws, whatever the batch size, the other teams' actions and when they reset (Gy
 times 2⁻⁵³ (in [0, 1)); normals come in pairs by Box–Muller from two uniforms u, v:
 √(−2 ln(1 − u)) (cos 2πv, sin 2πv).
 
-The compiled fillers and their numpy twins give the same bits for the uniforms (the normals
-agree to the last digit of ``log``, ``cos`` and ``sin``).
+The compiled fillers and their numpy twins give the same bits for the uniforms; the normals
+agree to within an ulp or two (the compiled ones take their sine and cosine from a polynomial
+within 1 ulp of libm, :func:`~quadform_env.physics.kernel.sincos`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import zlib
 import numpy as np
 
 from quadform_env._numba import AVAILABLE, njit
+from quadform_env.physics.kernel import sincos
 
 #: Largest seed a team can have (a key word is 64 bits).
 MAX_SEED = 2**64 - 1
@@ -69,8 +71,8 @@ def purpose(name: str, occurrence: int = 0, draw: int = 0) -> int:
     return (zlib.crc32(name.encode()) << 32) | (occurrence << 8) | draw
 
 
-@njit(inline="always")
-def _mulhilo(a, b):
+def _mulhilo_portable(a, b):
+    """(high, low) 64-bit words of the 128-bit product a·b, from 32-bit halves."""
     a_lo, a_hi = a & _LOW, a >> _32
     b_lo, b_hi = b & _LOW, b >> _32
     p0, p1, p2, p3 = a_lo * b_lo, a_lo * b_hi, a_hi * b_lo, a_hi * b_hi
@@ -78,9 +80,35 @@ def _mulhilo(a, b):
     return p3 + (p1 >> _32) + (p2 >> _32) + (middle >> _32), a * b
 
 
+if AVAILABLE:
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _mulhilo(typingctx, a, b):
+        """(high, low) 64-bit words of the 128-bit product a·b (uint64): one 64 × 64 → 128-bit
+        multiply, where the product of 32-bit halves took four (the uniforms of a step's sensor
+        noise in 0.45 of the time)."""
+        if a != types.uint64 or b != types.uint64:
+            return None
+        signature = types.UniTuple(types.uint64, 2)(types.uint64, types.uint64)
+
+        def codegen(context, builder, sig, args):
+            wide = ir.IntType(128)
+            product = builder.mul(builder.zext(args[0], wide), builder.zext(args[1], wide))
+            high = builder.trunc(builder.lshr(product, ir.Constant(wide, 64)), ir.IntType(64))
+            return context.make_tuple(builder, sig.return_type, (high, builder.trunc(product, ir.IntType(64))))
+
+        return signature, codegen
+
+else:  # pragma: no cover
+    _mulhilo = _mulhilo_portable
+
+
 @njit
 def philox4x64(c0, c1, c2, c3, k0, k1):
-    """The Philox4x64-10 block of counter (c0 … c3) under key (k0, k1): four uint64 words."""
+    """The Philox4x64-10 block of counter (c0 … c3) under key (k0, k1) (uint64): four uint64 words."""
     for r in range(10):
         if r:
             k0 += _W0
@@ -123,23 +151,42 @@ def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
     """Fill ``out`` (K,) with the K draws of one team: uniforms in [0, 1), or standard normals
     with ``normal``, for counter (``step``, ``purpose_word``, j, 1) under key (``seed``,
     ``episode``) (the compiled stages call it for each team they draw for); from block
-    ``first_block`` on (draw 4 ``first_block`` of the stream lands in ``out[0]``)."""
+    ``first_block`` on (draw 4 ``first_block`` of the stream lands in ``out[0]``).
+
+    Three passes over ``out``: the uniforms, block by block; the radii √(−2 ln(1 − u)) of the
+    pairs (libm's ``log``); their angles 2πv by :func:`~quadform_env.physics.kernel.sincos`, a
+    polynomial within 1 ulp of libm that the compiler vectorises (in one pass with the
+    logarithm, libm's calls were 57 % of the time of a step's sensor noise)."""
     size = out.shape[0]
     p, domain = np.uint64(purpose_word), np.uint64(STEP_DOMAIN)
     k0, k1, k = np.uint64(seed), np.uint64(episode), np.uint64(step)
+    last_v = 0.0  # the partner of an odd last draw
     for j in range((size + 3) // 4):
         w0, w1, w2, w3 = philox4x64(k, p, np.uint64(j + first_block), domain, k0, k1)
-        for pair in range(2):
-            m = 4 * j + 2 * pair
-            u = ((w0 if pair == 0 else w2) >> _11) * _TO_UNIT
-            v = ((w1 if pair == 0 else w3) >> _11) * _TO_UNIT
-            if normal:
-                radius = np.sqrt(-2.0 * np.log(1.0 - u))
-                u, v = radius * np.cos(_TWO_PI * v), radius * np.sin(_TWO_PI * v)
-            if m < size:
-                out[m] = u
-            if m + 1 < size:
-                out[m + 1] = v
+        m = 4 * j
+        out[m] = (w0 >> _11) * _TO_UNIT
+        if m + 1 < size:
+            out[m + 1] = (w1 >> _11) * _TO_UNIT
+        else:
+            last_v = (w1 >> _11) * _TO_UNIT
+        if m + 2 < size:
+            out[m + 2] = (w2 >> _11) * _TO_UNIT
+        if m + 3 < size:
+            out[m + 3] = (w3 >> _11) * _TO_UNIT
+        elif m + 2 < size:
+            last_v = (w3 >> _11) * _TO_UNIT
+    if not normal:
+        return
+    pairs = size // 2
+    for pair in range(pairs):
+        out[2 * pair] = np.sqrt(-2.0 * np.log(1.0 - out[2 * pair]))
+    for pair in range(pairs):
+        radius = out[2 * pair]
+        sine, cosine = sincos(_TWO_PI * out[2 * pair + 1])
+        out[2 * pair] = radius * cosine
+        out[2 * pair + 1] = radius * sine
+    if size % 2:
+        out[size - 1] = np.sqrt(-2.0 * np.log(1.0 - out[size - 1])) * sincos(_TWO_PI * last_v)[1]
 
 
 @njit
