@@ -384,16 +384,20 @@ SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "safet
 DISTURBANCE_TEAMS = (16, 256)
 
 
-def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS) -> dict:
+def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS, rounds: int = ROUNDS) -> dict:
     """Steps/s of the training task (``FormationTask.step``, residual actions: the baseline law
-    in every step) in the nominal world and under each disturbance preset, with the overhead
-    of each preset relative to the nominal world measured in the same run."""
+    in every step, ending teams reset) in the nominal world and under each disturbance preset,
+    timed in turn (:func:`~quadform_env.benchmarks.timing.rates_in_turn`, ``rounds`` rounds of
+    ``min_time`` s per world): each world's rate is the median over the rounds, and its
+    ``overhead`` over the nominal world the median of the rounds' ratios − 1 (with their range,
+    ``overhead_min`` … ``overhead_max``), so that a shared machine's load, which moves over
+    seconds, moves both sides of a ratio alike."""
     from ..disturbances import PRESETS
     from ..task.config import build_task
 
     rows: dict = {}
     for b in teams:
-        row = {}
+        steppers = {}
         for name in ("nominal", *PRESETS, "robust"):
             options = {} if name == "nominal" else {"disturbances": name}
             task = build_task(batch_size=b, action_mode="residual", **options)
@@ -405,10 +409,19 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS) -> dict:
                 if (result.terminated | result.truncated).any():
                     t.reset(teams=result.terminated | result.truncated)
 
-            rate = calls_per_second(one_step, min_time)
-            row[name] = {"steps_per_s": rate, "agent_steps_per_s": rate * b * task.num_followers}
-        for name in row:
-            row[name]["overhead"] = row["nominal"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
+            steppers[name] = (one_step, task.num_followers)
+        rates = rates_in_turn({name: fn for name, (fn, _) in steppers.items()}, min_time, rounds)
+        row = {}
+        for name, (_, followers) in steppers.items():
+            overheads = [n / r - 1.0 for n, r in zip(rates["nominal"], rates[name], strict=True)]
+            rate = median(rates[name])
+            row[name] = {
+                "steps_per_s": rate,
+                "agent_steps_per_s": rate * b * followers,
+                "overhead": median(overheads),
+                "overhead_min": min(overheads),
+                "overhead_max": max(overheads),
+            }
         rows[str(b)] = row
     return rows
 
@@ -628,7 +641,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None,
     if section("large_n"):
         result["large_n"] = bench_large_n(QUICK["large_n"], min_time)
     if section("disturbances"):
-        result["disturbances"] = bench_disturbances(min_time)
+        result["disturbances"] = bench_disturbances(min_time, rounds=rounds)
     if section("safety"):
         result["safety"] = bench_safety(min_time, rounds=rounds)
     if section("cold_start"):
@@ -680,7 +693,10 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None,
             f"{_fmt(row['agent_steps_per_s'])} agent-steps/s"
         )
     if "disturbances" in result:
-        echo("\nrobust world: training task, residual actions, agent-steps/s and the overhead over nominal (same run)")
+        echo(
+            "\nrobust world: training task, residual actions, agent-steps/s and the overhead over nominal "
+            "(timed in turn: the median of the rounds)"
+        )
     for b, row in result.get("disturbances", {}).items():
         cells = "  ".join(f"{name} {_fmt(r['agent_steps_per_s'])} ({r['overhead']:+.0%})" for name, r in row.items())
         echo(f"  B = {b:>4}: {cells}")

@@ -201,8 +201,9 @@ def static_links(scenario) -> np.ndarray:
     return np.concatenate([(topology.leader_access > 0.0)[:, None], topology.neighbour_weight > 0.0], axis=1)
 
 
-def reset_world(world: World, scenario, teams: np.ndarray) -> None:
-    """The nominal world for ``teams`` (index array), before their effects draw theirs."""
+def reset_world(world: World, scenario, teams: np.ndarray, links: np.ndarray | None = None) -> None:
+    """The nominal world for ``teams`` (index array), before their effects draw theirs;
+    ``links``: the scenario's :func:`static_links`, when the caller holds them."""
     params = scenario.params
     world.force[teams] = 0.0
     world.mass[teams] = params.mass
@@ -211,7 +212,7 @@ def reset_world(world: World, scenario, teams: np.ndarray) -> None:
     world.rotor_efficiency[teams] = 1.0
     world.noise[teams] = 0.0
     world.link_delay[teams] = 0
-    world.link_up[teams] = static_links(scenario)
+    world.link_up[teams] = static_links(scenario) if links is None else links
     world.link_received[teams] = True
     world.link_age[teams] = 0
     world.fresh[teams] = True
@@ -483,6 +484,10 @@ class BoundEffects:
         self.membership = np.array(membership, dtype=bool).reshape(len(membership), len(self.effects))
         self.names, self.weights = tuple(names), weights
         self.choice = np.zeros(batch_size, dtype=np.int64)  #: the option drawn for each team
+        #: the effects of each option's world (indices into :attr:`effects`), and whether each
+        #: acts before the RK4 step (else on the sensors and links)
+        self._option_effects = tuple(tuple(np.flatnonzero(row).tolist()) for row in self.membership)
+        self._before_physics = tuple(SLOTS.index(effect.slot) in BEFORE_PHYSICS for effect in self.effects)
         occurrences = [_occurrence(self.effects, self.membership, k) for k in range(len(self.effects))]
         in_builtin = [type(effect) in BUILTIN and occurrences[k] == 0 for k, effect in enumerate(self.effects)]
         slots = {}
@@ -521,6 +526,7 @@ class BoundEffects:
         #: effect); else the observations are the true flat vectors, as in the nominal world
         self.link_world = any(effect.slot in ("sensor", "link") for effect in self.effects)
         self.scenario = scenario
+        self._static_links = static_links(scenario)
         self._all_data = tuple(self.builtin) + self.extra[1:]
         # the numpy stages: a built-in type's reads only its data (its parameters are there)
         self._numpy = tuple(
@@ -541,20 +547,33 @@ class BoundEffects:
         self.step_arguments = (self.world, *staged_data(self.builtin), self.extra, self.link_world)
 
     def reset(self, rng, teams: np.ndarray, arrays) -> None:
-        reset_world(self.world, self.scenario, teams)
+        """The world of ``teams`` (index array) at their reset: the option of the mixture each
+        draws, then the per-episode draws of the effects of its world, in the order of
+        :attr:`effects` (a team reset calls it for one team at a time)."""
+        reset_world(self.world, self.scenario, teams, self._static_links)
         if len(self.membership) > 1:
             self.choice[teams] = rng.choice(len(self.membership), size=teams.size, p=self.weights)
         for data in self._all_data:
             data.active[teams] = False
-        for k, (effect, data) in enumerate(zip(self.effects, self.data, strict=True)):
+        if teams.size == 1:  # a team reset: only the effects of the option it drew
+            self._reset_effects(self._option_effects[self.choice[teams[0]]], rng, teams, arrays)
+            return
+        for k in range(len(self.effects)):
             on = teams[self.membership[self.choice[teams], k]]
             if on.size:
-                data.active[on] = True
-                if SLOTS.index(effect.slot) in BEFORE_PHYSICS:
-                    self.world.plant_on[on] = True
-                else:
-                    self.world.links_on[on] = True
-                effect.reset(data, rng, on, self.world, arrays, self.scenario)
+                self._reset_effects((k,), rng, on, arrays)
+
+    def _reset_effects(self, effects, rng, on: np.ndarray, arrays) -> None:
+        """Activate the effects ``effects`` (indices into :attr:`effects`) on the teams ``on`` and
+        make their per-episode draws, in that order."""
+        for k in effects:
+            effect, data = self.effects[k], self.data[k]
+            data.active[on] = True
+            if self._before_physics[k]:
+                self.world.plant_on[on] = True
+            else:
+                self.world.links_on[on] = True
+            effect.reset(data, rng, on, self.world, arrays, self.scenario)
 
     def draw(self, streams, time: np.ndarray) -> None:
         """The per-step draws of the effects that make them in Python (:meth:`Effect.draw`);
