@@ -977,13 +977,20 @@ def _bench_robust(data: dict) -> str:
     if not rows_in:
         return ""
     worlds = list(next(iter(rows_in.values())))
-    rows = [
-        [b, *(f"{rate(r['agent_steps_per_s'])} ({100 * r['overhead']:+.0f} %)" for r in row.values())]
-        for b, row in rows_in.items()
-    ]
+
+    def cell(world: str, r: dict) -> str:
+        spread = ""
+        if "overhead_min" in r and world != "nominal":
+            spread = f", {100 * r['overhead_min']:+.0f} … {100 * r['overhead_max']:+.0f} %"
+        return f"{rate(r['agent_steps_per_s'])} ({100 * r['overhead']:+.0f} %{spread})"
+
+    rows = [[b, *(cell(w, r) for w, r in row.items())] for b, row in rows_in.items()]
+    how = "in the same run"
+    if any("overhead_min" in r for row in rows_in.values() for r in row.values()):
+        how = "timed in turn, the median (and range) of the rounds' ratios"
     return (
         "The training task (residual actions) in the nominal world and under each disturbance preset: "
-        "agent-steps/s and, in parentheses, the time overhead over nominal in the same run.\n\n"
+        f"agent-steps/s and, in parentheses, the time overhead over nominal ({how}).\n\n"
         + table(["B", *(f"`{w}`" for w in worlds)], rows)
     )
 
