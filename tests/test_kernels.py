@@ -267,7 +267,9 @@ def test_the_plant_right_hand_side_is_vectorised_too():
     """The robust world's plant lanes (own mass, inertia, force and rotor model per lane, the
     rotor branches as selects) compile to packed divisions in the LLVM IR and, on a CPU with
     AVX2 and FMA, packed FMAs in the main loop as well as in the sines (an inner loop left in
-    the lane loop kept it scalar: 51 packed FMAs, those of the sines, and no packed division)."""
+    the lane loop kept it scalar: 51 packed FMAs, those of the sines, and no packed division).
+    The four divisions are the inner loop's, by M and ζ as in the nominal lanes; the plant's
+    parameters arrive as reciprocals (a division by one would add a packed and a scalar one)."""
     import re
 
     from llvmlite import binding
@@ -279,11 +281,12 @@ def test_the_plant_right_hand_side_is_vectorised_too():
     scratch = np.zeros(kernel.PLANT_SCRATCH_SIZE)
     fresh(scratch, kernel.PLANT_BLOCK, kernel.constants(QuadrotorParams())[0])
     ir = next(iter(fresh.inspect_llvm().values()))
-    assert len(re.findall(r"fdiv (?:contract )?<\d+ x double>", ir)) >= 8
+    assert len(re.findall(r"fdiv (?:contract )?<\d+ x double>", ir)) >= 4
+    assert len(re.findall(r"fdiv (?:contract )?double ", ir)) <= 4  # the remainder loop's copies
     features = binding.get_host_cpu_features()
     if features.get("avx2") and features.get("fma"):
         assembly = next(iter(fresh.inspect_asm().values()))
-        assert len(re.findall(r"vdivpd\s[^\n]*%ymm", assembly)) >= 8
+        assert len(re.findall(r"vdivpd\s[^\n]*%ymm", assembly)) >= 4
         assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*%ymm", assembly)) > 80
 
 

@@ -436,12 +436,15 @@ PLANT_BLOCK = 32
 PLANT_STATE, PLANT_COMMAND, PLANT_STAGE, PLANT_K, PLANT_SUM, PLANT_TRIG, PLANT_PARAMS = 0, 18, 22, 40, 58, 76, 82
 #: Rows of the integrated plant state: Π (14) and the rotor thrusts f (4).
 PLANT_ROWS = L.STATE_DIM + 4
-#: The plant's rows from :data:`PLANT_PARAMS`: M_p [kg], I_p (3) [kg m²], the external force (3)
-#: [N], the rotor model (on, l [m], k_m [m], f_min, f_max [N], τ_m [s]) and the rotors'
+#: The plant's rows from :data:`PLANT_PARAMS`, in the forms the right-hand side multiplies by
+#: (a division per use took a third of the plant's cost over the nominal model): 1/M_p [1/kg],
+#: 1/I_p (3) [1/(kg m²)], the gyroscopic coefficients ((I_yy − I_zz)/I_xx, (I_zz − I_xx)/I_yy,
+#: (I_xx − I_yy)/I_zz)_p, the external force (3) [N], the rotor model (on, l/√2 [m], k_m [m],
+#: f_min, f_max [N], 1/τ_m [1/s] (0: no lag), 1/(4 l/√2) [1/m], 1/(4 k_m) [1/m]) and the rotors'
 #: efficiencies (4).
-PLANT_MASS, PLANT_INERTIA, PLANT_FORCE, PLANT_ROTOR, PLANT_EFFICIENCY = 0, 1, 4, 7, 13
-#: Length of a plant block's flat scratch (99 rows of :data:`PLANT_BLOCK`).
-PLANT_SCRATCH_SIZE = (PLANT_PARAMS + 17) * PLANT_BLOCK
+PLANT_INVERSE_MASS, PLANT_INVERSE_INERTIA, PLANT_GYRO, PLANT_FORCE, PLANT_ROTOR, PLANT_EFFICIENCY = 0, 1, 4, 7, 10, 18
+#: Length of a plant block's flat scratch (104 rows of :data:`PLANT_BLOCK`).
+PLANT_SCRATCH_SIZE = (PLANT_PARAMS + 22) * PLANT_BLOCK
 
 
 @njit(cache=True, inline="always")
@@ -451,13 +454,13 @@ def _plant_at(row, i):
 
 
 @njit(cache=True, inline="always", **LANE_FLAGS)
-def rotor_thrust(command, efficiency, lower, upper, lag, thrust):
+def rotor_thrust(command, efficiency, lower, upper, inverse_lag, thrust):
     """One rotor: its target f* = efficiency · clip(command, f_min, f_max), the thrust it
-    delivers (its state f with a lag τ_m > 0, else f*) and its rate (f* − f)/τ_m (0 without
+    delivers (its state f with a lag, 1/τ_m > 0, else f*) and its rate (f* − f)/τ_m (0 without
     lag), both branches computed and one selected, so that the loop vectorises."""
     target = efficiency * min(upper, max(lower, command))
-    lagged = lag > 0.0
-    return (thrust if lagged else target), ((target - thrust) / lag if lagged else 0.0)
+    lagged = inverse_lag > 0.0
+    return (thrust if lagged else target), ((target - thrust) * inverse_lag if lagged else 0.0)
 
 
 @njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
@@ -472,7 +475,9 @@ def plant_rhs_lanes(s, n, c):
     X configuration (base ζ/4, roll–pitch (±u2 ± u3)/(4 l/√2), yaw ±u4/(4 k_m)), each rotor
     through :func:`rotor_thrust`, then T = Σ f, τx = (l/√2)(−f0 + f1 + f2 − f3), τy =
     (l/√2)(f0 − f1 + f2 − f3), τz = k_m (f0 + f1 − f2 − f3); with it off, the wrench passes
-    and ḟ = 0. The plant: v̇ = (F − T a)/M_p + g e3, ω̇ = f_ω(I_p) + τ/I_p."""
+    and ḟ = 0. The plant: v̇ = (F − T a)/M_p + g e3, ω̇ = f_ω(I_p) + τ/I_p. Each division by a
+    plant parameter is a product with its reciprocal from the plant rows (:data:`PLANT_ROTOR` …),
+    which :func:`plant_rk4_team_block` computes once per step."""
     x, t, r, p, k = PLANT_STAGE, PLANT_TRIG, PLANT_COMMAND, PLANT_PARAMS, PLANT_K
     trig_rows(s, n, x + L.ROLL, t, PLANT_BLOCK)
     m = c.mass
@@ -492,46 +497,60 @@ def plant_rhs_lanes(s, n, c):
         u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
         u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
         u4 = c.inertia_zz * w4
-        on = s[_plant_at(p + PLANT_ROTOR, i)] > 0.5
-        arm, yaw = s[_plant_at(p + PLANT_ROTOR + 1, i)], s[_plant_at(p + PLANT_ROTOR + 2, i)]
-        lower, upper = s[_plant_at(p + PLANT_ROTOR + 3, i)], s[_plant_at(p + PLANT_ROTOR + 4, i)]
-        lag = s[_plant_at(p + PLANT_ROTOR + 5, i)]
-        s4, k4 = 4.0 * (arm / np.sqrt(2.0)), 4.0 * yaw
-        base, twist = 0.25 * zeta, u4 / k4
+        rotor = p + PLANT_ROTOR
+        on = s[_plant_at(rotor, i)] > 0.5
+        half, yaw = s[_plant_at(rotor + 1, i)], s[_plant_at(rotor + 2, i)]
+        lower, upper = s[_plant_at(rotor + 3, i)], s[_plant_at(rotor + 4, i)]
+        inverse_lag = s[_plant_at(rotor + 5, i)]
+        inverse_s4, inverse_k4 = s[_plant_at(rotor + 6, i)], s[_plant_at(rotor + 7, i)]
+        base, twist = 0.25 * zeta, u4 * inverse_k4
         f = x + L.STATE_DIM  # the rotor thrusts' rows
         e = p + PLANT_EFFICIENCY
-        d0, q0 = rotor_thrust(base + (-u2 + u3) / s4 + twist, s[_plant_at(e, i)], lower, upper, lag, s[_plant_at(f, i)])
+        d0, q0 = rotor_thrust(
+            base + (-u2 + u3) * inverse_s4 + twist, s[_plant_at(e, i)], lower, upper, inverse_lag, s[_plant_at(f, i)]
+        )
         d1, q1 = rotor_thrust(
-            base + (u2 - u3) / s4 + twist, s[_plant_at(e + 1, i)], lower, upper, lag, s[_plant_at(f + 1, i)]
-        )
+            base + (u2 - u3) * inverse_s4 + twist, s[_plant_at(e + 1, i)], lower, upper, inverse_lag,
+            s[_plant_at(f + 1, i)],
+        )  # fmt: skip
         d2, q2 = rotor_thrust(
-            base + (u2 + u3) / s4 - twist, s[_plant_at(e + 2, i)], lower, upper, lag, s[_plant_at(f + 2, i)]
-        )
+            base + (u2 + u3) * inverse_s4 - twist, s[_plant_at(e + 2, i)], lower, upper, inverse_lag,
+            s[_plant_at(f + 2, i)],
+        )  # fmt: skip
         d3, q3 = rotor_thrust(
-            base + (-u2 - u3) / s4 - twist, s[_plant_at(e + 3, i)], lower, upper, lag, s[_plant_at(f + 3, i)]
-        )
-        half = arm / np.sqrt(2.0)
+            base + (-u2 - u3) * inverse_s4 - twist, s[_plant_at(e + 3, i)], lower, upper, inverse_lag,
+            s[_plant_at(f + 3, i)],
+        )  # fmt: skip
         thrust = (d0 + d1 + d2 + d3) if on else zeta
         torque_x = half * (-d0 + d1 + d2 - d3) if on else u2
         torque_y = half * (d0 - d1 + d2 - d3) if on else u3
         torque_z = yaw * (d0 + d1 - d2 - d3) if on else u4
-        mass = s[_plant_at(p + PLANT_MASS, i)]
-        ixx, iyy = s[_plant_at(p + PLANT_INERTIA, i)], s[_plant_at(p + PLANT_INERTIA + 1, i)]
-        izz = s[_plant_at(p + PLANT_INERTIA + 2, i)]
+        inverse_mass = s[_plant_at(p + PLANT_INVERSE_MASS, i)]
+        inverse_ixx, inverse_iyy = (
+            s[_plant_at(p + PLANT_INVERSE_INERTIA, i)],
+            s[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)],
+        )
+        inverse_izz = s[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)]
+        gyro_x, gyro_y, gyro_z = (
+            s[_plant_at(p + PLANT_GYRO, i)],
+            s[_plant_at(p + PLANT_GYRO + 1, i)],
+            s[_plant_at(p + PLANT_GYRO + 2, i)],
+        )
         s[_plant_at(k + L.POSITION_X, i)] = s[_plant_at(x + L.VELOCITY_X, i)]  # no inner loop: see
         s[_plant_at(k + L.POSITION_X + 1, i)] = s[_plant_at(x + L.VELOCITY_X + 1, i)]  # closed_loop_rhs_lanes
         s[_plant_at(k + L.POSITION_X + 2, i)] = s[_plant_at(x + L.VELOCITY_X + 2, i)]
-        s[_plant_at(k + L.VELOCITY_X, i)] = (s[_plant_at(p + PLANT_FORCE, i)] - thrust * a0) / mass
-        s[_plant_at(k + L.VELOCITY_X + 1, i)] = (s[_plant_at(p + PLANT_FORCE + 1, i)] - thrust * a1) / mass
-        s[_plant_at(k + L.VELOCITY_X + 2, i)] = (s[_plant_at(p + PLANT_FORCE + 2, i)] - thrust * a2) / mass + c.gravity
+        force = p + PLANT_FORCE
+        s[_plant_at(k + L.VELOCITY_X, i)] = (s[_plant_at(force, i)] - thrust * a0) * inverse_mass
+        s[_plant_at(k + L.VELOCITY_X + 1, i)] = (s[_plant_at(force + 1, i)] - thrust * a1) * inverse_mass
+        s[_plant_at(k + L.VELOCITY_X + 2, i)] = (s[_plant_at(force + 2, i)] - thrust * a2) * inverse_mass + c.gravity
         s[_plant_at(k + L.THRUST, i)] = xi
         s[_plant_at(k + L.THRUST_RATE, i)] = u1
         s[_plant_at(k + L.ROLL, i)] = eta
         s[_plant_at(k + L.PITCH, i)] = beta
         s[_plant_at(k + L.YAW, i)] = gamma
-        s[_plant_at(k + L.ROLL_RATE, i)] = ((iyy - izz) / ixx) * beta * gamma + torque_x / ixx
-        s[_plant_at(k + L.PITCH_RATE, i)] = ((izz - ixx) / iyy) * eta * gamma + torque_y / iyy
-        s[_plant_at(k + L.YAW_RATE, i)] = ((ixx - iyy) / izz) * eta * beta + torque_z / izz
+        s[_plant_at(k + L.ROLL_RATE, i)] = gyro_x * beta * gamma + torque_x * inverse_ixx
+        s[_plant_at(k + L.PITCH_RATE, i)] = gyro_y * eta * gamma + torque_y * inverse_iyy
+        s[_plant_at(k + L.YAW_RATE, i)] = gyro_z * eta * beta + torque_z * inverse_izz
         s[_plant_at(k + L.STATE_DIM, i)] = q0 if on else 0.0
         s[_plant_at(k + L.STATE_DIM + 1, i)] = q1 if on else 0.0
         s[_plant_at(k + L.STATE_DIM + 2, i)] = q2 if on else 0.0
@@ -571,17 +590,28 @@ def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, subste
             scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)] = world.rotor_thrust[b, a, j]
             scratch[_plant_at(PLANT_COMMAND + j, i)] = commands[b, a, j]
             scratch[_plant_at(PLANT_PARAMS + PLANT_EFFICIENCY + j, i)] = world.rotor_efficiency[b, a, j]
-        scratch[_plant_at(PLANT_PARAMS + PLANT_MASS, i)] = world.mass[b, a]
+        p = PLANT_PARAMS
+        scratch[_plant_at(p + PLANT_INVERSE_MASS, i)] = 1.0 / world.mass[b, a]
+        ixx, iyy, izz = world.inertia[b, a, 0], world.inertia[b, a, 1], world.inertia[b, a, 2]
+        scratch[_plant_at(p + PLANT_INVERSE_INERTIA, i)] = 1.0 / ixx
+        scratch[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)] = 1.0 / iyy
+        scratch[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)] = 1.0 / izz
+        scratch[_plant_at(p + PLANT_GYRO, i)] = (iyy - izz) / ixx
+        scratch[_plant_at(p + PLANT_GYRO + 1, i)] = (izz - ixx) / iyy
+        scratch[_plant_at(p + PLANT_GYRO + 2, i)] = (ixx - iyy) / izz
         for j in range(3):
-            scratch[_plant_at(PLANT_PARAMS + PLANT_INERTIA + j, i)] = world.inertia[b, a, j]
-            scratch[_plant_at(PLANT_PARAMS + PLANT_FORCE + j, i)] = world.force[b, a, j]
-        rotor = PLANT_PARAMS + PLANT_ROTOR
-        scratch[_plant_at(rotor, i)] = 1.0 if world.rotor_on[b, a] else 0.0
-        scratch[_plant_at(rotor + 1, i)] = world.rotor_arm[b, a]
-        scratch[_plant_at(rotor + 2, i)] = world.rotor_yaw[b, a]
+            scratch[_plant_at(p + PLANT_FORCE + j, i)] = world.force[b, a, j]
+        rotor = p + PLANT_ROTOR
+        on = world.rotor_on[b, a]
+        half, yaw, lag = world.rotor_arm[b, a] / np.sqrt(2.0), world.rotor_yaw[b, a], world.rotor_lag[b, a]
+        scratch[_plant_at(rotor, i)] = 1.0 if on else 0.0
+        scratch[_plant_at(rotor + 1, i)] = half
+        scratch[_plant_at(rotor + 2, i)] = yaw
         scratch[_plant_at(rotor + 3, i)] = world.rotor_min[b, a]
         scratch[_plant_at(rotor + 4, i)] = world.rotor_max[b, a]
-        scratch[_plant_at(rotor + 5, i)] = world.rotor_lag[b, a]
+        scratch[_plant_at(rotor + 5, i)] = 1.0 / lag if lag > 0.0 else 0.0
+        scratch[_plant_at(rotor + 6, i)] = 1.0 / (4.0 * half) if on else 0.0
+        scratch[_plant_at(rotor + 7, i)] = 1.0 / (4.0 * yaw) if on else 0.0
     plant_rk4_lanes(n, dt, substeps, c, scratch)
     for i in range(n):
         t = (start + i) // agents
