@@ -25,7 +25,7 @@ import scipy.linalg
 
 from quadform_env._numba import njit
 from quadform_env.physics import layout as L
-from quadform_env.sim.effects import Effect, register_effect
+from quadform_env.sim.effects import Effect, any_active, register_effect
 from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, affected_agents, check_probability
@@ -318,6 +318,8 @@ class WindData(NamedTuple):
 def wind_stage(data, lo, hi, world, arrays, settings):
     """Gusts and wind forces of teams ``lo`` … ``hi − 1``, with the step's draws from each
     team's stream (numpy twin: :meth:`Wind.numpy_stage`)."""
+    if not any_active(data.active, lo, hi):
+        return
     agents = world.force.shape[1]
     components, normals = np.empty(3), np.empty(5)
     hits, directions = np.empty(agents), np.empty(3 * agents)

@@ -20,7 +20,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 
 from quadform_env._numba import njit
-from quadform_env.sim.effects import Effect, no_stage, register_effect, static_links
+from quadform_env.sim.effects import Effect, any_active, no_stage, register_effect, static_links
 from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, check_probability
@@ -169,6 +169,8 @@ def packet_loss_stage(data, lo, hi, world, arrays, settings):
     """Lost packets of the teams of ``lo`` … ``hi − 1`` that step (the channels advance, with
     draws from each team's stream) or start an episode (nothing lost) (numpy twin:
     :meth:`PacketLoss.numpy_stage`)."""
+    if not any_active(data.active, lo, hi):
+        return
     n, slots = data.lost.shape[1], data.lost.shape[2]
     u = np.empty(n * slots)
     for b in range(lo, hi):
@@ -335,6 +337,8 @@ def switching_stage(data, lo, hi, world, arrays, settings):
     """The live links of the teams of ``lo`` … ``hi − 1`` that step (each link's chain
     advances, with draws from the team's stream) or start an episode, with the scheduled
     outages at the teams' times (numpy twin: :meth:`SwitchingTopology.numpy_stage`)."""
+    if not any_active(data.active, lo, hi):
+        return
     edges = data.up.shape[1]
     u = np.empty(edges)
     for b in range(lo, hi):

@@ -22,7 +22,7 @@ import numpy as np
 
 from quadform_env._numba import njit
 from quadform_env.physics import layout as L
-from quadform_env.sim.effects import Effect, register_effect
+from quadform_env.sim.effects import Effect, any_active, register_effect
 from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, affected_agents
@@ -102,6 +102,8 @@ def sensor_noise_stage(data, lo, hi, world, arrays, settings):
     """Measurement errors of the teams of ``lo`` … ``hi − 1`` that step or start an episode
     (their first measurement: step 0), drawn from each team's stream (numpy twin:
     :meth:`SensorNoise.numpy_stage`)."""
+    if not any_active(data.active, lo, hi):
+        return
     agents, size = world.noise.shape[1], world.noise.shape[2]
     normals = np.empty(agents * size)
     for b in range(lo, hi):

@@ -375,6 +375,17 @@ def effects_before_physics(lo, hi, world, effects, arrays, settings):
         effect_stage(effect, ACTUATOR, lo, hi, world, arrays, settings)
 
 
+@njit(inline="always")
+def any_active(active, lo, hi):
+    """Whether some team of ``lo`` … ``hi − 1`` is set in ``active`` (B,): a range stage returns
+    at once when none is, before it allocates its work space (allocations inside the threaded
+    step cost more than the stage's loop over inactive teams)."""
+    for b in range(lo, hi):
+        if active[b]:
+            return True
+    return False
+
+
 def no_stage(data, b, world, arrays, settings):
     """The compiled stage of an effect that only sets the world at each reset (the fused step
     calls nothing for it)."""
@@ -649,6 +660,7 @@ __all__ = [
     "EpisodeMixture",
     "World",
     "all_effects",
+    "any_active",
     "effect_stage",
     "effects_before_physics",
     "make_world",
