@@ -382,16 +382,21 @@ def bench_vmas(teams, min_time: float, rounds: int = ROUNDS) -> dict | None:
 SECTIONS = ("physics", "pettingzoo", "vecenv", "large_n", "disturbances", "safety", "cold_start", "render", "peers")
 #: Teams of the ``disturbances`` section.
 DISTURBANCE_TEAMS = (16, 256)
+#: Slices per round of the ``disturbances`` section (see :func:`bench_disturbances`).
+SLICES = 10
 
 
 def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS, rounds: int = ROUNDS) -> dict:
     """Steps/s of the training task (``FormationTask.step``, residual actions: the baseline law
     in every step, ending teams reset) in the nominal world and under each disturbance preset,
-    timed in turn (:func:`~quadform_env.benchmarks.timing.rates_in_turn`, ``rounds`` rounds of
-    ``min_time`` s per world): each world's rate is the median over the rounds, and its
-    ``overhead`` over the nominal world the median of the rounds' ratios − 1 (with their range,
-    ``overhead_min`` … ``overhead_max``), so that a shared machine's load, which moves over
-    seconds, moves both sides of a ratio alike."""
+    timed in turn (:func:`~quadform_env.benchmarks.timing.rates_in_turn`) in slices:
+    ``SLICES × rounds`` rounds of ``min_time / SLICES`` s per world, so that the eight worlds of
+    a round run within a quarter of a second of each other (in rounds of ``min_time`` each, a
+    shared machine's speed moved between a world and the nominal one: one run's ``robust``
+    rounds at B = 256 read +27 … +177 %). Each world's rate is the median over the rounds, its
+    ``overhead`` over the nominal world the median of the rounds' ratios − 1, with their
+    quartiles ``overhead_q1`` and ``overhead_q3`` (the extremes mean little: a slice that holds
+    the reset of a whole batch of teams, whose episodes end together, is ten times slower)."""
     from ..disturbances import PRESETS
     from ..task.config import build_task
 
@@ -410,7 +415,7 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS, rounds: int = R
                     t.reset(teams=result.terminated | result.truncated)
 
             steppers[name] = (one_step, task.num_followers)
-        rates = rates_in_turn({name: fn for name, (fn, _) in steppers.items()}, min_time, rounds)
+        rates = rates_in_turn({name: fn for name, (fn, _) in steppers.items()}, min_time / SLICES, SLICES * rounds)
         row = {}
         for name, (_, followers) in steppers.items():
             overheads = [n / r - 1.0 for n, r in zip(rates["nominal"], rates[name], strict=True)]
@@ -419,8 +424,8 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS, rounds: int = R
                 "steps_per_s": rate,
                 "agent_steps_per_s": rate * b * followers,
                 "overhead": median(overheads),
-                "overhead_min": min(overheads),
-                "overhead_max": max(overheads),
+                "overhead_q1": float(np.quantile(overheads, 0.25)),
+                "overhead_q3": float(np.quantile(overheads, 0.75)),
             }
         rows[str(b)] = row
     return rows
