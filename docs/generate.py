@@ -980,14 +980,14 @@ def _bench_robust(data: dict) -> str:
 
     def cell(world: str, r: dict) -> str:
         spread = ""
-        if "overhead_min" in r and world != "nominal":
-            spread = f", {100 * r['overhead_min']:+.0f} … {100 * r['overhead_max']:+.0f} %"
+        if "overhead_q1" in r and world != "nominal":
+            spread = f", {100 * r['overhead_q1']:+.0f} … {100 * r['overhead_q3']:+.0f} %"
         return f"{rate(r['agent_steps_per_s'])} ({100 * r['overhead']:+.0f} %{spread})"
 
     rows = [[b, *(cell(w, r) for w, r in row.items())] for b, row in rows_in.items()]
     how = "in the same run"
-    if any("overhead_min" in r for row in rows_in.values() for r in row.values()):
-        how = "timed in turn, the median (and range) of the rounds' ratios"
+    if any("overhead_q1" in r for row in rows_in.values() for r in row.values()):
+        how = "timed in turn in short slices: the median of the rounds' ratios, and their quartiles"
     return (
         "The training task (residual actions) in the nominal world and under each disturbance preset: "
         f"agent-steps/s and, in parentheses, the time overhead over nominal ({how}).\n\n"
@@ -1238,6 +1238,37 @@ def bench_safety() -> str:
     return table(header, rows) + "\n\n" + note + " " + provenance_line(BENCH_SAFETY, data)
 
 
+ROBUST_BREAKDOWN = "docs/results/robust_breakdown.json"
+ROBUST_PARTS = {
+    "nominal": "the nominal world's step",
+    "form": "the step of every world of effects, no effect on",
+    "plant": "+ the plant's RK4 where a team's world has a force, plant or actuator effect",
+    "links": "+ the sensor and link path where it has a sensor or link effect",
+    "full": "+ the effects' stages: the `robust` step",
+}
+
+
+def robust_breakdown() -> str:
+    """The compiled call of the ``robust`` step with its parts on in turn (``python -m
+    quadform_env.benchmarks.robust_breakdown``): µs per call and the ratio to nominal, per B."""
+    data = load(ROBUST_BREAKDOWN)
+    sizes = [key for key in data if key.isdigit()]
+    header = ["compiled call", *(f"B = {b}" for b in sizes)]
+    rows = [
+        [label, *(f"{data[b][part]['us_per_call']:.1f} µs ({data[b][part]['share']:.2f}×)" for b in sizes)]
+        for part, label in ROBUST_PARTS.items()
+    ]
+    drawn = ", ".join(
+        f"B = {b}: {percent(data[b]['drawn_plant'])} and {percent(data[b]['drawn_links'])}" for b in sizes
+    )
+    note = (
+        "Each row adds a part to the row above it; in parentheses the ratio to the nominal step in the same "
+        f"rounds (medians of {data[sizes[0]]['rounds']} rounds, the order reversed every other round). The teams "
+        f"whose drawn world integrates the plant, and whose world observes through sensors and links: {drawn}."
+    )
+    return table(header, rows) + "\n\n" + note + " " + provenance_line(ROBUST_BREAKDOWN, data)
+
+
 BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "paper-metrics": ((DEMO,), paper_metrics),
     "paper-summary": ((DEMO,), paper_summary),
@@ -1265,6 +1296,7 @@ BLOCKS: dict[str, tuple[tuple[str, ...], Callable[[], str]]] = {
     "obstacles-learned": ((OBSTACLES,), obstacles_learned),
     "obstacles-summary": ((OBSTACLES,), obstacles_summary),
     "bench-safety": ((BENCH_SAFETY,), bench_safety),
+    "robust-breakdown": ((ROBUST_BREAKDOWN,), robust_breakdown),
 }
 
 
