@@ -60,8 +60,9 @@ def test_compiled_draws_are_the_numpy_twins():
     seeds = np.array([0, 3, 2**64 - 1, 99], np.uint64)
     episodes, steps = np.array([0, 5, 2, 1]), np.array([1, 0, 600, 7])
     active = np.array([True, True, True, False])
-    for normal in (False, True):
-        compiled, twin = np.full((4, 7), -9.0), np.full((4, 7), -9.0)
+    # widths whose last draw is the first of a block (5), the third (7), and none left over (8)
+    for normal, width in ((False, 7), (True, 5), (True, 7), (True, 8)):
+        compiled, twin = np.full((4, width), -9.0), np.full((4, width), -9.0)
         word = np.uint64(purpose("x", 3, 2))
         _fill(seeds, episodes, steps, word, active, compiled, normal)
         _fill_numpy(seeds, episodes, steps, word, active, twin, normal)
@@ -70,7 +71,7 @@ def test_compiled_draws_are_the_numpy_twins():
         else:
             np.testing.assert_array_equal(compiled, twin)
         assert (compiled[3] == -9.0).all()  # inactive rows untouched
-        assert len(set(compiled[:3].ravel().tolist())) == 21  # distinct keys, steps and blocks
+        assert len(set(compiled[:3].ravel().tolist())) == 3 * width  # distinct keys, steps and blocks
 
 
 def test_the_draws_have_the_distributions_they_name():
