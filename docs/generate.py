@@ -979,19 +979,14 @@ def _bench_robust(data: dict) -> str:
     worlds = list(next(iter(rows_in.values())))
 
     def cell(world: str, r: dict) -> str:
-        spread = ""
-        if "overhead_q1" in r and world != "nominal":
-            spread = f", {100 * r['overhead_q1']:+.0f} … {100 * r['overhead_q3']:+.0f} %"
+        spread = "" if world == "nominal" else f", {100 * r['overhead_q1']:+.0f} … {100 * r['overhead_q3']:+.0f} %"
         return f"{rate(r['agent_steps_per_s'])} ({100 * r['overhead']:+.0f} %{spread})"
 
     rows = [[b, *(cell(w, r) for w, r in row.items())] for b, row in rows_in.items()]
-    how = "in the same run"
-    if any("overhead_q1" in r for row in rows_in.values() for r in row.values()):
-        how = "timed in turn in short slices: the median of the rounds' ratios, and their quartiles"
     return (
         "The training task (residual actions) in the nominal world and under each disturbance preset: "
-        f"agent-steps/s and, in parentheses, the time overhead over nominal ({how}).\n\n"
-        + table(["B", *(f"`{w}`" for w in worlds)], rows)
+        "agent-steps/s and, in parentheses, the time overhead over nominal (timed in turn in short slices: the "
+        "median of the rounds' ratios, and their quartiles).\n\n" + table(["B", *(f"`{w}`" for w in worlds)], rows)
     )
 
 

@@ -246,6 +246,21 @@ def split_teams(flags, gate, lo, hi, on, off):
     return count_on, count_off
 
 
+@njit(inline="always")
+def observe_by_kind(lo, hi, on, off, gate, arrays, settings, links, world, observations, with_age):
+    """Observations of teams ``lo`` … ``hi − 1``: those with ``gate and world.links_on[b]`` from
+    what their sensors and links deliver, the others from the true flat vectors (``on`` and
+    ``off``: work space of :func:`split_teams`); returns how many teams have an observation
+    beyond the output bound."""
+    linked, plain = split_teams(world.links_on, gate, lo, hi, on, off)
+    flagged = 0
+    if linked:
+        flagged += observe_world_teams(on, linked, arrays, settings, links, world, observations, with_age)
+    if plain:
+        flagged += observe_teams(off, plain, arrays, settings, links, observations, with_age)
+    return flagged
+
+
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
 SOURCES = source_digest("physics", "control", "sim", "disturbances")
 
@@ -350,11 +365,9 @@ def _fused_step_pieces(loop, parallel, cache=True):
                         lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
                     )
             if observe:
-                linked, plain = split_teams(world.links_on, link_world, lo, hi, on, off)
-                if linked:
-                    flagged += observe_world_teams(on, linked, arrays, settings, links, world, observations, with_age)
-                if plain:
-                    flagged += observe_teams(off, plain, arrays, settings, links, observations, with_age)
+                flagged += observe_by_kind(
+                    lo, hi, on, off, link_world, arrays, settings, links, world, observations, with_age
+                )
             if not outputs_within_teams(arrays, bound, lo, hi):
                 flagged += 1
         return flagged > 0
@@ -420,13 +433,9 @@ def _fused_step_staged(loop, parallel, cache=True):
                     lo = piece * per_piece
                     hi = min(batch, lo + per_piece)
                     on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
-                    linked, plain = split_teams(world.links_on, True, lo, hi, on, off)
-                    if linked:
-                        beyond += observe_world_teams(
-                            on, linked, arrays, settings, links, world, observations, with_age
-                        )
-                    if plain:
-                        beyond += observe_teams(off, plain, arrays, settings, links, observations, with_age)
+                    beyond += observe_by_kind(
+                        lo, hi, on, off, True, arrays, settings, links, world, observations, with_age
+                    )
         if rows > 1:
             for task in loop(batch * rows):
                 start = (task % rows) * OUTPUT_CHECK_ROWS
