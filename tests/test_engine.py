@@ -386,6 +386,43 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
 
 
 @needs_numba
+def test_the_step_data_share_the_world_and_a_copy_gets_its_own():
+    """The fused step of a world of effects reads the world and the built-in data through one
+    ``StructRef`` over the same arrays: a write from Python (here the wind's state) is what the
+    step integrates, and a pickled or deep-copied team builds its own over its own arrays
+    (stepping the copy leaves the original's world as it was, and both then agree bitwise)."""
+    import copy
+    import pickle
+
+    from quadform_env.disturbances import Wind
+    from quadform_env.sim.effects import BoundEffects
+
+    scenario = build_scenario("train", disturbances=(Wind(mean=(0.5, 0.0, 0.0), wind_at_20ft=1.5),))
+    team = Team(scenario, 3, backend="numba")
+    team.reset(0)
+    step_data = team.bound.step_arguments[0]
+    assert team.bound.step_arguments[0] is step_data  # built once
+    for copier in (lambda t: pickle.loads(pickle.dumps(t)), copy.deepcopy):
+        twin = copier(team)
+        assert BoundEffects._STEP_ARGUMENTS not in twin.bound.__dict__
+        before = team.bound.world.force.copy(), team.arrays.state.copy()
+        twin.step(np.zeros((3, 6, 4)))
+        assert twin.bound.step_arguments[0] is not step_data
+        np.testing.assert_array_equal(team.bound.world.force, before[0])
+        np.testing.assert_array_equal(team.arrays.state, before[1])
+        assert np.abs(twin.bound.world.force).max() > 0.0
+        team.step(np.zeros((3, 6, 4)))
+        np.testing.assert_array_equal(team.arrays.state, twin.arrays.state)
+        team.reset(0)
+    still = copy.deepcopy(team)
+    team.bound.builtin.wind.active[1] = False  # written from Python: the step reads it
+    for t in (team, still):
+        t.step(np.zeros((3, 6, 4)))
+    assert np.all(team.bound.world.force[1] == 0.0) and np.abs(still.bound.world.force[1]).max() > 0.0
+    np.testing.assert_array_equal(team.bound.world.force[[0, 2]], still.bound.world.force[[0, 2]])
+
+
+@needs_numba
 def test_a_team_runs_the_form_of_the_fused_step_for_its_size():
     """Teams of at most ``PIECE_AGENTS`` agents run the piece form (without effects in the
     nominal world), larger teams the staged one, serial or threaded by size: each team's

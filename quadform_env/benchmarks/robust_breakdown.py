@@ -48,12 +48,7 @@ def _compiled_call(team, observations) -> tuple:
 
     entries = team.__dict__[engine.COMPILED_ENTRIES]
     entry = entries[engine._array_kind(observations)]
-    args = (
-        team.arrays, team.settings, team.links, team.reference_terms(ahead=True), team.no_actions,
-        engine.CONFIGURED_MODE, True, observations, True,
-    )  # fmt: skip
-    if team.effects is not None:
-        args += team.bound.step_arguments + (team.layout.link_age,)
+    args = engine.fused_step_arguments(team, team.no_actions, engine.CONFIGURED_MODE, True, observations, True)
     return entry, args
 
 

@@ -554,8 +554,28 @@ class BoundEffects:
         )
         #: whether some effect draws its per-step numbers in Python (:meth:`Effect.draw`)
         self.draws_in_python = bool(self._drawing)
-        #: the fused step's arguments from the world on (the same objects at every call)
-        self.step_arguments = (self.world, *staged_data(self.builtin), self.extra, self.link_world)
+        self._staged = staged_data(self.builtin)
+
+    #: Attribute holding the compiled step's arguments (built on first use, dropped by pickle).
+    _STEP_ARGUMENTS = "_step_arguments"
+
+    @property
+    def step_arguments(self) -> tuple:
+        """The fused step's arguments from the world on, the same objects at every call: the
+        world and the built-in data in one :class:`~quadform_env.sim.step_data.StepData`, the
+        extra effects' data and whether the world observes through sensors and links."""
+        arguments = self.__dict__.get(self._STEP_ARGUMENTS)
+        if arguments is None:
+            from .step_data import pack_step_data
+
+            step_data = pack_step_data(self.world, *self._staged)
+            arguments = self.__dict__[self._STEP_ARGUMENTS] = (step_data, self.extra, self.link_world)
+        return arguments
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop(self._STEP_ARGUMENTS, None)  # a numba object over these arrays: rebuilt on use
+        return state
 
     def reset(self, rng, teams: np.ndarray, arrays) -> None:
         """The world of ``teams`` (index array) at their reset: the option of the mixture each

@@ -317,8 +317,8 @@ def _fused_step_pieces(loop, parallel, cache=True):
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_pieces(
-        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, force, wind, noise,
-        loss, switching, extra, link_world, with_age,
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, step_data, extra,
+        link_world, with_age,
     ):  # fmt: skip
         """The control step of B teams of at most :data:`PIECE_AGENTS` agents in one call:
         every stage of a piece of teams in turn (commands, the effects before physics, physics,
@@ -326,9 +326,10 @@ def _fused_step_pieces(loop, parallel, cache=True):
         piece's arrays (about 0.2 MB) stay in the core's cache from one stage to the next
         instead of the whole batch's streaming through memory once per stage.
 
-        One specialisation serves every world: ``world`` and the built-in effects' data
-        (``force`` … ``switching``: :func:`~quadform_env.disturbances.builtin.staged_data`) are
-        always there; a team's RK4 step integrates its plant where ``world.plant_on`` says so
+        One specialisation serves every world: ``step_data`` (a
+        :class:`~quadform_env.sim.step_data.StepData`: the world and the built-in effects' data,
+        :func:`~quadform_env.disturbances.builtin.staged_data`, in one argument) is always
+        there; a team's RK4 step integrates its plant where ``world.plant_on`` says so
         (else the nominal model's); ``link_world`` says whether the world has sensor or link
         effects, and a team observes through them where ``world.links_on`` says so (else its
         observations are the true flat vectors, as they would arrive); ``extra`` holds the
@@ -341,6 +342,8 @@ def _fused_step_pieces(loop, parallel, cache=True):
             lo = piece * per_piece
             hi = min(batch, lo + per_piece)
             on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
+            world, force, wind = step_data.world, step_data.force, step_data.wind
+            noise, loss, switching = step_data.noise, step_data.loss, step_data.switching
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
                 builtin_before_physics(lo, hi, world, force, wind, arrays, settings)
@@ -380,8 +383,8 @@ def _fused_step_staged(loop, parallel, cache=True):
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_staged(
-        arrays, settings, links, reference, actions, mode, advance, observations, observe, world, force, wind, noise,
-        loss, switching, extra, link_world, with_age,
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, step_data, extra,
+        link_world, with_age,
     ):  # fmt: skip
         """The control step of B teams in one call, each stage over the whole batch in turn
         (teams of more than :data:`PIECE_AGENTS` agents, whose physics and output checks are
@@ -392,7 +395,8 @@ def _fused_step_staged(loop, parallel, cache=True):
             for piece in loop(pieces):
                 lo = piece * per_piece
                 prepare_teams(lo, min(batch, lo + per_piece), actions, mode, arrays, settings)
-            builtin_before_physics(0, batch, world, force, wind, arrays, settings)  # one thread: few teams
+            world = step_data.world
+            builtin_before_physics(0, batch, world, step_data.force, step_data.wind, arrays, settings)  # one thread
             effects_before_physics(0, batch, world, extra, arrays, settings)
             per_team = (agents + PLANT_BLOCK - 1) // PLANT_BLOCK  # blocks of a team (a team's own model)
             everyone = np.arange(batch)  # the teams in order: quadrotor k = b A + a
@@ -400,10 +404,11 @@ def _fused_step_staged(loop, parallel, cache=True):
                 b, k = task // per_team, task % per_team
                 start = b * agents + k * PLANT_BLOCK
                 stop = min((b + 1) * agents, start + PLANT_BLOCK)
-                if world.plant_on[b]:
+                team_world = step_data.world  # inside the loop: see the step data's module
+                if team_world.plant_on[b]:
                     plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
                     plant_rk4_team_block(
-                        arrays.state, world, arrays.commands, everyone, start, stop, dt, substeps,
+                        arrays.state, team_world, arrays.commands, everyone, start, stop, dt, substeps,
                         settings[0].physics, plant_scratch,
                     )  # fmt: skip
                 else:
@@ -427,14 +432,17 @@ def _fused_step_staged(loop, parallel, cache=True):
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
         if link_world:
-            sensors_and_links_teams(0, batch, arrays, settings, links, world, noise, loss, switching, extra, advance)
+            sensors_and_links_teams(
+                0, batch, arrays, settings, links, step_data.world, step_data.noise, step_data.loss,
+                step_data.switching, extra, advance,
+            )  # fmt: skip
             if observe:
                 for piece in loop(pieces):
                     lo = piece * per_piece
                     hi = min(batch, lo + per_piece)
                     on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
                     beyond += observe_by_kind(
-                        lo, hi, on, off, True, arrays, settings, links, world, observations, with_age
+                        lo, hi, on, off, True, arrays, settings, links, step_data.world, observations, with_age
                     )
         if rows > 1:
             for task in loop(batch * rows):
@@ -463,6 +471,26 @@ _uncached: dict = {}
 def _runs_staged(team) -> bool:
     """Whether a team runs the staged form of the fused step (else the piece form)."""
     return team.arrays.state.shape[1] > PIECE_AGENTS
+
+
+def _runs_nominal(team) -> bool:
+    """Whether a team runs the nominal world's form of the fused step (no effects, pieces)."""
+    return team.effects is None and not _runs_staged(team)
+
+
+def fused_step_arguments(team, actions, mode, advance: bool, observations, observe: bool) -> tuple:
+    """The arguments of a team's fused step (its form's signature): the team's arrays, settings,
+    links and reference, the step's ``actions`` (B, N, 4) float64, ``mode``, ``advance``, the
+    ``observations`` buffer and whether to fill it, and, unless the team runs the nominal form,
+    the world and the effects' data (:attr:`~quadform_env.sim.effects.BoundEffects.step_arguments`)
+    and whether the observations carry link ages."""
+    args = (
+        team.arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
+        observations, observe,
+    )  # fmt: skip
+    if _runs_nominal(team):
+        return args
+    return args + team.bound.step_arguments + (team.layout.link_age,)
 
 
 def _fused_for(bound, staged: bool):
@@ -524,24 +552,17 @@ class CompiledEngine(Engine):
         observe = observations is not None
         if not observe:
             observations = team.no_observations
-        staged = _runs_staged(team)
-        nominal = team.effects is None and not staged
-        args = (
-            arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
-            observations, observe,
-        )  # fmt: skip
-        if not nominal:
-            args += bound.step_arguments + (team.layout.link_age,)
         # Every argument but the observations has the same numba type at every call of a team
         # (the team hands over float64 C-contiguous actions): after the first call through the
-        # dispatcher, call the compiled overload directly, which skips typing its eighteen
-        # arguments (about 10 µs, a third of a small step).
+        # dispatcher, call the compiled overload directly, which skips typing its arguments
+        # (about 10 µs for eighteen, a third of a small step).
         entries = team.__dict__.get(COMPILED_ENTRIES)
         if entries is None:
             entries = team.__dict__[COMPILED_ENTRIES] = {}
         key = _array_kind(observations)
         entry = entries.get(key)
         if entry is None:
+            staged, nominal = _runs_staged(team), _runs_nominal(team)
             quadrotors = arrays.state.shape[0] * arrays.state.shape[1]
             # effects outside the built-in layout run their stages in the piece loop: serial
             threaded = quadrotors >= PARALLEL_THRESHOLD and (staged or len(bound.extra) == 1)
@@ -551,12 +572,14 @@ class CompiledEngine(Engine):
             what = functools.partial(describe_step, None if nominal else bound, threaded)
             seconds = STEP_COMPILE_SECONDS["nominal" if nominal else "effects", "threaded" if threaded else "serial"]
             with announcing(what, seconds, kernel):  # the first-compile line, if numba compiles
+                # (the step data's constructor compiles at the first call of a world of effects)
+                args = fused_step_arguments(team, actions, mode, advance, observations, observe)
                 # before the fused step loads: see its docstring
                 load_inner_functions(world=None if nominal else bound.world, fused_step=True)
                 beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:
-            beyond = entry(*args)
+            beyond = entry(*fused_step_arguments(team, actions, mode, advance, observations, observe))
         _large_team_collisions(team)
         return beyond
 

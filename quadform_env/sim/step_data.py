@@ -1,0 +1,56 @@
+"""The world and the built-in effects' data as one argument of the fused step.
+
+The fused step of every world of effects reads the :class:`~quadform_env.sim.effects.World`
+(28 arrays) and the data of the built-in types with a compiled stage (constant force, wind,
+sensor noise, packet loss, switching links: 31 arrays). Passed as six ``NamedTuple``
+arguments, numba unboxes each of those 59 arrays from its Python object at every call, about
+0.2 µs each: a fifth of the step of 16 teams. :class:`StepData` holds the same six tuples in
+one numba ``StructRef``, which the call unboxes as one object (one reference count). It shares
+their memory: what Python writes into the arrays (a reset) the compiled step reads, and the
+other way round.
+
+Python keeps working on the ``NamedTuple`` objects; only the compiled engine asks for the
+``StructRef`` (:attr:`~quadform_env.sim.effects.BoundEffects.step_arguments`), which is built
+once per team batch by a cached compiled constructor, :func:`pack_step_data`, and rebuilt after
+a copy (it does not pickle). The fused step reads the tuples back inside each of its loops
+(``step_data.world`` …): numba's threaded loops take tuples of arrays as arguments only when
+they are arguments of the function itself.
+"""
+
+from __future__ import annotations
+
+from quadform_env._numba import AVAILABLE, njit
+
+#: The fields of :class:`StepData`, in the order of :func:`pack_step_data`'s arguments.
+FIELDS = ("world", "force", "wind", "noise", "loss", "switching")
+
+if AVAILABLE:  # pragma: no branch - the numpy engine never builds one
+    from numba.core import types
+    from numba.experimental import structref
+
+    @structref.register
+    class StepDataType(types.StructRef):
+        """numba's type of :class:`StepData`: one field per tuple, typed as its value."""
+
+        def preprocess_fields(self, fields):
+            return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+    class StepData(structref.StructRefProxy):
+        """The fused step's view of a team batch's world and built-in effects' data (see the
+        module docstring); fields as in :data:`FIELDS`, read in compiled code only."""
+
+    structref.define_proxy(StepData, StepDataType, list(FIELDS))
+
+    @njit(cache=True)
+    def pack_step_data(world, force, wind, noise, loss, switching):
+        """A :class:`StepData` of the world and the built-in data (``ForceData``,
+        ``WindData``, ``NoiseData``, ``LossData``, ``SwitchingData``), sharing their arrays."""
+        return StepData(world, force, wind, noise, loss, switching)
+
+else:  # pragma: no cover
+
+    def pack_step_data(world, force, wind, noise, loss, switching):
+        raise RuntimeError("the fused step's data need numba: pip install numba")
+
+
+__all__ = ["FIELDS", "pack_step_data"]
