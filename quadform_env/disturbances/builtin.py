@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from quadform_env._numba import COMPILED_ONLY, njit
+from quadform_env.sim.effects import any_active
 
 from .forces import ConstantForce, ForceData, Wind, WindData, constant_force_stage, wind_stage
 from .links import (
@@ -61,6 +62,15 @@ def staged_data(builtin: BuiltinData) -> tuple:
     return builtin.constant_force, builtin.wind, builtin.noise, builtin.loss, builtin.switching
 
 
+# The three below call a stage only when some team of the range has its effect: a call that
+# takes the world (28 arrays) takes and drops a reference to each of its arrays, atomically, and
+# to each of the data tuple's (0.5–0.8 µs a call, the stage's own return included, against
+# 0.01 µs for the test), which a piece of teams paid for every stage. The sensor and link ones
+# are inlined where they are called, for the same reason; the one before physics is not: it is
+# called in the threaded step's loop, where numba's parallel transform of inlined code lost
+# writes (the engines disagreed).
+
+
 @njit(**COMPILED_ONLY)
 def builtin_before_physics(lo, hi, world, force, wind, arrays, settings):
     """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then the built-in force
@@ -71,21 +81,26 @@ def builtin_before_physics(lo, hi, world, force, wind, arrays, settings):
         for a in range(agents):
             for k in range(3):
                 world.force[b, a, k] = 0.0
-    constant_force_stage(force, lo, hi, world, arrays, settings)
-    wind_stage(wind, lo, hi, world, arrays, settings)
+    if any_active(force.active, lo, hi):
+        constant_force_stage(force, lo, hi, world, arrays, settings)
+    if any_active(wind.active, lo, hi):
+        wind_stage(wind, lo, hi, world, arrays, settings)
 
 
-@njit(**COMPILED_ONLY)
+@njit(inline="always")
 def builtin_sensors(lo, hi, world, noise, arrays, settings):
     """The built-in sensor stage of teams ``lo`` … ``hi − 1``."""
-    sensor_noise_stage(noise, lo, hi, world, arrays, settings)
+    if any_active(noise.active, lo, hi):
+        sensor_noise_stage(noise, lo, hi, world, arrays, settings)
 
 
-@njit(**COMPILED_ONLY)
+@njit(inline="always")
 def builtin_links(lo, hi, world, loss, switching, arrays, settings):
     """The built-in link stages of teams ``lo`` … ``hi − 1`` (the delay is set at each reset)."""
-    packet_loss_stage(loss, lo, hi, world, arrays, settings)
-    switching_stage(switching, lo, hi, world, arrays, settings)
+    if any_active(loss.active, lo, hi):
+        packet_loss_stage(loss, lo, hi, world, arrays, settings)
+    if any_active(switching.active, lo, hi):
+        switching_stage(switching, lo, hi, world, arrays, settings)
 
 
 __all__ = [

@@ -234,15 +234,18 @@ def deliver_teams(lo, hi, world, links, advance):
                     world.link_message[b, i, s, j] = world.history[row, b, source, j]
                 world.link_age[b, i, s] = age
         if world.check_leader_reachable[0]:
-            world.leader_reachable[b] = leader_reachable_team(b, world, links, reached)
+            world.leader_reachable[b] = leader_reachable_team(b, world.link_up, links.index, reached)
         world.fresh[b] = False
 
 
 @njit(**COMPILED_ONLY)
-def leader_reachable_team(b, world, links, reached):
-    """Lemma 1 on the live links of team ``b`` (numpy twin: :func:`leader_reachable_numpy`);
-    ``reached`` (N + 1,) bool is work space."""
-    n, slots = world.link_up.shape[1], world.link_up.shape[2]
+def leader_reachable_team(b, link_up, index, reached):
+    """Lemma 1 on the live links of team ``b`` (numpy twin: :func:`leader_reachable_numpy`):
+    ``link_up`` (B, N, S) ``world.link_up``, ``index`` (N, M) the neighbour of each slot
+    (``links.index``), ``reached`` (N + 1,) bool work space. It takes these two arrays and not
+    the world and the links: it runs once per team and step, and a call takes a reference to
+    each array of its arguments."""
+    n, slots = link_up.shape[1], link_up.shape[2]
     for i in range(n):
         reached[i] = False
     reached[n] = True
@@ -253,8 +256,8 @@ def leader_reachable_team(b, world, links, reached):
             if reached[i]:
                 continue
             for s in range(slots):
-                source = n if s == O.LEADER_SLOT else links.index[i, s - 1]
-                if world.link_up[b, i, s] and reached[source]:
+                source = n if s == O.LEADER_SLOT else index[i, s - 1]
+                if link_up[b, i, s] and reached[source]:
                     reached[i] = True
                     changed = True
                     break
