@@ -1,7 +1,7 @@
 """The line a process prints on stderr when it really starts compiling one of quadform's kernels.
 
 A fresh install's first reset compiles the environment's step with numba, once per machine:
-15–25 s on a 2-core machine for the nominal world's serial step, 35–50 s for the step that
+15–25 s on a 2-core machine for the nominal world's serial step, 45–60 s for the step that
 every world of built-in effects shares (measured from an empty cache; see
 :data:`STEP_COMPILE_SECONDS`), after which every process loads the machine code from numba's
 on-disk cache in about a second. So
@@ -52,13 +52,14 @@ QUIET_VARIABLE = "QUADFORM_QUIET_COMPILE"
 #: How long the environment step's first compile takes, by (world, form): the nominal world's
 #: step, and the one every world of built-in effects shares. The first reset and step from an
 #: empty cache on a 2-core machine with one other job running (wall and CPU seconds of one run
-#: each, the shared step: ``gymnasium.make`` of one team 46.6 and 46.4, after which ``robust``
-#: and ``wind`` compiled nothing; ``make_vec`` of 128 teams, the threaded step, 54.1 and 53.9;
+#: each, the shared step: ``gymnasium.make`` of one team 46.6 and 46.4, and in two later runs
+#: on an idle machine 50.7 and 55.6 s, after which ``robust`` and ``wind`` compiled nothing;
+#: ``make_vec`` of 128 teams, the threaded step, 54.1 and 53.9;
 #: the nominal step as measured before: 20.2 and 15.4, threaded 35.7 and 23.7).
 STEP_COMPILE_SECONDS = {
     ("nominal", "serial"): "15-25 s",
     ("nominal", "threaded"): "25-40 s",
-    ("effects", "serial"): "35-50 s",
+    ("effects", "serial"): "45-60 s",
     ("effects", "threaded"): "50-60 s",
 }
 #: The same for the standalone RK4 kernel of :mod:`quadform_env.physics` (``step_kernel``).
