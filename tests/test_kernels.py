@@ -10,6 +10,10 @@ from quadform_env.sim.team import Termination
 from quadform_env.task.config import build_scenario
 from quadform_env.task.task import FormationTask
 
+#: A packed register of at least 256 bits in x86 assembly: ``ymm``, or ``zmm`` where LLVM tunes
+#: for a CPU with AVX-512 (Zen 4 and 5 among them) and packs 8 doubles into one.
+WIDE_REGISTER = r"%[yz]mm"
+
 pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
 
 
@@ -218,7 +222,7 @@ def test_the_closed_loop_is_vectorised_across_quadrotors():
     features = binding.get_host_cpu_features()
     if features.get("avx2") and features.get("fma"):
         assembly = next(iter(fresh.inspect_asm().values()))
-        assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*%ymm", assembly)) > 50
+        assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*" + WIDE_REGISTER, assembly)) > 50
     from quadform_env.physics import layout
 
     derivative = rows[kernel.LANE_K : kernel.LANE_K + 14]
@@ -228,11 +232,12 @@ def test_the_closed_loop_is_vectorised_across_quadrotors():
     np.testing.assert_allclose(others, 0.0, atol=1e-12)
 
 
-def test_the_float32_lanes_run_float32_arithmetic_eight_wide():
+def test_the_float32_lanes_run_float32_arithmetic_at_least_eight_wide():
     """The float32 twin of the closed-loop right-hand side compiles to packed float32 arithmetic
     and none in float64: no float64 constant promotes it (a literal 2.0 would, through an
     fpext of every operand), and on a CPU with AVX2 and FMA its machine code has packed
-    single-precision FMAs on 256-bit registers, 8 quadrotors each."""
+    single-precision FMAs on 256-bit registers, 8 quadrotors each (16 on 512-bit ones, where
+    LLVM tunes for a CPU with AVX-512: see :data:`WIDE_REGISTER`)."""
     import re
 
     from llvmlite import binding
@@ -253,13 +258,13 @@ def test_the_float32_lanes_run_float32_arithmetic_eight_wide():
     rows[kernel.LANE_COMMAND + 2] = 1.0
     fresh(scratch, kernel.BLOCK, kernel.constants(QuadrotorParams(), np.float32)[0])
     ir = next(iter(fresh.inspect_llvm().values()))
-    assert len(re.findall(r"fmul (?:contract )?<8 x float>", ir)) > 100
-    assert len(re.findall(r"fdiv (?:contract )?<8 x float>", ir)) >= 4
+    assert len(re.findall(r"fmul (?:contract )?<(?:8|16) x float>", ir)) > 100
+    assert len(re.findall(r"fdiv (?:contract )?<(?:8|16) x float>", ir)) >= 4
     assert not re.findall(r"(?:fpext|f(?:add|sub|mul|div) (?:contract )?(?:<\d+ x )?double)", ir)
     features = binding.get_host_cpu_features()
     if features.get("avx2") and features.get("fma"):
         assembly = next(iter(fresh.inspect_asm().values()))
-        assert len(re.findall(r"vfn?m(?:add|sub)\d+ps\s[^\n]*%ymm", assembly)) > 50
+        assert len(re.findall(r"vfn?m(?:add|sub)\d+ps\s[^\n]*" + WIDE_REGISTER, assembly)) > 50
     np.testing.assert_allclose(rows[kernel.LANE_K + 7], -QuadrotorParams().mass, rtol=1e-6)  # ξ' = −M r̄_z
 
 
@@ -286,8 +291,8 @@ def test_the_plant_right_hand_side_is_vectorised_too():
     features = binding.get_host_cpu_features()
     if features.get("avx2") and features.get("fma"):
         assembly = next(iter(fresh.inspect_asm().values()))
-        assert len(re.findall(r"vdivpd\s[^\n]*%ymm", assembly)) >= 4
-        assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*%ymm", assembly)) > 80
+        assert len(re.findall(r"vdivpd\s[^\n]*" + WIDE_REGISTER, assembly)) >= 4
+        assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*" + WIDE_REGISTER, assembly)) > 80
 
 
 def test_the_flop_counter_counts_each_operation_once():
@@ -366,7 +371,7 @@ def test_the_peak_loop_is_packed_fused_multiply_adds_with_the_right_results():
         fresh = njit(error_model="numpy", fastmath={"contract"})(flops.fma_rows.py_func)
         fresh(rows, 0, 1, 0.9, 0.01)
         assembly = next(iter(fresh.inspect_asm().values()))
-        assert len(re.findall(r"vfmadd\d+pd\s[^\n]*%ymm", assembly)) >= flops.PEAK_ROWS * flops.PEAK_DEPTH
+        assert len(re.findall(r"vfmadd\d+pd\s[^\n]*" + WIDE_REGISTER, assembly)) >= flops.PEAK_ROWS * flops.PEAK_DEPTH
 
 
 def test_the_bench_times_the_kernel_in_turn_with_the_peak_and_divides_round_by_round(monkeypatch):
