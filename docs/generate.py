@@ -1003,6 +1003,12 @@ def _bench_rest(data: dict) -> str:
                 f"; a VecEnv of {cold['threaded_teams']} teams, which compiles the threaded step: "
                 f"{cold['threaded_first_step_s']:.1f} s"
             )
+        if "robust_first_step_s" in cold:
+            line += (
+                f"; the `robust` world (the step every world of built-in effects shares): "
+                f"{cold['robust_first_step_s']:.1f} s with the compile worker, "
+                f"{cold['robust_alone_first_step_s']:.1f} s without (`QUADFORM_COMPILE_WORKER=0`)"
+            )
         lines.append(line + ".")
     render = data.get("render")
     if render:

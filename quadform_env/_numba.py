@@ -74,8 +74,9 @@ def source_digest(*folders: str) -> str:
 
     numba's cache checks only the timestamp of the file that holds a cached function, not of
     the functions it calls. A kernel that calls stages from other files closes over this
-    digest, so that any change in those files changes its cache key and recompiles it; the
-    stages it calls are not cached on their own.
+    digest, so that any change in those files changes its cache key and recompiles it; so does
+    each stage cached on its own (those the compile worker builds), and the other stages are
+    not cached.
     """
     root = Path(__file__).parent
     digest = hashlib.sha256()
@@ -86,10 +87,15 @@ def source_digest(*folders: str) -> str:
     return digest.hexdigest()
 
 
+#: Digest of the sources the fused step compiles in: closed over by the fused step and by the
+#: stages cached on their own for the compile worker (:mod:`quadform_env._compile_worker`).
+STEP_SOURCES = source_digest("physics", "control", "sim", "disturbances")
+
 __all__ = [
     "AVAILABLE",
     "COMPILED_ONLY",
     "PARALLEL_THRESHOLD",
+    "STEP_SOURCES",
     "Batched",
     "batched",
     "literal_unroll",

@@ -195,24 +195,31 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
 
 def test_cold_start_runs_the_threaded_vecenv_in_a_process_of_its_own(monkeypatch):
     """Each cold start is a script of its own (a fresh process, an empty cache); the threaded one
-    steps a VecEnv above the threads' threshold, and its figures are kept apart."""
+    steps a VecEnv above the threads' threshold, and its figures are kept apart, as are those of
+    the robust world with the compile worker and without it."""
+    from quadform_env._compile_worker import WORKER_VARIABLE
     from quadform_env._numba import PARALLEL_THRESHOLD
     from quadform_env.benchmarks import suite
 
     scripts = []
 
-    def fresh(script):
-        scripts.append(script)
-        return {"import_s": 1.0, "first_step_s": 2.0} if len(scripts) == 1 else {"first_step_s": 7.0}
+    def fresh(script, **variables):
+        scripts.append((script, variables))
+        return {"import_s": 1.0, "first_step_s": 2.0} if len(scripts) == 1 else {"first_step_s": 5.0 + len(scripts)}
 
     monkeypatch.setattr(suite, "_fresh_process", fresh)
-    assert suite.bench_cold_start(threaded=False) == {"import_s": 1.0, "first_step_s": 2.0}
-    assert len(scripts) == 1 and "formation_v0" in scripts[0]
+    assert suite.bench_cold_start(threaded=False, robust=False) == {"import_s": 1.0, "first_step_s": 2.0}
+    assert len(scripts) == 1 and "formation_v0" in scripts[0][0]
     scripts.clear()
     result = suite.bench_cold_start()
-    assert result == {"import_s": 1.0, "first_step_s": 2.0, "threaded_teams": 128, "threaded_first_step_s": 7.0}
-    assert f"FormationVecEnv(num_teams={suite.COLD_START_TEAMS}," in scripts[1]
+    assert result == {
+        "import_s": 1.0, "first_step_s": 2.0, "threaded_teams": 128, "threaded_first_step_s": 7.0,
+        "robust_first_step_s": 8.0, "robust_alone_first_step_s": 9.0,
+    }  # fmt: skip
+    assert f"FormationVecEnv(num_teams={suite.COLD_START_TEAMS}," in scripts[1][0]
     assert suite.COLD_START_TEAMS * 7 >= PARALLEL_THRESHOLD  # the paper's six followers and the leader
+    assert all('disturbances="robust"' in script for script, _ in scripts[2:])
+    assert [variables for _, variables in scripts] == [{}, {}, {WORKER_VARIABLE: "1"}, {WORKER_VARIABLE: "0"}]
 
 
 def test_the_bench_names_the_cpu_generation_from_cpuinfo():

@@ -20,6 +20,7 @@ LAYERS = (
             "quadform_env.arguments",
             "quadform_env.provenance",
             "quadform_env._first_compile",
+            "quadform_env._compile_worker",
         ),
     ),
     ("physics", ("quadform_env.physics",)),

@@ -200,3 +200,87 @@ def test_a_kernel_that_cannot_be_cached_says_every_process_compiles_it():
     assert not _first_compile.cacheable(uncached) and _first_compile.cacheable(cached)
     assert "every process compiles it" in _first_compile.notice("a step", "1 s", uncached)
     assert "once per machine" in _first_compile.notice("a step", "1 s", cached)
+
+
+#: A user's first 20 steps in the robust world (one team: the serial piece form); prints whether
+#: a compile worker started, numba's cache hits and misses of each function it builds, and a
+#: digest of the last observations.
+ROBUST_STEPS = """
+import hashlib, json
+import numpy as np, gymnasium, quadform_env
+from quadform_env import _compile_worker
+from quadform_env.disturbances import builtin
+from quadform_env.sim.stages import links
+started = []
+start = _compile_worker.Worker.start
+def recorded(self):
+    started.append(self.started)
+    start(self)
+_compile_worker.Worker.start = recorded
+env = gymnasium.make("quadform/Formation-v0", disturbances="robust")
+obs, _ = env.reset(seed=0)
+for _ in range(20):
+    obs, *_ = env.step(np.full(env.action_space.shape, 0.1, dtype=np.float32))
+items = {d.py_func.__name__: [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
+         for d in (builtin.builtin_before_physics, links.sensors_and_links_teams, links.observe_world_teams)}
+print(json.dumps({"worker": started[:1] == [False], "items": items,
+                  "digest": hashlib.sha256(np.ascontiguousarray(obs).tobytes()).hexdigest()}))
+"""
+
+
+def test_a_worker_process_compiles_part_of_the_first_robust_step_and_the_step_is_the_same(tmp_path):
+    """From an empty cache, the first step of a world of effects starts a compile worker, and
+    this process loads each function the worker builds from the cache (a hit, no compile: the
+    worker's argument types are those of the step's calls); a second process loads the whole
+    step from the cache and starts none. Both end 20 steps with the same observations to the
+    bit: the machine code this process linked from the worker's libraries is the code it loads
+    later."""
+    first, second = (json.loads(_python(["-c", ROBUST_STEPS], tmp_path).stdout) for _ in range(2))
+    assert first["worker"] and not second["worker"]
+    assert first["items"] == {name: [1, 0] for name in first["items"]} and len(first["items"]) == 3
+    assert second["items"] == {name: [0, 0] for name in first["items"]}  # inside the cached step
+    assert first["digest"] == second["digest"]
+
+
+#: The worker's protocol on a module of the test's own: an item the worker cannot compile
+#: (its types do not fit) and one it can; this process then asks for the second.
+WORKER_PROTOCOL = """
+import json
+from numba import njit, types
+import probe
+from quadform_env import _compile_worker as ch
+items = [ch.Item("probe", "add", (types.unicode_type, types.float64)),
+         ch.Item("probe", "add", (types.float64, types.float64))]
+with ch.compiling_alongside(items) as worker:
+    njit(lambda x: x + 1)(1)  # a compile: the worker starts
+    probe.add.compile((types.float64, types.float64))  # waits for the worker, then loads
+    finished = sorted(worker.finished) if worker is not None else []
+stats = probe.add.stats
+print(json.dumps({"finished": finished, "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values()), "sum": probe.add(1.5, 2.0)}))
+"""
+
+
+@pytest.mark.parametrize("worker", ["1", "0"])
+def test_the_worker_survives_an_item_it_cannot_compile_and_can_be_turned_off(worker, tmp_path):
+    """The worker reports each item done, compiled or not, and goes on; the caller loads what it
+    built (a cache hit). With ``QUADFORM_COMPILE_WORKER=0`` no worker starts and the caller
+    compiles the function itself (a miss), with the same result."""
+    from quadform_env import _compile_worker
+
+    (tmp_path / "probe.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef add(x, y):\n    return x + y\n"
+    )
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    env[_compile_worker.WORKER_VARIABLE] = worker
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    run = subprocess.run(
+        [sys.executable, "-c", WORKER_PROTOCOL], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    result = json.loads(run.stdout)
+    assert result["sum"] == 3.5
+    if worker == "1":
+        assert result["finished"] == [0, 1] and (result["hits"], result["misses"]) == (1, 0)
+    else:
+        assert result["finished"] == [] and (result["hits"], result["misses"]) == (0, 1)

@@ -551,27 +551,53 @@ print(json.dumps({"first_step_s": t2 - t1, "first_step_cpu_s": c2 - c1}))
 """
 
 
-def _fresh_process(script: str) -> dict:
-    """The JSON line that ``script`` prints, run in a new process with an empty numba cache."""
+#: The first reset and step of the ``robust`` world (one team: the step of every world of
+#: built-in effects, serial), import excluded.
+_COLD_START_ROBUST = """
+import json, time
+import numpy as np
+import gymnasium, quadform_env
+t1, c1 = time.perf_counter(), time.process_time()
+env = gymnasium.make("quadform/Formation-v0", disturbances="robust")
+env.reset(seed=0)
+env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+t2, c2 = time.perf_counter(), time.process_time()
+print(json.dumps({"first_step_s": t2 - t1, "first_step_cpu_s": c2 - c1}))
+"""
+
+
+def _fresh_process(script: str, **variables: str) -> dict:
+    """The JSON line that ``script`` prints, run in a new process with an empty numba cache (and
+    the environment ``variables`` set)."""
     import subprocess
     import tempfile
 
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, **variables)
         done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def bench_cold_start(threaded: bool = True) -> dict:
+def bench_cold_start(threaded: bool = True, robust: bool = True) -> dict:
     """Cold start of a fresh install: a new process with an empty numba cache makes, resets and
     steps ``formation_v0`` once; seconds of wall clock and of CPU for the import and for that
     first step (most of it compiling the fused step). With ``threaded``, another such process
     does the same with a VecEnv of :data:`COLD_START_TEAMS` teams, which compiles the threaded
-    form (``threaded_first_step_s``, ``threaded_first_step_cpu_s``)."""
+    form (``threaded_first_step_s``, ``threaded_first_step_cpu_s``). With ``robust``, two more
+    make, reset and step the ``robust`` world, one after the other: with the compile worker
+    (:mod:`quadform_env._compile_worker`; ``robust_first_step_s``, and this process's CPU
+    seconds, the worker's not counted) and without it (``QUADFORM_COMPILE_WORKER=0``:
+    ``robust_alone_first_step_s``)."""
+    from quadform_env._compile_worker import WORKER_VARIABLE
+
     result = _fresh_process(_COLD_START)
     if threaded:
         vec = _fresh_process(_COLD_START_THREADED % COLD_START_TEAMS)
         result |= {"threaded_teams": COLD_START_TEAMS} | {f"threaded_{key}": value for key, value in vec.items()}
+    if robust:
+        for name, worker in (("robust", "1"), ("robust_alone", "0")):
+            world = _fresh_process(_COLD_START_ROBUST, **{WORKER_VARIABLE: worker})
+            result |= {f"{name}_{key}": value for key, value in world.items()}
     return result
 
 
@@ -650,7 +676,7 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None,
     if section("safety"):
         result["safety"] = bench_safety(min_time, rounds=rounds)
     if section("cold_start"):
-        result["cold_start"] = cold = bench_cold_start(threaded=not quick)
+        result["cold_start"] = cold = bench_cold_start(threaded=not quick, robust=not quick)
         echo(
             f"\ncold start (fresh process, empty compilation cache): import {cold['import_s']:.2f} s, first reset + "
             f"step {cold['first_step_s']:.2f} s ({cold['first_step_cpu_s']:.2f} s of CPU)"
@@ -659,6 +685,11 @@ def run(quick: bool = False, out: Path | None = None, echo=print, progress=None,
             echo(
                 f"  threaded (SB3 VecEnv of {cold['threaded_teams']} teams, another fresh process): first reset + "
                 f"step {cold['threaded_first_step_s']:.2f} s ({cold['threaded_first_step_cpu_s']:.2f} s of CPU)"
+            )
+        if "robust_first_step_s" in cold:
+            echo(
+                f"  robust world (two more fresh processes): first reset + step {cold['robust_first_step_s']:.2f} s "
+                f"with the compile worker, {cold['robust_alone_first_step_s']:.2f} s without"
             )
     if section("render"):
         result["render"] = bench_render(min_time)

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from quadform_env._numba import COMPILED_ONLY, njit
+from quadform_env._numba import COMPILED_ONLY, STEP_SOURCES, njit
 from quadform_env.sim.effects import any_active
 
 from .forces import ConstantForce, ForceData, Wind, WindData, constant_force_stage, wind_stage
@@ -71,20 +71,31 @@ def staged_data(builtin: BuiltinData) -> tuple:
 # writes (the engines disagreed).
 
 
-@njit(**COMPILED_ONLY)
-def builtin_before_physics(lo, hi, world, force, wind, arrays, settings):
-    """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then the built-in force
-    stages (the plant and actuator effects set the world at each reset; numpy twin:
-    :meth:`~quadform_env.sim.effects.BoundEffects.numpy_stages` of the slots before physics)."""
-    agents = world.force.shape[1]
-    for b in range(lo, hi):
-        for a in range(agents):
-            for k in range(3):
-                world.force[b, a, k] = 0.0
-    if any_active(force.active, lo, hi):
-        constant_force_stage(force, lo, hi, world, arrays, settings)
-    if any_active(wind.active, lo, hi):
-        wind_stage(wind, lo, hi, world, arrays, settings)
+def _builtin_before_physics():
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
+    def builtin_before_physics(lo, hi, world, force, wind, arrays, settings):
+        """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then the built-in
+        force stages (the plant and actuator effects set the world at each reset; numpy twin:
+        :meth:`~quadform_env.sim.effects.BoundEffects.numpy_stages` of the slots before physics).
+        Cached on its own, keyed by the step's sources, for the compile worker
+        (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
+        agents = world.force.shape[1]
+        for b in range(lo, hi):
+            for a in range(agents):
+                for k in range(3):
+                    world.force[b, a, k] = 0.0
+        if any_active(force.active, lo, hi):
+            constant_force_stage(force, lo, hi, world, arrays, settings)
+        if any_active(wind.active, lo, hi):
+            wind_stage(wind, lo, hi, world, arrays, settings)
+
+    return builtin_before_physics
+
+
+builtin_before_physics = _builtin_before_physics()
 
 
 @njit(inline="always")

@@ -20,8 +20,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from quadform_env._compile_worker import compiling_alongside
 from quadform_env._first_compile import STEP_COMPILE_SECONDS, announcing
-from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, batched, njit, source_digest
+from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, STEP_SOURCES, batched, njit
 from quadform_env.disturbances.builtin import builtin_before_physics
 from quadform_env.physics import layout as L
 from quadform_env.physics.kernel import (
@@ -262,7 +263,7 @@ def observe_by_kind(lo, hi, on, off, gate, arrays, settings, links, world, obser
 
 
 #: Digest of the sources the fused step compiles in (see :func:`quadform_env._numba.source_digest`).
-SOURCES = source_digest("physics", "control", "sim", "disturbances")
+SOURCES = STEP_SOURCES
 
 
 @njit(**COMPILED_ONLY)
@@ -493,6 +494,36 @@ def fused_step_arguments(team, actions, mode, advance: bool, observations, obser
     return args + team.bound.step_arguments + (team.layout.link_age,)
 
 
+def worker_items(team, observations, threaded: bool) -> list:
+    """What the compile worker (:mod:`quadform_env._compile_worker`) builds while this process
+    compiles the rest of the piece form of the step of a world of built-in effects (``threaded``:
+    its threaded form): the built-in stages before physics, the sensor and link path and the
+    observations through the links, about half of the step's compile, each with the numba types
+    of the arguments the step calls it with (``observations``: the buffer the step fills).
+    Empty for the other forms: the nominal world's, the staged one, effects outside the layout."""
+    if team.effects is None or _runs_staged(team) or len(team.bound.extra) != 1:
+        return []
+    from numba import typeof
+    from numba.core import types
+
+    from quadform_env._compile_worker import Item
+
+    bound = team.bound
+    force, wind, noise, loss, switching = (typeof(data) for data in bound._staged)
+    arrays, settings, links, world = (typeof(x) for x in (team.arrays, team.settings, team.links, bound.world))
+    index, flag, teams = types.int64, types.boolean, types.Array(types.int64, 1, "C")
+    # the threaded step's threads call the stages without the tuple of other effects
+    sensors, effects = (
+        ("sensors_and_links_builtin", types.none) if threaded else ("sensors_and_links_teams", typeof(bound.extra))
+    )
+    builtin, stages = "quadform_env.disturbances.builtin", "quadform_env.sim.stages.links"
+    return [
+        Item(builtin, "builtin_before_physics", (index, index, world, force, wind, arrays, settings)),
+        Item(stages, sensors, (index, index, arrays, settings, links, world, noise, loss, switching, effects, flag)),
+        Item(stages, "observe_world_teams", (teams, index, arrays, settings, links, world, typeof(observations), flag)),
+    ]  # fmt: skip
+
+
 def _fused_for(bound, staged: bool):
     """The form of the fused step to call, cached, or, for effects outside the built-in layout
     that may not be cached (see :func:`~quadform_env.sim.effects.register_effect`), compiled
@@ -571,7 +602,8 @@ class CompiledEngine(Engine):
             )
             what = functools.partial(describe_step, None if nominal else bound, threaded)
             seconds = STEP_COMPILE_SECONDS["nominal" if nominal else "effects", "threaded" if threaded else "serial"]
-            with announcing(what, seconds, kernel):  # the first-compile line, if numba compiles
+            worker = compiling_alongside(worker_items(team, observations, threaded))  # if numba compiles
+            with announcing(what, seconds, kernel), worker:  # the first-compile line, if numba compiles
                 # (the step data's constructor compiles at the first call of a world of effects)
                 args = fused_step_arguments(team, actions, mode, advance, observations, observe)
                 # before the fused step loads: see its docstring

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import COMPILED_ONLY, literal_unroll, njit
+from quadform_env._numba import COMPILED_ONLY, STEP_SOURCES, literal_unroll, njit
 from quadform_env.control.consensus import Neighbourhood, consensus_command, consensus_terms
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.disturbances.builtin import builtin_links, builtin_sensors
@@ -135,7 +135,9 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 
 # ------------------------------------------------------------------------ compiled stages
 def _sensors_and_links(serial):
-    @njit(**COMPILED_ONLY)
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
     def sensors_and_links_teams(lo, hi, arrays, settings, links, world, noise, loss, switching, effects, advance):
         """Steps 1 – 4 of the module docstring for the teams of ``lo`` … ``hi − 1`` that step or
         start an episode and observe through sensors and links this episode (``world.links_on``),
@@ -145,7 +147,9 @@ def _sensors_and_links(serial):
         ``switching``: their data) and then, in the serial form, each stage of the other
         ``effects`` called once for it (see :func:`~quadform_env.sim.effects.effects_before_physics`).
         A team's steps touch only its own rows, so this order gives the numbers of one team at a
-        time."""
+        time. Cached on its own, keyed by the step's sources, for the compile worker
+        (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
         agents = world.noise.shape[1]
         n, slots = world.link_received.shape[1], world.link_received.shape[2]
         for b in range(lo, hi):
@@ -267,64 +271,73 @@ def leader_reachable_team(b, link_up, index, reached):
     return True
 
 
-@njit(**COMPILED_ONLY)
-def observe_world_teams(teams, count, arrays, settings, links, world, obs, with_age):
-    """Observations of the ``count`` teams listed first in ``teams`` (int64) from what arrives
-    (own measurement, what each
-    live link holds, its age [s] when ``with_age``) and the baseline law on them (numpy twin:
-    :func:`observe_world_numpy`). Returns how many of the teams have an observation that is not
-    finite or beyond the output bound, checked as they are written (as
-    :func:`~.observations.observe_teams` does)."""
-    law, dt, bound = settings[0].law, settings[0].dt, settings[0].limits.output_bound
-    n, slots = world.link_up.shape[1], world.link_up.shape[2]
-    stride = O.LINK_SIZE + (1 if with_age else 0)
-    consensus = np.empty(L.FLAT_SIZE)
-    feed = np.empty(L.INPUT_DIM)
-    own = np.empty(L.FLAT_SIZE)  # a copy (see observations._pack_link)
-    command = np.empty(L.INPUT_DIM)
-    beyond = 0
-    for t in range(count):
-        b = teams[t]
-        within, checked = True, 0
-        for i in range(n):
-            messages = world.link_message[b, i]  # (slots, 18): flat vector and command per link
-            for j in range(L.FLAT_SIZE):
-                own[j] = world.measured[b, i, j]
-                obs[b, i, O.OWN_FLAT_START + j] = own[j]
-                consensus[j] = 0.0
-            for j in range(L.INPUT_DIM):
-                obs[b, i, O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
-                feed[j] = 0.0
-            k_norm = 0.0
-            for s in range(slots):
-                base = O.OWN_SIZE + stride * s
-                if s == O.LEADER_SLOT:
-                    weight, source = links.access[i], n
-                else:
-                    weight, source = links.weight[i, s - 1], links.index[i, s - 1]
-                if weight > 0.0 and world.link_up[b, i, s]:
-                    _pack_link(
-                        obs, b, i, base, weight, messages, messages, s, L.FLAT_SIZE, links.offsets, source, own,
-                        consensus, feed,
-                    )  # fmt: skip
-                    if with_age:
-                        obs[b, i, base + O.LINK_AGE] = world.link_age[b, i, s] * dt
-                    k_norm += weight
-                else:
-                    for j in range(stride):
-                        obs[b, i, base + j] = 0.0
-            if law.variant != NO_LAW:
-                consensus_law(consensus, feed, k_norm, own, law, command)
+def _observe_world_teams():
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
+    def observe_world_teams(teams, count, arrays, settings, links, world, obs, with_age):
+        """Observations of the ``count`` teams listed first in ``teams`` (int64) from what arrives
+        (own measurement, what each live link holds, its age [s] when ``with_age``) and the
+        baseline law on them (numpy twin: :func:`observe_world_numpy`). Returns how many of the
+        teams have an observation that is not finite or beyond the output bound, checked as they
+        are written (as :func:`~.observations.observe_teams` does). Cached on its own, keyed by
+        the step's sources, for the compile worker (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
+        law, dt, bound = settings[0].law, settings[0].dt, settings[0].limits.output_bound
+        n, slots = world.link_up.shape[1], world.link_up.shape[2]
+        stride = O.LINK_SIZE + (1 if with_age else 0)
+        consensus = np.empty(L.FLAT_SIZE)
+        feed = np.empty(L.INPUT_DIM)
+        own = np.empty(L.FLAT_SIZE)  # a copy (see observations._pack_link)
+        command = np.empty(L.INPUT_DIM)
+        beyond = 0
+        for t in range(count):
+            b = teams[t]
+            within, checked = True, 0
+            for i in range(n):
+                messages = world.link_message[b, i]  # (slots, 18): flat vector and command per link
+                for j in range(L.FLAT_SIZE):
+                    own[j] = world.measured[b, i, j]
+                    obs[b, i, O.OWN_FLAT_START + j] = own[j]
+                    consensus[j] = 0.0
                 for j in range(L.INPUT_DIM):
-                    arrays.baseline[b, i, j] = command[j]
-                if settings[0].actions.mode == GAINS:
-                    consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
-            if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
-                within &= values_within(obs[b, checked : i + 1], bound)
-                checked = i + 1
-        if not within:
-            beyond += 1
-    return beyond
+                    obs[b, i, O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
+                    feed[j] = 0.0
+                k_norm = 0.0
+                for s in range(slots):
+                    base = O.OWN_SIZE + stride * s
+                    if s == O.LEADER_SLOT:
+                        weight, source = links.access[i], n
+                    else:
+                        weight, source = links.weight[i, s - 1], links.index[i, s - 1]
+                    if weight > 0.0 and world.link_up[b, i, s]:
+                        _pack_link(
+                            obs, b, i, base, weight, messages, messages, s, L.FLAT_SIZE, links.offsets, source, own,
+                            consensus, feed,
+                        )  # fmt: skip
+                        if with_age:
+                            obs[b, i, base + O.LINK_AGE] = world.link_age[b, i, s] * dt
+                        k_norm += weight
+                    else:
+                        for j in range(stride):
+                            obs[b, i, base + j] = 0.0
+                if law.variant != NO_LAW:
+                    consensus_law(consensus, feed, k_norm, own, law, command)
+                    for j in range(L.INPUT_DIM):
+                        arrays.baseline[b, i, j] = command[j]
+                    if settings[0].actions.mode == GAINS:
+                        consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+                if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
+                    within &= values_within(obs[b, checked : i + 1], bound)
+                    checked = i + 1
+            if not within:
+                beyond += 1
+        return beyond
+
+    return observe_world_teams
+
+
+observe_world_teams = _observe_world_teams()
 
 
 __all__ = [
