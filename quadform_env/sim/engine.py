@@ -188,21 +188,31 @@ class NumpyEngine(Engine):
 PIECE_AGENTS = 256
 
 
-@njit(**COMPILED_ONLY)
-def prepare_teams(lo, hi, actions, mode, arrays, settings):
-    """Teams ``lo`` … ``hi − 1`` before physics: the clock by one control period, the step count
-    by one, the states kept as the previous ones (for the rollback of stage 3), and the commands
-    from the actions (numpy twin: the first lines of :meth:`NumpyEngine.step`). A function of
-    its own, called from the fused step's loop: written inline in the threaded loop, numba's
-    parallel transform dropped the clock's writes."""
-    agents = arrays.state.shape[1]
-    for b in range(lo, hi):
-        arrays.time[b] += settings[0].dt
-        arrays.steps[b] += 1
-        for a in range(agents):  # element-wise: an array assignment compiles its shape error path
-            for j in range(L.STATE_DIM):
-                arrays.previous[b, a, j] = arrays.state[b, a, j]
-    commands_teams(lo, hi, actions, mode, arrays, settings)
+def _prepare_teams():
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
+    def prepare_teams(lo, hi, actions, mode, arrays, settings):
+        """Teams ``lo`` … ``hi − 1`` before physics: the clock by one control period, the step count
+        by one, the states kept as the previous ones (for the rollback of stage 3), and the
+        commands from the actions (numpy twin: the first lines of :meth:`NumpyEngine.step`). A
+        function of its own, called from the fused step's loop: written inline in the threaded
+        loop, numba's parallel transform dropped the clock's writes. Cached on its own, keyed by
+        the step's sources, for the compile worker (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
+        agents = arrays.state.shape[1]
+        for b in range(lo, hi):
+            arrays.time[b] += settings[0].dt
+            arrays.steps[b] += 1
+            for a in range(agents):  # element-wise: an array assignment compiles its shape error path
+                for j in range(L.STATE_DIM):
+                    arrays.previous[b, a, j] = arrays.state[b, a, j]
+        commands_teams(lo, hi, actions, mode, arrays, settings)
+
+    return prepare_teams
+
+
+prepare_teams = _prepare_teams()
 
 
 @njit(**COMPILED_ONLY)
@@ -485,33 +495,57 @@ def fused_step_arguments(team, actions, mode, advance: bool, observations, obser
     ``observations`` buffer and whether to fill it, and, unless the team runs the nominal form,
     the world and the effects' data (:attr:`~quadform_env.sim.effects.BoundEffects.step_arguments`)
     and whether the observations carry link ages."""
-    args = (
+    return _with_world(team, _team_arguments(team, actions, mode, advance, observations, observe))
+
+
+def _team_arguments(team, actions, mode, advance: bool, observations, observe: bool) -> tuple:
+    """The first nine arguments of :func:`fused_step_arguments`, those of every form."""
+    return (
         team.arrays, team.settings, team.links, team.reference_terms(ahead=advance), actions, mode, advance,
         observations, observe,
     )  # fmt: skip
+
+
+def _with_world(team, args: tuple) -> tuple:
+    """The nine arguments of every form and, unless the team runs the nominal form, the world's."""
     if _runs_nominal(team):
         return args
     return args + team.bound.step_arguments + (team.layout.link_age,)
 
 
-def worker_items(team, observations, threaded: bool) -> list:
+def worker_items(team, args: tuple, threaded: bool) -> list:
     """What the compile worker (:mod:`quadform_env._compile_worker`) builds while this process
-    compiles the rest of the piece form of the step of a world of built-in effects (``threaded``:
-    its threaded form): the built-in stages before physics, the sensor and link path and the
-    observations through the links, about half of the step's compile, each with the numba types
-    of the arguments the step calls it with (``observations``: the buffer the step fills).
-    Empty for the other forms: the nominal world's, the staged one, effects outside the layout."""
-    if team.effects is None or _runs_staged(team) or len(team.bound.extra) != 1:
+    compiles the rest of a team's fused step (``args``: the step's first nine arguments, those of
+    every form, :func:`fused_step_arguments`; ``threaded``: its threaded form), each function
+    with the numba types of the arguments the step calls it with. For the nominal world's step:
+    the commands, health, errors, observations and output check (the step's lanes and RK4
+    compile here); for the piece form of a world of built-in effects: the built-in stages before
+    physics, the sensor and link path and the observations through the links. About half of the
+    compile either way. Empty for the staged form and for effects outside the built-in layout."""
+    nominal = _runs_nominal(team)
+    if not nominal and (_runs_staged(team) or len(team.bound.extra) != 1):
         return []
     from numba import typeof
     from numba.core import types
 
     from quadform_env._compile_worker import Item
 
+    arrays, settings, links, reference, actions = (typeof(x) for x in args[:5])
+    observations = typeof(args[7])
+    index, flag, teams = types.int64, types.boolean, types.Array(types.int64, 1, "C")
+    if nominal:
+        stages = "quadform_env.sim.stages."
+        return [
+            Item("quadform_env.sim.engine", "prepare_teams", (index, index, actions, index, arrays, settings)),
+            Item(stages + "health", "health_teams", (index, index, arrays, settings)),
+            Item(stages + "errors", "errors_teams", (index, index, arrays, settings, links, reference)),
+            Item(stages + "observations", "observe_teams",
+                 (teams, index, arrays, settings, links, observations, types.literal(False))),
+            Item(stages + "outputs", "outputs_within_teams", (arrays, types.float64, index, index)),
+        ]  # fmt: skip
     bound = team.bound
     force, wind, noise, loss, switching = (typeof(data) for data in bound._staged)
-    arrays, settings, links, world = (typeof(x) for x in (team.arrays, team.settings, team.links, bound.world))
-    index, flag, teams = types.int64, types.boolean, types.Array(types.int64, 1, "C")
+    world = typeof(bound.world)
     # the threaded step's threads call the stages without the tuple of other effects
     sensors, effects = (
         ("sensors_and_links_builtin", types.none) if threaded else ("sensors_and_links_teams", typeof(bound.extra))
@@ -520,7 +554,7 @@ def worker_items(team, observations, threaded: bool) -> list:
     return [
         Item(builtin, "builtin_before_physics", (index, index, world, force, wind, arrays, settings)),
         Item(stages, sensors, (index, index, arrays, settings, links, world, noise, loss, switching, effects, flag)),
-        Item(stages, "observe_world_teams", (teams, index, arrays, settings, links, world, typeof(observations), flag)),
+        Item(stages, "observe_world_teams", (teams, index, arrays, settings, links, world, observations, flag)),
     ]  # fmt: skip
 
 
@@ -602,10 +636,10 @@ class CompiledEngine(Engine):
             )
             what = functools.partial(describe_step, None if nominal else bound, threaded)
             seconds = STEP_COMPILE_SECONDS["nominal" if nominal else "effects", "threaded" if threaded else "serial"]
-            worker = compiling_alongside(worker_items(team, observations, threaded))  # if numba compiles
-            with announcing(what, seconds, kernel), worker:  # the first-compile line, if numba compiles
-                # (the step data's constructor compiles at the first call of a world of effects)
-                args = fused_step_arguments(team, actions, mode, advance, observations, observe)
+            args = _team_arguments(team, actions, mode, advance, observations, observe)
+            # the first-compile line and the compile worker, if numba compiles
+            with announcing(what, seconds, kernel), compiling_alongside(worker_items(team, args, threaded)):
+                args = _with_world(team, args)  # (the step data's constructor compiles for a world of effects)
                 # before the fused step loads: see its docstring
                 load_inner_functions(world=None if nominal else bound.world, fused_step=True)
                 beyond = kernel(*args)

@@ -14,7 +14,7 @@ import enum
 
 import numpy as np
 
-from quadform_env._numba import COMPILED_ONLY, njit
+from quadform_env._numba import COMPILED_ONLY, STEP_SOURCES, njit
 from quadform_env.physics import layout as L
 from quadform_env.physics import singularity_flags
 
@@ -80,46 +80,57 @@ def health_numpy(arrays, scenario, settings: np.ndarray) -> None:
     arrays.agent_flags[:] = flags
 
 
-@njit(**COMPILED_ONLY)
-def health_teams(lo, hi, arrays, settings):
-    """Rollback, per-agent termination bits and tilts of teams ``lo`` … ``hi − 1`` (numpy twin:
-    :func:`health_numpy`). One call per range of teams, not per team: binding ``arrays`` to a
-    function's argument takes a reference to each of its arrays, atomically."""
-    s = settings[0]
-    limits, c = s.limits, s.physics
-    state = arrays.state
-    agents = state.shape[1]
-    for b in range(lo, hi):
-        finite = True
-        for a in range(agents):
-            for j in range(L.STATE_DIM):
-                if not np.isfinite(state[b, a, j]):
-                    finite = False
-        if not finite:
+def _health_teams():
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
+    def health_teams(lo, hi, arrays, settings):
+        """Rollback, per-agent termination bits and tilts of teams ``lo`` … ``hi − 1`` (numpy twin:
+        :func:`health_numpy`). One call per range of teams, not per team: binding ``arrays`` to a
+        function's argument takes a reference to each of its arrays, atomically. Cached on its
+        own, keyed by the step's sources, for the compile worker
+        (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
+        s = settings[0]
+        limits, c = s.limits, s.physics
+        state = arrays.state
+        agents = state.shape[1]
+        for b in range(lo, hi):
+            finite = True
             for a in range(agents):
                 for j in range(L.STATE_DIM):
-                    state[b, a, j] = arrays.previous[b, a, j]
-            arrays.nonfinite[b] = True
-        for a in range(agents):  # indexed in place: a view per agent costs a reference count
-            cos_roll = np.cos(state[b, a, L.ROLL])
-            cos_tilt = cos_roll * np.cos(state[b, a, L.PITCH])
-            singular = not (abs(state[b, a, L.THRUST]) >= c.thrust_floor) or not (abs(cos_roll) >= c.cos_floor)
-            for j in range(L.STATE_DIM):
-                if not np.isfinite(state[b, a, j]):
-                    singular = True
-            bits = SINGULARITY if singular else 0
-            if cos_tilt < limits.cos_max_tilt:
-                bits |= TILT
-            thrust = state[b, a, L.THRUST]
-            if thrust < limits.thrust_low or thrust > limits.thrust_high:
-                bits |= THRUST
-            rate = max(abs(state[b, a, L.ROLL_RATE]), abs(state[b, a, L.PITCH_RATE]), abs(state[b, a, L.YAW_RATE]))
-            if rate > limits.max_rate:
-                bits |= RATE
-            if arrays.nonfinite[b]:
-                bits |= NONFINITE
-            arrays.tilt[b, a] = np.arccos(min(1.0, max(-1.0, cos_tilt)))
-            arrays.agent_flags[b, a] = bits
+                    if not np.isfinite(state[b, a, j]):
+                        finite = False
+            if not finite:
+                for a in range(agents):
+                    for j in range(L.STATE_DIM):
+                        state[b, a, j] = arrays.previous[b, a, j]
+                arrays.nonfinite[b] = True
+            for a in range(agents):  # indexed in place: a view per agent costs a reference count
+                cos_roll = np.cos(state[b, a, L.ROLL])
+                cos_tilt = cos_roll * np.cos(state[b, a, L.PITCH])
+                singular = not (abs(state[b, a, L.THRUST]) >= c.thrust_floor) or not (abs(cos_roll) >= c.cos_floor)
+                for j in range(L.STATE_DIM):
+                    if not np.isfinite(state[b, a, j]):
+                        singular = True
+                bits = SINGULARITY if singular else 0
+                if cos_tilt < limits.cos_max_tilt:
+                    bits |= TILT
+                thrust = state[b, a, L.THRUST]
+                if thrust < limits.thrust_low or thrust > limits.thrust_high:
+                    bits |= THRUST
+                rate = max(abs(state[b, a, L.ROLL_RATE]), abs(state[b, a, L.PITCH_RATE]), abs(state[b, a, L.YAW_RATE]))
+                if rate > limits.max_rate:
+                    bits |= RATE
+                if arrays.nonfinite[b]:
+                    bits |= NONFINITE
+                arrays.tilt[b, a] = np.arccos(min(1.0, max(-1.0, cos_tilt)))
+                arrays.agent_flags[b, a] = bits
+
+    return health_teams
+
+
+health_teams = _health_teams()
 
 
 def colliding(positions: np.ndarray, distance: float) -> np.ndarray:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import COMPILED_ONLY, njit
+from quadform_env._numba import COMPILED_ONLY, STEP_SOURCES, njit
 from quadform_env.control.consensus import consensus_command, consensus_terms, team_neighbourhood
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.physics import layout as L
@@ -71,65 +71,76 @@ def _pack_link(obs, b, i, base, weight, senders, commands, row, command_start, o
         feed[j] += weight * command
 
 
-@njit(**COMPILED_ONLY)
-def observe_teams(teams, count, arrays, settings, links, obs, with_age):
-    """Observations (N, D) of the ``count`` teams listed first in ``teams`` (int64) into
-    ``obs[b]`` and, if the settings
-    name a law, its command into ``arrays.baseline[b]`` (numpy twin: :func:`observe_numpy`),
-    with a link age of 0 in each block when ``with_age`` (the layout of a world with link
-    effects, for the teams whose episode has none: what they observe is then exact and fresh),
-    one call per list of teams (see :func:`~.health.health_teams`). Returns how many of the
-    teams have an observation that is not finite or beyond the output bound (stage 7), checked
-    every :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a
-    later pass over a large team's observations would read them from memory again)."""
-    law, bound = settings[0].law, settings[0].limits.output_bound
-    flat, commands = arrays.flat, arrays.commands
-    n, degree = links.index.shape[0], links.index.shape[1]
-    stride = O.LINK_SIZE + (1 if with_age else 0)
-    consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
-    feed = np.empty(L.INPUT_DIM)
-    own = np.empty(L.FLAT_SIZE)  # the follower's flat vector, a copy (see _pack_link)
-    command = np.empty(L.INPUT_DIM)
-    beyond = 0
-    for t in range(count):
-        b = teams[t]
-        within, checked = True, 0
-        team_flat, team_commands = flat[b], commands[b]  # (A, 14), (A, 4)
-        for i in range(n):
-            for j in range(L.FLAT_SIZE):
-                own[j] = team_flat[i, j]
-                obs[b, i, O.OWN_FLAT_START + j] = own[j]
-                consensus[j] = 0.0
-            for j in range(L.INPUT_DIM):
-                obs[b, i, O.OWN_COMMAND_START + j] = team_commands[i, j]
-                feed[j] = 0.0
-            k_norm = 0.0
-            for slot in range(degree + 1):
-                base = O.OWN_SIZE + stride * slot
-                if slot == O.LEADER_SLOT:
-                    weight, source = links.access[i], n
-                else:
-                    weight, source = links.weight[i, slot - 1], links.index[i, slot - 1]
-                if weight > 0.0:
-                    _pack_link(
-                        obs, b, i, base, weight, team_flat, team_commands, source, 0, links.offsets, source, own,
-                        consensus, feed,
-                    )  # fmt: skip
-                    if with_age:
-                        obs[b, i, base + O.LINK_AGE] = 0.0
-                    k_norm += weight
-                else:
-                    for j in range(stride):
-                        obs[b, i, base + j] = 0.0
-            if law.variant != NO_LAW:
-                consensus_law(consensus, feed, k_norm, own, law, command)
+def _observe_teams():
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
+    def observe_teams(teams, count, arrays, settings, links, obs, with_age):
+        """Observations (N, D) of the ``count`` teams listed first in ``teams`` (int64) into
+        ``obs[b]`` and, if the settings name a law, its command into ``arrays.baseline[b]``
+        (numpy twin: :func:`observe_numpy`), with a link age of 0 in each block when ``with_age``
+        (the layout of a world with link effects, for the teams whose episode has none: what they
+        observe is then exact and fresh), one call per list of teams (see
+        :func:`~.health.health_teams`). Returns how many of the teams have an observation that is
+        not finite or beyond the output bound (stage 7), checked every
+        :data:`~.outputs.OBSERVATION_CHECK_ROWS` rows as written, while they are in cache (a
+        later pass over a large team's observations would read them from memory again). Cached on
+        its own, keyed by the step's sources, for the compile worker
+        (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
+        law, bound = settings[0].law, settings[0].limits.output_bound
+        flat, commands = arrays.flat, arrays.commands
+        n, degree = links.index.shape[0], links.index.shape[1]
+        stride = O.LINK_SIZE + (1 if with_age else 0)
+        consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
+        feed = np.empty(L.INPUT_DIM)
+        own = np.empty(L.FLAT_SIZE)  # the follower's flat vector, a copy (see _pack_link)
+        command = np.empty(L.INPUT_DIM)
+        beyond = 0
+        for t in range(count):
+            b = teams[t]
+            within, checked = True, 0
+            team_flat, team_commands = flat[b], commands[b]  # (A, 14), (A, 4)
+            for i in range(n):
+                for j in range(L.FLAT_SIZE):
+                    own[j] = team_flat[i, j]
+                    obs[b, i, O.OWN_FLAT_START + j] = own[j]
+                    consensus[j] = 0.0
                 for j in range(L.INPUT_DIM):
-                    arrays.baseline[b, i, j] = command[j]
-                if settings[0].actions.mode == GAINS:
-                    consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
-            if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
-                within &= values_within(obs[b, checked : i + 1], bound)
-                checked = i + 1
-        if not within:
-            beyond += 1
-    return beyond
+                    obs[b, i, O.OWN_COMMAND_START + j] = team_commands[i, j]
+                    feed[j] = 0.0
+                k_norm = 0.0
+                for slot in range(degree + 1):
+                    base = O.OWN_SIZE + stride * slot
+                    if slot == O.LEADER_SLOT:
+                        weight, source = links.access[i], n
+                    else:
+                        weight, source = links.weight[i, slot - 1], links.index[i, slot - 1]
+                    if weight > 0.0:
+                        _pack_link(
+                            obs, b, i, base, weight, team_flat, team_commands, source, 0, links.offsets, source, own,
+                            consensus, feed,
+                        )  # fmt: skip
+                        if with_age:
+                            obs[b, i, base + O.LINK_AGE] = 0.0
+                        k_norm += weight
+                    else:
+                        for j in range(stride):
+                            obs[b, i, base + j] = 0.0
+                if law.variant != NO_LAW:
+                    consensus_law(consensus, feed, k_norm, own, law, command)
+                    for j in range(L.INPUT_DIM):
+                        arrays.baseline[b, i, j] = command[j]
+                    if settings[0].actions.mode == GAINS:
+                        consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+                if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
+                    within &= values_within(obs[b, checked : i + 1], bound)
+                    checked = i + 1
+            if not within:
+                beyond += 1
+        return beyond
+
+    return observe_teams
+
+
+observe_teams = _observe_teams()

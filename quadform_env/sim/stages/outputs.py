@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import COMPILED_ONLY, njit
+from quadform_env._numba import COMPILED_ONLY, STEP_SOURCES, njit
 
 
 def outputs_beyond_numpy(arrays, observations: np.ndarray | None, bound: float) -> np.ndarray:
@@ -50,21 +50,31 @@ def values_within(array, bound):
     return within
 
 
-@njit(**COMPILED_ONLY)
-def outputs_within_teams(arrays, bound, lo, hi):
-    """Whether the outputs and states of teams ``lo`` … ``hi − 1`` are finite and at most
-    ``bound`` in magnitude (numpy twin: :func:`outputs_beyond_numpy`, which also says which teams
-    are not), in one pass over each array's rows of those teams, which are contiguous. The
-    observations are checked by the stages that write them."""
-    return (
-        values_within(arrays.commands[lo:hi], bound)
-        & values_within(arrays.slot_distance[lo:hi], bound)
-        & values_within(arrays.velocity_distance[lo:hi], bound)
-        & values_within(arrays.yaw_error[lo:hi], bound)
-        & values_within(arrays.tilt[lo:hi], bound)
-        & values_within(arrays.rewards[lo:hi], bound)
-        & values_within(arrays.state[lo:hi], bound)
-    )
+def _outputs_within_teams():
+    sources = STEP_SOURCES
+
+    @njit(cache=True, **COMPILED_ONLY)
+    def outputs_within_teams(arrays, bound, lo, hi):
+        """Whether the outputs and states of teams ``lo`` … ``hi − 1`` are finite and at most
+        ``bound`` in magnitude (numpy twin: :func:`outputs_beyond_numpy`, which also says which
+        teams are not), in one pass over each array's rows of those teams, which are contiguous.
+        The observations are checked by the stages that write them. Cached on its own, keyed by
+        the step's sources, for the compile worker (:mod:`quadform_env._compile_worker`)."""
+        sources  # noqa: B018 - part of the cache key
+        return (
+            values_within(arrays.commands[lo:hi], bound)
+            & values_within(arrays.slot_distance[lo:hi], bound)
+            & values_within(arrays.velocity_distance[lo:hi], bound)
+            & values_within(arrays.yaw_error[lo:hi], bound)
+            & values_within(arrays.tilt[lo:hi], bound)
+            & values_within(arrays.rewards[lo:hi], bound)
+            & values_within(arrays.state[lo:hi], bound)
+        )
+
+    return outputs_within_teams
+
+
+outputs_within_teams = _outputs_within_teams()
 
 
 #: Observation rows the observation stages write between two checks (a few tens of kB: they
