@@ -22,7 +22,8 @@ from quadform_env import _first_compile, cli, warmup
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: A user's first step; prints its time [s] and numba's cache hits and misses of the step.
+#: A user's first step; prints its time [s], numba's cache hits and misses of the step and of
+#: each function the compile worker builds for it.
 FIRST_STEP = """
 import json, time
 start = time.perf_counter()
@@ -31,10 +32,15 @@ env = gymnasium.make("quadform/Formation-v0")
 env.reset(seed=0)
 env.step(np.zeros(env.action_space.shape, dtype=np.float32))
 seconds = time.perf_counter() - start
-from quadform_env.sim.engine import fused_step_nominal
+from quadform_env.sim.engine import fused_step_nominal, prepare_teams
+from quadform_env.sim.stages import errors, health, observations, outputs
 stats = fused_step_nominal.serial.stats
+worker = (prepare_teams, health.health_teams, errors.errors_teams, observations.observe_teams,
+          outputs.outputs_within_teams)
 print(json.dumps({"seconds": seconds, "hits": sum(stats.cache_hits.values()),
-                  "misses": sum(stats.cache_misses.values())}))
+                  "misses": sum(stats.cache_misses.values()),
+                  "worker_misses": [sum(d.stats.cache_misses.values()) for d in worker],
+                  "worker_hits": [sum(d.stats.cache_hits.values()) for d in worker]}))
 """
 
 #: The physics RK4 kernel on float64 states (and float32 ones with ``both``); prints numba's
@@ -100,6 +106,15 @@ def test_the_first_compile_prints_one_line_on_stderr_that_names_the_cache(runs):
     assert f"{runs['cache']} (NUMBA_CACHE_DIR)" in line
     assert "quadform warmup" in line and "QUADFORM_QUIET_COMPILE=1" in line
     assert _first_compile.PREFIX not in first.stdout
+
+
+def test_the_first_step_loads_what_the_compile_worker_built(runs):
+    """The nominal step's first compile (float32 observations, after a warm-up with float64
+    ones) finds every function of the compile worker in the cache, none compiled in the process
+    (the worker's argument types are those of the step's calls); the observation stage is new
+    for float32 observations, and the worker built it."""
+    first = json.loads(runs["first"].stdout)
+    assert first["worker_misses"] == [0] * 5 and min(first["worker_hits"]) == 1, first
 
 
 def test_a_second_process_loads_the_step_from_the_cache_and_says_nothing(runs):
