@@ -1,14 +1,14 @@
 """The line a process prints on stderr when it really starts compiling one of quadform's kernels.
 
 A fresh install's first reset compiles the environment's step with numba, once per machine:
-15–25 s on a 2-core machine for the nominal world's serial step, 45–60 s for the step that
-every world of built-in effects shares (measured from an empty cache; see
-:data:`STEP_COMPILE_SECONDS`), after which every process loads the machine code from numba's
-on-disk cache in about a second. So
+10–20 s on a 2-core machine for the nominal world's serial step, 25–45 s for the step that
+every world of built-in effects shares (measured from an empty cache, with the compile worker
+of :mod:`quadform_env._compile_worker`; see :data:`STEP_COMPILE_SECONDS`), after which every
+process loads the machine code from numba's on-disk cache in about a second. So
 that the first run does not look hung, the first compilation of a process prints one line on
 **stderr** (stdout stays the user's and the command line's JSON), for example::
 
-    quadform: compiling the environment step (the nominal world; serial) with numba, about 15-25 s on
+    quadform: compiling the environment step (the nominal world; serial) with numba, about 10-20 s on
     2 cores; this happens once per machine: later processes load it from the cache in /tmp/cache
     (NUMBA_CACHE_DIR). `quadform warmup` compiles every kernel ahead of time; QUADFORM_QUIET_COMPILE=1
     hides this line.
@@ -50,17 +50,17 @@ from collections.abc import Callable, Iterator
 #: Environment variable that silences the first-compile line (any value but empty or ``0``).
 QUIET_VARIABLE = "QUADFORM_QUIET_COMPILE"
 #: How long the environment step's first compile takes, by (world, form): the nominal world's
-#: step, and the one every world of built-in effects shares. The first reset and step from an
-#: empty cache on a 2-core machine with one other job running (wall and CPU seconds of one run
-#: each, the shared step: ``gymnasium.make`` of one team 46.6 and 46.4, and in two later runs
-#: on an idle machine 50.7 and 55.6 s, after which ``robust`` and ``wind`` compiled nothing;
-#: ``make_vec`` of 128 teams, the threaded step, 54.1 and 53.9;
-#: the nominal step as measured before: 20.2 and 15.4, threaded 35.7 and 23.7).
+#: step, and the one every world of built-in effects shares, each with the compile worker
+#: (:mod:`quadform_env._compile_worker`). The first reset and step from an empty cache on a
+#: 2-core machine (Zen 5, wall seconds): the nominal step 10.4–11.8 (three runs; 12.8–15.1
+#: without the worker), threaded 17.7; the shared step 27.1–33.5 (five runs; 38.9–50.1 without),
+#: threaded 42.2, after which ``robust`` and ``wind`` compiled nothing. A 2-core Zen 3 machine
+#: took 1.3–1.8 times as long without the worker (the shared step 46.6–55.6 s).
 STEP_COMPILE_SECONDS = {
-    ("nominal", "serial"): "15-25 s",
-    ("nominal", "threaded"): "25-40 s",
-    ("effects", "serial"): "45-60 s",
-    ("effects", "threaded"): "50-60 s",
+    ("nominal", "serial"): "10-20 s",
+    ("nominal", "threaded"): "15-30 s",
+    ("effects", "serial"): "25-45 s",
+    ("effects", "threaded"): "35-55 s",
 }
 #: The same for the standalone RK4 kernel of :mod:`quadform_env.physics` (``step_kernel``).
 KERNEL_COMPILE_SECONDS = "5-10 s"
