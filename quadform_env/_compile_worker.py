@@ -1,7 +1,7 @@
 """A second process that compiles part of the environment step while this one compiles the rest.
 
 numba compiles on one thread. The first call of the step of a world of built-in effects compiles
-the fused step and the forty functions it calls, 35–45 s on one core of a 2-core machine (about
+the fused step and the forty functions it calls, 35–50 s on one core of a 2-core machine (about
 half in numba's typing and lowering, in Python, half in LLVM), while the other core idles. numba
 builds every function a step calls into a library of its own before the step that links it, and
 caches each function marked ``cache=True`` by its argument types. So the work splits: a worker
@@ -14,14 +14,16 @@ The step itself is then compiled here as without the worker, from the same libra
 **When.** :func:`compiling_alongside` starts the worker at the first ``numba:compile`` event
 inside its block (numba's own decision that something must be compiled, as for the
 first-compile line of :mod:`quadform_env._first_compile`): a process that finds everything in
-the cache starts nothing.
-``QUADFORM_COMPILE_WORKER=0`` turns it off, and so does a machine with one core.
+the cache starts nothing. ``QUADFORM_COMPILE_WORKER=0`` turns it off, and so does a machine
+with one core. The worker runs ``python -P`` (Python 3.11 on), so that a folder of the user's
+whose modules shadow an installed package's is not on its path.
 
 **Nothing depends on it.** Whatever goes wrong on the worker's side (it cannot start, an item
-fails to compile, an item's argument types are not those of the call) costs time only: a
-function the cache does not hold when this process needs it is compiled here, as without a
-worker. A worker still running when the block ends (it holds only items this process did not
-wait for) is stopped; numba writes its cache files whole (a temporary file, then a rename).
+fails to compile, an item's argument types are not those of the call, it hangs: this process
+waits at most :data:`WAIT_SECONDS` in all) costs time only: a function the cache does not hold
+when this process needs it is compiled here, as without a worker. A worker still running when
+the block ends (it holds only items this process did not wait for) is stopped; numba writes its
+cache files whole (a temporary file, then a rename).
 
 **The same machine code.** A function loaded from the cache is the machine code the worker
 built, and the bitcode numba links into the step is stored with it: the step is the one this
@@ -35,13 +37,19 @@ import contextlib
 import importlib
 import os
 import pickle
+import queue
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Iterator
 from typing import NamedTuple
 
 #: Environment variable that turns the worker off (``0``); any other value, or none, leaves it on.
 WORKER_VARIABLE = "QUADFORM_COMPILE_WORKER"
+#: How long [s] this process waits for the worker in all before it stops it and compiles the rest
+#: itself (the worker's share takes about 20 s on a 2-core machine).
+WAIT_SECONDS = 300.0
 
 
 class Item(NamedTuple):
@@ -73,32 +81,48 @@ class Worker:
         self.started = False
         self.finished: set[int] = set()
         self.ended = False
+        self._lines: queue.Queue = queue.Queue()
+        self._deadline = 0.0
 
     def start(self) -> None:
         """Start the worker with the items (once; a worker that cannot start is left out)."""
         if self.started:
             return
         self.started = True
+        flags = ["-P"] if sys.version_info >= (3, 11) else []
         try:
             payload = pickle.dumps(list(self.items))
             self.process = subprocess.Popen(
-                [sys.executable, "-m", __name__],
+                [sys.executable, *flags, "-m", __name__],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
             )
             self.process.stdin.write(payload)
             self.process.stdin.close()
-        except (OSError, pickle.PicklingError, TypeError, AttributeError):
+        except Exception:  # optional: this process then compiles everything itself
             self.stop()
+            return
+        self._deadline = time.monotonic() + WAIT_SECONDS
+        threading.Thread(target=self._read, args=(self.process.stdout,), daemon=True).start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            self._lines.put(line)
+        self._lines.put(None)  # the worker ended
 
     def wait_for(self, index: int) -> bool:
-        """Block until the worker has finished item ``index`` (or ended); whether it had started."""
+        """Block until the worker has finished item ``index``, ended, or used up the waiting time
+        (then it is stopped); whether it had started."""
         if self.process is None:
             return False
         while index not in self.finished and not self.ended:
-            line = self.process.stdout.readline()
-            if not line:
+            try:
+                line = self._lines.get(timeout=max(0.0, self._deadline - time.monotonic()))
+            except queue.Empty:
+                self.stop()
+                break
+            if line is None:
                 self.ended = True
                 break
             self.finished.add(int(line))
@@ -111,7 +135,6 @@ class Worker:
             if process.poll() is None:
                 process.kill()
             process.wait()
-            process.stdout.close()
 
 
 @contextlib.contextmanager

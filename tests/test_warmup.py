@@ -299,3 +299,29 @@ def test_the_worker_survives_an_item_it_cannot_compile_and_can_be_turned_off(wor
         assert result["finished"] == [0, 1] and (result["hits"], result["misses"]) == (1, 0)
     else:
         assert result["finished"] == [] and (result["hits"], result["misses"]) == (0, 1)
+
+
+def test_a_worker_that_hangs_is_stopped_and_the_caller_compiles_the_item_itself(tmp_path):
+    """A worker that never reports (here its import of the item's module sleeps for a minute)
+    is stopped once the caller has waited ``WAIT_SECONDS`` in all, and the caller compiles the
+    item itself (a miss): a first step never waits on the worker for longer than that."""
+    from quadform_env import _compile_worker
+
+    (tmp_path / "probe.py").write_text(
+        "import sys, time\nfrom numba import njit\n\n"
+        "if sys.argv[0].endswith('_compile_worker.py'):  # in the worker only\n    time.sleep(60)\n\n"
+        "@njit(cache=True)\ndef add(x, y):\n    return x + y\n"
+    )
+    script = WORKER_PROTOCOL.replace("from quadform_env import _compile_worker as ch\n",
+                                     "from quadform_env import _compile_worker as ch\nch.WAIT_SECONDS = 2.0\n"
+                                     "import time\nstart = time.perf_counter()\n")  # fmt: skip
+    script += "print(time.perf_counter() - start)\n"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    env[_compile_worker.WORKER_VARIABLE] = "1"
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert run.returncode == 0, run.stderr[-3000:]
+    lines = run.stdout.splitlines()
+    result, seconds = json.loads(lines[0]), float(lines[1])
+    assert result["sum"] == 3.5 and result["finished"] == [] and (result["hits"], result["misses"]) == (0, 1)
+    assert seconds < 30.0  # 2 s of waiting and a compile, not the worker's minute
