@@ -166,8 +166,8 @@ def compiling_alongside(items: list[Item]) -> Iterator[Worker | None]:
         with listening(lambda event_: worker.start()):
             yield worker
     finally:
-        for cache, _ in caches.values():
-            del cache.load_overload
+        for cache, _ in caches.values():  # (another thread's block may have removed it first)
+            vars(cache).pop("load_overload", None)
         worker.stop()
 
 
