@@ -33,10 +33,9 @@ env.reset(seed=0)
 env.step(np.zeros(env.action_space.shape, dtype=np.float32))
 seconds = time.perf_counter() - start
 from quadform_env.sim.engine import fused_step_nominal, prepare_teams
-from quadform_env.sim.stages import errors, health, observations, outputs
+from quadform_env.sim.stages import health, observations, outputs
 stats = fused_step_nominal.serial.stats
-worker = (prepare_teams, health.health_teams, errors.errors_teams, observations.observe_teams,
-          outputs.outputs_within_teams)
+worker = (prepare_teams, health.health_teams, observations.observe_teams, outputs.outputs_within_teams)
 print(json.dumps({"seconds": seconds, "hits": sum(stats.cache_hits.values()),
                   "misses": sum(stats.cache_misses.values()),
                   "worker_misses": [sum(d.stats.cache_misses.values()) for d in worker],
@@ -114,7 +113,7 @@ def test_the_first_step_loads_what_the_compile_worker_built(runs):
     (the worker's argument types are those of the step's calls); the observation stage is new
     for float32 observations, and the worker built it."""
     first = json.loads(runs["first"].stdout)
-    assert first["worker_misses"] == [0] * 5 and min(first["worker_hits"]) == 1, first
+    assert first["worker_misses"] == [0] * 4 and min(first["worker_hits"]) == 1, first
 
 
 def test_a_second_process_loads_the_step_from_the_cache_and_says_nothing(runs):
@@ -325,3 +324,50 @@ def test_a_worker_that_hangs_is_stopped_and_the_caller_compiles_the_item_itself(
     result, seconds = json.loads(lines[0]), float(lines[1])
     assert result["sum"] == 3.5 and result["finished"] == [] and (result["hits"], result["misses"]) == (0, 1)
     assert seconds < 30.0  # 2 s of waiting and a compile, not the worker's minute
+
+
+def _dispatchers_called_by(dispatcher):
+    """The numba dispatchers a compiled function names (its globals and closure cells)."""
+    from numba.core.dispatcher import Dispatcher
+
+    function = dispatcher.py_func
+    cells = [cell.cell_contents for cell in function.__closure__ or ()]
+    named = [function.__globals__.get(name) for name in function.__code__.co_names] + cells
+    return [obj for obj in named if isinstance(obj, Dispatcher)]
+
+
+@pytest.mark.parametrize("world", [None, "robust"], ids=["nominal", "robust"])
+@pytest.mark.parametrize("threaded", [False, True], ids=["serial", "threaded"])
+def test_no_item_of_the_compile_worker_calls_a_fast_math_function_numba_does_not_inline(world, threaded):
+    """Each function the worker builds is cached on its own, with the functions it calls linked
+    into its library; a process that loads it runs those copies. A fast-math function among
+    them that numba does not inline (the lanes, the flat vectors) would round differently there
+    from the copy the step's other callers run, so none may be one, at any depth; and each item
+    is cached (the worker hands it over through the cache)."""
+    import numpy as np
+
+    from quadform_env import _compile_worker
+    from quadform_env.sim import engine
+    from quadform_env.sim.team import Team
+    from quadform_env.task.config import build_scenario
+
+    team = Team(build_scenario("train", **({} if world is None else {"disturbances": world})), 2, backend="numba")
+    observations = np.zeros((2, 6, team.layout.size), np.float32)  # (no step: nothing compiles)
+    args = engine._team_arguments(team, team.no_actions, 0, True, observations, True)
+    items = engine.worker_items(team, args, threaded)
+    assert len(items) == (4 if world is None else 3)
+    offending, seen = [], set()
+    for item in items:
+        dispatcher = _compile_worker.dispatcher_of(item)
+        assert dispatcher.targetoptions.get("cache") or _first_compile.cacheable(dispatcher), item.name
+        stack = [dispatcher]
+        while stack:
+            called = stack.pop()
+            if id(called) in seen:
+                continue
+            seen.add(id(called))
+            options = called.targetoptions
+            if options.get("fastmath") and options.get("inline", "never") != "always":
+                offending.append(f"{item.name} calls {called.py_func.__qualname__}")
+            stack.extend(_dispatchers_called_by(called))
+    assert not offending, offending

@@ -518,10 +518,15 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
     compiles the rest of a team's fused step (``args``: the step's first nine arguments, those of
     every form, :func:`fused_step_arguments`; ``threaded``: its threaded form), each function
     with the numba types of the arguments the step calls it with. For the nominal world's step:
-    the commands, health, errors, observations and output check (the step's lanes and RK4
+    the commands, health, observations and output check (the step's lanes, RK4 and errors
     compile here); for the piece form of a world of built-in effects: the built-in stages before
     physics, the sensor and link path and the observations through the links. About half of the
-    compile either way. Empty for the staged form and for effects outside the built-in layout."""
+    compile either way. Empty for the staged form and for effects outside the built-in layout.
+
+    No item may call a fast-math function that numba does not inline (the lanes, the flat
+    vectors of the errors stage): loaded from the cache in another process, an item would run
+    the copy linked into its own library, which LLVM optimised with it and which rounds
+    differently from the one the other callers run (tested: ``tests/test_warmup.py``)."""
     nominal = _runs_nominal(team)
     if not nominal and (_runs_staged(team) or len(team.bound.extra) != 1):
         return []
@@ -530,7 +535,7 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
 
     from quadform_env._compile_worker import Item
 
-    arrays, settings, links, reference, actions = (typeof(x) for x in args[:5])
+    arrays, settings, links, actions = (typeof(args[k]) for k in (0, 1, 2, 4))
     observations = typeof(args[7])
     index, flag, teams = types.int64, types.boolean, types.Array(types.int64, 1, "C")
     if nominal:
@@ -538,7 +543,6 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
         return [
             Item("quadform_env.sim.engine", "prepare_teams", (index, index, actions, index, arrays, settings)),
             Item(stages + "health", "health_teams", (index, index, arrays, settings)),
-            Item(stages + "errors", "errors_teams", (index, index, arrays, settings, links, reference)),
             Item(stages + "observations", "observe_teams",
                  (teams, index, arrays, settings, links, observations, types.literal(False))),
             Item(stages + "outputs", "outputs_within_teams", (arrays, types.float64, index, index)),

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadform_env._numba import COMPILED_ONLY, STEP_SOURCES, njit
+from quadform_env._numba import COMPILED_ONLY, njit
 from quadform_env.control.consensus import flat_vector
 from quadform_env.control.kernels import leader_command_of
 from quadform_env.physics import layout as L
@@ -38,56 +38,44 @@ def errors_numpy(arrays, scenario, settings: np.ndarray, reference) -> None:
     arrays.commands[:, -1] = scenario.leader.command_from_terms(arrays.flat[:, -1], *reference)
 
 
-def _errors_teams():
-    sources = STEP_SOURCES
-
-    @njit(cache=True, **COMPILED_ONLY)
-    def errors_teams(lo, hi, arrays, settings, links, reference):
-        """Flat vectors, slot errors, the bounds, the team's termination bits and law (21) of teams
-        ``lo`` … ``hi − 1`` (numpy twin: :func:`errors_numpy`), one call per range of teams (see
-        :func:`~.health.health_teams`). Cached on its own, keyed by the step's sources, for the
-        compile worker (:mod:`quadform_env._compile_worker`)."""
-        sources  # noqa: B018 - part of the cache key
-        s = settings[0]
-        state, flat = arrays.state, arrays.flat
-        agents = state.shape[1]
-        n = agents - 1
-        distance = s.limits.collision_distance
-        flat_vectors_teams(state, lo, hi, s.physics, flat)
-        for b in range(lo, hi):
-            for i in range(n):  # indexed in place: a view per agent costs an atomic reference count
-                d2 = 0.0
-                v2 = 0.0
-                for k in range(3):
-                    e = state[b, i, L.POSITION_X + k] - state[b, n, L.POSITION_X + k] - links.offsets[i, k]
-                    arrays.slot_error[b, i, k] = e
-                    d2 += e * e
-                    v = state[b, i, L.VELOCITY_X + k] - state[b, n, L.VELOCITY_X + k]
-                    v2 += v * v
-                arrays.slot_distance[b, i] = np.sqrt(d2)
-                arrays.velocity_distance[b, i] = np.sqrt(v2)
-                if arrays.slot_distance[b, i] > s.limits.max_slot_error:
-                    arrays.agent_flags[b, i] |= DIVERGENCE
-                arrays.yaw_error[b, i] = wrap_angle_scalar(state[b, i, L.YAW] - state[b, n, L.YAW])
-            if distance > 0.0:
-                for i in range(agents):
-                    for j in range(i + 1, agents):
-                        d2 = 0.0
-                        for k in range(3):
-                            e = state[b, i, L.POSITION_X + k] - state[b, j, L.POSITION_X + k]
-                            d2 += e * e
-                        if np.sqrt(d2) < distance:
-                            arrays.agent_flags[b, i] |= COLLISION
-                            arrays.agent_flags[b, j] |= COLLISION
-            team_flags = 0
-            for a in range(agents):
-                team_flags |= arrays.agent_flags[b, a]
-            arrays.termination[b] = team_flags
-            leader_command_of(
-                flat[b, n], reference.ff[b], reference.ref[b], reference.lam, s.leader, arrays.commands[b, n]
-            )
-
-    return errors_teams
-
-
-errors_teams = _errors_teams()
+@njit(**COMPILED_ONLY)
+def errors_teams(lo, hi, arrays, settings, links, reference):
+    """Flat vectors, slot errors, the bounds, the team's termination bits and law (21) of teams
+    ``lo`` … ``hi − 1`` (numpy twin: :func:`errors_numpy`), one call per range of teams (see
+    :func:`~.health.health_teams`)."""
+    s = settings[0]
+    state, flat = arrays.state, arrays.flat
+    agents = state.shape[1]
+    n = agents - 1
+    distance = s.limits.collision_distance
+    flat_vectors_teams(state, lo, hi, s.physics, flat)
+    for b in range(lo, hi):
+        for i in range(n):  # indexed in place: a view per agent costs an atomic reference count
+            d2 = 0.0
+            v2 = 0.0
+            for k in range(3):
+                e = state[b, i, L.POSITION_X + k] - state[b, n, L.POSITION_X + k] - links.offsets[i, k]
+                arrays.slot_error[b, i, k] = e
+                d2 += e * e
+                v = state[b, i, L.VELOCITY_X + k] - state[b, n, L.VELOCITY_X + k]
+                v2 += v * v
+            arrays.slot_distance[b, i] = np.sqrt(d2)
+            arrays.velocity_distance[b, i] = np.sqrt(v2)
+            if arrays.slot_distance[b, i] > s.limits.max_slot_error:
+                arrays.agent_flags[b, i] |= DIVERGENCE
+            arrays.yaw_error[b, i] = wrap_angle_scalar(state[b, i, L.YAW] - state[b, n, L.YAW])
+        if distance > 0.0:
+            for i in range(agents):
+                for j in range(i + 1, agents):
+                    d2 = 0.0
+                    for k in range(3):
+                        e = state[b, i, L.POSITION_X + k] - state[b, j, L.POSITION_X + k]
+                        d2 += e * e
+                    if np.sqrt(d2) < distance:
+                        arrays.agent_flags[b, i] |= COLLISION
+                        arrays.agent_flags[b, j] |= COLLISION
+        team_flags = 0
+        for a in range(agents):
+            team_flags |= arrays.agent_flags[b, a]
+        arrays.termination[b] = team_flags
+        leader_command_of(flat[b, n], reference.ff[b], reference.ref[b], reference.lam, s.leader, arrays.commands[b, n])
