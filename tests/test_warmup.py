@@ -359,7 +359,7 @@ def test_no_item_of_the_compile_worker_calls_a_fast_math_function_numba_does_not
     offending, seen = [], set()
     for item in items:
         dispatcher = _compile_worker.dispatcher_of(item)
-        assert dispatcher.targetoptions.get("cache") or _first_compile.cacheable(dispatcher), item.name
+        assert _first_compile.cacheable(dispatcher), item.name
         stack = [dispatcher]
         while stack:
             called = stack.pop()
