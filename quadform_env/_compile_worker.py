@@ -16,7 +16,11 @@ inside its block (numba's own decision that something must be compiled, as for t
 first-compile line of :mod:`quadform_env._first_compile`): a process that finds everything in
 the cache starts nothing. ``QUADFORM_COMPILE_WORKER=0`` turns it off, and so does a machine
 with one core. The worker runs ``python -P`` (Python 3.11 on), so that a folder of the user's
-whose modules shadow an installed package's is not on its path.
+whose modules shadow an installed package's is not on its path, with the folder this process
+imported ``quadform_env`` from first on its ``PYTHONPATH`` where this process's path has it only
+as its own first entry (a source checkout run from its folder, beside another copy installed):
+the worker then compiles the same sources, which this process's cache lookups name
+(:func:`worker_environment`).
 
 **Nothing depends on it.** Whatever goes wrong on the worker's side (it cannot start, an item
 fails to compile, an item's argument types are not those of the call, it hangs: this process
@@ -66,6 +70,19 @@ def enabled() -> bool:
     return os.environ.get(WORKER_VARIABLE, "") != "0" and (os.cpu_count() or 1) > 1
 
 
+def worker_environment() -> dict:
+    """The worker's environment: this process's, with the folder that holds the imported
+    ``quadform_env`` first on ``PYTHONPATH`` unless this process's path lists it after its first
+    entry (the script's folder or the working directory, which ``-P`` leaves out): a copy of
+    the sources other than the one imported here would fill the cache under other names."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    environment = dict(os.environ)
+    if root not in {os.path.abspath(entry) for entry in sys.path[1:] if entry}:
+        earlier = environment.get("PYTHONPATH")
+        environment["PYTHONPATH"] = root + (os.pathsep + earlier if earlier else "")
+    return environment
+
+
 def dispatcher_of(item: Item):
     """The numba dispatcher an :class:`Item` names."""
     return getattr(importlib.import_module(item.module), item.name)
@@ -97,6 +114,7 @@ class Worker:
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
+                env=worker_environment(),
             )
             self.process.stdin.write(payload)
             self.process.stdin.close()

@@ -371,3 +371,23 @@ def test_no_item_of_the_compile_worker_calls_a_fast_math_function_numba_does_not
                 offending.append(f"{item.name} calls {called.py_func.__qualname__}")
             stack.extend(_dispatchers_called_by(called))
     assert not offending, offending
+
+
+def test_the_worker_imports_the_sources_this_process_imported(monkeypatch):
+    """A process that imported ``quadform_env`` from its working directory (a source checkout run
+    from its folder: the path's first entry, which ``python -P`` leaves out) starts the worker
+    with that folder first on ``PYTHONPATH``, so that the worker compiles the same sources (its
+    cache entries are named after their files); a process whose path lists the folder later
+    (an installed copy) leaves ``PYTHONPATH`` as it is."""
+    import os
+    import sys
+
+    import quadform_env
+    from quadform_env._compile_worker import worker_environment
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(quadform_env.__file__)))
+    monkeypatch.setenv("PYTHONPATH", "/elsewhere")
+    monkeypatch.setattr(sys, "path", [root, "/some/site-packages"])
+    assert worker_environment()["PYTHONPATH"] == root + os.pathsep + "/elsewhere"
+    monkeypatch.setattr(sys, "path", ["", "/some/site-packages", root])
+    assert worker_environment()["PYTHONPATH"] == "/elsewhere"
