@@ -56,6 +56,45 @@ def test_philox_is_numpys_philox4x64_10():
 
 
 @pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+def test_the_box_muller_logarithm_is_within_an_ulp_of_libm_and_vectorises(rng):
+    """``log_of_normal`` (fdlibm's logarithm, branches selected) against numpy's on every
+    argument the radius takes, 1 − k 2⁻⁵³ (the extremes included), and on normal numbers of
+    every binade from 2⁻¹⁰²² to 2¹⁰²³: at most 1 ulp apart, 0 at 1 and k ln 2 at 2ᵏ. A loop of
+    it compiles to packed divisions and square roots (the Box–Muller radius; libm's call kept
+    that loop scalar)."""
+    import re
+
+    from numba import njit
+
+    from quadform_env.sim.streams import log_of_normal
+
+    @njit(error_model="numpy")
+    def logs(x, out):
+        for i in range(x.size):
+            out[i] = log_of_normal(x[i])
+
+    @njit(error_model="numpy")
+    def radii(u, out):
+        for i in range(u.size):
+            out[i] = np.sqrt(-2.0 * log_of_normal(1.0 - u[i]))
+
+    k = np.concatenate([[0, 1, 2, 3, 2**52, 2**52 + 1, 2**53 - 2, 2**53 - 1], rng.integers(0, 2**53, 200_000)])
+    wide = np.exp2(rng.uniform(-1022.0, 1023.0, 200_000))
+    for x in (1.0 - k * 2.0**-53, wide, np.exp2(np.arange(-1022.0, 1024.0))):
+        ours = np.empty_like(x)
+        logs(x, ours)
+        ulps = np.abs(ours.view(np.int64) - np.log(x).view(np.int64))
+        assert ulps.max() <= 1, x[np.argmax(ulps)]
+    assert ours[1022] == 0.0 and (np.abs(ours - np.arange(-1022.0, 1024.0) * np.log(2.0)) <= 4e-13).all()
+    u = k[:64] * 2.0**-53
+    out = np.empty_like(u)
+    radii(u, out)
+    np.testing.assert_allclose(out, np.sqrt(-2.0 * np.log1p(-u)), rtol=3e-16, atol=0.0)
+    assembly = next(iter(radii.inspect_asm().values()))
+    assert re.findall(r"vdivpd", assembly) and re.findall(r"vsqrtpd", assembly)
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
 def test_compiled_draws_are_the_numpy_twins():
     seeds = np.array([0, 3, 2**64 - 1, 99], np.uint64)
     episodes, steps = np.array([0, 5, 2, 1]), np.array([1, 0, 600, 7])

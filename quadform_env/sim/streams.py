@@ -22,8 +22,9 @@ times 2⁻⁵³ (in [0, 1)); normals come in pairs by Box–Muller from two unif
 √(−2 ln(1 − u)) (cos 2πv, sin 2πv).
 
 The compiled fillers and their numpy twins give the same bits for the uniforms; the normals
-agree to within an ulp or two (the compiled ones take their sine and cosine from a polynomial
-within 1 ulp of libm, :func:`~quadform_env.physics.kernel.sincos`).
+agree to within a few ulps (the compiled ones take their logarithm, :func:`log_of_normal`, and
+their sine and cosine, :func:`~quadform_env.physics.kernel.sincos`, from polynomials within
+1 ulp of libm).
 """
 
 from __future__ import annotations
@@ -102,8 +103,72 @@ if AVAILABLE:
 
         return signature, codegen
 
+    @intrinsic
+    def _bits(typingctx, x):
+        """The IEEE 754 bits of a float64 as an int64 (a bitcast, which the compiler vectorises)."""
+        if x != types.float64:
+            return None
+
+        def codegen(context, builder, sig, args):
+            return builder.bitcast(args[0], ir.IntType(64))
+
+        return types.int64(types.float64), codegen
+
+    @intrinsic
+    def _from_bits(typingctx, bits):
+        """The float64 of IEEE 754 bits held in an int64 (the inverse of :func:`_bits`)."""
+        if bits != types.int64:
+            return None
+
+        def codegen(context, builder, sig, args):
+            return builder.bitcast(args[0], ir.DoubleType())
+
+        return types.float64(types.int64), codegen
+
 else:  # pragma: no cover
     _mulhilo = _mulhilo_portable
+
+    def _bits(x):
+        return int(np.float64(x).view(np.int64))
+
+    def _from_bits(bits):
+        return float(np.int64(bits).view(np.float64))
+
+
+# fdlibm's e_log.c: ln 2 in two parts and the coefficients of its polynomial in s² (|error| < 2⁻⁵⁸.⁴⁵)
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+_LG1, _LG2, _LG3 = 6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01
+_LG4, _LG5 = 2.222219843214978396e-01, 1.818357216161805012e-01
+_LG6, _LG7 = 1.531383769920937332e-01, 1.479819860511658591e-01
+
+
+@njit(inline="always", error_model="numpy")
+def log_of_normal(x):
+    r"""ln x of a positive, finite, normal float64 x (no zero, subnormal, infinity or NaN; the
+    Box–Muller radius takes ln(1 − u) ≥ ln 2⁻⁵³), within 1 ulp of libm's: fdlibm's ``e_log.c``
+    (Sun Microsystems, 1993) with its branches computed and one selected, so that a loop of them
+    vectorises (libm's call does not: it was a third of the time of a step's sensor noise).
+
+    x = 2ᵏ (1 + f) with √2/2 ≤ 1 + f < √2; s = f/(2 + f); ln(1 + f) = 2 atanh s = f − s (f − R)
+    (or, for |f| not small, f − (f²/2 − s (f²/2 + R))) with R(s²) the polynomial of degree 7 in
+    s²; ln x = k ln 2 + ln(1 + f), ln 2 in a high and a low part."""
+    bits = _bits(x)
+    high = bits >> 32
+    k = (high >> 20) - 1023
+    high &= 0x000FFFFF
+    half = (high + 0x95F64) & 0x100000  # the mantissa above √2: take x/2 and k + 1
+    f = _from_bits(((high | (half ^ 0x3FF00000)) << 32) | (bits & 0xFFFFFFFF)) - 1.0
+    k += half >> 20
+    s = f / (2.0 + f)
+    dk = float(k)
+    z = s * s
+    w = z * z
+    r = z * (_LG1 + w * (_LG3 + w * (_LG5 + w * _LG7))) + w * (_LG2 + w * (_LG4 + w * _LG6))
+    hfsq = 0.5 * f * f
+    wide = ((high - 0x6147A) | (0x6B851 - high)) > 0
+    far = dk * _LN2_HI - ((hfsq - (s * (hfsq + r) + dk * _LN2_LO)) - f)
+    near = dk * _LN2_HI - ((s * (f - r) - dk * _LN2_LO) - f)
+    return far if wide else near
 
 
 @njit
@@ -146,7 +211,7 @@ def _philox4x64_numpy(counter: np.ndarray, key: np.ndarray) -> np.ndarray:
     return np.stack(c, axis=-1)
 
 
-@njit
+@njit(error_model="numpy")
 def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
     """Fill ``out`` (K,) with the K draws of one team: uniforms in [0, 1), or standard normals
     with ``normal``, for counter (``step``, ``purpose_word``, j, 1) under key (``seed``,
@@ -154,9 +219,10 @@ def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
     ``first_block`` on (draw 4 ``first_block`` of the stream lands in ``out[0]``).
 
     Three passes over ``out``: the uniforms, block by block; the radii √(−2 ln(1 − u)) of the
-    pairs (libm's ``log``); their angles 2πv by :func:`~quadform_env.physics.kernel.sincos`, a
-    polynomial within 1 ulp of libm that the compiler vectorises (in one pass with the
-    logarithm, libm's calls were 57 % of the time of a step's sensor noise)."""
+    pairs (:func:`log_of_normal`); their angles 2πv by :func:`~quadform_env.physics.kernel.sincos`.
+    Both are within 1 ulp of libm, and the compiler vectorises them where it could not vectorise
+    libm's calls (in one pass with libm's logarithm, its calls were 57 % of the time of a step's
+    sensor noise; with libm's logarithm in a pass of its own, the logarithm was a third)."""
     size = out.shape[0]
     p, domain = np.uint64(purpose_word), np.uint64(STEP_DOMAIN)
     k0, k1, k = np.uint64(seed), np.uint64(episode), np.uint64(step)
@@ -179,14 +245,14 @@ def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
         return
     pairs = size // 2
     for pair in range(pairs):
-        out[2 * pair] = np.sqrt(-2.0 * np.log(1.0 - out[2 * pair]))
+        out[2 * pair] = np.sqrt(-2.0 * log_of_normal(1.0 - out[2 * pair]))
     for pair in range(pairs):
         radius = out[2 * pair]
         sine, cosine = sincos(_TWO_PI * out[2 * pair + 1])
         out[2 * pair] = radius * cosine
         out[2 * pair + 1] = radius * sine
     if size % 2:
-        out[size - 1] = np.sqrt(-2.0 * np.log(1.0 - out[size - 1])) * sincos(_TWO_PI * last_v)[1]
+        out[size - 1] = np.sqrt(-2.0 * log_of_normal(1.0 - out[size - 1])) * sincos(_TWO_PI * last_v)[1]
 
 
 @njit
@@ -269,6 +335,7 @@ __all__ = [
     "draws_numpy",
     "episode_generator",
     "episode_key",
+    "log_of_normal",
     "philox4x64",
     "philox4x64_numpy",
     "purpose",
