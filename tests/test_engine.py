@@ -420,6 +420,16 @@ def test_the_step_data_share_the_world_and_a_copy_gets_its_own():
         t.step(np.zeros((3, 6, 4)))
     assert np.all(team.bound.world.force[1] == 0.0) and np.abs(still.bound.world.force[1]).max() > 0.0
     np.testing.assert_array_equal(team.bound.world.force[[0, 2]], still.bound.world.force[[0, 2]])
+    # the world inside the step is one StructRef over the same arrays (a tuple of 28 arrays
+    # costs a reference to each at every stage call), and the plant's RK4 is compiled for it
+    from numba.core import types
+
+    from quadform_env.physics.kernel import plant_rk4_team_block
+    from quadform_env.sim.engine import world_type_of
+
+    world_type = world_type_of(team.bound)
+    assert isinstance(world_type, types.StructRef) and len(world_type.field_dict) == len(team.bound.world)
+    assert any(signature[1] == world_type for signature in plant_rk4_team_block.signatures)
 
 
 @needs_numba

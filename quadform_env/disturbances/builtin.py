@@ -82,11 +82,12 @@ def _builtin_before_physics():
         Cached on its own, keyed by the step's sources, for the compile worker
         (:mod:`quadform_env._compile_worker`)."""
         sources  # noqa: B018 - part of the cache key
-        agents = world.force.shape[1]
+        forces = world.force  # a local name: see broadcast_teams
+        agents = forces.shape[1]
         for b in range(lo, hi):
             for a in range(agents):
                 for k in range(3):
-                    world.force[b, a, k] = 0.0
+                    forces[b, a, k] = 0.0
         if any_active(force.active, lo, hi):
             constant_force_stage(force, lo, hi, world, arrays, settings)
         if any_active(wind.active, lo, hi):

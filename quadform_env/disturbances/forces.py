@@ -320,7 +320,8 @@ def wind_stage(data, lo, hi, world, arrays, settings):
     team's stream (numpy twin: :meth:`Wind.numpy_stage`)."""
     if not any_active(data.active, lo, hi):
         return
-    agents = world.force.shape[1]
+    force = world.force  # a local name: see broadcast_teams
+    agents = force.shape[1]
     components, normals = np.empty(3), np.empty(5)
     hits, directions = np.empty(agents), np.empty(3 * agents)
     block = np.empty(12)  # the draws that hold one agent's direction (entries 3a … 3a + 2)
@@ -366,7 +367,7 @@ def wind_stage(data, lo, hi, world, arrays, settings):
                 air = data.mean[b, k] + data.gust[b, k]
                 drag = data.drag[b] * (air - arrays.state[b, a, L.VELOCITY_X + k])
                 kick = scale * directions[3 * a + k] if scale > 0.0 else 0.0
-                world.force[b, a, k] += (drag + kick) * data.affected[b, a]
+                force[b, a, k] += (drag + kick) * data.affected[b, a]
 
 
 register_effect(Wind, WindData, wind_stage, teams=True)

@@ -104,7 +104,8 @@ def sensor_noise_stage(data, lo, hi, world, arrays, settings):
     :meth:`SensorNoise.numpy_stage`)."""
     if not any_active(data.active, lo, hi):
         return
-    agents, size = world.noise.shape[1], world.noise.shape[2]
+    errors = world.noise  # a local name: see broadcast_teams
+    agents, size = errors.shape[1], errors.shape[2]
     normals = np.empty(agents * size)
     for b in range(lo, hi):
         if data.active[b] and world.active[b]:
@@ -120,7 +121,7 @@ def sensor_noise_stage(data, lo, hi, world, arrays, settings):
             )  # fmt: skip
             for a in range(noisy):
                 for j in range(size):
-                    world.noise[b, a, j] += data.sigma[b, a, j] * normals[a * size + j]
+                    errors[b, a, j] += data.sigma[b, a, j] * normals[a * size + j]
 
 
 register_effect(SensorNoise, NoiseData, sensor_noise_stage, teams=True)

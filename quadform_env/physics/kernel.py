@@ -574,44 +574,80 @@ def plant_rk4_lanes(n, dt, substeps, c, s):
             rk4_update_rows(s, n, q, h, PLANT_ROWS, x, stage, k, total, PLANT_BLOCK)
 
 
+@njit(cache=True, error_model="numpy")
+def plant_reciprocals(n, s):
+    """The plant rows of a plant scratch ``s`` in the forms :func:`plant_rhs_lanes` multiplies
+    by, in place, for its first n lanes: M_p → 1/M_p, I_p → 1/I_p and the gyroscopic
+    coefficients, and the rotor rows (on, l, k_m, f_min, f_max, τ_m) → (on, l/√2, k_m, f_min,
+    f_max, 1/τ_m or 0, 1/(4 l/√2) or 0, 1/(4 k_m) or 0); a pass over contiguous rows of its own
+    (the numpy error model: a division by zero gives inf, and the branch not taken drops it),
+    which the compiler vectorises, where the gather of each lane from its team did not."""
+    p, rotor = PLANT_PARAMS, PLANT_PARAMS + PLANT_ROTOR
+    for i in range(n):
+        s[_plant_at(p + PLANT_INVERSE_MASS, i)] = 1.0 / s[_plant_at(p + PLANT_INVERSE_MASS, i)]
+        ixx, iyy = s[_plant_at(p + PLANT_INVERSE_INERTIA, i)], s[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)]
+        izz = s[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)]
+        s[_plant_at(p + PLANT_INVERSE_INERTIA, i)] = 1.0 / ixx
+        s[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)] = 1.0 / iyy
+        s[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)] = 1.0 / izz
+        s[_plant_at(p + PLANT_GYRO, i)] = (iyy - izz) / ixx
+        s[_plant_at(p + PLANT_GYRO + 1, i)] = (izz - ixx) / iyy
+        s[_plant_at(p + PLANT_GYRO + 2, i)] = (ixx - iyy) / izz
+        on = s[_plant_at(rotor, i)] > 0.5
+        half = s[_plant_at(rotor + 1, i)] / np.sqrt(2.0)
+        yaw, lag = s[_plant_at(rotor + 2, i)], s[_plant_at(rotor + 5, i)]
+        s[_plant_at(rotor + 1, i)] = half
+        s[_plant_at(rotor + 5, i)] = 1.0 / lag if lag > 0.0 else 0.0
+        s[_plant_at(rotor + 6, i)] = 1.0 / (4.0 * half) if on else 0.0
+        s[_plant_at(rotor + 7, i)] = 1.0 / (4.0 * yaw) if on else 0.0
+
+
 @njit(cache=True, **COMPILED_ONLY)
 def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, substeps, c, scratch):
     """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of the teams listed in
     ``teams``, numbered down the list like :func:`rk4_team_block`: ``states`` (B, A, 14), the rotor thrusts
     ``world.rotor_thrust`` (B, A, 4) in place, ``commands`` (B, A, 4) held, the plant and
-    rotor arrays of ``world`` (:class:`~quadform_env.sim.effects.World`)."""
+    rotor arrays of ``world`` (a :class:`~quadform_env.sim.step_data.WorldStruct`, its arrays
+    bound to local names: a ``StructRef``'s fields are reloaded at each use in a loop that
+    writes). Gathers each lane, then :func:`plant_reciprocals`."""
     n, agents = stop - start, states.shape[1]
+    thrusts, efficiency, force, mass, inertia = (
+        world.rotor_thrust,
+        world.rotor_efficiency,
+        world.force,
+        world.mass,
+        world.inertia,
+    )
+    rotor_on, arm, yaw, lag, lower, upper = (
+        world.rotor_on,
+        world.rotor_arm,
+        world.rotor_yaw,
+        world.rotor_lag,
+        world.rotor_min,
+        world.rotor_max,
+    )
+    p = PLANT_PARAMS
+    rotor = p + PLANT_ROTOR
     for i in range(n):
         t = (start + i) // agents
         b, a = teams[t], start + i - t * agents
         for j in range(L.STATE_DIM):
             scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
         for j in range(4):
-            scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)] = world.rotor_thrust[b, a, j]
+            scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)] = thrusts[b, a, j]
             scratch[_plant_at(PLANT_COMMAND + j, i)] = commands[b, a, j]
-            scratch[_plant_at(PLANT_PARAMS + PLANT_EFFICIENCY + j, i)] = world.rotor_efficiency[b, a, j]
-        p = PLANT_PARAMS
-        scratch[_plant_at(p + PLANT_INVERSE_MASS, i)] = 1.0 / world.mass[b, a]
-        ixx, iyy, izz = world.inertia[b, a, 0], world.inertia[b, a, 1], world.inertia[b, a, 2]
-        scratch[_plant_at(p + PLANT_INVERSE_INERTIA, i)] = 1.0 / ixx
-        scratch[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)] = 1.0 / iyy
-        scratch[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)] = 1.0 / izz
-        scratch[_plant_at(p + PLANT_GYRO, i)] = (iyy - izz) / ixx
-        scratch[_plant_at(p + PLANT_GYRO + 1, i)] = (izz - ixx) / iyy
-        scratch[_plant_at(p + PLANT_GYRO + 2, i)] = (ixx - iyy) / izz
+            scratch[_plant_at(p + PLANT_EFFICIENCY + j, i)] = efficiency[b, a, j]
+        scratch[_plant_at(p + PLANT_INVERSE_MASS, i)] = mass[b, a]
         for j in range(3):
-            scratch[_plant_at(p + PLANT_FORCE + j, i)] = world.force[b, a, j]
-        rotor = p + PLANT_ROTOR
-        on = world.rotor_on[b, a]
-        half, yaw, lag = world.rotor_arm[b, a] / np.sqrt(2.0), world.rotor_yaw[b, a], world.rotor_lag[b, a]
-        scratch[_plant_at(rotor, i)] = 1.0 if on else 0.0
-        scratch[_plant_at(rotor + 1, i)] = half
-        scratch[_plant_at(rotor + 2, i)] = yaw
-        scratch[_plant_at(rotor + 3, i)] = world.rotor_min[b, a]
-        scratch[_plant_at(rotor + 4, i)] = world.rotor_max[b, a]
-        scratch[_plant_at(rotor + 5, i)] = 1.0 / lag if lag > 0.0 else 0.0
-        scratch[_plant_at(rotor + 6, i)] = 1.0 / (4.0 * half) if on else 0.0
-        scratch[_plant_at(rotor + 7, i)] = 1.0 / (4.0 * yaw) if on else 0.0
+            scratch[_plant_at(p + PLANT_INVERSE_INERTIA + j, i)] = inertia[b, a, j]
+            scratch[_plant_at(p + PLANT_FORCE + j, i)] = force[b, a, j]
+        scratch[_plant_at(rotor, i)] = 1.0 if rotor_on[b, a] else 0.0
+        scratch[_plant_at(rotor + 1, i)] = arm[b, a]
+        scratch[_plant_at(rotor + 2, i)] = yaw[b, a]
+        scratch[_plant_at(rotor + 3, i)] = lower[b, a]
+        scratch[_plant_at(rotor + 4, i)] = upper[b, a]
+        scratch[_plant_at(rotor + 5, i)] = lag[b, a]
+    plant_reciprocals(n, scratch)
     plant_rk4_lanes(n, dt, substeps, c, scratch)
     for i in range(n):
         t = (start + i) // agents
@@ -619,7 +655,7 @@ def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, subste
         for j in range(L.STATE_DIM):
             states[b, a, j] = scratch[_plant_at(PLANT_STATE + j, i)]
         for j in range(4):
-            world.rotor_thrust[b, a, j] = scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)]
+            thrusts[b, a, j] = scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)]
 
 
 def _rk4(loop, parallel):
@@ -728,15 +764,16 @@ else:  # pragma: no cover - without numba the numpy reference serves float32 too
 _LOADED_INNER: set = set()
 
 
-def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False) -> None:
+def load_inner_functions(dtype=np.float64, world_type=None, fused_step: bool = False) -> None:
     """Load (or compile) the kernels' inner functions, each from its own library, before any
     function that calls them is loaded: the nominal lanes of ``dtype`` (float64 or float32),
     then the block level of the caller: :func:`rk4_block` for :func:`step_kernel` and
     :func:`step_in_place`, or with ``fused_step`` (float64 only) :func:`rk4_team_block` and
-    :func:`flat_vectors_teams` and, given a :class:`~quadform_env.sim.effects.World`, the plant
-    lanes for its type. Once per process and group; the engine and :func:`step_kernel` call it
-    before their first compiled call, each loading only the group it calls (the fused step
-    does not call :func:`rk4_block`: compiling it took 2 s of a fresh install's first step).
+    :func:`flat_vectors_teams` and, given the numba type of the fused step's world (a
+    :class:`~quadform_env.sim.step_data.WorldStruct`), the plant lanes for it. Once per process
+    and group; the engine and :func:`step_kernel` call it before their first compiled call, each
+    loading only the group it calls (the fused step does not call :func:`rk4_block`: compiling
+    it took 2 s of a fresh install's first step).
 
     Why: a process that compiles a kernel builds each inner function's own library first, and
     its callers' calls resolve to those; a process that loads the kernel from numba's cache
@@ -752,7 +789,7 @@ def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False)
 
     lanes_group = np.dtype(dtype).name  # "float64" or "float32"
     single = lanes_group == "float32"
-    if single and (fused_step or world is not None):
+    if single and (fused_step or world_type is not None):
         raise ValueError("the fused step's inner functions are float64 only")
     block_group = lanes_group + ("/fused" if fused_step else "/block")
     real = nb.float32 if single else nb.float64
@@ -774,15 +811,11 @@ def load_inner_functions(dtype=np.float64, world=None, fused_step: bool = False)
             block = rk4_block_float32 if single else rk4_block
             block.compile((rows, rows, nb.int64, nb.int64, real, nb.int64, record, row))
         _LOADED_INNER.add(block_group)
-    if world is not None:
-        world_type = typeof(world)
-        if world_type not in _LOADED_INNER:
-            plant_rhs_lanes.compile((row, nb.int64, record))
-            plant_rk4_lanes.compile((nb.int64, real, nb.int64, record, row))
-            plant_rk4_team_block.compile(
-                (team, world_type, team, index, nb.int64, nb.int64, real, nb.int64, record, row)
-            )
-            _LOADED_INNER.add(world_type)
+    if world_type is not None and world_type not in _LOADED_INNER:
+        plant_rhs_lanes.compile((row, nb.int64, record))
+        plant_rk4_lanes.compile((nb.int64, real, nb.int64, record, row))
+        plant_rk4_team_block.compile((team, world_type, team, index, nb.int64, nb.int64, real, nb.int64, record, row))
+        _LOADED_INNER.add(world_type)
 
 
 def step_kernel(states: np.ndarray, commands: np.ndarray, dt: float, params: QuadrotorParams, substeps: int = 1):

@@ -513,6 +513,14 @@ def _with_world(team, args: tuple) -> tuple:
     return args + team.bound.step_arguments + (team.layout.link_age,)
 
 
+def world_type_of(bound):
+    """The numba type of the world the fused step of ``bound`` (its effects) hands its stages
+    (a :class:`~quadform_env.sim.step_data.WorldStruct`)."""
+    from numba import typeof
+
+    return typeof(bound.step_arguments[0]).field_dict["world"]
+
+
 def worker_items(team, args: tuple, threaded: bool) -> list:
     """What the compile worker (:mod:`quadform_env._compile_worker`) builds while this process
     compiles the rest of a team's fused step (``args``: the step's first nine arguments, those of
@@ -549,7 +557,7 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
         ]  # fmt: skip
     bound = team.bound
     force, wind, noise, loss, switching = (typeof(data) for data in bound._staged)
-    world = typeof(bound.world)
+    world = world_type_of(bound)
     # the threaded step's threads call the stages without the tuple of other effects
     sensors, effects = (
         ("sensors_and_links_builtin", types.none) if threaded else ("sensors_and_links_teams", typeof(bound.extra))
@@ -645,7 +653,7 @@ class CompiledEngine(Engine):
             with announcing(what, seconds, kernel), compiling_alongside(worker_items(team, args, threaded)):
                 args = _with_world(team, args)  # (the step data's constructor compiles for a world of effects)
                 # before the fused step loads: see its docstring
-                load_inner_functions(world=None if nominal else bound.world, fused_step=True)
+                load_inner_functions(world_type=None if nominal else world_type_of(bound), fused_step=True)
                 beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:

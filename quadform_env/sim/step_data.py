@@ -28,12 +28,17 @@ if AVAILABLE:  # pragma: no branch - the numpy engine never builds one
     from numba.core import types
     from numba.experimental import structref
 
-    @structref.register
-    class StepDataType(types.StructRef):
-        """numba's type of :class:`StepData`: one field per tuple, typed as its value."""
+    from .effects import World
+
+    class _Fields(types.StructRef):
+        """A ``StructRef`` type whose fields are typed as their values (not as literals)."""
 
         def preprocess_fields(self, fields):
             return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+    @structref.register
+    class StepDataType(_Fields):
+        """numba's type of :class:`StepData`: one field per tuple, typed as its value."""
 
     class StepData(structref.StructRefProxy):
         """The fused step's view of a team batch's world and built-in effects' data (see the
@@ -41,11 +46,24 @@ if AVAILABLE:  # pragma: no branch - the numpy engine never builds one
 
     structref.define_proxy(StepData, StepDataType, list(FIELDS))
 
+    @structref.register
+    class WorldStructType(_Fields):
+        """numba's type of :class:`WorldStruct`: the fields of :class:`~quadform_env.sim.effects.World`."""
+
+    class WorldStruct(structref.StructRefProxy):
+        """The :class:`~quadform_env.sim.effects.World` of a team batch as one ``StructRef`` (its
+        arrays shared), the form the fused step hands its stages: a call that takes a tuple of
+        28 arrays takes and drops a reference to each, atomically (0.3 µs a call, measured),
+        against one for the ``StructRef``; the stages read it by field name either way."""
+
+    structref.define_proxy(WorldStruct, WorldStructType, list(World._fields))
+
     @njit(cache=True)
     def pack_step_data(world, force, wind, noise, loss, switching):
-        """A :class:`StepData` of the world and the built-in data (``ForceData``,
-        ``WindData``, ``NoiseData``, ``LossData``, ``SwitchingData``), sharing their arrays."""
-        return StepData(world, force, wind, noise, loss, switching)
+        """A :class:`StepData` of the world (as a :class:`WorldStruct`) and the built-in data
+        (``ForceData``, ``WindData``, ``NoiseData``, ``LossData``, ``SwitchingData``), sharing
+        their arrays."""
+        return StepData(WorldStruct(*world), force, wind, noise, loss, switching)
 
 else:  # pragma: no cover
 

@@ -150,15 +150,16 @@ def _sensors_and_links(serial):
         time. Cached on its own, keyed by the step's sources, for the compile worker
         (:mod:`quadform_env._compile_worker`)."""
         sources  # noqa: B018 - part of the cache key
-        agents = world.noise.shape[1]
-        n, slots = world.link_received.shape[1], world.link_received.shape[2]
+        errors, active, received = world.noise, world.active, world.link_received
+        agents = errors.shape[1]
+        n, slots = received.shape[1], received.shape[2]
         for b in range(lo, hi):
             stepping = (advance or world.fresh[b]) and world.links_on[b]
-            world.active[b] = stepping
+            active[b] = stepping
             if stepping:
                 for a in range(agents):
                     for j in range(L.FLAT_SIZE):
-                        world.noise[b, a, j] = 0.0
+                        errors[b, a, j] = 0.0
         builtin_sensors(lo, hi, world, noise, arrays, settings)
         if serial:
             for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
@@ -166,11 +167,11 @@ def _sensors_and_links(serial):
         broadcast_teams(lo, hi, arrays, world, advance)
         if advance:
             for b in range(lo, hi):
-                if not world.active[b]:
+                if not active[b]:
                     continue
                 for i in range(n):
                     for s in range(slots):
-                        world.link_received[b, i, s] = True
+                        received[b, i, s] = True
         builtin_links(lo, hi, world, loss, switching, arrays, settings)
         if serial:
             for effect in literal_unroll(effects):
@@ -189,57 +190,66 @@ sensors_and_links_builtin = _sensors_and_links(False)
 @njit(**COMPILED_ONLY)
 def broadcast_teams(lo, hi, arrays, world, advance):
     """Measurements and the broadcast of the teams of ``lo`` … ``hi − 1`` marked in
-    ``world.active`` (numpy twin: :func:`broadcast_numpy`)."""
-    agents, depth = arrays.flat.shape[1], world.history.shape[0]
+    ``world.active`` (numpy twin: :func:`broadcast_numpy`). The world's arrays are bound to
+    local names once (here and in the other stages that take the world): the fused step hands
+    the world as a ``StructRef`` (:class:`~quadform_env.sim.step_data.WorldStruct`), whose
+    fields the compiler reloads from memory at each use inside a loop that writes arrays."""
+    flat, commands, noise, measured, history = arrays.flat, arrays.commands, world.noise, world.measured, world.history
+    head, fresh, active = world.head, world.fresh, world.active
+    agents, depth = flat.shape[1], history.shape[0]
     for b in range(lo, hi):
-        if not world.active[b]:
+        if not active[b]:
             continue
-        if not world.fresh[b]:
-            world.head[b] = (world.head[b] + 1) % depth
-        head = world.head[b]
+        if not fresh[b]:
+            head[b] = (head[b] + 1) % depth
+        newest = head[b]
         for a in range(agents):
             for j in range(L.FLAT_SIZE):
-                value = arrays.flat[b, a, j] + world.noise[b, a, j]
-                world.measured[b, a, j] = value
-                world.history[head, b, a, j] = value
+                value = flat[b, a, j] + noise[b, a, j]
+                measured[b, a, j] = value
+                history[newest, b, a, j] = value
             for j in range(L.INPUT_DIM):
-                world.history[head, b, a, L.FLAT_SIZE + j] = arrays.commands[b, a, j]
-        if world.fresh[b]:
+                history[newest, b, a, L.FLAT_SIZE + j] = commands[b, a, j]
+        if fresh[b]:
             for d in range(depth):
-                if d != head:
+                if d != newest:
                     for a in range(agents):
-                        for j in range(world.history.shape[3]):
-                            world.history[d, b, a, j] = world.history[head, b, a, j]
+                        for j in range(history.shape[3]):
+                            history[d, b, a, j] = history[newest, b, a, j]
 
 
 @njit(**COMPILED_ONLY)
 def deliver_teams(lo, hi, world, links, advance):
     """What each link of the teams of ``lo`` … ``hi − 1`` marked in ``world.active`` holds after
     this step (numpy twin: :func:`deliver_numpy`)."""
-    n, slots = world.link_up.shape[1], world.link_up.shape[2]
-    depth = world.history.shape[0]
+    link_up, received, delay, message = world.link_up, world.link_received, world.link_delay, world.link_message
+    age, history, head, fresh, index = world.link_age, world.history, world.head, world.fresh, links.index
+    n, slots = link_up.shape[1], link_up.shape[2]
+    depth, size = history.shape[0], message.shape[3]
+    check_reachable = world.check_leader_reachable[0]
     reached = np.empty(n + 1, dtype=np.bool_)  # work space of Lemma 1
     for b in range(lo, hi):
-        fresh = world.fresh[b]
+        starting = fresh[b]
         if not world.active[b]:
             continue
         for i in range(n):
             for s in range(slots):
-                source = n if s == O.LEADER_SLOT else links.index[i, s - 1]
-                if fresh:
-                    row, age = world.head[b], 0
-                elif advance and world.link_up[b, i, s] and world.link_received[b, i, s]:
-                    row, age = (world.head[b] - world.link_delay[b, i, s]) % depth, world.link_delay[b, i, s]
+                source = n if s == O.LEADER_SLOT else index[i, s - 1]
+                if starting:
+                    row, late = head[b], 0
+                elif advance and link_up[b, i, s] and received[b, i, s]:
+                    late = delay[b, i, s]
+                    row = (head[b] - late) % depth
                 else:
                     if advance:
-                        world.link_age[b, i, s] += 1
+                        age[b, i, s] += 1
                     continue
-                for j in range(world.link_message.shape[3]):
-                    world.link_message[b, i, s, j] = world.history[row, b, source, j]
-                world.link_age[b, i, s] = age
-        if world.check_leader_reachable[0]:
-            world.leader_reachable[b] = leader_reachable_team(b, world.link_up, links.index, reached)
-        world.fresh[b] = False
+                for j in range(size):
+                    message[b, i, s, j] = history[row, b, source, j]
+                age[b, i, s] = late
+        if check_reachable:
+            world.leader_reachable[b] = leader_reachable_team(b, link_up, index, reached)
+        fresh[b] = False
 
 
 @njit(**COMPILED_ONLY)
@@ -284,7 +294,8 @@ def _observe_world_teams():
         the step's sources, for the compile worker (:mod:`quadform_env._compile_worker`)."""
         sources  # noqa: B018 - part of the cache key
         law, dt, bound = settings[0].law, settings[0].dt, settings[0].limits.output_bound
-        n, slots = world.link_up.shape[1], world.link_up.shape[2]
+        link_up, link_age, link_message, measured = world.link_up, world.link_age, world.link_message, world.measured
+        n, slots = link_up.shape[1], link_up.shape[2]
         stride = O.LINK_SIZE + (1 if with_age else 0)
         consensus = np.empty(L.FLAT_SIZE)
         feed = np.empty(L.INPUT_DIM)
@@ -295,9 +306,9 @@ def _observe_world_teams():
             b = teams[t]
             within, checked = True, 0
             for i in range(n):
-                messages = world.link_message[b, i]  # (slots, 18): flat vector and command per link
+                messages = link_message[b, i]  # (slots, 18): flat vector and command per link
                 for j in range(L.FLAT_SIZE):
-                    own[j] = world.measured[b, i, j]
+                    own[j] = measured[b, i, j]
                     obs[b, i, O.OWN_FLAT_START + j] = own[j]
                     consensus[j] = 0.0
                 for j in range(L.INPUT_DIM):
@@ -310,13 +321,13 @@ def _observe_world_teams():
                         weight, source = links.access[i], n
                     else:
                         weight, source = links.weight[i, s - 1], links.index[i, s - 1]
-                    if weight > 0.0 and world.link_up[b, i, s]:
+                    if weight > 0.0 and link_up[b, i, s]:
                         _pack_link(
                             obs, b, i, base, weight, messages, messages, s, L.FLAT_SIZE, links.offsets, source, own,
                             consensus, feed,
                         )  # fmt: skip
                         if with_age:
-                            obs[b, i, base + O.LINK_AGE] = world.link_age[b, i, s] * dt
+                            obs[b, i, base + O.LINK_AGE] = link_age[b, i, s] * dt
                         k_norm += weight
                     else:
                         for j in range(stride):
