@@ -528,3 +528,47 @@ def test_reset_refuses_initial_observations_beyond_the_bound(backend):
     configure_output_bound(task.team.settings, 1.0)
     with pytest.raises(ValueError, match=r"team\(s\) \[0, 1\] are not finite or exceed 1"):
         task.reset(0)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+@pytest.mark.parametrize("world", [None, "robust"])
+@pytest.mark.parametrize("batch", [80, 90])  # three pieces: serial, and threaded (630 quadrotors)
+def test_a_partial_reset_into_the_steps_observations_is_the_full_reset(backend, world, batch):
+    """``reset(teams=…, out=obs)`` (what the vector adapters' autoreset calls) returns what a
+    reset without ``out`` returns, to the bit, and both batches go on to the same steps; the
+    compiled engine recomputes only the pieces of teams (36 teams of 7 agents) that hold a team
+    reset, and leaves the other rows of ``out`` as they are, unless the last step went beyond
+    the output bound (then the whole batch, as without ``out``). A wrong ``out`` is refused."""
+    from quadform_env.sim.engine import PIECE_AGENTS
+
+    scenario = build_scenario("train", **({} if world is None else {"disturbances": world}))
+    tasks = [FormationTask(scenario, batch, backend=backend) for _ in range(2)]
+    for task in tasks:
+        task.reset(7)
+    rng = np.random.default_rng(3)
+    per_piece = PIECE_AGENTS // 7
+    ended = np.zeros(batch, bool)
+    ended[[3, batch - 2]] = True  # in the first and the last piece
+    for k in range(12):
+        actions = rng.uniform(-1, 1, (batch, 6, 4))
+        results = [task.step(actions) for task in tasks]
+        np.testing.assert_array_equal(results[0].observations, results[1].observations)
+        if k in (4, 9):
+            out = results[0].observations
+            marker = out[per_piece + 1].copy()
+            out[per_piece + 1] = 7.0  # a row of the middle piece, which holds no team reset
+            into = tasks[0].reset(teams=ended, out=out)
+            assert into is out
+            skipped = backend == "numba"
+            assert (out[per_piece + 1] == 7.0).all() == skipped
+            out[per_piece + 1] = marker
+            np.testing.assert_array_equal(out, tasks[1].reset(teams=ended))
+    out = tasks[0].step(np.zeros((batch, 6, 4))).observations
+    tasks[1].step(np.zeros((batch, 6, 4)))
+    tasks[0].team.beyond_bound = True  # as after a step beyond the bound: every row is recomputed
+    out[per_piece + 1] = 7.0
+    np.testing.assert_array_equal(tasks[0].reset(teams=ended, out=out), tasks[1].reset(teams=ended))
+    with pytest.raises(ValueError, match="out must be"):
+        tasks[0].reset(teams=ended, out=out[:, :3])
+    with pytest.raises(ValueError, match="out must be"):
+        tasks[0].reset(teams=ended, out=out.astype(np.float64 if out.dtype == np.float32 else np.float32))

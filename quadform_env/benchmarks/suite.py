@@ -411,8 +411,8 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS, rounds: int = R
 
             def one_step(t=task, a=actions):
                 result = t.step(a)
-                if (result.terminated | result.truncated).any():
-                    t.reset(teams=result.terminated | result.truncated)
+                if (result.terminated | result.truncated).any():  # as the vector adapters reset
+                    t.reset(teams=result.terminated | result.truncated, out=result.observations)
 
             steppers[name] = (one_step, task.num_followers)
         rates = rates_in_turn({name: fn for name, (fn, _) in steppers.items()}, min_time / SLICES, SLICES * rounds)

@@ -120,14 +120,14 @@ class FormationVecEnv(VecEnv):
         obs = result.observations
         infos = [NO_NEWS] * self.num_envs
         if done_teams.any():
-            final = obs
             codes = {int(t): int(self.task.team.quantities.termination[t]) for t in np.flatnonzero(done_teams)}
-            obs = self.task.reset(teams=done_teams)
+            final = {team: obs[team].copy() for team in codes}  # the reset writes its rows into obs
+            obs = self.task.reset(teams=done_teams, out=obs)
             for team, code in codes.items():
                 truncated = bool(result.truncated[team])
                 for i in range(n):
                     infos[team * n + i] = {
-                        "terminal_observation": final[team, i],
+                        "terminal_observation": final[team][i],
                         "TimeLimit.truncated": truncated,
                         "termination": code,
                     }

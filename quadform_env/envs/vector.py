@@ -104,7 +104,7 @@ class FormationVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             return self._same_step(obs, follower_rewards, terminated, truncated)
         if self._autoreset.any():
-            obs = self.task.reset(teams=self._autoreset)
+            obs = self.task.reset(teams=self._autoreset, out=obs)
             follower_rewards[self._autoreset] = 0.0
             terminated[self._autoreset] = False
             truncated[self._autoreset] = False
@@ -129,8 +129,8 @@ class FormationVectorEnv(VectorEnv):
         final_obs = np.full(self.num_envs, None, dtype=object)
         last = self._published(obs)
         for team in np.flatnonzero(ended):
-            final_obs[team] = last[team]
-        obs = self.task.reset(teams=ended)
+            final_obs[team] = last[team].copy()  # the reset writes its rows into obs
+        obs = self.task.reset(teams=ended, out=obs)
         infos = self._infos()
         infos.update(final_obs=final_obs, _final_obs=ended.copy(), final_info=final_info, _final_info=ended.copy())
         return self._published(obs), rewards, terminated, truncated, infos

@@ -72,10 +72,14 @@ class Engine(ABC):
     name: str
 
     @abstractmethod
-    def refresh(self, team, observations: np.ndarray | None = None) -> bool:
+    def refresh(self, team, observations: np.ndarray | None = None, fresh_only: bool = False) -> bool:
         """Health, flat outputs, slot errors and law (21) of the current states (after a
         reset), and the observations into ``observations`` (B, N, D) when given; returns
-        whether some team has an output beyond the settings' output bound (stage 7)."""
+        whether some team has an output beyond the settings' output bound (stage 7). With
+        ``fresh_only`` an engine may leave alone the teams that do not start an episode (step
+        count > 0) and their rows of ``observations``, which the caller then holds: the refresh
+        after a partial reset. The compiled engine skips the pieces of teams without one (the
+        others of a piece it recomputes, to the same numbers); the numpy one recomputes all."""
 
     @abstractmethod
     def step(self, team, actions: np.ndarray, mode: int, observations: np.ndarray | None = None) -> bool:
@@ -109,7 +113,7 @@ class NumpyEngine(Engine):
 
     name = "numpy"
 
-    def refresh(self, team, observations=None) -> bool:
+    def refresh(self, team, observations=None, fresh_only: bool = False) -> bool:
         arrays, scenario, settings = team.arrays, team.scenario, team.settings
         health_numpy(arrays, scenario, settings)
         errors_numpy(arrays, scenario, settings, team.reference_terms())
@@ -276,6 +280,20 @@ def observe_by_kind(lo, hi, on, off, gate, arrays, settings, links, world, obser
 SOURCES = STEP_SOURCES
 
 
+@njit(inline="always")
+def _piece_end(arrays, fresh_only, lo, hi):
+    """Where a piece of teams ``lo`` … ``hi − 1`` ends: ``hi``, or ``lo`` (the piece left as it
+    is: every stage runs over no team) in a refresh with ``fresh_only`` when none of its teams
+    starts an episode (step count 0): the refresh after a partial reset, whose caller keeps the
+    other teams' observations (:meth:`CompiledEngine.refresh`)."""
+    if fresh_only:
+        for b in range(lo, hi):
+            if arrays.steps[b] == 0:
+                return hi
+        return lo
+    return hi
+
+
 @njit(**COMPILED_ONLY)
 def _step_sizes(arrays, settings, mode, advance):
     """What both forms of the fused step start from: teams B, agents per team, teams per piece
@@ -295,17 +313,19 @@ def _fused_step_nominal(loop, parallel):
     sources = SOURCES
 
     @njit(cache=True, parallel=parallel)
-    def fused_step_nominal(arrays, settings, links, reference, actions, mode, advance, observations, observe):
+    def fused_step_nominal(
+        arrays, settings, links, reference, actions, mode, advance, observations, observe, fresh_only
+    ):  # fmt: skip
         """The control step of B nominal teams of at most :data:`PIECE_AGENTS` agents: the piece
-        form of :func:`fused_step_pieces` without effects, a world or their data (nine
-        arguments instead of eighteen: the call unboxes a few dozen arrays fewer, which is a
+        form of :func:`fused_step_pieces` without effects, a world or their data (ten
+        arguments instead of fourteen: the call unboxes a few dozen arrays fewer, which is a
         third of a small team's step)."""
         sources  # noqa: B018 - part of the cache key
         batch, _, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
-            hi = min(batch, lo + per_piece)
+            hi = _piece_end(arrays, fresh_only, lo, min(batch, lo + per_piece))
             teams = np.arange(lo, hi)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
@@ -329,7 +349,7 @@ def _fused_step_pieces(loop, parallel, cache=True):
     @njit(cache=cache, parallel=parallel)
     def fused_step_pieces(
         arrays, settings, links, reference, actions, mode, advance, observations, observe, step_data, extra,
-        link_world, with_age,
+        link_world, with_age, fresh_only,
     ):  # fmt: skip
         """The control step of B teams of at most :data:`PIECE_AGENTS` agents in one call:
         every stage of a piece of teams in turn (commands, the effects before physics, physics,
@@ -345,13 +365,13 @@ def _fused_step_pieces(loop, parallel, cache=True):
         effects, and a team observes through them where ``world.links_on`` says so (else its
         observations are the true flat vectors, as they would arrive); ``extra`` holds the
         data of effects outside the built-in layout (empty but for user effects); ``with_age``:
-        the observations carry link ages."""
+        the observations carry link ages; ``fresh_only``: see :func:`_piece_end`."""
         sources  # noqa: B018 - part of the cache key
         batch, _, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
-            hi = min(batch, lo + per_piece)
+            hi = _piece_end(arrays, fresh_only, lo, min(batch, lo + per_piece))
             on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
             world, force, wind = step_data.world, step_data.force, step_data.wind
             noise, loss, switching = step_data.noise, step_data.loss, step_data.switching
@@ -395,11 +415,12 @@ def _fused_step_staged(loop, parallel, cache=True):
     @njit(cache=cache, parallel=parallel)
     def fused_step_staged(
         arrays, settings, links, reference, actions, mode, advance, observations, observe, step_data, extra,
-        link_world, with_age,
+        link_world, with_age, fresh_only,
     ):  # fmt: skip
         """The control step of B teams in one call, each stage over the whole batch in turn
         (teams of more than :data:`PIECE_AGENTS` agents, whose physics and output checks are
-        split within a team); the arguments as for :func:`fused_step_pieces`."""
+        split within a team); the arguments as for :func:`fused_step_pieces`, but a refresh
+        recomputes every team whatever ``fresh_only`` says (a large team is its own piece)."""
         sources  # noqa: B018 - part of the cache key
         batch, agents, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         if advance:
@@ -489,13 +510,15 @@ def _runs_nominal(team) -> bool:
     return team.effects is None and not _runs_staged(team)
 
 
-def fused_step_arguments(team, actions, mode, advance: bool, observations, observe: bool) -> tuple:
+def fused_step_arguments(
+    team, actions, mode, advance: bool, observations, observe: bool, fresh_only: bool = False
+) -> tuple:  # fmt: skip
     """The arguments of a team's fused step (its form's signature): the team's arrays, settings,
     links and reference, the step's ``actions`` (B, N, 4) float64, ``mode``, ``advance``, the
-    ``observations`` buffer and whether to fill it, and, unless the team runs the nominal form,
-    the world and the effects' data (:attr:`~quadform_env.sim.effects.BoundEffects.step_arguments`)
-    and whether the observations carry link ages."""
-    return _with_world(team, _team_arguments(team, actions, mode, advance, observations, observe))
+    ``observations`` buffer and whether to fill it, unless the team runs the nominal form the
+    world and the effects' data (:attr:`~quadform_env.sim.effects.BoundEffects.step_arguments`)
+    and whether the observations carry link ages, and last ``fresh_only`` (:func:`_piece_end`)."""
+    return _with_world(team, _team_arguments(team, actions, mode, advance, observations, observe)) + (fresh_only,)
 
 
 def _team_arguments(team, actions, mode, advance: bool, observations, observe: bool) -> tuple:
@@ -624,7 +647,7 @@ class CompiledEngine(Engine):
         if not AVAILABLE:
             raise RuntimeError("the compiled engine needs numba: pip install numba")
 
-    def _run(self, team, actions, mode, advance, observations) -> bool:
+    def _run(self, team, actions, mode, advance, observations, fresh_only=False) -> bool:
         arrays, bound = team.arrays, team.bound
         observe = observations is not None
         if not observe:
@@ -651,18 +674,18 @@ class CompiledEngine(Engine):
             args = _team_arguments(team, actions, mode, advance, observations, observe)
             # the first-compile line and the compile worker, if numba compiles
             with announcing(what, seconds, kernel), compiling_alongside(worker_items(team, args, threaded)):
-                args = _with_world(team, args)  # (the step data's constructor compiles for a world of effects)
+                args = _with_world(team, args) + (fresh_only,)  # (the step data's constructor compiles here)
                 # before the fused step loads: see its docstring
                 load_inner_functions(world_type=None if nominal else world_type_of(bound), fused_step=True)
                 beyond = kernel(*args)
             entries[key] = _entry_point(kernel, args)
         else:
-            beyond = entry(*fused_step_arguments(team, actions, mode, advance, observations, observe))
+            beyond = entry(*fused_step_arguments(team, actions, mode, advance, observations, observe, fresh_only))
         _large_team_collisions(team)
         return beyond
 
-    def refresh(self, team, observations=None) -> bool:
-        return self._run(team, team.no_actions, 0, False, observations)
+    def refresh(self, team, observations=None, fresh_only: bool = False) -> bool:
+        return self._run(team, team.no_actions, 0, False, observations, fresh_only)
 
     def step(self, team, actions, mode, observations=None) -> bool:
         return self._run(team, actions, mode, True, observations)

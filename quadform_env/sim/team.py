@@ -183,10 +183,19 @@ class Team:
         return self.arrays.nonfinite
 
     # ------------------------------------------------------------------ lifecycle
-    def reset(self, seed=None, teams=None, observations: np.ndarray | None = None) -> np.ndarray:
+    def reset(
+        self, seed=None, teams=None, observations: np.ndarray | None = None, others_current: bool = False
+    ) -> np.ndarray:  # fmt: skip
         """Draw new initial states for ``teams`` (indices or a boolean mask; default all) and
         recompute the derived quantities of every team (and the observations, when a buffer is
         given); returns the indices of the teams reset (sorted, int64).
+
+        ``others_current``: the rows of ``observations`` of the teams not reset hold their
+        current observations (the buffer the last step filled), and nothing of theirs changed
+        since (their states, the last step within the output bound): the engine may then leave
+        those teams alone (:meth:`~quadform_env.sim.engine.Engine.refresh` with ``fresh_only``;
+        the compiled one skips every piece of teams where none starts an episode, which makes a
+        partial reset of one team of 256 refresh 36 teams instead of 256).
 
         Each team draws from its own stream (:mod:`~quadform_env.sim.streams`), keyed by its seed
         and episode:
@@ -203,9 +212,10 @@ class Team:
                 of the wrong length; the message names ``seed``.
         """
         index = np.arange(self.batch_size) if teams is None else np.flatnonzero(_as_mask(teams, self.batch_size))
+        fresh_only = others_current and teams is not None and self._ready and not self.beyond_bound
         if index.size == 0 and self._ready:
             if observations is not None:  # nothing to draw, but the buffer is to be filled
-                self.beyond_bound = self.engine.refresh(self, observations)
+                self.beyond_bound = self.engine.refresh(self, observations, fresh_only)
             return index
         self._seed_streams(seed, index)
         sc, a = self.scenario, self.arrays
@@ -229,7 +239,7 @@ class Team:
                 self.obstacles.reset(b, rng, self.reference_path(b), a.state[b, :, L.POSITION])
         a.previous[index] = a.state[index]
         self._ready = True
-        self.beyond_bound = self.engine.refresh(self, observations)
+        self.beyond_bound = self.engine.refresh(self, observations, fresh_only)
         self._check_obstacles()
         return index
 

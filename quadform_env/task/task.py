@@ -424,11 +424,18 @@ class FormationTask:
             )
 
     # ------------------------------------------------------------------ lifecycle
-    def reset(self, seed=None, teams=None) -> np.ndarray:
+    def reset(self, seed=None, teams=None, out: np.ndarray | None = None) -> np.ndarray:
         """New initial states for ``teams`` (indices or a boolean mask; default all); returns all
         observations (B, N, D). ``seed``: an int s (team b gets the seed s + b and its
         episode 0), one seed per team reset, or None (each team its next episode); see
         :meth:`~quadform_env.sim.team.Team.reset`.
+
+        ``out``: the observations :meth:`step` just returned (B, N, D), unchanged since: the rows
+        of the teams reset are written into it, the others left as they are, and ``out`` is
+        returned. The autoreset of the vector adapters passes it: the engine then recomputes
+        only the pieces of teams that hold a team reset, where a reset without it recomputes the
+        whole batch (at B = 256, one team's reset refreshes 36 teams instead of 256). Keep what
+        you need of the other rows first (a terminal observation, say).
 
         Only the teams reset are judged: the other teams keep their states, and one that ended
         its episode on an output beyond :data:`OUTPUT_BOUND` (its state near 1e290, say) keeps
@@ -440,9 +447,36 @@ class FormationTask:
                 :data:`OUTPUT_BOUND` (an initial state or a leader reference beyond what can be
                 represented).
         """
+        if out is not None:
+            return self._reset_into(seed, teams, out)
         obs = self._team_observations()
         reset = self.team.reset(seed, teams, obs)
         obs = self._published(obs)
+        self._judge_reset(reset, obs)
+        return obs
+
+    def _reset_into(self, seed, teams, out: np.ndarray) -> np.ndarray:
+        """:meth:`reset` with ``out``: checked, then the reset teams' rows written into it."""
+        shape = (self.batch_size, self.num_followers, self.layout.size)
+        if not isinstance(out, np.ndarray) or out.shape != shape or out.dtype != self.observation_dtype:
+            found = f"{out.dtype} {out.shape}" if isinstance(out, np.ndarray) else type(out).__name__
+            raise ValueError(f"out must be the observations of a step, {self.observation_dtype} {shape}, got {found}")
+        if not (out.flags.c_contiguous and out.flags.writeable):
+            raise ValueError("out must be C-contiguous and writeable (the observations a step returned)")
+        if self._relayout:  # the team's layout differs from the task's: its rows are built apart
+            obs = self._team_observations()
+            reset = self.team.reset(seed, teams, obs)
+            obs = self._published(obs)
+            self._judge_reset(reset, obs)
+            out[reset] = obs[reset]
+            return out
+        reset = self.team.reset(seed, teams, out, others_current=True)
+        self._judge_reset(reset, out)
+        return out
+
+    def _judge_reset(self, reset: np.ndarray, obs: np.ndarray) -> None:
+        """The initial observations of the teams ``reset`` checked, and the other teams' outputs
+        clipped again where their last step overflowed (see :meth:`reset`)."""
         if self.team.beyond_bound:
             bound = self._output_bound
             beyond = outputs_beyond_numpy(self.team.arrays, obs, bound)
@@ -455,7 +489,6 @@ class FormationTask:
             # teams not reset whose last step overflowed: the refresh recomputed their outputs from
             # their states and dropped their OVERFLOW bit; clip those outputs again and set the bit
             self._end_overflowing(obs, None)
-        return obs
 
     def step(self, actions: np.ndarray) -> TaskStep:
         """Apply normalised actions (B, N, :attr:`action_size`) (finite, real; clipped to [−1, 1])
