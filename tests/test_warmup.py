@@ -224,7 +224,7 @@ import hashlib, json
 import numpy as np, gymnasium, quadform_env
 from quadform_env import _compile_worker
 from quadform_env.disturbances import builtin
-from quadform_env.sim.stages import links
+from quadform_env.sim.stages import health, links, outputs
 started = []
 start = _compile_worker.Worker.start
 def recorded(self):
@@ -236,7 +236,8 @@ obs, _ = env.reset(seed=0)
 for _ in range(20):
     obs, *_ = env.step(np.full(env.action_space.shape, 0.1, dtype=np.float32))
 items = {d.py_func.__name__: [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
-         for d in (builtin.builtin_before_physics, links.sensors_and_links_teams, links.observe_world_teams)}
+         for d in (builtin.builtin_before_physics, links.sensors_and_links_teams, links.observe_world_teams,
+                   health.health_teams, outputs.outputs_within_teams)}
 print(json.dumps({"worker": started[:1] == [False], "items": items,
                   "digest": hashlib.sha256(np.ascontiguousarray(obs).tobytes()).hexdigest()}))
 """
@@ -251,7 +252,7 @@ def test_a_worker_process_compiles_part_of_the_first_robust_step_and_the_step_is
     later."""
     first, second = (json.loads(_python(["-c", ROBUST_STEPS], tmp_path).stdout) for _ in range(2))
     assert first["worker"] and not second["worker"]
-    assert first["items"] == {name: [1, 0] for name in first["items"]} and len(first["items"]) == 3
+    assert first["items"] == {name: [1, 0] for name in first["items"]} and len(first["items"]) == 5
     assert second["items"] == {name: [0, 0] for name in first["items"]}  # inside the cached step
     assert first["digest"] == second["digest"]
 
@@ -355,7 +356,7 @@ def test_no_item_of_the_compile_worker_calls_a_fast_math_function_numba_does_not
     observations = np.zeros((2, 6, team.layout.size), np.float32)  # (no step: nothing compiles)
     args = engine._team_arguments(team, team.no_actions, 0, True, observations, True)
     items = engine.worker_items(team, args, threaded)
-    assert len(items) == (4 if world is None else 3)
+    assert len(items) == (4 if world is None else 5)
     offending, seen = [], set()
     for item in items:
         dispatcher = _compile_worker.dispatcher_of(item)

@@ -551,8 +551,10 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
     with the numba types of the arguments the step calls it with. For the nominal world's step:
     the commands, health, observations and output check (the step's lanes, RK4 and errors
     compile here); for the piece form of a world of built-in effects: the built-in stages before
-    physics, the sensor and link path and the observations through the links. About half of the
-    compile either way. Empty for the staged form and for effects outside the built-in layout.
+    physics, the sensor and link path, the observations through the links, the health stage and
+    the output check (with the last two, the first process waited for the worker in one run of
+    two and finished 2–3 s sooner; with the commands and the plain observations too, it waited
+    8–9 s). About half of the compile either way. Empty for the staged form and for effects outside the built-in layout.
 
     No item may call a fast-math function that numba does not inline (the lanes, the flat
     vectors of the errors stage): loaded from the cache in another process, an item would run
@@ -585,11 +587,15 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
     sensors, effects = (
         ("sensors_and_links_builtin", types.none) if threaded else ("sensors_and_links_teams", typeof(bound.extra))
     )
-    builtin, stages = "quadform_env.disturbances.builtin", "quadform_env.sim.stages.links"
+    builtin, stages = "quadform_env.disturbances.builtin", "quadform_env.sim.stages."
     return [
         Item(builtin, "builtin_before_physics", (index, index, world, force, wind, arrays, settings)),
-        Item(stages, sensors, (index, index, arrays, settings, links, world, noise, loss, switching, effects, flag)),
-        Item(stages, "observe_world_teams", (teams, index, arrays, settings, links, world, observations, flag)),
+        Item(stages + "links", sensors,
+             (index, index, arrays, settings, links, world, noise, loss, switching, effects, flag)),
+        Item(stages + "links", "observe_world_teams",
+             (teams, index, arrays, settings, links, world, observations, flag)),
+        Item(stages + "health", "health_teams", (index, index, arrays, settings)),
+        Item(stages + "outputs", "outputs_within_teams", (arrays, types.float64, index, index)),
     ]  # fmt: skip
 
 
