@@ -57,6 +57,11 @@ FLOAT = np.float64
 LANE_STATE, LANE_COMMAND, LANE_STAGE, LANE_K, LANE_SUM, LANE_TRIG = 0, 14, 18, 32, 46, 60
 #: Length of an RK4 block's flat scratch (66 rows of :data:`BLOCK`).
 SCRATCH_SIZE = (LANE_TRIG + 6) * BLOCK
+#: A block of n quadrotors integrates ⌈n / 8⌉ · 8 lanes (:func:`padded_lanes`), the float64
+#: vector width of AVX-512: the compiler runs the lanes past the last whole vector one by one,
+#: about four times the cost of a lane in a vector (a plant block of 31 quadrotors took 6.5 µs,
+#: one of 32 took 3.7 µs; a nominal block of 63 took 7.2 µs, one of 64 took 5.1 µs).
+LANE_MULTIPLE = 8
 
 #: Fields of the physical-constants record: M [kg], I_xx, I_yy, I_zz [kg m²], g [m/s²], the
 #: gyroscopic coefficients k = ((I_yy−I_zz)/I_xx, (I_zz−I_xx)/I_yy, (I_xx−I_yy)/I_zz), and the
@@ -386,18 +391,28 @@ def rk4_lanes(n, dt, substeps, c, s):
             rk4_update_rows(s, n, q, h, L.STATE_DIM, x, stage, k, total, BLOCK)
 
 
+@njit(inline="always")
+def padded_lanes(n, block):
+    """The lanes a block of ``n`` ≥ 1 quadrotors integrates: n rounded up to a multiple of
+    :data:`LANE_MULTIPLE`, at most ``block``; the lanes past n hold copies of quadrotor n − 1
+    and are not written back (every lane is computed on its own, so they change nothing)."""
+    return min(block, (n + LANE_MULTIPLE - 1) // LANE_MULTIPLE * LANE_MULTIPLE)
+
+
 @njit(cache=True, **COMPILED_ONLY)
 def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
     """RK4 of quadrotors start … stop−1 (at most :data:`BLOCK`) of ``states`` (n, 14) in place
-    with the commands (n, 4) held; ``scratch`` is a flat (:data:`SCRATCH_SIZE`,) work array."""
+    with the commands (n, 4) held; ``scratch`` is a flat (:data:`SCRATCH_SIZE`,) work array
+    (:func:`padded_lanes` of it)."""
     n = stop - start
+    lanes = padded_lanes(n, BLOCK)
     for j in range(L.STATE_DIM):
-        for i in range(n):
-            scratch[_at(LANE_STATE + j, i)] = states[start + i, j]
+        for i in range(lanes):
+            scratch[_at(LANE_STATE + j, i)] = states[start + min(i, n - 1), j]
     for j in range(L.INPUT_DIM):
-        for i in range(n):
-            scratch[_at(LANE_COMMAND + j, i)] = commands[start + i, j]
-    rk4_lanes(n, dt, substeps, c, scratch)
+        for i in range(lanes):
+            scratch[_at(LANE_COMMAND + j, i)] = commands[start + min(i, n - 1), j]
+    rk4_lanes(lanes, dt, substeps, c, scratch)
     for j in range(L.STATE_DIM):
         for i in range(n):
             states[start + i, j] = scratch[_at(LANE_STATE + j, i)]
@@ -410,16 +425,18 @@ def rk4_team_block(states, commands, teams, start, stop, dt, substeps, c, scratc
     (k = t A + a for agent a of team ``teams[t]``): the fused step's blocks span teams, and the
     teams of a piece that integrate the nominal model go in one call however they interleave
     with the others, without reshaping the arrays (numba's reshape compiles its error path,
-    seconds of cold start)."""
+    seconds of cold start); :func:`padded_lanes` of the scratch."""
     n, agents = stop - start, states.shape[1]
-    for i in range(n):
-        t = (start + i) // agents
-        b, a = teams[t], start + i - t * agents
+    lanes = padded_lanes(n, BLOCK)
+    for i in range(lanes):
+        k = start + min(i, n - 1)
+        t = k // agents
+        b, a = teams[t], k - t * agents
         for j in range(L.STATE_DIM):
             scratch[_at(LANE_STATE + j, i)] = states[b, a, j]
         for j in range(L.INPUT_DIM):
             scratch[_at(LANE_COMMAND + j, i)] = commands[b, a, j]
-    rk4_lanes(n, dt, substeps, c, scratch)
+    rk4_lanes(lanes, dt, substeps, c, scratch)
     for i in range(n):
         t = (start + i) // agents
         b, a = teams[t], start + i - t * agents
@@ -609,8 +626,9 @@ def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, subste
     ``world.rotor_thrust`` (B, A, 4) in place, ``commands`` (B, A, 4) held, the plant and
     rotor arrays of ``world`` (a :class:`~quadform_env.sim.step_data.WorldStruct`, its arrays
     bound to local names: a ``StructRef``'s fields are reloaded at each use in a loop that
-    writes). Gathers each lane, then :func:`plant_reciprocals`."""
+    writes). Gathers each lane (:func:`padded_lanes` of them), then :func:`plant_reciprocals`."""
     n, agents = stop - start, states.shape[1]
+    lanes = padded_lanes(n, PLANT_BLOCK)
     thrusts, efficiency, force, mass, inertia = (
         world.rotor_thrust,
         world.rotor_efficiency,
@@ -628,9 +646,10 @@ def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, subste
     )
     p = PLANT_PARAMS
     rotor = p + PLANT_ROTOR
-    for i in range(n):
-        t = (start + i) // agents
-        b, a = teams[t], start + i - t * agents
+    for i in range(lanes):
+        k = start + min(i, n - 1)
+        t = k // agents
+        b, a = teams[t], k - t * agents
         for j in range(L.STATE_DIM):
             scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
         for j in range(4):
@@ -647,8 +666,8 @@ def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, subste
         scratch[_plant_at(rotor + 3, i)] = lower[b, a]
         scratch[_plant_at(rotor + 4, i)] = upper[b, a]
         scratch[_plant_at(rotor + 5, i)] = lag[b, a]
-    plant_reciprocals(n, scratch)
-    plant_rk4_lanes(n, dt, substeps, c, scratch)
+    plant_reciprocals(lanes, scratch)
+    plant_rk4_lanes(lanes, dt, substeps, c, scratch)
     for i in range(n):
         t = (start + i) // agents
         b, a = teams[t], start + i - t * agents
