@@ -241,6 +241,14 @@ def _at(row, i):
     return row * BLOCK + i
 
 
+@njit(inline="always")
+def padded_lanes(n, block):
+    """The lanes a block of ``n`` ≥ 1 quadrotors computes: n rounded up to a multiple of
+    :data:`LANE_MULTIPLE`, at most ``block``; the lanes past n hold copies of quadrotor n − 1
+    and are not written back (every lane is computed on its own, so they change nothing)."""
+    return min(block, (n + LANE_MULTIPLE - 1) // LANE_MULTIPLE * LANE_MULTIPLE)
+
+
 #: Compiler flags of the RK4 kernel's right-hand side. error_model="numpy": a division compiles
 #: without Python's zero-division check, whose branch would keep the loops scalar (every divisor
 #: is floored away from zero anyway). fastmath "contract" only: a product and a sum may fuse into
@@ -277,7 +285,7 @@ def flat_vectors_teams(states, lo, hi, c, flat):
     """:func:`flat_vector_of` for every quadrotor of teams ``lo`` … ``hi − 1``, in blocks of
     :data:`BLOCK` quadrotors numbered team by team: each block's roll, pitch and yaw gathered
     into lane rows, their sines and cosines by :func:`trig_rows` (vectorised, libm beyond
-    :data:`POLY_TRIG_LIMIT`), then each quadrotor's flat vector. The errors stage of 1 024
+    :data:`POLY_TRIG_LIMIT`; over :func:`padded_lanes`), then each quadrotor's flat vector. The errors stage of 1 024
     teams of 7 on one thread took 0.64–0.73 ms with a sine/cosine per quadrotor; it takes
     0.44–0.46 ms this way (alternating runs)."""
     agents = states.shape[1]
@@ -294,7 +302,11 @@ def flat_vectors_teams(states, lo, hi, c, flat):
             gather_a += 1
             if gather_a == agents:
                 gather_b, gather_a = gather_b + 1, 0
-        trig_rows(s, n, FLAT_ANGLES, t, BLOCK)
+        lanes = padded_lanes(n, BLOCK)
+        for j in range(3):
+            for i in range(n, lanes):
+                s[_at(FLAT_ANGLES + j, i)] = s[_at(FLAT_ANGLES + j, n - 1)]
+        trig_rows(s, lanes, FLAT_ANGLES, t, BLOCK)
         for i in range(n):
             flat_vector_of(
                 states, b, a, c, flat, s[_at(t, i)], s[_at(t + 1, i)], s[_at(t + 2, i)], s[_at(t + 3, i)],
@@ -389,14 +401,6 @@ def rk4_lanes(n, dt, substeps, c, s):
         for q in range(4):
             closed_loop_rhs_lanes(s, n, c)
             rk4_update_rows(s, n, q, h, L.STATE_DIM, x, stage, k, total, BLOCK)
-
-
-@njit(inline="always")
-def padded_lanes(n, block):
-    """The lanes a block of ``n`` ≥ 1 quadrotors integrates: n rounded up to a multiple of
-    :data:`LANE_MULTIPLE`, at most ``block``; the lanes past n hold copies of quadrotor n − 1
-    and are not written back (every lane is computed on its own, so they change nothing)."""
-    return min(block, (n + LANE_MULTIPLE - 1) // LANE_MULTIPLE * LANE_MULTIPLE)
 
 
 @njit(cache=True, **COMPILED_ONLY)
