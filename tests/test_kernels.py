@@ -32,6 +32,22 @@ def test_physics_kernel_along_a_trajectory(rng):
     np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-10)
 
 
+def test_a_partial_block_integrates_whole_vectors_and_each_quadrotor_as_in_a_full_block(rng):
+    """A block of n quadrotors computes n rounded up to a multiple of 8 lanes (at most the
+    block), the extra lanes copies of the last quadrotor; every quadrotor's step is the one it
+    gets in a full block of 64, to the bit, whatever n (so the extra lanes change nothing), and
+    only the n states come back."""
+    assert [kernel.padded_lanes(n, kernel.BLOCK) for n in (1, 7, 8, 9, 31, 57, 63, 64)] == [8, 8, 8, 16, 32, 64, 64, 64]
+    assert [kernel.padded_lanes(n, kernel.PLANT_BLOCK) for n in (1, 25, 31, 32)] == [8, 32, 32, 32]
+    x = random_states(rng, kernel.BLOCK)
+    r = rng.normal(size=(kernel.BLOCK, 4))
+    full = step(x, r, 0.01, substeps=2)
+    for n in (1, 5, 7, 8, 9, 31, 49, 63):
+        alone = step(x[:n], r[:n], 0.01, substeps=2)
+        assert alone.shape == (n, 14)
+        np.testing.assert_array_equal(alone, full[:n], err_msg=f"{n} quadrotors")
+
+
 def test_large_angles_fall_back_to_libm(rng):
     x = random_states(rng, 5)
     x[:, 10] = [1e6, -3e5, 2.5e5, np.pi * 1e4, 7.0]
