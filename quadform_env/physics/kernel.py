@@ -285,9 +285,9 @@ def flat_vectors_teams(states, lo, hi, c, flat):
     """:func:`flat_vector_of` for every quadrotor of teams ``lo`` … ``hi − 1``, in blocks of
     :data:`BLOCK` quadrotors numbered team by team: each block's roll, pitch and yaw gathered
     into lane rows, their sines and cosines by :func:`trig_rows` (vectorised, libm beyond
-    :data:`POLY_TRIG_LIMIT`; over :func:`padded_lanes`), then each quadrotor's flat vector. The errors stage of 1 024
-    teams of 7 on one thread took 0.64–0.73 ms with a sine/cosine per quadrotor; it takes
-    0.44–0.46 ms this way (alternating runs)."""
+    :data:`POLY_TRIG_LIMIT`; over :func:`padded_lanes`), then each quadrotor's flat vector.
+    The errors stage of 1 024 teams of 7 on one thread took 0.64–0.73 ms with a sine/cosine
+    per quadrotor; it takes 0.44–0.46 ms this way (alternating runs)."""
     agents = states.shape[1]
     total = (hi - lo) * agents
     s = np.empty((FLAT_TRIG + 6) * BLOCK)
