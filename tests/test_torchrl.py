@@ -103,6 +103,34 @@ def test_truncation_and_autoreset_of_only_the_finished_teams():
     assert env.task.team.steps.tolist() == [2, 0, 2]
 
 
+def test_a_partial_reset_writes_into_the_last_observations_and_equals_a_full_refresh():
+    """A partial ``_reset`` hands the task the observations of the last step (``out``), so the
+    engine refreshes only the pieces of teams that hold a reset team (40 teams: two pieces); what
+    it returns, and every later step, equals to the bit a twin whose task resets the same teams
+    and recomputes the whole batch."""
+    env = FormationTorchRLEnv(num_teams=40, seed=5, disturbances="robust")
+    twin = FormationTorchRLEnv(num_teams=40, seed=5, disturbances="robust")
+    calls = []
+    reset = env.task.team.reset
+    env.task.team.reset = lambda *args, **kwargs: calls.append(kwargs) or reset(*args, **kwargs)
+    actions = torch.from_numpy(np.random.default_rng(2).uniform(-0.5, 0.5, (6, 40, env.num_followers, 4)))
+    td, td_twin = env.reset(), twin.reset()
+    for k, a in enumerate(actions.float()):
+        if k == 3:
+            mask = torch.zeros((40, 1), dtype=torch.bool)
+            mask[[1, 38]] = True
+            td.set("_reset", mask)
+            td = env.reset(td)
+            expected = twin.task.reset(teams=mask[:, 0].numpy())
+            assert np.array_equal(td[GROUP, "observation"].numpy(), expected.astype(np.float32))
+            assert calls[-1].get("others_current") is True
+            td_twin = twin._output(expected, None, {k: td[k] for k in ("done", "terminated", "truncated")})
+        td[GROUP, "action"], td_twin[GROUP, "action"] = a, a
+        td, td_twin = env.step(td)["next"], twin.step(td_twin)["next"]
+        assert torch.equal(td[GROUP, "observation"], td_twin[GROUP, "observation"]), k
+        assert torch.equal(td[GROUP, "reward"], td_twin[GROUP, "reward"]), k
+
+
 def test_termination_is_flagged_with_its_reason_bits():
     env = FormationTorchRLEnv(num_teams=2, seed=0, yaw_accel_limit=50.0)
 

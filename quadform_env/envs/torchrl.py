@@ -27,7 +27,9 @@ key                                    shape        content
 
 Resets follow TorchRL's convention: ``reset()`` with a partial ``"_reset"`` mask (B, 1), as
 ``step_and_maybe_reset``, collectors and ``rollout(break_when_any_done=False)`` send it,
-draws new initial states for the masked teams only. Seeding: ``set_seed(seed)`` (or
+draws new initial states for the masked teams only (into the observations the env returned
+last, so that the engine recomputes only the pieces of teams that hold a reset team: see
+:meth:`~quadform_env.task.task.FormationTask.reset`'s ``out``). Seeding: ``set_seed(seed)`` (or
 ``seed=`` in the constructor) reseeds the initial-state sampler.
 
 ``pickle`` and ``copy.deepcopy`` copy the full state, mid-episode included, with the random
@@ -93,6 +95,7 @@ class FormationTorchRLEnv(EnvBase):
         self.agent_names = agent_names(self.num_followers)
         self.group_map = {GROUP: list(self.agent_names)}
         self._seed = check_seed(seed)  # the next reset's seed
+        self._observations = None  # the task's last observations (float64), for a partial reset
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
@@ -139,10 +142,11 @@ class FormationTorchRLEnv(EnvBase):
             observations = self.task.reset(self._seed)
             self._seed = None
         elif mask.any():
-            observations = self.task.reset(self._seed, teams=mask)
+            observations = self.task.reset(self._seed, teams=mask, out=self._observations)
             self._seed = None
         else:
             observations = self.task.observations()
+        self._observations = observations
         false = torch.zeros((self.num_teams, 1), dtype=torch.bool)
         done = {"done": false, "terminated": false.clone(), "truncated": false.clone()}
         return self._output(observations, None, done)
@@ -159,6 +163,7 @@ class FormationTorchRLEnv(EnvBase):
             bad = np.argwhere(~np.isfinite(array))[:5].tolist()
             raise ValueError(f"('{GROUP}', 'action') has NaN or inf entries at {bad}")
         result = self.task.step_checked(array)
+        self._observations = result.observations  # fresh arrays; _output converts a copy
         terminated = torch.from_numpy(result.terminated[:, None])
         truncated = torch.from_numpy(result.truncated[:, None])
         done = {"done": terminated | truncated, "terminated": terminated, "truncated": truncated}
