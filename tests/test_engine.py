@@ -128,6 +128,26 @@ def test_example_effect_agrees_between_engines(batch):
 
 
 @needs_numba
+def test_a_step_over_effects_that_may_not_be_cached_leaves_the_cached_stages_alone():
+    """An effect from outside the package (not cached, by default) runs in a fused step compiled
+    once per process, whose sensor and link path is an uncached twin: an overload of the cached
+    ``sensors_and_links_teams`` over the effect's data would enter numba's cache index, which a
+    process loads whole, and a later process that could not import the effect's module failed
+    to load it (``ModuleNotFoundError``, at the first step of any world with sensor effects)."""
+    from quadform_env.sim.stages import links
+
+    task = FormationTask(build_scenario("train").replace(disturbances=(CountedBias(0.02),)), 2)
+    task.reset(0)
+    task.step(np.zeros((2, 6, 4)))
+
+    def over_the_effect(dispatcher):
+        return [signature for signature in dispatcher.overloads if "BiasData" in str(signature)]
+
+    assert over_the_effect(links.sensors_and_links_uncached)  # the step ran the twin over it
+    assert over_the_effect(links.sensors_and_links_teams) == []
+
+
+@needs_numba
 def test_a_per_team_sensor_stage_runs_for_the_teams_that_step_or_start_only():
     """The fused step calls a stage for a range of teams; a per-team stage (the form of
     ``register_effect`` without ``teams=True``) is called for each team of the range, and in

@@ -47,6 +47,7 @@ from .stages.links import (
     observe_world_teams,
     sensors_and_links_builtin,
     sensors_and_links_teams,
+    sensors_and_links_uncached,
 )
 from .stages.observations import observe_numpy, observe_teams
 from .stages.outputs import (
@@ -345,6 +346,7 @@ def _fused_step_nominal(loop, parallel):
 
 def _fused_step_pieces(loop, parallel, cache=True):
     sources = SOURCES
+    sensors_and_links = sensors_and_links_teams if cache else sensors_and_links_uncached
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_pieces(
@@ -395,9 +397,7 @@ def _fused_step_pieces(loop, parallel, cache=True):
                         lo, hi, arrays, settings, links, world, noise, loss, switching, None, advance
                     )
                 else:
-                    sensors_and_links_teams(
-                        lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
-                    )
+                    sensors_and_links(lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance)
             if observe:
                 flagged += observe_by_kind(
                     lo, hi, on, off, link_world, arrays, settings, links, world, observations, with_age
@@ -411,6 +411,7 @@ def _fused_step_pieces(loop, parallel, cache=True):
 
 def _fused_step_staged(loop, parallel, cache=True):
     sources = SOURCES
+    sensors_and_links = sensors_and_links_teams if cache else sensors_and_links_uncached
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_staged(
@@ -464,7 +465,7 @@ def _fused_step_staged(loop, parallel, cache=True):
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
         if link_world:
-            sensors_and_links_teams(
+            sensors_and_links(
                 0, batch, arrays, settings, links, step_data.world, step_data.noise, step_data.loss,
                 step_data.switching, extra, advance,
             )  # fmt: skip

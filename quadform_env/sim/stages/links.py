@@ -134,10 +134,12 @@ def observe_world_numpy(arrays, scenario, settings, layout, world, links, obs) -
 
 
 # ------------------------------------------------------------------------ compiled stages
-def _sensors_and_links(serial):
+def _sensors_and_links(serial, cache=True):
     sources = STEP_SOURCES
+    # (numba names a cache index after the function's first line: this line moved it, so that an
+    # index written before sensors_and_links_uncached, which may hold such overloads, is not read)
 
-    @njit(cache=True, **COMPILED_ONLY)
+    @njit(cache=cache, **COMPILED_ONLY)
     def sensors_and_links_teams(lo, hi, arrays, settings, links, world, noise, loss, switching, effects, advance):
         """Steps 1 – 4 of the module docstring for the teams of ``lo`` … ``hi − 1`` that step or
         start an episode and observe through sensors and links this episode (``world.links_on``),
@@ -185,6 +187,13 @@ def _sensors_and_links(serial):
 #: (``serial``), and without them (for the threaded step, whose threads cannot take their tuple).
 sensors_and_links_teams = _sensors_and_links(True)
 sensors_and_links_builtin = _sensors_and_links(False)
+#: The serial form for effects that may not be cached (the fused step compiled once per process
+#: for them calls it): numba's cache index of a function records the argument types of each of
+#: its overloads, and a process loads the whole index, so an overload cached over such an
+#: effect's data made every later process that could not import its module fail to load
+#: :data:`sensors_and_links_teams` (``ModuleNotFoundError``, in the first step of any world
+#: with sensor or link effects).
+sensors_and_links_uncached = _sensors_and_links(True, cache=False)
 
 
 @njit(**COMPILED_ONLY)
@@ -360,5 +369,6 @@ __all__ = [
     "observe_world_numpy",
     "observe_world_teams",
     "sensors_and_links_teams",
+    "sensors_and_links_uncached",
     "static_links",
 ]
