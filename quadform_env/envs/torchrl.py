@@ -95,7 +95,7 @@ class FormationTorchRLEnv(EnvBase):
         self.agent_names = agent_names(self.num_followers)
         self.group_map = {GROUP: list(self.agent_names)}
         self._seed = check_seed(seed)  # the next reset's seed
-        self._observations = None  # the task's last observations (float64), for a partial reset
+        self._observations = None  # the task's last observations (its dtype), for a partial reset
         self._make_specs()
 
     # ------------------------------------------------------------------ specs
