@@ -125,8 +125,9 @@ class Worker:
         threading.Thread(target=self._read, args=(self.process.stdout,), daemon=True).start()
 
     def _read(self, stream) -> None:
-        for line in stream:
-            self._lines.put(line)
+        with stream:  # closed at the end (left to the collector, it warned of an unclosed file)
+            for line in stream:
+                self._lines.put(line)
         self._lines.put(None)  # the worker ended
 
     def wait_for(self, index: int) -> bool:

@@ -346,7 +346,6 @@ def _fused_step_nominal(loop, parallel):
 
 def _fused_step_pieces(loop, parallel, cache=True):
     sources = SOURCES
-    sensors_and_links = sensors_and_links_teams if cache else sensors_and_links_uncached
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_pieces(
@@ -396,8 +395,14 @@ def _fused_step_pieces(loop, parallel, cache=True):
                     sensors_and_links_builtin(
                         lo, hi, arrays, settings, links, world, noise, loss, switching, None, advance
                     )
+                elif cache:  # a constant of the closure: the other call is pruned (see _fused_for)
+                    sensors_and_links_teams(
+                        lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
+                    )
                 else:
-                    sensors_and_links(lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance)
+                    sensors_and_links_uncached(
+                        lo, hi, arrays, settings, links, world, noise, loss, switching, extra, advance
+                    )
             if observe:
                 flagged += observe_by_kind(
                     lo, hi, on, off, link_world, arrays, settings, links, world, observations, with_age
@@ -411,7 +416,6 @@ def _fused_step_pieces(loop, parallel, cache=True):
 
 def _fused_step_staged(loop, parallel, cache=True):
     sources = SOURCES
-    sensors_and_links = sensors_and_links_teams if cache else sensors_and_links_uncached
 
     @njit(cache=cache, parallel=parallel)
     def fused_step_staged(
@@ -464,8 +468,13 @@ def _fused_step_staged(loop, parallel, cache=True):
                 beyond += observe_teams(np.arange(lo, hi), hi - lo, arrays, settings, links, observations, False)
             if rows == 1 and not outputs_within_teams(arrays, bound, lo, hi):  # the last writes are done
                 beyond += 1
-        if link_world:
-            sensors_and_links(
+        if link_world and cache:  # a constant of the closure: the other call is pruned (see _fused_for)
+            sensors_and_links_teams(
+                0, batch, arrays, settings, links, step_data.world, step_data.noise, step_data.loss,
+                step_data.switching, extra, advance,
+            )  # fmt: skip
+        elif link_world:
+            sensors_and_links_uncached(
                 0, batch, arrays, settings, links, step_data.world, step_data.noise, step_data.loss,
                 step_data.switching, extra, advance,
             )  # fmt: skip
@@ -603,7 +612,10 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
 def _fused_for(bound, staged: bool):
     """The form of the fused step to call, cached, or, for effects outside the built-in layout
     that may not be cached (see :func:`~quadform_env.sim.effects.register_effect`), compiled
-    once per process."""
+    once per process. The uncached form calls the uncached twin of the sensor and link stage
+    (:data:`~quadform_env.sim.stages.links.sensors_and_links_uncached`), chosen by the form's
+    ``cache``, a constant of its closure (a dispatcher held in the closure would enter numba's
+    cache key, which then differed in every process: the cached form was never found)."""
     if bound.cacheable:
         return fused_step_staged if staged else fused_step_pieces
     if staged not in _uncached:
