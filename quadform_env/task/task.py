@@ -448,31 +448,28 @@ class FormationTask:
                 represented).
         """
         if out is not None:
-            return self._reset_into(seed, teams, out)
+            self._check_out(out)
+            if not self._relayout:  # the rows are written in place, the other teams left alone
+                reset = self.team.reset(seed, teams, out, others_current=True)
+                self._judge_reset(reset, out)
+                return out
         obs = self._team_observations()
         reset = self.team.reset(seed, teams, obs)
         obs = self._published(obs)
         self._judge_reset(reset, obs)
-        return obs
+        if out is None:
+            return obs
+        out[reset] = obs[reset]  # the team's layout differs from the task's: its rows built apart
+        return out
 
-    def _reset_into(self, seed, teams, out: np.ndarray) -> np.ndarray:
-        """:meth:`reset` with ``out``: checked, then the reset teams' rows written into it."""
+    def _check_out(self, out) -> None:
+        """Raise ``ValueError`` unless ``out`` can be the observations of a step (see :meth:`reset`)."""
         shape = (self.batch_size, self.num_followers, self.layout.size)
         if not isinstance(out, np.ndarray) or out.shape != shape or out.dtype != self.observation_dtype:
             found = f"{out.dtype} {out.shape}" if isinstance(out, np.ndarray) else type(out).__name__
             raise ValueError(f"out must be the observations of a step, {self.observation_dtype} {shape}, got {found}")
         if not (out.flags.c_contiguous and out.flags.writeable):
             raise ValueError("out must be C-contiguous and writeable (the observations a step returned)")
-        if self._relayout:  # the team's layout differs from the task's: its rows are built apart
-            obs = self._team_observations()
-            reset = self.team.reset(seed, teams, obs)
-            obs = self._published(obs)
-            self._judge_reset(reset, obs)
-            out[reset] = obs[reset]
-            return out
-        reset = self.team.reset(seed, teams, out, others_current=True)
-        self._judge_reset(reset, out)
-        return out
 
     def _judge_reset(self, reset: np.ndarray, obs: np.ndarray) -> None:
         """The initial observations of the teams ``reset`` checked, and the other teams' outputs
