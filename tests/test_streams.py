@@ -251,3 +251,46 @@ def test_unseeded_resets_go_on_and_fresh_entropy_differs():
     assert not np.array_equal(first, second)
     one, two = build_task(batch_size=1), build_task(batch_size=1)
     assert not np.array_equal(one.reset(), two.reset())
+
+
+def test_a_re_keyed_generator_draws_what_a_new_one_draws():
+    """A team reset draws from the streams' one generator re-keyed to the team's episode
+    (``Streams.reset_generator``): every kind of draw the resets make equals a new
+    ``episode_generator``'s, whatever the generator drew for the team before (a half-used
+    32-bit word, a buffered block), for seeds up to 2**64 − 1 and later episodes."""
+    streams = Streams(3, np.array([0, 12345, 2**64 - 1], dtype=np.uint64), np.array([0, 7, 2**40], dtype=np.int64))
+    low, high = np.array([-1.0, 0.0, 2.0]), np.array([1.0, 0.5, 3.0])
+    for team in (0, 1, 2, 1, 0):
+        rng = streams.reset_generator(team)
+        fresh = episode_generator(int(streams.seeds[team]), int(streams.episodes[team]))
+        draws = [
+            [
+                twin.random(5),
+                twin.normal(size=(2, 3)),
+                twin.uniform(low, high, size=(1, 1, 3)),
+                twin.integers(0, 9, size=4, dtype=np.int64),
+                twin.standard_normal((1, 5)),
+                twin.integers(0, 2**31, size=3, dtype=np.int32),  # leaves half a 64-bit word
+            ]
+            for twin in (rng, fresh)
+        ]
+        for mine, theirs in zip(*draws, strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+    assert streams.reset_generator(2) is streams.reset_generator(0)
+
+
+def test_the_mixture_draws_its_option_as_numpys_choice_does():
+    """``BoundEffects._choose`` (a team reset's draw of its world) is
+    ``rng.choice(options, size, p=weights)`` to the draw and leaves the generator where choice
+    leaves it, with weights and without."""
+    from quadform_env.disturbances import SensorNoise, Wind
+    from quadform_env.sim.effects import EpisodeMixture
+
+    for weights in (None, (0.1, 0.6, 0.3), (0.5, 0.0, 0.5)):
+        mixture = EpisodeMixture(options=((), (Wind(),), (SensorNoise(),)), names=("a", "b", "c"), weights=weights)
+        bound = FormationTask(build_scenario("train", disturbances=[mixture]), 2, backend="numpy").team.effects
+        for key in range(200):
+            mine, theirs = episode_generator(key, 3), episode_generator(key, 3)
+            for count in (1, 2, 5):
+                np.testing.assert_array_equal(bound._choose(mine, count), theirs.choice(3, size=count, p=bound.weights))
+            assert mine.random() == theirs.random()

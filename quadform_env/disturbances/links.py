@@ -288,10 +288,20 @@ class SwitchingTopology(Effect):
             outages[k] = (outage.start, outage.stop, ids[key])
         return edge_of, max(len(ids), 1), outages
 
+    def _outage_rows(self, scenario) -> np.ndarray:
+        """The schedule as rows (K, 3) of :meth:`_links` for ``scenario``'s topology, computed once
+        per topology (a team reset asks for them; building them took 75 µs of a 440 µs reset)."""
+        topology = scenario.topology
+        cache = self.__dict__.setdefault("_outage_cache", {})
+        held = cache.get(id(topology))
+        if held is None or held[0] is not topology:  # the topology held: its id is not reused
+            held = cache[id(topology)] = (topology, self._links(scenario)[2])
+        return held[1]
+
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         data.chain[teams] = (self.drop_probability, self.return_probability)
         data.outages[teams] = 0.0  # rows past this schedule (another option's longer one): never down
-        data.outages[teams, : len(self.schedule)] = self._links(scenario)[2]
+        data.outages[teams, : len(self.schedule)] = self._outage_rows(scenario)
         data.up[teams] = True
         data.live[teams] = True
 

@@ -87,7 +87,10 @@ class Rotors(Effect):
         else:
             efficiency = efficiency.draw(rng, teams.size, count)[..., None] * np.ones(4)
         upper = ratio * scenario.params.hover_thrust / 4.0
-        sub = np.ix_(teams, np.arange(count))
+        # the teams' first ``count`` agents; one team (a team reset) as slices, which index in a
+        # fifth of the time of an open mesh and give the same (1, count) block
+        rows = slice(teams[0], teams[0] + 1) if teams.size == 1 else teams
+        sub = (rows, slice(0, count)) if teams.size == 1 else np.ix_(teams, np.arange(count))
         world.rotor_on[sub] = True
         world.rotor_arm[sub] = self.arm
         world.rotor_yaw[sub] = self.yaw_coefficient
@@ -97,7 +100,7 @@ class Rotors(Effect):
         world.rotor_efficiency[sub] = efficiency
         # each rotor starts delivering its share of the initial thrust (hovering)
         wrench = np.zeros((teams.size, count, 4))
-        wrench[..., 0] = arrays.state[teams, :count, L.THRUST]
+        wrench[..., 0] = arrays.state[rows, :count, L.THRUST]
         world.rotor_thrust[sub] = rotor_targets(
             wrench, world.rotor_arm[sub], world.rotor_yaw[sub], world.rotor_min[sub], world.rotor_max[sub],
             world.rotor_efficiency[sub],

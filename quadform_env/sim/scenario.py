@@ -16,6 +16,7 @@ open; :func:`paper_scenario` fixes them as follows:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from quadform_env.control.gains import FollowerGains
 from quadform_env.control.graph import Topology
 from quadform_env.control.leader import Leader
 from quadform_env.physics import QuadrotorParams, hover_state
+from quadform_env.physics import layout as L
 
 from .effects import Effect, EpisodeMixture
 from .obstacles import ObstacleLayout, ObstacleSensing
@@ -129,6 +131,14 @@ class FixedStart(InitialState):
         return np.broadcast_to(team, batch + team.shape).copy()
 
 
+@functools.cache
+def _off_diagonal(agents: int) -> np.ndarray:
+    """(A, A) bool: True off the diagonal (read-only; the pairs a scatter checks)."""
+    mask = ~np.eye(agents, dtype=bool)
+    mask.flags.writeable = False
+    return mask
+
+
 @dataclass(frozen=True)
 class RandomScatter(InitialState):
     """Followers scattered around their slots, everyone hovering; for training.
@@ -168,7 +178,11 @@ class RandomScatter(InitialState):
                 self._place_large_team(rng, slots, points[team])
         yaws = np.full((count, n + 1), float(self.leader_yaw))
         yaws[:, :n] += rng.uniform(-self.yaw_spread, self.yaw_spread, (count, n))
-        return hover_state(points, yaws, params).reshape(batch + (n + 1, 14))
+        state = np.zeros((count, n + 1, L.STATE_DIM))  # hovering (hover_state, without its checks:
+        state[..., L.POSITION] = points  # the points and yaws are finite by construction)
+        state[..., L.THRUST] = params.hover_thrust
+        state[..., L.YAW] = yaws
+        return state.reshape(batch + (n + 1, L.STATE_DIM))
 
     def _offsets(self, rng, shape):
         direction = rng.normal(size=shape + (3,))
@@ -179,7 +193,7 @@ class RandomScatter(InitialState):
         """Small teams, all at once: a team is redrawn whole until it is well separated."""
         n = slots.shape[0]
         todo = np.arange(points.shape[0])
-        off_diagonal = ~np.eye(n + 1, dtype=bool)
+        off_diagonal = _off_diagonal(n + 1)
         for _ in range(self.max_tries):
             if todo.size == 0:
                 return

@@ -302,6 +302,25 @@ class Streams:
         """The per-episode generator of ``team`` (see :func:`episode_generator`)."""
         return episode_generator(int(self.seeds[team]), int(self.episodes[team]))
 
+    def reset_generator(self, team: int) -> np.random.Generator:
+        """The generator of :meth:`generator`, as one generator of these streams re-keyed (its
+        Philox state set to the key of ``team``'s episode and a zero counter): the same numbers,
+        in 2 µs instead of the 14 µs a new generator costs. It is the same object at every call,
+        so each call ends the use of the one before (a team reset draws from it, then the next)."""
+        rng = self.__dict__.get("_reset_generator")
+        if rng is None:
+            rng = self._reset_generator = np.random.Generator(np.random.Philox(0))
+        key = np.array([self.seeds[team], self.episodes[team]], dtype=np.uint64)
+        rng.bit_generator.state = {
+            "bit_generator": "Philox",
+            "state": {"counter": np.zeros(4, dtype=np.uint64), "key": key},
+            "buffer": np.zeros(4, dtype=np.uint64),
+            "buffer_pos": 4,  # empty: the next draw computes the block of counter 1
+            "has_uint32": 0,
+            "uinteger": 0,
+        }
+        return rng
+
     def uniforms(self, purpose_word: int, active: np.ndarray, out: np.ndarray) -> None:
         """Fill ``out[b]`` (B, K) with K uniforms in [0, 1) of each team b in ``active`` (B,)
         bool, for the draw ``purpose_word`` at the teams' :attr:`steps`; other rows are left."""

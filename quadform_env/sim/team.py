@@ -228,7 +228,7 @@ class Team:
         self.streams.steps[index] = 0
         mixture = self.reference_draw is not None
         for b in index.tolist():
-            rng = self.streams.generator(b)
+            rng = self.streams.reset_generator(b)
             a.state[b] = sc.initial_state.sample(rng, sc.formation, sc.params, (1,))[0]
             if mixture:
                 drawn = self.scenario.leader.reference.draw(rng, 1)
