@@ -556,9 +556,10 @@ def test_reset_refuses_initial_observations_beyond_the_bound(backend):
 def test_a_partial_reset_into_the_steps_observations_is_the_full_reset(backend, world, batch):
     """``reset(teams=…, out=obs)`` (what the vector adapters' autoreset calls) returns what a
     reset without ``out`` returns, to the bit, and both batches go on to the same steps; the
-    compiled engine recomputes only the pieces of teams (36 teams of 7 agents) that hold a team
-    reset, and leaves the other rows of ``out`` as they are, unless the last step went beyond
-    the output bound (then the whole batch, as without ``out``). A wrong ``out`` is refused."""
+    compiled engine recomputes, in each piece of teams (36 teams of 7 agents), only the run from
+    its first to its last team reset, and leaves the other rows of ``out`` as they are, unless
+    the last step went beyond the output bound (then the whole batch, as without ``out``). A
+    wrong ``out`` is refused."""
     from quadform_env.sim.engine import PIECE_AGENTS
 
     scenario = build_scenario("train", **({} if world is None else {"disturbances": world}))
@@ -568,20 +569,22 @@ def test_a_partial_reset_into_the_steps_observations_is_the_full_reset(backend, 
     rng = np.random.default_rng(3)
     per_piece = PIECE_AGENTS // 7
     ended = np.zeros(batch, bool)
-    ended[[3, batch - 2]] = True  # in the first and the last piece
+    ended[[3, 5, batch - 2]] = True  # in the first and the last piece
+    untouched = [0, 6, per_piece + 1, batch - 1]  # outside the runs 3 … 5 and batch − 2 (a piece without one)
     for k in range(12):
         actions = rng.uniform(-1, 1, (batch, 6, 4))
         results = [task.step(actions) for task in tasks]
         np.testing.assert_array_equal(results[0].observations, results[1].observations)
         if k in (4, 9):
             out = results[0].observations
-            marker = out[per_piece + 1].copy()
-            out[per_piece + 1] = 7.0  # a row of the middle piece, which holds no team reset
+            markers = out[untouched + [4]].copy()
+            out[untouched + [4]] = 7.0  # rows of teams not reset, team 4 inside the run 3 … 5
             into = tasks[0].reset(teams=ended, out=out)
             assert into is out
             skipped = backend == "numba"
-            assert (out[per_piece + 1] == 7.0).all() == skipped
-            out[per_piece + 1] = marker
+            assert [(out[b] == 7.0).all() for b in untouched] == [skipped] * len(untouched)
+            np.testing.assert_array_equal(out[4], markers[-1])  # recomputed, to what the step made
+            out[untouched] = markers[:-1]
             np.testing.assert_array_equal(out, tasks[1].reset(teams=ended))
     out = tasks[0].step(np.zeros((batch, 6, 4))).observations
     tasks[1].step(np.zeros((batch, 6, 4)))

@@ -79,8 +79,9 @@ class Engine(ABC):
         whether some team has an output beyond the settings' output bound (stage 7). With
         ``fresh_only`` an engine may leave alone the teams that do not start an episode (step
         count > 0) and their rows of ``observations``, which the caller then holds: the refresh
-        after a partial reset. The compiled engine skips the pieces of teams without one (the
-        others of a piece it recomputes, to the same numbers); the numpy one recomputes all."""
+        after a partial reset. The compiled engine recomputes, in each piece of teams, the run
+        from its first to its last team that starts one (the others inside the run to the same
+        numbers) and skips the rest; the numpy one recomputes all."""
 
     @abstractmethod
     def step(self, team, actions: np.ndarray, mode: int, observations: np.ndarray | None = None) -> bool:
@@ -282,17 +283,23 @@ SOURCES = STEP_SOURCES
 
 
 @njit(inline="always")
-def _piece_end(arrays, fresh_only, lo, hi):
-    """Where a piece of teams ``lo`` … ``hi − 1`` ends: ``hi``, or ``lo`` (the piece left as it
-    is: every stage runs over no team) in a refresh with ``fresh_only`` when none of its teams
-    starts an episode (step count 0): the refresh after a partial reset, whose caller keeps the
-    other teams' observations (:meth:`CompiledEngine.refresh`)."""
-    if fresh_only:
-        for b in range(lo, hi):
-            if arrays.steps[b] == 0:
-                return hi
-        return lo
-    return hi
+def _piece_range(arrays, fresh_only, lo, hi):
+    """The teams of the piece ``lo`` … ``hi − 1`` its stages run over: all of them, or in a
+    refresh with ``fresh_only`` (the refresh after a partial reset, whose caller keeps the
+    other teams' observations: :meth:`CompiledEngine.refresh`) the run from its first to its
+    last team that starts an episode (step count 0), and none (``lo`` … ``lo − 1``) when no team
+    of it does. A team inside the run that does not start one is recomputed from its state, to
+    what its last step made of it."""
+    if not fresh_only:
+        return lo, hi
+    first, last = hi, lo - 1
+    for b in range(lo, hi):
+        if arrays.steps[b] == 0:
+            first = min(first, b)
+            last = b
+    if last < first:
+        return lo, lo
+    return first, last + 1
 
 
 @njit(**COMPILED_ONLY)
@@ -326,7 +333,7 @@ def _fused_step_nominal(loop, parallel):
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
-            hi = _piece_end(arrays, fresh_only, lo, min(batch, lo + per_piece))
+            lo, hi = _piece_range(arrays, fresh_only, lo, min(batch, lo + per_piece))
             teams = np.arange(lo, hi)
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
@@ -366,13 +373,13 @@ def _fused_step_pieces(loop, parallel, cache=True):
         effects, and a team observes through them where ``world.links_on`` says so (else its
         observations are the true flat vectors, as they would arrive); ``extra`` holds the
         data of effects outside the built-in layout (empty but for user effects); ``with_age``:
-        the observations carry link ages; ``fresh_only``: see :func:`_piece_end`."""
+        the observations carry link ages; ``fresh_only``: see :func:`_piece_range`."""
         sources  # noqa: B018 - part of the cache key
         batch, _, per_piece, pieces, mode, dt, substeps, bound = _step_sizes(arrays, settings, mode, advance)
         flagged = 0  # teams whose observations or outputs are beyond the output bound
         for piece in loop(pieces):
             lo = piece * per_piece
-            hi = _piece_end(arrays, fresh_only, lo, min(batch, lo + per_piece))
+            lo, hi = _piece_range(arrays, fresh_only, lo, min(batch, lo + per_piece))
             on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
             world, force, wind = step_data.world, step_data.force, step_data.wind
             noise, loss, switching = step_data.noise, step_data.loss, step_data.switching
@@ -527,7 +534,7 @@ def fused_step_arguments(
     links and reference, the step's ``actions`` (B, N, 4) float64, ``mode``, ``advance``, the
     ``observations`` buffer and whether to fill it, unless the team runs the nominal form the
     world and the effects' data (:attr:`~quadform_env.sim.effects.BoundEffects.step_arguments`)
-    and whether the observations carry link ages, and last ``fresh_only`` (:func:`_piece_end`)."""
+    and whether the observations carry link ages, and last ``fresh_only`` (:func:`_piece_range`)."""
     return _with_world(team, _team_arguments(team, actions, mode, advance, observations, observe)) + (fresh_only,)
 
 

@@ -194,8 +194,9 @@ class Team:
         current observations (the buffer the last step filled), and nothing of theirs changed
         since (their states, the last step within the output bound): the engine may then leave
         those teams alone (:meth:`~quadform_env.sim.engine.Engine.refresh` with ``fresh_only``;
-        the compiled one skips every piece of teams where none starts an episode, which makes a
-        partial reset of one team of 256 refresh 36 teams instead of 256).
+        the compiled one recomputes, in each piece of teams, only the run from the first to the
+        last team that starts an episode, which makes a partial reset of one team of 256 refresh
+        that team instead of 256).
 
         Each team draws from its own stream (:mod:`~quadform_env.sim.streams`), keyed by its seed
         and episode:

@@ -433,8 +433,9 @@ class FormationTask:
         ``out``: the observations :meth:`step` just returned (B, N, D), unchanged since: the rows
         of the teams reset are written into it, the others left as they are, and ``out`` is
         returned. The autoreset of the vector adapters passes it: the engine then recomputes
-        only the pieces of teams that hold a team reset, where a reset without it recomputes the
-        whole batch (at B = 256, one team's reset refreshes 36 teams instead of 256). Keep what
+        only the teams reset (in each piece of teams, the run from the first to the last one),
+        where a reset without it recomputes the whole batch (at B = 256, one team's reset
+        refreshes one team instead of 256). Keep what
         you need of the other rows first (a terminal observation, say).
 
         Only the teams reset are judged: the other teams keep their states, and one that ended
