@@ -166,6 +166,9 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     monkeypatch.setattr(suite, "bench_large_n", stub("large_n", large))
     nominal = {"steps_per_s": 1.0, "agent_steps_per_s": 6.0, "overhead": 0.0}
     monkeypatch.setattr(suite, "bench_disturbances", stub("disturbances", {"16": {"nominal": nominal}}))
+    law = {"agent_steps_per_s": 6.0, "overhead_over_law": 0.0}
+    qp = {"followers": 6, "filtered_fraction": 0.5, "compiled_us": 1.25, "clarabel_us": 900.0}
+    monkeypatch.setattr(suite, "bench_safety", stub("safety", {"1": {"law": law}, "qp": qp}))
     cold = {"import_s": 1.0, "import_cpu_s": 1.0, "first_step_s": 2.5, "first_step_cpu_s": 2.0}
     cold |= {"threaded_teams": 128, "threaded_first_step_s": 4.25, "threaded_first_step_cpu_s": 4.0}
     monkeypatch.setattr(suite, "bench_cold_start", stub("cold_start", cold))
@@ -181,6 +184,8 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     assert result["render"] is render
     assert any("render, paper team" in p and "mp4 - (no video extra)" in p for p in printed)
     assert any("B =   16: nominal 6 (+0%)" in p for p in printed)
+    assert any("B =    1: law 6 (+0%)" in p for p in printed)
+    assert any("QP per follower (6 followers, 50% filtered): compiled 1.25 us, Clarabel 900 us" in p for p in printed)
     assert any("first reset + step 2.50 s (2.00 s of CPU)" in p for p in printed)
     assert any("VecEnv of 128 teams" in p and "first reset + step 4.25 s (4.00 s of CPU)" in p for p in printed)
     assert any(p.split() == ["1", "1", "-", "2", "25%", "1.5", "1.50x", "16%"] for p in printed)
@@ -191,6 +196,23 @@ def test_bench_reports_each_section_before_it_runs(monkeypatch):
     )
     assert result["peak"]["in_turn"] is turn
     assert any("kernel at 10000 quadrotors: 31% of the peak (27%-36% over the rounds)" in p for p in printed)
+
+
+def test_the_safety_bench_times_each_variant_and_the_qp():
+    """The ``safety`` section on a small scale: a row per batch size with the four variants'
+    rates and their overhead over the unfiltered law (the law's own is 0), and the QP row
+    over the ``cbf`` variant's followers."""
+    from quadform_env.benchmarks import suite
+
+    rows = suite.bench_safety(0.0, teams=(2,), steps=4, rounds=1, qp_seconds=0.2)
+    assert set(rows) == {"2", "qp"} and set(rows["2"]) == {"free", "law", "cbf", "apf"}
+    for row in rows["2"].values():
+        assert row["steps_per_s"] > 0 and row["agent_steps_per_s"] == pytest.approx(row["steps_per_s"] * 2 * 6)
+        assert row["overhead_over_law"] == pytest.approx(rows["2"]["law"]["steps_per_s"] / row["steps_per_s"] - 1)
+    assert rows["2"]["law"]["overhead_over_law"] == 0.0
+    qp = rows["qp"]
+    assert qp["followers"] == 12 and qp["compiled_us"] > 0 and qp["clarabel_us"] > 0
+    assert 0.0 <= qp["filtered_fraction"] <= 1.0
 
 
 def test_cold_start_runs_the_threaded_vecenv_in_a_process_of_its_own(monkeypatch):

@@ -171,46 +171,6 @@ def test_fused_task_matches_numpy_on_terminations():
     assert seen & int(Termination.COLLISION)
 
 
-#: A fresh process steps 64 teams of the SB3 VecEnv 20 times on seeded random actions and prints
-#: a digest of every observation and reward and of the final states.
-_DIGEST_OF_A_RUN = """
-import hashlib
-import numpy as np
-from quadform_env.envs.sb3 import FormationVecEnv
-env = FormationVecEnv(num_teams=64, seed=0)
-env.reset()
-rng = np.random.default_rng(1)
-digest = hashlib.sha256()
-for _ in range(20):
-    obs, rewards, dones, infos = env.step(rng.uniform(-1, 1, (env.num_envs, 4)).astype(np.float32))
-    digest.update(obs.tobytes())
-    digest.update(rewards.tobytes())
-digest.update(env.task.team.arrays.state.tobytes())
-print(digest.hexdigest())
-"""
-
-
-@pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
-def test_a_compiling_process_and_one_loading_the_cache_agree_to_the_bit(tmp_path):
-    """The first process compiles the kernels into an empty cache, the second loads them. The
-    two called different copies of the kernel's inner functions (whose multiply–adds fuse
-    differently) and differed from the second step on, before
-    :func:`~quadform_env.physics.kernel.load_inner_functions` (up to 7e-15 after 80 steps)."""
-    import os
-    import subprocess
-    import sys
-
-    environment = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
-    digests = [
-        subprocess.run(
-            [sys.executable, "-c", _DIGEST_OF_A_RUN], env=environment, capture_output=True, text=True, check=True
-        ).stdout.split()[-1]
-        for _ in range(2)
-    ]
-    assert any((tmp_path / "cache").rglob("*.nbi"))  # the second run had a cache to load
-    assert digests[0] == digests[1]
-
-
 def test_the_closed_loop_is_vectorised_across_quadrotors():
     """The closed-loop right-hand side compiles to packed double-precision arithmetic: divisions
     and multiplications on vectors of doubles in the LLVM IR (a fresh, uncached compile, since

@@ -2,9 +2,9 @@
 
 Every process here runs with ``NUMBA_CACHE_DIR`` set to a fresh temporary folder, so what it
 compiles and loads is known. Compiling the environment step from an empty cache takes 15-30 s
-on 2 cores: the module compiles it twice in all (once through ``quadform warmup`` with float64
-observations, once through a first step with float32 ones), and the full warm-up plan is tested
-by its list, not by compiling it.
+on 2 cores: the module compiles it twice in all (once through a first step with float32
+observations, once through ``quadform warmup`` with float64 ones), and the full warm-up plan is
+tested by its list, not by compiling it.
 """
 
 import json
@@ -23,15 +23,22 @@ from quadform_env import _first_compile, cli, warmup
 ROOT = Path(__file__).resolve().parents[1]
 
 #: A user's first step; prints its time [s], numba's cache hits and misses of the step and of
-#: each function the compile worker builds for it.
+#: each function the compile worker builds for it, and a digest of 20 more steps' observations,
+#: rewards and final states (seeded random actions).
 FIRST_STEP = """
-import json, time
+import hashlib, json, time
 start = time.perf_counter()
 import numpy as np, gymnasium, quadform_env
 env = gymnasium.make("quadform/Formation-v0")
 env.reset(seed=0)
 env.step(np.zeros(env.action_space.shape, dtype=np.float32))
 seconds = time.perf_counter() - start
+rng, digest = np.random.default_rng(1), hashlib.sha256()
+for _ in range(20):
+    obs, reward, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+    digest.update(obs.tobytes())
+    digest.update(np.float64(reward).tobytes())
+digest.update(env.unwrapped.task.team.arrays.state.tobytes())
 from quadform_env.sim.engine import fused_step_nominal, prepare_teams
 from quadform_env.sim.stages import health, observations, outputs
 stats = fused_step_nominal.serial.stats
@@ -39,7 +46,8 @@ worker = (prepare_teams, health.health_teams, observations.observe_teams, output
 print(json.dumps({"seconds": seconds, "hits": sum(stats.cache_hits.values()),
                   "misses": sum(stats.cache_misses.values()),
                   "worker_misses": [sum(d.stats.cache_misses.values()) for d in worker],
-                  "worker_hits": [sum(d.stats.cache_hits.values()) for d in worker]}))
+                  "worker_hits": [sum(d.stats.cache_hits.values()) for d in worker],
+                  "digest": digest.hexdigest()}))
 """
 
 #: The physics RK4 kernel on float64 states (and float32 ones with ``both``); prints numba's
@@ -80,15 +88,17 @@ def _notices(text: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """In one fresh cache, in turn: a warm-up of the nominal serial step (float64
-    observations), a first step (float32 observations: compiles), a second process's first
-    step (loads), and the same warm-up again."""
+    """In one fresh cache, in turn: a first step (float32 observations: compiles everything it
+    calls), a second process's first step (loads), a warm-up of the nominal serial step with
+    float64 observations (compiles that form), and the same warm-up again (loads)."""
     cache = tmp_path_factory.mktemp("numba_cache")
+    first = _python(["-c", FIRST_STEP], cache)
+    second = _python(["-c", FIRST_STEP], cache)
     return {
         "cache": cache,
+        "first": first,
+        "second": second,
         "warmup": _python(["-m", "quadform_env.cli", *NOMINAL_WARMUP, "--no-progress"], cache),
-        "first": _python(["-c", FIRST_STEP], cache),
-        "second": _python(["-c", FIRST_STEP], cache),
         "warmup_again": _python(["-m", "quadform_env.cli", *NOMINAL_WARMUP, "--no-progress"], cache),
     }
 
@@ -108,12 +118,22 @@ def test_the_first_compile_prints_one_line_on_stderr_that_names_the_cache(runs):
 
 
 def test_the_first_step_loads_what_the_compile_worker_built(runs):
-    """The nominal step's first compile (float32 observations, after a warm-up with float64
-    ones) finds every function of the compile worker in the cache, none compiled in the process
-    (the worker's argument types are those of the step's calls); the observation stage is new
-    for float32 observations, and the worker built it."""
+    """The nominal step's first compile from an empty cache finds every function of the compile
+    worker in the cache, none compiled in the process (the worker's argument types are those of
+    the step's calls)."""
     first = json.loads(runs["first"].stdout)
     assert first["worker_misses"] == [0] * 4 and min(first["worker_hits"]) == 1, first
+
+
+def test_a_compiling_process_and_one_loading_the_cache_agree_to_the_bit(runs):
+    """The first process compiled the step into an empty cache, the second loaded it: their
+    next 20 steps agree to the bit. The two called different copies of the kernel's inner
+    functions (whose multiply–adds fuse differently) and differed from the second step on,
+    before :func:`~quadform_env.physics.kernel.load_inner_functions` (up to 7e-15 after 80
+    steps of 64 teams)."""
+    first, second = json.loads(runs["first"].stdout), json.loads(runs["second"].stdout)
+    assert first["misses"] >= 1 and second["misses"] == 0  # compiled, then loaded
+    assert first["digest"] == second["digest"]
 
 
 def test_a_second_process_loads_the_step_from_the_cache_and_says_nothing(runs):

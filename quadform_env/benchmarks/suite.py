@@ -435,7 +435,9 @@ def bench_disturbances(min_time: float, teams=DISTURBANCE_TEAMS, rounds: int = R
 SAFETY_TEAMS = (1, 256)
 
 
-def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: int = 5) -> dict:
+def bench_safety(
+    min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: int = 5, qp_seconds: float = 18.0
+) -> dict:  # fmt: skip
     """Control steps/s of the ``gate`` world (snap actions) with the paper's law computed from the
     observations, unfiltered and through the CBF-QP filter and the potential field
     (:mod:`baselines.safety`), and of the free world with the same law and the same leader path
@@ -444,7 +446,8 @@ def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: 
 
     Each variant flies the first ``steps`` control steps of the episode of seed 0 (12 s: the
     team approaches the gate with the wall in its sensing range, and no episode ends, so no
-    reset is timed), ``rounds`` times in turn with the others; the median of the rounds."""
+    reset is timed), ``rounds`` times in turn with the others; the median of the rounds. The
+    ``qp`` row times the filter's QP ``qp_seconds`` into the episode (:func:`bench_qp`)."""
     import time as clock
 
     from baselines.consensus import ConsensusPolicy
@@ -481,7 +484,7 @@ def bench_safety(min_time: float, teams=SAFETY_TEAMS, steps: int = 240, rounds: 
         for name in row:
             row[name]["overhead_over_law"] = row["law"]["steps_per_s"] / row[name]["steps_per_s"] - 1.0
         rows[str(b)] = row
-    rows["qp"] = bench_qp(variants["cbf"])
+    rows["qp"] = bench_qp(variants["cbf"], seconds=qp_seconds)
     return rows
 
 
