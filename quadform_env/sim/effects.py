@@ -202,7 +202,7 @@ def static_links(scenario) -> np.ndarray:
 
 
 def reset_world(world: World, scenario, teams: np.ndarray, links: np.ndarray | None = None) -> None:
-    """The nominal world for ``teams`` (index array), before their effects draw theirs;
+    """The nominal world for ``teams`` (an index array, or a slice), before their effects draw theirs;
     ``links``: the scenario's :func:`static_links`, when the caller holds them."""
     params = scenario.params
     world.force[teams] = 0.0
@@ -586,11 +586,12 @@ class BoundEffects:
         """The world of ``teams`` (index array) at their reset: the option of the mixture each
         draws, then the per-episode draws of the effects of its world, in the order of
         :attr:`effects` (a team reset calls it for one team at a time)."""
-        reset_world(self.world, self.scenario, teams, self._static_links)
+        one = slice(teams[0], teams[0] + 1) if teams.size == 1 else teams  # basic indexing: a fifth of the time
+        reset_world(self.world, self.scenario, one, self._static_links)
         if len(self.membership) > 1:
             self.choice[teams] = self._choose(rng, teams.size)
         for data in self._all_data:
-            data.active[teams] = False
+            data.active[one] = False
         if teams.size == 1:  # a team reset: only the effects of the option it drew
             self._reset_effects(self._option_effects[self.choice[teams[0]]], rng, teams, arrays)
             return
