@@ -105,7 +105,7 @@ def test_truncation_and_autoreset_of_only_the_finished_teams():
 
 def test_a_partial_reset_writes_into_the_last_observations_and_equals_a_full_refresh():
     """A partial ``_reset`` hands the task the observations of the last step (``out``), so the
-    engine refreshes only the pieces of teams that hold a reset team (40 teams: two pieces); what
+    engine refreshes only the teams reset (40 teams: two pieces, one reset in each); what
     it returns, and every later step, equals to the bit a twin whose task resets the same teams
     and recomputes the whole batch."""
     env = FormationTorchRLEnv(num_teams=40, seed=5, disturbances="robust")

@@ -11,7 +11,7 @@ import numpy as np
 
 from quadform_env.physics import layout as L
 from quadform_env.physics.actuators import rotor_targets
-from quadform_env.sim.effects import Effect, no_stage, register_effect
+from quadform_env.sim.effects import Effect, no_stage, register_effect, team_rows
 
 from ._values import Values, affected_agents
 
@@ -87,10 +87,8 @@ class Rotors(Effect):
         else:
             efficiency = efficiency.draw(rng, teams.size, count)[..., None] * np.ones(4)
         upper = ratio * scenario.params.hover_thrust / 4.0
-        # the teams' first ``count`` agents; one team (a team reset) as slices, which index in a
-        # fifth of the time of an open mesh and give the same (1, count) block
-        rows = slice(teams[0], teams[0] + 1) if teams.size == 1 else teams
-        sub = (rows, slice(0, count)) if teams.size == 1 else np.ix_(teams, np.arange(count))
+        rows = team_rows(teams)  # the teams' first ``count`` agents (one team: slices, not an open mesh)
+        sub = (rows, slice(0, count)) if isinstance(rows, slice) else np.ix_(teams, np.arange(count))
         world.rotor_on[sub] = True
         world.rotor_arm[sub] = self.arm
         world.rotor_yaw[sub] = self.yaw_coefficient

@@ -28,7 +28,7 @@ key                                    shape        content
 Resets follow TorchRL's convention: ``reset()`` with a partial ``"_reset"`` mask (B, 1), as
 ``step_and_maybe_reset``, collectors and ``rollout(break_when_any_done=False)`` send it,
 draws new initial states for the masked teams only (into the observations the env returned
-last, so that the engine recomputes only the pieces of teams that hold a reset team: see
+last, so that the engine recomputes only the teams reset: see
 :meth:`~quadform_env.task.task.FormationTask.reset`'s ``out``). Seeding: ``set_seed(seed)`` (or
 ``seed=`` in the constructor) reseeds the initial-state sampler.
 

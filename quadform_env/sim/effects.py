@@ -201,8 +201,15 @@ def static_links(scenario) -> np.ndarray:
     return np.concatenate([(topology.leader_access > 0.0)[:, None], topology.neighbour_weight > 0.0], axis=1)
 
 
+def team_rows(teams: np.ndarray):
+    """The rows of ``teams`` (an index array) to index the per-team arrays with: a slice for one
+    team (a team reset), whose basic indexing takes a fifth of the time of an index array and
+    keeps the leading axis of length 1; the array itself for several."""
+    return slice(teams[0], teams[0] + 1) if teams.size == 1 else teams
+
+
 def reset_world(world: World, scenario, teams: np.ndarray, links: np.ndarray | None = None) -> None:
-    """The nominal world for ``teams`` (an index array, or a slice), before their effects draw theirs;
+    """The nominal world for ``teams`` (an index array, or :func:`team_rows` of one), before their effects draw theirs;
     ``links``: the scenario's :func:`static_links`, when the caller holds them."""
     params = scenario.params
     world.force[teams] = 0.0
@@ -496,9 +503,10 @@ class BoundEffects:
         self.names, self.weights = tuple(names), weights
         #: the options' cumulative weights, as numpy's ``Generator.choice`` builds them at each call
         #: (the choice draws its option from them, the same numbers in a fifth of the time)
-        self._option_cdf = None if weights is None else np.cumsum(np.asarray(weights, dtype=np.float64))
-        if self._option_cdf is not None:
-            self._option_cdf /= self._option_cdf[-1]
+        self._option_cdf = None
+        if weights is not None:
+            cumulative = np.cumsum(np.asarray(weights, dtype=np.float64))
+            self._option_cdf = cumulative / cumulative[-1]
         self.choice = np.zeros(batch_size, dtype=np.int64)  #: the option drawn for each team
         #: the effects of each option's world (indices into :attr:`effects`), and whether each
         #: acts before the RK4 step (else on the sensors and links)
@@ -586,12 +594,12 @@ class BoundEffects:
         """The world of ``teams`` (index array) at their reset: the option of the mixture each
         draws, then the per-episode draws of the effects of its world, in the order of
         :attr:`effects` (a team reset calls it for one team at a time)."""
-        one = slice(teams[0], teams[0] + 1) if teams.size == 1 else teams  # basic indexing: a fifth of the time
-        reset_world(self.world, self.scenario, one, self._static_links)
+        rows = team_rows(teams)
+        reset_world(self.world, self.scenario, rows, self._static_links)
         if len(self.membership) > 1:
             self.choice[teams] = self._choose(rng, teams.size)
         for data in self._all_data:
-            data.active[one] = False
+            data.active[rows] = False
         if teams.size == 1:  # a team reset: only the effects of the option it drew
             self._reset_effects(self._option_effects[self.choice[teams[0]]], rng, teams, arrays)
             return
@@ -701,4 +709,5 @@ __all__ = [
     "make_world",
     "no_stage",
     "register_effect",
+    "team_rows",
 ]

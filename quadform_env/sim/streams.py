@@ -311,10 +311,11 @@ class Streams:
         if rng is None:
             rng = self._reset_generator = np.random.Generator(np.random.Philox(0))
         key = np.array([self.seeds[team], self.episodes[team]], dtype=np.uint64)
+        zeros = np.zeros(4, dtype=np.uint64)  # the state setter copies it
         rng.bit_generator.state = {
             "bit_generator": "Philox",
-            "state": {"counter": np.zeros(4, dtype=np.uint64), "key": key},
-            "buffer": np.zeros(4, dtype=np.uint64),
+            "state": {"counter": zeros, "key": key},
+            "buffer": zeros,
             "buffer_pos": 4,  # empty: the next draw computes the block of counter 1
             "has_uint32": 0,
             "uinteger": 0,

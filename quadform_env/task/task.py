@@ -435,8 +435,8 @@ class FormationTask:
         returned. The autoreset of the vector adapters passes it: the engine then recomputes
         only the teams reset (in each piece of teams, the run from the first to the last one),
         where a reset without it recomputes the whole batch (at B = 256, one team's reset
-        refreshes one team instead of 256). Keep what
-        you need of the other rows first (a terminal observation, say).
+        refreshes one team instead of 256). Keep what you need of the other rows first (a
+        terminal observation, say).
 
         Only the teams reset are judged: the other teams keep their states, and one that ended
         its episode on an output beyond :data:`OUTPUT_BOUND` (its state near 1e290, say) keeps
