@@ -522,6 +522,32 @@ def test_every_world_of_built_in_effects_runs_one_specialisation():
 
 
 @needs_numba
+def test_one_team_a_batch_a_copy_and_read_only_actions_share_one_specialisation():
+    """numba types a read-only array apart from a writeable one. A single team's constant
+    reference (a broadcast, read-only), a copy's link tables (an unpickled array is writeable)
+    and read-only actions must not each compile the fused step again: every team below calls
+    the one overload of the first, in the nominal world and with effects."""
+    import pickle
+
+    from quadform_env.sim.engine import COMPILED_ENTRIES
+
+    for options in ({}, {"disturbances": "robust"}):
+        scenario = build_scenario("paper", **options)
+        single, batch = Team(scenario, 1, backend="numba"), Team(scenario, 3, backend="numba")
+        frozen = np.zeros((3, scenario.num_followers, 4))
+        frozen.flags.writeable = False
+        for team in (single, batch):
+            team.reset(0)
+            team.step(np.zeros((team.batch_size, team.num_followers, 4)))
+        copy = pickle.loads(pickle.dumps(batch))
+        assert all(not table.flags.writeable for table in copy.links)
+        copy.step(frozen)
+        entries = {entry for team in (single, batch, copy) for entry in team.__dict__[COMPILED_ENTRIES].values()}
+        assert len(entries) == 1, options
+        assert all(term.flags.writeable for term in single.reference_terms())
+
+
+@needs_numba
 def test_the_bound_is_exact_for_float32_values():
     """float32 entries are compared in float32 against the largest float32 at most the bound:
     0.1 rounds up in float32, so float32(0.1) is beyond a bound of 0.1 and the float32 below it

@@ -103,11 +103,13 @@ class Team:
         self.arrays: TeamArrays = allocate(self.batch_size, n)
         self.settings = step_settings(scenario)
         topology = scenario.topology
+        #: read-only, like the topology's own tables, and so at every call: see kernel_array
         self.links = LinkTables(
-            topology.neighbour_index,
-            topology.neighbour_weight,
-            topology.leader_access,
-            np.ascontiguousarray(scenario.formation.offsets, dtype=np.float64),
+            *(
+                _read_only(np.ascontiguousarray(table))
+                for table in (topology.neighbour_index, topology.neighbour_weight, topology.leader_access)
+            ),
+            _read_only(np.ascontiguousarray(scenario.formation.offsets, dtype=np.float64)),
         )
         #: the effects' data and world, in every world (the fused step's arguments)
         self.bound = BoundEffects(scenario.disturbances, scenario, self.batch_size)
@@ -141,6 +143,11 @@ class Team:
         state = dict(self.__dict__)
         state.pop(COMPILED_ENTRIES, None)  # compiled functions: found again at the first call
         return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        for table in self.links:  # read-only again (a copied array is writeable): see kernel_array
+            table.flags.writeable = False
 
     # ------------------------------------------------------------------ views
     @property
@@ -284,12 +291,12 @@ class Team:
         """One control step with normalised ``actions`` (B, N, 4) in the configured action mode
         (see :mod:`~quadform_env.sim.stages.commands`; any real dtype, used as float64);
         observations into ``observations`` (B, N, D), float64 or float32."""
-        return self._step(np.ascontiguousarray(actions, dtype=np.float64), CONFIGURED_MODE, observations)
+        return self._step(kernel_array(actions), CONFIGURED_MODE, observations)
 
     def advance(self, follower_commands: np.ndarray, observations: np.ndarray | None = None) -> StepQuantities:
         """Apply (B, N, 4) follower commands [m/s⁴, rad/s²] and the leader's law for one
         control period (the direct simulation of a law); observations into ``observations``."""
-        commands = np.ascontiguousarray(follower_commands, dtype=np.float64)
+        commands = kernel_array(follower_commands)
         if commands.shape != (self.batch_size, self.num_followers, L.INPUT_DIM):
             raise ValueError(
                 f"follower_commands must have shape {(self.batch_size, self.num_followers, L.INPUT_DIM)}, "
@@ -348,14 +355,28 @@ class Team:
         leader = self.scenario.leader
         extra = {} if self.reference_draw is None else {"draw": self.reference_draw}
         time = self.time + self.scenario.control_period if ahead else self.time
-        ff, ref, lam = (
-            np.ascontiguousarray(term, dtype=np.float64)
-            for term in leader.reference.xy_terms(time, leader.gains, **extra)
-        )
+        ff, ref, lam = (kernel_array(term) for term in leader.reference.xy_terms(time, leader.gains, **extra))
         terms = ReferenceTerms(ff, ref, lam)
         if leader.reference.time_invariant:
             self._reference_cache = terms
         return terms
+
+
+def kernel_array(values) -> np.ndarray:
+    """``values`` as the fused step takes a per-call array: float64, C-contiguous and writeable
+    (a copy when it is not). numba types a read-only array apart from a writeable one, so a
+    read-only input (a one-team broadcast of a constant reference, an array a user froze) would
+    compile the step once more, 8 – 40 s; the team's link tables, read-only, stay so."""
+    array = np.ascontiguousarray(values, dtype=np.float64)
+    return array if array.flags.writeable else array.copy()
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """``array`` if it is read-only, else a read-only copy."""
+    if array.flags.writeable:
+        array = array.copy()
+        array.flags.writeable = False
+    return array
 
 
 def _as_mask(teams, batch_size: int) -> np.ndarray:
