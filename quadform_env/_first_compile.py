@@ -117,7 +117,8 @@ def notice(what: str, seconds: str, dispatcher=None) -> str:
     )
 
 
-def _print_once(describe: Callable[[], str]) -> None:
+def print_once(describe: Callable[[], str]) -> None:
+    """Print ``describe()`` on stderr unless this process printed its line, or is silenced."""
     with _lock:
         if _state["announced"] or _state["silenced"] or quiet():
             return
@@ -158,7 +159,7 @@ def announcing(what: Callable[[], str] | str, seconds: str, dispatcher=None) -> 
     def describe() -> str:
         return notice(what() if callable(what) else what, seconds, dispatcher)
 
-    with listening(lambda event_: _print_once(describe)):
+    with listening(lambda event_: print_once(describe)):
         yield
 
 
@@ -200,6 +201,7 @@ __all__ = [
     "cacheable",
     "listening",
     "notice",
+    "print_once",
     "quiet",
     "silenced",
 ]

@@ -18,7 +18,7 @@ import pytest
 
 pytest.importorskip("numba")
 
-from quadform_env import _first_compile, cli, warmup
+from quadform_env import _compile_lock, _first_compile, cli, warmup
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,18 +68,54 @@ NOMINAL_WARMUP = [
 ]  # fmt: skip
 
 
-def _python(args, cache, quiet=None, timeout=300):
-    """Run ``python args`` in the repository (its code imported) with ``cache`` as numba's cache."""
+def _environment(cache, quiet=None) -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
     for name in (_first_compile.QUIET_VARIABLE, "QUADFORM_DISABLE_NUMBA", "QUADFORM_DEBUG"):
         env.pop(name, None)
     if quiet is not None:
         env[_first_compile.QUIET_VARIABLE] = quiet
+    return env
+
+
+def _python(args, cache, quiet=None, timeout=300):
+    """Run ``python args`` in the repository (its code imported) with ``cache`` as numba's cache."""
     run = subprocess.run(
-        [sys.executable, *args], capture_output=True, text=True, cwd=ROOT, env=env, timeout=timeout, check=False
-    )
+        [sys.executable, *args], capture_output=True, text=True, cwd=ROOT, env=_environment(cache, quiet),
+        timeout=timeout, check=False,
+    )  # fmt: skip
     assert run.returncode == 0, run.stderr[-3000:]
     return run
+
+
+def _started(args, cache) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+        env=_environment(cache),
+    )  # fmt: skip
+
+
+def _finished(process: subprocess.Popen, timeout=300) -> subprocess.CompletedProcess:
+    stdout, stderr = process.communicate(timeout=timeout)
+    assert process.returncode == 0, stderr[-3000:]
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
+def _held_lock(cache: Path, timeout=120.0) -> Path:
+    """The compile lock file that a process holds in ``cache``, once one does."""
+    import fcntl
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for path in cache.rglob(f"{_compile_lock.LOCK_PREFIX}*.lock"):
+            with open(path) as handle:
+                try:
+                    fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    return path
+                fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+        time.sleep(0.05)
+    raise AssertionError("no process took a compile lock")
 
 
 def _notices(text: str) -> list[str]:
@@ -88,15 +124,21 @@ def _notices(text: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """In one fresh cache, in turn: a first step (float32 observations: compiles everything it
-    calls), a second process's first step (loads), a warm-up of the nominal serial step with
-    float64 observations (compiles that form), and the same warm-up again (loads)."""
+    """In one fresh cache: a first step (float32 observations: compiles everything it calls),
+    a process that starts while the first compiles (waits, then loads), then in turn a second
+    process's first step (loads), a warm-up of the nominal serial step with float64 observations
+    (compiles that form), and the same warm-up again (loads)."""
     cache = tmp_path_factory.mktemp("numba_cache")
-    first = _python(["-c", FIRST_STEP], cache)
+    first = _started(["-c", FIRST_STEP], cache)
+    lock = _held_lock(cache)
+    concurrent = _started(["-c", FIRST_STEP], cache)
+    first, concurrent = _finished(first), _finished(concurrent)
     second = _python(["-c", FIRST_STEP], cache)
     return {
         "cache": cache,
         "first": first,
+        "lock": lock,
+        "concurrent": concurrent,
         "second": second,
         "warmup": _python(["-m", "quadform_env.cli", *NOMINAL_WARMUP, "--no-progress"], cache),
         "warmup_again": _python(["-m", "quadform_env.cli", *NOMINAL_WARMUP, "--no-progress"], cache),
@@ -134,6 +176,22 @@ def test_a_compiling_process_and_one_loading_the_cache_agree_to_the_bit(runs):
     first, second = json.loads(runs["first"].stdout), json.loads(runs["second"].stdout)
     assert first["misses"] >= 1 and second["misses"] == 0  # compiled, then loaded
     assert first["digest"] == second["digest"]
+
+
+def test_a_process_that_starts_during_the_compile_waits_for_it_and_loads_the_step(runs):
+    """Two processes' first steps at once: the second waits on the first's lock, says so in one
+    line, and loads what the first compiled (numba's own account: no compile of the step), with
+    the same numbers; the lock is free again when both are done."""
+    import fcntl
+
+    first, concurrent = json.loads(runs["first"].stdout), json.loads(runs["concurrent"].stdout)
+    assert first["misses"] >= 1
+    assert concurrent["misses"] == 0 and concurrent["hits"] >= 1
+    (line,) = _notices(runs["concurrent"].stderr)
+    assert "in another process" in line and str(runs["cache"]) in line, line
+    assert concurrent["digest"] == first["digest"]
+    with open(runs["lock"]) as handle:
+        fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)  # raises while held
 
 
 def test_a_second_process_loads_the_step_from_the_cache_and_says_nothing(runs):

@@ -20,6 +20,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from quadform_env._compile_lock import first_call
 from quadform_env._compile_worker import compiling_alongside
 from quadform_env._first_compile import STEP_COMPILE_SECONDS, announcing
 from quadform_env._numba import AVAILABLE, COMPILED_ONLY, PARALLEL_THRESHOLD, STEP_SOURCES, batched, njit
@@ -698,8 +699,13 @@ class CompiledEngine(Engine):
             what = functools.partial(describe_step, None if nominal else bound, threaded)
             seconds = STEP_COMPILE_SECONDS["nominal" if nominal else "effects", "threaded" if threaded else "serial"]
             args = _team_arguments(team, actions, mode, advance, observations, observe)
-            # the first-compile line and the compile worker, if numba compiles
-            with announcing(what, seconds, kernel), compiling_alongside(worker_items(team, args, threaded)):
+            # one process of the machine compiles it; others wait, then load; the line if one compiles;
+            # the compile worker
+            with (
+                first_call(kernel, args, what),
+                announcing(what, seconds, kernel),
+                compiling_alongside(worker_items(team, args, threaded)),
+            ):
                 args = _with_world(team, args) + (fresh_only,)  # (the step data's constructor compiles here)
                 # before the fused step loads: see its docstring
                 load_inner_functions(world_type=None if nominal else world_type_of(bound), fused_step=True)
