@@ -21,6 +21,7 @@ LAYERS = (
             "quadform_env.provenance",
             "quadform_env._first_compile",
             "quadform_env._compile_worker",
+            "quadform_env._compile_lock",
         ),
     ),
     ("physics", ("quadform_env.physics",)),
