@@ -110,10 +110,11 @@ class Values:
             raise ValueError(f"{self.name} has {self.fixed.shape[0]} values; the team needs one per {who} ({count})")
 
     def draw(self, rng: np.random.Generator, teams: int, count: int) -> np.ndarray:
-        """Values for ``teams`` episodes of ``count`` agents: (teams, count) or (teams, count, 3)."""
+        """Values for ``teams`` episodes of ``count`` agents: (teams, count) or (teams, count, 3);
+        a read-only broadcast of the fixed values (nothing drawn), else drawn from ``rng``."""
         shape = (teams, count) + ((3,) if self.vector else ())
         if self.fixed is not None:
-            return np.broadcast_to(self.fixed, shape).copy()
+            return np.broadcast_to(self.fixed, shape)
         if self.integer:
             return rng.integers(self.low.astype(np.int64), self.high.astype(np.int64) + 1, size=shape).astype(
                 np.float64

@@ -25,7 +25,7 @@ import scipy.linalg
 
 from quadform_env._numba import njit
 from quadform_env.physics import layout as L
-from quadform_env.sim.effects import Effect, any_active, register_effect
+from quadform_env.sim.effects import Effect, any_active, register_effect, team_rows
 from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, affected_agents, check_probability
@@ -65,9 +65,9 @@ class ConstantForce(Effect):
         return ForceData(np.zeros(batch_size, dtype=bool), np.zeros((batch_size, scenario.num_followers + 1, 3)))
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
-        count = affected_agents(scenario.num_followers, self.leader)
-        data.force[teams] = 0.0
-        data.force[teams, :count] = self._values.draw(rng, teams.size, count)
+        count, rows = affected_agents(scenario.num_followers, self.leader), team_rows(teams)
+        data.force[rows] = 0.0
+        data.force[rows, :count] = self._values.draw(rng, teams.size, count)
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         world.force[data.active] += data.force[data.active]
@@ -236,17 +236,19 @@ class Wind(Effect):
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         sigma, along, filters, outputs = self._filters(scenario.control_period)
-        data.sigma[teams], data.along[teams], data.filters[teams], data.outputs[teams] = sigma, along, filters, outputs
-        data.affected[teams] = 0.0
-        data.affected[teams, : affected_agents(scenario.num_followers, self.leader)] = 1.0
-        data.impulse[teams] = (self.impulse_probability, self.impulse_force)
-        data.mean[teams] = self._mean.draw(rng, teams.size, 1)[:, 0]
-        data.drag[teams] = self._drag.draw(rng, teams.size, 1)[:, 0]
-        data.axes[teams] = wind_axes(data.mean[teams])
+        rows = team_rows(teams)
+        data.sigma[rows], data.along[rows], data.filters[rows], data.outputs[rows] = sigma, along, filters, outputs
+        data.affected[rows] = 0.0
+        data.affected[rows, : affected_agents(scenario.num_followers, self.leader)] = 1.0
+        data.impulse[rows] = (self.impulse_probability, self.impulse_force)
+        mean = self._mean.draw(rng, teams.size, 1)[:, 0]
+        data.mean[rows] = mean
+        data.drag[rows] = self._drag.draw(rng, teams.size, 1)[:, 0]
+        data.axes[rows] = wind_axes(mean)
         start = rng.standard_normal((teams.size, 5))  # the stationary distribution
-        data.gust_state[teams, 0] = start[:, 0]
+        data.gust_state[rows, 0] = start[:, 0]
         for k in range(2):
-            data.gust_state[teams, 1 + 2 * k : 3 + 2 * k] = start[:, 1 + 2 * k : 3 + 2 * k] @ filters[k, 2].T
+            data.gust_state[rows, 1 + 2 * k : 3 + 2 * k] = start[:, 1 + 2 * k : 3 + 2 * k] @ filters[k, 2].T
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = data.active

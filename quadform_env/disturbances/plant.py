@@ -23,7 +23,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from quadform_env.sim.effects import Effect, no_stage, register_effect
+from quadform_env.sim.effects import Effect, no_stage, register_effect, team_rows
 
 from ._values import Values, affected_agents
 
@@ -64,14 +64,14 @@ class ModelMismatch(Effect):
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         count = affected_agents(scenario.num_followers, self.leader)
         mass_scale, inertia_scale, payload = (values.draw(rng, teams.size, count) for values in self._values)
-        params = scenario.params
-        data.mass[teams] = params.mass
-        data.mass[teams, :count] = params.mass * mass_scale + payload
-        data.inertia_scale[teams] = 1.0
-        data.inertia_scale[teams, :count] = inertia_scale
-        world.mass[teams] = data.mass[teams]
+        params, rows = scenario.params, team_rows(teams)
+        data.mass[rows] = params.mass
+        data.mass[rows, :count] = params.mass * mass_scale + payload
+        data.inertia_scale[rows] = 1.0
+        data.inertia_scale[rows, :count] = inertia_scale
+        world.mass[rows] = data.mass[rows]
         nominal = np.array([params.inertia_xx, params.inertia_yy, params.inertia_zz])
-        world.inertia[teams] = data.inertia_scale[teams][..., None] * nominal
+        world.inertia[rows] = data.inertia_scale[rows][..., None] * nominal
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         """Nothing per step: the plant is set at each reset."""

@@ -10,7 +10,6 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 
 from quadform_env.physics import layout as L
-from quadform_env.physics.actuators import rotor_targets
 from quadform_env.sim.effects import Effect, no_stage, register_effect, team_rows
 
 from ._values import Values, affected_agents
@@ -96,13 +95,11 @@ class Rotors(Effect):
         world.rotor_min[sub] = self.min_thrust_fraction * upper
         world.rotor_lag[sub] = lag
         world.rotor_efficiency[sub] = efficiency
-        # each rotor starts delivering its share of the initial thrust (hovering)
-        wrench = np.zeros((teams.size, count, 4))
-        wrench[..., 0] = arrays.state[rows, :count, L.THRUST]
-        world.rotor_thrust[sub] = rotor_targets(
-            wrench, world.rotor_arm[sub], world.rotor_yaw[sub], world.rotor_min[sub], world.rotor_max[sub],
-            world.rotor_efficiency[sub],
-        )  # fmt: skip
+        # each rotor starts delivering its share of the initial thrust (hovering): the targets of
+        # rotor_targets for the wrench (ζ, 0, 0, 0), whose commands M⁻¹ (ζ, 0, 0, 0) are ζ/4 each
+        # exactly (the torque terms add zeros: l, k_m > 0)
+        share = arrays.state[rows, :count, L.THRUST] / 4.0
+        world.rotor_thrust[sub] = efficiency * np.clip(share, world.rotor_min[sub], world.rotor_max[sub])[..., None]
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         """Nothing per step: the rotors are part of the plant's RK4 step."""

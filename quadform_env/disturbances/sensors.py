@@ -22,7 +22,7 @@ import numpy as np
 
 from quadform_env._numba import njit
 from quadform_env.physics import layout as L
-from quadform_env.sim.effects import Effect, any_active, register_effect
+from quadform_env.sim.effects import Effect, any_active, register_effect, team_rows
 from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, affected_agents
@@ -34,8 +34,8 @@ _ENTRIES = {
     "velocity": range(L.FLAT_VELOCITY, L.FLAT_VELOCITY + 3),
     "acceleration": range(L.FLAT_ACCELERATION, L.FLAT_ACCELERATION + 3),
     "jerk": range(L.FLAT_JERK, L.FLAT_JERK + 3),
-    "yaw": (L.FLAT_YAW,),
-    "yaw_rate": (L.FLAT_YAW_RATE,),
+    "yaw": range(L.FLAT_YAW, L.FLAT_YAW + 1),
+    "yaw_rate": range(L.FLAT_YAW_RATE, L.FLAT_YAW_RATE + 1),
 }
 
 
@@ -78,11 +78,13 @@ class SensorNoise(Effect):
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         count = affected_agents(scenario.num_followers, self.leader)
-        data.sigma[teams] = 0.0
+        sigma = np.zeros((teams.size, count, L.FLAT_SIZE))  # the levels drawn in order, then one write
         for name, values in zip(LEVELS, self._values, strict=True):
-            drawn = values.draw(rng, teams.size, count)
-            for entry in _ENTRIES[name]:
-                data.sigma[teams, :count, entry] = drawn
+            entries = _ENTRIES[name]
+            sigma[:, :, entries.start : entries.stop] = values.draw(rng, teams.size, count)[..., None]
+        rows = team_rows(teams)
+        data.sigma[rows] = 0.0
+        data.sigma[rows, :count] = sigma
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active

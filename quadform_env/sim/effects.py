@@ -620,13 +620,14 @@ class BoundEffects:
     def _reset_effects(self, effects, rng, on: np.ndarray, arrays) -> None:
         """Activate the effects ``effects`` (indices into :attr:`effects`) on the teams ``on`` and
         make their per-episode draws, in that order."""
+        rows = team_rows(on)
         for k in effects:
             effect, data = self.effects[k], self.data[k]
-            data.active[on] = True
+            data.active[rows] = True
             if self._before_physics[k]:
-                self.world.plant_on[on] = True
+                self.world.plant_on[rows] = True
             else:
-                self.world.links_on[on] = True
+                self.world.links_on[rows] = True
             effect.reset(data, rng, on, self.world, arrays, self.scenario)
 
     def draw(self, streams, time: np.ndarray) -> None:

@@ -131,6 +131,12 @@ class FixedStart(InitialState):
         return np.broadcast_to(team, batch + team.shape).copy()
 
 
+def _norms(vectors: np.ndarray, keepdims: bool = False) -> np.ndarray:
+    """Euclidean norms along the last axis, as ``np.linalg.norm(vectors, axis=-1)`` computes
+    them (the square root of the reduced squares: the same numbers), without its checks."""
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=-1, keepdims=keepdims))
+
+
 @functools.cache
 def _off_diagonal(agents: int) -> np.ndarray:
     """(A, A) bool: True off the diagonal (read-only; the pairs a scatter checks)."""
@@ -186,7 +192,7 @@ class RandomScatter(InitialState):
 
     def _offsets(self, rng, shape):
         direction = rng.normal(size=shape + (3,))
-        direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+        direction /= _norms(direction, keepdims=True)
         return self.spread * rng.random(shape + (1,)) ** (1.0 / 3.0) * direction
 
     def _place_teams(self, rng, slots, points) -> None:
@@ -199,8 +205,8 @@ class RandomScatter(InitialState):
                 return
             points[todo, :n] = slots + self._offsets(rng, (todo.size, n))
             candidate = points[todo]
-            gaps = np.linalg.norm(candidate[:, :, None, :] - candidate[:, None, :, :], axis=-1)
-            ok = np.all((gaps >= self.min_separation) | ~off_diagonal, axis=(1, 2))
+            gaps = _norms(candidate[:, :, None, :] - candidate[:, None, :, :])
+            ok = ((gaps >= self.min_separation) | ~off_diagonal).all(axis=(1, 2))
             todo = todo[~ok]
         if todo.size:
             self._give_up()
