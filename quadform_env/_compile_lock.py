@@ -44,12 +44,15 @@ LOCK_PREFIX = "quadform-compile-"
 
 
 def lock_path(dispatcher, args: tuple, label: str = "") -> str | None:
-    """The lock file of ``dispatcher``'s overload for ``args`` (numba's types of them; ``label``
-    tells apart overloads whose other arguments differ), in the folder numba caches it in; None
-    where it has no cache folder (``cache=False``)."""
+    """The lock file of ``dispatcher``'s overload for ``args`` (numba's types of them, the
+    first arguments of its signature; ``label`` tells apart overloads whose other arguments
+    differ), in the folder numba caches it in; None where it has no cache folder
+    (``cache=False``) or this process holds such an overload already (nothing to wait for)."""
     if not cacheable(dispatcher):
         return None
     signature = tuple(dispatcher.typeof_pyval(arg) for arg in args)
+    if any(tuple(types[: len(signature)]) == signature for types in dispatcher.overloads):
+        return None
     parallel = bool(dispatcher.targetoptions.get("parallel"))
     name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
     key = f"{name}|{parallel}|{label}|{signature}"

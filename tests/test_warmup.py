@@ -194,6 +194,28 @@ def test_a_process_that_starts_during_the_compile_waits_for_it_and_loads_the_ste
         fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)  # raises while held
 
 
+def test_a_process_that_holds_the_step_takes_no_lock_for_another_team():
+    """A new team whose step this process already holds waits for nobody (another process may be
+    compiling the same form); before the first call there is a lock to take, in numba's cache
+    folder of the kernel."""
+    import numpy as np
+
+    from quadform_env.sim import engine
+    from quadform_env.task.config import build_task
+
+    task = build_task(batch_size=2)
+    team = task.team
+    args = engine._team_arguments(team, team.no_actions, 0, True, team.no_observations, False)
+    kernel = engine.fused_step_nominal.pick(0)
+    if not any(tuple(t[:9]) == tuple(map(kernel.typeof_pyval, args)) for t in kernel.overloads):
+        path = _compile_lock.lock_path(kernel, args, "the nominal step")
+        assert os.path.basename(path).startswith(_compile_lock.LOCK_PREFIX)
+        assert os.path.dirname(path) == kernel._cache.cache_path
+    task.reset(0)
+    task.step(np.zeros((2, task.num_followers, 4)))
+    assert _compile_lock.lock_path(kernel, args, "the nominal step") is None
+
+
 def test_a_second_process_loads_the_step_from_the_cache_and_says_nothing(runs):
     first, second = json.loads(runs["first"].stdout), json.loads(runs["second"].stdout)
     assert second["misses"] == 0 and second["hits"] >= 1  # numba's own account: loaded, not compiled
