@@ -492,3 +492,16 @@ def test_the_worker_imports_the_sources_this_process_imported(monkeypatch):
     assert worker_environment()["PYTHONPATH"] == root + os.pathsep + "/elsewhere"
     monkeypatch.setattr(sys, "path", ["", "/some/site-packages", root])
     assert worker_environment()["PYTHONPATH"] == "/elsewhere"
+
+
+def test_the_concurrent_start_bench_checks_its_count_and_runs_valid_children(capsys):
+    """The bench of processes started at once refuses a count below one in one line, and the
+    script each child runs is Python that switches the lock off only when asked."""
+    from quadform_env.benchmarks import concurrent_start
+
+    with pytest.raises(SystemExit) as exit_info:
+        concurrent_start.main(["--processes", "0"])
+    assert exit_info.value.code == 2
+    assert "--processes must be at least 1, got 0" in capsys.readouterr().err
+    compile(concurrent_start.CHILD, "<child>", "exec")
+    assert 'if sys.argv[1] == "nolock":\n    lock.fcntl = None' in concurrent_start.CHILD
