@@ -5,9 +5,9 @@ The first step of a fresh machine compiles the environment's step (10–55 s on 
 cache, from which every later process loads it in about a second. Processes that start
 *together* (the workers of a ``SubprocVecEnv`` or ``AsyncVectorEnv``, RLlib's env runners, a
 test suite's workers) would each find the cache empty and each compile the same machine code,
-competing for the same cores: four processes started at once on a 2-core machine took 39.6 s
-until the last had made its first step of the nominal world, 13.8 s with this lock (one
-compiled, three loaded).
+competing for the same cores: four processes started at once on a 2-core machine took 31.6 s
+until the last had made its first step of the nominal world, 10.4 s with this lock (one
+compiled, three loaded; :mod:`quadform_env.benchmarks.concurrent_start`).
 
 :func:`first_call` therefore holds a lock file in numba's cache folder, one per kernel and
 argument types, while a process makes its first call of that overload. A second process that
