@@ -478,3 +478,25 @@ def test_every_preset_builds_at_every_severity_of_the_sweep(name):
         task = FormationTask(scenario, batch_size=2)
         task.reset(0)
         assert np.all(np.isfinite(task.step(np.zeros((2, 6, 4))).observations))
+
+
+def test_the_rotors_start_at_the_targets_of_the_hovering_wrench():
+    """A reset sets each rotor's thrust to what ``rotor_targets`` gives for the wrench (ζ, 0, 0, 0)
+    of the hovering state, to the bit: with unequal rotors drawn per episode and a lower thrust
+    bound above ζ/4 where T/W > 2, so that both the efficiency and the clip show, for one team and several."""
+    from quadform_env.physics.actuators import rotor_targets
+
+    rotors = Rotors(thrust_to_weight=(1.5, 3.0), efficiency=(0.8, 1.0), min_thrust_fraction=0.5, leader=True)
+    team = Team(build_scenario("train", disturbances=[rotors]), 4, backend="numpy")
+    for teams in (None, [2]):
+        team.reset(7, teams=teams)
+        world = team.bound.world
+        wrench = np.zeros(world.rotor_thrust.shape)
+        wrench[..., 0] = team.arrays.state[..., layout.THRUST]
+        expected = rotor_targets(
+            wrench, world.rotor_arm, world.rotor_yaw, world.rotor_min, world.rotor_max, world.rotor_efficiency
+        )
+        np.testing.assert_array_equal(world.rotor_thrust, expected)
+        clipped = world.rotor_min > wrench[..., 0] / 4.0
+        assert clipped.any() and (~clipped).any()
+        assert len(np.unique(world.rotor_efficiency[0, 0])) == 4
