@@ -20,7 +20,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 
 from quadform_env._numba import njit
-from quadform_env.sim.effects import Effect, any_active, no_stage, register_effect, static_links
+from quadform_env.sim.effects import Effect, any_active, no_stage, register_effect, static_links, team_rows
 from quadform_env.sim.streams import draws_numpy, team_draws
 
 from ._values import Values, check_probability
@@ -53,8 +53,9 @@ class LinkDelay(Effect):
         return DelayData(np.zeros(batch_size, dtype=bool), np.zeros(batch_size, dtype=np.int64))
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
-        data.steps[teams] = self._values.draw(rng, teams.size, 1)[:, 0].astype(np.int64)
-        world.link_delay[teams] = data.steps[teams][:, None, None]
+        rows = team_rows(teams)
+        data.steps[rows] = self._values.draw(rng, teams.size, 1)[:, 0].astype(np.int64)
+        world.link_delay[rows] = data.steps[rows][:, None, None]
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         """Nothing per step: the delay is set at each reset."""
@@ -131,15 +132,15 @@ class PacketLoss(Effect):
         )
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
-        bursts = self.mean_burst is not None
-        data.channel[teams] = (
+        bursts, rows = self.mean_burst is not None, team_rows(teams)
+        data.channel[rows] = (
             self.probability,
             self.bad_to_good if bursts else 0.0,
             self.good_to_bad if bursts else 0.0,
         )
-        data.bursts[teams] = bursts
-        data.bad[teams] = rng.random((teams.size,) + data.bad.shape[1:]) < self.probability
-        data.lost[teams] = False
+        data.bursts[rows] = bursts
+        data.bad[rows] = rng.random((teams.size,) + data.bad.shape[1:]) < self.probability
+        data.lost[rows] = False
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active
@@ -299,11 +300,12 @@ class SwitchingTopology(Effect):
         return held[1]
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
-        data.chain[teams] = (self.drop_probability, self.return_probability)
-        data.outages[teams] = 0.0  # rows past this schedule (another option's longer one): never down
-        data.outages[teams, : len(self.schedule)] = self._outage_rows(scenario)
-        data.up[teams] = True
-        data.live[teams] = True
+        rows = team_rows(teams)
+        data.chain[rows] = (self.drop_probability, self.return_probability)
+        data.outages[rows] = 0.0  # rows past this schedule (another option's longer one): never down
+        data.outages[rows, : len(self.schedule)] = self._outage_rows(scenario)
+        data.up[rows] = True
+        data.live[rows] = True
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active
