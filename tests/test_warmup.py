@@ -505,3 +505,38 @@ def test_the_concurrent_start_bench_checks_its_count_and_runs_valid_children(cap
     assert "--processes must be at least 1, got 0" in capsys.readouterr().err
     compile(concurrent_start.CHILD, "<child>", "exec")
     assert 'if sys.argv[1] == "nolock":\n    lock.fcntl = None' in concurrent_start.CHILD
+
+
+def test_the_concurrent_start_bench_starts_its_processes_together_in_one_fresh_cache(monkeypatch):
+    """``run`` starts every process before it waits for any, hands each the mode and one fresh
+    cache folder of its own run, counts the processes that compiled, and says which one failed."""
+    from quadform_env.benchmarks import concurrent_start
+
+    started, reports = [], iter([(0.5, 1), (2.0, 0), (1.5, 0)])
+
+    class Child:
+        def __init__(self, command, env, **_):
+            started.append((command[-1], env["NUMBA_CACHE_DIR"], env["QUADFORM_QUIET_COMPILE"]))
+            self.returncode = 0
+
+        def communicate(self):
+            assert len(started) == 3  # all started before the first is waited for
+            seconds, misses = next(reports)
+            return json.dumps({"seconds": seconds, "misses": misses}), ""
+
+    monkeypatch.setattr(concurrent_start.subprocess, "Popen", Child)
+    row = concurrent_start.run(3, locked=False)
+    assert [mode for mode, _, _ in started] == ["nolock"] * 3
+    assert len({cache for _, cache, _ in started}) == 1 and not os.path.exists(started[0][1])  # removed after
+    assert row["process_s"] == [0.5, 2.0, 1.5] and row["compiled"] == 1 and row["wall_s"] >= 0.0
+
+    class Failing(Child):
+        def communicate(self):
+            self.returncode = 1
+            return "", "Traceback: boom"
+
+    started.clear()
+    monkeypatch.setattr(concurrent_start.subprocess, "Popen", Failing)
+    with pytest.raises(RuntimeError, match="a process failed \\(exit 1\\):\nTraceback: boom"):
+        concurrent_start.run(2, locked=True)
+    assert [mode for mode, _, _ in started] == ["lock"] * 2
