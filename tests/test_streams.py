@@ -279,10 +279,62 @@ def test_a_re_keyed_generator_draws_what_a_new_one_draws():
     assert streams.reset_generator(2) is streams.reset_generator(0)
 
 
+def test_per_episode_values_draw_what_numpys_uniform_and_integers_draw():
+    """``Values.draw`` (an effect's per-episode draw) gives ``rng.uniform(low, high)`` and
+    ``rng.integers(low, high + 1)`` to the bit, scalar and vector ranges, and leaves the
+    generator where they leave it; fixed values are a read-only broadcast that draws nothing; a
+    range whose width overflows is refused by name."""
+    from quadform_env.disturbances._values import Range, Values
+
+    ranges = [
+        (Values((0.996, 1.004), "T.scale"), 0.996, 1.004, (2, 6)),
+        (Values(Range((-0.15, -0.15, 0.0), (0.15, 0.15, 0.0)), "T.mean", vector=True), (-0.15, -0.15, 0.0),
+         (0.15, 0.15, 0.0), (1, 1, 3)),
+        (Values((-3.3, 7.1), "T.wide"), -3.3, 7.1, (3, 7)),
+    ]  # fmt: skip
+    for key in range(300):
+        for values, low, high, (teams, count, *_) in ranges:
+            mine, theirs = episode_generator(key, 1), episode_generator(key, 1)
+            drawn = values.draw(mine, teams, count)
+            expected = theirs.uniform(low, high, size=drawn.shape)
+            np.testing.assert_array_equal(drawn, expected)
+            assert drawn.shape == (teams, count) + ((3,) if values.vector else ())
+            assert mine.random() == theirs.random()
+        steps = Values((1, 6), "T.steps", integer=True)
+        mine, theirs = episode_generator(key, 2), episode_generator(key, 2)
+        np.testing.assert_array_equal(steps.draw(mine, 2, 3), theirs.integers(1, 7, size=(2, 3)).astype(np.float64))
+        assert mine.random() == theirs.random()
+    fixed = Values([0.1, 0.2, 0.3], "T.fixed")
+    rng = episode_generator(5, 0)
+    twin = episode_generator(5, 0)
+    first = fixed.draw(rng, 2, 3)
+    np.testing.assert_array_equal(first, [[0.1, 0.2, 0.3]] * 2)
+    assert not first.flags.writeable and fixed.draw(rng, 2, 3) is first
+    assert rng.random() == twin.random()
+    with pytest.raises(ValueError, match=r"T\.huge range is too wide"):
+        Values((-1e308, 1e308), "T.huge")
+
+
+def test_the_wind_axes_are_the_unit_vectors_of_the_mean_wind():
+    """``wind_axes``: along-wind, cross-wind and vertical unit columns, against the arithmetic of
+    ``np.linalg.norm`` to the bit, and the x axis in still air."""
+    from quadform_env.disturbances.forces import wind_axes
+
+    mean = np.array([[0.3, -0.4, 0.2], [1e-10, 0.0, 0.0], [-0.15, 0.07, 0.0], [0.0, 0.0, 5.0]])
+    axes = wind_axes(mean)
+    speed = np.linalg.norm(mean[:, :2], axis=1)
+    for t in range(len(mean)):
+        along = mean[t, :2] / speed[t] if speed[t] > 1e-9 else np.array([1.0, 0.0])
+        expected = np.array([[along[0], -along[1], 0.0], [along[1], along[0], 0.0], [0.0, 0.0, 1.0]])
+        np.testing.assert_array_equal(axes[t], expected)
+        np.testing.assert_allclose(axes[t].T @ axes[t], np.eye(3), atol=1e-15)
+    np.testing.assert_array_equal(axes[0, :, 0], [0.6, -0.8, 0.0])
+
+
 def test_the_mixture_draws_its_option_as_numpys_choice_does():
-    """``BoundEffects._choose`` (a team reset's draw of its world) is
-    ``rng.choice(options, size, p=weights)`` to the draw and leaves the generator where choice
-    leaves it, with weights and without."""
+    """``BoundEffects._choose`` (a reset's draw of its teams' worlds) and ``_choose_one`` (a team
+    reset's) are ``rng.choice(options, size, p=weights)`` to the draw and leave the generator where
+    choice leaves it, with weights and without."""
     from quadform_env.disturbances import SensorNoise, Wind
     from quadform_env.sim.effects import EpisodeMixture
 
@@ -293,4 +345,7 @@ def test_the_mixture_draws_its_option_as_numpys_choice_does():
             mine, theirs = episode_generator(key, 3), episode_generator(key, 3)
             for count in (1, 2, 5):
                 np.testing.assert_array_equal(bound._choose(mine, count), theirs.choice(3, size=count, p=bound.weights))
+            assert mine.random() == theirs.random()
+            one = bound._choose_one(mine)
+            assert type(one) is int and one == theirs.choice(3, p=bound.weights)
             assert mine.random() == theirs.random()

@@ -83,6 +83,14 @@ class Values:
                 raise ValueError(f"{name} must be {'>' if strict else '>='} {minimum}, got {part.tolist()}")
             if maximum is not None and (np.any(part >= maximum) if strict else np.any(part > maximum)):
                 raise ValueError(f"{name} must be {'<' if strict else '<='} {maximum}, got {part.tolist()}")
+        self._broadcasts: dict = {}  # read-only broadcasts of the fixed values, per shape
+        with np.errstate(over="ignore"):  # a width that overflows is refused below
+            self._span = None if self.fixed is not None else self.high - self.low  # what uniform's scale is
+        if self._span is not None and not np.all(np.isfinite(self._span)):
+            raise ValueError(f"{name} range is too wide: high − low overflows, got {self._span.tolist()}")
+        self._integer_bounds = None
+        if integer and self.fixed is None:
+            self._integer_bounds = (self.low.astype(np.int64), self.high.astype(np.int64) + 1)
 
     @staticmethod
     def _is_vector(value) -> bool:
@@ -111,15 +119,20 @@ class Values:
 
     def draw(self, rng: np.random.Generator, teams: int, count: int) -> np.ndarray:
         """Values for ``teams`` episodes of ``count`` agents: (teams, count) or (teams, count, 3);
-        a read-only broadcast of the fixed values (nothing drawn), else drawn from ``rng``."""
+        a read-only broadcast of the fixed values (nothing drawn; made once per shape), else drawn
+        from ``rng``: ``rng.integers(low, high + 1)`` for integers, else ``rng.uniform(low, high)``
+        computed as numpy computes it, low + (high − low) u with u = ``rng.random()`` (the same
+        bits and the same draws from ``rng``, without uniform's checks of its bounds at every
+        call; a team reset makes a dozen of these draws)."""
         shape = (teams, count) + ((3,) if self.vector else ())
         if self.fixed is not None:
-            return np.broadcast_to(self.fixed, shape)
+            broadcast = self._broadcasts.get(shape)
+            if broadcast is None:
+                broadcast = self._broadcasts[shape] = np.broadcast_to(self.fixed, shape)
+            return broadcast
         if self.integer:
-            return rng.integers(self.low.astype(np.int64), self.high.astype(np.int64) + 1, size=shape).astype(
-                np.float64
-            )
-        return rng.uniform(self.low, self.high, size=shape)
+            return rng.integers(*self._integer_bounds, size=shape).astype(np.float64)
+        return self.low + self._span * rng.random(shape)
 
 
 def check_probability(value, name: str) -> float:

@@ -234,12 +234,20 @@ class Wind(Effect):
             cache[control_period] = (np.asarray(sigma, dtype=np.float64), np.array([a_u, b_u]), filters, outputs)
         return cache[control_period]
 
+    def _affected(self, followers: int, agents: int) -> np.ndarray:
+        """(A,) 1 on the agents this wind acts on, 0 elsewhere (made once)."""
+        cache = self.__dict__.setdefault("_affected_cache", {})
+        if (followers, agents) not in cache:
+            row = np.zeros(agents)
+            row[: affected_agents(followers, self.leader)] = 1.0
+            cache[followers, agents] = row
+        return cache[followers, agents]
+
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         sigma, along, filters, outputs = self._filters(scenario.control_period)
         rows = team_rows(teams)
         data.sigma[rows], data.along[rows], data.filters[rows], data.outputs[rows] = sigma, along, filters, outputs
-        data.affected[rows] = 0.0
-        data.affected[rows, : affected_agents(scenario.num_followers, self.leader)] = 1.0
+        data.affected[rows] = self._affected(scenario.num_followers, data.affected.shape[1])
         data.impulse[rows] = (self.impulse_probability, self.impulse_force)
         mean = self._mean.draw(rng, teams.size, 1)[:, 0]
         data.mean[rows] = mean
@@ -290,13 +298,11 @@ class Wind(Effect):
 
 def wind_axes(mean: np.ndarray) -> np.ndarray:
     """(T, 3, 3) columns: the along-wind, cross-wind and vertical unit vectors for mean winds (T, 3)."""
-    horizontal = mean[:, :2]
-    speed = np.linalg.norm(horizontal, axis=1)
-    along = np.where(speed[:, None] > 1e-9, horizontal / np.maximum(speed, 1e-12)[:, None], [1.0, 0.0])
     axes = np.zeros((mean.shape[0], 3, 3))
-    axes[:, :2, 0] = along
-    axes[:, 0, 1], axes[:, 1, 1] = -along[:, 1], along[:, 0]
-    axes[:, 2, 2] = 1.0
+    for t, (x, y) in enumerate(mean[:, :2].tolist()):  # a team reset draws one: floats, not arrays
+        speed = math.sqrt(x * x + y * y)  # the arithmetic of np.linalg.norm
+        along_x, along_y = (x / speed, y / speed) if speed > 1e-9 else (1.0, 0.0)
+        axes[t] = ((along_x, -along_y, 0.0), (along_y, along_x, 0.0), (0.0, 0.0, 1.0))
     return axes
 
 

@@ -99,7 +99,8 @@ class Rotors(Effect):
         # rotor_targets for the wrench (ζ, 0, 0, 0), whose commands M⁻¹ (ζ, 0, 0, 0) are ζ/4 each
         # exactly (the torque terms add zeros: l, k_m > 0)
         share = arrays.state[rows, :count, L.THRUST] / 4.0
-        world.rotor_thrust[sub] = efficiency * np.clip(share, world.rotor_min[sub], world.rotor_max[sub])[..., None]
+        clipped = np.minimum(np.maximum(share, world.rotor_min[sub]), world.rotor_max[sub])  # np.clip's numbers
+        world.rotor_thrust[sub] = efficiency * clipped[..., None]
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         """Nothing per step: the rotors are part of the plant's RK4 step."""

@@ -78,13 +78,18 @@ class SensorNoise(Effect):
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         count = affected_agents(scenario.num_followers, self.leader)
-        sigma = np.zeros((teams.size, count, L.FLAT_SIZE))  # the levels drawn in order, then one write
-        for name, values in zip(LEVELS, self._values, strict=True):
-            entries = _ENTRIES[name]
-            sigma[:, :, entries.start : entries.stop] = values.draw(rng, teams.size, count)[..., None]
-        rows = team_rows(teams)
-        data.sigma[rows] = 0.0
-        data.sigma[rows, :count] = sigma
+        agents = data.sigma.shape[1]
+        random = any(values.random for values in self._values)
+        cache = self.__dict__.setdefault("_sigma_cache", {})
+        sigma = None if random else cache.get((teams.size, count, agents))
+        if sigma is None:  # the levels drawn in order, then one write; nothing drawn when all are fixed
+            sigma = np.zeros((teams.size, agents, L.FLAT_SIZE))
+            for name, values in zip(LEVELS, self._values, strict=True):
+                entries = _ENTRIES[name]
+                sigma[:, :count, entries.start : entries.stop] = values.draw(rng, teams.size, count)[..., None]
+            if not random:
+                cache[(teams.size, count, agents)] = sigma
+        data.sigma[team_rows(teams)] = sigma
 
     def numpy_stage(self, data, world, arrays, settings) -> None:
         on = world.active & data.active

@@ -596,12 +596,14 @@ class BoundEffects:
         :attr:`effects` (a team reset calls it for one team at a time)."""
         rows = team_rows(teams)
         reset_world(self.world, self.scenario, rows, self._static_links)
-        if len(self.membership) > 1:
+        if len(self.membership) > 1 and teams.size == 1:  # a team reset: one draw, as a scalar
+            self.choice[rows] = self._choose_one(rng)
+        elif len(self.membership) > 1:
             self.choice[teams] = self._choose(rng, teams.size)
         for data in self._all_data:
             data.active[rows] = False
         if teams.size == 1:  # a team reset: only the effects of the option it drew
-            self._reset_effects(self._option_effects[self.choice[teams[0]]], rng, teams, arrays)
+            self._reset_effects(self._option_effects[self.choice[rows][0]], rng, teams, arrays)
             return
         for k in range(len(self.effects)):
             on = teams[self.membership[self.choice[teams], k]]
@@ -616,6 +618,14 @@ class BoundEffects:
         if self._option_cdf is None:
             return rng.integers(0, len(self.membership), size=count, dtype=np.int64)
         return self._option_cdf.searchsorted(rng.random(count), side="right")
+
+    def _choose_one(self, rng) -> int:
+        """One option, the draw of :meth:`_choose` with ``count`` 1 (the same bits from ``rng``:
+        one bounded integer, or one uniform placed in the cumulative weights) in a third of its
+        time: numpy's scalar draws, without building an array."""
+        if self._option_cdf is None:
+            return int(rng.integers(len(self.membership), dtype=np.int64))
+        return int(self._option_cdf.searchsorted(rng.random(), side="right"))
 
     def _reset_effects(self, effects, rng, on: np.ndarray, arrays) -> None:
         """Activate the effects ``effects`` (indices into :attr:`effects`) on the teams ``on`` and
