@@ -304,6 +304,10 @@ def _observe_world_teams():
         sources  # noqa: B018 - part of the cache key
         law, dt, bound = settings[0].law, settings[0].dt, settings[0].limits.output_bound
         link_up, link_age, link_message, measured = world.link_up, world.link_age, world.link_message, world.measured
+        # bound to local names once, as in observe_teams
+        commands, baseline, law_terms = arrays.commands, arrays.baseline, arrays.law_terms
+        access, weights, index, offsets = links.access, links.weight, links.index, links.offsets
+        gains_mode = settings[0].actions.mode == GAINS
         n, slots = link_up.shape[1], link_up.shape[2]
         stride = O.LINK_SIZE + (1 if with_age else 0)
         consensus = np.empty(L.FLAT_SIZE)
@@ -321,18 +325,18 @@ def _observe_world_teams():
                     obs[b, i, O.OWN_FLAT_START + j] = own[j]
                     consensus[j] = 0.0
                 for j in range(L.INPUT_DIM):
-                    obs[b, i, O.OWN_COMMAND_START + j] = arrays.commands[b, i, j]
+                    obs[b, i, O.OWN_COMMAND_START + j] = commands[b, i, j]
                     feed[j] = 0.0
                 k_norm = 0.0
                 for s in range(slots):
                     base = O.OWN_SIZE + stride * s
                     if s == O.LEADER_SLOT:
-                        weight, source = links.access[i], n
+                        weight, source = access[i], n
                     else:
-                        weight, source = links.weight[i, s - 1], links.index[i, s - 1]
+                        weight, source = weights[i, s - 1], index[i, s - 1]
                     if weight > 0.0 and link_up[b, i, s]:
                         _pack_link(
-                            obs, b, i, base, weight, messages, messages, s, L.FLAT_SIZE, links.offsets, source, own,
+                            obs, b, i, base, weight, messages, messages, s, L.FLAT_SIZE, offsets, source, own,
                             consensus, feed,
                         )  # fmt: skip
                         if with_age:
@@ -344,9 +348,9 @@ def _observe_world_teams():
                 if law.variant != NO_LAW:
                     consensus_law(consensus, feed, k_norm, own, law, command)
                     for j in range(L.INPUT_DIM):
-                        arrays.baseline[b, i, j] = command[j]
-                    if settings[0].actions.mode == GAINS:
-                        consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+                        baseline[b, i, j] = command[j]
+                    if gains_mode:
+                        consensus_law_terms(consensus, feed, k_norm, own, law, law_terms[b, i])
                 if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
                     within &= values_within(obs[b, checked : i + 1], bound)
                     checked = i + 1

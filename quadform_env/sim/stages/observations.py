@@ -89,8 +89,13 @@ def _observe_teams():
         (:mod:`quadform_env._compile_worker`)."""
         sources  # noqa: B018 - part of the cache key
         law, bound = settings[0].law, settings[0].limits.output_bound
-        flat, commands = arrays.flat, arrays.commands
-        n, degree = links.index.shape[0], links.index.shape[1]
+        # every array bound to a local name once: a field read inside the loops takes and drops a
+        # reference to its array at each read, atomically, where a branch parts the two (three
+        # per follower, a tenth of the step of 16 teams)
+        flat, commands, baseline, law_terms = arrays.flat, arrays.commands, arrays.baseline, arrays.law_terms
+        access, weights, index, offsets = links.access, links.weight, links.index, links.offsets
+        gains_mode = settings[0].actions.mode == GAINS
+        n, degree = index.shape[0], index.shape[1]
         stride = O.LINK_SIZE + (1 if with_age else 0)
         consensus = np.empty(L.FLAT_SIZE)  # C_i of every flat quantity
         feed = np.empty(L.INPUT_DIM)
@@ -113,12 +118,12 @@ def _observe_teams():
                 for slot in range(degree + 1):
                     base = O.OWN_SIZE + stride * slot
                     if slot == O.LEADER_SLOT:
-                        weight, source = links.access[i], n
+                        weight, source = access[i], n
                     else:
-                        weight, source = links.weight[i, slot - 1], links.index[i, slot - 1]
+                        weight, source = weights[i, slot - 1], index[i, slot - 1]
                     if weight > 0.0:
                         _pack_link(
-                            obs, b, i, base, weight, team_flat, team_commands, source, 0, links.offsets, source, own,
+                            obs, b, i, base, weight, team_flat, team_commands, source, 0, offsets, source, own,
                             consensus, feed,
                         )  # fmt: skip
                         if with_age:
@@ -130,9 +135,9 @@ def _observe_teams():
                 if law.variant != NO_LAW:
                     consensus_law(consensus, feed, k_norm, own, law, command)
                     for j in range(L.INPUT_DIM):
-                        arrays.baseline[b, i, j] = command[j]
-                    if settings[0].actions.mode == GAINS:
-                        consensus_law_terms(consensus, feed, k_norm, own, law, arrays.law_terms[b, i])
+                        baseline[b, i, j] = command[j]
+                    if gains_mode:
+                        consensus_law_terms(consensus, feed, k_norm, own, law, law_terms[b, i])
                 if i + 1 - checked == OBSERVATION_CHECK_ROWS or i == n - 1:  # the rows just written, in cache
                     within &= values_within(obs[b, checked : i + 1], bound)
                     checked = i + 1
