@@ -75,10 +75,11 @@ def _builtin_before_physics():
     sources = STEP_SOURCES
 
     @njit(cache=True, **COMPILED_ONLY)
-    def builtin_before_physics(lo, hi, world, force, wind, arrays, settings):
+    def builtin_before_physics(lo, hi, world, force, wind, stage, settings):
         """Teams ``lo`` … ``hi − 1`` before the RK4 step: their forces zeroed, then the built-in
         force stages (the plant and actuator effects set the world at each reset; numpy twin:
-        :meth:`~quadform_env.sim.effects.BoundEffects.numpy_stages` of the slots before physics).
+        :meth:`~quadform_env.sim.effects.BoundEffects.numpy_stages` of the slots before physics),
+        which read the team's arrays in ``stage`` (a :class:`~quadform_env.sim.buffers.StageArrays`).
         Cached on its own, keyed by the step's sources, for the compile worker
         (:mod:`quadform_env._compile_worker`)."""
         sources  # noqa: B018 - part of the cache key
@@ -89,9 +90,9 @@ def _builtin_before_physics():
                 for k in range(3):
                     forces[b, a, k] = 0.0
         if any_active(force.active, lo, hi):
-            constant_force_stage(force, lo, hi, world, arrays, settings)
+            constant_force_stage(force, lo, hi, world, stage, settings)
         if any_active(wind.active, lo, hi):
-            wind_stage(wind, lo, hi, world, arrays, settings)
+            wind_stage(wind, lo, hi, world, stage, settings)
 
     return builtin_before_physics
 
@@ -100,19 +101,21 @@ builtin_before_physics = _builtin_before_physics()
 
 
 @njit(inline="always")
-def builtin_sensors(lo, hi, world, noise, arrays, settings):
-    """The built-in sensor stage of teams ``lo`` … ``hi − 1``."""
+def builtin_sensors(lo, hi, world, noise, stage, settings):
+    """The built-in sensor stage of teams ``lo`` … ``hi − 1`` (``stage``: a
+    :class:`~quadform_env.sim.buffers.StageArrays`)."""
     if any_active(noise.active, lo, hi):
-        sensor_noise_stage(noise, lo, hi, world, arrays, settings)
+        sensor_noise_stage(noise, lo, hi, world, stage, settings)
 
 
 @njit(inline="always")
-def builtin_links(lo, hi, world, loss, switching, arrays, settings):
-    """The built-in link stages of teams ``lo`` … ``hi − 1`` (the delay is set at each reset)."""
+def builtin_links(lo, hi, world, loss, switching, stage, settings):
+    """The built-in link stages of teams ``lo`` … ``hi − 1`` (the delay is set at each reset;
+    ``stage``: a :class:`~quadform_env.sim.buffers.StageArrays`)."""
     if any_active(loss.active, lo, hi):
-        packet_loss_stage(loss, lo, hi, world, arrays, settings)
+        packet_loss_stage(loss, lo, hi, world, stage, settings)
     if any_active(switching.active, lo, hi):
-        switching_stage(switching, lo, hi, world, arrays, settings)
+        switching_stage(switching, lo, hi, world, stage, settings)
 
 
 __all__ = [

@@ -86,6 +86,23 @@ def allocate(batch: int, followers: int) -> TeamArrays:
     )
 
 
+class StageArrays(NamedTuple):
+    """The team arrays the built-in effects' compiled stages read, as the fused step hands them
+    over: a call takes and drops a reference to each array of its tuple arguments, atomically
+    (18 for :class:`TeamArrays`, about 10 ns each), and these stages read three. A user effect's
+    stage gets the whole :class:`TeamArrays`.
+
+    Attributes:
+        state: (B, A, 14) quadrotor states.
+        time: (B,) time since each team's reset [s].
+        steps: (B,) int64 control steps since each team's reset.
+    """
+
+    state: np.ndarray
+    time: np.ndarray
+    steps: np.ndarray
+
+
 class LinkTables(NamedTuple):
     """The topology and formation as gathers read them.
 

@@ -36,6 +36,7 @@ from quadform_env.physics.kernel import (
     rk4_team_block,
 )
 
+from .buffers import StageArrays
 from .effects import BEFORE_PHYSICS, LINK, SENSOR, effects_before_physics
 from .scenario import PAIRWISE_MAX_AGENTS
 from .stages.commands import commands_numpy, commands_teams
@@ -386,7 +387,9 @@ def _fused_step_pieces(loop, parallel, cache=True):
             noise, loss, switching = step_data.noise, step_data.loss, step_data.switching
             if advance:
                 prepare_teams(lo, hi, actions, mode, arrays, settings)
-                builtin_before_physics(lo, hi, world, force, wind, arrays, settings)
+                builtin_before_physics(
+                    lo, hi, world, force, wind, StageArrays(arrays.state, arrays.time, arrays.steps), settings
+                )
                 if not parallel:  # threads cannot take the tuple; the engine keeps its teams serial
                     effects_before_physics(lo, hi, world, extra, arrays, settings)
                 plant, nominal = split_teams(world.plant_on, True, lo, hi, on, off)
@@ -441,7 +444,8 @@ def _fused_step_staged(loop, parallel, cache=True):
                 lo = piece * per_piece
                 prepare_teams(lo, min(batch, lo + per_piece), actions, mode, arrays, settings)
             world = step_data.world
-            builtin_before_physics(0, batch, world, step_data.force, step_data.wind, arrays, settings)  # one thread
+            stage = StageArrays(arrays.state, arrays.time, arrays.steps)
+            builtin_before_physics(0, batch, world, step_data.force, step_data.wind, stage, settings)  # one thread
             effects_before_physics(0, batch, world, extra, arrays, settings)
             per_team = (agents + PLANT_BLOCK - 1) // PLANT_BLOCK  # blocks of a team (a team's own model)
             everyone = np.arange(batch)  # the teams in order: quadrotor k = b A + a
@@ -600,6 +604,7 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
         ]  # fmt: skip
     bound = team.bound
     force, wind, noise, loss, switching = (typeof(data) for data in bound._staged)
+    stage = typeof(StageArrays(team.arrays.state, team.arrays.time, team.arrays.steps))
     world = world_type_of(bound)
     # the threaded step's threads call the stages without the tuple of other effects
     sensors, effects = (
@@ -607,7 +612,7 @@ def worker_items(team, args: tuple, threaded: bool) -> list:
     )
     builtin, stages = "quadform_env.disturbances.builtin", "quadform_env.sim.stages."
     return [
-        Item(builtin, "builtin_before_physics", (index, index, world, force, wind, arrays, settings)),
+        Item(builtin, "builtin_before_physics", (index, index, world, force, wind, stage, settings)),
         Item(stages + "links", sensors,
              (index, index, arrays, settings, links, world, noise, loss, switching, effects, flag)),
         Item(stages + "links", "observe_world_teams",

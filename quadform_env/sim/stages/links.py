@@ -26,6 +26,7 @@ from quadform_env.control.consensus import Neighbourhood, consensus_command, con
 from quadform_env.control.kernels import FEEDFORWARD, NO_LAW, PRINTED, consensus_law, consensus_law_terms
 from quadform_env.disturbances.builtin import builtin_links, builtin_sensors
 from quadform_env.physics import layout as L
+from quadform_env.sim.buffers import StageArrays
 
 from .. import observation as O
 from ..effects import LINK, SENSOR, effect_stage, static_links
@@ -162,7 +163,8 @@ def _sensors_and_links(serial, cache=True):
                 for a in range(agents):
                     for j in range(L.FLAT_SIZE):
                         errors[b, a, j] = 0.0
-        builtin_sensors(lo, hi, world, noise, arrays, settings)
+        stage = StageArrays(arrays.state, arrays.time, arrays.steps)  # what the built-in stages read
+        builtin_sensors(lo, hi, world, noise, stage, settings)
         if serial:
             for effect in literal_unroll(effects):  # a constant slot, as in effects_before_physics
                 effect_stage(effect, SENSOR, lo, hi, world, arrays, settings)
@@ -174,7 +176,7 @@ def _sensors_and_links(serial, cache=True):
                 for i in range(n):
                     for s in range(slots):
                         received[b, i, s] = True
-        builtin_links(lo, hi, world, loss, switching, arrays, settings)
+        builtin_links(lo, hi, world, loss, switching, stage, settings)
         if serial:
             for effect in literal_unroll(effects):
                 effect_stage(effect, LINK, lo, hi, world, arrays, settings)
