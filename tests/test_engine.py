@@ -406,6 +406,31 @@ def test_both_engines_report_outputs_beyond_the_bound(batch, followers):
 
 
 @needs_numba
+@pytest.mark.filterwarnings("ignore:the feedforward baseline behind residual actions is unstable")  # 12 steps
+def test_a_large_team_observes_through_its_sensors_and_links_on_both_engines():
+    """A team of more than PIECE_AGENTS agents (the staged form of the fused step) in a world of
+    sensor noise, delayed and lossy links and wind: the compiled engine's observations are the
+    numpy engine's, finite, at every step (the staged form once built them only in its uncached
+    variant, and a cached step returned whatever the buffer held: NaN and 1e308 here)."""
+    from quadform_env.sim.engine import PIECE_AGENTS, _runs_staged
+
+    scenario = build_scenario(
+        "train", num_followers=PIECE_AGENTS + 44, topology="ring", disturbances="combined",
+        limits={"max_formation_error": 1e4},
+    )  # fmt: skip
+    steps = 0
+    for (fused, reference), (obs_a, obs_b) in run_both(scenario, 1, 12, mode="residual", scale=0.05):
+        assert _runs_staged(fused.team) and fused.team.effects.link_world
+        assert np.isfinite(obs_a).all()
+        np.testing.assert_allclose(obs_a, obs_b, rtol=1e-11, atol=1e-11)
+        assert_same_quantities(fused, reference)
+        steps += 1
+    assert steps == 13
+    noisy = reference.team.effects.world.noise
+    assert np.abs(noisy).max() > 0.0  # the observations hold measurements, not the true states
+
+
+@needs_numba
 def test_the_step_data_share_the_world_and_a_copy_gets_its_own():
     """The fused step of a world of effects reads the world and the built-in data through one
     ``StructRef`` over the same arrays: a write from Python (here the wind's state) is what the

@@ -490,14 +490,14 @@ def _fused_step_staged(loop, parallel, cache=True):
                 0, batch, arrays, settings, links, step_data.world, step_data.noise, step_data.loss,
                 step_data.switching, extra, advance,
             )  # fmt: skip
-            if observe:
-                for piece in loop(pieces):
-                    lo = piece * per_piece
-                    hi = min(batch, lo + per_piece)
-                    on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
-                    beyond += observe_by_kind(
-                        lo, hi, on, off, True, arrays, settings, links, step_data.world, observations, with_age
-                    )
+        if link_world and observe:  # what arrives, after the sensor and link stages of every team
+            for piece in loop(pieces):
+                lo = piece * per_piece
+                hi = min(batch, lo + per_piece)
+                on, off = np.empty(hi - lo, dtype=np.int64), np.empty(hi - lo, dtype=np.int64)
+                beyond += observe_by_kind(
+                    lo, hi, on, off, True, arrays, settings, links, step_data.world, observations, with_age
+                )
         if rows > 1:
             for task in loop(batch * rows):
                 start = (task % rows) * OUTPUT_CHECK_ROWS
