@@ -220,28 +220,29 @@ class Wind(Effect):
     def _filters(self, control_period: float):
         """σ (3,), the u recursion (2,), the v and w filters (2, 3, 2, 2) and outputs (2, 2)
         of this wind at ``control_period`` (computed once per control period)."""
-        cache = self.__dict__.setdefault("_filter_cache", {})
-        if control_period not in cache:
-            lengths, sigma = dryden_scales(float(self.altitude), float(self.wind_at_20ft))
-            speed = np.linalg.norm(self._mean.high if self._mean.fixed is None else self._mean.fixed)
-            airspeed = float(self.airspeed) if self.airspeed is not None else max(float(speed), 1.0)
-            (a_u, b_u), second = dryden_filters(lengths, airspeed, control_period)
-            filters = np.zeros((2, 3, 2, 2))  # (v, w) × (A_d, chol Q_d, chol P)
-            outputs = np.zeros((2, 2))
-            for k, (a_d, q_chol, c, p_chol) in enumerate(second):
-                filters[k] = (a_d, q_chol, p_chol)
-                outputs[k] = c
-            cache[control_period] = (np.asarray(sigma, dtype=np.float64), np.array([a_u, b_u]), filters, outputs)
-        return cache[control_period]
+        return self._derived(("filters", control_period), lambda: self._make_filters(control_period))
+
+    def _make_filters(self, control_period: float):
+        lengths, sigma = dryden_scales(float(self.altitude), float(self.wind_at_20ft))
+        speed = np.linalg.norm(self._mean.high if self._mean.fixed is None else self._mean.fixed)
+        airspeed = float(self.airspeed) if self.airspeed is not None else max(float(speed), 1.0)
+        (a_u, b_u), second = dryden_filters(lengths, airspeed, control_period)
+        filters = np.zeros((2, 3, 2, 2))  # (v, w) × (A_d, chol Q_d, chol P)
+        outputs = np.zeros((2, 2))
+        for k, (a_d, q_chol, c, p_chol) in enumerate(second):
+            filters[k] = (a_d, q_chol, p_chol)
+            outputs[k] = c
+        return np.asarray(sigma, dtype=np.float64), np.array([a_u, b_u]), filters, outputs
 
     def _affected(self, followers: int, agents: int) -> np.ndarray:
         """(A,) 1 on the agents this wind acts on, 0 elsewhere (made once)."""
-        cache = self.__dict__.setdefault("_affected_cache", {})
-        if (followers, agents) not in cache:
+
+        def make() -> np.ndarray:
             row = np.zeros(agents)
             row[: affected_agents(followers, self.leader)] = 1.0
-            cache[followers, agents] = row
-        return cache[followers, agents]
+            return row
+
+        return self._derived(("affected", followers, agents), make)
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         sigma, along, filters, outputs = self._filters(scenario.control_period)

@@ -293,11 +293,8 @@ class SwitchingTopology(Effect):
         """The schedule as rows (K, 3) of :meth:`_links` for ``scenario``'s topology, computed once
         per topology (a team reset asks for them; building them took 75 µs of a 440 µs reset)."""
         topology = scenario.topology
-        cache = self.__dict__.setdefault("_outage_cache", {})
-        held = cache.get(id(topology))
-        if held is None or held[0] is not topology:  # the topology held: its id is not reused
-            held = cache[id(topology)] = (topology, self._links(scenario)[2])
-        return held[1]
+        # the topology held beside its rows: its id is not reused while the entry lives
+        return self._derived(("outages", id(topology)), lambda: (topology, self._links(scenario)[2]))[1]
 
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         rows = team_rows(teams)

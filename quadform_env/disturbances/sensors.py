@@ -79,16 +79,18 @@ class SensorNoise(Effect):
     def reset(self, data, rng, teams, world, arrays, scenario) -> None:
         count = affected_agents(scenario.num_followers, self.leader)
         agents = data.sigma.shape[1]
-        random = any(values.random for values in self._values)
-        cache = self.__dict__.setdefault("_sigma_cache", {})
-        sigma = None if random else cache.get((teams.size, count, agents))
-        if sigma is None:  # the levels drawn in order, then one write; nothing drawn when all are fixed
+
+        def make() -> np.ndarray:  # the levels drawn in order, then one write
             sigma = np.zeros((teams.size, agents, L.FLAT_SIZE))
             for name, values in zip(LEVELS, self._values, strict=True):
                 entries = _ENTRIES[name]
                 sigma[:, :count, entries.start : entries.stop] = values.draw(rng, teams.size, count)[..., None]
-            if not random:
-                cache[(teams.size, count, agents)] = sigma
+            return sigma
+
+        if any(values.random for values in self._values):
+            sigma = make()
+        else:  # nothing to draw: the same sigmas at every reset
+            sigma = self._derived(("sigma", teams.size, count, agents), make)
         data.sigma[team_rows(teams)] = sigma
 
     def numpy_stage(self, data, world, arrays, settings) -> None:

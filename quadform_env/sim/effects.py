@@ -240,6 +240,17 @@ class Effect(ABC):
         """How many past broadcasts the links must keep (1 + the largest delay in steps)."""
         return 1
 
+    def _derived(self, key, make):
+        """``make()`` the first time this effect is asked for ``key``, the same object after: what
+        a reset derives from the effect's fixed parameters (filters, rows of constants), made
+        once. An effect is a frozen dataclass; the values live beside its fields, outside its
+        equality and hash."""
+        cache = self.__dict__.setdefault("_derived_values", {})
+        value = cache.get(key)
+        if value is None:
+            value = cache[key] = make()
+        return value
+
     @abstractmethod
     def bind(self, scenario, batch_size: int) -> tuple:
         """The effect's data (a NamedTuple of arrays) for ``batch_size`` teams of ``scenario``;
@@ -596,10 +607,8 @@ class BoundEffects:
         :attr:`effects` (a team reset calls it for one team at a time)."""
         rows = team_rows(teams)
         reset_world(self.world, self.scenario, rows, self._static_links)
-        if len(self.membership) > 1 and teams.size == 1:  # a team reset: one draw, as a scalar
-            self.choice[rows] = self._choose_one(rng)
-        elif len(self.membership) > 1:
-            self.choice[teams] = self._choose(rng, teams.size)
+        if len(self.membership) > 1:  # a team reset draws its option as a scalar
+            self.choice[rows] = self._choose_one(rng) if teams.size == 1 else self._choose(rng, teams.size)
         for data in self._all_data:
             data.active[rows] = False
         if teams.size == 1:  # a team reset: only the effects of the option it drew
