@@ -95,6 +95,33 @@ def test_large_team_with_collisions_matches_numpy():
     assert collided
 
 
+@pytest.mark.skipif(not AVAILABLE, reason="needs numba")
+@pytest.mark.parametrize(("followers", "spacing", "teams"), [(6, 1.2, 1), (6, 0.6, 5), (3, 0.5, 64)])
+def test_the_compiled_random_scatter_is_the_numpy_one_to_the_bit(monkeypatch, followers, spacing, teams):
+    """The compiled placement of a random start draws, places and rejects as the numpy one: the
+    same states and the generator left in the same place (tight formations: many redraws)."""
+    import quadform_env.sim.scenario as scenario_module
+
+    scatter = RandomScatter(spread=1.0, yaw_spread=0.5, min_separation=0.5)
+    formation = Formation.grid(followers, spacing)
+    params = build_scenario("train").params
+    redraws = 0
+    for seed in range(40):
+        drawn = {}
+        for compiled in (True, False):
+            monkeypatch.setattr(scenario_module, "COMPILED", compiled)
+            rng = np.random.Generator(np.random.Philox(key=seed))
+            drawn[compiled] = scatter.sample(rng, formation, params, (teams,)), rng.random()
+        np.testing.assert_array_equal(drawn[True][0], drawn[False][0])
+        assert drawn[True][1] == drawn[False][1]
+        fresh = np.random.Generator(np.random.Philox(key=seed))
+        fresh.normal(size=(teams, followers, 3)), fresh.random((teams, followers, 1))
+        redraws += fresh.uniform(-0.5, 0.5, (teams, followers))[0, 0] != drawn[True][0][0, 0, layout.YAW]
+    assert redraws > 0  # some starts were redrawn: the rejection path ran
+    gaps = np.linalg.norm(drawn[True][0][:, :, None, :3] - drawn[True][0][:, None, :, :3], axis=-1)
+    assert gaps[:, ~np.eye(followers + 1, dtype=bool)].min() >= 0.5
+
+
 def test_observation_layout_names():
     layout = ObservationLayout(2)
     names = layout.names()

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quadform_env._numba import AVAILABLE as COMPILED
+from quadform_env._numba import njit
 from quadform_env._validation import check_count, check_nonnegative, check_positive, check_real
 from quadform_env.control.formation import Formation
 from quadform_env.control.gains import FollowerGains
@@ -145,6 +147,66 @@ def _off_diagonal(agents: int) -> np.ndarray:
     return mask
 
 
+@njit(cache=True, error_model="numpy")
+def _scatter_teams(points, todo, slots, direction, radius, min_separation):
+    """One try of the random scatter for the teams ``todo`` (T,) int64 of ``points`` (B, n + 1, 3)
+    [m] (the leader, last, in place): follower i of the t-th team at slot_i + r_ti d_ti/‖d_ti‖
+    (``slots`` (n, 3) [m], ``direction`` (T, n, 3) standard normals, ``radius`` (T, n, 1) [m]);
+    returns (T,) bool, whether every pair of the team is at least ``min_separation`` [m] apart
+    (a NaN gap is not). Norms as numpy's reduction sums the squares, (x² + y²) + z², so the
+    points are :meth:`RandomScatter._scatter_numpy`'s to the bit."""
+    count, n = todo.shape[0], slots.shape[0]
+    ok = np.empty(count, dtype=np.bool_)
+    for t in range(count):
+        b = todo[t]
+        for i in range(n):
+            d0, d1, d2 = direction[t, i, 0], direction[t, i, 1], direction[t, i, 2]
+            norm = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            r = radius[t, i, 0]
+            points[b, i, 0] = slots[i, 0] + r * (d0 / norm)
+            points[b, i, 1] = slots[i, 1] + r * (d1 / norm)
+            points[b, i, 2] = slots[i, 2] + r * (d2 / norm)
+        separated = True
+        for i in range(n + 1):
+            for j in range(i + 1, n + 1):
+                x = points[b, i, 0] - points[b, j, 0]
+                y = points[b, i, 1] - points[b, j, 1]
+                z = points[b, i, 2] - points[b, j, 2]
+                if not np.sqrt(x * x + y * y + z * z) >= min_separation:
+                    separated = False
+        ok[t] = separated
+    return ok
+
+
+@njit(cache=True)
+def _hover_teams(points, yaw_offsets, leader_yaw, hover_thrust):
+    """(T, n + 1, 14) teams hovering at ``points`` (T, n + 1, 3) [m]: thrust ζ = ``hover_thrust``
+    [N], yaw ψ = ``leader_yaw`` [rad] (+ ``yaw_offsets`` (T, n) for the followers), the rest 0
+    (:func:`~quadform_env.physics.hover_state` without its checks: the points and yaws are
+    finite by construction)."""
+    count, agents = points.shape[0], points.shape[1]
+    state = np.zeros((count, agents, L.STATE_DIM))
+    for t in range(count):
+        for a in range(agents):
+            for k in range(3):
+                state[t, a, L.POSITION_X + k] = points[t, a, k]
+            state[t, a, L.THRUST] = hover_thrust
+            state[t, a, L.YAW] = leader_yaw + yaw_offsets[t, a] if a < agents - 1 else leader_yaw
+    return state
+
+
+def _hover_teams_numpy(points, yaw_offsets, leader_yaw, hover_thrust) -> np.ndarray:
+    """numpy twin of :func:`_hover_teams`."""
+    count, agents = points.shape[0], points.shape[1]
+    yaws = np.full((count, agents), leader_yaw)
+    yaws[:, :-1] += yaw_offsets
+    state = np.zeros((count, agents, L.STATE_DIM))
+    state[..., L.POSITION] = points
+    state[..., L.THRUST] = hover_thrust
+    state[..., L.YAW] = yaws
+    return state
+
+
 @dataclass(frozen=True)
 class RandomScatter(InitialState):
     """Followers scattered around their slots, everyone hovering; for training.
@@ -182,12 +244,11 @@ class RandomScatter(InitialState):
         else:
             for team in range(count):  # large teams: redraw only the followers that are too close
                 self._place_large_team(rng, slots, points[team])
-        yaws = np.full((count, n + 1), float(self.leader_yaw))
-        yaws[:, :n] += rng.uniform(-self.yaw_spread, self.yaw_spread, (count, n))
-        state = np.zeros((count, n + 1, L.STATE_DIM))  # hovering (hover_state, without its checks:
-        state[..., L.POSITION] = points  # the points and yaws are finite by construction)
-        state[..., L.THRUST] = params.hover_thrust
-        state[..., L.YAW] = yaws
+        yaw_offsets = rng.uniform(-self.yaw_spread, self.yaw_spread, (count, n))
+        if COMPILED:
+            state = _hover_teams(points, yaw_offsets, float(self.leader_yaw), float(params.hover_thrust))
+        else:
+            state = _hover_teams_numpy(points, yaw_offsets, float(self.leader_yaw), float(params.hover_thrust))
         return state.reshape(batch + (n + 1, L.STATE_DIM))
 
     def _offsets(self, rng, shape):
@@ -196,20 +257,33 @@ class RandomScatter(InitialState):
         return self.spread * rng.random(shape + (1,)) ** (1.0 / 3.0) * direction
 
     def _place_teams(self, rng, slots, points) -> None:
-        """Small teams, all at once: a team is redrawn whole until it is well separated."""
+        """Small teams, all at once: a team is redrawn whole until it is well separated. Each
+        try draws the directions (T, n, 3) and then the radii' uniforms (T, n, 1) of the T
+        teams left; the compiled placement (:func:`_scatter_teams`) places and checks them in
+        one call, with the arithmetic of the numpy one (the same bits)."""
         n = slots.shape[0]
         todo = np.arange(points.shape[0])
-        off_diagonal = _off_diagonal(n + 1)
         for _ in range(self.max_tries):
             if todo.size == 0:
                 return
-            points[todo, :n] = slots + self._offsets(rng, (todo.size, n))
-            candidate = points[todo]
-            gaps = _norms(candidate[:, :, None, :] - candidate[:, None, :, :])
-            ok = ((gaps >= self.min_separation) | ~off_diagonal).all(axis=(1, 2))
+            if COMPILED:
+                direction = rng.normal(size=(todo.size, n, 3))
+                radius = self.spread * rng.random((todo.size, n, 1)) ** (1.0 / 3.0)  # numpy's power: its bits
+                ok = _scatter_teams(points, todo, slots, direction, radius, float(self.min_separation))
+            else:
+                ok = self._scatter_numpy(rng, slots, points, todo)
             todo = todo[~ok]
         if todo.size:
             self._give_up()
+
+    def _scatter_numpy(self, rng, slots, points, todo) -> np.ndarray:
+        """One try of :meth:`_place_teams` in numpy: place the teams ``todo`` and say which are
+        well separated."""
+        n = slots.shape[0]
+        points[todo, :n] = slots + self._offsets(rng, (todo.size, n))
+        candidate = points[todo]
+        gaps = _norms(candidate[:, :, None, :] - candidate[:, None, :, :])
+        return ((gaps >= self.min_separation) | ~_off_diagonal(n + 1)).all(axis=(1, 2))
 
     def _place_large_team(self, rng, slots, points) -> None:
         """One large team: followers closer than min_separation to an agent are redrawn."""

@@ -23,7 +23,7 @@ from quadform_env.control.leader import ReferenceDraw, ReferenceMixture
 from quadform_env.physics import layout as L
 
 from .buffers import LinkTables, ReferenceTerms, TeamArrays, allocate
-from .effects import BoundEffects
+from .effects import BoundEffects, team_rows
 from .engine import COMPILED_ENTRIES, CONFIGURED_MODE, ENGINES, Engine, make_engine
 from .observation import ObservationLayout
 from .obstacles import PATH_INTERVAL, TeamObstacles
@@ -227,13 +227,14 @@ class Team:
             return index
         self._seed_streams(seed, index)
         sc, a = self.scenario, self.arrays
-        a.time[index] = 0.0
-        a.steps[index] = 0
-        a.commands[index, :-1] = 0.0
-        a.own_part[index] = 0.0
-        a.rewards[index] = 0.0
-        a.nonfinite[index] = False
-        self.streams.steps[index] = 0
+        rows = team_rows(index)
+        a.time[rows] = 0.0
+        a.steps[rows] = 0
+        a.commands[rows, :-1] = 0.0
+        a.own_part[rows] = 0.0
+        a.rewards[rows] = 0.0
+        a.nonfinite[rows] = False
+        self.streams.steps[rows] = 0
         mixture = self.reference_draw is not None
         for b in index.tolist():
             rng = self.streams.reset_generator(b)
@@ -245,7 +246,7 @@ class Team:
                 self.effects.reset(rng, np.array([b]), self.arrays)
             if self.obstacles is not None:
                 self.obstacles.reset(b, rng, self.reference_path(b), a.state[b, :, L.POSITION])
-        a.previous[index] = a.state[index]
+        a.previous[rows] = a.state[rows]
         self._ready = True
         self.beyond_bound = self.engine.refresh(self, observations, fresh_only)
         self._check_obstacles()
