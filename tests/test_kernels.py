@@ -271,6 +271,39 @@ def test_the_plant_right_hand_side_is_vectorised_too():
         assert len(re.findall(r"vfn?m(?:add|sub)\d+pd\s[^\n]*" + WIDE_REGISTER, assembly)) > 80
 
 
+def test_the_plant_lanes_without_rotors_are_the_plant_lanes_with_their_rotors_off(rng):
+    """A team without a rotor model integrates its plant through the lanes without rotors: for
+    each quadrotor the bits the plant lanes give it with its rotor model off (plants far from
+    the nominal model, an external force, two substeps); the force and the plant matter."""
+    from numba import njit
+
+    from quadform_env.physics.params import QuadrotorParams
+
+    lanes, p, at = kernel.PLANT_BLOCK, kernel.PLANT_PARAMS, lambda row: slice(row * lanes, (row + 1) * lanes)
+    c = kernel.constants(QuadrotorParams())[0]
+    scratch = np.zeros(kernel.PLANT_SCRATCH_SIZE)
+    states = random_states(rng, lanes)
+    for j in range(14):
+        scratch[at(kernel.PLANT_STATE + j)] = states[:, j]
+    for j in range(4):
+        scratch[at(kernel.PLANT_COMMAND + j)] = rng.normal(size=lanes)
+    mass, inertia = rng.uniform(0.5, 2.0, lanes), rng.uniform(0.005, 0.02, (3, lanes))
+    scratch[at(p + kernel.PLANT_INVERSE_MASS)] = 1.0 / mass
+    for j in range(3):
+        scratch[at(p + kernel.PLANT_INVERSE_INERTIA + j)] = 1.0 / inertia[j]
+        i_next, i_last = inertia[(j + 1) % 3], inertia[(j + 2) % 3]
+        scratch[at(p + kernel.PLANT_GYRO + j)] = (i_next - i_last) / inertia[j]
+        scratch[at(p + kernel.PLANT_FORCE + j)] = rng.normal(size=lanes)
+    runs = {}
+    for name in ("plant_rk4_lanes", "rigid_rk4_lanes"):
+        run = scratch.copy()
+        njit(**kernel.LANE_FLAGS)(getattr(kernel, name).py_func)(lanes, 0.02, 2, c, run)
+        runs[name] = run[: 14 * lanes]
+    np.testing.assert_array_equal(runs["rigid_rk4_lanes"], runs["plant_rk4_lanes"])
+    nominal = step(states, scratch[kernel.PLANT_COMMAND * lanes :][: 4 * lanes].reshape(4, lanes).T, 0.02, substeps=2)
+    assert np.abs(runs["rigid_rk4_lanes"].reshape(14, lanes).T - nominal).max() > 1e-3
+
+
 def test_the_flop_counter_counts_each_operation_once():
     """Counted numbers count +, −, ×, ÷ once per distinct operation and operands (the compiler's
     common-subexpression elimination; a × b and b × a are one), and not negation."""

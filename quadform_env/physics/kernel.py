@@ -484,126 +484,165 @@ def rotor_thrust(command, efficiency, lower, upper, inverse_lag, thrust):
     return (thrust if lagged else target), ((target - thrust) * inverse_lag if lagged else 0.0)
 
 
-@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
-def plant_rhs_lanes(s, n, c):
-    r"""Rows :data:`PLANT_K` … +17 of a plant scratch ``s`` ← (Π', ḟ) of the n plants whose
-    stage states are the rows :data:`PLANT_STAGE` … +17, for plants that differ from the
-    nominal model the inner loop inverts (numpy twin:
-    :func:`~quadform_env.physics.integrate.plant_derivative`).
+def _plant_rhs(rotors: bool):
+    """The right-hand side of the plant lanes, with the rotor model (``rotors``) or without it
+    (a closure constant: the branch not taken is pruned)."""
 
-    U = inner_loop(Π, r; nominal) as in the nominal kernel; with the rotor model on, the
-    rotors turn (ζ, u2, u3, u4) into the realised wrench: commands f_cmd = M⁻¹ (ζ, τ) of the
-    X configuration (base ζ/4, roll–pitch (±u2 ± u3)/(4 l/√2), yaw ±u4/(4 k_m)), each rotor
-    through :func:`rotor_thrust`, then T = Σ f, τx = (l/√2)(−f0 + f1 + f2 − f3), τy =
-    (l/√2)(f0 − f1 + f2 − f3), τz = k_m (f0 + f1 − f2 − f3); with it off, the wrench passes
-    and ḟ = 0. The plant: v̇ = (F − T a)/M_p + g e3, ω̇ = f_ω(I_p) + τ/I_p. Each division by a
-    plant parameter is a product with its reciprocal from the plant rows (:data:`PLANT_ROTOR` …),
-    which :func:`plant_rk4_team_block` computes once per step."""
-    x, t, r, p, k = PLANT_STAGE, PLANT_TRIG, PLANT_COMMAND, PLANT_PARAMS, PLANT_K
-    trig_rows(s, n, x + L.ROLL, t, PLANT_BLOCK)
-    m = c.mass
-    for i in range(n):
-        zeta, xi = s[_plant_at(x + L.THRUST, i)], s[_plant_at(x + L.THRUST_RATE, i)]
-        eta, beta = s[_plant_at(x + L.ROLL_RATE, i)], s[_plant_at(x + L.PITCH_RATE, i)]
-        gamma = s[_plant_at(x + L.YAW_RATE, i)]
-        s1, c1, s2, c2 = s[_plant_at(t, i)], s[_plant_at(t + 1, i)], s[_plant_at(t + 2, i)], s[_plant_at(t + 3, i)]
-        s3, c3 = s[_plant_at(t + 4, i)], s[_plant_at(t + 5, i)]
-        w0, w1, w2, w4, _, _, _, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
-            zeta, xi, eta, beta, gamma, s[_plant_at(r, i)], s[_plant_at(r + 1, i)], s[_plant_at(r + 2, i)],
-            s[_plant_at(r + 3, i)], s1, c1, s2, c2, s3, c3, c,
-        )  # fmt: skip
-        zeta_safe = away_from_zero(zeta, c.thrust_floor)
-        cos_safe = away_from_zero(c1, c.cos_floor)
-        u1 = -m * (a0 * w0 + a1 * w1 + a2 * w2)
-        u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
-        u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
-        u4 = c.inertia_zz * w4
-        rotor = p + PLANT_ROTOR
-        on = s[_plant_at(rotor, i)] > 0.5
-        half, yaw = s[_plant_at(rotor + 1, i)], s[_plant_at(rotor + 2, i)]
-        lower, upper = s[_plant_at(rotor + 3, i)], s[_plant_at(rotor + 4, i)]
-        inverse_lag = s[_plant_at(rotor + 5, i)]
-        inverse_s4, inverse_k4 = s[_plant_at(rotor + 6, i)], s[_plant_at(rotor + 7, i)]
-        base, twist = 0.25 * zeta, u4 * inverse_k4
-        f = x + L.STATE_DIM  # the rotor thrusts' rows
-        e = p + PLANT_EFFICIENCY
-        d0, q0 = rotor_thrust(
-            base + (-u2 + u3) * inverse_s4 + twist, s[_plant_at(e, i)], lower, upper, inverse_lag, s[_plant_at(f, i)]
-        )
-        d1, q1 = rotor_thrust(
-            base + (u2 - u3) * inverse_s4 + twist, s[_plant_at(e + 1, i)], lower, upper, inverse_lag,
-            s[_plant_at(f + 1, i)],
-        )  # fmt: skip
-        d2, q2 = rotor_thrust(
-            base + (u2 + u3) * inverse_s4 - twist, s[_plant_at(e + 2, i)], lower, upper, inverse_lag,
-            s[_plant_at(f + 2, i)],
-        )  # fmt: skip
-        d3, q3 = rotor_thrust(
-            base + (-u2 - u3) * inverse_s4 - twist, s[_plant_at(e + 3, i)], lower, upper, inverse_lag,
-            s[_plant_at(f + 3, i)],
-        )  # fmt: skip
-        thrust = (d0 + d1 + d2 + d3) if on else zeta
-        torque_x = half * (-d0 + d1 + d2 - d3) if on else u2
-        torque_y = half * (d0 - d1 + d2 - d3) if on else u3
-        torque_z = yaw * (d0 + d1 - d2 - d3) if on else u4
-        inverse_mass = s[_plant_at(p + PLANT_INVERSE_MASS, i)]
-        inverse_ixx, inverse_iyy = (
-            s[_plant_at(p + PLANT_INVERSE_INERTIA, i)],
-            s[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)],
-        )
-        inverse_izz = s[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)]
-        gyro_x, gyro_y, gyro_z = (
-            s[_plant_at(p + PLANT_GYRO, i)],
-            s[_plant_at(p + PLANT_GYRO + 1, i)],
-            s[_plant_at(p + PLANT_GYRO + 2, i)],
-        )
-        s[_plant_at(k + L.POSITION_X, i)] = s[_plant_at(x + L.VELOCITY_X, i)]  # no inner loop: see
-        s[_plant_at(k + L.POSITION_X + 1, i)] = s[_plant_at(x + L.VELOCITY_X + 1, i)]  # closed_loop_rhs_lanes
-        s[_plant_at(k + L.POSITION_X + 2, i)] = s[_plant_at(x + L.VELOCITY_X + 2, i)]
-        force = p + PLANT_FORCE
-        s[_plant_at(k + L.VELOCITY_X, i)] = (s[_plant_at(force, i)] - thrust * a0) * inverse_mass
-        s[_plant_at(k + L.VELOCITY_X + 1, i)] = (s[_plant_at(force + 1, i)] - thrust * a1) * inverse_mass
-        s[_plant_at(k + L.VELOCITY_X + 2, i)] = (s[_plant_at(force + 2, i)] - thrust * a2) * inverse_mass + c.gravity
-        s[_plant_at(k + L.THRUST, i)] = xi
-        s[_plant_at(k + L.THRUST_RATE, i)] = u1
-        s[_plant_at(k + L.ROLL, i)] = eta
-        s[_plant_at(k + L.PITCH, i)] = beta
-        s[_plant_at(k + L.YAW, i)] = gamma
-        s[_plant_at(k + L.ROLL_RATE, i)] = gyro_x * beta * gamma + torque_x * inverse_ixx
-        s[_plant_at(k + L.PITCH_RATE, i)] = gyro_y * eta * gamma + torque_y * inverse_iyy
-        s[_plant_at(k + L.YAW_RATE, i)] = gyro_z * eta * beta + torque_z * inverse_izz
-        s[_plant_at(k + L.STATE_DIM, i)] = q0 if on else 0.0
-        s[_plant_at(k + L.STATE_DIM + 1, i)] = q1 if on else 0.0
-        s[_plant_at(k + L.STATE_DIM + 2, i)] = q2 if on else 0.0
-        s[_plant_at(k + L.STATE_DIM + 3, i)] = q3 if on else 0.0
+    def rhs(s, n, c):
+        r"""Rows :data:`PLANT_K` … +17 of a plant scratch ``s`` ← (Π', ḟ) of the n plants whose
+        stage states are the rows :data:`PLANT_STAGE` … +17, for plants that differ from the
+        nominal model the inner loop inverts (numpy twin:
+        :func:`~quadform_env.physics.integrate.plant_derivative`).
+
+        U = inner_loop(Π, r; nominal) as in the nominal kernel; with the rotor model on, the
+        rotors turn (ζ, u2, u3, u4) into the realised wrench: commands f_cmd = M⁻¹ (ζ, τ) of the
+        X configuration (base ζ/4, roll–pitch (±u2 ± u3)/(4 l/√2), yaw ±u4/(4 k_m)), each rotor
+        through :func:`rotor_thrust`, then T = Σ f, τx = (l/√2)(−f0 + f1 + f2 − f3), τy =
+        (l/√2)(f0 − f1 + f2 − f3), τz = k_m (f0 + f1 − f2 − f3); with it off, the wrench passes
+        and ḟ = 0. The plant: v̇ = (F − T a)/M_p + g e3, ω̇ = f_ω(I_p) + τ/I_p. Each division by a
+        plant parameter is a product with its reciprocal from the plant rows (:data:`PLANT_ROTOR` …),
+        which :func:`plant_rk4_team_block` computes once per step."""
+        x, t, r, p, k = PLANT_STAGE, PLANT_TRIG, PLANT_COMMAND, PLANT_PARAMS, PLANT_K
+        trig_rows(s, n, x + L.ROLL, t, PLANT_BLOCK)
+        m = c.mass
+        for i in range(n):
+            zeta, xi = s[_plant_at(x + L.THRUST, i)], s[_plant_at(x + L.THRUST_RATE, i)]
+            eta, beta = s[_plant_at(x + L.ROLL_RATE, i)], s[_plant_at(x + L.PITCH_RATE, i)]
+            gamma = s[_plant_at(x + L.YAW_RATE, i)]
+            s1, c1, s2, c2 = s[_plant_at(t, i)], s[_plant_at(t + 1, i)], s[_plant_at(t + 2, i)], s[_plant_at(t + 3, i)]
+            s3, c3 = s[_plant_at(t + 4, i)], s[_plant_at(t + 5, i)]
+            w0, w1, w2, w4, _, _, _, a0, a1, a2, p0, p1, p2, e0, e1, e2 = inner_loop_terms(
+                zeta, xi, eta, beta, gamma, s[_plant_at(r, i)], s[_plant_at(r + 1, i)], s[_plant_at(r + 2, i)],
+                s[_plant_at(r + 3, i)], s1, c1, s2, c2, s3, c3, c,
+            )  # fmt: skip
+            zeta_safe = away_from_zero(zeta, c.thrust_floor)
+            cos_safe = away_from_zero(c1, c.cos_floor)
+            u1 = -m * (a0 * w0 + a1 * w1 + a2 * w2)
+            u2 = -(m * c.inertia_xx) * (p0 * w0 + p1 * w1 + p2 * w2) / zeta_safe
+            u3 = -(m * c.inertia_yy) * (e0 * w0 + e1 * w1 + e2 * w2) / (zeta_safe * cos_safe)
+            u4 = c.inertia_zz * w4
+            if rotors:
+                rotor = p + PLANT_ROTOR
+                on = s[_plant_at(rotor, i)] > 0.5
+                half, yaw = s[_plant_at(rotor + 1, i)], s[_plant_at(rotor + 2, i)]
+                lower, upper = s[_plant_at(rotor + 3, i)], s[_plant_at(rotor + 4, i)]
+                inverse_lag = s[_plant_at(rotor + 5, i)]
+                inverse_s4, inverse_k4 = s[_plant_at(rotor + 6, i)], s[_plant_at(rotor + 7, i)]
+                base, twist = 0.25 * zeta, u4 * inverse_k4
+                f = x + L.STATE_DIM  # the rotor thrusts' rows
+                e = p + PLANT_EFFICIENCY
+                d0, q0 = rotor_thrust(
+                    base + (-u2 + u3) * inverse_s4 + twist,
+                    s[_plant_at(e, i)],
+                    lower,
+                    upper,
+                    inverse_lag,
+                    s[_plant_at(f, i)],
+                )
+                d1, q1 = rotor_thrust(
+                    base + (u2 - u3) * inverse_s4 + twist, s[_plant_at(e + 1, i)], lower, upper, inverse_lag,
+                    s[_plant_at(f + 1, i)],
+                )  # fmt: skip
+                d2, q2 = rotor_thrust(
+                    base + (u2 + u3) * inverse_s4 - twist, s[_plant_at(e + 2, i)], lower, upper, inverse_lag,
+                    s[_plant_at(f + 2, i)],
+                )  # fmt: skip
+                d3, q3 = rotor_thrust(
+                    base + (-u2 - u3) * inverse_s4 - twist, s[_plant_at(e + 3, i)], lower, upper, inverse_lag,
+                    s[_plant_at(f + 3, i)],
+                )  # fmt: skip
+                thrust = (d0 + d1 + d2 + d3) if on else zeta
+                torque_x = half * (-d0 + d1 + d2 - d3) if on else u2
+                torque_y = half * (d0 - d1 + d2 - d3) if on else u3
+                torque_z = yaw * (d0 + d1 - d2 - d3) if on else u4
+            else:  # the wrench the inner loop asks for
+                thrust, torque_x, torque_y, torque_z = zeta, u2, u3, u4
+            inverse_mass = s[_plant_at(p + PLANT_INVERSE_MASS, i)]
+            inverse_ixx, inverse_iyy = (
+                s[_plant_at(p + PLANT_INVERSE_INERTIA, i)],
+                s[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)],
+            )
+            inverse_izz = s[_plant_at(p + PLANT_INVERSE_INERTIA + 2, i)]
+            gyro_x, gyro_y, gyro_z = (
+                s[_plant_at(p + PLANT_GYRO, i)],
+                s[_plant_at(p + PLANT_GYRO + 1, i)],
+                s[_plant_at(p + PLANT_GYRO + 2, i)],
+            )
+            s[_plant_at(k + L.POSITION_X, i)] = s[_plant_at(x + L.VELOCITY_X, i)]  # no inner loop: see
+            s[_plant_at(k + L.POSITION_X + 1, i)] = s[_plant_at(x + L.VELOCITY_X + 1, i)]  # closed_loop_rhs_lanes
+            s[_plant_at(k + L.POSITION_X + 2, i)] = s[_plant_at(x + L.VELOCITY_X + 2, i)]
+            force = p + PLANT_FORCE
+            s[_plant_at(k + L.VELOCITY_X, i)] = (s[_plant_at(force, i)] - thrust * a0) * inverse_mass
+            s[_plant_at(k + L.VELOCITY_X + 1, i)] = (s[_plant_at(force + 1, i)] - thrust * a1) * inverse_mass
+            s[_plant_at(k + L.VELOCITY_X + 2, i)] = (
+                s[_plant_at(force + 2, i)] - thrust * a2
+            ) * inverse_mass + c.gravity
+            s[_plant_at(k + L.THRUST, i)] = xi
+            s[_plant_at(k + L.THRUST_RATE, i)] = u1
+            s[_plant_at(k + L.ROLL, i)] = eta
+            s[_plant_at(k + L.PITCH, i)] = beta
+            s[_plant_at(k + L.YAW, i)] = gamma
+            s[_plant_at(k + L.ROLL_RATE, i)] = gyro_x * beta * gamma + torque_x * inverse_ixx
+            s[_plant_at(k + L.PITCH_RATE, i)] = gyro_y * eta * gamma + torque_y * inverse_iyy
+            s[_plant_at(k + L.YAW_RATE, i)] = gyro_z * eta * beta + torque_z * inverse_izz
+            if rotors:
+                s[_plant_at(k + L.STATE_DIM, i)] = q0 if on else 0.0
+                s[_plant_at(k + L.STATE_DIM + 1, i)] = q1 if on else 0.0
+                s[_plant_at(k + L.STATE_DIM + 2, i)] = q2 if on else 0.0
+                s[_plant_at(k + L.STATE_DIM + 3, i)] = q3 if on else 0.0
+
+    rhs.__name__ = rhs.__qualname__ = "plant_rhs_lanes" if rotors else "rigid_rhs_lanes"
+    return njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)(rhs)
 
 
-@njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)
-def plant_rk4_lanes(n, dt, substeps, c, s):
-    """RK4 of the n plants and their rotors held in a flat plant scratch ``s``
-    (:data:`PLANT_SCRATCH_SIZE`,), like :func:`rk4_lanes`: the 18 integrated rows advanced in
-    place, the command and the plant (its force included) held over ``dt`` (numpy twin:
-    :func:`~quadform_env.physics.integrate.plant_step_numpy`)."""
-    h = dt / substeps
-    x, stage, k, total = PLANT_STATE, PLANT_STAGE, PLANT_K, PLANT_SUM
-    for _ in range(substeps):
-        for j in range(PLANT_ROWS):
-            for i in range(n):
-                s[_plant_at(stage + j, i)] = s[_plant_at(x + j, i)]
-        for q in range(4):
-            plant_rhs_lanes(s, n, c)
-            rk4_update_rows(s, n, q, h, PLANT_ROWS, x, stage, k, total, PLANT_BLOCK)
+#: :func:`_plant_rhs` with the rotor model: rows :data:`PLANT_K` … +17.
+plant_rhs_lanes = _plant_rhs(True)
+#: :func:`_plant_rhs` of plants without rotors (their wrench is the inner loop's): rows
+#: :data:`PLANT_K` … +13, from the plant rows up to :data:`PLANT_ROTOR`; for each lane the
+#: numbers :data:`plant_rhs_lanes` computes for a lane with its rotor model off.
+rigid_rhs_lanes = _plant_rhs(False)
+
+
+def _plant_rk4_lanes(rotors: bool):
+    """RK4 of the plant lanes with the rotor model (``rotors``: 18 integrated rows) or without
+    it (the 14 states), a closure constant like :func:`_plant_rhs`."""
+    rows = PLANT_ROWS if rotors else L.STATE_DIM
+
+    def lanes(n, dt, substeps, c, s):
+        """RK4 of the n plants (and their rotors, with the rotor model) held in a flat plant
+        scratch ``s`` (:data:`PLANT_SCRATCH_SIZE`,), like :func:`rk4_lanes`: the integrated
+        rows advanced in place, the command and the plant (its force included) held over
+        ``dt`` (numpy twin: :func:`~quadform_env.physics.integrate.plant_step_numpy`)."""
+        h = dt / substeps
+        x, stage, k, total = PLANT_STATE, PLANT_STAGE, PLANT_K, PLANT_SUM
+        for _ in range(substeps):
+            for j in range(rows):
+                for i in range(n):
+                    s[_plant_at(stage + j, i)] = s[_plant_at(x + j, i)]
+            for q in range(4):
+                if rotors:
+                    plant_rhs_lanes(s, n, c)
+                else:
+                    rigid_rhs_lanes(s, n, c)
+                rk4_update_rows(s, n, q, h, rows, x, stage, k, total, PLANT_BLOCK)
+
+    lanes.__name__ = lanes.__qualname__ = "plant_rk4_lanes" if rotors else "rigid_rk4_lanes"
+    return njit(cache=True, **COMPILED_ONLY, **LANE_FLAGS)(lanes)
+
+
+#: The plant lanes' RK4 with the rotor model (the 14 states and the 4 rotor thrusts).
+plant_rk4_lanes = _plant_rk4_lanes(True)
+#: The plant lanes' RK4 without rotors (the 14 states).
+rigid_rk4_lanes = _plant_rk4_lanes(False)
 
 
 @njit(cache=True, error_model="numpy")
-def plant_reciprocals(n, s):
-    """The plant rows of a plant scratch ``s`` in the forms :func:`plant_rhs_lanes` multiplies
+def body_reciprocals(n, s):
+    """The body rows of a plant scratch ``s`` in the forms :func:`plant_rhs_lanes` multiplies
     by, in place, for its first n lanes: M_p → 1/M_p, I_p → 1/I_p and the gyroscopic
-    coefficients, and the rotor rows (on, l, k_m, f_min, f_max, τ_m) → (on, l/√2, k_m, f_min,
-    f_max, 1/τ_m or 0, 1/(4 l/√2) or 0, 1/(4 k_m) or 0); a pass over contiguous rows of its own
-    (the numpy error model: a division by zero gives inf, and the branch not taken drops it),
-    which the compiler vectorises, where the gather of each lane from its team did not."""
-    p, rotor = PLANT_PARAMS, PLANT_PARAMS + PLANT_ROTOR
+    coefficients; a pass over contiguous rows of its own, which the compiler vectorises, where
+    the gather of each lane from its team did not."""
+    p = PLANT_PARAMS
     for i in range(n):
         s[_plant_at(p + PLANT_INVERSE_MASS, i)] = 1.0 / s[_plant_at(p + PLANT_INVERSE_MASS, i)]
         ixx, iyy = s[_plant_at(p + PLANT_INVERSE_INERTIA, i)], s[_plant_at(p + PLANT_INVERSE_INERTIA + 1, i)]
@@ -614,6 +653,16 @@ def plant_reciprocals(n, s):
         s[_plant_at(p + PLANT_GYRO, i)] = (iyy - izz) / ixx
         s[_plant_at(p + PLANT_GYRO + 1, i)] = (izz - ixx) / iyy
         s[_plant_at(p + PLANT_GYRO + 2, i)] = (ixx - iyy) / izz
+
+
+@njit(cache=True, error_model="numpy")
+def rotor_reciprocals(n, s):
+    """The rotor rows of a plant scratch ``s`` (on, l, k_m, f_min, f_max, τ_m) → (on, l/√2, k_m,
+    f_min, f_max, 1/τ_m or 0, 1/(4 l/√2) or 0, 1/(4 k_m) or 0) in place, for its first n lanes,
+    like :func:`body_reciprocals` (the numpy error model: a division by zero gives inf, and the
+    branch not taken drops it)."""
+    rotor = PLANT_PARAMS + PLANT_ROTOR
+    for i in range(n):
         on = s[_plant_at(rotor, i)] > 0.5
         half = s[_plant_at(rotor + 1, i)] / np.sqrt(2.0)
         yaw, lag = s[_plant_at(rotor + 2, i)], s[_plant_at(rotor + 5, i)]
@@ -623,62 +672,84 @@ def plant_reciprocals(n, s):
         s[_plant_at(rotor + 7, i)] = 1.0 / (4.0 * yaw) if on else 0.0
 
 
-@njit(cache=True, **COMPILED_ONLY)
-def plant_rk4_team_block(states, world, commands, teams, start, stop, dt, substeps, c, scratch):
-    """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of the teams listed in
-    ``teams``, numbered down the list like :func:`rk4_team_block`: ``states`` (B, A, 14), the rotor thrusts
-    ``world.rotor_thrust`` (B, A, 4) in place, ``commands`` (B, A, 4) held, the plant and
-    rotor arrays of ``world`` (a :class:`~quadform_env.sim.step_data.WorldStruct`, its arrays
-    bound to local names: a ``StructRef``'s fields are reloaded at each use in a loop that
-    writes). Gathers each lane (:func:`padded_lanes` of them), then :func:`plant_reciprocals`."""
-    n, agents = stop - start, states.shape[1]
-    lanes = padded_lanes(n, PLANT_BLOCK)
-    thrusts, efficiency, force, mass, inertia = (
-        world.rotor_thrust,
-        world.rotor_efficiency,
-        world.force,
-        world.mass,
-        world.inertia,
-    )
-    rotor_on, arm, yaw, lag, lower, upper = (
-        world.rotor_on,
-        world.rotor_arm,
-        world.rotor_yaw,
-        world.rotor_lag,
-        world.rotor_min,
-        world.rotor_max,
-    )
-    p = PLANT_PARAMS
-    rotor = p + PLANT_ROTOR
-    for i in range(lanes):
-        k = start + min(i, n - 1)
-        t = k // agents
-        b, a = teams[t], k - t * agents
-        for j in range(L.STATE_DIM):
-            scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
-        for j in range(4):
-            scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)] = thrusts[b, a, j]
-            scratch[_plant_at(PLANT_COMMAND + j, i)] = commands[b, a, j]
-            scratch[_plant_at(p + PLANT_EFFICIENCY + j, i)] = efficiency[b, a, j]
-        scratch[_plant_at(p + PLANT_INVERSE_MASS, i)] = mass[b, a]
-        for j in range(3):
-            scratch[_plant_at(p + PLANT_INVERSE_INERTIA + j, i)] = inertia[b, a, j]
-            scratch[_plant_at(p + PLANT_FORCE + j, i)] = force[b, a, j]
-        scratch[_plant_at(rotor, i)] = 1.0 if rotor_on[b, a] else 0.0
-        scratch[_plant_at(rotor + 1, i)] = arm[b, a]
-        scratch[_plant_at(rotor + 2, i)] = yaw[b, a]
-        scratch[_plant_at(rotor + 3, i)] = lower[b, a]
-        scratch[_plant_at(rotor + 4, i)] = upper[b, a]
-        scratch[_plant_at(rotor + 5, i)] = lag[b, a]
-    plant_reciprocals(lanes, scratch)
-    plant_rk4_lanes(lanes, dt, substeps, c, scratch)
-    for i in range(n):
-        t = (start + i) // agents
-        b, a = teams[t], start + i - t * agents
-        for j in range(L.STATE_DIM):
-            states[b, a, j] = scratch[_plant_at(PLANT_STATE + j, i)]
-        for j in range(4):
-            thrusts[b, a, j] = scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)]
+def _plant_team_block(rotors: bool):
+    """The plant RK4 of a block of quadrotors with the rotor model (``rotors``) or without it,
+    a closure constant like :func:`_plant_rhs`."""
+
+    def block(states, world, commands, teams, start, stop, dt, substeps, c, scratch):
+        """RK4 of the plants start … stop−1 (at most :data:`PLANT_BLOCK`) of the teams listed in
+        ``teams``, numbered down the list like :func:`rk4_team_block`: ``states`` (B, A, 14),
+        ``commands`` (B, A, 4) held, the plant arrays of ``world`` (a
+        :class:`~quadform_env.sim.step_data.WorldStruct`, its arrays bound to local names: a
+        ``StructRef``'s fields are reloaded at each use in a loop that writes) and, with the
+        rotor model, the rotor arrays and the rotor thrusts ``world.rotor_thrust`` (B, A, 4) in
+        place. Gathers each lane (:func:`padded_lanes` of them), then the reciprocals
+        (:func:`body_reciprocals`, :func:`rotor_reciprocals`)."""
+        n, agents = stop - start, states.shape[1]
+        lanes = padded_lanes(n, PLANT_BLOCK)
+        thrusts, efficiency, force, mass, inertia = (
+            world.rotor_thrust,
+            world.rotor_efficiency,
+            world.force,
+            world.mass,
+            world.inertia,
+        )
+        rotor_on, arm, yaw, lag, lower, upper = (
+            world.rotor_on,
+            world.rotor_arm,
+            world.rotor_yaw,
+            world.rotor_lag,
+            world.rotor_min,
+            world.rotor_max,
+        )
+        p = PLANT_PARAMS
+        rotor = p + PLANT_ROTOR
+        for i in range(lanes):
+            k = start + min(i, n - 1)
+            t = k // agents
+            b, a = teams[t], k - t * agents
+            for j in range(L.STATE_DIM):
+                scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
+            for j in range(4):
+                scratch[_plant_at(PLANT_COMMAND + j, i)] = commands[b, a, j]
+            scratch[_plant_at(p + PLANT_INVERSE_MASS, i)] = mass[b, a]
+            for j in range(3):
+                scratch[_plant_at(p + PLANT_INVERSE_INERTIA + j, i)] = inertia[b, a, j]
+                scratch[_plant_at(p + PLANT_FORCE + j, i)] = force[b, a, j]
+            if rotors:
+                for j in range(4):
+                    scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)] = thrusts[b, a, j]
+                    scratch[_plant_at(p + PLANT_EFFICIENCY + j, i)] = efficiency[b, a, j]
+                scratch[_plant_at(rotor, i)] = 1.0 if rotor_on[b, a] else 0.0
+                scratch[_plant_at(rotor + 1, i)] = arm[b, a]
+                scratch[_plant_at(rotor + 2, i)] = yaw[b, a]
+                scratch[_plant_at(rotor + 3, i)] = lower[b, a]
+                scratch[_plant_at(rotor + 4, i)] = upper[b, a]
+                scratch[_plant_at(rotor + 5, i)] = lag[b, a]
+        body_reciprocals(lanes, scratch)
+        if rotors:
+            rotor_reciprocals(lanes, scratch)
+            plant_rk4_lanes(lanes, dt, substeps, c, scratch)
+        else:
+            rigid_rk4_lanes(lanes, dt, substeps, c, scratch)
+        for i in range(n):
+            t = (start + i) // agents
+            b, a = teams[t], start + i - t * agents
+            for j in range(L.STATE_DIM):
+                states[b, a, j] = scratch[_plant_at(PLANT_STATE + j, i)]
+            if rotors:
+                for j in range(4):
+                    thrusts[b, a, j] = scratch[_plant_at(PLANT_STATE + L.STATE_DIM + j, i)]
+
+    block.__name__ = block.__qualname__ = "plant_rk4_team_block" if rotors else "rigid_rk4_team_block"
+    return njit(cache=True, **COMPILED_ONLY)(block)
+
+
+#: The plant RK4 of a block of quadrotors with the rotor model.
+plant_rk4_team_block = _plant_team_block(True)
+#: The plant RK4 of a block of quadrotors of teams without rotors (their thrusts left alone): for
+#: each quadrotor the numbers :data:`plant_rk4_team_block` computes with its rotor model off.
+rigid_rk4_team_block = _plant_team_block(False)
 
 
 def _rk4(loop, parallel):
@@ -835,9 +906,13 @@ def load_inner_functions(dtype=np.float64, world_type=None, fused_step: bool = F
             block.compile((rows, rows, nb.int64, nb.int64, real, nb.int64, record, row))
         _LOADED_INNER.add(block_group)
     if world_type is not None and world_type not in _LOADED_INNER:
-        plant_rhs_lanes.compile((row, nb.int64, record))
-        plant_rk4_lanes.compile((nb.int64, real, nb.int64, record, row))
-        plant_rk4_team_block.compile((team, world_type, team, index, nb.int64, nb.int64, real, nb.int64, record, row))
+        for rhs, lanes, block in (
+            (plant_rhs_lanes, plant_rk4_lanes, plant_rk4_team_block),
+            (rigid_rhs_lanes, rigid_rk4_lanes, rigid_rk4_team_block),
+        ):
+            rhs.compile((row, nb.int64, record))
+            lanes.compile((nb.int64, real, nb.int64, record, row))
+            block.compile((team, world_type, team, index, nb.int64, nb.int64, real, nb.int64, record, row))
         _LOADED_INNER.add(world_type)
 
 
@@ -912,6 +987,9 @@ __all__ = [
     "plant_rhs_lanes",
     "plant_rk4_lanes",
     "plant_rk4_team_block",
+    "rigid_rhs_lanes",
+    "rigid_rk4_lanes",
+    "rigid_rk4_team_block",
     "rk4",
     "rk4_block",
     "rk4_float32",

@@ -33,6 +33,7 @@ from quadform_env.physics.kernel import (
     SCRATCH_SIZE,
     load_inner_functions,
     plant_rk4_team_block,
+    rigid_rk4_team_block,
     rk4_team_block,
 )
 
@@ -238,12 +239,33 @@ def rk4_teams(teams, count, arrays, dt, substeps, settings, scratch):
 def plant_rk4_teams(teams, count, arrays, world, dt, substeps, settings, scratch):
     """The plant's RK4 step of the ``count`` teams listed first in ``teams`` (their own mass,
     inertia, force and rotors in ``world``), in blocks of
-    :data:`~quadform_env.physics.kernel.PLANT_BLOCK`."""
-    quadrotors = count * arrays.state.shape[1]
-    for start in range(0, quadrotors, PLANT_BLOCK):
-        stop = min(quadrotors, start + PLANT_BLOCK)
-        physics = settings[0].physics
-        plant_rk4_team_block(arrays.state, world, arrays.commands, teams, start, stop, dt, substeps, physics, scratch)
+    :data:`~quadform_env.physics.kernel.PLANT_BLOCK`: the teams with a rotor model on some
+    quadrotor through :func:`~quadform_env.physics.kernel.plant_rk4_team_block`, the others
+    (a wind, a force, a mass or inertia mismatch) through the lanes without rotors,
+    :func:`~quadform_env.physics.kernel.rigid_rk4_team_block` (the same numbers in about
+    three quarters of the time), each kind in one call per block however they interleave."""
+    agents = arrays.state.shape[1]
+    rotor_on = world.rotor_on
+    turning, rigid = np.empty(count, dtype=np.int64), np.empty(count, dtype=np.int64)
+    count_turning, count_rigid = 0, 0
+    for t in range(count):
+        b = teams[t]
+        rotors = False
+        for a in range(agents):
+            rotors |= rotor_on[b, a]
+        if rotors:
+            turning[count_turning] = b
+            count_turning += 1
+        else:
+            rigid[count_rigid] = b
+            count_rigid += 1
+    physics = settings[0].physics
+    for start in range(0, count_turning * agents, PLANT_BLOCK):
+        stop = min(count_turning * agents, start + PLANT_BLOCK)
+        plant_rk4_team_block(arrays.state, world, arrays.commands, turning, start, stop, dt, substeps, physics, scratch)
+    for start in range(0, count_rigid * agents, PLANT_BLOCK):
+        stop = min(count_rigid * agents, start + PLANT_BLOCK)
+        rigid_rk4_team_block(arrays.state, world, arrays.commands, rigid, start, stop, dt, substeps, physics, scratch)
 
 
 @njit(**COMPILED_ONLY)
@@ -456,10 +478,16 @@ def _fused_step_staged(loop, parallel, cache=True):
                 team_world = step_data.world  # inside the loop: see the step data's module
                 if team_world.plant_on[b]:
                     plant_scratch = np.empty(PLANT_SCRATCH_SIZE)
-                    plant_rk4_team_block(
-                        arrays.state, team_world, arrays.commands, everyone, start, stop, dt, substeps,
-                        settings[0].physics, plant_scratch,
-                    )  # fmt: skip
+                    if team_world.rotor_on[b].any():
+                        plant_rk4_team_block(
+                            arrays.state, team_world, arrays.commands, everyone, start, stop, dt, substeps,
+                            settings[0].physics, plant_scratch,
+                        )  # fmt: skip
+                    else:
+                        rigid_rk4_team_block(
+                            arrays.state, team_world, arrays.commands, everyone, start, stop, dt, substeps,
+                            settings[0].physics, plant_scratch,
+                        )  # fmt: skip
                 else:
                     scratch = np.empty(SCRATCH_SIZE)
                     rk4_team_block(
