@@ -23,7 +23,9 @@ from quadform_env.sim.streams import (
     episode_generator,
     philox4x64,
     philox4x64_numpy,
+    philox4x64_pair,
     purpose,
+    team_draws,
 )
 from quadform_env.task.config import build_scenario, build_task
 from quadform_env.task.task import FormationTask
@@ -99,8 +101,18 @@ def test_compiled_draws_are_the_numpy_twins():
     seeds = np.array([0, 3, 2**64 - 1, 99], np.uint64)
     episodes, steps = np.array([0, 5, 2, 1]), np.array([1, 0, 600, 7])
     active = np.array([True, True, True, False])
-    # widths whose last draw is the first of a block (5), the third (7), and none left over (8)
-    for normal, width in ((False, 7), (True, 5), (True, 7), (True, 8)):
+    # widths whose last draw is the first of a block (5, 13), the third (7), none left over (8),
+    # and blocks drawn in pairs with one left alone (13: three) or none (84: the sensor noise's 21)
+    for normal, width in (
+        (False, 7),
+        (False, 13),
+        (False, 84),
+        (True, 5),
+        (True, 7),
+        (True, 8),
+        (True, 13),
+        (True, 84),
+    ):
         compiled, twin = np.full((4, width), -9.0), np.full((4, width), -9.0)
         word = np.uint64(purpose("x", 3, 2))
         _fill(seeds, episodes, steps, word, active, compiled, normal)
@@ -111,6 +123,23 @@ def test_compiled_draws_are_the_numpy_twins():
             np.testing.assert_array_equal(compiled, twin)
         assert (compiled[3] == -9.0).all()  # inactive rows untouched
         assert len(set(compiled[:3].ravel().tolist())) == 3 * width  # distinct keys, steps and blocks
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not installed")
+def test_paired_blocks_are_single_blocks_and_a_later_first_block_is_the_stream_further_on():
+    """Two interleaved blocks are the two blocks of :func:`philox4x64`, carries of the counter
+    included; draws from block f on are the whole stream's draws 4f on, as the wind's impulse
+    directions take them."""
+    counter = [np.uint64(2**64 - 1), np.uint64(7), np.uint64(2**64 - 1), np.uint64(1)]
+    key = (np.uint64(2**64 - 3), np.uint64(5))
+    pair = philox4x64_pair(*counter, *key)
+    after = [np.uint64(2**64 - 1), np.uint64(7), np.uint64(0), np.uint64(1)]  # c2 + 1 wraps to 0
+    assert [int(w) for w in pair] == [int(w) for w in philox4x64(*counter, *key) + philox4x64(*after, *key)]
+    for normal in (False, True):
+        whole, tail = np.empty(40), np.empty(40 - 12)
+        team_draws(np.uint64(11), np.uint64(2), np.uint64(30), np.uint64(9), whole, normal)
+        team_draws(np.uint64(11), np.uint64(2), np.uint64(30), np.uint64(9), tail, normal, 3)
+        np.testing.assert_array_equal(tail, whole[12:])
 
 
 def test_the_draws_have_the_distributions_they_name():

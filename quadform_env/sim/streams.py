@@ -184,6 +184,28 @@ def philox4x64(c0, c1, c2, c3, k0, k1):
     return c0, c1, c2, c3
 
 
+@njit(inline="always")
+def philox4x64_pair(c0, c1, c2, c3, k0, k1):
+    """The Philox4x64-10 blocks of counters (c0, c1, c2, c3) and (c0, c1, c2 + 1, c3) under key
+    (k0, k1), their rounds interleaved: eight uint64 words, each block's four as
+    :func:`philox4x64` gives them. A block's ten rounds are a chain of dependent 128-bit
+    multiplies; two chains side by side keep the multiplier busy (2.5 against 1.7 ns a word,
+    timed alone; four chains spill registers: 2.2 ns)."""
+    a0, a1, a2, a3 = c0, c1, c2, c3
+    b0, b1, b2, b3 = c0, c1, c2 + np.uint64(1), c3
+    for r in range(10):
+        if r:
+            k0 += _W0
+            k1 += _W1
+        high_a0, low_a0 = _mulhilo(_M0, a0)
+        high_a1, low_a1 = _mulhilo(_M1, a2)
+        high_b0, low_b0 = _mulhilo(_M0, b0)
+        high_b1, low_b1 = _mulhilo(_M1, b2)
+        a0, a1, a2, a3 = high_a1 ^ a1 ^ k0, low_a1, high_a0 ^ a3 ^ k1, low_a0
+        b0, b1, b2, b3 = high_b1 ^ b1 ^ k0, low_b1, high_b0 ^ b3 ^ k1, low_b0
+    return a0, a1, a2, a3, b0, b1, b2, b3
+
+
 def philox4x64_numpy(counter: np.ndarray, key: np.ndarray) -> np.ndarray:
     """Numpy twin of :func:`philox4x64` over arrays: counters (..., 4) and keys (..., 2)
     uint64 (broadcast) to blocks (..., 4) uint64."""
@@ -211,6 +233,25 @@ def _philox4x64_numpy(counter: np.ndarray, key: np.ndarray) -> np.ndarray:
     return np.stack(c, axis=-1)
 
 
+@njit(inline="always")
+def _store_block(out, m, w0, w1, w2, w3, last_v):
+    """The uniforms of one block's words w0 … w3 into draws m … m + 3 of ``out`` (those below its
+    size); returns the partner of an odd last draw when the block holds it (else ``last_v``)."""
+    size = out.shape[0]
+    out[m] = (w0 >> _11) * _TO_UNIT
+    if m + 1 < size:
+        out[m + 1] = (w1 >> _11) * _TO_UNIT
+    else:
+        last_v = (w1 >> _11) * _TO_UNIT
+    if m + 2 < size:
+        out[m + 2] = (w2 >> _11) * _TO_UNIT
+    if m + 3 < size:
+        out[m + 3] = (w3 >> _11) * _TO_UNIT
+    elif m + 2 < size:
+        last_v = (w3 >> _11) * _TO_UNIT
+    return last_v
+
+
 @njit(error_model="numpy")
 def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
     """Fill ``out`` (K,) with the K draws of one team: uniforms in [0, 1), or standard normals
@@ -218,29 +259,24 @@ def team_draws(seed, episode, step, purpose_word, out, normal, first_block=0):
     ``episode``) (the compiled stages call it for each team they draw for); from block
     ``first_block`` on (draw 4 ``first_block`` of the stream lands in ``out[0]``).
 
-    Three passes over ``out``: the uniforms, block by block; the radii √(−2 ln(1 − u)) of the
-    pairs (:func:`log_of_normal`); their angles 2πv by :func:`~quadform_env.physics.kernel.sincos`.
-    Both are within 1 ulp of libm, and the compiler vectorises them where it could not vectorise
-    libm's calls (in one pass with libm's logarithm, its calls were 57 % of the time of a step's
-    sensor noise; with libm's logarithm in a pass of its own, the logarithm was a third)."""
+    Three passes over ``out``: the uniforms, two blocks at a time (:func:`philox4x64_pair`);
+    the radii √(−2 ln(1 − u)) of the pairs (:func:`log_of_normal`); their angles 2πv by
+    :func:`~quadform_env.physics.kernel.sincos`. Both are within 1 ulp of libm, and the compiler
+    vectorises them where it could not vectorise libm's calls (in one pass with libm's
+    logarithm, its calls were 57 % of the time of a step's sensor noise; with libm's logarithm in
+    a pass of its own, the logarithm was a third)."""
     size = out.shape[0]
     p, domain = np.uint64(purpose_word), np.uint64(STEP_DOMAIN)
     k0, k1, k = np.uint64(seed), np.uint64(episode), np.uint64(step)
+    blocks = (size + 3) // 4
     last_v = 0.0  # the partner of an odd last draw
-    for j in range((size + 3) // 4):
-        w0, w1, w2, w3 = philox4x64(k, p, np.uint64(j + first_block), domain, k0, k1)
-        m = 4 * j
-        out[m] = (w0 >> _11) * _TO_UNIT
-        if m + 1 < size:
-            out[m + 1] = (w1 >> _11) * _TO_UNIT
-        else:
-            last_v = (w1 >> _11) * _TO_UNIT
-        if m + 2 < size:
-            out[m + 2] = (w2 >> _11) * _TO_UNIT
-        if m + 3 < size:
-            out[m + 3] = (w3 >> _11) * _TO_UNIT
-        elif m + 2 < size:
-            last_v = (w3 >> _11) * _TO_UNIT
+    for j in range(0, blocks - 1, 2):  # two blocks at a time (philox4x64_pair), the last alone
+        a0, a1, a2, a3, b0, b1, b2, b3 = philox4x64_pair(k, p, np.uint64(j + first_block), domain, k0, k1)
+        last_v = _store_block(out, 4 * j, a0, a1, a2, a3, last_v)
+        last_v = _store_block(out, 4 * j + 4, b0, b1, b2, b3, last_v)
+    if blocks % 2:
+        w0, w1, w2, w3 = philox4x64(k, p, np.uint64(blocks - 1 + first_block), domain, k0, k1)
+        last_v = _store_block(out, 4 * (blocks - 1), w0, w1, w2, w3, last_v)
     if not normal:
         return
     pairs = size // 2
@@ -358,6 +394,7 @@ __all__ = [
     "log_of_normal",
     "philox4x64",
     "philox4x64_numpy",
+    "philox4x64_pair",
     "purpose",
     "team_draws",
 ]
