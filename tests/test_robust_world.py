@@ -500,3 +500,36 @@ def test_the_rotors_start_at_the_targets_of_the_hovering_wrench():
         clipped = world.rotor_min > wrench[..., 0] / 4.0
         assert clipped.any() and (~clipped).any()
         assert len(np.unique(world.rotor_efficiency[0, 0])) == 4
+
+
+@pytest.mark.skipif(not AVAILABLE, reason="needs numba")
+def test_a_one_team_world_reset_in_one_call_writes_what_the_numpy_reset_writes():
+    """The compiled reset of one team's world rows (a team's reset) leaves the world and the
+    staged data's flags as the numpy reset does, and the other teams' rows alone."""
+    from quadform_env.sim.effects import reset_world
+    from quadform_env.sim.step_data import reset_world_team
+
+    task = FormationTask(build_scenario("train", disturbances="combined"), 3, action_mode="residual")
+    task.reset(4)
+    for _ in range(12):
+        task.step(np.full((3, task.num_followers, 4), 0.3))
+    effects = task.team.effects
+    arrays = list(effects.world) + [data.active for data in effects._staged]
+    dirty = [a.copy() for a in arrays]
+    assert effects.world.force[1].any() and effects.world.rotor_on[1].any() and effects.world.plant_on[1]
+    params = effects.scenario.params
+    reset_world_team(
+        effects.step_arguments[0], 1, params.mass, params.inertia_xx, params.inertia_yy, params.inertia_zz,
+        effects._static_links,
+    )  # fmt: skip
+    compiled = [a.copy() for a in arrays]
+    for a, saved in zip(arrays, dirty, strict=True):
+        a[...] = saved
+    reset_world(effects.world, effects.scenario, slice(1, 2), effects._static_links)
+    for data in effects._staged:
+        data.active[1:2] = False
+    names = list(effects.world._fields) + ["active"] * len(effects._staged)
+    for name, a, b, before in zip(names, compiled, arrays, dirty, strict=True):
+        np.testing.assert_array_equal(a, b, err_msg=name)
+        if name not in ("history", "check_leader_reachable"):  # the others lead with the team
+            np.testing.assert_array_equal(a[[0, 2]], before[[0, 2]], err_msg=name)

@@ -579,6 +579,9 @@ class BoundEffects:
         #: whether some effect draws its per-step numbers in Python (:meth:`Effect.draw`)
         self.draws_in_python = bool(self._drawing)
         self._staged = staged_data(self.builtin)
+        #: the data whose active flags a one-team reset clears in Python (the staged ones: see
+        #: :func:`~quadform_env.sim.step_data.reset_world_team`)
+        self._unstaged = tuple(data for data in self._all_data if not any(data is s for s in self._staged))
 
     #: Attribute holding the compiled step's arguments (built on first use, dropped by pickle).
     _STEP_ARGUMENTS = "_step_arguments"
@@ -606,10 +609,23 @@ class BoundEffects:
         draws, then the per-episode draws of the effects of its world, in the order of
         :attr:`effects` (a team reset calls it for one team at a time)."""
         rows = team_rows(teams)
-        reset_world(self.world, self.scenario, rows, self._static_links)
+        if teams.size == 1 and self._STEP_ARGUMENTS in self.__dict__:
+            # the world's rows and the staged data's flags in one call, once the compiled step has
+            # built its step data (a first reset and the numpy engine compile nothing here)
+            from .step_data import reset_world_team
+
+            params = self.scenario.params
+            reset_world_team(
+                self.step_arguments[0], int(teams[0]), params.mass, params.inertia_xx, params.inertia_yy,
+                params.inertia_zz, self._static_links,
+            )  # fmt: skip
+            cleared = self._unstaged
+        else:
+            reset_world(self.world, self.scenario, rows, self._static_links)
+            cleared = self._all_data
         if len(self.membership) > 1:  # a team reset draws its option as a scalar
             self.choice[rows] = self._choose_one(rng) if teams.size == 1 else self._choose(rng, teams.size)
-        for data in self._all_data:
+        for data in cleared:
             data.active[rows] = False
         if teams.size == 1:  # a team reset: only the effects of the option it drew
             self._reset_effects(self._option_effects[self.choice[rows][0]], rng, teams, arrays)

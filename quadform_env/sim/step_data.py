@@ -65,10 +65,51 @@ if AVAILABLE:  # pragma: no branch - the numpy engine never builds one
         their arrays."""
         return StepData(WorldStruct(*world), force, wind, noise, loss, switching)
 
+    @njit(cache=True)
+    def reset_world_team(step_data, b, mass, inertia_xx, inertia_yy, inertia_zz, links):
+        """Team ``b``'s rows of the world in ``step_data`` to the nominal world (what
+        :func:`~quadform_env.sim.effects.reset_world` writes for one team: no force, the plant
+        of mass ``mass`` [kg] and inertia (``inertia_xx``, ``inertia_yy``, ``inertia_zz``)
+        [kg m²], ideal rotors, no sensor error, the static ``links`` (N, S) up, undelayed and
+        received, a fresh history, every world flag cleared) and every built-in stage's data
+        inactive for it, in one call: a team's reset wrote them in eighteen numpy assignments,
+        a fifth of a `robust` team's per-episode draws."""
+        w = step_data.world
+        force, masses, inertia, rotor_on = w.force, w.mass, w.inertia, w.rotor_on
+        efficiency, noise = w.rotor_efficiency, w.noise
+        delay, up, received, age = w.link_delay, w.link_up, w.link_received, w.link_age
+        for a in range(force.shape[1]):
+            for k in range(3):
+                force[b, a, k] = 0.0
+            masses[b, a] = mass
+            inertia[b, a, 0], inertia[b, a, 1], inertia[b, a, 2] = inertia_xx, inertia_yy, inertia_zz
+            rotor_on[b, a] = False
+            for k in range(efficiency.shape[2]):
+                efficiency[b, a, k] = 1.0
+            for k in range(noise.shape[2]):
+                noise[b, a, k] = 0.0
+        for i in range(up.shape[1]):
+            for slot in range(up.shape[2]):
+                delay[b, i, slot] = 0
+                up[b, i, slot] = links[i, slot]
+                received[b, i, slot] = True
+                age[b, i, slot] = 0
+        w.fresh[b] = True
+        w.leader_reachable[b] = True
+        w.plant_on[b] = False
+        w.links_on[b] = False
+        step_data.force.active[b] = False
+        step_data.wind.active[b] = False
+        step_data.noise.active[b] = False
+        step_data.loss.active[b] = False
+        step_data.switching.active[b] = False
+
 else:  # pragma: no cover
 
     def pack_step_data(world, force, wind, noise, loss, switching):
         raise RuntimeError("the fused step's data need numba: pip install numba")
 
+    reset_world_team = None
 
-__all__ = ["FIELDS", "pack_step_data"]
+
+__all__ = ["FIELDS", "pack_step_data", "reset_world_team"]
