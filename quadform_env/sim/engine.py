@@ -244,8 +244,8 @@ def plant_rk4_teams(teams, count, arrays, world, dt, substeps, settings, scratch
     (a wind, a force, a mass or inertia mismatch) through the lanes without rotors,
     :func:`~quadform_env.physics.kernel.rigid_rk4_team_block` (the same numbers in about
     three quarters of the time), each kind in one call per block however they interleave."""
-    agents = arrays.state.shape[1]
-    rotor_on = world.rotor_on
+    state, commands, rotor_on = arrays.state, arrays.commands, world.rotor_on  # see broadcast_teams
+    agents = state.shape[1]
     turning, rigid = np.empty(count, dtype=np.int64), np.empty(count, dtype=np.int64)
     count_turning, count_rigid = 0, 0
     for t in range(count):
@@ -262,10 +262,10 @@ def plant_rk4_teams(teams, count, arrays, world, dt, substeps, settings, scratch
     physics = settings[0].physics
     for start in range(0, count_turning * agents, PLANT_BLOCK):
         stop = min(count_turning * agents, start + PLANT_BLOCK)
-        plant_rk4_team_block(arrays.state, world, arrays.commands, turning, start, stop, dt, substeps, physics, scratch)
+        plant_rk4_team_block(state, world, commands, turning, start, stop, dt, substeps, physics, scratch)
     for start in range(0, count_rigid * agents, PLANT_BLOCK):
         stop = min(count_rigid * agents, start + PLANT_BLOCK)
-        rigid_rk4_team_block(arrays.state, world, arrays.commands, rigid, start, stop, dt, substeps, physics, scratch)
+        rigid_rk4_team_block(state, world, commands, rigid, start, stop, dt, substeps, physics, scratch)
 
 
 @njit(**COMPILED_ONLY)
