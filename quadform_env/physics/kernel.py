@@ -490,9 +490,9 @@ def _plant_rhs(rotors: bool):
 
     def rhs(s, n, c):
         r"""Rows :data:`PLANT_K` … +17 of a plant scratch ``s`` ← (Π', ḟ) of the n plants whose
-        stage states are the rows :data:`PLANT_STAGE` … +17, for plants that differ from the
-        nominal model the inner loop inverts (numpy twin:
-        :func:`~quadform_env.physics.integrate.plant_derivative`).
+        stage states are the rows :data:`PLANT_STAGE` … +17 (without the rotor model: rows
+        … +13 ← Π' from the rows … +13), for plants that differ from the nominal model the
+        inner loop inverts (numpy twin: :func:`~quadform_env.physics.integrate.plant_derivative`).
 
         U = inner_loop(Π, r; nominal) as in the nominal kernel; with the rotor model on, the
         rotors turn (ζ, u2, u3, u4) into the realised wrench: commands f_cmd = M⁻¹ (ζ, τ) of the
@@ -500,8 +500,9 @@ def _plant_rhs(rotors: bool):
         through :func:`rotor_thrust`, then T = Σ f, τx = (l/√2)(−f0 + f1 + f2 − f3), τy =
         (l/√2)(f0 − f1 + f2 − f3), τz = k_m (f0 + f1 − f2 − f3); with it off, the wrench passes
         and ḟ = 0. The plant: v̇ = (F − T a)/M_p + g e3, ω̇ = f_ω(I_p) + τ/I_p. Each division by a
-        plant parameter is a product with its reciprocal from the plant rows (:data:`PLANT_ROTOR` …),
-        which :func:`plant_rk4_team_block` computes once per step."""
+        plant parameter is a product with its reciprocal from the plant rows (:data:`PLANT_PARAMS`
+        …), which the team block computes once per step (:func:`body_reciprocals`,
+        :func:`rotor_reciprocals`)."""
         x, t, r, p, k = PLANT_STAGE, PLANT_TRIG, PLANT_COMMAND, PLANT_PARAMS, PLANT_K
         trig_rows(s, n, x + L.ROLL, t, PLANT_BLOCK)
         m = c.mass
