@@ -242,8 +242,9 @@ def plant_rk4_teams(teams, count, arrays, world, dt, substeps, settings, scratch
     :data:`~quadform_env.physics.kernel.PLANT_BLOCK`: the teams with a rotor model on some
     quadrotor through :func:`~quadform_env.physics.kernel.plant_rk4_team_block`, the others
     (a wind, a force, a mass or inertia mismatch) through the lanes without rotors,
-    :func:`~quadform_env.physics.kernel.rigid_rk4_team_block` (the same numbers in about
-    three quarters of the time), each kind in one call per block however they interleave."""
+    :func:`~quadform_env.physics.kernel.rigid_rk4_team_block` (the same numbers without the
+    rotor model's work: the `wind` world's plant part 1.07× of the nominal call against 1.19×
+    at B = 256), each kind in one call per block however they interleave."""
     state, commands, rotor_on = arrays.state, arrays.commands, world.rotor_on  # see broadcast_teams
     agents = state.shape[1]
     turning, rigid = np.empty(count, dtype=np.int64), np.empty(count, dtype=np.int64)
