@@ -422,6 +422,14 @@ def rk4_block(states, commands, start, stop, dt, substeps, c, scratch):
             states[start + i, j] = scratch[_at(LANE_STATE + j, i)]
 
 
+@njit(cache=True, inline="always")
+def team_quadrotor(teams, k, agents):
+    """(b, a): quadrotor k of a block numbered team by team down ``teams`` (k = t A + a for
+    agent a of team ``teams[t]``)."""
+    t = k // agents
+    return teams[t], k - t * agents
+
+
 @njit(cache=True, **COMPILED_ONLY)
 def rk4_team_block(states, commands, teams, start, stop, dt, substeps, c, scratch):
     """:func:`rk4_block` for the quadrotors of the teams listed in ``teams`` (int64) of B teams,
@@ -433,17 +441,14 @@ def rk4_team_block(states, commands, teams, start, stop, dt, substeps, c, scratc
     n, agents = stop - start, states.shape[1]
     lanes = padded_lanes(n, BLOCK)
     for i in range(lanes):
-        k = start + min(i, n - 1)
-        t = k // agents
-        b, a = teams[t], k - t * agents
+        b, a = team_quadrotor(teams, start + min(i, n - 1), agents)
         for j in range(L.STATE_DIM):
             scratch[_at(LANE_STATE + j, i)] = states[b, a, j]
         for j in range(L.INPUT_DIM):
             scratch[_at(LANE_COMMAND + j, i)] = commands[b, a, j]
     rk4_lanes(lanes, dt, substeps, c, scratch)
     for i in range(n):
-        t = (start + i) // agents
-        b, a = teams[t], start + i - t * agents
+        b, a = team_quadrotor(teams, start + i, agents)
         for j in range(L.STATE_DIM):
             states[b, a, j] = scratch[_at(LANE_STATE + j, i)]
 
@@ -706,9 +711,7 @@ def _plant_team_block(rotors: bool):
         p = PLANT_PARAMS
         rotor = p + PLANT_ROTOR
         for i in range(lanes):
-            k = start + min(i, n - 1)
-            t = k // agents
-            b, a = teams[t], k - t * agents
+            b, a = team_quadrotor(teams, start + min(i, n - 1), agents)
             for j in range(L.STATE_DIM):
                 scratch[_plant_at(PLANT_STATE + j, i)] = states[b, a, j]
             for j in range(4):
@@ -734,8 +737,7 @@ def _plant_team_block(rotors: bool):
         else:
             rigid_rk4_lanes(lanes, dt, substeps, c, scratch)
         for i in range(n):
-            t = (start + i) // agents
-            b, a = teams[t], start + i - t * agents
+            b, a = team_quadrotor(teams, start + i, agents)
             for j in range(L.STATE_DIM):
                 states[b, a, j] = scratch[_plant_at(PLANT_STATE + j, i)]
             if rotors:

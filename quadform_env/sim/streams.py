@@ -171,6 +171,14 @@ def log_of_normal(x):
     return far if wide else near
 
 
+@njit(inline="always")
+def _philox_round(c0, c1, c2, c3, k0, k1):
+    """One Philox4x64 round of counter (c0 … c3) under round key (k0, k1)."""
+    hi0, lo0 = _mulhilo(_M0, c0)
+    hi1, lo1 = _mulhilo(_M1, c2)
+    return hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
+
+
 @njit
 def philox4x64(c0, c1, c2, c3, k0, k1):
     """The Philox4x64-10 block of counter (c0 … c3) under key (k0, k1) (uint64): four uint64 words."""
@@ -178,9 +186,7 @@ def philox4x64(c0, c1, c2, c3, k0, k1):
         if r:
             k0 += _W0
             k1 += _W1
-        hi0, lo0 = _mulhilo(_M0, c0)
-        hi1, lo1 = _mulhilo(_M1, c2)
-        c0, c1, c2, c3 = hi1 ^ c1 ^ k0, lo1, hi0 ^ c3 ^ k1, lo0
+        c0, c1, c2, c3 = _philox_round(c0, c1, c2, c3, k0, k1)
     return c0, c1, c2, c3
 
 
@@ -197,12 +203,8 @@ def philox4x64_pair(c0, c1, c2, c3, k0, k1):
         if r:
             k0 += _W0
             k1 += _W1
-        high_a0, low_a0 = _mulhilo(_M0, a0)
-        high_a1, low_a1 = _mulhilo(_M1, a2)
-        high_b0, low_b0 = _mulhilo(_M0, b0)
-        high_b1, low_b1 = _mulhilo(_M1, b2)
-        a0, a1, a2, a3 = high_a1 ^ a1 ^ k0, low_a1, high_a0 ^ a3 ^ k1, low_a0
-        b0, b1, b2, b3 = high_b1 ^ b1 ^ k0, low_b1, high_b0 ^ b3 ^ k1, low_b0
+        a0, a1, a2, a3 = _philox_round(a0, a1, a2, a3, k0, k1)  # inlined: the two chains interleave
+        b0, b1, b2, b3 = _philox_round(b0, b1, b2, b3, k0, k1)
     return a0, a1, a2, a3, b0, b1, b2, b3
 
 
