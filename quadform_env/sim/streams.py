@@ -195,7 +195,7 @@ def philox4x64_pair(c0, c1, c2, c3, k0, k1):
     """The Philox4x64-10 blocks of counters (c0, c1, c2, c3) and (c0, c1, c2 + 1, c3) under key
     (k0, k1), their rounds interleaved: eight uint64 words, each block's four as
     :func:`philox4x64` gives them. A block's ten rounds are a chain of dependent 128-bit
-    multiplies; two chains side by side keep the multiplier busy (2.5 against 1.7 ns a word,
+    multiplies; two chains side by side keep the multiplier busy (1.7 ns a word against 2.5,
     timed alone; four chains spill registers: 2.2 ns)."""
     a0, a1, a2, a3 = c0, c1, c2, c3
     b0, b1, b2, b3 = c0, c1, c2 + np.uint64(1), c3
